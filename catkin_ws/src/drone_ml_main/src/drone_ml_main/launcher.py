@@ -1,0 +1,87 @@
+"""Start and stop a roslaunch with its own master, for the Make targets (demo, missions, benchmarks).
+
+Each run gets a private master on a free port, so it never collides with a user's roscore or another run, and
+is stopped by the PID we started (SIGINT to its process group, then SIGTERM, then SIGKILL).
+"""
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import time
+from pathlib import Path
+from typing import Dict, List, Optional, Sequence
+
+
+def free_port() -> int:
+    """A TCP port nobody listens on right now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class RosLaunch:
+    """``with RosLaunch(["uav_sim_bridge", "x.launch", "rtf:=0"], log_path=...) as launch:`` then use launch.env."""
+
+    def __init__(self, args: Sequence[str], log_path: Optional[Path] = None, port: Optional[int] = None) -> None:
+        self.args = list(args)
+        self.port = port or free_port()
+        self.log_path = log_path
+        self.env: Dict[str, str] = dict(os.environ)
+        self.env["ROS_MASTER_URI"] = f"http://127.0.0.1:{self.port}"
+        self.env.setdefault("ROS_HOSTNAME", "127.0.0.1")
+        self.process: Optional[subprocess.Popen] = None
+        self._log_file = None
+
+    def __enter__(self) -> "RosLaunch":
+        cmd: List[str] = ["roslaunch", "-p", str(self.port)] + self.args
+        if self.log_path is not None:
+            self.log_path.parent.mkdir(parents=True, exist_ok=True)
+            self._log_file = open(self.log_path, "w")
+        self.process = subprocess.Popen(cmd, env=self.env, stdout=self._log_file or subprocess.DEVNULL,
+                                        stderr=subprocess.STDOUT, start_new_session=True)
+        return self
+
+    def alive(self) -> bool:
+        return self.process is not None and self.process.poll() is None
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+    def stop(self, timeout: float = 20.0) -> None:
+        """Stop roslaunch and everything it started (its own process group)."""
+        if self.process is None:
+            return
+        pgid = self.process.pid  # start_new_session: the child leads its own group
+        for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
+            if self.process.poll() is not None:
+                break
+            try:
+                os.killpg(pgid, sig)
+            except ProcessLookupError:
+                break
+            try:
+                self.process.wait(timeout=wait)
+            except subprocess.TimeoutExpired:
+                continue
+        # Children that outlived roslaunch (same group) get the same end.
+        try:
+            os.killpg(pgid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        self.process = None
+        if self._log_file is not None:
+            self._log_file.close()
+            self._log_file = None
+
+
+def wait_for_master_topic(env: Dict[str, str], topic: str, timeout: float) -> bool:
+    """Poll `rostopic list` until topic appears (True) or the timeout passes (False)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        out = subprocess.run(["rostopic", "list"], env=env, capture_output=True, text=True, timeout=30)
+        if out.returncode == 0 and topic in out.stdout.split():
+            return True
+        time.sleep(1.0)
+    return False

@@ -1,0 +1,11 @@
+<?xml version="1.0"?>
+<package format="2">
+  <name>geographic_msgs</name>
+  <version>0.1.0</version>
+  <description>Interface-compatible subset of geographic_msgs (GeoPoint).</description>
+  <maintainer email="dev@agri-uav.invalid">agri-uav workspace</maintainer>
+  <license>BSD-3-Clause</license>
+  <buildtool_depend>catkin</buildtool_depend>
+  <build_depend>message_generation</build_depend>
+  <exec_depend>message_runtime</exec_depend>
+</package>

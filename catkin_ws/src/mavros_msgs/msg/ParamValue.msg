@@ -1,0 +1,3 @@
+# A parameter value: integer parameters use `integer`, real ones `real`.
+int64 integer
+float64 real

@@ -1,0 +1,32 @@
+<?xml version="1.0"?>
+<!-- The thesis's mavros_posix_sitl_CUSTOM.launch: world + Iris + PX4-like FCU + mavros-named interfaces,
+     all in one PyBullet node. roslaunch starts the master. -->
+<launch>
+  <arg name="gui" default="false" doc="PyBullet GUI window (needs a display)"/>
+  <arg name="rtf" default="1.0" doc="real-time factor target; 0 = as fast as possible"/>
+  <arg name="seed" default="0" doc="terrain / trees / targets seed"/>
+  <arg name="scenario" default="vineyard_row" doc="vineyard_row | scattered"/>
+  <arg name="lockstep" default="false" doc="hold at each frontal frame until the controller answers"/>
+  <arg name="lockstep_timeout" default="0.5" doc="s (wall) to wait for the controller at one frame"/>
+  <arg name="cameras" default="true" doc="render the frontal and downward depth cameras"/>
+  <arg name="shadows" default="true" doc="shadows in the camera images"/>
+  <arg name="start_paused" default="false" doc="start with physics paused"/>
+  <arg name="gps_noise_sigma" default="0.0" doc="m, horizontal GPS noise the FCU believes"/>
+  <arg name="fcu_params" default="{}" doc="PX4 parameter overrides as a YAML dict"/>
+  <arg name="output" default="screen"/>
+
+  <param name="/use_sim_time" value="true"/>
+  <node pkg="uav_sim_bridge" type="sim_node.py" name="uav_sim_bridge" output="$(arg output)" required="true">
+    <param name="gui" value="$(arg gui)"/>
+    <param name="rtf" value="$(arg rtf)"/>
+    <param name="seed" value="$(arg seed)"/>
+    <param name="scenario" value="$(arg scenario)"/>
+    <param name="lockstep" value="$(arg lockstep)"/>
+    <param name="lockstep_timeout" value="$(arg lockstep_timeout)"/>
+    <param name="cameras" value="$(arg cameras)"/>
+    <param name="shadows" value="$(arg shadows)"/>
+    <param name="start_paused" value="$(arg start_paused)"/>
+    <param name="gps_noise_sigma" value="$(arg gps_noise_sigma)"/>
+    <rosparam param="fcu_params" subst_value="true">$(arg fcu_params)</rosparam>
+  </node>
+</launch>

@@ -1,0 +1,5 @@
+#!/usr/bin/env python3
+"""uav_sim_bridge simulator node: see uav_sim_bridge.sim_node for its params, topics and services."""
+from uav_sim_bridge.sim_node import main
+
+main()

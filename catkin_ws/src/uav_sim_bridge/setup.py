@@ -1,0 +1,5 @@
+"""Installs the uav_sim_bridge Python library (catkin_python_setup)."""
+from setuptools import setup
+from catkin_pkg.python_setup import generate_distutils_setup
+
+setup(**generate_distutils_setup(packages=["uav_sim_bridge"], package_dir={"": "src"}))

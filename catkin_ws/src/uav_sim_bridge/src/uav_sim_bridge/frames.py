@@ -1,0 +1,213 @@
+"""Frame conventions and conversions, in one place for the whole workspace.
+
+Conventions (REP-103 / REP-105):
+- ``map``: local world frame, ENU (x east, y north, z up), origin at the UAV spawn point on the ground.
+- ``base_link``: body frame, FLU (x forward, y left, z up), origin at the centre of gravity.
+- camera optical frames: x right, y down, z along the view direction.
+- PX4 / MAVLink side: local NED (x north, y east, z down) and body FRD (x forward, y right, z down).
+
+Quaternions are ``(x, y, z, w)`` tuples (ROS order) and rotate body vectors into the parent frame.
+Euler angles are roll, pitch, yaw (intrinsic Z-Y-X), radians.
+
+Plain-float math on purpose: these run inside the 240 Hz sim loop where numpy's per-call overhead on
+3-vectors costs more than the arithmetic.
+"""
+from __future__ import annotations
+
+import math
+from typing import Sequence, Tuple
+
+Vec3 = Tuple[float, float, float]
+Quat = Tuple[float, float, float, float]
+
+IDENTITY_QUAT: Quat = (0.0, 0.0, 0.0, 1.0)
+
+
+def quat_from_euler(roll: float, pitch: float, yaw: float) -> Quat:
+    """Quaternion (x, y, z, w) of the intrinsic Z-Y-X rotation yaw -> pitch -> roll."""
+    cr, sr = math.cos(roll * 0.5), math.sin(roll * 0.5)
+    cp, sp = math.cos(pitch * 0.5), math.sin(pitch * 0.5)
+    cy, sy = math.cos(yaw * 0.5), math.sin(yaw * 0.5)
+    return (
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+        cr * cp * cy + sr * sp * sy,
+    )
+
+
+def euler_from_quat(q: Sequence[float]) -> Vec3:
+    """(roll, pitch, yaw) in radians from a quaternion (x, y, z, w); pitch is clamped at +-90 deg."""
+    x, y, z, w = q
+    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    sinp = max(-1.0, min(1.0, 2.0 * (w * y - z * x)))
+    pitch = math.asin(sinp)
+    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return (roll, pitch, yaw)
+
+
+def quat_multiply(a: Sequence[float], b: Sequence[float]) -> Quat:
+    """Hamilton product a * b (apply b first, then a)."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    )
+
+
+def quat_conjugate(q: Sequence[float]) -> Quat:
+    """Inverse of a unit quaternion."""
+    return (-q[0], -q[1], -q[2], q[3])
+
+
+def quat_normalize(q: Sequence[float]) -> Quat:
+    """Unit quaternion; raises ValueError for a zero or non-finite quaternion."""
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    if not math.isfinite(n) or n < 1e-12:
+        raise ValueError(f"cannot normalise quaternion {tuple(q)}")
+    return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
+
+
+def rotate(q: Sequence[float], v: Sequence[float]) -> Vec3:
+    """Rotate vector v by unit quaternion q (body -> parent)."""
+    x, y, z, w = q
+    vx, vy, vz = v
+    # t = 2 * cross(q.xyz, v); v' = v + w * t + cross(q.xyz, t)
+    tx = 2.0 * (y * vz - z * vy)
+    ty = 2.0 * (z * vx - x * vz)
+    tz = 2.0 * (x * vy - y * vx)
+    return (
+        vx + w * tx + (y * tz - z * ty),
+        vy + w * ty + (z * tx - x * tz),
+        vz + w * tz + (x * ty - y * tx),
+    )
+
+
+def rotate_inverse(q: Sequence[float], v: Sequence[float]) -> Vec3:
+    """Rotate vector v by the inverse of q (parent -> body)."""
+    return rotate(quat_conjugate(q), v)
+
+
+def yaw_of(q: Sequence[float]) -> float:
+    """Heading (rad, ENU: 0 = east, counter-clockwise positive) of a quaternion."""
+    return euler_from_quat(q)[2]
+
+
+def wrap_pi(angle: float) -> float:
+    """Angle wrapped to [-pi, pi)."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+# --- ENU <-> NED (positions, velocities) and FLU <-> FRD (body vectors) --------------------------------
+
+def enu_to_ned(v: Sequence[float]) -> Vec3:
+    """Local ENU vector -> local NED vector (swap x/y, negate z)."""
+    return (v[1], v[0], -v[2])
+
+
+def ned_to_enu(v: Sequence[float]) -> Vec3:
+    """Local NED vector -> local ENU vector (the same swap is its own inverse)."""
+    return (v[1], v[0], -v[2])
+
+
+def flu_to_frd(v: Sequence[float]) -> Vec3:
+    """Body FLU vector -> body FRD vector."""
+    return (v[0], -v[1], -v[2])
+
+
+def frd_to_flu(v: Sequence[float]) -> Vec3:
+    """Body FRD vector -> body FLU vector."""
+    return (v[0], -v[1], -v[2])
+
+
+def yaw_enu_to_ned(yaw_enu: float) -> float:
+    """ENU heading (0 = east, CCW) -> NED heading (0 = north, CW)."""
+    return wrap_pi(math.pi / 2.0 - yaw_enu)
+
+
+def yaw_ned_to_enu(yaw_ned: float) -> float:
+    """NED heading (0 = north, CW) -> ENU heading (0 = east, CCW)."""
+    return wrap_pi(math.pi / 2.0 - yaw_ned)
+
+
+# Rotation between the ENU/FLU (ROS) and NED/FRD (PX4) conventions of an attitude:
+# q_ned_frd = Q_NED_ENU * q_enu_flu * Q_FLU_FRD.
+_Q_NED_ENU: Quat = (math.sqrt(0.5), math.sqrt(0.5), 0.0, 0.0)  # 180 deg about the (1, 1, 0)/sqrt2 axis
+_Q_FLU_FRD: Quat = (1.0, 0.0, 0.0, 0.0)  # 180 deg about x
+
+
+def quat_enu_flu_to_ned_frd(q: Sequence[float]) -> Quat:
+    """Attitude of base_link (FLU) in map (ENU) -> attitude of body FRD in local NED."""
+    return quat_normalize(quat_multiply(quat_multiply(_Q_NED_ENU, q), _Q_FLU_FRD))
+
+
+def quat_ned_frd_to_enu_flu(q: Sequence[float]) -> Quat:
+    """Attitude of body FRD in local NED -> attitude of base_link (FLU) in map (ENU)."""
+    return quat_normalize(quat_multiply(quat_multiply(quat_conjugate(_Q_NED_ENU), q), quat_conjugate(_Q_FLU_FRD)))
+
+
+# --- the thesis's yaw-rotated command frame (2.1.4: x-y parallel to the ground, turning with heading) -----
+
+def heading_frame_to_enu(v: Sequence[float], yaw: float) -> Vec3:
+    """Vector in the yaw-rotated body frame (FLU axes, level) -> local ENU."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return (c * v[0] - s * v[1], s * v[0] + c * v[1], v[2])
+
+
+def enu_to_heading_frame(v: Sequence[float], yaw: float) -> Vec3:
+    """Local ENU vector -> the yaw-rotated body frame (FLU axes, level)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return (c * v[0] + s * v[1], -s * v[0] + c * v[1], v[2])
+
+
+# --- camera optical frame ---------------------------------------------------------------------------------
+
+def camera_mount_quat(pitch_down_deg: float) -> Quat:
+    """Orientation of a camera *optical* frame in base_link for a camera pitched down by the given angle.
+
+    The camera body (x forward along the view) is pitched down about base_link's y axis; the optical frame
+    (z along the view, x right, y down) is the usual fixed rotation of the camera body frame.
+    """
+    # base_link pitch is positive nose-down for a rotation about +y in FLU.
+    q_body = quat_from_euler(0.0, math.radians(pitch_down_deg), 0.0)
+    q_optical_in_camera = quat_from_euler(-math.pi / 2.0, 0.0, -math.pi / 2.0)
+    return quat_normalize(quat_multiply(q_body, q_optical_in_camera))
+
+
+def transform_point(translation: Sequence[float], q: Sequence[float], p: Sequence[float]) -> Vec3:
+    """Point p expressed in a child frame -> parent frame, given the child's pose (translation, q)."""
+    r = rotate(q, p)
+    return (r[0] + translation[0], r[1] + translation[1], r[2] + translation[2])
+
+
+def geodetic_from_enu(enu: Sequence[float], lat0_deg: float, lon0_deg: float, alt0_m: float) -> Vec3:
+    """Local ENU offset (m) -> (latitude deg, longitude deg, altitude m) with a local tangent-plane approximation.
+
+    Good to millimetres over the few hundred metres a mission covers; WGS-84 radii of curvature at lat0.
+    """
+    a = 6378137.0
+    e2 = 6.69437999014e-3
+    lat0 = math.radians(lat0_deg)
+    s = math.sin(lat0)
+    rn = a / math.sqrt(1.0 - e2 * s * s)  # prime vertical radius
+    rm = rn * (1.0 - e2) / (1.0 - e2 * s * s)  # meridian radius
+    lat = lat0_deg + math.degrees(enu[1] / rm)
+    lon = lon0_deg + math.degrees(enu[0] / (rn * math.cos(lat0)))
+    return (lat, lon, alt0_m + enu[2])
+
+
+def enu_from_geodetic(lat_deg: float, lon_deg: float, alt_m: float,
+                      lat0_deg: float, lon0_deg: float, alt0_m: float) -> Vec3:
+    """Inverse of :func:`geodetic_from_enu`."""
+    a = 6378137.0
+    e2 = 6.69437999014e-3
+    lat0 = math.radians(lat0_deg)
+    s = math.sin(lat0)
+    rn = a / math.sqrt(1.0 - e2 * s * s)
+    rm = rn * (1.0 - e2) / (1.0 - e2 * s * s)
+    north = math.radians(lat_deg - lat0_deg) * rm
+    east = math.radians(lon_deg - lon0_deg) * rn * math.cos(lat0)
+    return (east, north, alt_m - alt0_m)

@@ -1,0 +1,65 @@
+"""PX4 flight-mode encoding shared by the mavros side (DO_SET_MODE) and the MAVLink endpoint.
+
+PX4 packs its mode into HEARTBEAT.custom_mode as ``main_mode << 16 | sub_mode << 24`` and signals it with
+MAV_MODE_FLAG_CUSTOM_MODE_ENABLED in base_mode. The numbers below are PX4's public px4_custom_mode values.
+"""
+from __future__ import annotations
+
+from typing import Dict, Optional, Tuple
+
+MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
+MAV_MODE_FLAG_SAFETY_ARMED = 128
+
+# PX4 main modes
+MAIN_MANUAL = 1
+MAIN_ALTCTL = 2
+MAIN_POSCTL = 3
+MAIN_AUTO = 4
+MAIN_ACRO = 5
+MAIN_OFFBOARD = 6
+MAIN_STABILIZED = 7
+
+# PX4 AUTO sub modes
+SUB_AUTO_READY = 1
+SUB_AUTO_TAKEOFF = 2
+SUB_AUTO_LOITER = 3
+SUB_AUTO_MISSION = 4
+SUB_AUTO_RTL = 5
+SUB_AUTO_LAND = 6
+
+_MODE_TO_PAIR: Dict[str, Tuple[int, int]] = {
+    "MANUAL": (MAIN_MANUAL, 0),
+    "ALTCTL": (MAIN_ALTCTL, 0),
+    "POSCTL": (MAIN_POSCTL, 0),
+    "ACRO": (MAIN_ACRO, 0),
+    "OFFBOARD": (MAIN_OFFBOARD, 0),
+    "STABILIZED": (MAIN_STABILIZED, 0),
+    "AUTO.READY": (MAIN_AUTO, SUB_AUTO_READY),
+    "AUTO.TAKEOFF": (MAIN_AUTO, SUB_AUTO_TAKEOFF),
+    "AUTO.LOITER": (MAIN_AUTO, SUB_AUTO_LOITER),
+    "AUTO.MISSION": (MAIN_AUTO, SUB_AUTO_MISSION),
+    "AUTO.RTL": (MAIN_AUTO, SUB_AUTO_RTL),
+    "AUTO.LAND": (MAIN_AUTO, SUB_AUTO_LAND),
+}
+_PAIR_TO_MODE: Dict[Tuple[int, int], str] = {v: k for k, v in _MODE_TO_PAIR.items()}
+
+
+def mode_to_custom(mode: str) -> int:
+    """HEARTBEAT.custom_mode for a PX4 mode string; KeyError for an unknown string."""
+    main, sub = _MODE_TO_PAIR[mode]
+    return (main << 16) | (sub << 24)
+
+
+def custom_to_mode(custom_mode: int) -> Optional[str]:
+    """PX4 mode string for a HEARTBEAT.custom_mode value, or None if it names no known mode."""
+    main = (int(custom_mode) >> 16) & 0xFF
+    sub = (int(custom_mode) >> 24) & 0xFF
+    return _PAIR_TO_MODE.get((main, sub)) or (_PAIR_TO_MODE.get((main, 0)) if main != MAIN_AUTO else None)
+
+
+def main_sub_to_mode(main: int, sub: int) -> Optional[str]:
+    """PX4 mode string for MAV_CMD_DO_SET_MODE's (param2 main, param3 sub), or None if unknown."""
+    main, sub = int(main), int(sub)
+    if main != MAIN_AUTO:
+        sub = 0
+    return _PAIR_TO_MODE.get((main, sub))

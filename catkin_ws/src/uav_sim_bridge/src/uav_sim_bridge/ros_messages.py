@@ -1,0 +1,187 @@
+"""Conversions between simulator data and ROS messages (no master needed; unit-tested directly).
+
+Images are built with numpy, not cv_bridge: Debian's cv_bridge is compiled against its own numpy and OpenCV,
+and the bytes of a bgr8 image are just the array's buffer.
+"""
+from __future__ import annotations
+
+import math
+from typing import Optional, Sequence, Tuple
+
+import numpy as np
+import rospy
+from geometry_msgs.msg import Point, Pose, Quaternion, Twist, Vector3
+from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField
+from std_msgs.msg import Header
+
+from uav_sim_bridge.cameras import CameraSpec, intrinsics
+from uav_sim_bridge.flight_controller import Setpoint, SetpointError, SetpointFrame, setpoint_from_position_target
+
+_XYZ_FIELDS = [
+    PointField(name="x", offset=0, datatype=PointField.FLOAT32, count=1),
+    PointField(name="y", offset=4, datatype=PointField.FLOAT32, count=1),
+    PointField(name="z", offset=8, datatype=PointField.FLOAT32, count=1),
+]
+
+
+def header(stamp_s: float, frame_id: str) -> Header:
+    """A Header stamped with simulated time (s)."""
+    return Header(stamp=rospy.Time.from_sec(max(0.0, stamp_s)), frame_id=frame_id)
+
+
+def vector3(v: Sequence[float]) -> Vector3:
+    return Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+
+def point(v: Sequence[float]) -> Point:
+    return Point(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+
+def quaternion(q: Sequence[float]) -> Quaternion:
+    return Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3]))
+
+
+def pose(position: Sequence[float], orientation: Sequence[float]) -> Pose:
+    return Pose(position=point(position), orientation=quaternion(orientation))
+
+
+def twist(linear: Sequence[float], angular: Sequence[float]) -> Twist:
+    return Twist(linear=vector3(linear), angular=vector3(angular))
+
+
+def bgr_image(bgr: np.ndarray, stamp_s: float, frame_id: str) -> Image:
+    """sensor_msgs/Image (bgr8) from an HxWx3 uint8 array."""
+    if bgr.dtype != np.uint8 or bgr.ndim != 3 or bgr.shape[2] != 3:
+        raise ValueError(f"expected HxWx3 uint8, got {bgr.dtype} {bgr.shape}")
+    h, w, _ = bgr.shape
+    return Image(header=header(stamp_s, frame_id), height=h, width=w, encoding="bgr8", is_bigendian=0,
+                 step=w * 3, data=np.ascontiguousarray(bgr).tobytes())
+
+
+def image_to_bgr(msg: Image) -> np.ndarray:
+    """HxWx3 uint8 BGR array from a bgr8 or rgb8 sensor_msgs/Image; ValueError for anything else."""
+    if msg.encoding not in ("bgr8", "rgb8"):
+        raise ValueError(f"unsupported image encoding '{msg.encoding}' (expected bgr8 or rgb8)")
+    expected = msg.height * msg.step
+    if len(msg.data) < expected or msg.step < msg.width * 3:
+        raise ValueError(f"image data has {len(msg.data)} bytes, expected {expected} for {msg.width}x{msg.height}")
+    rows = np.frombuffer(msg.data, dtype=np.uint8, count=expected).reshape(msg.height, msg.step)
+    img = rows[:, : msg.width * 3].reshape(msg.height, msg.width, 3)
+    return img[:, :, ::-1].copy() if msg.encoding == "rgb8" else img.copy()
+
+
+def mono8_image(mask: np.ndarray, stamp_s: float, frame_id: str) -> Image:
+    """sensor_msgs/Image (mono8) from an HxW uint8 array."""
+    if mask.dtype != np.uint8 or mask.ndim != 2:
+        raise ValueError(f"expected HxW uint8, got {mask.dtype} {mask.shape}")
+    h, w = mask.shape
+    return Image(header=header(stamp_s, frame_id), height=h, width=w, encoding="mono8", is_bigendian=0, step=w,
+                 data=np.ascontiguousarray(mask).tobytes())
+
+
+def depth_image(depth_m: np.ndarray, stamp_s: float, frame_id: str) -> Image:
+    """sensor_msgs/Image (32FC1, metres, NaN = no return) from an HxW float array."""
+    d = np.ascontiguousarray(depth_m, dtype="<f4")
+    h, w = d.shape
+    return Image(header=header(stamp_s, frame_id), height=h, width=w, encoding="32FC1", is_bigendian=0, step=w * 4,
+                 data=d.tobytes())
+
+
+def organised_cloud(points: np.ndarray, stamp_s: float, frame_id: str) -> PointCloud2:
+    """Organised sensor_msgs/PointCloud2 (x, y, z float32; NaN = no return) from an HxWx3 array."""
+    if points.ndim != 3 or points.shape[2] != 3:
+        raise ValueError(f"expected HxWx3 points, got {points.shape}")
+    h, w, _ = points.shape
+    data = np.ascontiguousarray(points, dtype="<f4").tobytes()
+    return PointCloud2(header=header(stamp_s, frame_id), height=h, width=w, fields=_XYZ_FIELDS, is_bigendian=False,
+                       point_step=12, row_step=12 * w, data=data, is_dense=False)
+
+
+def cloud_to_array(msg: PointCloud2) -> np.ndarray:
+    """HxWx3 float32 array from an organised x/y/z float32 PointCloud2 (as :func:`organised_cloud` writes)."""
+    offsets = {f.name: f.offset for f in msg.fields}
+    if any(offsets.get(n) != o for n, o in (("x", 0), ("y", 4), ("z", 8))):
+        raise ValueError(f"unsupported point layout {offsets}")
+    raw = np.frombuffer(msg.data, dtype=np.uint8).reshape(msg.height, msg.row_step)[:, : msg.width * msg.point_step]
+    pts = raw.reshape(msg.height, msg.width, msg.point_step)[:, :, :12].copy().view("<f4")
+    return pts.reshape(msg.height, msg.width, 3)
+
+
+def camera_info(spec: CameraSpec, stamp_s: float, frame_id: str) -> CameraInfo:
+    """Pinhole CameraInfo consistent with the rendered images (no distortion)."""
+    fx, fy, cx, cy = intrinsics(spec)
+    info = CameraInfo(header=header(stamp_s, frame_id), height=spec.height, width=spec.width,
+                      distortion_model="plumb_bob")
+    info.D = [0.0, 0.0, 0.0, 0.0, 0.0]
+    info.K = [fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0]
+    info.R = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    info.P = [fx, 0.0, cx, 0.0, 0.0, fy, cy, 0.0, 0.0, 0.0, 1.0, 0.0]
+    return info
+
+
+def _finite(values: Sequence[float], what: str) -> None:
+    if not all(math.isfinite(float(v)) for v in values):
+        raise SetpointError(f"{what} contains NaN or inf: {tuple(values)}")
+
+
+def setpoint_from_raw(msg) -> Setpoint:
+    """Setpoint from mavros_msgs/PositionTarget; SetpointError on bad input."""
+    return setpoint_from_position_target(
+        msg.type_mask, msg.coordinate_frame,
+        (msg.position.x, msg.position.y, msg.position.z),
+        (msg.velocity.x, msg.velocity.y, msg.velocity.z),
+        (msg.acceleration_or_force.x, msg.acceleration_or_force.y, msg.acceleration_or_force.z),
+        msg.yaw, msg.yaw_rate)
+
+
+def setpoint_from_pose(msg) -> Setpoint:
+    """Setpoint from geometry_msgs/PoseStamped (mavros/setpoint_position/local: position + yaw, map ENU)."""
+    from uav_sim_bridge import frames
+
+    p_ = msg.pose.position
+    o = msg.pose.orientation
+    _finite((p_.x, p_.y, p_.z, o.x, o.y, o.z, o.w), "pose setpoint")
+    q = (o.x, o.y, o.z, o.w)
+    yaw: Optional[float] = None
+    if any(abs(c) > 1e-9 for c in q):
+        yaw = frames.yaw_of(frames.quat_normalize(q))
+    else:
+        yaw = 0.0  # an all-zero quaternion (unset) means heading east, as mavros would send it
+    mask = 8 | 16 | 32 | 64 | 128 | 256 | 2048  # position + yaw
+    return setpoint_from_position_target(mask, SetpointFrame.LOCAL.value, (p_.x, p_.y, p_.z), (0, 0, 0), (0, 0, 0),
+                                         yaw, 0.0)
+
+
+def setpoint_from_twist(msg) -> Setpoint:
+    """Setpoint from geometry_msgs/Twist (mavros/setpoint_velocity/cmd_vel_unstamped: map ENU velocity, yaw rate)."""
+    lin, ang = msg.linear, msg.angular
+    mask = 1 | 2 | 4 | 64 | 128 | 256 | 1024  # velocity + yaw rate
+    return setpoint_from_position_target(mask, SetpointFrame.LOCAL.value, (0, 0, 0), (lin.x, lin.y, lin.z),
+                                         (0, 0, 0), 0.0, ang.z)
+
+
+def stamp_seconds(msg_header: Optional[Header]) -> float:
+    """Stamp of a header in seconds (0.0 when unset)."""
+    if msg_header is None:
+        return 0.0
+    return msg_header.stamp.to_sec()
+
+
+def waypoint_xyz(frame: int, x_lat: float, y_long: float, z_alt: float,
+                 home_geodetic: Tuple[float, float, float], home_local: Sequence[float]) -> Tuple[float, float, float]:
+    """A mavros_msgs/Waypoint's coordinates -> map ENU (m); ValueError for a frame we do not fly."""
+    from uav_sim_bridge import frames
+
+    _finite((x_lat, y_long, z_alt), "waypoint")
+    lat0, lon0, alt0 = home_geodetic
+    if frame == 4:  # FRAME_LOCAL_ENU
+        return (x_lat, y_long, z_alt)
+    if frame == 1:  # FRAME_LOCAL_NED
+        return frames.ned_to_enu((x_lat, y_long, z_alt))
+    if frame in (3, 6):  # FRAME_GLOBAL_REL_ALT(_INT): altitude above home
+        e, n, _ = frames.enu_from_geodetic(x_lat, y_long, alt0, lat0, lon0, alt0)
+        return (e, n, home_local[2] + z_alt)
+    if frame in (0, 5):  # FRAME_GLOBAL(_INT): altitude AMSL
+        return frames.enu_from_geodetic(x_lat, y_long, z_alt, lat0, lon0, alt0)
+    raise ValueError(f"waypoint frame {frame} is not supported (use FRAME_LOCAL_ENU 4, FRAME_LOCAL_NED 1, "
+                     "FRAME_GLOBAL_REL_ALT 3/6 or FRAME_GLOBAL 0/5)")

@@ -1,0 +1,222 @@
+"""The simulator core: PyBullet world, Iris rigid body, rotor model, PX4-like flight controller and cameras.
+
+No ROS in here: the ROS node (``sim_node``), the data-set generator and the benchmarks drive this class, and
+unit tests run it without a master. Time is simulated time in seconds from the start of the run.
+
+Frames: ``map`` is ENU with its origin on the ground at the spawn point; the body is ``base_link`` (FLU).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import pybullet as p
+
+from uav_sim_bridge import frames
+from uav_sim_bridge.cameras import DOWNWARD, FRONTAL, CameraFrame, CameraSpec, render
+from uav_sim_bridge.flight_controller import FlightController, VehicleState
+from uav_sim_bridge.vehicle import IrisParams, MotorModel, rotor_wrench
+from uav_sim_bridge.world import World, WorldConfig, create_iris, scenario_positions
+
+GRAVITY = 9.81  # m/s^2
+IRIS_MODEL_NAME = "iris"
+
+
+@dataclass
+class SimConfig:
+    """Everything that defines a run; identical configs give identical runs (PyBullet is deterministic)."""
+
+    seed: int = 0
+    scenario: str = "vineyard_row"
+    physics_rate_hz: float = 240.0  # Hz
+    gui: bool = False
+    shadows: bool = True
+    cameras: Tuple[CameraSpec, ...] = (FRONTAL, DOWNWARD)
+    home_geodetic: Tuple[float, float, float] = (47.397742, 8.545594, 488.0)  # deg, deg, m (PX4 SITL default)
+    fc_params: Dict[str, float] = field(default_factory=dict)
+    world: Optional[WorldConfig] = None
+    # GPS/estimator noise (m, 1 sigma, horizontal): the FCU itself believes a noisy position, like a vehicle
+    # with degraded GPS. 0 = perfect state estimate.
+    gps_noise_sigma: float = 0.0
+
+
+@dataclass
+class ModelPose:
+    """Pose and twist of a model in map (ENU)."""
+
+    position: Tuple[float, float, float]
+    orientation: Tuple[float, float, float, float]
+    linear: Tuple[float, float, float] = (0.0, 0.0, 0.0)
+    angular: Tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+class Simulator:
+    """One simulated world with one Iris; call :meth:`step` at the physics rate."""
+
+    def __init__(self, config: SimConfig) -> None:
+        self.config = config
+        self.dt = 1.0 / config.physics_rate_hz
+        self.client = p.connect(p.GUI if config.gui else p.DIRECT)
+        p.setGravity(0.0, 0.0, -GRAVITY, physicsClientId=self.client)
+        p.setTimeStep(self.dt, physicsClientId=self.client)
+        world_config = config.world or WorldConfig(seed=config.seed)
+        self.world = World(self.client, world_config)
+        self.scenario_draws = 0
+        self.world.move_targets(scenario_positions(config.scenario, config.seed))
+        self.vehicle = IrisParams()
+        self.iris = create_iris(self.client)
+        self.motors = MotorModel(self.vehicle)
+        self.fc = FlightController(params=dict(config.fc_params))
+        self.time = 0.0
+        self.steps = 0
+        self._last_velocity = (0.0, 0.0, 0.0)
+        self.linear_acceleration = (0.0, 0.0, 0.0)  # map ENU, m/s^2, finite difference of the velocity
+        self._rng_gps = None
+        if config.gps_noise_sigma < 0.0:
+            raise ValueError(f"gps_noise_sigma must be >= 0, got {config.gps_noise_sigma}")
+        if config.gps_noise_sigma > 0.0:
+            import numpy as np
+
+            self._rng_gps = np.random.default_rng(config.seed + 7919)
+        self._gps_offset = (0.0, 0.0)
+        self.place_on_ground(0.0, 0.0, 0.0)
+        self.fc.set_home(self.true_state().position)
+
+    # --- state ----------------------------------------------------------------------------------------------
+
+    def true_state(self) -> VehicleState:
+        """The vehicle's true state from the physics engine."""
+        pos, orn = p.getBasePositionAndOrientation(self.iris, physicsClientId=self.client)
+        lin, ang_world = p.getBaseVelocity(self.iris, physicsClientId=self.client)
+        return VehicleState(
+            position=tuple(pos),
+            velocity=tuple(lin),
+            orientation=tuple(orn),
+            angular_velocity=frames.rotate_inverse(orn, ang_world),
+        )
+
+    def estimated_state(self) -> VehicleState:
+        """What the FCU believes: the true state plus the GPS noise offset (horizontal), if configured."""
+        s = self.true_state()
+        if self._rng_gps is None:
+            return s
+        ox, oy = self._gps_offset
+        return VehicleState(
+            position=(s.position[0] + ox, s.position[1] + oy, s.position[2]),
+            velocity=s.velocity,
+            orientation=s.orientation,
+            angular_velocity=s.angular_velocity,
+        )
+
+    def terrain_height(self, x: float, y: float) -> float:
+        """Terrain height (m, map z) under a point."""
+        return self.world.terrain_height(x, y)
+
+    # --- stepping -------------------------------------------------------------------------------------------
+
+    def step(self) -> None:
+        """Advance one physics step: flight controller -> motors -> rotor wrench + drag -> PyBullet."""
+        true = self.true_state()
+        if self._rng_gps is not None and self.steps % int(self.config.physics_rate_hz / 10) == 0:
+            # A GPS fix at 10 Hz: the estimator's horizontal error is redrawn at that rate.
+            sigma = self.config.gps_noise_sigma
+            self._gps_offset = (float(self._rng_gps.normal(0.0, sigma)), float(self._rng_gps.normal(0.0, sigma)))
+        state = self.estimated_state()
+        ground = self.world.terrain_height(true.position[0], true.position[1])
+        command = self.fc.update(self.time, state, ground)
+        omegas = self.motors.update(command, self.dt)
+        force_body, torque_body = rotor_wrench(omegas, self.vehicle)
+        q = true.orientation
+        v_body = frames.rotate_inverse(q, true.velocity)
+        drag = self.vehicle.drag_coefficients
+        drag_body = (-drag[0] * v_body[0], -drag[1] * v_body[1], -drag[2] * v_body[2])
+        f = frames.rotate(q, (force_body[0] + drag_body[0], force_body[1] + drag_body[1],
+                              force_body[2] + drag_body[2]))
+        tau = frames.rotate(q, torque_body)
+        p.applyExternalForce(self.iris, -1, f, true.position, p.WORLD_FRAME, physicsClientId=self.client)
+        p.applyExternalTorque(self.iris, -1, tau, p.WORLD_FRAME, physicsClientId=self.client)
+        p.stepSimulation(physicsClientId=self.client)
+        self.time = (self.steps + 1) * self.dt  # no float drift over long runs
+        self.steps += 1
+        lin, _ = p.getBaseVelocity(self.iris, physicsClientId=self.client)
+        lv = self._last_velocity
+        self.linear_acceleration = ((lin[0] - lv[0]) / self.dt, (lin[1] - lv[1]) / self.dt,
+                                    (lin[2] - lv[2]) / self.dt)
+        self._last_velocity = tuple(lin)
+
+    def run_until(self, t_end: float) -> None:
+        """Step until the simulated time reaches t_end (s)."""
+        while self.time + 1e-9 < t_end:
+            self.step()
+
+    # --- cameras ------------------------------------------------------------------------------------------
+
+    def render_camera(self, spec: CameraSpec) -> CameraFrame:
+        """Render one camera frame from the vehicle's true pose."""
+        s = self.true_state()
+        return render(self.client, spec, s.position, s.orientation, shadows=self.config.shadows)
+
+    # --- models (the gazebo_msgs side) ----------------------------------------------------------------------
+
+    def model_names(self) -> List[str]:
+        """Names accepted by :meth:`get_model` / :meth:`set_model`."""
+        return [IRIS_MODEL_NAME] + sorted(self.world.models().keys())
+
+    def _body(self, name: str) -> int:
+        if name == IRIS_MODEL_NAME:
+            return self.iris
+        models = self.world.models()
+        if name not in models:
+            raise KeyError(f"unknown model '{name}'; known models: {', '.join(self.model_names())}")
+        return models[name]
+
+    def get_model(self, name: str) -> ModelPose:
+        """Pose and twist of a model; KeyError for an unknown name."""
+        body = self._body(name)
+        pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=self.client)
+        lin, ang = p.getBaseVelocity(body, physicsClientId=self.client)
+        return ModelPose(tuple(pos), tuple(orn), tuple(lin), tuple(ang))
+
+    def set_model(self, name: str, pose: ModelPose) -> None:
+        """Teleport a model (Gazebo's set_model_state); KeyError for an unknown name, ValueError for bad values."""
+        values = list(pose.position) + list(pose.orientation) + list(pose.linear) + list(pose.angular)
+        if not all(math.isfinite(v) for v in values):
+            raise ValueError("pose/twist contains NaN or inf")
+        orientation = frames.quat_normalize(pose.orientation)
+        body = self._body(name)
+        p.resetBasePositionAndOrientation(body, pose.position, orientation, physicsClientId=self.client)
+        p.resetBaseVelocity(body, pose.linear, pose.angular, physicsClientId=self.client)
+        if body == self.iris:
+            self._last_velocity = tuple(pose.linear)
+            self.motors.reset()
+            self.fc.notify_teleport(self.time, self.estimated_state())
+
+    def place_on_ground(self, x: float, y: float, yaw: float) -> None:
+        """Put the Iris at rest on the terrain at (x, y) with the given heading (rad, ENU)."""
+        z = self.world.terrain_height(x, y) + 0.5 * self.vehicle.body_size[2] + 0.01
+        self.set_model(IRIS_MODEL_NAME, ModelPose((x, y, z), frames.quat_from_euler(0.0, 0.0, yaw)))
+
+    def new_scenario(self, scenario: Optional[str] = None) -> List[Tuple[float, float]]:
+        """Move the five cubes to a fresh draw of the scenario (seed + number of earlier draws)."""
+        self.scenario_draws += 1
+        positions = scenario_positions(scenario or self.config.scenario, self.config.seed + self.scenario_draws)
+        self.world.move_targets(positions)
+        return positions
+
+    def reset_world(self) -> List[Tuple[float, float]]:
+        """Gazebo's reset_world as the thesis uses it: UAV back on the ground at the origin, cubes moved."""
+        self.fc.reset(self.time)
+        self.place_on_ground(0.0, 0.0, 0.0)
+        return self.new_scenario()
+
+    def geodetic(self, position: Sequence[float]) -> Tuple[float, float, float]:
+        """(lat deg, lon deg, alt m AMSL) of a map point."""
+        lat0, lon0, alt0 = self.config.home_geodetic
+        return frames.geodetic_from_enu(position, lat0, lon0, alt0)
+
+    def close(self) -> None:
+        """Disconnect the PyBullet client."""
+        if self.client is not None and p.isConnected(self.client):
+            p.disconnect(self.client)
+        self.client = None

@@ -1,0 +1,172 @@
+"""Base class for the rostest integration tests (PX4 px4_it style): ready flags per topic, one bounded polling
+loop, assertion messages that carry the state seen.
+
+Used by the rostest nodes of uav_sim_bridge and drone_ml_main. Everything waits on simulated time only through
+wall-clock-bounded loops, so a dead simulator fails a test instead of hanging it.
+"""
+from __future__ import annotations
+
+import threading
+import time
+import unittest
+from typing import Callable, Dict, Optional, Sequence
+
+import rospy
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from mavros_msgs.msg import ExtendedState, PositionTarget, State
+from mavros_msgs.srv import CommandBool, CommandLong, CommandTOL, ParamGet, ParamSet, SetMode
+
+WALL_TIMEOUT = 60.0  # s: default bound of every wait
+
+
+class MavrosTestBase(unittest.TestCase):
+    """Subscribes to the mavros topics a flight test needs and offers bounded waits and service helpers."""
+
+    mavros_ns = "mavros"
+
+    def setUp(self) -> None:
+        self.ready: Dict[str, bool] = {"state": False, "extended_state": False, "pose": False, "velocity": False}
+        self.state = State()
+        self.extended_state = ExtendedState()
+        self.pose = PoseStamped()
+        self.velocity = TwistStamped()
+        self._lock = threading.Lock()
+        ns = f"/{self.mavros_ns}"
+        self._subs = [
+            rospy.Subscriber(f"{ns}/state", State, self._cb, "state"),
+            rospy.Subscriber(f"{ns}/extended_state", ExtendedState, self._cb, "extended_state"),
+            rospy.Subscriber(f"{ns}/local_position/pose", PoseStamped, self._cb, "pose"),
+            rospy.Subscriber(f"{ns}/local_position/velocity_local", TwistStamped, self._cb, "velocity"),
+        ]
+        self.setpoint_pub = rospy.Publisher(f"{ns}/setpoint_raw/local", PositionTarget, queue_size=10)
+        self.setpoint = PositionTarget()
+        self._stream_on = False
+        self._stream_thread: Optional[threading.Thread] = None
+        for name in ("cmd/arming", "set_mode", "cmd/command", "cmd/takeoff", "cmd/land", "param/get", "param/set"):
+            rospy.wait_for_service(f"{ns}/{name}", timeout=WALL_TIMEOUT)
+        self.arming_srv = rospy.ServiceProxy(f"{ns}/cmd/arming", CommandBool)
+        self.set_mode_srv = rospy.ServiceProxy(f"{ns}/set_mode", SetMode)
+        self.command_srv = rospy.ServiceProxy(f"{ns}/cmd/command", CommandLong)
+        self.takeoff_srv = rospy.ServiceProxy(f"{ns}/cmd/takeoff", CommandTOL)
+        self.land_srv = rospy.ServiceProxy(f"{ns}/cmd/land", CommandTOL)
+        self.param_get_srv = rospy.ServiceProxy(f"{ns}/param/get", ParamGet)
+        self.param_set_srv = rospy.ServiceProxy(f"{ns}/param/set", ParamSet)
+        self.wait_for(lambda: all(self.ready.values()), 60.0, "all mavros topics ready")
+
+    def tearDown(self) -> None:
+        self.stop_stream()
+        for s in self._subs:
+            s.unregister()
+
+    def _cb(self, msg, name: str) -> None:
+        with self._lock:
+            setattr(self, {"pose": "pose", "velocity": "velocity"}.get(name, name), msg)
+            self.ready[name] = True
+
+    # --- the one polling loop -------------------------------------------------------------------------------
+
+    def describe(self) -> str:
+        """The vehicle state, for assertion messages."""
+        p, v = self.pose.pose.position, self.velocity.twist.linear
+        return (f"mode={self.state.mode} armed={self.state.armed} landed_state={self.extended_state.landed_state} "
+                f"pos=({p.x:.3f}, {p.y:.3f}, {p.z:.3f}) vel=({v.x:.3f}, {v.y:.3f}, {v.z:.3f}) "
+                f"t_sim={self.pose.header.stamp.to_sec():.2f}")
+
+    def wait_for(self, predicate: Callable[[], bool], timeout: float, what: str, period: float = 0.02) -> None:
+        """Poll predicate (wall-clock bounded); fail with the state seen when it never holds."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and not rospy.is_shutdown():
+            if predicate():
+                return
+            time.sleep(period)
+        self.fail(f"timed out after {timeout:.0f} s waiting for {what}; {self.describe()}")
+
+    def sim_sleep(self, seconds: float, timeout: float = WALL_TIMEOUT) -> None:
+        """Wait for `seconds` of simulated time (bounded by wall clock)."""
+        start = rospy.get_time()
+        self.wait_for(lambda: rospy.get_time() - start >= seconds, timeout, f"{seconds} s of sim time")
+
+    # --- setpoints ----------------------------------------------------------------------------------------
+
+    def set_position_target(self, x: float, y: float, z: float, yaw: float = 0.0) -> None:
+        sp = PositionTarget(coordinate_frame=PositionTarget.FRAME_LOCAL_NED,
+                            type_mask=(PositionTarget.IGNORE_VX | PositionTarget.IGNORE_VY | PositionTarget.IGNORE_VZ
+                                       | PositionTarget.IGNORE_AFX | PositionTarget.IGNORE_AFY
+                                       | PositionTarget.IGNORE_AFZ | PositionTarget.IGNORE_YAW_RATE))
+        sp.position.x, sp.position.y, sp.position.z, sp.yaw = x, y, z, yaw
+        self.setpoint = sp
+
+    def set_velocity_target(self, vx: float, vy: float, vz: float, yaw_rate: float = 0.0,
+                            frame: int = PositionTarget.FRAME_BODY_NED) -> None:
+        sp = PositionTarget(coordinate_frame=frame,
+                            type_mask=(PositionTarget.IGNORE_PX | PositionTarget.IGNORE_PY | PositionTarget.IGNORE_PZ
+                                       | PositionTarget.IGNORE_AFX | PositionTarget.IGNORE_AFY
+                                       | PositionTarget.IGNORE_AFZ | PositionTarget.IGNORE_YAW))
+        sp.velocity.x, sp.velocity.y, sp.velocity.z, sp.yaw_rate = vx, vy, vz, yaw_rate
+        self.setpoint = sp
+
+    def start_stream(self, rate_hz: float = 20.0) -> None:
+        """Publish self.setpoint at rate_hz (sim time) in a background thread, as an offboard client must."""
+        self._stream_on = True
+
+        def loop() -> None:
+            rate = rospy.Rate(rate_hz)
+            while self._stream_on and not rospy.is_shutdown():
+                sp = self.setpoint
+                sp.header.stamp = rospy.Time.now()
+                self.setpoint_pub.publish(sp)
+                try:
+                    rate.sleep()
+                except rospy.ROSInterruptException:
+                    return
+
+        self._stream_thread = threading.Thread(target=loop, daemon=True)
+        self._stream_thread.start()
+
+    def stop_stream(self) -> None:
+        self._stream_on = False
+        if self._stream_thread is not None:
+            self._stream_thread.join(timeout=5.0)
+            self._stream_thread = None
+
+    # --- commands -----------------------------------------------------------------------------------------
+
+    def set_mode(self, mode: str, expect: bool = True, timeout: float = 20.0) -> None:
+        res = self.set_mode_srv(base_mode=0, custom_mode=mode)
+        if expect:
+            self.assertTrue(res.mode_sent, f"set_mode {mode} refused; {self.describe()}")
+            self.wait_for(lambda: self.state.mode == mode, timeout, f"mode {mode}")
+        else:
+            self.assertFalse(res.mode_sent, f"set_mode {mode} was accepted but should be refused; {self.describe()}")
+
+    def arm(self, value: bool = True, expect: bool = True, timeout: float = 20.0) -> None:
+        res = self.arming_srv(value=value)
+        what = "arm" if value else "disarm"
+        if expect:
+            self.assertTrue(res.success, f"{what} refused; {self.describe()}")
+            self.wait_for(lambda: self.state.armed == value, timeout, f"armed == {value}")
+        else:
+            self.assertFalse(res.success, f"{what} accepted but should be refused; {self.describe()}")
+
+    def reset_world(self) -> None:
+        """/gazebo/reset_world: vehicle disarmed on the ground at the origin, cubes moved; waits until settled."""
+        from std_srvs.srv import Empty
+
+        rospy.wait_for_service("/gazebo/reset_world", timeout=WALL_TIMEOUT)
+        rospy.ServiceProxy("/gazebo/reset_world", Empty)()
+        self.wait_for(lambda: not self.state.armed and self.extended_state.landed_state == 1
+                      and self.speed() < 0.05 and abs(self.pose.pose.position.x) < 0.05
+                      and abs(self.pose.pose.position.y) < 0.05, 30.0, "reset vehicle at rest at the origin")
+
+    def position_error(self, target: Sequence[float]) -> float:
+        p = self.pose.pose.position
+        return max(abs(p.x - target[0]), abs(p.y - target[1]), abs(p.z - target[2]))
+
+    def speed(self) -> float:
+        v = self.velocity.twist.linear
+        return (v.x * v.x + v.y * v.y + v.z * v.z) ** 0.5
+
+    def wait_hold(self, target: Sequence[float], box: float, max_speed: float, timeout: float) -> None:
+        """Wait until the vehicle is inside the box around target and slower than max_speed."""
+        self.wait_for(lambda: self.position_error(target) <= box and self.speed() <= max_speed, timeout,
+                      f"hold inside {box} m of {tuple(target)} at speed < {max_speed} m/s")

@@ -1,0 +1,139 @@
+#!/usr/bin/env python3
+"""rostest: offboard flight, failsafes, arming rules, RTL, mission and Gazebo services through mavros names."""
+import math
+import unittest
+
+import rospy
+import rostest
+from gazebo_msgs.msg import ModelState
+from gazebo_msgs.srv import GetModelState, SetModelState
+from mavros_msgs.msg import ExtendedState, ParamValue, Waypoint
+from mavros_msgs.srv import WaypointClear, WaypointPush
+from std_srvs.srv import Empty
+
+from uav_sim_bridge.testing import MavrosTestBase
+
+ON_GROUND = ExtendedState.LANDED_STATE_ON_GROUND
+
+
+class BridgeFlightTest(MavrosTestBase):
+    def setUp(self):
+        super().setUp()
+        self.reset_world()
+
+    def takeoff_offboard(self, target=(0.0, 0.0, 2.0)):
+        self.set_position_target(*target)
+        self.start_stream(20.0)
+        self.sim_sleep(1.0)
+        self.set_mode("OFFBOARD")
+        self.arm(True)
+        self.wait_hold(target, 0.07, 0.04, 90.0)
+
+    def land_and_disarm(self):
+        self.set_mode("AUTO.LAND")
+        self.wait_for(lambda: self.extended_state.landed_state == ON_GROUND, 120.0, "landed_state ON_GROUND")
+        self.wait_for(lambda: not self.state.armed, 60.0, "auto-disarm after landing")
+
+    def test_1_offboard_point_follow_and_land(self):
+        """Thesis 2.5.2 / fig. 2.21: (0, 0, 2) then (-5, -2, 4), held in a 0.07 m box, slower than 0.04 m/s."""
+        self.assertEqual(self.extended_state.landed_state, ON_GROUND, self.describe())
+        self.takeoff_offboard((0.0, 0.0, 2.0))
+        self.set_position_target(-5.0, -2.0, 4.0)
+        self.wait_hold((-5.0, -2.0, 4.0), 0.07, 0.04, 120.0)
+        self.sim_sleep(2.0)
+        self.assertLessEqual(self.position_error((-5.0, -2.0, 4.0)), 0.07, self.describe())
+        self.stop_stream()
+        self.land_and_disarm()
+
+    def test_2_arming_refusals_and_force_disarm(self):
+        # Not armable: OFFBOARD without a stream is refused, AUTO.LAND is not an armable mode.
+        self.set_mode("OFFBOARD", expect=False)
+        self.set_mode("AUTO.LAND")
+        self.arm(True, expect=False)
+        self.set_mode("NOT_A_MODE", expect=False)
+        self.takeoff_offboard((0.0, 0.0, 2.5))
+        # Disarm is refused in the air; the force disarm (21196) is not.
+        self.arm(False, expect=False)
+        res = self.command_srv(command=400, param1=0.0, param2=21196.0)
+        self.assertTrue(res.success, self.describe())
+        self.wait_for(lambda: not self.state.armed, 10.0, "force disarm")
+        self.stop_stream()
+        self.wait_for(lambda: self.extended_state.landed_state == ON_GROUND, 60.0, "fall to the ground")
+
+    def test_3_offboard_loss_failsafe_and_rtl(self):
+        self.assertTrue(self.param_set_srv(param_id="COM_OBL_RC_ACT", value=ParamValue(integer=5)).success)
+        self.assertTrue(self.param_set_srv(param_id="RTL_RETURN_ALT", value=ParamValue(real=4.0)).success)
+        got = self.param_get_srv(param_id="RTL_RETURN_ALT")
+        self.assertTrue(got.success)
+        self.assertAlmostEqual(got.value.real, 4.0, places=3)
+        self.assertFalse(self.param_get_srv(param_id="NO_SUCH_PARAM").success)
+        self.takeoff_offboard((3.0, 2.0, 2.5))
+        self.stop_stream()  # the offboard client dies: PX4 holds after COM_OF_LOSS_T
+        self.wait_for(lambda: self.state.mode == "AUTO.LOITER", 30.0, "offboard-loss failsafe to AUTO.LOITER")
+        self.sim_sleep(2.0)
+        self.assertLessEqual(self.position_error((3.0, 2.0, 2.5)), 0.5, self.describe())
+        self.set_mode("AUTO.RTL")
+        self.wait_for(lambda: self.pose.pose.position.z >= 3.8, 60.0, "RTL climb to RTL_RETURN_ALT")
+        self.wait_for(lambda: self.extended_state.landed_state == ON_GROUND, 180.0, "RTL landing")
+        p = self.pose.pose.position
+        self.assertLess(math.hypot(p.x, p.y), 0.5, f"RTL landed away from home; {self.describe()}")
+        self.wait_for(lambda: not self.state.armed, 60.0, "auto-disarm after RTL")
+
+    def test_4_mission_and_gazebo_services(self):
+        rospy.wait_for_service("/mavros/mission/push", 30.0)
+        push = rospy.ServiceProxy("/mavros/mission/push", WaypointPush)
+        clear = rospy.ServiceProxy("/mavros/mission/clear", WaypointClear)
+        self.assertTrue(clear().success)
+        wps = [Waypoint(frame=Waypoint.FRAME_LOCAL_ENU, command=Waypoint.NAV_TAKEOFF, z_alt=3.0, autocontinue=True),
+               Waypoint(frame=Waypoint.FRAME_LOCAL_ENU, command=Waypoint.NAV_WAYPOINT, x_lat=4.0, y_long=0.0,
+                        z_alt=3.0, autocontinue=True),
+               Waypoint(frame=Waypoint.FRAME_LOCAL_ENU, command=Waypoint.NAV_WAYPOINT, x_lat=4.0, y_long=4.0,
+                        z_alt=3.0, autocontinue=True),
+               Waypoint(frame=Waypoint.FRAME_LOCAL_ENU, command=Waypoint.NAV_LAND, x_lat=4.0, y_long=4.0,
+                        z_alt=0.0, autocontinue=True)]
+        self.assertTrue(push(start_index=0, waypoints=wps).success)
+        self.set_mode("AUTO.MISSION")
+        self.arm(True)
+        visited = []
+
+        def near(x, y):
+            p = self.pose.pose.position
+            return math.hypot(p.x - x, p.y - y) < 0.6 and p.z > 2.0
+
+        self.wait_for(lambda: near(4.0, 0.0), 120.0, "mission waypoint 1 (4, 0, 3)")
+        visited.append(rospy.get_time())
+        self.wait_for(lambda: near(4.0, 4.0), 120.0, "mission waypoint 2 (4, 4, 3)")
+        visited.append(rospy.get_time())
+        self.assertLess(visited[0], visited[1])
+        self.wait_for(lambda: self.extended_state.landed_state == ON_GROUND, 120.0, "mission NAV_LAND")
+        self.wait_for(lambda: not self.state.armed, 60.0, "auto-disarm after the mission")
+
+        # Gazebo-named services: get/set model state, unknown model refused, pause/unpause stops the clock.
+        get = rospy.ServiceProxy("/gazebo/get_model_state", GetModelState)
+        set_ = rospy.ServiceProxy("/gazebo/set_model_state", SetModelState)
+        cube = get(model_name="target_0", relative_entity_name="map")
+        self.assertTrue(cube.success, cube.status_message)
+        moved = ModelState(model_name="target_0", reference_frame="map")
+        moved.pose.position.x, moved.pose.position.y, moved.pose.position.z = 10.0, 5.0, cube.pose.position.z
+        moved.pose.orientation.w = 1.0
+        self.assertTrue(set_(model_state=moved).success)
+        after = get(model_name="target_0", relative_entity_name="map")
+        self.assertAlmostEqual(after.pose.position.x, 10.0, places=3)
+        bad = set_(model_state=ModelState(model_name="no_such_model"))
+        self.assertFalse(bad.success)
+        self.assertIn("no_such_model", bad.status_message)
+        pause = rospy.ServiceProxy("/gazebo/pause_physics", Empty)
+        unpause = rospy.ServiceProxy("/gazebo/unpause_physics", Empty)
+        pause()
+        rospy.sleep(0.0)
+        t0 = rospy.get_time()
+        import time
+        time.sleep(1.0)
+        self.assertAlmostEqual(rospy.get_time(), t0, delta=0.05, msg="sim time advanced while paused")
+        unpause()
+        self.sim_sleep(0.5, timeout=10.0)
+
+
+if __name__ == "__main__":
+    rospy.init_node("bridge_flight_test")
+    rostest.rosrun("uav_sim_bridge", "bridge_flight", BridgeFlightTest)

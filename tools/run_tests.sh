@@ -1,0 +1,79 @@
+#!/usr/bin/env bash
+# Runs every test: pytest unit tests, then each rostest launch file, under one virtual display.
+# Prints one closing line "N passed, N failed" over both, and fails when nothing ran.
+set -uo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+# shellcheck disable=SC1091
+source catkin_ws/devel/setup.bash
+export PYTHONUNBUFFERED=1
+results="$root/runs/test-results"
+rm -rf "$results"; mkdir -p "$results"
+export ROS_HOME="$results/ros_home"
+export ROS_LOG_DIR="$ROS_HOME/log"
+
+# One Xvfb for the tests that open windows (tk panel, rviz); ours to stop, by PID.
+xvfb_pid=""
+cleanup() { [ -n "$xvfb_pid" ] && kill "$xvfb_pid" 2>/dev/null && wait "$xvfb_pid" 2>/dev/null; return 0; }
+trap cleanup EXIT INT TERM
+if [ -z "${DISPLAY:-}" ]; then
+  for n in $(seq 90 120); do
+    [ -e "/tmp/.X11-unix/X$n" ] || [ -e "/tmp/.X$n-lock" ] && continue
+    Xvfb ":$n" -screen 0 1600x1000x24 -nolisten tcp >/dev/null 2>&1 &
+    xvfb_pid=$!
+    for _ in $(seq 50); do [ -e "/tmp/.X11-unix/X$n" ] && break; sleep 0.1; done
+    if kill -0 "$xvfb_pid" 2>/dev/null; then export DISPLAY=":$n"; break; fi
+    xvfb_pid=""
+  done
+  [ -n "${DISPLAY:-}" ] || echo "[tests] warning: could not start Xvfb; display tests will fail"
+fi
+
+passed=0; failed=0
+
+# 1. Unit tests.
+"$root/.venv/bin/python3" -m pytest -q -p no:cacheprovider --junitxml="$results/pytest.xml" ${PYTEST_ARGS:-}
+pytest_rc=$?
+read -r p f < <("$root/.venv/bin/python3" - "$results/pytest.xml" <<'PY'
+import sys, xml.etree.ElementTree as ET
+r = ET.parse(sys.argv[1]).getroot()
+s = r if r.tag == "testsuite" else r.find("testsuite")
+t, e, fl, sk = (int(s.get(k, 0)) for k in ("tests", "errors", "failures", "skipped"))
+print(t - e - fl - sk, e + fl)
+PY
+) || { p=0; f=1; }
+passed=$((passed + p)); failed=$((failed + f))
+[ "$pytest_rc" -ne 0 ] && [ "$f" -eq 0 ] && failed=$((failed + 1))   # e.g. collection errors or zero tests
+
+# 2. Integration tests: every catkin_ws/src/<pkg>/test/*.test, one rostest (own master) each.
+for t in catkin_ws/src/*/test/*.test; do
+  [ -e "$t" ] || continue
+  pkg=$(basename "$(dirname "$(dirname "$t")")")
+  name=$(basename "$t")
+  [ -n "${ROSTEST_FILTER:-}" ] && [[ "$name" != *${ROSTEST_FILTER}* ]] && continue
+  echo "[tests] rostest $pkg $name"
+  out="$results/rostest-${pkg}-${name%.test}.log"
+  timeout -k 10 600 rostest --text "$pkg" "$name" >"$out" 2>&1
+  rc=$?
+  tests=$(grep -oP '^ \* TESTS: \K[0-9]+' "$out" | tail -1); tests=${tests:-0}
+  errs=$(grep -oP '^ \* ERRORS: \K[0-9]+' "$out" | tail -1); errs=${errs:-0}
+  fails=$(grep -oP '^ \* FAILURES: \K[0-9]+' "$out" | tail -1); fails=${fails:-0}
+  bad=$((errs + fails)); [ "$rc" -ne 0 ] && [ "$bad" -eq 0 ] && bad=1
+  [ "$tests" -eq 0 ] && bad=$((bad > 0 ? bad : 1))
+  good=$((tests - errs - fails)); [ "$good" -lt 0 ] && good=0
+  passed=$((passed + good)); failed=$((failed + bad))
+  if [ "$bad" -gt 0 ]; then
+    echo "[tests] FAILED: $pkg $name (rc=$rc, tests=$tests, errors=$errs, failures=$fails); log tail:"
+    tail -n 60 "$out"
+  else
+    echo "[tests] ok: $pkg $name ($tests tests)"
+  fi
+done
+
+echo
+if [ $((passed + failed)) -eq 0 ]; then
+  echo "no tests ran: failing"
+  echo "0 passed, 1 failed"
+  exit 1
+fi
+echo "$passed passed, $failed failed"
+[ "$failed" -eq 0 ]

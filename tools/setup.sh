@@ -1,0 +1,52 @@
+#!/usr/bin/env bash
+# Idempotent workspace setup: Debian packages -> project venv -> catkin build.
+# Each step is skipped when already done, so a second run takes a few seconds.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+venv="$root/.venv"
+sys_python=/usr/bin/python3
+
+log() { printf '[setup] %s\n' "$*"; }
+
+# 1. Debian packages (apt-get update only when something is missing).
+mapfile -t pkgs < <(grep -vE '^\s*(#|$)' tools/debian-packages.txt)
+missing=()
+for p in "${pkgs[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  log "installing Debian packages: ${missing[*]}"
+  sudo_cmd=""; [ "$(id -u)" -ne 0 ] && sudo_cmd="sudo"
+  $sudo_cmd apt-get update
+  DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y --no-install-recommends "${missing[@]}"
+else
+  log "Debian packages present"
+fi
+
+# 2. The venv: /usr/bin/python3 (the interpreter Debian's ROS is built for), seeing system site-packages.
+req_hash="$(sha256sum requirements.txt | cut -c1-16)"
+stamp="$venv/.requirements-$req_hash"
+if [ ! -x "$venv/bin/python3" ] || [ ! -f "$stamp" ]; then
+  log "creating/updating venv in $venv"
+  [ -x "$venv/bin/python3" ] || "$sys_python" -m venv --system-site-packages "$venv"
+  # torch first and pinned: this version is a local CPU wheel; anything else pulls a multi-GB CUDA build.
+  "$venv/bin/pip" install --disable-pip-version-check -q torch==2.13.0
+  "$venv/bin/pip" install --disable-pip-version-check -q -r requirements.txt
+  "$venv/bin/python3" -c "import numpy, torch, pybullet, cv2, rospy; assert numpy.__version__.startswith('1.'), numpy.__version__"
+  rm -f "$venv"/.requirements-*
+  touch "$stamp"
+else
+  log "venv up to date"
+fi
+
+# 3. catkin build. PYTHON_EXECUTABLE is the venv's python (a /usr/bin/python3 venv): catkin writes it into
+#    every node relay, so rosrun/roslaunch/rostest find the venv's packages with no activation step.
+cd catkin_ws
+want_args="-DPYTHON_EXECUTABLE=$venv/bin/python3 -DCATKIN_ENABLE_TESTING=ON -DCMAKE_BUILD_TYPE=Release"
+if [ ! -d .catkin_tools ] || ! catkin config 2>/dev/null | grep -qF -- "-DPYTHON_EXECUTABLE=$venv/bin/python3"; then
+  catkin config --init --cmake-args $want_args >/dev/null
+fi
+log "catkin build"
+catkin build --no-status --no-notify --summarize 2>&1 | grep -vE '^\s*$' | tail -n 12
+log "done: source $root/catkin_ws/devel/setup.bash"
