@@ -1,0 +1,5 @@
+#!/usr/bin/env python3
+"""Demo flight node: see drone_ml_main.demo_flight."""
+from drone_ml_main.demo_flight import main
+
+main()

@@ -1,0 +1,3 @@
+#!/usr/bin/env python3
+from drone_ml_main.key_panel import main
+main()

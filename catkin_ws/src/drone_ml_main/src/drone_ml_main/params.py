@@ -1,0 +1,161 @@
+"""Thesis parameters (config/Iris_param.yaml), with ROS parameter overrides and unit conversions.
+
+The yaml is the catalogue: a name it does not hold is unknown (KeyError), even when a ROS master is up, so a
+typo never silently reads some unrelated parameter. When rospy is initialised a parameter on the server wins:
+first the node's private ``~name``, then the global ``name``; otherwise the yaml value is used.
+
+Values keep the thesis units (deg, deg/s); convert them with :func:`get_rad` / :func:`deg_to_rad` rather than
+inline ``math.radians`` calls so the unit of every angle parameter is decided here once.
+"""
+from __future__ import annotations
+
+import copy
+import functools
+import math
+import os
+from pathlib import Path
+from typing import Any, Dict, Optional, Sequence, Tuple, Union
+
+import yaml
+
+PathLike = Union[str, os.PathLike]
+
+DEFAULT_PARAM_PATH: Path = Path(__file__).resolve().parent.parent.parent / "config" / "Iris_param.yaml"
+
+# Parameters the thesis gives in degrees (angles) or degrees per second (rates).
+DEG_PARAMS = frozenset({"yaw_lim", "start_yaw", "max_roll", "max_pitch"})
+DEG_PER_S_PARAMS = frozenset({"angvel_const", "angvel_const_s", "yaw_rate_search"})
+
+# Thesis spellings that differ from the yaml keys (typos in the thesis tables), accepted by get_param.
+ALIASES: Dict[str, str] = {
+    "sngvel_const_s": "angvel_const_s",
+    "reward_action_out_of_bonds": "reward_action_out_of_bounds",
+    "buffer_matrix_lenght": "buffer_matrix_length",
+}
+
+_MISSING = object()
+
+
+def load_params(path: Optional[PathLike] = None) -> Dict[str, Any]:
+    """Parse a parameter yaml (default: the package's config/Iris_param.yaml) into a new dict.
+
+    Raises FileNotFoundError for a missing file and ValueError when the file is not a yaml mapping.
+    """
+    return _read_yaml(Path(path) if path is not None else DEFAULT_PARAM_PATH)
+
+
+def _read_yaml(path: Path) -> Dict[str, Any]:
+    with open(path, "r", encoding="utf-8") as f:
+        data = yaml.safe_load(f)
+    if not isinstance(data, dict):
+        raise ValueError(f"parameter file {path} is not a yaml mapping")
+    return data
+
+
+@functools.lru_cache(maxsize=1)
+def _default_catalogue() -> Dict[str, Any]:
+    # Read once per process: get_param runs inside callbacks. Callers only ever get deep copies of values.
+    return _read_yaml(DEFAULT_PARAM_PATH)
+
+
+def canonical_name(name: str) -> str:
+    """The yaml key for a parameter name, resolving the thesis's misspellings."""
+    return ALIASES.get(name, name)
+
+
+def _rospy_value(name: str) -> Any:
+    """Value of ~name or name on the parameter server, or _MISSING (also when rospy is not initialised)."""
+    try:
+        import rospy
+    except ImportError:  # pure-python use (unit tests, tools) without ROS installed
+        return _MISSING
+    if not rospy.core.is_initialized():
+        return _MISSING
+    try:
+        for key in ("~" + name, name):
+            if rospy.has_param(key):
+                return rospy.get_param(key)
+    except (OSError, KeyError) as exc:  # master gone: the yaml value is still a sane answer
+        rospy.logwarn("parameter %s: parameter server unreachable (%s), using %s", name, exc, DEFAULT_PARAM_PATH)
+    return _MISSING
+
+
+def get_param(name: str, params: Optional[Dict[str, Any]] = None) -> Any:
+    """Value of a thesis parameter: ROS (~name, then name) when rospy is initialised, else the yaml.
+
+    ``params`` replaces the package yaml as catalogue and fallback (e.g. a dict from :func:`load_params`).
+    Raises KeyError naming the parameter and the file when the name is unknown.
+    """
+    key = canonical_name(name)
+    catalogue = params if params is not None else _default_catalogue()
+    if key not in catalogue:
+        raise KeyError(f"unknown drone_ml_main parameter '{name}' (not in {DEFAULT_PARAM_PATH.name})")
+    value = _rospy_value(key)
+    return copy.deepcopy(catalogue[key]) if value is _MISSING else value
+
+
+def get_float(name: str, params: Optional[Dict[str, Any]] = None) -> float:
+    """A numeric parameter as float; TypeError if it is not a number."""
+    value = get_param(name, params)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise TypeError(f"parameter '{name}' is {value!r}, expected a number")
+    return float(value)
+
+
+def get_int(name: str, params: Optional[Dict[str, Any]] = None) -> int:
+    """An integer parameter; TypeError for floats with a fraction, strings or bools."""
+    value = get_param(name, params)
+    if isinstance(value, float) and value.is_integer():
+        return int(value)
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise TypeError(f"parameter '{name}' is {value!r}, expected an integer")
+    return value
+
+
+def get_str(name: str, params: Optional[Dict[str, Any]] = None) -> str:
+    """A string parameter; TypeError otherwise."""
+    value = get_param(name, params)
+    if not isinstance(value, str):
+        raise TypeError(f"parameter '{name}' is {value!r}, expected a string")
+    return value
+
+
+def get_vec3(name: str, params: Optional[Dict[str, Any]] = None) -> Tuple[float, float, float]:
+    """A 3-element numeric list parameter (e.g. start_point) as a float tuple; ValueError otherwise."""
+    value = get_param(name, params)
+    if not isinstance(value, Sequence) or isinstance(value, str) or len(value) != 3:
+        raise ValueError(f"parameter '{name}' is {value!r}, expected a list of 3 numbers")
+    try:
+        return (float(value[0]), float(value[1]), float(value[2]))
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"parameter '{name}' is {value!r}, expected a list of 3 numbers") from exc
+
+
+def deg_to_rad(value_deg: float) -> float:
+    """deg -> rad (also deg/s -> rad/s)."""
+    return math.radians(value_deg)
+
+
+def rad_to_deg(value_rad: float) -> float:
+    """rad -> deg (also rad/s -> deg/s)."""
+    return math.degrees(value_rad)
+
+
+def get_rad(name: str, params: Optional[Dict[str, Any]] = None) -> float:
+    """A parameter the thesis gives in deg or deg/s, converted to rad or rad/s.
+
+    ValueError for a parameter that is not in degrees, so a metre value is never "converted" by mistake.
+    """
+    key = canonical_name(name)
+    if key not in DEG_PARAMS and key not in DEG_PER_S_PARAMS:
+        raise ValueError(f"parameter '{name}' is not given in deg or deg/s")
+    return deg_to_rad(get_float(key, params))
+
+
+def all_targets_reward(time_s: float, params: Optional[Dict[str, Any]] = None) -> float:
+    """reward_all_target_reached of table 5.4: 250 - 3/100 * time^2 (time in s since the episode start)."""
+    spec = get_param("reward_all_target_reached", params)
+    try:
+        return float(spec["constant"]) + float(spec["time_sq_coeff"]) * time_s * time_s
+    except (TypeError, KeyError, ValueError) as exc:
+        raise ValueError(f"reward_all_target_reached is {spec!r}, expected {{constant, time_sq_coeff}}") from exc

@@ -1,0 +1,195 @@
+"""Commander and key-control node against a fake rospy: setpoint masks, every failure path (missing service,
+raising or hung call, FCU refusal), the OFFBOARD warm-up, setControlPosMode and the g -> AUTO.LOITER sequence."""
+import math, time, threading
+import pytest
+import rospy
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from mavros_msgs.msg import PositionTarget, State
+from mavros_msgs.srv import SetModeResponse, CommandBoolResponse, CommandLongResponse
+from gazebo_msgs.srv import SetModelStateResponse
+from std_msgs.msg import String, Float64
+
+from drone_ml_main import commander as cm
+from drone_ml_main.key_control_node import KeyControlNode
+
+
+class FakePub:
+    def __init__(self, *a, **k): self.msgs = []
+    def publish(self, m): self.msgs.append(m)
+
+
+class FakeTimer:
+    instances = []
+    def __init__(self, period, cb): self.period, self.cb = period, cb; FakeTimer.instances.append(self)
+    def shutdown(self): pass
+
+
+@pytest.fixture
+def env(monkeypatch):
+    monkeypatch.setattr(cm.rospy, "Publisher", FakePub)
+    monkeypatch.setattr(cm.rospy, "Timer", FakeTimer)
+    calls = []
+    behaviour = {}
+    def wait_for_service(name, timeout=None):
+        calls.append(("wait", name, timeout))
+        if behaviour.get(name) == "missing":
+            raise rospy.ROSException("timeout exceeded while waiting for service %s" % name)
+    class Proxy:
+        def __init__(self, name, t): self.name, self.t = name, t
+        def __call__(self, req):
+            calls.append(("call", self.name, req))
+            b = behaviour.get(self.name)
+            if b == "raise": raise rospy.ServiceException("boom")
+            if b == "hang": time.sleep(10)
+            if b == "refuse":
+                return {"SetMode": SetModeResponse(mode_sent=False)}.get(self.t.__name__, CommandBoolResponse(success=False))
+            if self.t.__name__ == "SetMode": return SetModeResponse(mode_sent=True)
+            if self.t.__name__ == "CommandBool": return CommandBoolResponse(success=True)
+            if self.t.__name__ == "CommandLong": return CommandLongResponse(success=True)
+            if self.t.__name__ == "SetModelState": return SetModelStateResponse(success=b != "gz_refuse", status_message="nope")
+            return self.t._response_class()
+    monkeypatch.setattr(cm.rospy, "wait_for_service", wait_for_service)
+    monkeypatch.setattr(cm.rospy, "ServiceProxy", Proxy)
+    monkeypatch.setattr(cm.rospy, "Time", type("T", (), {"now": staticmethod(lambda: __import__("genpy").Time(1, 0))}))
+    logs = []
+    for lvl in ("loginfo", "logwarn", "logerr"):
+        monkeypatch.setattr(cm.rospy, lvl, lambda fmt, *a, lvl=lvl: logs.append((lvl, fmt % a)))
+    c = cm.Commander(service_timeout=0.3)
+    return c, calls, behaviour, logs
+
+
+def test_masks():
+    v = cm.velocity_setpoint(1, 2, 3, 0.5)
+    assert v.coordinate_frame == PositionTarget.FRAME_BODY_NED and v.type_mask == 1479
+    p = cm.position_setpoint(1, 2, 3)
+    assert p.coordinate_frame == PositionTarget.FRAME_LOCAL_NED and p.type_mask == 3576
+    assert cm.position_setpoint(1, 2, 3, 0.1).type_mask == 2552
+
+
+def test_modes(env):
+    c, calls, behaviour, logs = env
+    assert c.setHoldMode()
+    req = calls[-1][2]
+    assert calls[-1][1] == "mavros/set_mode" and req.custom_mode == "AUTO.LOITER"
+    assert c.setAutoRTLMode() and calls[-1][2].custom_mode == "AUTO.RTL"
+    assert c.setAutoLandMode() and calls[-1][2].custom_mode == "AUTO.LAND"
+    assert c.setArm() and calls[-1][2].value is True
+    assert c.setDisarm() and calls[-1][2].value is False
+    assert c.setForceDisarm()
+    r = calls[-1][2]
+    assert (calls[-1][1], r.command, r.param1, r.param2) == ("mavros/cmd/command", 400, 0.0, 21196.0)
+    assert c.setModelStateDrone()
+    ms = calls[-1][2].model_state
+    assert calls[-1][1] == "/gazebo/set_model_state"
+    assert (ms.model_name, ms.reference_frame, ms.pose.position.z, ms.pose.orientation.w) == ("iris", "map", 2.5, 1.0)
+    assert c.pausePhysics() and calls[-1][1] == "/gazebo/pause_physics"
+    assert c.unpausePhysics() and calls[-1][1] == "/gazebo/unpause_physics"
+
+
+def test_failures(env):
+    c, calls, behaviour, logs = env
+    behaviour["mavros/set_mode"] = "missing"
+    assert c.setHoldMode() is False and "not available" in logs[-1][1]
+    behaviour["mavros/set_mode"] = "raise"
+    assert c.setHoldMode() is False and "raised ServiceException" in logs[-1][1]
+    behaviour["mavros/set_mode"] = "refuse"
+    assert c.setHoldMode() is False and "mode_sent false" in logs[-1][1]
+    behaviour["mavros/cmd/arming"] = "refuse"
+    assert c.setArm() is False and "success false" in logs[-1][1]
+    behaviour["/gazebo/set_model_state"] = "gz_refuse"
+    assert c.setModelStateDrone() is False and "(nope)" in logs[-1][1]
+    behaviour["mavros/set_mode"] = "hang"
+    t0 = time.monotonic()
+    assert c.setHoldMode() is False
+    assert time.monotonic() - t0 < 1.0 and "no answer" in logs[-1][1]
+    print(logs)
+
+
+def test_offboard_prestream(env):
+    c, calls, behaviour, logs = env
+    # the fake timer never fires: prestream waits out the timeout and still asks
+    t0 = time.monotonic()
+    assert c.setOffboardMode()
+    assert 0.25 < time.monotonic() - t0 < 1.0
+    timer = FakeTimer.instances[-1]
+    assert abs(timer.period.to_sec() - 0.05) < 1e-9
+    for _ in range(12): timer.cb(None)
+    t0 = time.monotonic()
+    assert c.setOffboardMode()
+    assert time.monotonic() - t0 < 0.1
+    msgs = c._setpoint_pub.msgs
+    assert msgs[-1].coordinate_frame == PositionTarget.FRAME_BODY_NED and msgs[-1].velocity.x == 0
+
+
+def test_control_pos(env):
+    c, calls, behaviour, logs = env
+    c.state = State(connected=True, armed=False, mode="AUTO.LOITER")
+    FakeTimer.instances.clear()
+    c._stream_count = 100
+    assert c.setControlPosMode(1, 2, 3)
+    names = [x[1] for x in calls if x[0] == "call"]
+    assert names == ["mavros/set_mode", "mavros/cmd/arming"]
+    m = c._setpoint_pub.msgs[-1]
+    assert (m.position.x, m.position.y, m.position.z, m.type_mask) == (1, 2, 3, 3576)
+    calls.clear()
+    c.state = State(connected=True, armed=True, mode="OFFBOARD")
+    assert c.setControlPosYawMode(1, 2, 3, 0.5)
+    assert [x for x in calls if x[0] == "call"] == []
+    assert c._setpoint_pub.msgs[-1].yaw == pytest.approx(0.5)
+
+
+def test_state_callbacks(env, monkeypatch):
+    c, calls, behaviour, logs = env
+    assert not c.wait_for_state(0.05)
+    p = PoseStamped(); p.pose.position.x = 1; p.pose.orientation.w = 1
+    c._on_pose(p)
+    c._on_state(State(connected=True))
+    assert c.wait_for_state(0.05)
+    tw = TwistStamped(); tw.twist.linear.x = 0.5
+    c._on_velocity(tw)
+    c._on_rel_alt(Float64(2.0))
+    assert c.drone_state.position.x == 1 and c.drone_state.linear_vel.x == 0.5 and c.drone_state.rel_alt.data == 2
+    print(cm.format_drone_state(c.drone_state, c.state))
+
+
+def test_key_node(env):
+    c, calls, behaviour, logs = env
+    c._stream_count = 100
+    c.state = State(connected=True, armed=True, mode="AUTO.LOITER")
+    import drone_ml_main.key_control_node as kn
+    kl = []
+    monkeypatch_logs = [("logwarn", kn.rospy)]
+    node = KeyControlNode(c)
+    orig = kn.rospy.logwarn
+    kn.rospy.logwarn = lambda fmt, *a: kl.append(fmt % a)
+    try:
+        assert not node.handle_text("g 1 two")
+        node._on_key(String("zz"))
+        assert "ignoring" in kl[0] and "two" in kl[0]
+        calls.clear()
+        assert node.handle_text("w")
+        m = c._setpoint_pub.msgs[-1]
+        assert m.velocity.x == pytest.approx(0.7) and m.coordinate_frame == 8
+        assert [x[2].custom_mode for x in calls if x[0] == "call"] == ["OFFBOARD"]
+        c.state = State(connected=True, armed=True, mode="OFFBOARD")
+        calls.clear()
+        node.handle_text("Left")
+        assert c._setpoint_pub.msgs[-1].yaw_rate == pytest.approx(math.radians(30))
+        assert [x for x in calls if x[0] == "call"] == []
+        node.handle_text("g 0 0 2")
+        assert c._setpoint_pub.msgs[-1].type_mask == 3576
+        node._check_goto()
+        assert node.keys.goto_target == (0, 0, 2)
+        p = PoseStamped(); p.pose.position.z = 2.03; p.pose.orientation.w = 1
+        c._on_pose(p)
+        calls.clear()
+        node._check_goto()
+        assert node.keys.goto_target is None
+        assert [x[2].custom_mode for x in calls if x[0] == "call"] == ["AUTO.LOITER"]
+        calls.clear()
+        node.handle_text("h")
+        assert c._setpoint_pub.msgs[-1].velocity.x == 0
+        node.handle_text("k")
+        assert [x[1] for x in calls if x[0] == "call"] == ["mavros/set_mode", "/gazebo/set_model_state"]
+    finally:
+        kn.rospy.logwarn = orig

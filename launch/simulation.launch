@@ -1,0 +1,17 @@
+<?xml version="1.0"?>
+<!-- Workspace-level entry point: `roslaunch launch/simulation.launch` from the repository root.
+     The simulator with the commander node logging the DroneState; extra args pass through to the bridge. -->
+<launch>
+  <arg name="rtf" default="1.0"/>
+  <arg name="seed" default="0"/>
+  <arg name="scenario" default="vineyard_row"/>
+  <arg name="gui" default="false"/>
+  <include file="$(find uav_sim_bridge)/launch/mavros_posix_sitl_CUSTOM.launch">
+    <arg name="rtf" value="$(arg rtf)"/>
+    <arg name="seed" value="$(arg seed)"/>
+    <arg name="scenario" value="$(arg scenario)"/>
+    <arg name="gui" value="$(arg gui)"/>
+  </include>
+  <rosparam command="load" file="$(find drone_ml_main)/config/Iris_param.yaml"/>
+  <node pkg="drone_ml_main" type="commander.py" name="commander" output="screen"/>
+</launch>
