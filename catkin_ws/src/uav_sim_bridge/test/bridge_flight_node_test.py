@@ -1,13 +1,15 @@
 #!/usr/bin/env python3
 """rostest: offboard flight, failsafes, arming rules, RTL, mission and Gazebo services through mavros names."""
 import math
+import time
 import unittest
 
 import rospy
 import rostest
 from gazebo_msgs.msg import ModelState
 from gazebo_msgs.srv import GetModelState, SetModelState
-from mavros_msgs.msg import ExtendedState, ParamValue, Waypoint
+from geometry_msgs.msg import PoseStamped
+from mavros_msgs.msg import ExtendedState, ParamValue, Waypoint, WaypointReached
 from mavros_msgs.srv import WaypointClear, WaypointPush
 from std_srvs.srv import Empty
 
@@ -86,27 +88,37 @@ class BridgeFlightTest(MavrosTestBase):
         self.assertTrue(clear().success)
         wps = [Waypoint(frame=Waypoint.FRAME_LOCAL_ENU, command=Waypoint.NAV_TAKEOFF, z_alt=3.0, autocontinue=True),
                Waypoint(frame=Waypoint.FRAME_LOCAL_ENU, command=Waypoint.NAV_WAYPOINT, x_lat=4.0, y_long=0.0,
-                        z_alt=3.0, autocontinue=True),
+                        z_alt=3.0, param2=0.5, autocontinue=True),
                Waypoint(frame=Waypoint.FRAME_LOCAL_ENU, command=Waypoint.NAV_WAYPOINT, x_lat=4.0, y_long=4.0,
-                        z_alt=3.0, autocontinue=True),
+                        z_alt=3.0, param2=0.5, autocontinue=True),
                Waypoint(frame=Waypoint.FRAME_LOCAL_ENU, command=Waypoint.NAV_LAND, x_lat=4.0, y_long=4.0,
                         z_alt=0.0, autocontinue=True)]
         self.assertTrue(push(start_index=0, waypoints=wps).success)
+        reached = []
+        closest = {1: 1e9, 2: 1e9}
+
+        def on_pose(msg):
+            for i, (x, y) in ((1, (4.0, 0.0)), (2, (4.0, 4.0))):
+                d = math.hypot(msg.pose.position.x - x, msg.pose.position.y - y)
+                if msg.pose.position.z > 2.0:
+                    closest[i] = min(closest[i], d)
+
+        subs = [rospy.Subscriber("/mavros/mission/reached", WaypointReached, lambda m: reached.append(m.wp_seq)),
+                rospy.Subscriber("/mavros/local_position/pose", PoseStamped, on_pose)]
         self.set_mode("AUTO.MISSION")
         self.arm(True)
-        visited = []
-
-        def near(x, y):
-            p = self.pose.pose.position
-            return math.hypot(p.x - x, p.y - y) < 0.6 and p.z > 2.0
-
-        self.wait_for(lambda: near(4.0, 0.0), 120.0, "mission waypoint 1 (4, 0, 3)")
-        visited.append(rospy.get_time())
-        self.wait_for(lambda: near(4.0, 4.0), 120.0, "mission waypoint 2 (4, 4, 3)")
-        visited.append(rospy.get_time())
-        self.assertLess(visited[0], visited[1])
+        self.wait_for(lambda: 3 in reached, 180.0, f"mission item 3 (NAV_LAND) reached; reached so far {reached}")
         self.wait_for(lambda: self.extended_state.landed_state == ON_GROUND, 120.0, "mission NAV_LAND")
         self.wait_for(lambda: not self.state.armed, 60.0, "auto-disarm after the mission")
+        for s in subs:
+            s.unregister()
+        self.assertEqual(reached, sorted(reached), f"mission items reached out of order: {reached}")
+        self.assertEqual(sorted(set(reached)), [0, 1, 2, 3], f"items reached: {reached}")
+        # each waypoint was flown over within its acceptance radius (param2 = 0.5 m)
+        self.assertLess(closest[1], 0.6, f"closest approach to (4, 0): {closest[1]:.2f} m")
+        self.assertLess(closest[2], 0.6, f"closest approach to (4, 4): {closest[2]:.2f} m")
+        p = self.pose.pose.position
+        self.assertLess(math.hypot(p.x - 4.0, p.y - 4.0), 0.5, f"landed away from the LAND item; {self.describe()}")
 
         # Gazebo-named services: get/set model state, unknown model refused, pause/unpause stops the clock.
         get = rospy.ServiceProxy("/gazebo/get_model_state", GetModelState)
@@ -125,9 +137,7 @@ class BridgeFlightTest(MavrosTestBase):
         pause = rospy.ServiceProxy("/gazebo/pause_physics", Empty)
         unpause = rospy.ServiceProxy("/gazebo/unpause_physics", Empty)
         pause()
-        rospy.sleep(0.0)
         t0 = rospy.get_time()
-        import time
         time.sleep(1.0)
         self.assertAlmostEqual(rospy.get_time(), t0, delta=0.05, msg="sim time advanced while paused")
         unpause()

@@ -16,7 +16,7 @@ import pybullet as p
 from uav_sim_bridge import frames
 from uav_sim_bridge.cameras import DOWNWARD, FRONTAL, CameraFrame, CameraSpec, render
 from uav_sim_bridge.flight_controller import FlightController, VehicleState
-from uav_sim_bridge.vehicle import IrisParams, MotorModel, rotor_wrench
+from uav_sim_bridge.vehicle import IrisParams, MotorModel, linear_drag_body, rotor_wrench
 from uav_sim_bridge.world import World, WorldConfig, create_iris, scenario_positions
 
 GRAVITY = 9.81  # m/s^2
@@ -125,12 +125,10 @@ class Simulator:
         state = self.estimated_state()
         ground = self.world.terrain_height(true.position[0], true.position[1])
         command = self.fc.update(self.time, state, ground)
-        omegas = self.motors.update(command, self.dt)
+        omegas = self.motors.step(command, self.dt)
         force_body, torque_body = rotor_wrench(omegas, self.vehicle)
         q = true.orientation
-        v_body = frames.rotate_inverse(q, true.velocity)
-        drag = self.vehicle.drag_coefficients
-        drag_body = (-drag[0] * v_body[0], -drag[1] * v_body[1], -drag[2] * v_body[2])
+        drag_body = linear_drag_body(frames.rotate_inverse(q, true.velocity), self.vehicle)
         f = frames.rotate(q, (force_body[0] + drag_body[0], force_body[1] + drag_body[1],
                               force_body[2] + drag_body[2]))
         tau = frames.rotate(q, torque_body)
@@ -180,11 +178,11 @@ class Simulator:
 
     def set_model(self, name: str, pose: ModelPose) -> None:
         """Teleport a model (Gazebo's set_model_state); KeyError for an unknown name, ValueError for bad values."""
+        body = self._body(name)
         values = list(pose.position) + list(pose.orientation) + list(pose.linear) + list(pose.angular)
         if not all(math.isfinite(v) for v in values):
             raise ValueError("pose/twist contains NaN or inf")
         orientation = frames.quat_normalize(pose.orientation)
-        body = self._body(name)
         p.resetBasePositionAndOrientation(body, pose.position, orientation, physicsClientId=self.client)
         p.resetBaseVelocity(body, pose.linear, pose.angular, physicsClientId=self.client)
         if body == self.iris:
@@ -194,7 +192,7 @@ class Simulator:
 
     def place_on_ground(self, x: float, y: float, yaw: float) -> None:
         """Put the Iris at rest on the terrain at (x, y) with the given heading (rad, ENU)."""
-        z = self.world.terrain_height(x, y) + 0.5 * self.vehicle.body_size[2] + 0.01
+        z = self.world.terrain_height(x, y) + self.vehicle.rest_height + 0.01
         self.set_model(IRIS_MODEL_NAME, ModelPose((x, y, z), frames.quat_from_euler(0.0, 0.0, yaw)))
 
     def new_scenario(self, scenario: Optional[str] = None) -> List[Tuple[float, float]]:

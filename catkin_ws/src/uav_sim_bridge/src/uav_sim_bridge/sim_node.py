@@ -109,6 +109,7 @@ class SimNode:
         self._last_state_key: Optional[tuple] = None
         self._last_landed: Optional[int] = None
         self._last_mission_seq = -1
+        self._last_reached = -1
         self._pacing_reset = True
         self._frame_due = {spec.name: 0.0 for spec in config.cameras}
         self._next_clock = 0.0
@@ -580,11 +581,13 @@ class SimNode:
             with self.lock:
                 self._publish_telemetry(t)
                 self._publish_state(t)
+                reached = self.sim.fc.mission_reached
+                if reached != self._last_reached:
+                    self._last_reached = reached
+                    if reached >= 0:
+                        self.pub_reached.publish(WaypointReached(header=rm.header(t, ""), wp_seq=reached))
                 seq = self.sim.fc.mission_seq
                 if seq != self._last_mission_seq:
-                    if self._last_mission_seq >= 0 and seq > self._last_mission_seq:
-                        self.pub_reached.publish(WaypointReached(header=rm.header(t, ""),
-                                                                 wp_seq=self._last_mission_seq))
                     self._last_mission_seq = seq
                     self.pub_waypoints.publish(self._waypoint_list())
             self._next_telemetry += self.telemetry_period

@@ -1,0 +1,1449 @@
+"""PX4 in miniature: flight modes, arming rules, failsafes, land detector and the cascaded controller.
+
+The simulator node calls :meth:`FlightController.update` every physics step (240 Hz) with the true vehicle
+state and gets four rotor speed commands back, as PX4 SITL would drive the Gazebo motors. Commands
+arrive through mavros-like methods (set_mode, arm, takeoff, set_setpoint, ...) that return
+``(ok, reason)`` and never raise on a bad request.
+
+Frames and units: positions/velocities/accelerations in ``map`` (ENU, m, m/s, m/s^2); yaw is the ENU
+heading (rad, 0 = east, counter-clockwise positive); orientation is the quaternion (x, y, z, w) rotating
+``base_link`` (FLU) into map; body rates in base_link (rad/s); time is simulation time in seconds.
+PX4 parameters keep PX4's names and units (degrees where PX4 uses degrees).
+
+Control structure (PX4's multicopter cascade): position P -> velocity PID with acceleration feedforward
+-> thrust vector with tilt and thrust limits -> attitude setpoint (reduced attitude, yaw weighted) ->
+quaternion attitude P -> body-rate PID -> torques -> Mixer -> rotor speeds. The position/velocity
+loop, mode logic and land detector run at ``outer_rate_hz`` (default 60 Hz, PX4's position controller
+runs at the estimator rate of similar order); attitude and rate loops run on every call.
+Plain floats only: this runs inside the simulator's Python physics loop.
+"""
+from __future__ import annotations
+
+import math
+import numbers
+from collections import deque
+from dataclasses import dataclass
+from enum import Enum, IntEnum
+from typing import Deque, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+
+from .frames import Quat, Vec3, quat_multiply, wrap_pi, yaw_of
+from .vehicle import GRAVITY, IRIS, IrisParams, Mixer, Rotor4
+
+OptVec3 = Tuple[Optional[float], Optional[float], Optional[float]]
+ParamValue = Union[int, float]
+
+
+class FlightMode(str, Enum):
+    """PX4 custom modes this simulator implements, spelled as mavros's SetMode custom_mode strings."""
+
+    OFFBOARD = "OFFBOARD"
+    AUTO_LOITER = "AUTO.LOITER"
+    AUTO_RTL = "AUTO.RTL"
+    AUTO_LAND = "AUTO.LAND"
+    AUTO_TAKEOFF = "AUTO.TAKEOFF"
+    AUTO_MISSION = "AUTO.MISSION"
+    POSCTL = "POSCTL"
+
+
+# PX4 modes mavros knows but this simulator does not fly (no RC, no manual attitude modes).
+UNSUPPORTED_PX4_MODES: Tuple[str, ...] = (
+    "MANUAL", "ACRO", "ALTCTL", "STABILIZED", "RATTITUDE", "AUTO.RTGS", "AUTO.READY",
+    "AUTO.FOLLOW_TARGET", "AUTO.PRECLAND",
+)
+
+ARMABLE_MODES = frozenset({FlightMode.OFFBOARD, FlightMode.POSCTL, FlightMode.AUTO_LOITER,
+                           FlightMode.AUTO_TAKEOFF, FlightMode.AUTO_MISSION})
+
+
+class LandedState(IntEnum):
+    """mavros_msgs/ExtendedState landed_state values."""
+
+    UNDEFINED = 0
+    ON_GROUND = 1
+    IN_AIR = 2
+    TAKEOFF = 3
+    LANDING = 4
+
+
+@dataclass
+class VehicleState:
+    """True vehicle state the simulator hands to the controller.
+
+    position: map ENU (m); velocity: map ENU (m/s); orientation: quaternion (x, y, z, w) base_link -> map;
+    angular_velocity: base_link FLU (rad/s).
+    """
+
+    position: Vec3
+    velocity: Vec3
+    orientation: Quat
+    angular_velocity: Vec3
+
+
+class SetpointFrame(IntEnum):
+    """mavros_msgs/PositionTarget coordinate frames (mavros presents them in ENU / FLU).
+
+    LOCAL: absolute map ENU. LOCAL_OFFSET: position is an offset from the current position, map axes.
+    BODY / BODY_OFFSET: the thesis's yaw-rotated frame (level, FLU axes turning with the heading); a
+    position is an offset from the current position in that frame, velocities and accelerations are
+    rotated by the heading. Like PX4, the frame is resolved once, when the setpoint is received.
+    """
+
+    LOCAL = 1
+    LOCAL_OFFSET = 7
+    BODY = 8
+    BODY_OFFSET = 9
+
+
+class SetpointError(ValueError):
+    """A setpoint that PX4 would reject (non-finite, out of range, unsupported frame or mask)."""
+
+
+@dataclass(frozen=True)
+class Setpoint:
+    """Offboard setpoint (mavros setpoint_raw/local semantics).
+
+    position / velocity / acceleration: 3-tuples, None = ignored; inside a tuple a single axis may be
+    None, but x and y go together (PX4 controls the horizontal plane as one). With a position the
+    velocity and acceleration are feedforward; velocity without position is velocity control;
+    acceleration alone is acceleration control. Axes with nothing hold their position.
+    yaw: heading, rad ENU (always absolute, also in BODY frames); yaw_rate: rad/s, positive = counter-
+    clockwise seen from above. Neither given: hold the heading.
+    """
+
+    position: Optional[OptVec3] = None
+    velocity: Optional[OptVec3] = None
+    acceleration: Optional[OptVec3] = None
+    yaw: Optional[float] = None
+    yaw_rate: Optional[float] = None
+    frame: SetpointFrame = SetpointFrame.LOCAL
+
+
+# mavros_msgs/PositionTarget type_mask bits.
+IGNORE_PX, IGNORE_PY, IGNORE_PZ = 1, 2, 4
+IGNORE_VX, IGNORE_VY, IGNORE_VZ = 8, 16, 32
+IGNORE_AFX, IGNORE_AFY, IGNORE_AFZ = 64, 128, 256
+FORCE = 512
+IGNORE_YAW, IGNORE_YAW_RATE = 1024, 2048
+
+MAX_POSITION_NORM = 10000.0  # m: a setpoint further than 10 km is a unit or frame bug, not a target
+MAX_VELOCITY_NORM = 50.0  # m/s
+MAX_ACCELERATION_NORM = 50.0  # m/s^2
+MAX_YAW_RATE = 20.0  # rad/s
+
+
+def _check_vec(name: str, vec: Optional[Sequence[Optional[float]]], limit: float) -> Optional[OptVec3]:
+    """Normalised optional 3-vector; raises SetpointError on a malformed or out-of-range one."""
+    if vec is None:
+        return None
+    if len(vec) != 3:
+        raise SetpointError(f"{name} must have 3 components, got {len(vec)}")
+    comps: List[Optional[float]] = []
+    for axis, c in zip("xyz", vec):
+        if c is None:
+            comps.append(None)
+            continue
+        try:
+            f = float(c)
+        except (TypeError, ValueError):
+            raise SetpointError(f"{name}.{axis} is not a number: {c!r}") from None
+        if not math.isfinite(f):
+            raise SetpointError(f"{name}.{axis} is {f} (NaN/inf rejected)")
+        comps.append(f)
+    if (comps[0] is None) != (comps[1] is None):
+        raise SetpointError(f"{name}: x and y must be given (or ignored) together")
+    if all(c is None for c in comps):
+        return None
+    norm = math.sqrt(sum(c * c for c in comps if c is not None))
+    if norm > limit:
+        raise SetpointError(f"|{name}| = {norm:.1f} exceeds the limit {limit:g}")
+    return (comps[0], comps[1], comps[2])
+
+
+def validate_setpoint(sp: Setpoint) -> Setpoint:
+    """Checked and normalised copy of a setpoint (floats, known frame); raises SetpointError."""
+    try:
+        frame = SetpointFrame(int(sp.frame))
+    except (TypeError, ValueError):
+        raise SetpointError(f"unknown setpoint frame {sp.frame!r}; supported: "
+                            + ", ".join(f"{f.value} ({f.name})" for f in SetpointFrame)) from None
+    pos = _check_vec("position", sp.position, MAX_POSITION_NORM)
+    vel = _check_vec("velocity", sp.velocity, MAX_VELOCITY_NORM)
+    acc = _check_vec("acceleration", sp.acceleration, MAX_ACCELERATION_NORM)
+    yaw: Optional[float] = None
+    if sp.yaw is not None:
+        yaw = float(sp.yaw)
+        if not math.isfinite(yaw):
+            raise SetpointError(f"yaw is {yaw} (NaN/inf rejected)")
+        yaw = wrap_pi(yaw)
+    yaw_rate: Optional[float] = None
+    if sp.yaw_rate is not None:
+        yaw_rate = float(sp.yaw_rate)
+        if not math.isfinite(yaw_rate):
+            raise SetpointError(f"yaw_rate is {yaw_rate} (NaN/inf rejected)")
+        if abs(yaw_rate) > MAX_YAW_RATE:
+            raise SetpointError(f"|yaw_rate| = {abs(yaw_rate):.1f} rad/s exceeds the limit {MAX_YAW_RATE:g}")
+    if pos is None and vel is None and acc is None and yaw is None and yaw_rate is None:
+        raise SetpointError("setpoint ignores everything (no position, velocity, acceleration, yaw or yaw rate)")
+    return Setpoint(pos, vel, acc, yaw, yaw_rate, frame)
+
+
+def setpoint_from_position_target(type_mask: int, coordinate_frame: int, position: Sequence[float],
+                                  velocity: Sequence[float], acceleration: Sequence[float],
+                                  yaw: float, yaw_rate: float) -> Setpoint:
+    """Setpoint from mavros_msgs/PositionTarget fields (already ENU/FLU, as mavros publishes them).
+
+    Raises SetpointError for the FORCE bit, an unknown frame, a mask that ignores everything, or values
+    that are non-finite or out of range. Ignored fields are not inspected (they may hold anything).
+    """
+    mask = int(type_mask)
+    if mask & FORCE:
+        raise SetpointError("type_mask FORCE (512): force setpoints are not supported")
+    try:
+        frame = SetpointFrame(int(coordinate_frame))
+    except ValueError:
+        raise SetpointError(f"unknown coordinate_frame {coordinate_frame}; supported: "
+                            + ", ".join(f"{f.value} (FRAME_{f.name}_NED)" for f in SetpointFrame)) from None
+
+    def pick(vec: Sequence[float], bits: Tuple[int, int, int]) -> Optional[OptVec3]:
+        out = tuple(None if mask & b else vec[i] for i, b in enumerate(bits))
+        return None if all(c is None for c in out) else out  # type: ignore[return-value]
+
+    sp = Setpoint(
+        position=pick(position, (IGNORE_PX, IGNORE_PY, IGNORE_PZ)),
+        velocity=pick(velocity, (IGNORE_VX, IGNORE_VY, IGNORE_VZ)),
+        acceleration=pick(acceleration, (IGNORE_AFX, IGNORE_AFY, IGNORE_AFZ)),
+        yaw=None if mask & IGNORE_YAW else yaw,
+        yaw_rate=None if mask & IGNORE_YAW_RATE else yaw_rate,
+        frame=frame,
+    )
+    return validate_setpoint(sp)
+
+
+class MissionCommand(IntEnum):
+    """MAVLink MAV_CMD values a mission may contain."""
+
+    NAV_WAYPOINT = 16
+    NAV_LOITER_UNLIM = 17
+    NAV_LOITER_TIME = 19
+    NAV_RETURN_TO_LAUNCH = 20
+    NAV_LAND = 21
+    NAV_TAKEOFF = 22
+
+
+@dataclass(frozen=True)
+class MissionItem:
+    """One mission item, position in map ENU (m).
+
+    command: MissionCommand value. hold_time: MAVLink param1, s to wait at the item (NAV_WAYPOINT,
+    NAV_LOITER_TIME). acceptance_radius: MAVLink param2, horizontal radius in m; None or 0 = NAV_ACC_RAD
+    (stored as 0.0 after upload). yaw: heading at the item (rad ENU), None = keep the heading.
+    TAKEOFF climbs vertically to z; LAND flies to (x, y) and lands there; RTL ignores x, y, z.
+    """
+
+    x: float
+    y: float
+    z: float
+    command: int = MissionCommand.NAV_WAYPOINT
+    hold_time: float = 0.0
+    acceptance_radius: Optional[float] = None
+    yaw: Optional[float] = None
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """A PX4 parameter: type, default, inclusive range, and optionally the only allowed values."""
+
+    name: str
+    is_int: bool
+    default: ParamValue
+    minimum: float
+    maximum: float
+    description: str
+    allowed: Optional[Tuple[int, ...]] = None
+    read_only: bool = False
+
+
+def _f(name: str, default: float, lo: float, hi: float, desc: str) -> ParamSpec:
+    return ParamSpec(name, False, float(default), lo, hi, desc)
+
+
+PARAM_SPECS: Tuple[ParamSpec, ...] = (
+    _f("MIS_TAKEOFF_ALT", 2.5, 0.0, 80.0, "takeoff altitude above ground, m"),
+    _f("COM_OF_LOSS_T", 1.0, 0.0, 60.0, "offboard setpoint timeout before the failsafe, s"),
+    ParamSpec("COM_OBL_RC_ACT", True, 5, 0, 7, "offboard-loss action: 4 = Land, 5 = Hold (AUTO.LOITER)",
+              allowed=(4, 5)),
+    _f("RTL_RETURN_ALT", 5.0, 0.0, 150.0, "RTL return altitude above home, m"),
+    _f("COM_DISARM_LAND", 2.0, -1.0, 20.0, "auto-disarm delay after landing, s (<= 0 disables)"),
+    _f("COM_DISARM_PRFLT", 10.0, -1.0, 20.0, "auto-disarm if armed without taking off, s (<= 0 disables)"),
+    _f("MPC_XY_VEL_MAX", 12.0, 0.0, 20.0, "maximum horizontal velocity, m/s"),
+    _f("MPC_XY_CRUISE", 5.0, 0.5, 20.0, "horizontal speed in auto modes, m/s"),
+    _f("MPC_Z_VEL_MAX_UP", 3.0, 0.5, 8.0, "maximum climb rate, m/s"),
+    _f("MPC_Z_VEL_MAX_DN", 1.5, 0.5, 4.0, "maximum descent rate, m/s"),
+    _f("MPC_TILTMAX_AIR", 45.0, 20.0, 89.0, "maximum tilt in flight, deg"),
+    _f("MPC_LAND_SPEED", 0.7, 0.2, 3.0, "landing descent rate, m/s"),
+    _f("MPC_TKO_SPEED", 1.5, 0.5, 5.0, "takeoff climb rate, m/s"),
+    _f("MPC_TKO_RAMP_T", 3.0, 0.0, 5.0, "smooth-takeoff climb-rate ramp time, s"),
+    _f("NAV_ACC_RAD", 2.0, 0.05, 200.0, "mission horizontal acceptance radius, m (PX4's 10 m default is sized "
+       "for fixed wing; 2 m suits the small thesis fields)"),
+    _f("NAV_MC_ALT_RAD", 0.8, 0.05, 10.0, "mission vertical acceptance radius, m"),
+    _f("MPC_XY_P", 0.95, 0.0, 2.0, "horizontal position gain, 1/s"),
+    _f("MPC_Z_P", 1.0, 0.0, 1.5, "vertical position gain, 1/s"),
+    _f("MPC_XY_VEL_P_ACC", 1.8, 1.2, 5.0, "horizontal velocity P gain, 1/s"),
+    _f("MPC_XY_VEL_I_ACC", 0.4, 0.0, 60.0, "horizontal velocity I gain, 1/s^2"),
+    _f("MPC_XY_VEL_D_ACC", 0.2, 0.0, 2.0, "horizontal velocity D gain"),
+    _f("MPC_Z_VEL_P_ACC", 4.0, 2.0, 15.0, "vertical velocity P gain, 1/s"),
+    _f("MPC_Z_VEL_I_ACC", 2.0, 0.2, 3.0, "vertical velocity I gain, 1/s^2"),
+    _f("MPC_Z_VEL_D_ACC", 0.0, 0.0, 2.0, "vertical velocity D gain"),
+    _f("MPC_THR_MIN", 0.12, 0.05, 1.0, "minimum collective thrust in flight, fraction of full thrust"),
+    _f("MPC_THR_MAX", 1.0, 0.0, 1.0, "maximum collective thrust, fraction of full thrust"),
+    _f("MC_ROLL_P", 6.5, 0.0, 12.0, "roll attitude gain, 1/s"),
+    _f("MC_PITCH_P", 6.5, 0.0, 12.0, "pitch attitude gain, 1/s (the controller uses the roll gain for both)"),
+    _f("MC_YAW_P", 2.8, 0.0, 5.0, "yaw attitude gain, 1/s"),
+    _f("MC_ROLLRATE_MAX", 220.0, 0.0, 1800.0, "maximum roll/pitch rate, deg/s"),
+    _f("MC_YAWRATE_MAX", 200.0, 0.0, 1800.0, "maximum yaw rate, deg/s"),
+    _f("MPC_YAWRAUTO_MAX", 45.0, 0.0, 360.0, "maximum yaw rate in auto modes, deg/s"),
+    ParamSpec("MAV_TYPE", True, 2, 0, 255, "MAVLink vehicle type (2 = quadrotor)", read_only=True),
+    ParamSpec("SYS_AUTOSTART", True, 10016, 0, 9999999, "airframe (10016 = Gazebo Iris)", read_only=True),
+)
+
+# Rate-loop gains in angular-acceleration units (PX4's MC_*RATE_* gains are normalised to its actuator
+# range, so they do not transfer): crossover ~20 rad/s, well below the 50 rad/s motor pole and 240 Hz.
+_RATE_P = (20.0, 20.0, 8.0)  # (rad/s^2) / (rad/s)
+_RATE_I = (4.0, 4.0, 2.0)  # (rad/s^2) / rad
+_RATE_D = (0.3, 0.3, 0.0)  # (rad/s^2) / (rad/s^2)
+_RATE_I_LIMIT = (10.0, 10.0, 5.0)  # rad/s^2
+
+_STREAM_MAX_GAP = 0.5  # s: OFFBOARD needs > 2 Hz, i.e. two setpoints, each gap and the age at most 0.5 s
+_TAKEOFF_TRIGGER_HEIGHT = 0.2  # m: a landed vehicle spools up when its target is this far above it
+_TAKEOFF_TRIGGER_VEL = 0.2  # m/s: ... or a climb velocity this large is commanded
+_LIFTOFF_HEIGHT = 0.15  # m above the resting height: the land detector reports "in air"
+_CONTACT_HEIGHT = 0.08  # m above the resting height counted as touching the ground
+_CONTACT_VZ = 0.25  # m/s
+_CONTACT_DEBOUNCE = 0.15  # s
+_THRUST_CUT_TIME = 0.3  # s: thrust ramps to idle after ground contact (PX4 limits thrust during landing)
+_LANDED_DEBOUNCE = 0.25  # s of stillness at idle thrust before "landed"
+_STILL_XY = 0.5  # m/s
+_STILL_RATE = 0.5  # rad/s
+_TAKEOFF_DONE_TOL = 0.2  # m: AUTO.TAKEOFF hands over to AUTO.LOITER within this of the altitude
+_RTL_ACCEPT_RADIUS = 0.5  # m: RTL / mission LAND start descending this close to the landing point
+_XY_INT_LIMIT = 3.0  # m/s^2
+_Z_INT_LIMIT = 4.0  # m/s^2
+_ACC_EST_FILTER = 0.5  # first-order smoothing of the differentiated velocity (velocity D term)
+
+
+def _quat_from_axes(xb: Vec3, yb: Vec3, zb: Vec3) -> Quat:
+    """Quaternion (x, y, z, w) of the rotation whose matrix columns are the body axes in map."""
+    m00, m10, m20 = xb
+    m01, m11, m21 = yb
+    m02, m12, m22 = zb
+    tr = m00 + m11 + m22
+    if tr > 0.0:
+        s = 0.5 / math.sqrt(tr + 1.0)
+        return ((m21 - m12) * s, (m02 - m20) * s, (m10 - m01) * s, 0.25 / s)
+    if m00 > m11 and m00 > m22:
+        s = 2.0 * math.sqrt(1.0 + m00 - m11 - m22)
+        return (0.25 * s, (m01 + m10) / s, (m02 + m20) / s, (m21 - m12) / s)
+    if m11 > m22:
+        s = 2.0 * math.sqrt(1.0 + m11 - m00 - m22)
+        return ((m01 + m10) / s, 0.25 * s, (m12 + m21) / s, (m02 - m20) / s)
+    s = 2.0 * math.sqrt(1.0 + m22 - m00 - m11)
+    return ((m02 + m20) / s, (m12 + m21) / s, 0.25 * s, (m10 - m01) / s)
+
+
+class FlightController:
+    """PX4-like multicopter flight controller for one Iris.
+
+    Args:
+        params: PX4 parameter overrides applied at boot (name -> value); ValueError if one is refused.
+        vehicle: vehicle model the controller is tuned for (mass and inertia play the role of PX4's
+            hover-thrust estimate and rate-gain tuning).
+        outer_rate_hz: rate of the position/velocity loop, mode logic and land detector.
+        max_events: size of the event log ring buffer.
+    """
+
+    def __init__(self, params: Optional[Mapping[str, ParamValue]] = None, vehicle: IrisParams = IRIS,
+                 outer_rate_hz: float = 60.0, max_events: int = 500) -> None:
+        self._vp = vehicle
+        self._mixer = Mixer(vehicle)
+        self._outer_period = 1.0 / outer_rate_hz
+        self._idle_cmd: Rotor4 = (vehicle.idle_rotor_speed,) * 4  # type: ignore[assignment]
+        self._specs: Dict[str, ParamSpec] = {s.name: s for s in PARAM_SPECS}
+        self._params: Dict[str, ParamValue] = {s.name: s.default for s in PARAM_SPECS}
+        self.events: Deque[str] = deque(maxlen=max_events)
+        self._init_runtime_state()
+        self._apply_params()
+        for name, value in (params or {}).items():
+            ok, reason = self.set_param(name, value)
+            if not ok:
+                raise ValueError(f"flight controller parameter override refused: {reason}")
+
+    def _init_runtime_state(self) -> None:
+        """Boot state: disarmed, AUTO.LOITER, no stream, nothing known about the ground yet."""
+        self._mode = FlightMode.AUTO_LOITER  # PX4 boots in Hold when it has a position
+        self._mode_init = True
+        self._armed = False
+        self._arm_t = 0.0
+        self._has_flown = False
+        self._landed: Optional[bool] = None  # None until the first update
+        self._landed_since = 0.0
+        self._still_timer = 0.0
+        self._home: Optional[Vec3] = None
+        self._home_user = False  # set_home() since the last disarm: arming keeps it
+
+        # Offboard stream and resolved offboard targets.
+        self._sp_times: Deque[float] = deque(maxlen=2)
+        self._last_sp: Optional[Setpoint] = None
+        self._sp_pending = False
+        self._last_sp_error = ""
+        self._off_tp: OptVec3 = (None, None, None)
+        self._off_tv: OptVec3 = (None, None, None)
+        self._off_ta: OptVec3 = (None, None, None)
+        self._off_yaw: Optional[float] = None
+        self._off_yawrate = 0.0
+        self._off_valid = False
+
+        # Mode-specific state.
+        self._hold_pos: Vec3 = (0.0, 0.0, 0.0)
+        self._hold_yaw = 0.0
+        self._loiter_override: Optional[Vec3] = None
+        self._tko_alt: Optional[float] = None
+        self._tko_target: Vec3 = (0.0, 0.0, 0.0)
+        self._rtl_phase = "done"
+        self._rtl_alt = 0.0
+        self._mission: Tuple[MissionItem, ...] = ()
+        self._mis_seq = -1
+        self._mis_reached = -1
+        self._mis_phase = "done"
+        self._mis_target: Vec3 = (0.0, 0.0, 0.0)
+        self._mis_hold_until = 0.0
+        self._mis_yaw: Optional[float] = None
+
+        # Targets of the position controller (per axis, None = not controlled on that level).
+        self._tp: OptVec3 = (None, None, None)
+        self._tv: OptVec3 = (None, None, None)
+        self._ta: OptVec3 = (None, None, None)
+        self._tyaw: Optional[float] = None
+        self._tyawrate = 0.0
+        self._lim_xy = 0.0
+        self._lim_up = 0.0
+        self._lim_dn = 0.0
+        self._lim_yawrate = 0.0
+
+        # Controller state.
+        self._ctrl = "idle"  # idle (landed or disarmed), fly, contact (thrust cut after touchdown)
+        self._tko_t0 = -math.inf
+        self._contact_timer = 0.0
+        self._contact_t0 = 0.0
+        self._contact_thrust0 = 0.0
+        self._vsp_z = 0.0
+        self._yaw_sp = 0.0
+        self._ix = self._iy = self._iz = 0.0
+        self._aex = self._aey = self._aez = 0.0
+        self._v_prev: Optional[Vec3] = None
+        self._q_sp: Quat = (0.0, 0.0, 0.0, 1.0)
+        self._thrust_sp = 0.0
+        self._yawrate_ff = 0.0
+        self._rix = self._riy = self._riz = 0.0
+        self._w_prev: Vec3 = (0.0, 0.0, 0.0)
+        self._dw: Vec3 = (0.0, 0.0, 0.0)
+
+        self._st: Optional[VehicleState] = None
+        self._t_prev: Optional[float] = None
+        self._t_outer_prev: Optional[float] = None
+        self._next_outer = -math.inf
+
+    def reset(self, t: float) -> None:
+        """Reboot-like reset (the simulator's reset_world): disarmed, AUTO.LOITER, stream and home forgotten.
+
+        Parameters and the uploaded mission survive, as they do on PX4 (the mission restarts at item 0).
+        """
+        mission = self._mission
+        self._init_runtime_state()
+        self._mission = mission
+        self._mis_seq = 0 if mission else -1
+        self._mis_phase = "start"
+        self._log(t, "flight controller reset")
+
+    def notify_teleport(self, t: float, state: VehicleState) -> None:
+        """The simulator moved the vehicle: restart the estimator-dependent state from the new pose.
+
+        Integrators and the land detector restart, and the current mode re-captures its references
+        (hold position, landing point) at the new pose. Offboard targets stay as they are.
+        """
+        self._st = state
+        self._reset_integrators()
+        self._landed = None
+        self._still_timer = 0.0
+        self._contact_timer = 0.0
+        self._mode_init = True
+        self._next_outer = -math.inf
+        self._log(t, "vehicle moved by the simulator ({:.2f}, {:.2f}, {:.2f})".format(*state.position))
+
+    # ------------------------------------------------------------------ parameters
+
+    def param_names(self) -> List[str]:
+        """All parameter names, sorted."""
+        return sorted(self._params)
+
+    def param_spec(self, name: str) -> ParamSpec:
+        """Specification of a parameter (type, default, range); KeyError if unknown."""
+        return self._specs[name]
+
+    def param_is_int(self, name: str) -> bool:
+        """Whether the parameter is an integer (mavros ParamValue.integer) one; KeyError if unknown."""
+        return self._specs[name].is_int
+
+    def has_param(self, name: str) -> bool:
+        """Whether the parameter exists."""
+        return name in self._params
+
+    def get_param(self, name: str) -> ParamValue:
+        """Current value (int or float as the parameter's type); KeyError if unknown."""
+        if name not in self._params:
+            raise KeyError(f"unknown parameter {name!r}")
+        return self._params[name]
+
+    def set_param(self, name: str, value: ParamValue) -> Tuple[bool, str]:
+        """Set a parameter after type and range checks; returns (ok, reason)."""
+        spec = self._specs.get(name)
+        if spec is None:
+            return False, f"unknown parameter {name!r}"
+        if spec.read_only:
+            return False, f"{name} is read-only in this simulator"
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            return False, f"{name} needs a number, got {type(value).__name__}"
+        if spec.is_int:
+            f = float(value)
+            if not math.isfinite(f) or f != math.floor(f):
+                return False, f"{name} is an integer parameter, got {value!r}"
+            v: ParamValue = int(f)
+        else:
+            v = float(value)
+            if not math.isfinite(v):
+                return False, f"{name} must be finite, got {value!r}"
+        if not spec.minimum <= v <= spec.maximum:
+            return False, f"{name}={v} out of range [{spec.minimum:g}, {spec.maximum:g}]"
+        if spec.allowed is not None and v not in spec.allowed:
+            return False, (f"{name}={v} not supported by this simulator; supported: "
+                           + ", ".join(str(a) for a in spec.allowed) + f" ({spec.description})")
+        self._params[name] = v
+        self._apply_params()
+        return True, f"{name} set to {v}"
+
+    def _apply_params(self) -> None:
+        """Cache parameter values in the units the control loops use."""
+        p = self._params
+        vp = self._vp
+        self._k_xy = float(p["MPC_XY_P"])
+        self._k_z = float(p["MPC_Z_P"])
+        self._kv_xy = float(p["MPC_XY_VEL_P_ACC"])
+        self._ki_xy = float(p["MPC_XY_VEL_I_ACC"])
+        self._kd_xy = float(p["MPC_XY_VEL_D_ACC"])
+        self._kv_z = float(p["MPC_Z_VEL_P_ACC"])
+        self._ki_z = float(p["MPC_Z_VEL_I_ACC"])
+        self._kd_z = float(p["MPC_Z_VEL_D_ACC"])
+        self._tan_tilt = math.tan(math.radians(float(p["MPC_TILTMAX_AIR"])))
+        self._a_max = float(p["MPC_THR_MAX"]) * vp.max_total_thrust / vp.mass
+        self._a_min = min(float(p["MPC_THR_MIN"]) * vp.max_total_thrust / vp.mass, self._a_max)
+        self._att_p = float(p["MC_ROLL_P"])
+        roll_p = self._att_p
+        # PX4: yaw is weighted by MC_YAW_P / MC_ROLL_P in the reduced-attitude controller.
+        self._yaw_w = min(max(float(p["MC_YAW_P"]) / roll_p, 0.0), 1.0) if roll_p > 0.0 else 0.0
+        self._rate_max = math.radians(float(p["MC_ROLLRATE_MAX"]))
+
+    # ------------------------------------------------------------------ read-only state
+
+    @property
+    def mode(self) -> str:
+        """Current PX4 mode string, e.g. 'OFFBOARD'."""
+        return self._mode.value
+
+    @property
+    def armed(self) -> bool:
+        """Whether the motors are armed."""
+        return self._armed
+
+    @property
+    def landed_state(self) -> LandedState:
+        """PX4 landed state as mavros ExtendedState reports it."""
+        if self._landed is None:
+            return LandedState.UNDEFINED
+        if self._landed:
+            return LandedState.ON_GROUND
+        if not self._armed:
+            return LandedState.IN_AIR
+        m = self._mode
+        if m is FlightMode.AUTO_TAKEOFF or (m is FlightMode.AUTO_MISSION and self._mis_phase == "takeoff"):
+            return LandedState.TAKEOFF
+        if (m is FlightMode.AUTO_LAND or (m is FlightMode.AUTO_RTL and self._rtl_phase == "land")
+                or (m is FlightMode.AUTO_MISSION and self._mis_phase == "land")):
+            return LandedState.LANDING
+        return LandedState.IN_AIR
+
+    @property
+    def mission_seq(self) -> int:
+        """Index of the current mission item, -1 without a mission."""
+        return self._mis_seq
+
+    @property
+    def mission_reached(self) -> int:
+        """Index of the last mission item reached, -1 if none yet."""
+        return self._mis_reached
+
+    @property
+    def mission_items(self) -> Tuple[MissionItem, ...]:
+        """The uploaded mission (validated copies, map ENU)."""
+        return self._mission
+
+    @property
+    def home(self) -> Optional[Vec3]:
+        """Home position (map ENU, m), set at arming or by set_home(); None before the first update."""
+        return self._home
+
+    @property
+    def last_setpoint(self) -> Optional[Setpoint]:
+        """Last accepted offboard setpoint (validated, unresolved)."""
+        return self._last_sp
+
+    @property
+    def last_setpoint_time(self) -> Optional[float]:
+        """Sim time the last accepted offboard setpoint arrived, None if none yet."""
+        return self._sp_times[-1] if self._sp_times else None
+
+    @property
+    def attitude_setpoint(self) -> Quat:
+        """Attitude the controller is tracking (x, y, z, w), base_link -> map."""
+        return self._q_sp
+
+    @property
+    def thrust_setpoint(self) -> float:
+        """Collective thrust command, N (0 while disarmed or idle)."""
+        return self._thrust_sp if self._armed and self._ctrl != "idle" else 0.0
+
+    def offboard_stream_ok(self, t: float) -> bool:
+        """Whether setpoints are streaming fast enough for OFFBOARD (> 2 Hz, last one fresh)."""
+        ts = self._sp_times
+        return (len(ts) == 2 and t - ts[1] <= _STREAM_MAX_GAP and ts[1] - ts[0] <= _STREAM_MAX_GAP)
+
+    # ------------------------------------------------------------------ commands
+
+    def _log(self, t: float, msg: str) -> None:
+        self.events.append(f"[t={t:.2f}s] {msg}")
+
+    def _refuse(self, t: float, what: str, reason: str) -> Tuple[bool, str]:
+        self._log(t, f"{what} refused: {reason}")
+        return False, reason
+
+    def _enter_mode(self, mode: FlightMode, t: float, why: str = "") -> None:
+        if mode is not self._mode:
+            self._log(t, f"mode {self._mode.value} -> {mode.value}" + (f" ({why})" if why else ""))
+        self._mode = mode
+        self._mode_init = True
+        self._next_outer = -math.inf  # run the mode logic on the next update
+
+    def set_mode(self, mode_str: str, t: float) -> Tuple[bool, str]:
+        """Switch flight mode (mavros SetMode custom_mode string, case-insensitive)."""
+        if not isinstance(mode_str, str):
+            return self._refuse(t, "mode change", f"mode must be a string, got {type(mode_str).__name__}")
+        name = mode_str.strip().upper()
+        valid = ", ".join(m.value for m in FlightMode)
+        if name in UNSUPPORTED_PX4_MODES:
+            return self._refuse(t, f"mode {name}", f"mode {name} is not supported by this simulator "
+                                                   f"(supported: {valid})")
+        try:
+            mode = FlightMode(name)
+        except ValueError:
+            return self._refuse(t, "mode change", f"unknown mode {mode_str!r}; valid modes: {valid}")
+        if mode is FlightMode.OFFBOARD and not self.offboard_stream_ok(t):
+            return self._refuse(t, "mode OFFBOARD", "no offboard setpoint stream (need > 2 Hz, last setpoint "
+                                                    f"within {_STREAM_MAX_GAP} s)")
+        if mode is FlightMode.AUTO_MISSION and not self._mission:
+            return self._refuse(t, "mode AUTO.MISSION", "no mission uploaded")
+        if mode is FlightMode.AUTO_RTL and self._home is None:
+            return self._refuse(t, "mode AUTO.RTL", "no home position")
+        if mode is FlightMode.AUTO_MISSION and self._mode is not FlightMode.AUTO_MISSION:
+            if self._mis_phase == "done" and self._mis_seq >= len(self._mission) - 1:
+                self._mis_seq = 0  # a finished mission restarts from the first item
+        self._enter_mode(mode, t, "commanded")
+        return True, f"mode {mode.value}"
+
+    def arm(self, t: float, force: bool = False) -> Tuple[bool, str]:
+        """Arm; PX4 rules unless force (the caller maps MAVLink's 21196 magic to force)."""
+        if self._armed:
+            return True, "already armed"
+        if not force:
+            if self._landed is None:
+                return self._refuse(t, "arming", "no vehicle state yet")
+            if not self._landed:
+                return self._refuse(t, "arming", "not landed")
+            if self._mode not in ARMABLE_MODES:
+                return self._refuse(t, "arming", f"mode {self._mode.value} is not armable")
+            if self._mode is FlightMode.OFFBOARD and not self.offboard_stream_ok(t):
+                return self._refuse(t, "arming", "no offboard setpoint stream")
+        self._armed = True
+        self._arm_t = t
+        self._has_flown = not self._landed  # a forced in-air arming counts as flying (COM_DISARM_LAND applies)
+        self._reset_integrators()
+        st = self._st
+        if st is not None and self._landed and not self._home_user:
+            self._home = st.position
+            self._log(t, "home set to ({:.2f}, {:.2f}, {:.2f})".format(*st.position))
+        # In-air (forced) arming flies straight away; on the ground the motors idle until a climb request.
+        self._ctrl = "idle" if self._landed else "fly"
+        self._tko_t0 = -math.inf
+        self._mode_init = True
+        self._next_outer = -math.inf
+        self._log(t, "armed" + (" (forced)" if force else ""))
+        return True, "armed"
+
+    def disarm(self, t: float, force: bool = False) -> Tuple[bool, str]:
+        """Disarm; only when landed unless force."""
+        if not self._armed:
+            return True, "already disarmed"
+        if not force and not self._landed:
+            return self._refuse(t, "disarming", "not landed (use force to disarm in the air)")
+        self._do_disarm(t, "forced" if force else "commanded")
+        return True, "disarmed"
+
+    def _do_disarm(self, t: float, why: str) -> None:
+        self._armed = False
+        self._ctrl = "idle"
+        self._home_user = False
+        self._reset_integrators()
+        self._log(t, f"disarmed ({why})")
+
+    def takeoff(self, t: float, altitude: Optional[float] = None) -> Tuple[bool, str]:
+        """NAV_TAKEOFF: AUTO.TAKEOFF to `altitude` m above the ground (default MIS_TAKEOFF_ALT); arms if landed."""
+        alt = float(self._params["MIS_TAKEOFF_ALT"]) if altitude is None else altitude
+        valid = (not isinstance(alt, bool) and isinstance(alt, numbers.Real) and math.isfinite(alt)
+                 and 0.5 <= alt <= 1000.0)
+        if not valid:
+            return self._refuse(t, "takeoff", f"takeoff altitude must be within [0.5, 1000] m, got {altitude!r}")
+        if self._landed is None:
+            return self._refuse(t, "takeoff", "no vehicle state yet")
+        if not self._armed and not self._landed:
+            return self._refuse(t, "takeoff", "not landed")
+        self._tko_alt = float(alt)
+        self._enter_mode(FlightMode.AUTO_TAKEOFF, t, f"takeoff to {alt:.1f} m")
+        if not self._armed:
+            ok, reason = self.arm(t)
+            if not ok:
+                return False, reason
+        return True, f"taking off to {alt:.1f} m"
+
+    def land(self, t: float) -> Tuple[bool, str]:
+        """NAV_LAND: AUTO.LAND at the current position."""
+        return self.set_mode(FlightMode.AUTO_LAND.value, t)
+
+    def return_to_launch(self, t: float) -> Tuple[bool, str]:
+        """NAV_RETURN_TO_LAUNCH: AUTO.RTL."""
+        return self.set_mode(FlightMode.AUTO_RTL.value, t)
+
+    def set_home(self, position: Sequence[float]) -> Tuple[bool, str]:
+        """Set home (map ENU, m); kept over the next arming (PX4 otherwise sets home at arming)."""
+        try:
+            x, y, z = (float(c) for c in position)
+        except (TypeError, ValueError):
+            return False, f"home must be 3 numbers, got {position!r}"
+        if not all(math.isfinite(c) for c in (x, y, z)):
+            return False, "home must be finite"
+        self._home = (x, y, z)
+        self._home_user = True
+        return True, "home set to ({:.2f}, {:.2f}, {:.2f})".format(x, y, z)
+
+    def set_setpoint(self, setpoint: Setpoint, t: float) -> Tuple[bool, str]:
+        """Accept an offboard setpoint received at time t (also feeds the stream-rate check)."""
+        try:
+            if not isinstance(setpoint, Setpoint):
+                raise SetpointError(f"expected a Setpoint, got {type(setpoint).__name__}")
+            sp = validate_setpoint(setpoint)
+        except SetpointError as e:
+            reason = str(e)
+            if reason != self._last_sp_error:  # a bad stream would flood the log otherwise
+                self._log(t, f"setpoint rejected: {reason}")
+                self._last_sp_error = reason
+            return False, reason
+        self._last_sp_error = ""
+        self._sp_times.append(t)
+        self._last_sp = sp
+        if self._st is not None:
+            self._resolve_setpoint(sp, self._st)
+        else:
+            self._sp_pending = True
+        return True, "ok"
+
+    def upload_mission(self, items: Sequence[MissionItem]) -> Tuple[bool, str]:
+        """Replace the mission; execution (re)starts at item 0."""
+        checked: List[MissionItem] = []
+        if isinstance(items, (str, bytes)) or not isinstance(items, Sequence):
+            return False, f"mission must be a sequence of MissionItem, got {type(items).__name__}"
+        for i, it in enumerate(items):
+            if not isinstance(it, MissionItem):
+                return False, f"item {i}: expected a MissionItem, got {type(it).__name__}"
+            try:
+                cmd = MissionCommand(int(it.command))
+            except (TypeError, ValueError):
+                return False, (f"item {i}: command {it.command!r} not supported; supported: "
+                               + ", ".join(f"{c.value} ({c.name})" for c in MissionCommand))
+            radius = 0.0 if it.acceptance_radius is None else it.acceptance_radius
+            vals = (it.x, it.y, it.z, it.hold_time, radius)
+            if not all(isinstance(v, numbers.Real) and math.isfinite(v) for v in vals):
+                return False, f"item {i}: x, y, z, hold_time and acceptance_radius must be finite numbers"
+            if math.sqrt(it.x * it.x + it.y * it.y + it.z * it.z) > MAX_POSITION_NORM:
+                return False, f"item {i}: position further than {MAX_POSITION_NORM:g} m"
+            if it.hold_time < 0.0 or radius < 0.0:
+                return False, f"item {i}: hold_time and acceptance_radius must be >= 0"
+            if it.yaw is not None and not (isinstance(it.yaw, numbers.Real) and math.isfinite(it.yaw)):
+                return False, f"item {i}: yaw must be finite or None"
+            checked.append(MissionItem(float(it.x), float(it.y), float(it.z), cmd, float(it.hold_time),
+                                       float(radius), None if it.yaw is None else wrap_pi(float(it.yaw))))
+        self._mission = tuple(checked)
+        self._mis_seq = 0 if checked else -1
+        self._mis_reached = -1
+        self._mis_phase = "start"
+        if self._mode is FlightMode.AUTO_MISSION:
+            if checked:
+                self._mode_init = True
+                self._next_outer = -math.inf
+            else:
+                self._enter_mode(FlightMode.AUTO_LOITER, self._t_prev or 0.0, "mission cleared")
+        return True, f"mission with {len(checked)} items"
+
+    def clear_mission(self) -> Tuple[bool, str]:
+        """Delete the mission (an active AUTO.MISSION falls back to AUTO.LOITER)."""
+        self.upload_mission(())
+        self._mis_phase = "done"
+        return True, "mission cleared"
+
+    # ------------------------------------------------------------------ the step
+
+    def update(self, t: float, state: VehicleState, ground_height: float) -> Rotor4:
+        """One physics step: returns rotor speed commands (rad/s, PX4 motor order)."""
+        t_prev = self._t_prev
+        if t_prev is None or t < t_prev:  # first call, or the simulation was reset
+            dt = 0.0
+            self._next_outer = -math.inf
+            self._t_outer_prev = None
+        else:
+            dt = t - t_prev
+        self._t_prev = t
+        self._st = state
+        if t + 1e-9 >= self._next_outer:
+            t_o = self._t_outer_prev
+            dto = self._outer_period if t_o is None else min(max(t - t_o, 0.0), 0.1)
+            self._t_outer_prev = t
+            nxt = self._next_outer + self._outer_period
+            self._next_outer = nxt if nxt > t else t + self._outer_period
+            self._outer(t, dto, state, ground_height)
+        if not self._armed:
+            return (0.0, 0.0, 0.0, 0.0)
+        if self._ctrl == "idle":
+            return self._idle_cmd
+        return self._inner(dt, state)
+
+    def _inner(self, dt: float, st: VehicleState) -> Rotor4:
+        """Attitude P and body-rate PID, every call."""
+        qx, qy, qz, qw = st.orientation
+        sx, sy, sz, sw = self._q_sp
+        # Attitude error q_e = q^-1 * q_sp; 2 * imag(q_e) is the rotation vector for small errors.
+        ex = qw * sx - qx * sw - qy * sz + qz * sy
+        ey = qw * sy + qx * sz - qy * sw - qz * sx
+        ez = qw * sz - qx * sy + qy * sx - qz * sw
+        ew = qw * sw + qx * sx + qy * sy + qz * sz
+        k = 2.0 * self._att_p if ew >= 0.0 else -2.0 * self._att_p
+        rx = k * ex
+        ry = k * ey
+        rz = k * ez
+        r = self._yawrate_ff
+        if r != 0.0:  # world-z yaw rate expressed in the body frame
+            rx += r * 2.0 * (qx * qz - qw * qy)
+            ry += r * 2.0 * (qy * qz + qw * qx)
+            rz += r * (1.0 - 2.0 * (qx * qx + qy * qy))
+        lim = self._rate_max
+        rx = lim if rx > lim else (-lim if rx < -lim else rx)
+        ry = lim if ry > lim else (-lim if ry < -lim else ry)
+        lim = self._lim_yawrate
+        rz = lim if rz > lim else (-lim if rz < -lim else rz)
+
+        wx, wy, wz = st.angular_velocity
+        erx = rx - wx
+        ery = ry - wy
+        erz = rz - wz
+        if dt > 0.0:
+            pwx, pwy, pwz = self._w_prev
+            inv = 1.0 / dt
+            self._dw = dwx, dwy, dwz = ((wx - pwx) * inv, (wy - pwy) * inv, (wz - pwz) * inv)
+            if not self._mixer.saturated:  # anti-windup: freeze the integrators while the mixer clips
+                ix = self._rix + _RATE_I[0] * erx * dt
+                iy = self._riy + _RATE_I[1] * ery * dt
+                iz = self._riz + _RATE_I[2] * erz * dt
+                lx, ly, lz = _RATE_I_LIMIT
+                self._rix = lx if ix > lx else (-lx if ix < -lx else ix)
+                self._riy = ly if iy > ly else (-ly if iy < -ly else iy)
+                self._riz = lz if iz > lz else (-lz if iz < -lz else iz)
+        else:
+            dwx, dwy, dwz = self._dw
+        self._w_prev = (wx, wy, wz)
+        jx, jy, jz = self._vp.inertia
+        tx = jx * (_RATE_P[0] * erx + self._rix - _RATE_D[0] * dwx)
+        ty = jy * (_RATE_P[1] * ery + self._riy - _RATE_D[1] * dwy)
+        tz = jz * (_RATE_P[2] * erz + self._riz - _RATE_D[2] * dwz)
+        return self._mixer.mix(self._thrust_sp, tx, ty, tz)
+
+    def _reset_integrators(self) -> None:
+        self._ix = self._iy = self._iz = 0.0
+        self._rix = self._riy = self._riz = 0.0
+        self._aex = self._aey = self._aez = 0.0
+        self._v_prev = None
+
+    # ------------------------------------------------------------------ outer loop
+
+    def _outer(self, t: float, dt: float, st: VehicleState, ground_height: float) -> None:
+        """Mode logic, failsafes, land detector and position/velocity control."""
+        px, py, pz = st.position
+        vx, vy, vz = st.velocity
+        yaw = yaw_of(st.orientation)
+        hag = pz - ground_height - self._vp.rest_height  # height of the gear above the ground
+        p = self._params
+
+        if self._sp_pending and self._last_sp is not None:
+            self._resolve_setpoint(self._last_sp, st)
+        if self._landed is None:  # first update, or after a teleport
+            self._landed = hag < _CONTACT_HEIGHT and abs(vz) < _CONTACT_VZ
+            self._landed_since = t
+            if self._armed:
+                self._ctrl = "idle" if self._landed else "fly"
+        if self._home is None and self._landed:
+            self._home = st.position
+
+        # Offboard loss failsafe (PX4 commander, armed vehicles).
+        if self._armed and self._mode is FlightMode.OFFBOARD:
+            ts = self._sp_times
+            age = t - ts[-1] if ts else math.inf
+            if age > float(p["COM_OF_LOSS_T"]):
+                act = int(p["COM_OBL_RC_ACT"])
+                target = FlightMode.AUTO_LAND if act == 4 else FlightMode.AUTO_LOITER
+                self._enter_mode(target, t, f"failsafe: offboard setpoints lost for {age:.2f} s, "
+                                            f"COM_OBL_RC_ACT={act} ({'Land' if act == 4 else 'Hold'})")
+
+        if self._mode_init:
+            self._mode_init = False
+            self._init_mode(t, st, yaw)
+        self._mode_targets(t, dt, st, yaw)
+
+        # --- land detector / control phase -------------------------------------------------------
+        still = (abs(vz) < _CONTACT_VZ and vx * vx + vy * vy < _STILL_XY * _STILL_XY
+                 and sum(w * w for w in st.angular_velocity) < _STILL_RATE * _STILL_RATE)
+        if not self._armed:
+            self._ctrl = "idle"
+            if self._landed:
+                if hag > _LIFTOFF_HEIGHT:  # e.g. the simulator moved the vehicle
+                    self._set_landed(False, t)
+            elif hag < _CONTACT_HEIGHT and still:
+                self._still_timer += dt
+                if self._still_timer >= _LANDED_DEBOUNCE:
+                    self._set_landed(True, t)
+            else:
+                self._still_timer = 0.0
+        else:
+            tpz = self._tp[2]
+            tvz = self._tv[2]
+            climb = ((tpz is not None and tpz > pz + _TAKEOFF_TRIGGER_HEIGHT)
+                     or (tpz is None and tvz is not None and tvz > _TAKEOFF_TRIGGER_VEL)
+                     or (tpz is None and tvz is None and (self._ta[2] or 0.0) > 0.5))
+            if self._ctrl == "idle":
+                if climb:
+                    self._ctrl = "fly"
+                    self._tko_t0 = t
+                    self._reset_integrators()
+                    self._yaw_sp = yaw
+                    self._log(t, "takeoff: spooling up")
+            elif self._ctrl == "fly":
+                if self._landed:
+                    if hag > _LIFTOFF_HEIGHT or vz > 0.3:
+                        self._set_landed(False, t)
+                    elif not climb:
+                        self._ctrl = "idle"
+                elif hag < _CONTACT_HEIGHT and abs(vz) < _CONTACT_VZ and self._vsp_z < -0.02:
+                    self._contact_timer += dt
+                    if self._contact_timer >= _CONTACT_DEBOUNCE:
+                        self._ctrl = "contact"
+                        self._contact_t0 = t
+                        self._contact_thrust0 = self._thrust_sp
+                        self._still_timer = 0.0
+                else:
+                    self._contact_timer = 0.0
+            if self._ctrl == "contact":
+                if climb or hag > _LIFTOFF_HEIGHT or abs(vz) > 2.0 * _CONTACT_VZ:
+                    self._ctrl = "fly"  # not on the ground after all, or asked to climb again
+                    self._contact_timer = 0.0
+                elif t - self._contact_t0 >= _THRUST_CUT_TIME and still:
+                    self._still_timer += dt
+                    if self._still_timer >= _LANDED_DEBOUNCE:
+                        self._set_landed(True, t)
+                        self._ctrl = "idle"
+                else:
+                    self._still_timer = 0.0
+
+            # Auto-disarm (PX4 commander).
+            if self._landed and self._ctrl == "idle":
+                if self._has_flown:
+                    lim = float(p["COM_DISARM_LAND"])
+                    if lim > 0.0 and t - self._landed_since >= lim:
+                        self._do_disarm(t, f"auto: landed for {lim:g} s (COM_DISARM_LAND)")
+                else:
+                    lim = float(p["COM_DISARM_PRFLT"])
+                    if lim > 0.0 and t - self._arm_t >= lim:
+                        self._do_disarm(t, f"auto: no takeoff within {lim:g} s of arming (COM_DISARM_PRFLT)")
+
+        if self._armed and self._ctrl == "fly":
+            self._position_control(t, dt, st, yaw)
+        elif self._armed and self._ctrl == "contact":
+            # Touchdown: level, ramp the thrust to idle, forget the integrators (PX4 limits thrust on landing).
+            frac = max(0.0, 1.0 - (t - self._contact_t0) / _THRUST_CUT_TIME)
+            self._thrust_sp = self._contact_thrust0 * frac
+            self._q_sp = (0.0, 0.0, math.sin(0.5 * self._yaw_sp), math.cos(0.5 * self._yaw_sp))
+            self._yawrate_ff = 0.0
+            self._ix = self._iy = self._iz = 0.0
+        else:
+            self._thrust_sp = 0.0
+            self._q_sp = (0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))
+            self._yaw_sp = yaw
+            self._rix = self._riy = self._riz = 0.0
+            self._w_prev = st.angular_velocity  # no derivative kick when the rate loop starts
+            self._dw = (0.0, 0.0, 0.0)
+
+    def _set_landed(self, landed: bool, t: float) -> None:
+        self._landed = landed
+        self._still_timer = 0.0
+        self._contact_timer = 0.0
+        if landed:
+            self._landed_since = t
+            self._log(t, "landed")
+            if self._home is None and self._st is not None:
+                self._home = self._st.position  # PX4 sets home once it has a position on the ground
+            if self._mode is FlightMode.AUTO_MISSION and self._mis_phase == "land":
+                self._mark_reached(t, "landed; mission finished")
+                self._mis_phase = "done"
+        else:
+            if self._armed:
+                self._has_flown = True
+            self._log(t, "in air")
+
+    # ------------------------------------------------------------------ modes
+
+    def _init_mode(self, t: float, st: VehicleState, yaw: float) -> None:
+        """Capture the references a mode holds from the moment it is entered (or the vehicle armed)."""
+        m = self._mode
+        px, py, pz = st.position
+        p = self._params
+        rest = self._vp.rest_height
+        self._hold_pos = (px, py, pz)
+        self._hold_yaw = yaw
+        self._yaw_sp = yaw
+        if m is FlightMode.AUTO_LOITER or m is FlightMode.POSCTL:
+            if self._loiter_override is not None:
+                self._hold_pos = self._loiter_override
+            self._loiter_override = None
+        elif m is FlightMode.AUTO_TAKEOFF:
+            alt = float(p["MIS_TAKEOFF_ALT"]) if self._tko_alt is None else self._tko_alt
+            if self._landed or self._home is None:
+                tz = pz - rest + alt  # the vehicle stands on the ground it takes off from
+            else:
+                tz = max(self._home[2] - rest + alt, pz)
+            self._tko_target = (px, py, tz)
+            if self._armed:
+                self._tko_alt = None  # a takeoff() altitude applies to this takeoff only
+        elif m is FlightMode.AUTO_RTL:
+            home = self._home if self._home is not None else (px, py, pz)
+            self._rtl_alt = max(pz, home[2] + float(p["RTL_RETURN_ALT"]))
+            self._rtl_phase = "done" if self._landed else "climb"
+        elif m is FlightMode.AUTO_MISSION:
+            if self._mis_seq < 0 and self._mission:
+                self._mis_seq = 0
+            self._mis_yaw = None
+            self._mis_start_item(t, st)
+
+    def _mis_start_item(self, t: float, st: VehicleState) -> None:
+        """Set up the phase for mission item _mis_seq."""
+        px, py, pz = st.position
+        if not self._mission or self._mis_seq < 0:
+            self._mis_phase = "done"
+            return
+        if self._mis_seq >= len(self._mission):
+            self._mis_seq = len(self._mission) - 1
+            self._mis_phase = "done"
+            return
+        it = self._mission[self._mis_seq]
+        cmd = it.command
+        if it.yaw is not None:
+            self._mis_yaw = it.yaw
+        if cmd == MissionCommand.NAV_RETURN_TO_LAUNCH:
+            self._mis_reached = self._mis_seq
+            self._mis_phase = "done"
+            self._enter_mode(FlightMode.AUTO_RTL, t, f"mission item {self._mis_seq}: return to launch")
+            return
+        if cmd == MissionCommand.NAV_TAKEOFF:
+            self._mis_phase = "takeoff"
+            self._mis_target = (px, py, it.z)
+        elif self._landed and cmd == MissionCommand.NAV_LAND:
+            self._mis_advance(t, st)
+        elif self._landed:
+            # PX4 inserts a vertical takeoff when a mission starts on the ground.
+            tz = max(it.z, pz - self._vp.rest_height + float(self._params["MIS_TAKEOFF_ALT"]))
+            self._mis_phase = "pre_takeoff"
+            self._mis_target = (px, py, tz)
+        else:
+            self._mis_phase = "goto"
+            self._mis_target = (it.x, it.y, pz) if cmd == MissionCommand.NAV_LAND else (it.x, it.y, it.z)
+
+    def _mark_reached(self, t: float, note: str = "") -> None:
+        """Report the current item as reached once (mavros mission/reached)."""
+        if self._mis_reached != self._mis_seq:
+            self._mis_reached = self._mis_seq
+            self._log(t, f"mission item {self._mis_seq} reached" + (f", {note}" if note else ""))
+
+    def _mis_advance(self, t: float, st: VehicleState) -> None:
+        self._mark_reached(t)
+        if self._mis_seq + 1 >= len(self._mission):
+            self._mis_phase = "done"
+            self._mis_target = (st.position[0], st.position[1], st.position[2]) if self._landed else self._mis_target
+            self._log(t, "mission finished, holding at the last item")
+            return
+        self._mis_seq += 1
+        self._mis_start_item(t, st)
+
+    def _mode_targets(self, t: float, dt: float, st: VehicleState, yaw: float) -> None:
+        """Targets and limits of the position controller for the current mode."""
+        p = self._params
+        m = self._mode
+        px, py, pz = st.position
+        xy_max = float(p["MPC_XY_VEL_MAX"])
+        self._lim_xy = min(float(p["MPC_XY_CRUISE"]), xy_max)
+        self._lim_up = float(p["MPC_Z_VEL_MAX_UP"])
+        self._lim_dn = float(p["MPC_Z_VEL_MAX_DN"])
+        self._lim_yawrate = math.radians(float(p["MPC_YAWRAUTO_MAX"]))
+        self._tv = (0.0, 0.0, 0.0)
+        self._ta = (None, None, None)
+        self._tyawrate = 0.0
+        self._tyaw = self._hold_yaw
+        hold = self._hold_pos
+
+        if m is FlightMode.OFFBOARD:
+            self._lim_xy = xy_max
+            self._lim_yawrate = math.radians(float(p["MC_YAWRATE_MAX"]))
+            if self._off_valid:
+                self._tp, self._tv, self._ta = self._off_tp, self._off_tv, self._off_ta
+                self._tyaw, self._tyawrate = self._off_yaw, self._off_yawrate
+            else:
+                self._tp = hold
+        elif m is FlightMode.AUTO_LOITER or m is FlightMode.POSCTL:
+            if m is FlightMode.POSCTL:
+                self._lim_xy = xy_max
+            self._tp = hold
+        elif m is FlightMode.AUTO_LAND:
+            self._tp = (hold[0], hold[1], None)
+            self._tv = (0.0, 0.0, -float(p["MPC_LAND_SPEED"]))
+        elif m is FlightMode.AUTO_TAKEOFF:
+            tgt = self._tko_target
+            self._tp = tgt
+            self._lim_up = float(p["MPC_TKO_SPEED"])
+            if self._armed and not self._landed and abs(pz - tgt[2]) < _TAKEOFF_DONE_TOL:
+                self._loiter_override = tgt
+                self._enter_mode(FlightMode.AUTO_LOITER, t, f"takeoff complete at {tgt[2]:.2f} m")
+        elif m is FlightMode.AUTO_RTL:
+            self._rtl_targets(t, st)
+        elif m is FlightMode.AUTO_MISSION:
+            self._mission_targets(t, st)
+
+    def _rtl_targets(self, t: float, st: VehicleState) -> None:
+        p = self._params
+        px, py, pz = st.position
+        home = self._home if self._home is not None else self._hold_pos
+        phase = self._rtl_phase
+        if phase == "climb":
+            self._tp = (self._hold_pos[0], self._hold_pos[1], self._rtl_alt)
+            if pz >= self._rtl_alt - float(p["NAV_MC_ALT_RAD"]):
+                phase = self._rtl_phase = "return"
+                self._log(t, f"RTL: returning at {self._rtl_alt:.1f} m")
+        if phase == "return":
+            self._tp = (home[0], home[1], self._rtl_alt)
+            if math.hypot(home[0] - px, home[1] - py) < _RTL_ACCEPT_RADIUS:
+                phase = self._rtl_phase = "land"
+                self._log(t, "RTL: landing at home")
+        if phase == "land":
+            self._tp = (home[0], home[1], None)
+            self._tv = (0.0, 0.0, -float(p["MPC_LAND_SPEED"]))
+        elif phase == "done":
+            self._tp = (px, py, pz) if self._landed else self._hold_pos
+
+    def _mission_targets(self, t: float, st: VehicleState) -> None:
+        p = self._params
+        px, py, pz = st.position
+        if self._mis_yaw is not None:
+            self._tyaw = self._mis_yaw
+        if not self._armed:
+            self._tp = (px, py, pz)
+            return
+        phase = self._mis_phase
+        tgt = self._mis_target
+        alt_rad = float(p["NAV_MC_ALT_RAD"])
+        if phase in ("takeoff", "pre_takeoff"):
+            self._tp = tgt
+            self._lim_up = float(p["MPC_TKO_SPEED"])
+            if not self._landed and abs(pz - tgt[2]) < alt_rad:
+                if phase == "takeoff":
+                    self._mis_advance(t, st)
+                else:
+                    it = self._mission[self._mis_seq]
+                    self._mis_phase = "goto"
+                    self._mis_target = (it.x, it.y, it.z)
+            return
+        if phase == "goto":
+            it = self._mission[self._mis_seq]
+            self._tp = tgt
+            radius = it.acceptance_radius if it.acceptance_radius else float(p["NAV_ACC_RAD"])
+            if it.command == MissionCommand.NAV_LAND:
+                radius = min(radius, _RTL_ACCEPT_RADIUS)  # descend on top of the landing point, like RTL
+            if math.hypot(tgt[0] - px, tgt[1] - py) < radius and abs(tgt[2] - pz) < alt_rad:
+                cmd = it.command
+                if cmd == MissionCommand.NAV_LAND:
+                    self._mis_phase = "land"
+                    self._log(t, f"mission item {self._mis_seq}: landing")
+                elif cmd == MissionCommand.NAV_LOITER_UNLIM:
+                    self._mark_reached(t, "loitering")
+                    self._mis_phase = "hold"
+                    self._mis_hold_until = math.inf
+                elif it.hold_time > 0.0:
+                    self._mark_reached(t, f"holding {it.hold_time:g} s")
+                    self._mis_phase = "hold"
+                    self._mis_hold_until = t + it.hold_time
+                else:
+                    self._mis_advance(t, st)
+            return
+        if phase == "hold":
+            self._tp = tgt
+            if t >= self._mis_hold_until:
+                self._mis_advance(t, st)
+            return
+        if phase == "land":
+            self._tp = (tgt[0], tgt[1], None)
+            self._tv = (0.0, 0.0, -float(p["MPC_LAND_SPEED"]))
+            return
+        # done (or not started): hold the last target
+        self._tp = tgt if not self._landed else (px, py, pz)
+
+    # ------------------------------------------------------------------ offboard setpoints
+
+    def _resolve_setpoint(self, sp: Setpoint, st: VehicleState) -> None:
+        """Turn a setpoint into map-frame targets using the state at reception (PX4 semantics)."""
+        self._sp_pending = False
+        px, py, pz = st.position
+        yaw = yaw_of(st.orientation)
+        frame = sp.frame
+        body = frame is SetpointFrame.BODY or frame is SetpointFrame.BODY_OFFSET
+        offset = frame is not SetpointFrame.LOCAL
+        c = math.cos(yaw)
+        s = math.sin(yaw)
+
+        def horizontal(x: Optional[float], y: Optional[float]) -> Tuple[Optional[float], Optional[float]]:
+            if x is None or y is None:
+                return None, None
+            return (c * x - s * y, s * x + c * y) if body else (x, y)
+
+        tpx = tpy = tpz = None
+        if sp.position is not None:
+            x, y, z = sp.position
+            tpx, tpy = horizontal(x, y)
+            if tpx is not None and offset:
+                tpx += px
+                tpy += py
+            if z is not None:
+                tpz = z + pz if offset else z
+        tvx = tvy = tvz = None
+        if sp.velocity is not None:
+            tvx, tvy = horizontal(sp.velocity[0], sp.velocity[1])
+            tvz = sp.velocity[2]
+        tax = tay = taz = None
+        if sp.acceleration is not None:
+            tax, tay = horizontal(sp.acceleration[0], sp.acceleration[1])
+            taz = sp.acceleration[2]
+
+        # Axes the setpoint leaves free hold their position (the previous target, else the current one).
+        prev = self._off_tp if self._off_valid else (None, None, None)
+        if tpx is None and tvx is None and tax is None:
+            tpx, tpy = (prev[0], prev[1]) if prev[0] is not None else (px, py)
+        if tpz is None and tvz is None and taz is None:
+            tpz = prev[2] if prev[2] is not None else pz
+        if sp.yaw is not None:
+            tyaw: Optional[float] = sp.yaw
+        elif sp.yaw_rate is not None:
+            tyaw = None  # integrate the yaw rate
+        else:
+            tyaw = self._off_yaw if (self._off_valid and self._off_yaw is not None) else yaw
+        if tyaw is None and self._off_yaw is not None:
+            self._yaw_sp = yaw  # start integrating from the current heading
+        self._off_tp = (tpx, tpy, tpz)
+        self._off_tv = (tvx, tvy, tvz)
+        self._off_ta = (tax, tay, taz)
+        self._off_yaw = tyaw
+        self._off_yawrate = sp.yaw_rate if sp.yaw_rate is not None else 0.0
+        self._off_valid = True
+
+    # ------------------------------------------------------------------ position / velocity control
+
+    def _position_control(self, t: float, dt: float, st: VehicleState, yaw: float) -> None:
+        """Position P -> velocity PID -> thrust vector -> attitude setpoint (runs at the outer rate)."""
+        px, py, pz = st.position
+        vx, vy, vz = st.velocity
+        tpx, tpy, tpz = self._tp
+        tvx, tvy, tvz = self._tv
+        tax, tay, taz = self._ta
+        fax = tax if tax is not None else 0.0
+        fay = tay if tay is not None else 0.0
+        faz = taz if taz is not None else 0.0
+
+        # Velocity derivative for the D terms (smoothed finite difference).
+        vp = self._v_prev
+        if vp is not None and dt > 0.0:
+            a = _ACC_EST_FILTER
+            inv = 1.0 / dt
+            self._aex += a * ((vx - vp[0]) * inv - self._aex)
+            self._aey += a * ((vy - vp[1]) * inv - self._aey)
+            self._aez += a * ((vz - vp[2]) * inv - self._aez)
+        self._v_prev = (vx, vy, vz)
+
+        lim_up = self._lim_up
+        ramp = float(self._params["MPC_TKO_RAMP_T"])
+        if ramp > 0.0 and t - self._tko_t0 < ramp:
+            # PX4 smooth takeoff: the climb-rate limit ramps up after spool-up.
+            lim_up = max(_TAKEOFF_TRIGGER_VEL, lim_up * (t - self._tko_t0) / ramp)
+
+        # Horizontal: P on position (+ velocity feedforward), or velocity, or pure acceleration.
+        xy_vel = tpx is not None or tvx is not None
+        if xy_vel:
+            if tpx is not None:
+                vsx = self._k_xy * (tpx - px) + (tvx or 0.0)
+                vsy = self._k_xy * (tpy - py) + (tvy or 0.0)  # type: ignore[operator]
+            else:
+                vsx, vsy = tvx, tvy  # type: ignore[assignment]
+            n = math.sqrt(vsx * vsx + vsy * vsy)
+            if n > self._lim_xy:
+                f = self._lim_xy / n
+                vsx *= f
+                vsy *= f
+            exv = vsx - vx
+            eyv = vsy - vy
+            ax = self._kv_xy * exv + self._ix - self._kd_xy * self._aex + fax
+            ay = self._kv_xy * eyv + self._iy - self._kd_xy * self._aey + fay
+        else:
+            exv = eyv = 0.0
+            ax, ay = fax, fay
+            self._ix = self._iy = 0.0
+        if self._landed:
+            # Still on the ground during spool-up: no tilting, no horizontal integration (PX4 takeoff).
+            ax = ay = 0.0
+            xy_vel = False
+            self._ix = self._iy = 0.0
+
+        z_vel = tpz is not None or tvz is not None
+        if z_vel:
+            vsz = self._k_z * (tpz - pz) + (tvz or 0.0) if tpz is not None else tvz
+            if vsz > lim_up:  # type: ignore[operator]
+                vsz = lim_up
+            elif vsz < -self._lim_dn:  # type: ignore[operator]
+                vsz = -self._lim_dn
+            ezv = vsz - vz  # type: ignore[operator]
+            az = self._kv_z * ezv + self._iz - self._kd_z * self._aez + faz
+        else:
+            vsz = 0.0
+            ezv = 0.0
+            az = faz
+            self._iz = 0.0
+        self._vsp_z = vsz  # type: ignore[assignment]
+
+        # Thrust limits first, then tilt: vertical thrust has priority over horizontal (PX4).
+        azt = az + GRAVITY
+        sat_hi = azt > self._a_max
+        sat_lo = azt < self._a_min
+        if sat_hi:
+            azt = self._a_max
+        elif sat_lo:
+            azt = self._a_min
+        ah_max = azt * self._tan_tilt
+        room = self._a_max * self._a_max - azt * azt
+        ah_room = math.sqrt(room) if room > 0.0 else 0.0
+        if ah_room < ah_max:
+            ah_max = ah_room
+        ah = math.sqrt(ax * ax + ay * ay)
+        sat_xy = ah > ah_max
+        if sat_xy:
+            f = ah_max / ah
+            ax *= f
+            ay *= f
+
+        # Integrators with anti-windup: stop integrating into a saturated direction.
+        if z_vel and dt > 0.0 and not ((sat_hi and ezv > 0.0) or (sat_lo and ezv < 0.0)):
+            iz = self._iz + self._ki_z * ezv * dt
+            self._iz = _Z_INT_LIMIT if iz > _Z_INT_LIMIT else (-_Z_INT_LIMIT if iz < -_Z_INT_LIMIT else iz)
+        if xy_vel and dt > 0.0 and not sat_xy:
+            ix = self._ix + self._ki_xy * exv * dt
+            iy = self._iy + self._ki_xy * eyv * dt
+            n = math.sqrt(ix * ix + iy * iy)
+            if n > _XY_INT_LIMIT:
+                ix *= _XY_INT_LIMIT / n
+                iy *= _XY_INT_LIMIT / n
+            self._ix, self._iy = ix, iy
+
+        # Heading: absolute yaw, or yaw rate integrated into a yaw setpoint that stays near the heading.
+        tyaw = self._tyaw
+        rate = self._tyawrate
+        if tyaw is not None:
+            self._yaw_sp = tyaw
+        else:
+            ysp = self._yaw_sp + rate * dt
+            err = wrap_pi(ysp - yaw)
+            if err > 0.5:
+                ysp = yaw + 0.5
+            elif err < -0.5:
+                ysp = yaw - 0.5
+            self._yaw_sp = wrap_pi(ysp)
+        self._yawrate_ff = rate
+
+        # Thrust vector -> desired body axes (PX4 bodyzToAttitude) -> quaternion.
+        m = self._vp.mass
+        tn = math.sqrt(ax * ax + ay * ay + azt * azt)
+        self._thrust_sp = m * tn
+        zbx, zby, zbz = ax / tn, ay / tn, azt / tn
+        cy = math.cos(self._yaw_sp)
+        sy = math.sin(self._yaw_sp)
+        ybx, yby, ybz = -zbz * sy, zbz * cy, zbx * sy - zby * cy  # z_b x (cos yaw, sin yaw, 0)
+        n = math.sqrt(ybx * ybx + yby * yby + ybz * ybz)
+        ybx /= n
+        yby /= n
+        ybz /= n
+        xb = (yby * zbz - ybz * zby, ybz * zbx - ybx * zbz, ybx * zby - yby * zbx)
+        qd = _quat_from_axes(xb, (ybx, yby, ybz), (zbx, zby, zbz))
+
+        # Reduced attitude (PX4 AttitudeControl): tilt first, yaw weighted by MC_YAW_P / MC_ROLL_P.
+        q = st.orientation
+        qx, qy, qz, qw = q
+        ezx = 2.0 * (qx * qz + qw * qy)
+        ezy = 2.0 * (qy * qz - qw * qx)
+        ezz = 1.0 - 2.0 * (qx * qx + qy * qy)
+        dot = ezx * zbx + ezy * zby + ezz * zbz
+        if dot > -0.999:
+            crx = ezy * zbz - ezz * zby
+            cry = ezz * zbx - ezx * zbz
+            crz = ezx * zby - ezy * zbx
+            w = 1.0 + dot
+            n = math.sqrt(crx * crx + cry * cry + crz * crz + w * w)
+            q_red = quat_multiply((crx / n, cry / n, crz / n, w / n), q)
+            mx, my, mz, mw = quat_multiply((-q_red[0], -q_red[1], -q_red[2], q_red[3]), qd)
+            if mw < 0.0:
+                mz, mw = -mz, -mw
+            mw = min(mw, 1.0)
+            mz = max(-1.0, min(mz, 1.0))
+            yw = self._yaw_w
+            qd = quat_multiply(q_red, (0.0, 0.0, math.sin(yw * math.asin(mz)), math.cos(yw * math.acos(mw))))
+        self._q_sp = qd
