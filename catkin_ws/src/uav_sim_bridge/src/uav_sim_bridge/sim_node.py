@@ -236,6 +236,9 @@ class SimNode:
             self.sim.fc.set_setpoint(newest[1], self.sim.time)
 
     def _stream_active(self) -> bool:
+        """A controller is streaming: setpoints wait at the gate, or the FCU saw one within COM_OF_LOSS_T."""
+        if self._pending:
+            return True
         last = self.sim.fc.last_setpoint_time
         return last is not None and self.sim.time - last <= float(self.sim.fc.get_param("COM_OF_LOSS_T"))
 

@@ -1,0 +1,20 @@
+<?xml version="1.0"?>
+<!-- Lockstep check: the bridge (paused, lockstep, as fast as possible) and a scripted pilot answering every
+     frontal frame; ends when the pilot has written its trajectory. -->
+<launch>
+  <arg name="out"/>
+  <arg name="seed" default="0"/>
+  <arg name="duration" default="12.0"/>
+  <include file="$(find uav_sim_bridge)/launch/mavros_posix_sitl_CUSTOM.launch">
+    <arg name="rtf" value="0"/>
+    <arg name="seed" value="$(arg seed)"/>
+    <arg name="lockstep" value="true"/>
+    <arg name="lockstep_timeout" value="5.0"/>
+    <arg name="start_paused" value="true"/>
+    <arg name="output" value="log"/>
+  </include>
+  <node pkg="uav_sim_bridge" type="lockstep_pilot.py" name="lockstep_pilot" output="log" required="true">
+    <param name="out" value="$(arg out)"/>
+    <param name="duration" value="$(arg duration)"/>
+  </node>
+</launch>

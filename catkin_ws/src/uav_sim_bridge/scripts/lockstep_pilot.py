@@ -1,0 +1,5 @@
+#!/usr/bin/env python3
+"""Scripted lockstep pilot: see uav_sim_bridge.lockstep_pilot."""
+from uav_sim_bridge.lockstep_pilot import main
+
+main()

@@ -1,0 +1,43 @@
+"""Lockstep integration: the same seed gives the same flight on an idle and on a loaded machine.
+
+Runs uav_sim_bridge/launch/lockstep_pilot.launch twice (each with its own master): once as is, once with two
+busy-loop processes competing for both cores. The scripted pilot answers every frontal frame; with lockstep the
+simulator waits for it, so the recorded trajectories must agree to float noise.
+"""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from drone_ml_main.launcher import RosLaunch
+
+
+def fly(out: Path) -> dict:
+    with RosLaunch(["uav_sim_bridge", "lockstep_pilot.launch", f"out:={out}", "duration:=12.0"],
+                   log_path=out.with_suffix(".log")) as launch:
+        launch.process.wait(timeout=400)
+    assert out.exists(), f"the pilot wrote no trajectory; see {out.with_suffix('.log')}"
+    return json.loads(out.read_text())
+
+
+def test_lockstep_same_trajectory_idle_and_loaded(tmp_path: Path) -> None:
+    idle = fly(tmp_path / "idle.json")
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    try:
+        loaded = fly(tmp_path / "loaded.json")
+    finally:
+        for h in hogs:
+            h.kill()
+            h.wait()
+    assert idle["engaged"] and loaded["engaged"], "the pilot could not switch to OFFBOARD and arm"
+    a, b = np.array(idle["trajectory"]), np.array(loaded["trajectory"])
+    assert a.shape == b.shape and len(a) > 100, f"different lengths: {a.shape} vs {b.shape}"
+    np.testing.assert_array_equal(a[:, 0], b[:, 0])  # the same frame stamps
+    # the flight really moved: climbed, flew in the body frame and turned
+    assert a[:, 3].max() > 2.0 and np.ptp(a[:, 1]) > 2.0
+    diff = float(np.abs(a[:, 1:] - b[:, 1:]).max())
+    assert diff < 1e-6, f"trajectories differ by {diff:.3g} (position/quaternion)"
