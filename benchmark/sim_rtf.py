@@ -1,0 +1,111 @@
+#!/usr/bin/env python3
+"""Real-time factor of the bridge headless with rtf:=0 (as fast as possible) and both cameras subscribed.
+
+Starts `mavros_posix_sitl_CUSTOM.launch rtf:=0` with its own master, subscribes to every camera topic (images
+and point clouds, so both cameras render and publish), flies an offboard hover at 3 m and reads the achieved
+real-time factor the node reports on /uav_sim_bridge/real_time_factor, plus an independent measure (sim
+seconds of /clock per wall second) over the same window. Prints a table; the last line is JSON.
+
+Usage (with catkin_ws/devel/setup.bash sourced): .venv/bin/python benchmark/sim_rtf.py [--seconds 20] [--lockstep]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import threading
+import time
+from typing import Dict, List
+
+from drone_ml_main.launcher import RosLaunch, wait_for_master_topic
+
+
+def measure(seconds: float, lockstep: bool, seed: int) -> Dict[str, float]:
+    launch_args = ["uav_sim_bridge", "mavros_posix_sitl_CUSTOM.launch", "rtf:=0", f"seed:={seed}",
+                   f"lockstep:={'true' if lockstep else 'false'}", "output:=log"]
+    with RosLaunch(launch_args) as launch:
+        if not wait_for_master_topic(launch.env, "/mavros/state", 90.0):
+            raise RuntimeError("the simulator did not start")
+        os.environ["ROS_MASTER_URI"] = launch.env["ROS_MASTER_URI"]
+        import rospy
+        from mavros_msgs.msg import PositionTarget
+        from mavros_msgs.srv import CommandBool, SetMode
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import Image, PointCloud2
+        from std_msgs.msg import Float64
+
+        rospy.init_node("sim_rtf_benchmark", disable_signals=True)
+        counts: Dict[str, int] = {}
+        reported: List[float] = []
+        clock = {"t": 0.0}
+
+        def count(_msg, key: str) -> None:
+            counts[key] = counts.get(key, 0) + 1
+
+        subs = [rospy.Subscriber(f"/{cam}/{kind}", cls, count, f"{cam}/{kind}", queue_size=5)
+                for cam in ("depth_camera_frontal", "depth_camera_downward")
+                for kind, cls in (("rgb/image_raw", Image), ("depth/points", PointCloud2))]
+        subs.append(rospy.Subscriber("/uav_sim_bridge/real_time_factor", Float64, lambda m: reported.append(m.data)))
+        subs.append(rospy.Subscriber("/clock", Clock, lambda m: clock.update(t=m.clock.to_sec())))
+        pub = rospy.Publisher("/mavros/setpoint_raw/local", PositionTarget, queue_size=10)
+        sp = PositionTarget(coordinate_frame=PositionTarget.FRAME_LOCAL_NED, type_mask=0b101111111000)
+        sp.position.z = 3.0
+        stop = threading.Event()
+        last_frame = {"stamp": None}
+
+        def frame_stamp(msg) -> None:
+            last_frame["stamp"] = msg.header.stamp
+
+        subs.append(rospy.Subscriber("/depth_camera_frontal/rgb/image_raw", Image, frame_stamp, queue_size=5))
+
+        def stream() -> None:
+            # 20 Hz of wall clock is plenty at any rtf; in lockstep each answer carries the newest frame's stamp
+            while not stop.is_set():
+                sp.header.stamp = last_frame["stamp"] or rospy.Time(0)
+                pub.publish(sp)
+                time.sleep(0.005 if lockstep else 0.02)
+
+        threading.Thread(target=stream, daemon=True).start()
+        time.sleep(1.0)
+        rospy.wait_for_service("/mavros/set_mode", 30)
+        rospy.ServiceProxy("/mavros/set_mode", SetMode)(base_mode=0, custom_mode="OFFBOARD")
+        rospy.ServiceProxy("/mavros/cmd/arming", CommandBool)(value=True)
+        time.sleep(2.0)  # climb out, then measure
+        w0, s0, c0 = time.monotonic(), clock["t"], dict(counts)
+        n0 = len(reported)
+        time.sleep(seconds)
+        w1, s1 = time.monotonic(), clock["t"]
+        stop.set()
+        for s in subs:
+            s.unregister()
+        frames = {k: counts.get(k, 0) - c0.get(k, 0) for k in counts}
+        rtf_clock = (s1 - s0) / (w1 - w0)
+        window = reported[n0:]
+        return {
+            "rtf_clock": round(rtf_clock, 2),
+            "rtf_reported_mean": round(sum(window) / len(window), 2) if window else float("nan"),
+            "frontal_frames_per_sim_s": round(frames.get("depth_camera_frontal/rgb/image_raw", 0) / (s1 - s0), 2),
+            "downward_frames_per_sim_s": round(frames.get("depth_camera_downward/rgb/image_raw", 0) / (s1 - s0), 2),
+            "sim_seconds": round(s1 - s0, 1),
+            "wall_seconds": round(w1 - w0, 1),
+        }
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--seconds", type=float, default=20.0, help="wall seconds to measure")
+    parser.add_argument("--lockstep", action="store_true", help="measure with lockstep on")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    result = measure(args.seconds, args.lockstep, args.seed)
+    result.update({"lockstep": args.lockstep, "cpus": os.cpu_count()})
+    print(f"bridge headless, rtf:=0, both cameras subscribed{' , lockstep' if args.lockstep else ''}:")
+    for k, v in result.items():
+        print(f"  {k:28s} {v}")
+    print(json.dumps(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

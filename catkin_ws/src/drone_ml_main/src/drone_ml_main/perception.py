@@ -1,0 +1,129 @@
+"""From target centroids to positions (thesis 4.2.1, 5.1.1): local x, y, PID_state and store_index.
+
+Frames:
+
+- frontal camera OPTICAL frame (thesis 2.1.4: x right, y down, z forward along the view), the frame of the
+  organised point cloud (H, W, 3), NaN where the camera saw nothing;
+- ``base_link`` (FLU): the camera is mounted at ``camera_mount_translation`` (m) pitched ``camera_mount_pitch_deg``
+  down (table 2.1: (0.1, 0, 0) m, 55 deg), see :func:`uav_sim_bridge.frames.camera_mount_quat`;
+- ``map`` (local, ENU): the UAV pose (position m, orientation quaternion x, y, z, w of base_link in map).
+
+The cloud is organised like the image, so the point of pixel (u, v) is ``cloud[v, u]``: no camera intrinsics are
+needed, the centroid is rounded to the nearest pixel (pixel centres at integer coordinates, as pixel_coord).
+
+PID_state (thesis 5.1.1), (k, 3): ``[y_cam_coord, x_cam_coord, total_distance]`` per seen target, in m:
+
+- column 0 = optical y (down in the image). The thesis calls it PID_state(x): with the camera pitched 55 deg down
+  the image-down axis points down and BACK in the body, so it measures how far forward the target is and drives
+  the x command (camera_x_targ = 1.6 m is its value when the target is under the UAV);
+- column 1 = optical x (right in the image), the thesis's PID_state(y): the target's lateral offset, body -y;
+- column 2 = Euclidean range from the camera, sqrt(x^2 + y^2 + z^2).
+"""
+from __future__ import annotations
+
+from typing import Any, Optional, Sequence, Tuple
+
+import numpy as np
+from uav_sim_bridge import frames
+
+from drone_ml_main.allocation import TARG_LOC_EMPTY, free_mask, greedy_pairs, xy_difference_matrix
+from drone_ml_main.mask_analysis import valid_pixel_rows
+
+PID_STATE_X: int = 0
+"""PID_state column the thesis calls x: optical y coordinate (m)."""
+PID_STATE_Y: int = 1
+"""PID_state column the thesis calls y: optical x coordinate (m)."""
+PID_STATE_DIST: int = 2
+"""PID_state column of the total distance camera -> target (m)."""
+
+
+def cloud_point_at(cloud: np.ndarray, u: float, v: float, window_px: int = 2) -> Optional[np.ndarray]:
+    """Optical-frame point (3,) of pixel (u, v) of an organised (H, W, 3) cloud, or None without a return.
+
+    Robust to holes: when the pixel has no return (NaN), the per-axis median of the valid points in the
+    (2 window_px + 1)^2 window around it is used; a centroid off the image is clamped to the border pixel.
+    """
+    h, w = cloud.shape[:2]
+    col = min(max(int(round(u)), 0), w - 1)
+    row = min(max(int(round(v)), 0), h - 1)
+    point = np.asarray(cloud[row, col], dtype=float)
+    if np.all(np.isfinite(point)):
+        return point
+    r0, r1 = max(row - window_px, 0), min(row + window_px + 1, h)
+    c0, c1 = max(col - window_px, 0), min(col + window_px + 1, w)
+    window = np.asarray(cloud[r0:r1, c0:c1], dtype=float).reshape(-1, 3)
+    valid = window[np.all(np.isfinite(window), axis=1)]
+    if valid.shape[0] == 0:
+        return None
+    return np.median(valid, axis=0)
+
+
+def optical_to_map(points_optical: np.ndarray, uav_position: Sequence[float], uav_orientation: Sequence[float],
+                   camera_mount_translation: Sequence[float] = (0.1, 0.0, 0.0),
+                   camera_mount_pitch_deg: float = 55.0) -> np.ndarray:
+    """(k, 3) optical-frame points -> (k, 3) map (ENU) points: optical -> base_link (mount) -> map (UAV pose)."""
+    q_mount = frames.camera_mount_quat(camera_mount_pitch_deg)
+    q_uav = frames.quat_normalize(tuple(float(c) for c in uav_orientation))
+    out = np.zeros((len(points_optical), 3))
+    for i, p in enumerate(points_optical):
+        p_base = frames.transform_point(camera_mount_translation, q_mount, (float(p[0]), float(p[1]), float(p[2])))
+        out[i] = frames.transform_point(uav_position, q_uav, p_base)
+    return out
+
+
+def targets_local_from_cloud(pixel_coord: Any, cloud: np.ndarray, uav_position: Sequence[float],
+                             uav_orientation: Sequence[float],
+                             camera_mount_translation: Sequence[float] = (0.1, 0.0, 0.0),
+                             camera_mount_pitch_deg: float = 55.0,
+                             window_px: int = 2) -> Tuple[np.ndarray, np.ndarray]:
+    """Local x, y (k, 2, m, map ENU) and optical-frame points (k, 3, m) of the targets in pixel_coord.
+
+    ``pixel_coord``: (n, 2) ``[u, v]`` centroids, free rows ``[-1, -1]`` (:mod:`drone_ml_main.mask_analysis`).
+    ``cloud``: (H, W, 3) organised frontal point cloud, optical frame, NaN = no return. Targets without any valid
+    point around their centroid are left out, so k <= number of valid centroids; the two outputs share the row
+    order (row i of both is the same target, in pixel_coord order).
+    """
+    cloud_arr = np.asarray(cloud)
+    if cloud_arr.ndim != 3 or cloud_arr.shape[2] != 3:
+        raise ValueError(f"cloud must be an organised (H, W, 3) array, got shape {cloud_arr.shape}")
+    pc = np.asarray(pixel_coord, dtype=float).reshape(-1, 2)
+    points = []
+    for u, v in pc[valid_pixel_rows(pc)]:
+        point = cloud_point_at(cloud_arr, u, v, window_px)
+        if point is not None:
+            points.append(point)
+    camera_points = np.array(points, dtype=float).reshape(-1, 3)
+    world = optical_to_map(camera_points, uav_position, uav_orientation, camera_mount_translation,
+                           camera_mount_pitch_deg)
+    return world[:, :2].copy(), camera_points
+
+
+def pid_state_from_points(camera_points: Any) -> np.ndarray:
+    """PID_state (k, 3) = ``[y_cam_coord, x_cam_coord, total_distance]`` of (k, 3) optical-frame points (m)."""
+    pts = np.asarray(camera_points, dtype=float).reshape(-1, 3)
+    pid_state = np.empty((pts.shape[0], 3))
+    pid_state[:, PID_STATE_X] = pts[:, 1]
+    pid_state[:, PID_STATE_Y] = pts[:, 0]
+    pid_state[:, PID_STATE_DIST] = np.linalg.norm(pts, axis=1)
+    return pid_state
+
+
+def store_index(targ_LOC: Any, seen_local_xy: Any, tolerance: float = 2.0) -> np.ndarray:
+    """store_index (n,) int of thesis 5.1.1: for each targ_LOC row, the PID_state row showing that target, or -1.
+
+    ``targ_LOC``: (n, 2) memory (``[0, 0]`` = empty row, always -1). ``seen_local_xy``: (k, 2) local x, y of the
+    targets seen now, in PID_state row order (the first output of :func:`targets_local_from_cloud`). A seen target
+    is associated with the targ_LOC row of minimum difference in both x and y
+    (:func:`drone_ml_main.allocation.xy_difference`) if that difference is under ``tolerance`` (default
+    targ_LOC_toll); the association is one-to-one, closest pairs first.
+    """
+    loc = np.asarray(targ_LOC, dtype=float).reshape(-1, 2)
+    seen = np.asarray(seen_local_xy, dtype=float).reshape(-1, 2)
+    index = np.full(loc.shape[0], -1, dtype=int)
+    filled_rows = np.flatnonzero(~free_mask(loc, TARG_LOC_EMPTY))
+    if filled_rows.size == 0 or seen.shape[0] == 0:
+        return index
+    diff = xy_difference_matrix(loc[filled_rows], seen)
+    for r, c in greedy_pairs(diff, tolerance):
+        index[filled_rows[r]] = c
+    return index
