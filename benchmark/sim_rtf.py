@@ -21,9 +21,11 @@ from typing import Dict, List
 from drone_ml_main.launcher import RosLaunch, wait_for_master_topic
 
 
-def measure(seconds: float, lockstep: bool, seed: int) -> Dict[str, float]:
+def measure(seconds: float, lockstep: bool, seed: int, launch_prefix: str = "") -> Dict[str, float]:
     launch_args = ["uav_sim_bridge", "mavros_posix_sitl_CUSTOM.launch", "rtf:=0", f"seed:={seed}",
                    f"lockstep:={'true' if lockstep else 'false'}", "output:=log"]
+    if launch_prefix:
+        launch_args.append(f"launch_prefix:={launch_prefix}")
     with RosLaunch(launch_args) as launch:
         if not wait_for_master_topic(launch.env, "/mavros/state", 90.0):
             raise RuntimeError("the simulator did not start")
@@ -97,8 +99,10 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=20.0, help="wall seconds to measure")
     parser.add_argument("--lockstep", action="store_true", help="measure with lockstep on")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--profile", default="", help="write a cProfile of the bridge node to this file")
     args = parser.parse_args()
-    result = measure(args.seconds, args.lockstep, args.seed)
+    prefix = f"{sys.executable} -m cProfile -o {os.path.abspath(args.profile)}" if args.profile else ""
+    result = measure(args.seconds, args.lockstep, args.seed, prefix)
     result.update({"lockstep": args.lockstep, "cpus": os.cpu_count()})
     print(f"bridge headless, rtf:=0, both cameras subscribed{' , lockstep' if args.lockstep else ''}:")
     for k, v in result.items():

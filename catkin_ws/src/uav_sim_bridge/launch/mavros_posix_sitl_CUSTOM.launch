@@ -14,9 +14,11 @@
   <arg name="gps_noise_sigma" default="0.0" doc="m, horizontal GPS noise the FCU believes"/>
   <arg name="fcu_params" default="{}" doc="PX4 parameter overrides as a YAML dict"/>
   <arg name="output" default="screen"/>
+  <arg name="launch_prefix" default="" doc="e.g. a profiler command in front of the node"/>
 
   <param name="/use_sim_time" value="true"/>
-  <node pkg="uav_sim_bridge" type="sim_node.py" name="uav_sim_bridge" output="$(arg output)" required="true">
+  <node pkg="uav_sim_bridge" type="sim_node.py" name="uav_sim_bridge" output="$(arg output)" required="true"
+        launch-prefix="$(arg launch_prefix)">
     <param name="gui" value="$(arg gui)"/>
     <param name="rtf" value="$(arg rtf)"/>
     <param name="seed" value="$(arg seed)"/>

@@ -80,6 +80,7 @@ class Simulator:
 
             self._rng_gps = np.random.default_rng(config.seed + 7919)
         self._gps_offset = (0.0, 0.0)
+        self._ground: Optional[float] = None
         self.place_on_ground(0.0, 0.0, 0.0)
         self.fc.set_home(self.true_state().position)
 
@@ -123,7 +124,10 @@ class Simulator:
             sigma = self.config.gps_noise_sigma
             self._gps_offset = (float(self._rng_gps.normal(0.0, sigma)), float(self._rng_gps.normal(0.0, sigma)))
         state = self.estimated_state()
-        ground = self.world.terrain_height(true.position[0], true.position[1])
+        if self.steps % 8 == 0 or self._ground is None:
+            # 30 Hz is plenty for the land detector, and the lookup costs more than the rest of the step.
+            self._ground = self.world.terrain_height(true.position[0], true.position[1])
+        ground = self._ground
         command = self.fc.update(self.time, state, ground)
         omegas = self.motors.step(command, self.dt)
         force_body, torque_body = rotor_wrench(omegas, self.vehicle)
@@ -186,6 +190,7 @@ class Simulator:
         p.resetBasePositionAndOrientation(body, pose.position, orientation, physicsClientId=self.client)
         p.resetBaseVelocity(body, pose.linear, pose.angular, physicsClientId=self.client)
         if body == self.iris:
+            self._ground = None
             self._last_velocity = tuple(pose.linear)
             self.motors.reset()
             self.fc.notify_teleport(self.time, self.estimated_state())

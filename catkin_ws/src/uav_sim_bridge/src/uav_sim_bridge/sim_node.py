@@ -517,15 +517,18 @@ class SimNode:
                                           relative=pos[2] - home[2],
                                           terrain=self.sim.config.home_geodetic[2] + terrain,
                                           bottom_clearance=true_z - terrain))
-        tf = TransformStamped()
-        tf.header = rm.header(t, "map")
-        tf.child_frame_id = "base_link"
-        tf.transform.translation = rm.vector3(pos)
-        tf.transform.rotation = rm.quaternion(q)
-        self.tf.sendTransform(tf)
+        if self.tf.pub_tf.get_num_connections():
+            tf = TransformStamped()
+            tf.header = rm.header(t, "map")
+            tf.child_frame_id = "base_link"
+            tf.transform.translation = rm.vector3(pos)
+            tf.transform.rotation = rm.quaternion(q)
+            self.tf.sendTransform(tf)
         landed = int(self.sim.fc.landed_state)
         if landed != self._last_landed or t >= self._next_state:
+            # on every change, and at 5 Hz otherwise (as mavros republishes EXTENDED_SYS_STATE)
             self._last_landed = landed
+            self._next_state = t + 0.2
             self.pub_ext.publish(ExtendedState(header=rm.header(t, ""), vtol_state=ExtendedState.VTOL_STATE_MC,
                                                landed_state=landed))
 
@@ -599,7 +602,6 @@ class SimNode:
                 self._publish_slow(t)
                 self._publish_models(t)
             self._next_slow += 1.0
-            self._next_state = t + 0.2
         if self.cameras_on:
             for spec in self.sim.config.cameras:
                 if t + 1e-9 >= self._frame_due[spec.name]:
