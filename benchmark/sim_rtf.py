@@ -16,14 +16,15 @@ import os
 import sys
 import threading
 import time
-from typing import Dict, List
+from typing import Dict, List, Sequence
 
 from drone_ml_main.launcher import RosLaunch, wait_for_master_topic
 
 
-def measure(seconds: float, lockstep: bool, seed: int, launch_prefix: str = "") -> Dict[str, float]:
+def measure(seconds: float, lockstep: bool, seed: int, launch_prefix: str = "",
+            extra_args: Sequence[str] = ()) -> Dict[str, float]:
     launch_args = ["uav_sim_bridge", "mavros_posix_sitl_CUSTOM.launch", "rtf:=0", f"seed:={seed}",
-                   f"lockstep:={'true' if lockstep else 'false'}", "output:=log"]
+                   f"lockstep:={'true' if lockstep else 'false'}", "output:=log"] + list(extra_args)
     if launch_prefix:
         launch_args.append(f"launch_prefix:={launch_prefix}")
     with RosLaunch(launch_args) as launch:
@@ -100,9 +101,10 @@ def main() -> int:
     parser.add_argument("--lockstep", action="store_true", help="measure with lockstep on")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--profile", default="", help="write a cProfile of the bridge node to this file")
+    parser.add_argument("launch_args", nargs="*", help="extra name:=value launch arguments for the bridge")
     args = parser.parse_args()
     prefix = f"{sys.executable} -m cProfile -o {os.path.abspath(args.profile)}" if args.profile else ""
-    result = measure(args.seconds, args.lockstep, args.seed, prefix)
+    result = measure(args.seconds, args.lockstep, args.seed, prefix, args.launch_args)
     result.update({"lockstep": args.lockstep, "cpus": os.cpu_count()})
     print(f"bridge headless, rtf:=0, both cameras subscribed{' , lockstep' if args.lockstep else ''}:")
     for k, v in result.items():

@@ -1,3 +1,5 @@
 #!/usr/bin/env python3
 from drone_ml_main.key_panel import main
-main()
+
+if __name__ == "__main__":
+    main()

@@ -8,11 +8,14 @@
   <arg name="scenario" default="vineyard_row" doc="vineyard_row | scattered"/>
   <arg name="lockstep" default="false" doc="hold at each frontal frame until the controller answers"/>
   <arg name="lockstep_timeout" default="0.5" doc="s (wall) to wait for the controller at one frame"/>
+  <arg name="lockstep_cameras" default="depth_camera_frontal" doc="cameras whose frames the controller answers"/>
   <arg name="cameras" default="true" doc="render the frontal and downward depth cameras"/>
   <arg name="shadows" default="true" doc="shadows in the camera images"/>
   <arg name="start_paused" default="false" doc="start with physics paused"/>
   <arg name="gps_noise_sigma" default="0.0" doc="m, horizontal GPS noise the FCU believes"/>
   <arg name="fcu_params" default="{}" doc="PX4 parameter overrides as a YAML dict"/>
+  <arg name="clock_rate" default="100" doc="Hz (sim time) of /clock"/>
+  <arg name="telemetry_rate" default="50" doc="Hz (sim time) of pose, velocity, imu, tf"/>
   <arg name="output" default="screen"/>
   <arg name="launch_prefix" default="" doc="e.g. a profiler command in front of the node"/>
 
@@ -25,10 +28,13 @@
     <param name="scenario" value="$(arg scenario)"/>
     <param name="lockstep" value="$(arg lockstep)"/>
     <param name="lockstep_timeout" value="$(arg lockstep_timeout)"/>
+    <param name="lockstep_cameras" value="$(arg lockstep_cameras)"/>
     <param name="cameras" value="$(arg cameras)"/>
     <param name="shadows" value="$(arg shadows)"/>
     <param name="start_paused" value="$(arg start_paused)"/>
     <param name="gps_noise_sigma" value="$(arg gps_noise_sigma)"/>
+    <param name="clock_rate" value="$(arg clock_rate)"/>
+    <param name="telemetry_rate" value="$(arg telemetry_rate)"/>
     <rosparam param="fcu_params" subst_value="true">$(arg fcu_params)</rosparam>
   </node>
 </launch>

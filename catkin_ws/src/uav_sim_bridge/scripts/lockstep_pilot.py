@@ -2,4 +2,6 @@
 """Scripted lockstep pilot: see uav_sim_bridge.lockstep_pilot."""
 from uav_sim_bridge.lockstep_pilot import main
 
-main()
+
+if __name__ == "__main__":
+    main()

@@ -16,6 +16,7 @@ import pybullet as p
 from uav_sim_bridge import frames
 from uav_sim_bridge.cameras import DOWNWARD, FRONTAL, CameraFrame, CameraSpec, render
 from uav_sim_bridge.flight_controller import FlightController, VehicleState
+from uav_sim_bridge.render_worker import RenderWorker
 from uav_sim_bridge.vehicle import IrisParams, MotorModel, linear_drag_body, rotor_wrench
 from uav_sim_bridge.world import World, WorldConfig, create_iris, scenario_positions
 
@@ -60,7 +61,9 @@ class Simulator:
         self.client = p.connect(p.GUI if config.gui else p.DIRECT)
         p.setGravity(0.0, 0.0, -GRAVITY, physicsClientId=self.client)
         p.setTimeStep(self.dt, physicsClientId=self.client)
-        world_config = config.world or WorldConfig(seed=config.seed)
+        world_config = config.world or WorldConfig(seed=config.seed, shadows=config.shadows)
+        self._world_config = world_config
+        self.render_worker: Optional[RenderWorker] = None
         self.world = World(self.client, world_config)
         self.scenario_draws = 0
         self.world.move_targets(scenario_positions(config.scenario, config.seed))
@@ -157,7 +160,8 @@ class Simulator:
     def render_camera(self, spec: CameraSpec) -> CameraFrame:
         """Render one camera frame from the vehicle's true pose."""
         s = self.true_state()
-        return render(self.client, spec, s.position, s.orientation, shadows=self.config.shadows)
+        # The world paints its own shadows; the TinyRenderer's shadow pass is slower and striped (see cameras.py).
+        return render(self.client, spec, s.position, s.orientation, light_direction=self.world.light_direction)
 
     # --- models (the gazebo_msgs side) ----------------------------------------------------------------------
 
@@ -183,6 +187,15 @@ class Simulator:
     def set_model(self, name: str, pose: ModelPose) -> None:
         """Teleport a model (Gazebo's set_model_state); KeyError for an unknown name, ValueError for bad values."""
         body = self._body(name)
+        if name in self.world.models():
+            # cubes rest on the terrain with their painted shadow; only x, y and yaw are honoured
+            if not all(math.isfinite(v) for v in list(pose.position) + list(pose.orientation)):
+                raise ValueError("pose contains NaN or inf")
+            yaw = frames.yaw_of(frames.quat_normalize(pose.orientation))
+            self.world.move_model(name, pose.position[0], pose.position[1], yaw)
+            if self.render_worker is not None:
+                self.render_worker.move_model(name, pose.position[0], pose.position[1], yaw)
+            return
         values = list(pose.position) + list(pose.orientation) + list(pose.linear) + list(pose.angular)
         if not all(math.isfinite(v) for v in values):
             raise ValueError("pose/twist contains NaN or inf")
@@ -205,6 +218,9 @@ class Simulator:
         self.scenario_draws += 1
         positions = scenario_positions(scenario or self.config.scenario, self.config.seed + self.scenario_draws)
         self.world.move_targets(positions)
+        if self.render_worker is not None:
+            for name, (x, y) in zip(self.world.target_names, positions):
+                self.render_worker.move_model(name, x, y, 0.0)
         return positions
 
     def reset_world(self) -> List[Tuple[float, float]]:
@@ -218,8 +234,18 @@ class Simulator:
         lat0, lon0, alt0 = self.config.home_geodetic
         return frames.geodetic_from_enu(position, lat0, lon0, alt0)
 
+    def start_render_worker(self) -> RenderWorker:
+        """Render cameras in a child process from now on (see render_worker); returns it."""
+        if self.render_worker is None:
+            xy = [(x, y) for x, y, _ in self.world.target_positions()]
+            self.render_worker = RenderWorker(self._world_config, xy, self.config.cameras)
+        return self.render_worker
+
     def close(self) -> None:
-        """Disconnect the PyBullet client."""
+        """Stop the render worker and disconnect the PyBullet client."""
+        if self.render_worker is not None:
+            self.render_worker.close()
+            self.render_worker = None
         if self.client is not None and p.isConnected(self.client):
             p.disconnect(self.client)
         self.client = None

@@ -8,12 +8,16 @@ ROS parameters (private):
     ~seed (int, 0)               terrain, trees and target scenario seed
     ~scenario (str, vineyard_row) vineyard_row | scattered
     ~rtf (float, 1.0)            real-time factor target; 0 (or >= 1000) = as fast as the CPU allows
-    ~lockstep (bool, false)      while a setpoint stream is active, hold at each frontal camera frame until a
-                                 setpoint stamped at or after that frame arrives (bounded by ~lockstep_timeout)
+    ~lockstep (bool, false)      while a setpoint stream is active, hold at each frame of the ~lockstep_cameras
+                                 until the controller answers it: a setpoint stamped at or after the frame and
+                                 received after it was published (bounded by ~lockstep_timeout)
+    ~lockstep_cameras (str, depth_camera_frontal) comma-separated cameras whose frames the controller answers
     ~lockstep_timeout (float, 0.5) s of wall clock to wait at one frame for the controller
     ~gui (bool, false)           PyBullet GUI window
     ~cameras (bool, true)        render the two depth cameras
-    ~shadows (bool, true)        shadows in the camera images
+    ~shadows (bool, true)        shadows in the camera images (painted by the world)
+    ~render_process (bool, true) without lockstep, render the cameras in a child process (a frame is then
+                                 published a few ms of wall clock after its stamp)
     ~start_paused (bool, false)  start with physics paused (/gazebo/unpause_physics starts it)
     ~gps_noise_sigma (float, 0)  m, horizontal GPS/estimator noise the FCU itself believes
     ~telemetry_rate (float, 50)  Hz (sim time) for pose, velocity, odom, imu, tf
@@ -29,7 +33,8 @@ Published: state (mavros_msgs/State, latched), extended_state, local_position/po
     /tf_static (base_link -> camera optical frames); /gazebo/model_states;
     /depth_camera_frontal/rgb/image_raw (bgr8 112x168, 10 Hz sim), /depth_camera_frontal/rgb/camera_info,
     /depth_camera_frontal/depth/points (organised PointCloud2, optical frame), /depth_camera_frontal/depth/image_raw,
-    the same for /depth_camera_downward (10x10, 3 Hz); ~real_time_factor (Float64, achieved, 1 Hz wall).
+    the same for /depth_camera_downward (10x10, 3 Hz); ~real_time_factor (Float64, achieved, 1 Hz wall);
+    ~ground_truth/odom (Odometry: the true pose, whatever GPS noise the FCU believes).
 Subscribed: setpoint_raw/local (PositionTarget), setpoint_position/local (PoseStamped),
     setpoint_velocity/cmd_vel_unstamped (Twist), setpoint_velocity/cmd_vel (TwistStamped).
 Services: cmd/arming, cmd/command, cmd/takeoff, cmd/land, set_mode, param/get, param/set, mission/push,
@@ -84,6 +89,8 @@ class SimNode:
         self.rtf = float(gp("~rtf", 1.0))
         self.lockstep = bool(gp("~lockstep", False))
         self.lockstep_timeout = float(gp("~lockstep_timeout", 0.5))
+        self.lockstep_cameras = {c.strip() for c in str(gp("~lockstep_cameras", "depth_camera_frontal")).split(",")
+                                 if c.strip()}
         self.telemetry_period = 1.0 / float(gp("~telemetry_rate", 50.0))
         self.clock_period = 1.0 / float(gp("~clock_rate", 100.0))
         self.cameras_on = bool(gp("~cameras", True))
@@ -103,8 +110,9 @@ class SimNode:
         self.lock = threading.RLock()
         self.paused = bool(gp("~start_paused", False))
         self._gate = threading.Condition(self.lock)
-        self._pending: List[Tuple[float, Setpoint]] = []  # lockstep: setpoints waiting for the next gate
-        self._latest_stamp = -1.0
+        # lockstep: (stamp, arrival number, setpoint) waiting for the next gate
+        self._pending: List[Tuple[float, int, Setpoint]] = []
+        self._arrivals = 0
         self._bad_setpoints = 0
         self._last_state_key: Optional[tuple] = None
         self._last_landed: Optional[int] = None
@@ -118,6 +126,11 @@ class SimNode:
         self._next_state = 0.0
         self._achieved_rtf = 0.0
         self._battery = 1.0
+        self._specs = {spec.name: spec for spec in config.cameras}
+        # Without lockstep, render in a child process on the other core; lockstep renders in line, since the
+        # controller's answer to a frame has to arrive at that frame's sim time.
+        self.worker = (self.sim.start_render_worker()
+                       if self.cameras_on and bool(gp("~render_process", True)) and not self.lockstep else None)
         self._make_interfaces()
         rospy.loginfo("uav_sim_bridge: seed=%d scenario=%s rtf=%s lockstep=%s cameras=%s; models: %s",
                       config.seed, config.scenario, self.rtf or "max", self.lockstep, self.cameras_on,
@@ -148,6 +161,7 @@ class SimNode:
         self.pub_reached = P(self._n("mission/reached"), WaypointReached, queue_size=10)
         self.pub_models = P("/gazebo/model_states", ModelStates, queue_size=10)
         self.pub_rtf = P("~real_time_factor", Float64, queue_size=1, latch=True)
+        self.pub_truth = P("~ground_truth/odom", Odometry, queue_size=50)
         self.cam_pubs = {}
         for spec in self.sim.config.cameras:
             base = f"/{spec.name}"
@@ -222,8 +236,8 @@ class SimNode:
             # An unstamped (0) setpoint counts as sent now, as mavros would stamp it on arrival.
             effective = stamp if stamp > 0.0 else now
             if self.lockstep:
-                self._pending.append((effective, sp))
-                self._latest_stamp = max(self._latest_stamp, effective)
+                self._arrivals += 1
+                self._pending.append((effective, self._arrivals, sp))
                 self._gate.notify_all()
             else:
                 self.sim.fc.set_setpoint(sp, now)
@@ -231,9 +245,9 @@ class SimNode:
     def _apply_pending(self) -> None:
         """Lockstep: apply the newest pending setpoint at the gate instant (deterministic in sim time)."""
         if self._pending:
-            newest = max(self._pending, key=lambda item: item[0])
+            newest = max(self._pending, key=lambda item: (item[0], item[1]))  # newest stamp, then last to arrive
             self._pending.clear()
-            self.sim.fc.set_setpoint(newest[1], self.sim.time)
+            self.sim.fc.set_setpoint(newest[2], self.sim.time)
 
     def _stream_active(self) -> bool:
         """A controller is streaming: setpoints wait at the gate, or the FCU saw one within COM_OF_LOSS_T."""
@@ -242,14 +256,17 @@ class SimNode:
         last = self.sim.fc.last_setpoint_time
         return last is not None and self.sim.time - last <= float(self.sim.fc.get_param("COM_OF_LOSS_T"))
 
-    def _lockstep_gate(self, frame_time: float) -> None:
-        """Hold the sim at a frontal frame until the controller answers it (bounded wall-clock wait)."""
+    def _answered(self, frame_time: float, arrivals_before: int) -> bool:
+        return any(stamp >= frame_time - 1e-6 and n > arrivals_before for stamp, n, _ in self._pending)
+
+    def _lockstep_gate(self, frame_time: float, arrivals_before: int) -> None:
+        """Hold the sim at a camera frame until the controller answers it (bounded wall-clock wait)."""
         with self._gate:
             if not self._stream_active():
                 self._apply_pending()
                 return
             deadline = time.monotonic() + self.lockstep_timeout
-            while self._latest_stamp < frame_time - 1e-6 and not rospy.is_shutdown():
+            while not self._answered(frame_time, arrivals_before) and not rospy.is_shutdown():
                 remaining = deadline - time.monotonic()
                 if remaining <= 0.0:
                     rospy.logwarn_throttle(5.0, "uav_sim_bridge: lockstep: no setpoint for frame t=%.2f within "
@@ -474,6 +491,12 @@ class SimNode:
                                      system_status=MAV_STATE_ACTIVE if fc.armed else MAV_STATE_STANDBY))
 
     def _publish_telemetry(self, t: float) -> None:
+        if self.pub_truth.get_num_connections():
+            true = self.sim.true_state()
+            odom = Odometry(header=rm.header(t, "map"), child_frame_id="base_link")
+            odom.pose.pose = rm.pose(true.position, true.orientation)
+            odom.twist.twist = rm.twist(frames.rotate_inverse(true.orientation, true.velocity), true.angular_velocity)
+            self.pub_truth.publish(odom)
         est = self.sim.estimated_state()
         true_z = self.sim.true_state().position[2]
         pos, vel, q, w_body = est.position, est.velocity, est.orientation, est.angular_velocity
@@ -561,9 +584,12 @@ class SimNode:
         return any(pub.get_num_connections() for pub in self.cam_pubs[spec.name].values())
 
     def _publish_camera(self, spec: CameraSpec, t: float) -> None:
-        pubs = self.cam_pubs[spec.name]
         with self.lock:
             frame = self.sim.render_camera(spec)
+        self._publish_frame(spec, t, frame)
+
+    def _publish_frame(self, spec: CameraSpec, t: float, frame) -> None:
+        pubs = self.cam_pubs[spec.name]
         optical = f"{spec.name}_optical_frame"
         if pubs["image"].get_num_connections():
             pubs["image"].publish(rm.bgr_image(frame.bgr, t, optical))
@@ -606,15 +632,22 @@ class SimNode:
             for spec in self.sim.config.cameras:
                 if t + 1e-9 >= self._frame_due[spec.name]:
                     self._frame_due[spec.name] += 1.0 / spec.rate_hz
+                    gated = self.lockstep and spec.name in self.lockstep_cameras
+                    with self.lock:
+                        arrivals_before = self._arrivals  # before publishing: an answer cannot precede it
                     if self._camera_wanted(spec):
-                        self._publish_camera(spec, t)
-                    if self.lockstep and spec is self.sim.config.cameras[0]:
-                        self._lockstep_gate(t)
-        elif self.lockstep:
-            frontal = self.sim.config.cameras[0]
-            if t + 1e-9 >= self._frame_due[frontal.name]:
-                self._frame_due[frontal.name] += 1.0 / frontal.rate_hz
-                self._lockstep_gate(t)
+                        if self.worker is not None:
+                            with self.lock:
+                                s = self.sim.true_state()
+                            self.worker.submit(spec, t, s.position, s.orientation)
+                        else:
+                            self._publish_camera(spec, t)
+                    if gated:
+                        self._lockstep_gate(t, arrivals_before)
+            if self.worker is not None and self.worker.in_flight:
+                # frames come back a few ms later; at most two in flight so rendering keeps pace with physics
+                for name, stamp, frame in self.worker.collect(block=self.worker.in_flight > 2, timeout=5.0):
+                    self._publish_frame(self._specs[name], stamp, frame)
 
     # --- main loop ----------------------------------------------------------------------------------------
 
