@@ -1,0 +1,49 @@
+<?xml version="1.0"?>
+<!-- One mission of the thesis, headless: simulator (lockstep: reproducible), control node, policy node and a
+     rosbag of the run. Ends when the policy node has written OUT/summary.json. -->
+<launch>
+  <arg name="scenario" default="vineyard_row" doc="vineyard_row | scattered"/>
+  <arg name="seed" default="0"/>
+  <arg name="policy" default="nearest" doc="nearest | optimal | rl | dqn_thesis"/>
+  <arg name="sigma" default="0.0" doc="m, position noise on the DroneState x, y (thesis 6.2.1)"/>
+  <arg name="gps_noise" default="0.0" doc="m, GPS noise the FCU itself believes"/>
+  <arg name="episodes" default="1"/>
+  <arg name="out" default="/tmp/mission"/>
+  <arg name="record" default="true" doc="record OUT/mission.bag"/>
+  <arg name="rtf" default="0"/>
+  <arg name="lockstep" default="true"/>
+
+  <rosparam command="load" file="$(find drone_ml_main)/config/Iris_param.yaml"/>
+  <param name="position_noise_sigma" value="$(arg sigma)"/>
+  <param name="noise_seed" value="$(arg seed)"/>
+
+  <include file="$(find uav_sim_bridge)/launch/mavros_posix_sitl_CUSTOM.launch">
+    <arg name="rtf" value="$(arg rtf)"/>
+    <arg name="seed" value="$(arg seed)"/>
+    <arg name="scenario" value="$(arg scenario)"/>
+    <arg name="lockstep" value="$(arg lockstep)"/>
+    <arg name="lockstep_cameras" value="depth_camera_frontal,depth_camera_downward"/>
+    <arg name="lockstep_timeout" value="10.0"/>
+    <arg name="gps_noise_sigma" value="$(arg gps_noise)"/>
+    <arg name="output" value="log"/>
+  </include>
+
+  <node pkg="drone_ml_main" type="actuate_RL_choice.py" name="actuate_RL_choice" output="log" required="true">
+    <param name="scenario" value="$(arg scenario)"/>
+    <param name="seed" value="$(arg seed)"/>
+  </node>
+  <node pkg="drone_ml_main" type="iris_follow_targets.py" name="iris_follow_targets" output="screen"
+        required="true">
+    <param name="policy" value="$(arg policy)"/>
+    <param name="episodes" value="$(arg episodes)"/>
+    <param name="out" value="$(arg out)"/>
+    <param name="scenario" value="$(arg scenario)"/>
+    <param name="seed" value="$(arg seed)"/>
+    <param name="noise_sigma" value="$(arg sigma)"/>
+    <param name="gps_noise_sigma" value="$(arg gps_noise)"/>
+  </node>
+  <node if="$(arg record)" pkg="rosbag" type="record" name="mission_bag" output="log"
+        args="-O $(arg out)/mission.bag /mavros/local_position/pose /mavros/setpoint_raw/local /mavros/state
+              /uav_sim_bridge/ground_truth/odom /gazebo/model_states /actuate_RL_choice/debug
+              /RL_episode_status /RL_choice /BGRcam_state_env_topic"/>
+</launch>

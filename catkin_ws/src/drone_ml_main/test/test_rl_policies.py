@@ -1,0 +1,166 @@
+"""Target-order policies: nearest (thesis 5.3), optimal (vs an independent brute force), shipped agents, names."""
+import itertools
+import math
+
+import numpy as np
+import pytest
+import torch as th
+
+from drone_ml_main import rl_rewards as rw
+from drone_ml_main.rl_fast_env import FastTargetEnv
+from drone_ml_main.rl_policies import (POLICY_NAMES, NearestPolicy, OptimalPolicy, TargetFeatures, agent_path,
+                                       best_order, make_policy)
+from drone_ml_main.travel_model import TravelModel
+
+MODEL = TravelModel(t_const_s=3.0, s_per_m=0.5, s_per_rad=1.5)  # turning matters: 180 deg costs 4.7 s
+
+
+def _brute_force(start, yaw0, points, model):
+    """Reference: try every order with plain math (no numpy, no TravelModel helpers beyond its constants)."""
+    best_t, best_p = math.inf, None
+    for perm in itertools.permutations(range(len(points))):
+        x, y, yaw, total = start[0], start[1], yaw0, 0.0
+        for i in perm:
+            px, py = points[i]
+            d = math.hypot(px - x, py - y)
+            bearing = math.atan2(py - y, px - x)
+            turn = abs((bearing - yaw + math.pi) % (2 * math.pi) - math.pi) if d > 1e-6 else 0.0
+            total += model.t_const_s + model.s_per_m * d + model.s_per_rad * turn
+            if d > 1e-6:
+                yaw = bearing
+            x, y = px, py
+        if total < best_t - 1e-12:
+            best_t, best_p = total, perm
+    return best_p, best_t
+
+
+def _play(env, policy, seed):
+    obs, _ = env.reset(seed=seed)
+    policy.reset()
+    total, done, info = 0.0, False, {}
+    while not done:
+        obs, r, terminated, truncated, info = env.step(policy.act(obs))
+        total += r
+        done = terminated or truncated
+    return total, info
+
+
+@pytest.mark.parametrize("k", [1, 2, 3, 4])
+def test_best_order_matches_brute_force_on_small_cases(k):
+    rng = np.random.default_rng(k)
+    for _ in range(25):
+        pts = [tuple(p) for p in rng.uniform(-10, 20, size=(k, 2))]
+        start, yaw = tuple(rng.uniform(-2, 2, 2)), float(rng.uniform(-math.pi, math.pi))
+        order, t = best_order(start, yaw, pts, MODEL)
+        ref_order, ref_t = _brute_force(start, yaw, pts, MODEL)
+        assert t == pytest.approx(ref_t, abs=1e-9)
+        assert MODEL.tour_time(start, yaw, [pts[i] for i in order]) == pytest.approx(ref_t, abs=1e-9)
+        assert sorted(order) == list(range(k))
+
+
+def test_best_order_beats_nearest_first_where_the_thesis_says_it_does():
+    # Figure 5.4a: the nearest target lies in the middle of a line, nearest-first doubles back.
+    pts = [(6.0, 0.0), (2.0, 0.0), (10.0, 0.0), (14.0, 0.0)]
+    start = (5.0, -0.5)
+    order, t = best_order(start, 0.0, pts, MODEL)
+    nearest = [0, 1, 2, 3]  # 6 (nearest), then 2, then 10, 14
+    assert t < MODEL.tour_time(start, 0.0, [pts[i] for i in nearest])
+    assert order[0] in (1, 3)  # start from an end of the row
+
+
+def test_nearest_picks_the_nearest_unreached_target():
+    obs = rw.build_observation([[5, 5], [1, 1], [9, 0], [2, -1], [20, 3]], [False, True, False, False, False], (1, 0))
+    assert NearestPolicy().act(obs) == 3                        # (1, 1) is nearer but already reached
+    obs = rw.build_observation([[5, 5], [1, 1], [9, 0], [2, -1], [20, 3]], [True] * 5, (1, 0))
+    assert NearestPolicy().act(obs) == 0                        # nothing left: any row
+
+
+def test_optimal_policy_executes_the_best_order_in_the_fast_env():
+    env = FastTargetEnv(nsteps=10, travel_model=MODEL)
+    policy = OptimalPolicy(travel_model=MODEL)
+    for seed in range(5):
+        obs, _ = env.reset(seed=seed)
+        order, t_best = best_order(env.start_xy, env.start_yaw_rad, env.targets, MODEL)
+        policy.reset()
+        actions, done = [], False
+        while not done:
+            a = policy.act(obs)
+            actions.append(a)
+            obs, r, terminated, truncated, info = env.step(a)
+            done = terminated or truncated
+        assert tuple(actions) == order
+        assert info["episode_time_s"] == pytest.approx(t_best)
+        assert r == pytest.approx(250.0 - 0.03 * t_best ** 2)
+
+
+def test_optimal_is_never_worse_than_nearest_on_random_episodes():
+    env = FastTargetEnv(nsteps=10, travel_model=MODEL)
+    optimal, nearest = OptimalPolicy(travel_model=MODEL), NearestPolicy()
+    gains = []
+    for seed in range(150):
+        r_opt, info_opt = _play(env, optimal, seed)
+        r_near, _ = _play(env, nearest, seed)
+        assert info_opt["is_success"]
+        assert r_opt >= r_near - 1e-9
+        gains.append(r_opt - r_near)
+    assert max(gains) > 1.0                                     # and it is sometimes strictly better
+
+
+def test_optimal_replans_when_the_episode_departs_from_the_plan():
+    env = FastTargetEnv(nsteps=10, travel_model=MODEL)
+    policy = OptimalPolicy(travel_model=MODEL)
+    obs, _ = env.reset(seed=3)
+    first = policy.act(obs)
+    other = (first + 1) % 5
+    obs, *_ = env.step(other)                                   # someone else chose: reached a different target
+    a = policy.act(obs)
+    remaining = [i for i in range(5) if i != other]
+    yaw = env.uav_yaw
+    order, _ = best_order(env.targets[other], yaw, env.targets[remaining], MODEL)
+    assert a == remaining[order[0]]
+    # a new scenario without reset() is detected from the observation
+    obs, _ = env.reset(seed=4)
+    order, _ = best_order(env.start_xy, env.start_yaw_rad, env.targets, MODEL)
+    assert policy.act(obs) == order[0]
+
+
+def test_unknown_policy_names_list_the_valid_ones():
+    with pytest.raises(ValueError) as err:
+        make_policy("greedy")
+    for name in POLICY_NAMES:
+        assert name in str(err.value)
+    with pytest.raises(FileNotFoundError, match="make train-rl AGENT=rl"):
+        make_policy("rl", agents_dir="/nonexistent")
+
+
+def test_target_features_scale_and_mask_reached_rows():
+    obs = rw.build_observation([[20, 0], [0, 20], [10, 10], [5, 5], [15, 0]], [False, True, False, False, False],
+                               (0, 0))
+    extractor = TargetFeatures(rw.observation_space())
+    f = extractor(th.as_tensor(obs[None]))
+    assert f.shape == (1, TargetFeatures.N_FEATURES)
+    rel, dist, reached = f[0, :10].reshape(5, 2), f[0, 10:15], f[0, 15:20]
+    assert rel[0].tolist() == [1.0, 0.0] and rel[1].tolist() == [0.0, 0.0]
+    assert dist[0].item() == pytest.approx(1.0) and reached.tolist() == [0, 1, 0, 0, 0]
+    pair = f[0, 20:30]
+    assert pair[0].item() == 0.0                                # pair (0, 1): row 1 reached
+    assert pair[1].item() == pytest.approx(math.hypot(10, -10) / 20)  # pair (0, 2)
+
+
+@pytest.mark.parametrize("name", ["rl", "dqn_thesis"])
+def test_shipped_agents_load_and_act(name):
+    if not agent_path(name).exists():
+        pytest.skip(f"{agent_path(name)} not trained yet (make train-rl AGENT={name})")
+    policy = make_policy(name)
+    env = FastTargetEnv(nsteps=10)
+    for seed in range(3):
+        obs, _ = env.reset(seed=seed)
+        policy.reset()
+        done = False
+        while not done:
+            a = policy.act(obs)
+            assert 0 <= a < 5
+            if name == "rl":
+                assert not rw.reached_from_observation(obs)[a]  # masked: never a reached target
+            obs, r, terminated, truncated, info = env.step(a)
+            done = terminated or truncated

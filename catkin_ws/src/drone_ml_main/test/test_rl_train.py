@@ -1,0 +1,83 @@
+"""Training / evaluation smoke tests: a few hundred timesteps of each agent, the saved zip loads and acts, the
+evaluation writes its JSON and figures."""
+import json
+
+import pytest
+
+from drone_ml_main.rl_eval import THESIS_REFERENCE, format_table, run_evaluation
+from drone_ml_main.rl_fast_env import FastTargetEnv
+from drone_ml_main.rl_policies import load_agent, make_policy
+from drone_ml_main.rl_train import dqn_thesis_hyperparameters, train
+
+
+def test_dqn_thesis_uses_table_5_5():
+    h = dqn_thesis_hyperparameters()
+    assert (h["buffer_size"], h["batch_size"]) == (66, 64)
+    assert h["policy_kwargs"] == {"net_arch": [64, 64]}
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """Tiny dqn_thesis and rl agents in a temporary agents folder (a few hundred timesteps each)."""
+    root = tmp_path_factory.mktemp("agents")
+    dqn = train("dqn_thesis", episodes=12, timesteps=400, out=root / "dqn_thesis.zip", tensorboard_dir=root / "tb",
+                log_dir=root / "logs", progress=False, seed=1)
+    rl = train("rl", timesteps=256, n_envs=2, out=root / "rl.zip", tensorboard_dir=None, log_dir=root / "logs",
+               progress=False, seed=1)
+    return root, dqn, rl
+
+
+def test_training_writes_loadable_agents_logs_and_metadata(trained):
+    root, dqn, rl = trained
+    assert dqn.episodes == 12                                   # stopped by the episode counter
+    lines = (root / "logs" / "dqn_thesis_episodes.jsonl").read_text().splitlines()
+    assert len(lines) == 12
+    rec = json.loads(lines[0])
+    assert rec["reward"] == pytest.approx(sum(rec["step_rewards"])) and rec["steps"] == len(rec["step_rewards"])
+    meta = json.loads((root / "dqn_thesis.json").read_text())
+    assert meta["algorithm"] == "DQN" and meta["episodes"] == 12 and meta["train_wall_s"] > 0
+    assert meta["hyperparameters"]["buffer_size"] == 66 and len(meta["learning_curve"]["reward"]) == 12
+    assert rl.timesteps >= 256 and json.loads((root / "rl.json").read_text())["algorithm"] == "MaskablePPO"
+    assert any((root / "tb").iterdir())                         # TensorBoard event files
+    assert not [p for p in root.iterdir() if p.name.endswith(".tmp")]  # atomic saves leave no temp files
+    env = FastTargetEnv(nsteps=10)
+    for name in ("dqn_thesis", "rl"):
+        model = load_agent(name, agents_dir=root)
+        policy = make_policy(name, agents_dir=root)
+        obs, _ = env.reset(seed=0)
+        a = policy.act(obs)
+        assert 0 <= a < 5 and model.observation_space == env.observation_space
+    obs, _ = env.reset(seed=0)
+    obs, *_ = env.step(2)
+    assert make_policy("rl", agents_dir=root).act(obs) != 2     # masked agent never picks a reached row
+
+
+def test_training_is_reproducible_from_the_seed(tmp_path, trained):
+    _, dqn, _ = trained
+    again = train("dqn_thesis", episodes=12, timesteps=400, out=tmp_path / "dqn.zip", tensorboard_dir=None,
+                  log_dir=tmp_path, progress=False, seed=1)
+    first = [json.loads(l)["reward"] for l in dqn.log_path.read_text().splitlines()]
+    second = [json.loads(l)["reward"] for l in again.log_path.read_text().splitlines()]
+    assert first == second
+
+
+def test_evaluation_writes_json_table_and_figures(trained, tmp_path):
+    root, _, _ = trained
+    out = tmp_path / "rl_eval_fast.json"
+    doc = run_evaluation("fast", episodes=3, seed=0, out=out, figures_dir=tmp_path / "fig", agents_dir=root,
+                         progress=False, training_log_dir=root / "logs")
+    saved = json.loads(out.read_text())
+    assert saved["env"] == "fast" and saved["episodes"] == 3 and saved["nsteps"] == 10
+    assert set(saved["policies"]) == {"nearest", "optimal", "rl", "dqn_thesis"}
+    for s in saved["policies"].values():
+        assert {"mean_reward", "std_reward", "success_rate", "mean_mission_time_s", "revisits"} <= set(s)
+    assert saved["thesis_reference"] == THESIS_REFERENCE
+    assert saved["policies"]["optimal"]["mean_reward"] >= saved["policies"]["nearest"]["mean_reward"] - 1e-9
+    names = sorted(p.name for p in (tmp_path / "fig").iterdir())
+    assert names == ["eval_reward_per_episode_fast.png", "training_cumulative_reward_dqn_thesis.png",
+                     "training_cumulative_reward_rl.png", "training_step_reward_map_dqn_thesis.png",
+                     "training_step_reward_map_rl.png"]
+    table = format_table(doc)
+    assert "141.29" in table and "77.41" in table and "optimal" in table
+    with pytest.raises(ValueError, match="valid policies"):
+        run_evaluation("fast", episodes=1, policy_names=["random"], out=tmp_path / "x.json", figures_dir=None)
