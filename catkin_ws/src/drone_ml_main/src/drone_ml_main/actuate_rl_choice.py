@@ -169,7 +169,8 @@ class ActuateRLChoice:
         self.last_cmd = (0.0, 0.0, 0.0)
         self.seq = 0
         self.revisits = 0
-        self._engage_pending = False
+        self._uav_xy = (0.0, 0.0)
+        self._engage_at: Optional[float] = None  # sim time to ask for OFFBOARD + arm (the stream runs by then)
         self.true_targets: List[Tuple[float, float]] = []
         self.fcu_state = State()
         self.landed_state = 0
@@ -240,6 +241,10 @@ class ActuateRLChoice:
         body = {"seq": self.seq, "action": action, "result": result, "t": round(t, 4), "t_episode": round(t_ep, 4),
                 "targets_reached": self.memory.n_reached, "episode": self.episode, "done_reason": None}
         body.update(extra)
+        # the state after this event goes out first (and inside the status), so a policy never acts on a stale one
+        state = self.state_cam(self._uav_xy)
+        body["state_cam"] = np.round(state, 4).tolist()
+        self.pub_state.publish(Float32MultiArray(data=state.astype(np.float32).ravel().tolist()))
         self.pub_status.publish(String(data=json.dumps(body)))
         rospy.loginfo(f"actuate_RL_choice: {result} (action {action}) t={t:.2f} "
                       f"reached={self.memory.n_reached} {extra.get('done_reason') or ''}")
@@ -293,8 +298,8 @@ class ActuateRLChoice:
             self.phase = Phase.RESET
             self.target = -1
             if not (self.fcu_state.armed and self.fcu_state.mode == "OFFBOARD"):
-                # OFFBOARD needs the stream: this frame's answer starts it; arm after the mode is accepted
-                self._engage_pending = True
+                # PX4 accepts OFFBOARD only once setpoints stream (> 2 Hz): every frame is answered from now on
+                self._engage_at = t + 0.3
             return
         if action == ACTION_SCAN:
             self.phase = Phase.SCAN
@@ -372,6 +377,7 @@ class ActuateRLChoice:
                 rospy.logwarn_throttle(5.0, "actuate_RL_choice: no pose yet; frame skipped")
                 return
             pos, quat, noise = pose
+            self._uav_xy = (pos[0], pos[1])
             roll, pitch, yaw = frames.euler_from_quat(quat)
             v = vel.twist.linear
             bgr = image_to_bgr(img)
@@ -387,7 +393,7 @@ class ActuateRLChoice:
             action, self._pending_action = self._pending_action, None
             if action is not None:
                 self._start_action(action, t, pos, yaw)
-            engage = self._engage_pending
+            engage = self._engage_at is not None and t >= self._engage_at - 1e-6
             mode = None
             if self.phase == Phase.RESET:
                 near = max(abs(pos[0] - self.start_point[0]), abs(pos[1] - self.start_point[1]),
@@ -430,11 +436,11 @@ class ActuateRLChoice:
             self._answer(stamp, pos, yaw)
             if engage:
                 # the stream exists now (this answer): OFFBOARD, then arm; both at this frame's sim time
-                self._engage_pending = False
                 ok = self.srv_mode(base_mode=0, custom_mode="OFFBOARD").mode_sent
                 ok = ok and self.srv_arm(value=True).success
-                if not ok:
-                    self._engage_pending = True
+                if ok:
+                    self._engage_at = None
+                else:
                     rospy.logwarn_throttle(2.0, "actuate_RL_choice: OFFBOARD/arm refused; retrying next frame")
             state = self.state_cam(pos[:2])
             self.pub_state.publish(Float32MultiArray(data=state.astype(np.float32).ravel().tolist()))

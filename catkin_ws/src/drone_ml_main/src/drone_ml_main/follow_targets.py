@@ -86,7 +86,8 @@ class FollowTargets:
         self.statuses: List[Dict[str, Any]] = []
         self.state_cam = np.zeros((6, 2))
         self.last_debug: Optional[Dict[str, Any]] = None
-        self.pub = rospy.Publisher("RL_choice", Int32, queue_size=10, latch=False)
+        # latched: an action published while the control node's subscription is still connecting is not lost
+        self.pub = rospy.Publisher("RL_choice", Int32, queue_size=10, latch=True)
         rospy.Subscriber("RL_episode_status", String, self._on_status, queue_size=50)
         rospy.Subscriber("BGRcam_state_env_topic", Float32MultiArray, self._on_state, queue_size=10)
         rospy.Subscriber("actuate_RL_choice/debug", String, self._on_debug, queue_size=10)
@@ -94,8 +95,11 @@ class FollowTargets:
         self.get_model = rospy.ServiceProxy("/gazebo/get_model_state", GetModelState)
 
     def _on_status(self, msg: String) -> None:
+        status = json.loads(msg.data)
         with self.cond:
-            self.statuses.append(json.loads(msg.data))
+            if "state_cam" in status:
+                self.state_cam = np.asarray(status["state_cam"], dtype=float).reshape(6, 2)
+            self.statuses.append(status)
             self.cond.notify_all()
 
     def _on_state(self, msg: Float32MultiArray) -> None:

@@ -609,7 +609,10 @@ class SimNode:
         if t + 1e-9 >= self._next_clock:
             self._publish_clock(t)
             self._next_clock += self.clock_period
-        if t + 1e-9 >= self._next_telemetry:
+        frame_now = self.cameras_on and any(t + 1e-9 >= due for due in self._frame_due.values())
+        # Telemetry also goes out at every camera frame, before it: a controller answering a frame (lockstep)
+        # finds the pose with that frame's stamp.
+        if t + 1e-9 >= self._next_telemetry or frame_now:
             with self.lock:
                 self._publish_telemetry(t)
                 self._publish_state(t)
@@ -622,7 +625,8 @@ class SimNode:
                 if seq != self._last_mission_seq:
                     self._last_mission_seq = seq
                     self.pub_waypoints.publish(self._waypoint_list())
-            self._next_telemetry += self.telemetry_period
+            while self._next_telemetry <= t + 1e-9:
+                self._next_telemetry += self.telemetry_period
         if t + 1e-9 >= self._next_slow:
             with self.lock:
                 self._publish_slow(t)
