@@ -3,10 +3,22 @@ SHELL := /bin/bash
 ROOT := $(CURDIR)
 VENV_PY := $(ROOT)/.venv/bin/python3
 ROS_ENV := source $(ROOT)/catkin_ws/devel/setup.bash
-OUT ?= runs/demo
+OUT ?= runs/mission
+SCENARIO ?= vineyard_row
+POLICY ?= nearest
+SEED ?= 0
+SIGMA ?= 0.0
+GPS_NOISE ?= 0.0
+N ?= 20
+AGENT ?= rl
+ENV ?= fast
+EPISODES ?=
+BAG ?= $(OUT)/mission.bag
+SEG_DATA := catkin_ws/src/drone_ml_main/segmentation_model/dataset
 
 .DEFAULT_GOAL := help
-.PHONY: help setup build test unit-test rostest demo clean
+.PHONY: help setup build test unit-test rostest demo clean mission benchmark-missions benchmark dataset \
+	train-segmentation eval-segmentation train-rl eval-rl bench-rl fit-travel-model plots rviz
 
 help: ## list the targets
 	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-16s %s\n", $$1, $$2}'
@@ -26,8 +38,46 @@ unit-test: setup ## pytest unit tests only (no ROS master)
 rostest: setup ## rostest integration tests only (ROSTEST_FILTER=name to pick some)
 	@PYTEST_ARGS="--co -q" bash tools/run_tests.sh
 
-demo: setup ## fly the simulated Iris headless (takeoff, hover, land) and print what it did
-	@$(ROS_ENV) && $(VENV_PY) tools/demo.py --out $(OUT)
+demo: setup ## the vineyard-row mission, seed 0, headless: runs/demo/ gets summary.json, the bag, plots
+	@$(ROS_ENV) && $(VENV_PY) tools/mission.py --scenario vineyard_row --policy nearest --seed 0 --out runs/demo
+
+flight-demo: setup ## the basic flight only (takeoff, hover, land through Commander) and what it did
+	@$(ROS_ENV) && $(VENV_PY) tools/demo.py --out runs/flight-demo
+
+mission: setup ## one mission: SCENARIO=vineyard_row|scattered POLICY=nearest|optimal|rl|dqn_thesis|waypoint SEED SIGMA GPS_NOISE OUT
+	@$(ROS_ENV) && $(VENV_PY) tools/mission.py --scenario $(SCENARIO) --policy $(POLICY) --seed $(SEED) \
+		--sigma $(SIGMA) --gps-noise $(GPS_NOISE) --out $(OUT)
+
+benchmark-missions: setup ## N seeds per scenario (and noise level): success rate, mission time, localization error
+	@$(ROS_ENV) && $(VENV_PY) tools/benchmark_missions.py --n $(N)
+
+dataset: setup ## generate the sim-labelled segmentation data set (train/val/test from disjoint scene seeds)
+	@$(ROS_ENV) && $(VENV_PY) catkin_ws/src/drone_ml_main/segmentation_model/gen_sim_dataset.py --out $(SEG_DATA) --seed 0
+
+train-segmentation: setup ## train the U-Net (thesis table 3.1) on the data set; writes the shipped weights
+	@$(ROS_ENV) && [ -d $(SEG_DATA)/train ] || $(VENV_PY) catkin_ws/src/drone_ml_main/segmentation_model/gen_sim_dataset.py --out $(SEG_DATA) --seed 0
+	@$(ROS_ENV) && $(VENV_PY) catkin_ws/src/drone_ml_main/segmentation_model/model/train_model.py --data $(SEG_DATA) --threads 2
+
+eval-segmentation: setup ## IoU, dice, pixel accuracy, object recall, ms/frame on held-out scenes -> runs/segmentation_eval.json
+	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.seg_eval
+
+train-rl: setup ## train an RL target-order agent (AGENT=dqn_thesis|rl) in the fast env
+	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.rl_train --agent $(AGENT)
+
+eval-rl: setup ## nearest/optimal/rl/dqn_thesis on the same episodes (ENV=fast|ros EPISODES=N) -> runs/rl_eval_<env>.json
+	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.rl_eval --env $(ENV) $(if $(EPISODES),--episodes $(EPISODES))
+
+bench-rl: setup ## fast-env episodes/s and dqn_thesis training time (JSON)
+	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.rl_bench
+
+fit-travel-model: setup ## fit config/travel_model.json to legs logged by missions (LEGS=path.jsonl)
+	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.travel_model fit --legs $(LEGS)
+
+plots: setup ## thesis chapter-6 figures from a recorded mission (BAG=OUT/mission.bag) into its plots/ folder
+	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.plots $(BAG)
+
+benchmark: setup ## every speed/quality figure measured in one run -> runs/benchmark.json and a table
+	@$(ROS_ENV) && $(VENV_PY) tools/benchmark.py
 
 clean: ## remove build outputs and run folders (keeps the venv)
 	rm -rf catkin_ws/build catkin_ws/devel catkin_ws/logs catkin_ws/.catkin_tools runs

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs every test: pytest unit tests, then each rostest launch file, under one virtual display.
 # Prints one closing line "N passed, N failed" over both, and fails when nothing ran.
-set -uo pipefail
+set -o pipefail  # no -u: ROS setup scripts read unset variables
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 # shellcheck disable=SC1091
