@@ -56,7 +56,7 @@ dataset: setup ## generate the sim-labelled segmentation data set (train/val/tes
 
 train-segmentation: setup ## train the U-Net (thesis table 3.1) on the data set; writes the shipped weights
 	@$(ROS_ENV) && [ -d $(SEG_DATA)/train ] || $(VENV_PY) catkin_ws/src/drone_ml_main/segmentation_model/gen_sim_dataset.py --out $(SEG_DATA) --seed 0
-	@$(ROS_ENV) && $(VENV_PY) catkin_ws/src/drone_ml_main/segmentation_model/model/train_model.py --data $(SEG_DATA) --threads 2
+	@$(ROS_ENV) && $(VENV_PY) catkin_ws/src/drone_ml_main/segmentation_model/model/train_model.py --data $(SEG_DATA) --base-channels 4 --threads 1
 
 eval-segmentation: setup ## IoU, dice, pixel accuracy, object recall, ms/frame on held-out scenes -> runs/segmentation_eval.json
 	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.seg_eval

@@ -23,7 +23,8 @@ ROS params: every thesis table value from config/Iris_param.yaml (global names, 
 private: ~scenario (vineyard_row), ~seed (0), ~preinit_targets (false; true = targ_LOC pre-initialised with
 the cube positions after a reset, thesis 6.3.1), ~model (U-Net weights; default the shipped ones),
 ~threads (1, torch threads), ~scan_amplitude_deg (60, deg each side), ~pose_wait (1.0 s wall to wait for the
-pose of a frame's stamp).
+pose of a frame's stamp), ~cube_centres (true: correct the centroid's surface point to the cube centre; false =
+the thesis's centroid point as is).
 """
 from __future__ import annotations
 
@@ -54,7 +55,8 @@ from drone_ml_main.allocation import TargetAllocator
 from drone_ml_main.altitude_control import AltitudePID, h_avg_from_cloud
 from drone_ml_main.guidance import GuidanceParams, TargetGuidance
 from drone_ml_main.mask_analysis import contour_image, pixel_coord_from_mask
-from drone_ml_main.perception import pid_state_from_points, store_index, targets_local_from_cloud
+from drone_ml_main.perception import (cube_centres_xy, pid_state_from_points, store_index,
+                                      targets_local_from_cloud)
 from drone_ml_main.segmentation import load_model, predict_mask
 from drone_ml_main.target_memory import TargetMemory
 from uav_sim_bridge import frames
@@ -136,6 +138,8 @@ class ActuateRLChoice:
         self.preinit = bool(gp("~preinit_targets", False))
         self.scan_amplitude = math.radians(float(gp("~scan_amplitude_deg", 60.0)))
         self.pose_wait = float(gp("~pose_wait", 1.0))
+        # beyond the thesis: locate the cube centre behind the seen face (perception.cube_centres_xy)
+        self.cube_centres = bool(gp("~cube_centres", True))
         self.noise_sigma = float(P.get_param("position_noise_sigma"))
         if self.noise_sigma < 0.0:
             raise ValueError(f"position_noise_sigma must be >= 0, got {self.noise_sigma}")
@@ -149,7 +153,8 @@ class ActuateRLChoice:
         self.pos_toll, self.vel_toll = P.get_float("pos_toll"), P.get_float("vel_toll")
         torch.set_num_threads(int(gp("~threads", 1)))
         model_path = gp("~model", "") or None
-        self.model = load_model(model_path)
+        # channels-last weights: the same masks, faster CPU kernels (see seg_eval.prepare_for_inference)
+        self.model = load_model(model_path).to(memory_format=torch.channels_last)
 
         self.allocator = TargetAllocator.from_params()
         self.memory = TargetMemory.from_params()
@@ -385,6 +390,8 @@ class ActuateRLChoice:
             pixel_coord = pixel_coord_from_mask(mask)
             cloud = cloud_to_array(cloud_msg)
             seen_xy, cam_points = targets_local_from_cloud(pixel_coord, cloud, pos, quat)
+            if self.cube_centres:
+                seen_xy = cube_centres_xy(pixel_coord, mask, cloud, pos, quat)
             pid_state = pid_state_from_points(cam_points)
             if self.phase != Phase.RESET:
                 self.allocator.update(seen_xy)

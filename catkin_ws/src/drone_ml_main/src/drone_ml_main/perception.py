@@ -98,6 +98,65 @@ def targets_local_from_cloud(pixel_coord: Any, cloud: np.ndarray, uav_position: 
     return world[:, :2].copy(), camera_points
 
 
+def cube_centres_xy(pixel_coord: Any, mask: np.ndarray, cloud: np.ndarray, uav_position: Sequence[float],
+                    uav_orientation: Sequence[float], half_size: float = 0.5, face_margin: float = 0.15,
+                    threshold: int = 200, camera_mount_translation: Sequence[float] = (0.1, 0.0, 0.0),
+                    camera_mount_pitch_deg: float = 55.0, window_px: int = 2) -> np.ndarray:
+    """Local x, y (k, 2) of the cube CENTRES of the centroids in pixel_coord (rows as targets_local_from_cloud).
+
+    Beyond the thesis: the centroid pixel's cloud point lies on the cube's surface, on the face toward the camera
+    when seen from afar, half a cube in front of the centre; such far estimates would overwrite the good near
+    ones in targ_LOC. The camera flies above the cubes, so each blob shows their top face: its points are the
+    blob's highest (within ``face_margin``). When they span most of a cube along the horizontal viewing direction
+    the whole top face is seen and its middle is the centre; when they are only a sliver (the near top edge,
+    seen from afar) the centre is ``half_size`` behind it. Centroids without a blob keep the surface point.
+    """
+    import cv2
+
+    cloud_arr = np.asarray(cloud)
+    pc = np.asarray(pixel_coord, dtype=float).reshape(-1, 2)
+    binary = (np.asarray(mask) >= threshold).astype(np.uint8)
+    _, labels = cv2.connectedComponents(binary, connectivity=8)
+    h, w = binary.shape
+    camera_xyz = optical_to_map(np.zeros((1, 3)), uav_position, uav_orientation, camera_mount_translation,
+                                camera_mount_pitch_deg)[0]
+    out = []
+    for u, v in pc[valid_pixel_rows(pc)]:
+        point = cloud_point_at(cloud_arr, u, v, window_px)
+        if point is None:
+            continue
+        p_map = optical_to_map(point.reshape(1, 3), uav_position, uav_orientation, camera_mount_translation,
+                               camera_mount_pitch_deg)[0]
+        col, row = min(max(int(round(u)), 0), w - 1), min(max(int(round(v)), 0), h - 1)
+        label = labels[row, col]
+        if label == 0:  # a concave blob's centroid can fall outside it: take the nearest blob pixel's label
+            ys, xs = np.nonzero(labels)
+            if ys.size:
+                k = int(np.argmin((ys - row) ** 2 + (xs - col) ** 2))
+                label = labels[ys[k], xs[k]]
+        xy = p_map[:2].copy()
+        view = p_map[:2] - camera_xyz[:2]
+        norm = float(np.hypot(*view))
+        if label != 0 and norm > 1e-6:
+            blob = cloud_arr[labels == label].reshape(-1, 3)
+            blob = blob[np.all(np.isfinite(blob), axis=1)]
+            if blob.shape[0]:
+                world = optical_to_map(blob, uav_position, uav_orientation, camera_mount_translation,
+                                       camera_mount_pitch_deg)
+                top = world[world[:, 2] >= world[:, 2].max() - face_margin, :2]
+                direction = view / norm
+                along = top @ direction
+                across = top @ np.array([-direction[1], direction[0]])
+                extent = float(along.max() - along.min())
+                if extent >= 1.2 * half_size:  # the whole top face: its middle
+                    mid_along = 0.5 * (along.max() + along.min())
+                else:  # its near edge only: the centre is half a cube behind
+                    mid_along = float(along.min()) + half_size
+                xy = mid_along * direction + float(np.mean(across)) * np.array([-direction[1], direction[0]])
+        out.append(xy)
+    return np.array(out, dtype=float).reshape(-1, 2)
+
+
 def pid_state_from_points(camera_points: Any) -> np.ndarray:
     """PID_state (k, 3) = ``[y_cam_coord, x_cam_coord, total_distance]`` of (k, 3) optical-frame points (m)."""
     pts = np.asarray(camera_points, dtype=float).reshape(-1, 3)

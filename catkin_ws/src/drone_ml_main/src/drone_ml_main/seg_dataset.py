@@ -78,6 +78,11 @@ TARGET_SPACING_M: float = 1.6  # cube centres (1 m cubes, any yaw: a 1.42 m diag
 MAX_ATTEMPTS: int = 40  # poses tried for a frame before its last try is kept as it is
 OBJECT_MIN_PIXELS: int = 20  # a connected mask component this large counts as an object (segmentation.object_recall)
 
+# Where unused targets are parked, relative to the UAV: distance back (m), sideways (m), turn off the tail (rad).
+_PARK_BACK_M = (9.0, 12.0, 15.0, 18.0, 6.0)
+_PARK_SIDE_M = (0.0, 2.5, -2.5, 5.0, -5.0, 7.5, -7.5)
+_PARK_TURN_RAD = (0.0, 0.9, -0.9, 1.6, -1.6)
+
 _STREAM_KINDS = 1
 _STREAM_FRAME = 2
 _STREAM_SCENE = 3
@@ -237,36 +242,22 @@ class _FramePlanner:
                 count -= 1
 
     def _park(self, view: _FrontalView, uav_xy: XY, yaw: float, placed: List[Tuple[float, float, float]]) -> bool:
-        """Put the unused targets out of view (behind the UAV first); False when one could not be hidden."""
-        ok = True
+        """Put the unused targets out of view, behind the UAV first; False when one finds no hidden spot."""
         for _ in range(self.n_targets - len(placed)):
-            spot = None
-            for back in (9.0, 12.0, 15.0, 18.0, 6.0):
-                for side in (0.0, 2.5, -2.5, 5.0, -5.0, 7.5, -7.5):
-                    for turn in (0.0, 0.9, -0.9, 1.6, -1.6):
-                        a = yaw + math.pi + turn
-                        xy = (uav_xy[0] + back * math.cos(a) - side * math.sin(a),
-                              uav_xy[1] + back * math.sin(a) + side * math.cos(a))
-                        if self._cube_ok(xy, uav_xy, placed) and not view.sees_cube(self._cube_centre(xy), 6.0):
-                            spot = xy
-                            break
-                    if spot:
-                        break
-                if spot:
-                    break
-            if spot is None:  # the UAV is in a corner of the terrain: any free spot, visibility checked later
-                ok = False
-                spot = self._free_spot(uav_xy, placed)
+            candidates = (self._behind(uav_xy, yaw, back, side, turn) for back in _PARK_BACK_M
+                          for side in _PARK_SIDE_M for turn in _PARK_TURN_RAD)
+            spot = next((xy for xy in candidates if self._cube_ok(xy, uav_xy, placed)
+                         and not view.sees_cube(self._cube_centre(xy), 6.0)), None)
+            if spot is None:  # the UAV is in a corner of the terrain: the caller draws another pose
+                return False
             placed.append((spot[0], spot[1], 0.0))
-        return ok
+        return True
 
-    def _free_spot(self, uav_xy: XY, placed: Sequence[Tuple[float, float, float]]) -> XY:
-        x0, x1, y0, y1 = self.bounds
-        for x in np.linspace(x0, x1, 25):
-            for y in np.linspace(y0, y1, 25):
-                if self._cube_ok((float(x), float(y)), uav_xy, placed):
-                    return float(x), float(y)
-        raise RuntimeError("no free spot for a target on the terrain")
+    @staticmethod
+    def _behind(uav_xy: XY, yaw: float, back: float, side: float, turn: float) -> XY:
+        a = yaw + math.pi + turn
+        return (uav_xy[0] + back * math.cos(a) - side * math.sin(a),
+                uav_xy[1] + back * math.sin(a) + side * math.cos(a))
 
     # the frame kinds
     def plan(self, kind: str, rng: np.random.Generator) -> Optional[FramePlan]:

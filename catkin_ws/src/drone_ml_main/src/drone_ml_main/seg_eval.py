@@ -18,7 +18,8 @@ Figures (a pixel is target when the thesis mask, probability x 255, is >= 200; g
 - ``ms_per_frame`` / ``p50_ms`` / ``p95_ms``: wall time of segmentation.predict_mask (preprocess, forward, mask) per
   168 x 112 frame on one CPU thread (torch.set_num_threads(1)), after a warm-up, over >= 200 calls cycling through
   the test frames. The model runs as the live node runs it (prepare_for_inference: eval mode, channels-last memory
-  format, which the CPU convolution and pooling kernels process markedly faster).
+  format, which the CPU convolution and pooling kernels process markedly faster); ``ms_per_frame_nchw`` is the same
+  figure for the model exactly as segmentation.load_model returns it.
 
 The script only reports: it exits 0 whatever the figures are and prints PASS / FAIL per bar.
 """
@@ -210,6 +211,10 @@ def evaluate_model(model_path: Optional[PathLike] = None, data_dir: PathLike = D
             torch.set_num_threads(before)
     report: Dict[str, object] = dict(quality(predictions, truths))
     report.update(measure_latency(model, images, max(latency_calls, MIN_LATENCY_FRAMES), threads=threads))
+    # For callers that use load_model as it is (contiguous NCHW weights): reported, not the bar's figure.
+    plain = measure_latency(load_checkpoint(model_file)[0], images, max(latency_calls, MIN_LATENCY_FRAMES),
+                            threads=threads)
+    report["ms_per_frame_nchw"] = plain["ms_per_frame"]
 
     test_seeds = _scene_seeds(test_manifest, "test")
     train_data = meta.get("data_dir")
@@ -248,6 +253,7 @@ def format_table(report: Dict[str, object]) -> str:
         ("target-free frames with a false target", "false_target_frames", "{}"),
         ("ms per frame (mean, 1 thread)", "ms_per_frame", "{:.2f}"),
         ("ms per frame (p95, 1 thread)", "p95_ms", "{:.2f}"),
+        ("ms per frame (mean, plain NCHW load_model)", "ms_per_frame_nchw", "{:.2f}"),
     ]
     lines = [f"U-Net {report['model']} ({report['parameters']} parameters, max {report['max_feature_maps']} "
              f"feature maps)",
@@ -263,7 +269,8 @@ def format_table(report: Dict[str, object]) -> str:
             lines.append(f"{label:<42} {text:>9}")
         else:
             sign = ">=" if bar["higher_is_better"] else "<="
-            lines.append(f"{label:<42} {text:>9}  {sign}{bar['bar']:>6}  {'PASS' if bar['pass'] else 'FAIL'}")
+            limit = f"{bar['bar']:.2f}" if bar["bar"] < 1 else f"{bar['bar']:g}"
+            lines.append(f"{label:<42} {text:>9}  {sign}{limit:>6}  {'PASS' if bar['pass'] else 'FAIL'}")
     lines.append(f"latency: {report['latency_calls']} predict_mask calls on {report['threads']} thread(s), "
                  f"{report['cpu']}")
     if report["scene_seeds_disjoint_from_training"] is False:
