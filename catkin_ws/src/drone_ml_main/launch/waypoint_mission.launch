@@ -1,0 +1,29 @@
+<?xml version="1.0"?>
+<!-- The GPS-only baseline (thesis 1.1.1, 1.1.3): the surveyed cube positions flown as an AUTO.MISSION, no camera.
+     Same arguments as mission.launch (sigma and policy are accepted and unused). -->
+<launch>
+  <arg name="scenario" default="vineyard_row"/>
+  <arg name="seed" default="0"/>
+  <arg name="sigma" default="0.0"/>
+  <arg name="gps_noise" default="0.0" doc="m, GPS noise the FCU believes"/>
+  <arg name="out" default="/tmp/waypoint_mission"/>
+  <arg name="record" default="true"/>
+  <rosparam command="load" file="$(find drone_ml_main)/config/Iris_param.yaml"/>
+  <include file="$(find uav_sim_bridge)/launch/mavros_posix_sitl_CUSTOM.launch">
+    <arg name="rtf" value="0"/>
+    <arg name="seed" value="$(arg seed)"/>
+    <arg name="scenario" value="$(arg scenario)"/>
+    <arg name="cameras" value="false"/>
+    <arg name="gps_noise_sigma" value="$(arg gps_noise)"/>
+    <arg name="output" value="log"/>
+  </include>
+  <node pkg="drone_ml_main" type="waypoint_mission.py" name="waypoint_mission" output="screen" required="true">
+    <param name="scenario" value="$(arg scenario)"/>
+    <param name="seed" value="$(arg seed)"/>
+    <param name="out" value="$(arg out)"/>
+    <param name="gps_noise_sigma" value="$(arg gps_noise)"/>
+  </node>
+  <node if="$(arg record)" pkg="rosbag" type="record" name="mission_bag" output="log"
+        args="-O $(arg out)/mission.bag /mavros/local_position/pose /mavros/setpoint_raw/local /mavros/state
+              /uav_sim_bridge/ground_truth/odom /gazebo/model_states /mavros/mission/reached"/>
+</launch>
