@@ -22,6 +22,7 @@ from uav_sim_bridge.world import World, WorldConfig, create_iris, scenario_posit
 
 GRAVITY = 9.81  # m/s^2
 IRIS_MODEL_NAME = "iris"
+GPS_NOISE_TAU_S = 2.0  # s, correlation time of the simulated GPS position error
 
 
 @dataclass
@@ -123,9 +124,13 @@ class Simulator:
         """Advance one physics step: flight controller -> motors -> rotor wrench + drag -> PyBullet."""
         true = self.true_state()
         if self._rng_gps is not None and self.steps % int(self.config.physics_rate_hz / 10) == 0:
-            # A GPS fix at 10 Hz: the estimator's horizontal error is redrawn at that rate.
+            # A GPS fix at 10 Hz. GPS error wanders slowly rather than jumping fix to fix: a first-order
+            # Gauss-Markov process with correlation time GPS_NOISE_TAU_S and standard deviation gps_noise_sigma.
             sigma = self.config.gps_noise_sigma
-            self._gps_offset = (float(self._rng_gps.normal(0.0, sigma)), float(self._rng_gps.normal(0.0, sigma)))
+            a = math.exp(-0.1 / GPS_NOISE_TAU_S)
+            b = sigma * math.sqrt(1.0 - a * a)
+            ox, oy = self._gps_offset
+            self._gps_offset = (a * ox + b * float(self._rng_gps.normal()), a * oy + b * float(self._rng_gps.normal()))
         state = self.estimated_state()
         if self.steps % 8 == 0 or self._ground is None:
             # 30 Hz is plenty for the land detector, and the lookup costs more than the rest of the step.

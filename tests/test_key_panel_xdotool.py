@@ -1,0 +1,68 @@
+"""The real tkinter key panel (scripts/start_key_control_panel.py) under a virtual display, driven by xdotool
+key presses: the strings arrive on /key_control (thesis 2.5.1)."""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from drone_ml_main.launcher import RosLaunch, wait_for_master_topic
+
+WINDOW = "drone_ml_main key control panel"
+
+
+def xdotool(*args: str, env: dict) -> str:
+    out = subprocess.run(["xdotool", *args], capture_output=True, text=True, env=env, timeout=30)
+    assert out.returncode == 0, f"xdotool {' '.join(args)} failed: {out.stderr}"
+    return out.stdout.strip()
+
+
+@pytest.mark.skipif(shutil.which("xdotool") is None, reason="xdotool is installed by make setup")
+def test_panel_key_presses_reach_key_control(tmp_path: Path) -> None:
+    assert os.environ.get("DISPLAY"), "needs an X display: make test runs the suite under Xvfb"
+    with RosLaunch(["--core"], log_path=tmp_path / "core.log") as core:
+        env = dict(core.env)
+        echo_log = open(tmp_path / "echo.txt", "w")
+        panel = subprocess.Popen(["rosrun", "drone_ml_main", "start_key_control_panel.py"], env=env,
+                                 stdout=open(tmp_path / "panel.log", "w"), stderr=subprocess.STDOUT)
+        echo = None
+        try:
+            window = xdotool("search", "--sync", "--onlyvisible", "--name", WINDOW, env=env).splitlines()[0]
+            assert wait_for_master_topic(env, "/key_control", 30.0), "the panel never advertised /key_control"
+            echo = subprocess.Popen(["rostopic", "echo", "-p", "/key_control"], env=env, stdout=echo_log,
+                                    stderr=subprocess.STDOUT)
+            time.sleep(3.0)  # rostopic echo connects to the panel's publisher
+            for key in ("w", "s", "Up", "Left", "x", "q", "e", "h"):
+                xdotool("windowfocus", "--sync", window, env=env)
+                xdotool("key", key, env=env)
+                time.sleep(0.3)
+            xdotool("key", "g", env=env)
+            time.sleep(0.5)
+            xdotool("type", "--delay", "50", "--", "-5 -2 4", env=env)
+            xdotool("key", "Return", env=env)
+            deadline = time.monotonic() + 20.0
+            text = ""
+            while time.monotonic() < deadline:
+                text = (tmp_path / "echo.txt").read_text()
+                if "g -5" in text:
+                    break
+                time.sleep(0.3)
+        finally:
+            for proc in (panel, echo):
+                if proc is None:
+                    continue
+                proc.terminate()
+                try:
+                    proc.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+            echo_log.close()
+    lines = [ln.split(",", 1)[1] for ln in text.splitlines()[1:] if "," in ln]
+    for key in ("w", "s", "Up", "Left", "x", "q", "e", "h"):
+        assert key in lines, f"'{key}' not seen on /key_control; got {lines}"
+    goto = [ln for ln in lines if ln.startswith("g ")]
+    assert goto and [float(v) for v in goto[-1].split()[1:]] == [-5.0, -2.0, 4.0], lines
