@@ -17,7 +17,7 @@ BAG ?= $(OUT)/mission.bag
 SEG_DATA := catkin_ws/src/drone_ml_main/segmentation_model/dataset
 
 .DEFAULT_GOAL := help
-.PHONY: help setup build test unit-test rostest demo clean mission benchmark-missions benchmark dataset \
+.PHONY: help setup build test unit-test rostest demo flight-demo clean mission benchmark-missions benchmark dataset \
 	train-segmentation eval-segmentation train-rl eval-rl bench-rl fit-travel-model plots rviz
 
 help: ## list the targets
@@ -39,7 +39,7 @@ rostest: setup ## rostest integration tests only (ROSTEST_FILTER=name to pick so
 	@PYTEST_ARGS="--co -q" bash tools/run_tests.sh
 
 demo: setup ## the vineyard-row mission, seed 0, headless: runs/demo/ gets summary.json, the bag, plots
-	@$(ROS_ENV) && $(VENV_PY) tools/mission.py --scenario vineyard_row --policy nearest --seed 0 --out runs/demo
+	@$(ROS_ENV) && $(VENV_PY) tools/mission.py --scenario vineyard_row --policy nearest --seed 0 --out runs/demo --rviz
 
 flight-demo: setup ## the basic flight only (takeoff, hover, land through Commander) and what it did
 	@$(ROS_ENV) && $(VENV_PY) tools/demo.py --out runs/flight-demo
@@ -75,6 +75,9 @@ fit-travel-model: setup ## fit config/travel_model.json to legs logged by missio
 
 plots: setup ## thesis chapter-6 figures from a recorded mission (BAG=OUT/mission.bag) into its plots/ folder
 	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.plots $(BAG)
+
+rviz: setup ## open rviz with the mission view on your display (MASTER=uri of a running mission, see OUT/ros_master_uri)
+	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.rviz_capture open $(if $(MASTER),--master $(MASTER))
 
 benchmark: setup ## every speed/quality figure measured in one run -> runs/benchmark.json and a table
 	@$(ROS_ENV) && $(VENV_PY) tools/benchmark.py

@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 from typing import List, Optional
 
-from drone_ml_main.launcher import RosLaunch
+from drone_ml_main.launcher import RosLaunch, wait_for_master_topic
 
 SCENARIOS = ("vineyard_row", "scattered")
 POLICIES = ("nearest", "optimal", "rl", "dqn_thesis", "waypoint")
@@ -31,6 +31,7 @@ def parse(argv: Optional[List[str]] = None) -> argparse.Namespace:
     parser.add_argument("--gps-noise", type=float, default=0.0, help="m, GPS noise the FCU believes")
     parser.add_argument("--out", default="runs/mission")
     parser.add_argument("--no-plots", action="store_true")
+    parser.add_argument("--rviz", action="store_true", help="rviz on a virtual display, screenshots in OUT/rviz")
     parser.add_argument("--timeout", type=float, default=1500.0, help="s wall for the whole mission")
     args = parser.parse_args(argv)
     errors = []
@@ -61,10 +62,28 @@ def run_mission(args: argparse.Namespace) -> Optional[dict]:
         launch_args.append(f"policy:={args.policy}")
     started = time.monotonic()
     with RosLaunch(launch_args, log_path=out / "launch.log") as launch:
+        (out / "ros_master_uri").write_text(launch.env["ROS_MASTER_URI"] + "\n")  # for `make rviz MASTER=...`
+        capture = None
         try:
+            if args.rviz and args.policy != "waypoint" and wait_for_master_topic(
+                    launch.env, "/actuate_RL_choice/debug", 120.0):
+                from drone_ml_main.rviz_capture import RvizCapture
+
+                try:
+                    capture = RvizCapture(out / "rviz", launch.env).start()  # its own Xvfb without DISPLAY
+                    capture.start_periodic(interval=4.0, max_shots=30)
+                except (RuntimeError, FileNotFoundError) as exc:
+                    print(f"mission: no rviz screenshots ({exc})", file=sys.stderr)
+                    capture = None
             launch.process.wait(timeout=args.timeout)
         except subprocess.TimeoutExpired:
             print(f"mission: no result within {args.timeout:.0f} s; see {out / 'launch.log'}", file=sys.stderr)
+        finally:
+            if capture is not None:
+                capture.stop()
+                best = capture.best_shot()
+                if best is not None:
+                    print(f"mission: rviz screenshot with the camera and the mask: {best}")
     wall = time.monotonic() - started
     if not (out / "summary.json").exists():
         print(f"mission: no summary written; see {out / 'launch.log'}", file=sys.stderr)

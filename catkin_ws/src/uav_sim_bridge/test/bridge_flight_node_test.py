@@ -44,6 +44,16 @@ class BridgeFlightTest(MavrosTestBase):
         self.wait_hold((-5.0, -2.0, 4.0), 0.07, 0.04, 120.0)
         self.sim_sleep(2.0)
         self.assertLessEqual(self.position_error((-5.0, -2.0, 4.0)), 0.07, self.describe())
+        # bad setpoints (NaN, inf, absurd) are dropped: the vehicle keeps its last valid one, the node lives on
+        from mavros_msgs.msg import PositionTarget
+        for value in (float("nan"), float("inf"), 1e9):
+            bad = PositionTarget(coordinate_frame=PositionTarget.FRAME_LOCAL_NED, type_mask=0b101111111000)
+            bad.position.x, bad.position.y, bad.position.z = value, 0.0, 3.0
+            bad.header.stamp = rospy.Time.now()
+            self.setpoint_pub.publish(bad)
+        self.sim_sleep(2.0)
+        self.assertLessEqual(self.position_error((-5.0, -2.0, 4.0)), 0.07, f"bad setpoint obeyed; {self.describe()}")
+        self.set_mode("OFFBOARD")  # still answering services
         self.stop_stream()
         self.land_and_disarm()
 

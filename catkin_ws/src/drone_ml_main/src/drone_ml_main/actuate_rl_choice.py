@@ -402,9 +402,12 @@ class ActuateRLChoice:
                 self._start_action(action, t, pos, yaw)
             engage = self._engage_at is not None and t >= self._engage_at - 1e-6
             mode = None
+            # The environment's own checks (reset done, table 5.3 bounds) use the FCU pose without the thesis's
+            # added noise: the noise is a disturbance of the guidance, not a teleport of the vehicle.
+            fcu_pos = (pos[0] - noise[0], pos[1] - noise[1], pos[2])
             if self.phase == Phase.RESET:
-                near = max(abs(pos[0] - self.start_point[0]), abs(pos[1] - self.start_point[1]),
-                           abs(pos[2] - self.start_point[2]))
+                near = max(abs(fcu_pos[0] - self.start_point[0]), abs(fcu_pos[1] - self.start_point[1]),
+                           abs(fcu_pos[2] - self.start_point[2]))
                 speed = math.sqrt(v.x ** 2 + v.y ** 2 + v.z ** 2)
                 if near <= 0.1 and speed <= 0.1:
                     self._finish_reset(t)
@@ -425,7 +428,7 @@ class ActuateRLChoice:
                     truth = self._true_xy()
                     self.phase = Phase.HOVER
                     self.hold_xy = (pos[0], pos[1])
-                    reason = self._done_reason(t, pos, roll, pitch)
+                    reason = self._done_reason(t, fcu_pos, roll, pitch)
                     self._publish_status(t, self.target, "reached", target=self.target,
                                          uav_xy=[round(pos[0], 4), round(pos[1], 4)],
                                          uav_true_xy=truth,
@@ -434,7 +437,7 @@ class ActuateRLChoice:
                     if reason is not None:
                         self.phase = Phase.DONE
             if self.t_scan_end is not None and self.phase in (Phase.CHASE, Phase.HOVER):
-                reason = self._done_reason(t, pos, roll, pitch)
+                reason = self._done_reason(t, fcu_pos, roll, pitch)
                 if reason is not None and reason != "all_target_reached":
                     self.phase = Phase.DONE
                     self._publish_status(t, -1, "episode_done", done_reason=reason)

@@ -410,14 +410,26 @@ def _shade_phases(ax, data: MissionData, label: bool = False) -> None:
             start = i
 
 
-def _mark_reached(ax, data: MissionData, label: bool = True) -> None:
+def _reached_target(series: Optional[TargetSeries], t: float, row: int) -> int:
+    """The target (cube index) the targ_LOC ``row`` held at time t under the series' matching; the row itself
+    when there is no series (the row index is what RL_episode_status reports)."""
+    if series is None or series.t.size == 0:
+        return row
+    i = min(int(np.searchsorted(series.t, t)), series.t.size - 1)
+    hits = np.flatnonzero(series.rows[i] == row)
+    return int(hits[0]) if hits.size else -1
+
+
+def _mark_reached(ax, data: MissionData, series: Optional[TargetSeries] = None, label: bool = True) -> None:
+    """Dotted vertical lines at the "reached" events, in the colour of the target reached."""
     first = True
     for s in data.status:
         if s.get("result") == "reached" and s.get("t") is not None:
-            k = s.get("target", -1)
-            colour = TARGET_COLOURS[k] if isinstance(k, int) and 0 <= k < N_TARGETS else "grey"
-            ax.axvline(float(s["t"]), color=colour, lw=0.8, ls=(0, (1, 3)), alpha=0.8,
-                       label=("target reached (row colour)" if label and first else None))
+            row = s.get("target", -1)
+            k = _reached_target(series, float(s["t"]), row) if isinstance(row, int) and row >= 0 else -1
+            colour = TARGET_COLOURS[k] if 0 <= k < N_TARGETS else "grey"
+            ax.axvline(float(s["t"]), color=colour, lw=1.0, ls=(0, (1, 2)), alpha=0.9,
+                       label=("target reached (target colour)" if label and first else None))
             first = False
 
 
@@ -544,7 +556,7 @@ def plot_error(data: MissionData, series: TargetSeries, out_dir: Path) -> Path:
         ax.plot(series.t, e[:, k, 0], "-.", color=c, lw=1.2, label=f"error on x local target {k + 1} [m]")
         ax.plot(series.t, e[:, k, 1], ":", color=c, lw=1.5, label=f"error on y local target {k + 1} [m]")
     ax.axhline(0.0, color="grey", lw=0.8)
-    _mark_reached(ax, data)
+    _mark_reached(ax, data, series)
     ax.set_ylabel("error [m]")
     ax.grid(alpha=0.3)
     _legend(ax)
@@ -561,7 +573,8 @@ def plot_error(data: MissionData, series: TargetSeries, out_dir: Path) -> Path:
     return _save(fig, out_dir, FIGURE_FILES["6.3"])
 
 
-def plot_x_command(data: MissionData, out_dir: Path, camera_x_targ: float) -> Path:
+def plot_x_command(data: MissionData, out_dir: Path, camera_x_targ: float,
+                   series: Optional[TargetSeries] = None) -> Path:
     """Figure 6.4: PID_state x (camera y) of the chosen target vs camera_x_targ, and the commanded vx."""
     fig, axes = _new_figure(2, "Fig. 6.4 - x axis guidance (camera frame)")
     t = data.debug_t
@@ -579,7 +592,7 @@ def plot_x_command(data: MissionData, out_dir: Path, camera_x_targ: float) -> Pa
     _shade_phases(ax, data)
     ax.plot(t, cmd[:, 0], "-", color="red", lw=1.3, label="command on x axis vx [m/s]")
     ax.axhline(0.0, color="grey", lw=0.7)
-    _mark_reached(ax, data)
+    _mark_reached(ax, data, series)
     ax.set_ylabel("vx command [m/s]")
     ax.set_xlabel("ROS time [s]")
     ax.grid(alpha=0.3)
@@ -722,7 +735,7 @@ def make_plots(bag: Any, out_dir: Optional[Any] = None, matching: str = "time",
         plot_targets_xy(data, series, out),
         plot_workspace(data, series, out, cfg),
         plot_error(data, series, out),
-        plot_x_command(data, out, cfg["camera_x_targ"]),
+        plot_x_command(data, out, cfg["camera_x_targ"], series),
         plot_y_yaw_command(data, out),
         plot_z_command(data, out, cfg["h_avg_des"]),
     ]

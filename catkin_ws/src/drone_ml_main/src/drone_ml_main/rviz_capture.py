@@ -225,8 +225,9 @@ def panel_regions(size: Tuple[int, int] = WINDOW_SIZE) -> Dict[str, Tuple[float,
     image of each panel (inside its dock title bar and frame), by display name."""
     w, h = size
     n = len(IMAGE_DISPLAYS)
-    top = (h - BOTTOM_DOCK_H + 40) / h
-    bottom = (h - 30) / h
+    # measured on a 1600 x 1000 screenshot: dock title bar at y 541-562, image 564-971, status bar below
+    top = (h - 28 - BOTTOM_DOCK_H + 28) / h
+    bottom = (h - 32) / h
     out = {}
     for i, (name, _) in enumerate(IMAGE_DISPLAYS):
         x0 = (i / n) + 0.02
@@ -286,9 +287,9 @@ class RvizCapture:
     """rviz with mission.rviz on a display (a private Xvfb when none), the markers node, and screenshots.
 
     ``env``: the ROS environment of the running mission (ROS_MASTER_URI...; default os.environ). ``markers``:
-    also run the mission_markers node (publishes /mission_markers and /mission_path; a node of the same name
-    started by a launch file replaces it harmlessly). ``log_dir``: where rviz.log / markers.log go (default
-    out_dir).
+    also run a mission_markers node (publishes /mission_markers and /mission_path; its name is unique, so it never
+    replaces a mission_markers node a launch file started; pass markers=False then). ``log_dir``: where rviz.log /
+    markers.log go (default out_dir). ``settle_s``: wall seconds to wait after the window is mapped.
     """
 
     def __init__(self, out_dir: Path, env: Optional[Dict[str, str]] = None, display: Optional[str] = None,
@@ -359,7 +360,8 @@ class RvizCapture:
             env = self._child_env()
             if self.markers:
                 self.marker_node = subprocess.Popen(
-                    [self.python, "-m", "drone_ml_main.mission_markers", "__name:=mission_markers"], env=env,
+                    [self.python, "-m", "drone_ml_main.mission_markers", f"__name:=mission_markers_rviz_{os.getpid()}"],
+                    env=env,
                     stdout=self._log("markers.log"), stderr=subprocess.STDOUT, start_new_session=True)
             self.rviz = subprocess.Popen(["rviz", "-d", str(self.config), "--disable-anti-aliasing"], env=env,
                                          stdout=self._log("rviz.log"), stderr=subprocess.STDOUT,
@@ -381,8 +383,9 @@ class RvizCapture:
                 raise RuntimeError(f"rviz exited (code {self.rviz.returncode if self.rviz else None}); see "
                                    f"{self.log_dir / 'rviz.log'}")
             try:
+                left = max(1.0, min(5.0, deadline - time.monotonic()))
                 r = subprocess.run(["xdotool", "search", "--sync", "--onlyvisible", "--class", "rviz"], env=env,
-                                   capture_output=True, text=True, timeout=max(1.0, min(5.0, deadline - time.monotonic())))
+                                   capture_output=True, text=True, timeout=left)
             except subprocess.TimeoutExpired:
                 continue
             ids = r.stdout.split()
@@ -552,6 +555,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             return 2
         cap = RvizCapture(Path(os.environ.get("ROS_LOG_DIR", "/tmp")) / "rviz_open", env=env,
                           markers=not args.no_markers, headless=False, settle_s=0.0)
+
+        def interrupt(signum, frame):  # SIGINT (also when started ignored) and SIGTERM: stop rviz and the node
+            raise KeyboardInterrupt
+
+        signal.signal(signal.SIGINT, interrupt)
+        signal.signal(signal.SIGTERM, interrupt)
         try:
             cap.start(timeout=120.0)
             print(f"rviz running (master {env['ROS_MASTER_URI']}); close its window or Ctrl-C to stop")
@@ -566,7 +575,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             cap.stop()
         return 0
     env = _env_with_master(args.master)
-    env.pop("DISPLAY", None) if args.display is None else None
+    if args.display is None:
+        env.pop("DISPLAY", None)  # a private Xvfb
     try:
         shots = capture(Path(args.out), display=args.display, times=args.times, interval=args.interval,
                         count=args.count, env=env, headless=args.display is None)
