@@ -16,6 +16,14 @@
   <arg name="fcu_params" default="{}" doc="PX4 parameter overrides as a YAML dict"/>
   <arg name="clock_rate" default="100" doc="Hz (sim time) of /clock"/>
   <arg name="telemetry_rate" default="50" doc="Hz (sim time) of pose, velocity, imu, tf"/>
+  <!-- MAVLink endpoint (issue 9): PX4 SITL instance 0's UDP links on the same flight controller -->
+  <arg name="mavlink" default="true" doc="speak MAVLink v2 over UDP like PX4 SITL (QGC, MAVProxy, MAVSDK)"/>
+  <arg name="mavlink_bind" default="127.0.0.1" doc="address the MAVLink links bind (loopback unless changed)"/>
+  <arg name="mavlink_port" default="18570" doc="GCS link local UDP port (0 = any free, -1 = no GCS link)"/>
+  <arg name="mavlink_remote_port" default="14550" doc="port the GCS link streams to (QGC/MAVProxy udpin)"/>
+  <arg name="mavlink_offboard_port" default="14580" doc="offboard/API link local UDP port (-1 = no such link)"/>
+  <arg name="mavlink_offboard_remote_port" default="14540" doc="port the API link streams to (MAVSDK udp://:14540)"/>
+  <arg name="mavlink_remote_host" default="127.0.0.1" doc="host both links stream to (they also answer senders)"/>
   <arg name="output" default="screen"/>
   <arg name="launch_prefix" default="" doc="e.g. a profiler command in front of the node"/>
 
@@ -36,5 +44,13 @@
     <param name="clock_rate" value="$(arg clock_rate)"/>
     <param name="telemetry_rate" value="$(arg telemetry_rate)"/>
     <rosparam param="fcu_params" subst_value="true">$(arg fcu_params)</rosparam>
+    <!-- MAVLink endpoint (issue 9) -->
+    <param name="mavlink" value="$(arg mavlink)"/>
+    <param name="mavlink_bind" type="str" value="$(arg mavlink_bind)"/>
+    <param name="mavlink_port" value="$(arg mavlink_port)"/>
+    <param name="mavlink_remote_port" value="$(arg mavlink_remote_port)"/>
+    <param name="mavlink_offboard_port" value="$(arg mavlink_offboard_port)"/>
+    <param name="mavlink_offboard_remote_port" value="$(arg mavlink_offboard_remote_port)"/>
+    <param name="mavlink_remote_host" type="str" value="$(arg mavlink_remote_host)"/>
   </node>
 </launch>

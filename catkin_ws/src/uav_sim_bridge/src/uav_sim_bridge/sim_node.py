@@ -25,6 +25,16 @@ ROS parameters (private):
     ~home_lat, ~home_lon, ~home_alt (deg, deg, m) geodetic position of the map origin
     ~fcu_params (dict, {})       PX4 parameter overrides, e.g. {COM_OF_LOSS_T: 1.0}
     ~mavros_ns (str, mavros)
+    MAVLink endpoint (issue 9, uav_sim_bridge.mavlink_endpoint; the same vehicle, FCU, params and mission):
+    ~mavlink (bool, true)        speak MAVLink v2 over UDP like PX4 SITL instance 0
+    ~mavlink_bind (str, 127.0.0.1) address the links bind (loopback only unless you pass another)
+    ~mavlink_port (int, 18570)   GCS link: local UDP port (PX4 SITL's), streams to ~mavlink_remote_port
+    ~mavlink_remote_port (int, 14550) where the GCS link streams (QGroundControl / MAVProxy listen here)
+    ~mavlink_offboard_port (int, 14580) offboard/API link: local UDP port, streams to ~mavlink_offboard_remote_port
+    ~mavlink_offboard_remote_port (int, 14540) where the API link streams (MAVSDK udp://:14540, mavros SITL url)
+    ~mavlink_remote_host (str, 127.0.0.1) host the two links stream to; both also answer whoever sends them
+                                 MAVLink. A local port of 0 binds any free port, < 0 leaves that link out;
+                                 a port already in use is logged and that link left out.
 
 Published: state (mavros_msgs/State, latched), extended_state, local_position/pose, local_position/velocity_local,
     local_position/velocity_body, local_position/odom, global_position/global (NavSatFix),
@@ -65,10 +75,11 @@ from sensor_msgs.msg import BatteryState, Imu, NavSatFix, NavSatStatus
 from std_msgs.msg import Float64
 from std_srvs.srv import Empty, EmptyResponse
 
-from uav_sim_bridge import frames, px4_modes
+from uav_sim_bridge import commands, frames, px4_modes
 from uav_sim_bridge import ros_messages as rm
 from uav_sim_bridge.cameras import CameraSpec, camera_pose_in_world, organised_point_cloud
 from uav_sim_bridge.flight_controller import MissionItem, Setpoint, SetpointError
+from uav_sim_bridge.mavlink_endpoint import MavlinkConfig, MavlinkEndpoint  # MAVLink endpoint (issue 9)
 from uav_sim_bridge.sim_core import IRIS_MODEL_NAME, ModelPose, SimConfig, Simulator
 
 MAV_RESULT_ACCEPTED = 0
@@ -132,6 +143,16 @@ class SimNode:
         self.worker = (self.sim.start_render_worker()
                        if self.cameras_on and bool(gp("~render_process", True)) and not self.lockstep else None)
         self._make_interfaces()
+        # MAVLink endpoint (issue 9): PX4 SITL's UDP links on the same flight controller.
+        self.mavlink: Optional[MavlinkEndpoint] = None
+        if bool(gp("~mavlink", True)):
+            self.mavlink = MavlinkEndpoint(self, MavlinkConfig.px4_sitl(
+                bind=str(gp("~mavlink_bind", "127.0.0.1")), gcs_port=int(gp("~mavlink_port", 18570)),
+                gcs_remote_port=int(gp("~mavlink_remote_port", 14550)),
+                offboard_port=int(gp("~mavlink_offboard_port", 14580)),
+                offboard_remote_port=int(gp("~mavlink_offboard_remote_port", 14540)),
+                remote_host=str(gp("~mavlink_remote_host", "127.0.0.1"))),
+                log_info=rospy.loginfo, log_warn=rospy.logwarn)
         rospy.loginfo("uav_sim_bridge: seed=%d scenario=%s rtf=%s lockstep=%s cameras=%s; models: %s",
                       config.seed, config.scenario, self.rtf or "max", self.lockstep, self.cameras_on,
                       ", ".join(self.sim.model_names()))
@@ -302,9 +323,7 @@ class SimNode:
 
     def _takeoff_altitude(self, amsl: float) -> Optional[float]:
         """CommandTOL altitude is AMSL (as mavros/PX4); 0 or NaN means MIS_TAKEOFF_ALT."""
-        if not math.isfinite(amsl) or amsl == 0.0:
-            return None
-        return amsl - self.sim.config.home_geodetic[2]
+        return commands.takeoff_altitude(self.sim, amsl)
 
     def _srv_takeoff(self, req) -> CommandTOLResponse:
         with self.lock:
@@ -319,28 +338,8 @@ class SimNode:
         return CommandTOLResponse(success=ok, result=MAV_RESULT_ACCEPTED if ok else MAV_RESULT_DENIED)
 
     def execute_command_long(self, command: int, params: Tuple[float, ...]) -> Tuple[int, str]:
-        """MAV_CMD handling shared with the MAVLink endpoint; returns (MAV_RESULT, reason)."""
-        fc, t = self.sim.fc, self.sim.time
-        p1, p2, p3 = params[0], params[1], params[2]
-        if command == 400:  # MAV_CMD_COMPONENT_ARM_DISARM
-            force = abs(p2 - FORCE_DISARM_MAGIC) < 0.5
-            ok, reason = fc.arm(t, force=force) if p1 > 0.5 else fc.disarm(t, force=force)
-        elif command == 176:  # MAV_CMD_DO_SET_MODE
-            mode = px4_modes.main_sub_to_mode(int(p2), int(p3))
-            if mode is None:
-                return MAV_RESULT_DENIED, f"unknown PX4 mode main={int(p2)} sub={int(p3)}"
-            ok, reason = fc.set_mode(mode, t)
-        elif command == 22:  # MAV_CMD_NAV_TAKEOFF (param7 altitude AMSL)
-            ok, reason = fc.takeoff(t, self._takeoff_altitude(params[6]))
-        elif command == 21:  # MAV_CMD_NAV_LAND
-            ok, reason = fc.land(t)
-        elif command == 20:  # MAV_CMD_NAV_RETURN_TO_LAUNCH
-            ok, reason = fc.return_to_launch(t)
-        elif command in (511, 512, 520):  # SET_MESSAGE_INTERVAL, REQUEST_MESSAGE, REQUEST_AUTOPILOT_CAPABILITIES
-            return MAV_RESULT_ACCEPTED, "accepted"
-        else:
-            return MAV_RESULT_UNSUPPORTED, f"MAV_CMD {command} is not supported by this simulator"
-        return (MAV_RESULT_ACCEPTED if ok else MAV_RESULT_DENIED), reason
+        """MAV_CMD handling shared with the MAVLink endpoint (see uav_sim_bridge.commands): (MAV_RESULT, reason)."""
+        return commands.execute_command_long(self.sim, command, params)
 
     def _srv_command(self, req) -> CommandLongResponse:
         params = (req.param1, req.param2, req.param3, req.param4, req.param5, req.param6, req.param7)
@@ -606,6 +605,8 @@ class SimNode:
             rospy.loginfo(f"uav_sim_bridge: FCU: {events.popleft()}")
 
     def _after_step(self, t: float) -> None:
+        if self.mavlink is not None:  # MAVLink streams (issue 9): a float comparison unless one is due
+            self.mavlink.tick(t)
         if t + 1e-9 >= self._next_clock:
             self._publish_clock(t)
             self._next_clock += self.clock_period
@@ -686,6 +687,8 @@ class SimNode:
                 rtf_wall, rtf_sim = now, t
 
     def shutdown(self) -> None:
+        if self.mavlink is not None:  # MAVLink endpoint (issue 9)
+            self.mavlink.close()
         with self.lock:
             self.sim.close()
 
