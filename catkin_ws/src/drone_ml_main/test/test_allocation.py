@@ -278,3 +278,27 @@ def test_greedy_pairs_resolves_conflicts_and_ties_deterministically():
     assert sorted(greedy_pairs(diff, 1.0)) == [(0, 1), (1, 0)]
     assert greedy_pairs(np.array([[0.2, 0.2]]), 1.0) == [(0, 0)]
     assert greedy_pairs(np.array([[1.0]]), 1.0) == []
+
+
+def test_merge_duplicates_joins_a_noise_split_target() -> None:
+    """Beyond the thesis: two rows within targ_LOC_toll in x and y are one cube (cubes are > 2.5 m apart)."""
+    alloc = TargetAllocator(buffer_matrix_length=3, merge_duplicates=True)
+    alloc.preinitialise(np.array([[18.5, -2.7], [18.1, -1.9], [8.0, 1.8]]))
+    merged = alloc.merge_duplicate_rows()
+    assert merged == [(0, 1)]
+    np.testing.assert_allclose(alloc.targ_LOC[0], [18.3, -2.3])
+    np.testing.assert_array_equal(alloc.targ_LOC[1], [0.0, 0.0])
+    np.testing.assert_array_equal(alloc.targ_LOC[2], [8.0, 1.8])
+    # rows 2.5 m apart in one axis are two cubes
+    alloc.preinitialise(np.array([[10.0, 0.0], [10.5, 2.5]]))
+    assert alloc.merge_duplicate_rows() == []
+
+
+def test_forget_empties_the_row_and_its_buffer() -> None:
+    alloc = TargetAllocator(buffer_matrix_length=3)
+    for _ in range(3):
+        alloc.update(np.array([[5.0, 5.0], [9.0, -3.0]]))
+    row = int(np.flatnonzero(np.all(np.isclose(alloc.targ_LOC, [9.0, -3.0]), axis=1))[0])
+    alloc.forget(row)
+    np.testing.assert_array_equal(alloc.targ_LOC[row], [0.0, 0.0])
+    assert np.all(alloc.buffer_matrix[row] == -1.0)

@@ -157,6 +157,10 @@ class ActuateRLChoice:
         self.model = load_model(model_path).to(memory_format=torch.channels_last)
 
         self.allocator = TargetAllocator.from_params()
+        self.allocator.merge_duplicates = bool(gp("~merge_duplicates", True))
+        # frames of memory guidance spent at the stored position without seeing the target: then it is forgotten
+        self.lost_after = int(gp("~lost_after_frames", 30))
+        self._unseen_near = 0
         self.memory = TargetMemory.from_params()
         self.guidance = TargetGuidance(GuidanceParams.from_params())
         self.z_pid = AltitudePID.from_params()
@@ -326,6 +330,7 @@ class ActuateRLChoice:
             self._publish_status(t, action, "unknown_target", target=row)
             return
         self.target = row
+        self._unseen_near = 0
         self.guidance.reset()
         self.phase = Phase.CHASE
 
@@ -423,6 +428,21 @@ class ActuateRLChoice:
                                             pid_state[row] if row >= 0 else None, (v.x, v.y))
                 mode = cmd.mode.value
                 self.last_cmd = (cmd.vx, cmd.vy, cmd.yaw_rate)
+                stored = targ_LOC[self.target]
+                if not cmd.mode.is_visual and math.hypot(stored[0] - pos[0], stored[1] - pos[1]) < 1.5:
+                    self._unseen_near += 1
+                else:
+                    self._unseen_near = 0
+                if self._unseen_near >= self.lost_after:
+                    # over the stored position and still nothing in view: a phantom row (noise), forget it
+                    rospy.logwarn(f"actuate_RL_choice: target row {self.target} not found at its stored position "
+                                  f"({stored[0]:.1f}, {stored[1]:.1f}); forgetting it")
+                    self.allocator.forget(self.target)
+                    self.phase = Phase.HOVER
+                    self.hold_xy = (pos[0], pos[1])
+                    self.last_cmd = (0.0, 0.0, 0.0)
+                    self._publish_status(t, self.target, "unknown_target", target=self.target, lost=True)
+                    targ_LOC = self.allocator.targ_LOC
                 if cmd.reached:
                     self.memory.mark_reached(self.target, targ_LOC[self.target])
                     truth = self._true_xy()

@@ -117,7 +117,7 @@ class TargetAllocator:
     """
 
     def __init__(self, buff_toll: float = 1.7, targ_LOC_toll: float = 2.0, buffer_matrix_length: int = 15,
-                 n_targets: int = 5) -> None:
+                 n_targets: int = 5, merge_duplicates: bool = False) -> None:
         if buff_toll <= 0.0 or targ_LOC_toll <= 0.0:
             raise ValueError(f"tolerances must be positive, got buff_toll={buff_toll}, targ_LOC_toll={targ_LOC_toll}")
         if int(buffer_matrix_length) < 1 or int(n_targets) < 1:
@@ -127,6 +127,9 @@ class TargetAllocator:
         self.targ_LOC_toll = float(targ_LOC_toll)
         self.buffer_matrix_length = int(buffer_matrix_length)
         self.n_targets = int(n_targets)
+        # Beyond the thesis (off by default): two targ_LOC rows closer than targ_LOC_toll in x AND y are one
+        # physical target (cubes are placed more than cubes_toll = 2.5 m apart in both axes), split by noise.
+        self.merge_duplicates = bool(merge_duplicates)
         self._buffer_matrix = np.empty((self.n_targets, 2, self.buffer_matrix_length))
         self._targ_LOC = np.empty((self.n_targets, 2))
         self.reset()
@@ -194,6 +197,31 @@ class TargetAllocator:
         self._buffer_matrix[:, :, :-1] = self._buffer_matrix[:, :, 1:]
         self._buffer_matrix[:, :, -1] = buffer_matrix_slice
         self._update_targ_LOC()
+        if self.merge_duplicates:
+            self.merge_duplicate_rows()
+
+    def forget(self, row: int) -> None:
+        """Empty one targ_LOC row and its buffer row (a remembered target that is not where it was stored)."""
+        self._targ_LOC[int(row)] = TARG_LOC_EMPTY
+        self._buffer_matrix[int(row)] = BUFFER_FREE
+
+    def merge_duplicate_rows(self) -> List[Tuple[int, int]]:
+        """Merge filled targ_LOC rows closer than targ_LOC_toll in both x and y; returns the (kept, freed) pairs.
+
+        The two rows' positions are averaged into the lower row index and the other row is emptied ([0, 0]),
+        so a noise-split target cannot be chased twice or at a phantom position.
+        """
+        merged: List[Tuple[int, int]] = []
+        filled = list(np.flatnonzero(~free_mask(self._targ_LOC, TARG_LOC_EMPTY)))
+        for a_i, a in enumerate(filled):
+            for b in filled[a_i + 1:]:
+                if free_mask(self._targ_LOC[a], TARG_LOC_EMPTY) or free_mask(self._targ_LOC[b], TARG_LOC_EMPTY):
+                    continue
+                if is_under(xy_difference(self._targ_LOC[a], self._targ_LOC[b]), self.targ_LOC_toll):
+                    self._targ_LOC[a] = 0.5 * (self._targ_LOC[a] + self._targ_LOC[b])
+                    self._targ_LOC[b] = TARG_LOC_EMPTY
+                    merged.append((int(a), int(b)))
+        return merged
 
     def sort_slice(self, detections: Any) -> np.ndarray:
         """buffer_matrix_slice (n_targets, 2) for one frame's detections (k, 2), without changing any state.
