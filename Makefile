@@ -36,7 +36,7 @@ unit-test: setup ## pytest unit tests only (no ROS master)
 	@$(ROS_ENV) && $(VENV_PY) -m pytest -q
 
 rostest: setup ## rostest integration tests only (ROSTEST_FILTER=name to pick some)
-	@PYTEST_ARGS="--co -q" bash tools/run_tests.sh
+	@ROSTEST_ONLY=1 bash tools/run_tests.sh
 
 demo: setup ## the vineyard-row mission, seed 0, headless: runs/demo/ gets summary.json, the bag, plots
 	@$(ROS_ENV) && $(VENV_PY) tools/mission.py --scenario vineyard_row --policy nearest --seed 0 --out runs/demo --rviz

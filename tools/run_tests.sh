@@ -30,19 +30,21 @@ fi
 
 passed=0; failed=0
 
-# 1. Unit tests.
-"$root/.venv/bin/python3" -m pytest -q -p no:cacheprovider --junitxml="$results/pytest.xml" ${PYTEST_ARGS:-}
-pytest_rc=$?
-read -r p f < <("$root/.venv/bin/python3" - "$results/pytest.xml" <<'PY'
+# 1. Unit tests (skipped with ROSTEST_ONLY=1).
+if [ -z "${ROSTEST_ONLY:-}" ]; then
+  "$root/.venv/bin/python3" -m pytest -q -p no:cacheprovider --junitxml="$results/pytest.xml" ${PYTEST_ARGS:-}
+  pytest_rc=$?
+  read -r p f < <("$root/.venv/bin/python3" - "$results/pytest.xml" <<'PY'
 import sys, xml.etree.ElementTree as ET
 r = ET.parse(sys.argv[1]).getroot()
 s = r if r.tag == "testsuite" else r.find("testsuite")
 t, e, fl, sk = (int(s.get(k, 0)) for k in ("tests", "errors", "failures", "skipped"))
 print(t - e - fl - sk, e + fl)
 PY
-) || { p=0; f=1; }
-passed=$((passed + p)); failed=$((failed + f))
-[ "$pytest_rc" -ne 0 ] && [ "$f" -eq 0 ] && failed=$((failed + 1))   # e.g. collection errors or zero tests
+  ) || { p=0; f=1; }
+  passed=$((passed + p)); failed=$((failed + f))
+  [ "$pytest_rc" -ne 0 ] && [ "$f" -eq 0 ] && failed=$((failed + 1))   # e.g. collection errors or zero tests
+fi
 
 # 2. Integration tests: every catkin_ws/src/<pkg>/test/*.test, one rostest (own master) each.
 for t in catkin_ws/src/*/test/*.test; do
