@@ -13,6 +13,7 @@ N ?= 20
 AGENT ?= rl
 ENV ?= fast
 EPISODES ?=
+POLICIES ?=
 BAG ?= $(OUT)/mission.bag
 SEG_DATA := catkin_ws/src/drone_ml_main/segmentation_model/dataset
 
@@ -65,7 +66,8 @@ train-rl: setup ## train an RL target-order agent (AGENT=dqn_thesis|rl) in the f
 	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.rl_train --agent $(AGENT)
 
 eval-rl: setup ## nearest/optimal/rl/dqn_thesis on the same episodes (ENV=fast|ros EPISODES=N) -> runs/rl_eval_<env>.json
-	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.rl_eval --env $(ENV) $(if $(EPISODES),--episodes $(EPISODES))
+	@$(ROS_ENV) && $(if $(filter ros,$(ENV)),$(VENV_PY) tools/rl_ros.py rl_eval,$(VENV_PY) -m drone_ml_main.rl_eval) \
+		--env $(ENV) $(if $(EPISODES),--episodes $(EPISODES)) $(if $(POLICIES),--policies $(POLICIES))
 
 bench-rl: setup ## fast-env episodes/s and dqn_thesis training time (JSON)
 	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.rl_bench

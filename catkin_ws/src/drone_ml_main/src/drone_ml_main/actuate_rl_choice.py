@@ -21,7 +21,8 @@ frontal frame: targ_LOC, pixel_coord, commands, guidance mode, h_avg; what the f
 
 ROS params: every thesis table value from config/Iris_param.yaml (global names, loaded by the launch file), and
 private: ~scenario (vineyard_row), ~seed (0), ~preinit_targets (false; true = targ_LOC pre-initialised with
-the cube positions after a reset, thesis 6.3.1), ~model (U-Net weights; default the shipped ones),
+the cube positions after a reset, thesis 6.3.1); global RL_scenario_seed (int, unset: the layout of the next
+reset, as an RL environment sets it), ~model (U-Net weights; default the shipped ones),
 ~threads (1, torch threads), ~scan_amplitude_deg (60, deg each side), ~pose_wait (1.0 s wall to wait for the
 pose of a frame's stamp), ~cube_centres (true: correct the centroid's surface point to the cube centre; false =
 the thesis's centroid point as is).
@@ -340,7 +341,12 @@ class ActuateRLChoice:
         self.guidance.reset()
         self.t_scan_end = None
         self.revisits = 0
-        positions = scenario_positions(self.scenario, self.seed + self.episode - 1)
+        # an RL environment names the episode's layout (rl_ros_env sets RL_scenario_seed before action 100),
+        # so every policy of an evaluation flies the same episodes; otherwise seed + episode number
+        layout_seed = rospy.get_param("RL_scenario_seed", None)
+        if layout_seed is None:
+            layout_seed = self.seed + self.episode - 1
+        positions = scenario_positions(self.scenario, int(layout_seed))
         moved = []
         for i, (x, y) in enumerate(positions):
             ms = ModelState(model_name=f"target_{i}", reference_frame="map")
