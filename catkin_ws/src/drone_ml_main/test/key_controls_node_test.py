@@ -2,7 +2,6 @@
 """rostest: key strings arm, take off, move along each axis in the commanded direction, and 'g -5 -2 4' reaches
 the point and ends in AUTO.LOITER (thesis figure 2.21b); malformed strings change nothing."""
 import math
-import unittest
 
 import rospy
 import rostest

@@ -1,6 +1,6 @@
 """Commander and key-control node against a fake rospy: setpoint masks, every failure path (missing service,
 raising or hung call, FCU refusal), the OFFBOARD warm-up, setControlPosMode and the g -> AUTO.LOITER sequence."""
-import math, time, threading
+import math, time
 import pytest
 import rospy
 from geometry_msgs.msg import PoseStamped, TwistStamped

@@ -2,7 +2,6 @@
 """rostest: frontal/downward camera topics, rates in sim time, and cloud points on a cube after tf2."""
 import math
 import threading
-import unittest
 
 import cv2
 import numpy as np

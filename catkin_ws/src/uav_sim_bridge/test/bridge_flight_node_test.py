@@ -2,7 +2,6 @@
 """rostest: offboard flight, failsafes, arming rules, RTL, mission and Gazebo services through mavros names."""
 import math
 import time
-import unittest
 
 import rospy
 import rostest

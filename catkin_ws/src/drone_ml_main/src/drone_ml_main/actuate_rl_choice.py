@@ -36,7 +36,7 @@ import threading
 import time
 from collections import deque
 from enum import Enum
-from typing import Any, Deque, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Deque, List, Optional, Sequence, Tuple
 
 import numpy as np
 import rospy
@@ -54,6 +54,7 @@ from std_msgs.msg import Float32MultiArray, Int32, String
 from drone_ml_main import params as P
 from drone_ml_main.allocation import TargetAllocator
 from drone_ml_main.altitude_control import AltitudePID, h_avg_from_cloud
+from drone_ml_main.commander import POSITION_YAW_TYPE_MASK, VELOCITY_TYPE_MASK
 from drone_ml_main.guidance import GuidanceParams, TargetGuidance
 from drone_ml_main.mask_analysis import contour_image, pixel_coord_from_mask
 from drone_ml_main.perception import (cube_centres_xy, pid_state_from_points, store_index,
@@ -68,12 +69,8 @@ ACTION_RESET = 100
 ACTION_SCAN = 101
 N_TARGETS = 5
 
-POSITION_YAW_MASK = (PositionTarget.IGNORE_VX | PositionTarget.IGNORE_VY | PositionTarget.IGNORE_VZ
-                     | PositionTarget.IGNORE_AFX | PositionTarget.IGNORE_AFY | PositionTarget.IGNORE_AFZ
-                     | PositionTarget.IGNORE_YAW_RATE)
-VELOCITY_MASK = (PositionTarget.IGNORE_PX | PositionTarget.IGNORE_PY | PositionTarget.IGNORE_PZ
-                 | PositionTarget.IGNORE_AFX | PositionTarget.IGNORE_AFY | PositionTarget.IGNORE_AFZ
-                 | PositionTarget.IGNORE_YAW)
+POSITION_YAW_MASK = POSITION_YAW_TYPE_MASK
+VELOCITY_MASK = VELOCITY_TYPE_MASK
 HOLD_XY_VZ_MASK = (PositionTarget.IGNORE_PZ | PositionTarget.IGNORE_VX | PositionTarget.IGNORE_VY
                    | PositionTarget.IGNORE_AFX | PositionTarget.IGNORE_AFY | PositionTarget.IGNORE_AFZ
                    | PositionTarget.IGNORE_YAW_RATE)

@@ -330,7 +330,7 @@ def run_evaluation(env_name: str = "fast", episodes: Optional[int] = None, seed:
     doc = report(env_name, results, seed)
     doc["nsteps"] = int(getattr(environment, "nsteps", 0)) or None
     doc["scenario"] = scenario if env_name == "fast" else None
-    from drone_ml_main.rl_train import atomic_write_json
+    from drone_ml_main.atomic_io import atomic_write_json
 
     target = Path(out) if out is not None else RUNS_DIR / f"rl_eval_{env_name}.json"
     atomic_write_json(target, doc)
@@ -348,7 +348,7 @@ def evaluate_trained_agent(model_path: PathLike, name: str, env: str = "ros", ep
     environment = make_env(env)
     results = evaluate(environment, {name: AgentPolicy(model, name)}, episodes, seed=seed)
     doc = report(env, results, seed)
-    from drone_ml_main.rl_train import atomic_write_json
+    from drone_ml_main.atomic_io import atomic_write_json
 
     atomic_write_json(RUNS_DIR / f"rl_eval_{env}_{name}.json", doc)
     print(format_table(doc))

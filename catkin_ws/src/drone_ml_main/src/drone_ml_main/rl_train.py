@@ -30,7 +30,6 @@ import io
 import json
 import os
 import sys
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,10 +42,10 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 from tqdm import tqdm
 
 from drone_ml_main import params as _params
+from drone_ml_main.atomic_io import atomic_write_bytes, atomic_write_json
 from drone_ml_main.rl_policies import DEFAULT_AGENTS_DIR, TargetFeatures
 
 PathLike = Union[str, os.PathLike]
-SHIPPED_FILE_MODE = 0o644
 
 AGENTS = ("dqn_thesis", "rl")
 ENVS = ("fast", "ros")
@@ -62,30 +61,6 @@ MAX_SHIPPED_EPISODES = 600
 
 
 # --- atomic files ------------------------------------------------------------------------------------------------
-
-def atomic_write_bytes(path: PathLike, data: bytes) -> Path:
-    """Write ``data`` to ``path`` through a temp file in the same folder, fsync and rename (never half a file)."""
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix="." + target.name + ".", suffix=".tmp", dir=str(target.parent))
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, SHIPPED_FILE_MODE)  # mkstemp creates 0600; shipped files are world-readable
-        os.replace(tmp, target)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return target
-
-
-def atomic_write_json(path: PathLike, doc: Any) -> Path:
-    """:func:`atomic_write_bytes` of ``doc`` as indented JSON."""
-    return atomic_write_bytes(path, (json.dumps(doc, indent=2) + "\n").encode("utf-8"))
-
 
 def save_model_atomic(model: Any, path: PathLike) -> Path:
     """Save a stable-baselines3 model zip atomically (serialised in memory, then :func:`atomic_write_bytes`)."""

@@ -8,6 +8,7 @@ Shapes follow PyTorch: images are N x C x H x W tensors, frames and masks are H 
 """
 from __future__ import annotations
 
+import io
 import json
 import os
 from pathlib import Path
@@ -17,6 +18,8 @@ import cv2
 import numpy as np
 import torch
 from torch import nn
+
+from drone_ml_main.atomic_io import atomic_write_bytes
 
 PathLike = Union[str, os.PathLike]
 
@@ -181,17 +184,9 @@ def save_checkpoint(model: UNet, path: PathLike, meta: Optional[Dict[str, Any]] 
         "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
         "meta": meta,
     }
-    # Same folder as the target so os.replace is a rename on one file system; the pid keeps writers apart.
-    tmp = target.parent / f".{target.name}.{os.getpid()}.tmp"
-    try:
-        with open(tmp, "wb") as f:
-            torch.save(payload, f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    buffer = io.BytesIO()
+    torch.save(payload, buffer)
+    atomic_write_bytes(target, buffer.getvalue())
     return target
 
 

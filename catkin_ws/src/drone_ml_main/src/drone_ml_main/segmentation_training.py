@@ -41,6 +41,7 @@ from torch import nn
 from torch.utils.data import DataLoader, Dataset
 from tqdm import tqdm
 
+from drone_ml_main.atomic_io import atomic_write_bytes
 from drone_ml_main.segmentation import (DEFAULT_MODEL_PATH, TARGET_THRESHOLD, UNet, binary_mask, count_found_objects,
                                         count_parameters, load_checkpoint, probability_to_mask, save_checkpoint)
 
@@ -358,23 +359,7 @@ def plot_history(history: TrainingHistory, path: PathLike) -> Path:
     fig.tight_layout()
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png")
-    return _atomic_write(path, buffer.getvalue())
-
-
-def _atomic_write(path: PathLike, data: bytes) -> Path:
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = target.parent / f".{target.name}.{os.getpid()}.tmp"
-    try:
-        with open(tmp, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return target
+    return atomic_write_bytes(path, buffer.getvalue())
 
 
 def default_side_paths(out_path: PathLike) -> Tuple[Path, Path]:
@@ -456,13 +441,13 @@ def train(data_dir: PathLike = DEFAULT_DATA_DIR, out_path: PathLike = DEFAULT_MO
                 "data_dir": str(data), "torch": str(torch.__version__)})
         epoch_bar.set_postfix(loss=f"{train_metrics['loss']:.4f}", val_loss=f"{val_metrics['loss']:.4f}",
                               val_iou=f"{val_metrics['iou']:.3f}", best=history.best_epoch)
-        _atomic_write(history_file, json.dumps(history.to_dict(), indent=2, allow_nan=False).encode())
+        atomic_write_bytes(history_file, json.dumps(history.to_dict(), indent=2, allow_nan=False).encode())
         plot_history(history, figure_file)
 
     if (data / "test").is_dir():
         best, _meta = load_checkpoint(out_path)
         history.test = {k: float(v) for k, v in evaluate(best, SegmentationDataset(data / "test"), batch_size).items()}
-        _atomic_write(history_file, json.dumps(history.to_dict(), indent=2, allow_nan=False).encode())
+        atomic_write_bytes(history_file, json.dumps(history.to_dict(), indent=2, allow_nan=False).encode())
     return history
 
 

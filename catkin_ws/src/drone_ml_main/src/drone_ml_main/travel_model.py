@@ -35,12 +35,13 @@ import json
 import math
 import os
 import sys
-import tempfile
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Dict, Iterable, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
+
+from drone_ml_main.atomic_io import atomic_write_json
 
 PathLike = Union[str, os.PathLike]
 XY = Tuple[float, float]
@@ -363,22 +364,7 @@ def fit(samples: Sequence[LegSample], scan_durations_s: Optional[Sequence[float]
 
 def save(model: TravelModel, path: Optional[PathLike] = None) -> Path:
     """Write ``model`` as JSON atomically (temp file + rename) to ``path`` (default config/travel_model.json)."""
-    target = Path(path) if path is not None else DEFAULT_MODEL_PATH
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix="." + target.name + ".", suffix=".tmp", dir=str(target.parent))
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            json.dump(model.to_json_dict(), f, indent=2)
-            f.write("\n")
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)  # mkstemp creates 0600; the model file is shipped
-        os.replace(tmp, target)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return target
+    return atomic_write_json(Path(path) if path is not None else DEFAULT_MODEL_PATH, model.to_json_dict())
 
 
 def load(path: Optional[PathLike] = None) -> TravelModel:

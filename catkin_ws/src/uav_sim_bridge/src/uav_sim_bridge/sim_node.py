@@ -53,14 +53,13 @@ Services: cmd/arming, cmd/command, cmd/takeoff, cmd/land, set_mode, param/get, p
 """
 from __future__ import annotations
 
-import math
 import threading
 import time
 from typing import Callable, List, Optional, Tuple
 
 import rospy
 import tf2_ros
-from gazebo_msgs.msg import ModelState, ModelStates
+from gazebo_msgs.msg import ModelStates
 from gazebo_msgs.srv import (GetModelState, GetModelStateResponse, SetModelState, SetModelStateResponse)
 from geometry_msgs.msg import PoseStamped, TransformStamped, Twist, TwistStamped
 from mavros_msgs.msg import (Altitude, ExtendedState, HomePosition, PositionTarget, State, Waypoint, WaypointList,
@@ -75,12 +74,12 @@ from sensor_msgs.msg import BatteryState, Imu, NavSatFix, NavSatStatus
 from std_msgs.msg import Float64
 from std_srvs.srv import Empty, EmptyResponse
 
-from uav_sim_bridge import commands, frames, px4_modes
+from uav_sim_bridge import commands, frames
 from uav_sim_bridge import ros_messages as rm
 from uav_sim_bridge.cameras import CameraSpec, camera_pose_in_world, organised_point_cloud
 from uav_sim_bridge.flight_controller import MissionItem, Setpoint, SetpointError
 from uav_sim_bridge.mavlink_endpoint import MavlinkConfig, MavlinkEndpoint  # MAVLink endpoint (issue 9)
-from uav_sim_bridge.sim_core import IRIS_MODEL_NAME, ModelPose, SimConfig, Simulator
+from uav_sim_bridge.sim_core import ModelPose, SimConfig, Simulator
 
 MAV_RESULT_ACCEPTED = 0
 MAV_RESULT_DENIED = 2
