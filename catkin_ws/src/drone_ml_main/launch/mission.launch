@@ -31,6 +31,7 @@
   <node pkg="drone_ml_main" type="actuate_RL_choice.py" name="actuate_RL_choice" output="log" required="true">
     <param name="scenario" value="$(arg scenario)"/>
     <param name="seed" value="$(arg seed)"/>
+    <param name="legs_log" value="$(arg out)/legs.jsonl"/>
   </node>
   <node pkg="drone_ml_main" type="iris_follow_targets.py" name="iris_follow_targets" output="screen"
         required="true">

@@ -24,7 +24,8 @@ private: ~scenario (vineyard_row), ~seed (0), ~preinit_targets (false; true = ta
 the cube positions after a reset, thesis 6.3.1); global RL_scenario_seed (int, unset: the layout of the next
 reset, as an RL environment sets it), ~model (U-Net weights; default the shipped ones),
 ~threads (1, torch threads), ~scan_amplitude_deg (60, deg each side), ~pose_wait (1.0 s wall to wait for the
-pose of a frame's stamp), ~cube_centres (true: correct the centroid's surface point to the cube centre; false =
+pose of a frame's stamp), ~legs_log (str, "": a JSONL file to append one travel leg per target reached, for make fit-travel-model),
+~cube_centres (true: correct the centroid's surface point to the cube centre; false =
 the thesis's centroid point as is).
 """
 from __future__ import annotations
@@ -159,6 +160,9 @@ class ActuateRLChoice:
         # frames of memory guidance spent at the stored position without seeing the target: then it is forgotten
         self.lost_after = int(gp("~lost_after_frames", 30))
         self._unseen_near = 0
+        # legs for the fast RL environment's travel-time model: one JSON line per target reached
+        self.legs_log = str(gp("~legs_log", ""))
+        self._leg_start: Optional[Tuple[float, float, float, float]] = None  # t, x, y, yaw
         self.memory = TargetMemory.from_params()
         self.guidance = TargetGuidance(GuidanceParams.from_params())
         self.z_pid = AltitudePID.from_params()
@@ -328,6 +332,7 @@ class ActuateRLChoice:
             self._publish_status(t, action, "unknown_target", target=row)
             return
         self.target = row
+        self._leg_start = (t, pos[0], pos[1], yaw)
         self._unseen_near = 0
         self.guidance.reset()
         self.phase = Phase.CHASE
@@ -447,6 +452,7 @@ class ActuateRLChoice:
                     self._publish_status(t, self.target, "unknown_target", target=self.target, lost=True)
                     targ_LOC = self.allocator.targ_LOC
                 if cmd.reached:
+                    self._log_leg(t, targ_LOC[self.target])
                     self.memory.mark_reached(self.target, targ_LOC[self.target])
                     truth = self._true_xy()
                     self.phase = Phase.HOVER
@@ -508,6 +514,21 @@ class ActuateRLChoice:
                 self.h_avg = round(float(h), 4)
                 self.vz_cmd = self.z_pid.command(h, vel.twist.linear.z)
             self._answer(stamp, pos, yaw)
+
+    def _log_leg(self, t: float, target_xy: Sequence[float]) -> None:
+        """Append {from_xy, from_yaw, to_xy, travel_time_s} to ~legs_log (travel_model.fit reads it)."""
+        if not self.legs_log or self._leg_start is None:
+            return
+        t0, x0, y0, yaw0 = self._leg_start
+        leg = {"from_xy": [round(x0, 4), round(y0, 4)], "from_yaw": round(yaw0, 5),
+               "to_xy": [round(float(target_xy[0]), 4), round(float(target_xy[1]), 4)],
+               "travel_time_s": round(t - t0, 3)}
+        try:
+            with open(self.legs_log, "a") as f:
+                f.write(json.dumps(leg) + "\n")
+        except OSError as exc:
+            rospy.logwarn_throttle(30.0, f"actuate_RL_choice: cannot log legs to {self.legs_log}: {exc}")
+        self._leg_start = None
 
     def _true_xy(self) -> Optional[List[float]]:
         """The true UAV position (simulator), for the reach error the summary reports; not used for control."""
