@@ -20,6 +20,8 @@ distances, reached flags, target-to-target distances, scaled to ~1).
 """
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
+
 import itertools
 import json
 import math
@@ -57,7 +59,7 @@ def agent_metadata_path(name: str, agents_dir: Optional[Union[str, Path]] = None
     return Path(agents_dir if agents_dir is not None else DEFAULT_AGENTS_DIR) / f"{name}.json"
 
 
-class Policy:
+class Policy(ABC):
     """Common interface: :meth:`reset` at an episode start, :meth:`act` per step."""
 
     name: str = "policy"
@@ -65,9 +67,9 @@ class Policy:
     def reset(self) -> None:
         """Forget the episode (called before the first act of each episode)."""
 
+    @abstractmethod
     def act(self, obs: Any) -> int:
         """targ_LOC row (0..4) to reach next for the observation ``obs`` (12 floats)."""
-        raise NotImplementedError
 
 
 class NearestPolicy(Policy):
