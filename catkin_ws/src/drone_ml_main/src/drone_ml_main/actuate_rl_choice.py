@@ -384,13 +384,16 @@ class ActuateRLChoice:
 
     # --- the camera callbacks -----------------------------------------------------------------------------
 
+    def _state_at(self, t: float) -> Tuple[Optional[Any], Optional[Any]]:
+        """(noisy pose, velocity) stamped at or just before t, waiting briefly for the frame's own stamp."""
+        return self.poses.at(t, self.pose_wait), self.velocities.at(t, self.pose_wait)
+
     def bgr_points_frontal_callback(self, img: Image, cloud_msg: PointCloud2) -> None:
         """Figure 4.1: mask -> pixel_coord -> targ_LOC -> guidance -> one setpoint stamped with this frame."""
         stamp = img.header.stamp
         t = stamp.to_sec()
         with self.lock:
-            pose = self.poses.at(t, self.pose_wait)
-            vel = self.velocities.at(t, self.pose_wait)
+            pose, vel = self._state_at(t)
             if pose is None or vel is None:
                 rospy.logwarn_throttle(5.0, "actuate_RL_choice: no pose yet; frame skipped")
                 return
@@ -481,6 +484,7 @@ class ActuateRLChoice:
                     self._engage_at = None
                 else:
                     rospy.logwarn_throttle(2.0, "actuate_RL_choice: OFFBOARD/arm refused; retrying next frame")
+            seen_row = store_index(targ_LOC, seen_xy)[self.target] if self.target >= 0 else -1
             state = self.state_cam(pos[:2])
             self.pub_state.publish(Float32MultiArray(data=state.astype(np.float32).ravel().tolist()))
             debug = {"t": round(t, 4), "phase": self.phase.value, "target": self.target, "mode": mode,
@@ -488,9 +492,7 @@ class ActuateRLChoice:
                      "seen": int(len(seen_xy)), "cmd": [round(c, 4) for c in self.last_cmd],
                      "vz_cmd": round(self.vz_cmd, 4), "h_avg": self.h_avg, "uav": [round(c, 4) for c in pos],
                      "yaw": round(yaw, 4), "noise": [round(c, 4) for c in noise],
-                     "pid_state": (np.round(pid_state[store_index(targ_LOC, seen_xy)[self.target]], 4).tolist()
-                                   if self.target >= 0 and store_index(targ_LOC, seen_xy)[self.target] >= 0
-                                   else None)}
+                     "pid_state": np.round(pid_state[seen_row], 4).tolist() if seen_row >= 0 else None}
             self.pub_debug.publish(String(data=json.dumps(debug)))
         if self.pub_pred.get_num_connections():
             self.pub_pred.publish(mono8_image(mask, t, img.header.frame_id))
@@ -502,8 +504,7 @@ class ActuateRLChoice:
         stamp = cloud_msg.header.stamp
         t = stamp.to_sec()
         with self.lock:
-            pose = self.poses.at(t, self.pose_wait)
-            vel = self.velocities.at(t, self.pose_wait)
+            pose, vel = self._state_at(t)
             if pose is None or vel is None:
                 return
             pos, quat, _ = pose
