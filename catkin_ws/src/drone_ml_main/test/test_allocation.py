@@ -302,3 +302,46 @@ def test_forget_empties_the_row_and_its_buffer() -> None:
     alloc.forget(row)
     np.testing.assert_array_equal(alloc.targ_LOC[row], [0.0, 0.0])
     assert np.all(alloc.buffer_matrix[row] == -1.0)
+
+
+def test_a_row_that_changes_target_without_a_gap_is_not_averaged() -> None:
+    """Thesis 6.2.3: only "a full line of similar values, within buff_toll" is averaged into targ_LOC.
+
+    Every row is taken in the last slice (five detections, one per row), then target A (row 0) leaves the view
+    and a new target B appears 10 m away: B continues row 0 (no free row is left). The row has no gap, but its
+    A-to-B step is far over buff_toll: it must not be averaged into a position between A and B.
+    """
+    alloc = TargetAllocator(buffer_matrix_length=4)
+    others = [[20.0, 10.0], [20.0, -5.0], [3.0, 12.0], [3.0, -8.0]]
+    a_xy, b_xy = [6.0, -3.0], [16.0, 0.5]
+    for _ in range(3):
+        alloc.update(np.array([a_xy] + others))
+    for k in range(3):
+        alloc.update(np.array([b_xy] + others))
+        assert not alloc.full_rows()[0], f"slice {k}: row 0 counted full while mixing A and B"
+        loc = np.array(alloc.targ_LOC)
+        between = np.all(np.abs(loc - [11.0, -1.25]) < 4.0, axis=1)
+        assert not np.any(between), f"a position between A and B reached targ_LOC: {loc.tolist()}"
+    alloc.update(np.array([b_xy] + others))  # four similar slices of B: now it is one target
+    assert alloc.full_rows()[0]
+    assert any(np.allclose(row, b_xy) for row in np.array(alloc.targ_LOC)), alloc.targ_LOC.tolist()
+
+
+def test_steps_under_buff_toll_keep_a_row_full() -> None:
+    """Noise steps just under buff_toll between slices of one target still make one full row (and its mean)."""
+    alloc = TargetAllocator(buffer_matrix_length=3)
+    alloc.update(np.array([[5.0, 5.0]]))
+    alloc.update(np.array([[5.0, 6.69]]))  # 1.69 m: same row, similar
+    alloc.update(np.array([[5.0, 5.0]]))
+    assert alloc.full_rows()[0]
+    np.testing.assert_allclose(alloc.targ_LOC[0], [5.0, (5.0 + 6.69 + 5.0) / 3])
+
+
+def test_last_merges_names_the_rows_merged_by_an_update() -> None:
+    alloc = TargetAllocator(buffer_matrix_length=1, merge_duplicates=True)
+    alloc.update(np.array([[10.0, 0.0], [30.0, 0.0]]))
+    assert alloc.last_merges == []
+    alloc.preinitialise(np.array([[10.0, 0.0], [10.8, 0.6]]))
+    alloc.update(np.zeros((0, 2)))
+    assert alloc.last_merges == [(0, 1)]
+    np.testing.assert_allclose(alloc.targ_LOC[0], [10.4, 0.3])

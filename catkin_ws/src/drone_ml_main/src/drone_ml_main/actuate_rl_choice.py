@@ -411,6 +411,11 @@ class ActuateRLChoice:
             pid_state = pid_state_from_points(cam_points)
             if self.phase != Phase.RESET:
                 self.allocator.update(seen_xy)
+                for kept, freed in self.allocator.last_merges:
+                    if freed == self.target:
+                        # the followed row was one of two rows holding one target: follow the merged row
+                        rospy.loginfo(f"actuate_RL_choice: target row {freed} merged into row {kept}")
+                        self.target = kept
             targ_LOC = self.allocator.targ_LOC
 
             action, self._pending_action = self._pending_action, None
@@ -428,7 +433,8 @@ class ActuateRLChoice:
                 if near <= 0.1 and speed <= 0.1:
                     self._finish_reset(t)
             elif self.phase == Phase.SCAN and t >= self.scan_plan[-1][0]:
-                self.t_scan_end = t
+                if self.t_scan_end is None:  # the episode clock starts at the first scan's end, not at a rescan
+                    self.t_scan_end = t
                 self.phase = Phase.HOVER
                 self.hold_xy = (pos[0], pos[1])
                 self._publish_status(t, ACTION_SCAN, "scan_done")
@@ -489,7 +495,7 @@ class ActuateRLChoice:
             self.pub_state.publish(Float32MultiArray(data=state.astype(np.float32).ravel().tolist()))
             debug = {"t": round(t, 4), "phase": self.phase.value, "target": self.target, "mode": mode,
                      "targ_LOC": np.round(targ_LOC, 4).tolist(), "pixel_coord": pixel_coord.tolist(),
-                     "seen": int(len(seen_xy)), "cmd": [round(c, 4) for c in self.last_cmd],
+                     "seen": int(len(seen_xy)), "seen_xy": np.round(np.asarray(seen_xy), 4).tolist(), "cmd": [round(c, 4) for c in self.last_cmd],
                      "vz_cmd": round(self.vz_cmd, 4), "h_avg": self.h_avg, "uav": [round(c, 4) for c in pos],
                      "yaw": round(yaw, 4), "noise": [round(c, 4) for c in noise],
                      "pid_state": np.round(pid_state[seen_row], 4).tolist() if seen_row >= 0 else None}

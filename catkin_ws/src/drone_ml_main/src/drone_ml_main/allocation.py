@@ -130,6 +130,8 @@ class TargetAllocator:
         # Beyond the thesis (off by default): two targ_LOC rows closer than targ_LOC_toll in x AND y are one
         # physical target (cubes are placed more than cubes_toll = 2.5 m apart in both axes), split by noise.
         self.merge_duplicates = bool(merge_duplicates)
+        # (kept, freed) targ_LOC rows merged by the last update: a controller following `freed` follows `kept`
+        self.last_merges: List[Tuple[int, int]] = []
         self._buffer_matrix = np.empty((self.n_targets, 2, self.buffer_matrix_length))
         self._targ_LOC = np.empty((self.n_targets, 2))
         self.reset()
@@ -159,9 +161,19 @@ class TargetAllocator:
         return ~free_mask(self._targ_LOC, TARG_LOC_EMPTY)
 
     def full_rows(self) -> np.ndarray:
-        """(n_targets,) bool, True for the buffer rows without any ``[-1, -1]`` in any slice."""
-        free = free_mask(np.moveaxis(self._buffer_matrix, 2, 1), BUFFER_FREE)  # (n_targets, length)
-        return ~np.any(free, axis=1)
+        """(n_targets,) bool, True for the buffer rows that hold one target: "a full line of similar values".
+
+        A row is full when no slice is ``[-1, -1]`` and every two successive slices differ by less than buff_toll
+        (thesis 6.2.3: the buffer "has to wait until a full line of similar values, within the tolerance
+        buff_toll, is found"). The second condition matters when every row was taken in the last slice: a new
+        detection then continues a row that held another target (:meth:`sort_slice`), and that row must not be
+        averaged into a position between the two targets until the other target's entries have left it.
+        """
+        slices = np.moveaxis(self._buffer_matrix, 2, 1)  # (n_targets, length, 2)
+        free = free_mask(slices, BUFFER_FREE)
+        steps = np.max(np.abs(np.diff(slices, axis=1)), axis=2)  # (n_targets, length - 1), xy_difference
+        similar = np.all(steps < self.buff_toll - _TOL_EPS, axis=1)
+        return ~np.any(free, axis=1) & similar
 
     # --- life cycle --------------------------------------------------------------------------------------------
 
@@ -197,8 +209,7 @@ class TargetAllocator:
         self._buffer_matrix[:, :, :-1] = self._buffer_matrix[:, :, 1:]
         self._buffer_matrix[:, :, -1] = buffer_matrix_slice
         self._update_targ_LOC()
-        if self.merge_duplicates:
-            self.merge_duplicate_rows()
+        self.last_merges = self.merge_duplicate_rows() if self.merge_duplicates else []
 
     def forget(self, row: int) -> None:
         """Empty one targ_LOC row and its buffer row (a remembered target that is not where it was stored)."""
