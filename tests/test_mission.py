@@ -37,6 +37,23 @@ def test_mission_reaches_all_five_once(tmp_path: Path, scenario: str, seed: int)
     assert s["mission_time_s"] < 100.0, shown
 
 
+def test_noisy_mission_succeeds_and_is_reproducible(tmp_path: Path) -> None:
+    """Thesis 6.2.3: scattered targets with sigma = 0.7 m on the UAV position; the same run twice is the same run.
+
+    Lockstep holds the simulator at every camera frame until the control node answers, the control node holds its
+    answer after each status until the policy acts, and the noise is keyed by the pose stamp: nothing depends on
+    the wall clock, so two runs must agree to the last digit (wall time and real-time factor aside).
+    """
+    runs = [run(tmp_path / name, "--scenario", "scattered", "--seed", "1", "--sigma", "0.7") for name in "ab"]
+    for s in runs:
+        shown = json.dumps({k: s[k] for k in ("success", "targets_reached", "revisits", "done_reason",
+                                              "localization_error_m", "mission_time_s")})
+        assert s["success"] and s["targets_reached"] == 5 and s["revisits"] == 0, shown
+        assert all(t["reach_error_m"] < 0.3 for t in s["per_target"]), s["per_target"]
+    a, b = ({k: v for k, v in s.items() if k not in ("wall_time_s", "real_time_factor")} for s in runs)
+    assert a == b, f"two runs of one seed differ:\n{json.dumps(a)}\n{json.dumps(b)}"
+
+
 def test_bad_arguments_stop_before_anything_starts(capsys: pytest.CaptureFixture) -> None:
     for argv in (["--scenario", "moon"], ["--policy", "random"], ["--sigma", "-1"]):
         with pytest.raises(SystemExit) as exc:

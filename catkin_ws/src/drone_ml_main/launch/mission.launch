@@ -24,11 +24,13 @@
     <arg name="lockstep" value="$(arg lockstep)"/>
     <arg name="lockstep_cameras" value="depth_camera_frontal,depth_camera_downward"/>
     <arg name="lockstep_timeout" value="10.0"/>
+    <arg name="start_paused" value="true"/>  <!-- actuate_RL_choice unpauses: a reproducible start -->
     <arg name="gps_noise_sigma" value="$(arg gps_noise)"/>
     <arg name="output" value="log"/>
   </include>
 
   <node pkg="drone_ml_main" type="actuate_RL_choice.py" name="actuate_RL_choice" output="log" required="true">
+    <param name="unpause" value="true"/>
     <param name="scenario" value="$(arg scenario)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="legs_log" value="$(arg out)/legs.jsonl"/>

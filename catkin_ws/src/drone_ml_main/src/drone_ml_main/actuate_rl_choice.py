@@ -26,7 +26,11 @@ reset, as an RL environment sets it), ~model (U-Net weights; default the shipped
 ~threads (1, torch threads), ~scan_amplitude_deg (60, deg each side), ~pose_wait (1.0 s wall to wait for the
 pose of a frame's stamp), ~legs_log (str, "": a JSONL file to append one travel leg per target reached, for make fit-travel-model),
 ~cube_centres (true: correct the centroid's surface point to the cube centre; false =
-the thesis's centroid point as is).
+the thesis's centroid point as is), ~action_wait (30.0 s wall; 0 = never: after each status the next camera frame
+waits up to this long for the policy's action, so with the simulator's lockstep an action always takes effect at
+the same sim time and a mission is reproducible; a policy that does not answer costs this wait once per status),
+~unpause (false; true: the simulator was started paused, and this node unpauses it once it streams setpoints, so
+the run starts at the same sim time whatever the start-up order of the nodes).
 """
 from __future__ import annotations
 
@@ -51,6 +55,7 @@ from message_filters import Subscriber as FilterSubscriber
 from message_filters import TimeSynchronizer
 from sensor_msgs.msg import Image, PointCloud2
 from std_msgs.msg import Float32MultiArray, Int32, String
+from std_srvs.srv import Empty
 
 from drone_ml_main import params as P
 from drone_ml_main.allocation import TargetAllocator
@@ -137,6 +142,13 @@ class ActuateRLChoice:
         self.preinit = bool(gp("~preinit_targets", False))
         self.scan_amplitude = math.radians(float(gp("~scan_amplitude_deg", 60.0)))
         self.pose_wait = float(gp("~pose_wait", 1.0))
+        self.action_wait = float(gp("~action_wait", 30.0))
+        if self.action_wait < 0.0:
+            raise ValueError(f"~action_wait must be >= 0 s, got {self.action_wait}")
+        # the policy's next action, and whether the camera callbacks hold their answer until it comes
+        self._action_cond = threading.Condition()
+        self._pending_action: Optional[int] = None
+        self._awaiting_action = self.action_wait > 0.0
         # beyond the thesis: locate the cube centre behind the seen face (perception.cube_centres_xy)
         self.cube_centres = bool(gp("~cube_centres", True))
         self.noise_sigma = float(P.get_param("position_noise_sigma"))
@@ -220,7 +232,8 @@ class ActuateRLChoice:
         rospy.Subscriber("/depth_camera_downward/depth/points", PointCloud2, self.depth_points_downward_callback,
                          queue_size=10, tcp_nodelay=True)
         rospy.Subscriber("RL_choice", Int32, self.callback_action_choice, queue_size=10)
-        self._pending_action: Optional[int] = None
+        if bool(gp("~unpause", False)):
+            self._start_physics()
         rospy.loginfo("actuate_RL_choice: ready (scenario %s, seed %d, noise sigma %.2f m)", self.scenario,
                       self.seed, self.noise_sigma)
 
@@ -241,8 +254,40 @@ class ActuateRLChoice:
         if action not in (0, 1, 2, 3, 4, ACTION_RESET, ACTION_SCAN):
             rospy.logwarn(f"actuate_RL_choice: ignoring unknown action {action} (valid: 0-4, 100, 101)")
             return
-        with self.lock:
+        with self._action_cond:
             self._pending_action = action
+            self._awaiting_action = False
+            self._action_cond.notify_all()
+
+    def _wait_for_action(self, t: float) -> None:
+        """Hold this frame's answer (so the lockstep simulator) until the policy answers the last status."""
+        with self._action_cond:
+            if not self._awaiting_action or self._pending_action is not None:
+                return
+            answered = self._action_cond.wait_for(
+                lambda: self._pending_action is not None or not self._awaiting_action or rospy.is_shutdown(),
+                timeout=self.action_wait)
+            if not answered:
+                self._awaiting_action = False  # once per status: a node without a policy still runs
+                rospy.logwarn(f"actuate_RL_choice: no action on RL_choice within {self.action_wait:.1f} s wall "
+                              f"(frame t={t:.2f}); going on")
+
+    def _take_action(self) -> Optional[int]:
+        with self._action_cond:
+            action, self._pending_action = self._pending_action, None
+            return action
+
+    def _start_physics(self) -> None:
+        """Stream from sim time 0 (a hold setpoint), then unpause: the lockstep gate holds from the first frame."""
+        deadline = time.monotonic() + 30.0
+        while self.pub_sp.get_num_connections() == 0 and time.monotonic() < deadline and not rospy.is_shutdown():
+            time.sleep(0.05)
+        self._send(rospy.Time(0), POSITION_YAW_MASK, PositionTarget.FRAME_LOCAL_NED,
+                   position=(0.0, 0.0, self.start_point[2]), yaw=self.start_yaw)
+        time.sleep(0.3)  # wall clock (sim time is paused): the setpoint is at the simulator before physics runs
+        rospy.wait_for_service("/gazebo/unpause_physics", timeout=60.0)
+        rospy.ServiceProxy("/gazebo/unpause_physics", Empty)()
+        rospy.loginfo("actuate_RL_choice: physics unpaused")
 
     # --- status / state out -------------------------------------------------------------------------------
 
@@ -255,6 +300,8 @@ class ActuateRLChoice:
         # the state after this event goes out first (and inside the status), so a policy never acts on a stale one
         state = self.state_cam(self._uav_xy)
         body["state_cam"] = np.round(state, 4).tolist()
+        with self._action_cond:  # before the status goes out: the answer may come back at once
+            self._awaiting_action = self.action_wait > 0.0
         self.pub_state.publish(Float32MultiArray(data=state.astype(np.float32).ravel().tolist()))
         self.pub_status.publish(String(data=json.dumps(body)))
         rospy.loginfo(f"actuate_RL_choice: {result} (action {action}) t={t:.2f} "
@@ -392,6 +439,7 @@ class ActuateRLChoice:
         """Figure 4.1: mask -> pixel_coord -> targ_LOC -> guidance -> one setpoint stamped with this frame."""
         stamp = img.header.stamp
         t = stamp.to_sec()
+        self._wait_for_action(t)
         with self.lock:
             pose, vel = self._state_at(t)
             if pose is None or vel is None:
@@ -418,7 +466,7 @@ class ActuateRLChoice:
                         self.target = kept
             targ_LOC = self.allocator.targ_LOC
 
-            action, self._pending_action = self._pending_action, None
+            action = self._take_action()
             if action is not None:
                 self._start_action(action, t, pos, yaw)
             engage = self._engage_at is not None and t >= self._engage_at - 1e-6
@@ -481,15 +529,16 @@ class ActuateRLChoice:
                     self._publish_status(t, -1, "episode_done", done_reason=reason)
             if self.phase == Phase.IDLE:
                 self.hold_xy = (pos[0], pos[1]) if self.fcu_state.armed else (0.0, 0.0)
-            self._answer(stamp, pos, yaw)
             if engage:
-                # the stream exists now (this answer): OFFBOARD, then arm; both at this frame's sim time
+                # OFFBOARD, then arm, before this frame is answered: a lockstep simulator is held at this frame
+                # until the answer, so both happen at this frame's sim time (the stream has run since action 100)
                 ok = self.srv_mode(base_mode=0, custom_mode="OFFBOARD").mode_sent
                 ok = ok and self.srv_arm(value=True).success
                 if ok:
                     self._engage_at = None
                 else:
                     rospy.logwarn_throttle(2.0, "actuate_RL_choice: OFFBOARD/arm refused; retrying next frame")
+            self._answer(stamp, pos, yaw)
             seen_row = store_index(targ_LOC, seen_xy)[self.target] if self.target >= 0 else -1
             state = self.state_cam(pos[:2])
             self.pub_state.publish(Float32MultiArray(data=state.astype(np.float32).ravel().tolist()))
@@ -509,6 +558,7 @@ class ActuateRLChoice:
         """Thesis 5.1.2 z control: h_avg from the downward cloud, PID to h_avg_des; answers with a setpoint."""
         stamp = cloud_msg.header.stamp
         t = stamp.to_sec()
+        self._wait_for_action(t)
         with self.lock:
             pose, vel = self._state_at(t)
             if pose is None or vel is None:
