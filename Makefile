@@ -49,8 +49,10 @@ mission: setup ## one mission: SCENARIO=vineyard_row|scattered POLICY=nearest|op
 	@$(ROS_ENV) && $(VENV_PY) tools/mission.py --scenario $(SCENARIO) --policy $(POLICY) --seed $(SEED) \
 		--sigma $(SIGMA) --gps-noise $(GPS_NOISE) --out $(OUT)
 
-benchmark-missions: setup ## N seeds per scenario (and noise level): success rate, mission time, localization error
-	@$(ROS_ENV) && $(VENV_PY) tools/benchmark_missions.py --n $(N)
+benchmark-missions: setup ## N seeds per case (SIGMAS= POLICIES= GPS_NOISES= SCENARIOS= BENCH_OUT=): success, times, errors
+	@$(ROS_ENV) && $(VENV_PY) tools/benchmark_missions.py --n $(N) $(if $(SIGMAS),--sigmas $(SIGMAS)) \
+		$(if $(POLICIES),--policies $(POLICIES)) $(if $(GPS_NOISES),--gps-noises $(GPS_NOISES)) \
+		$(if $(SCENARIOS),--scenarios $(SCENARIOS)) $(if $(BENCH_OUT),--out $(BENCH_OUT))
 
 dataset: setup ## generate the sim-labelled segmentation data set (train/val/test from disjoint scene seeds)
 	@$(ROS_ENV) && $(VENV_PY) catkin_ws/src/drone_ml_main/segmentation_model/gen_sim_dataset.py --out $(SEG_DATA) --seed 0

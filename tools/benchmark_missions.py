@@ -3,7 +3,12 @@
 
 For every (scenario, sigma, policy, gps_noise) case it runs seeds 1..N with tools/mission.py (lockstep, so each
 figure is reproducible) and reports success rate, mean mission time, mean localization error and mean reach error.
-Writes runs/benchmark_missions.json (and each mission's folder under runs/benchmark_missions/).
+Writes OUT.json (default runs/benchmark_missions.json) and each mission's folder under OUT/.
+
+    make benchmark-missions N=20                                        # sigma 0, both scenarios
+    make benchmark-missions N=10 SIGMAS=0.7,0.8 BENCH_OUT=runs/benchmark_noise
+    make benchmark-missions N=5 SCENARIOS=scattered POLICIES=nearest,waypoint GPS_NOISES=0,0.5,1.0 \
+        BENCH_OUT=runs/benchmark_gps
 """
 from __future__ import annotations
 
@@ -52,7 +57,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument("--sigmas", default="0.0", help="comma-separated position-noise sigmas (m)")
     parser.add_argument("--policies", default="nearest")
     parser.add_argument("--gps-noises", default="0.0", help="comma-separated GPS noise levels (m)")
-    parser.add_argument("--out", default="runs/benchmark_missions")
+    parser.add_argument("--out", default="runs/benchmark_missions",
+                        help="folder of the missions; the table goes to OUT.json")
     args = parser.parse_args(argv)
     cases = list(itertools.product(args.scenarios.split(","), [float(s) for s in args.sigmas.split(",")],
                                    args.policies.split(","), [float(g) for g in args.gps_noises.split(",")]))
@@ -78,10 +84,11 @@ def main(argv: Optional[List[str]] = None) -> int:
         print(f"{r['scenario']:13s} {r['policy']:9s} {r['sigma']:5.2f} {r['gps_noise']:4.1f} {r['missions']:3d} "
               f"{r['success_rate']:7.2f} {str(r['mean_mission_time_s']):>7s} "
               f"{str(r['mean_localization_error_m']):>7s} {str(r['mean_reach_error_m']):>9s}")
-    Path("runs").mkdir(exist_ok=True)
-    tmp = Path("runs/benchmark_missions.json.tmp")
+    report = Path(f"{args.out}.json")  # runs/benchmark_missions -> runs/benchmark_missions.json
+    report.parent.mkdir(parents=True, exist_ok=True)
+    tmp = report.with_name(report.name + ".tmp")
     tmp.write_text(json.dumps({"n": args.n, "cases": results}, indent=2))
-    tmp.replace("runs/benchmark_missions.json")
+    tmp.replace(report)
     print(json.dumps({"n": args.n, "cases": results}))
     return 0
 

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from typing import Iterator, Tuple
+from typing import Tuple
 
 import numpy as np
 import pybullet as p
@@ -20,25 +20,10 @@ from uav_sim_bridge.cameras import (
     render,
     target_mask,
 )
-from uav_sim_bridge.world import World, WorldConfig
+from uav_sim_bridge.world import World
 
 
-@pytest.fixture(scope="module")
-def scene() -> Iterator[Tuple[int, World]]:
-    client = p.connect(p.DIRECT)
-    try:
-        yield client, World(client, WorldConfig(seed=1))
-    finally:
-        p.disconnect(client)
-
-
-@pytest.fixture
-def client() -> Iterator[int]:
-    c = p.connect(p.DIRECT)
-    try:
-        yield c
-    finally:
-        p.disconnect(c)
+SCENE_SEED = 1  # the `scene` fixture of conftest.py builds this world once per module
 
 
 def points_in_map(frame_depth: np.ndarray, spec: CameraSpec, position, orientation) -> np.ndarray:

@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 import os
 from pathlib import Path
-from typing import Iterator, Sequence, Tuple
+from typing import Sequence, Tuple
 
 import cv2
 import numpy as np
@@ -27,22 +27,7 @@ from uav_sim_bridge.world import (
 )
 
 
-@pytest.fixture(scope="module")
-def scene() -> Iterator[Tuple[int, World]]:
-    client = p.connect(p.DIRECT)
-    try:
-        yield client, World(client, WorldConfig(seed=3))
-    finally:
-        p.disconnect(client)
-
-
-@pytest.fixture
-def client() -> Iterator[int]:
-    c = p.connect(p.DIRECT)
-    try:
-        yield c
-    finally:
-        p.disconnect(c)
+SCENE_SEED = 3  # the `scene` fixture of conftest.py builds this world once per module
 
 
 # --- heightmap ----------------------------------------------------------------------------------------------
