@@ -372,6 +372,8 @@ def test_observation_building_flags_and_clips():
     assert obs.tolist() == [1, 2, 100, 100, 5, 6, 7, 8, 100, 100, 99, -3]
     assert rw.reached_from_observation(obs).tolist() == [False, True, False, False, True]
     assert rw.action_mask(obs).tolist() == [True, False, True, True, False]
+    empty_row = rw.build_observation([[1, 2], [0, 0], [5, 6], [7, 8], [9, 10]], [False] * 5, (0.0, 0.0))
+    assert rw.action_mask(empty_row).tolist() == [True, False, True, True, True]
     np.testing.assert_array_equal(rw.observation_from_state_cam(obs.reshape(6, 2)), obs)
     with pytest.raises(ValueError):
         rw.observation_from_state_cam([0.0] * 11)

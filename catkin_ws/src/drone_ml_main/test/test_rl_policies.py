@@ -124,6 +124,28 @@ def test_optimal_replans_when_the_episode_departs_from_the_plan():
     assert policy.act(obs) == order[0]
 
 
+def test_optimal_never_chooses_an_empty_row():
+    """ROS environment: a targ_LOC row merged away is [0, 0]; choosing it would only burn a step (unknown_target)."""
+    targets = [[6.0, 2.0], [12.0, -4.0], [0.0, 0.0], [16.0, 5.0], [9.0, 9.0]]
+    policy = OptimalPolicy(travel_model=MODEL)
+    obs = rw.build_observation(targets, [False] * 5, (0.0, 0.0))
+    order, _ = best_order((0.0, 0.0), 0.0, np.array([t for i, t in enumerate(targets) if i != 2]), MODEL)
+    assert policy.act(obs) == [0, 1, 3, 4][order[0]]
+    chosen: set = set()
+    reached = [False] * 5
+    a = -1
+    for _ in range(4):  # follow the plan to the end: row 2 never comes up
+        uav = targets[a] if chosen else (0.0, 0.0)  # on the target reached last
+        a = policy.act(rw.build_observation(targets, reached, uav))
+        assert a != 2 and a not in chosen, (a, chosen)
+        chosen.add(a)
+        reached[a] = True
+    # only the empty row is left: it is the one legal choice
+    assert policy.act(rw.build_observation(targets, reached, (9.0, 9.0))) == 2
+    assert rw.action_mask(rw.build_observation(targets, reached, (9.0, 9.0))).tolist() == [False, False, True,
+                                                                                           False, False]
+
+
 def test_unknown_policy_names_list_the_valid_ones():
     with pytest.raises(ValueError) as err:
         make_policy("greedy")

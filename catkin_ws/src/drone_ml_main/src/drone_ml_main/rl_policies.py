@@ -136,7 +136,9 @@ class OptimalPolicy(Policy):
             return True
         if int(reached.sum()) < int(self._last_reached.sum()) or np.any(self._last_reached & ~reached):
             return True
-        both = ~reached & ~self._last_reached
+        # rows open in both states and holding a position in both (a row emptied by the allocation is no new episode)
+        both = (~reached & ~self._last_reached & ~np.all(targets == 0.0, axis=1)
+                & ~np.all(self._last_targets == 0.0, axis=1))
         moved = np.hypot(*(targets[both] - self._last_targets[both]).T)
         return bool(np.any(moved > SAME_SCENARIO_TOLERANCE_M))
 
@@ -153,7 +155,7 @@ class OptimalPolicy(Policy):
             if newly.size and (newly.size > 1 or int(newly[0]) != self._last_action):
                 self._plan = None  # a target other than the planned one was reached: plan again from here
         self._last_targets, self._last_reached, self._last_uav = targets, reached, uav
-        open_rows = [int(r) for r in np.flatnonzero(~reached)]
+        open_rows = [int(r) for r in np.flatnonzero(rw.open_targets(obs))]  # not reached, not an empty row
         if not open_rows:
             self._last_action = 0
             return 0

@@ -240,6 +240,24 @@ def split_observation(obs: Any) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     return rows[:N_TARGETS].copy(), reached_from_observation(obs), rows[N_TARGETS].copy()
 
 
+def known_from_observation(obs: Any) -> np.ndarray:
+    """(5,) bool: False for the empty target rows ([0, 0]: targ_LOC holds no position there)."""
+    rows = np.asarray(obs, dtype=np.float64).reshape(N_TARGETS + 1, 2)[:N_TARGETS]
+    return ~np.logical_and(rows[:, 0] == 0.0, rows[:, 1] == 0.0)
+
+
+def open_targets(obs: Any) -> np.ndarray:
+    """(5,) bool: the rows worth choosing: not reached and holding a position.
+
+    In the ROS environment a targ_LOC row can be empty (the allocation merged it into another one); choosing it
+    only costs a step (``unknown_target``). When every row not reached is empty, those rows are returned, so a
+    policy still has a legal action.
+    """
+    not_reached = ~reached_from_observation(obs)
+    usable = not_reached & known_from_observation(obs)
+    return usable if usable.any() else not_reached
+
+
 def action_mask(obs: Any) -> np.ndarray:
-    """(5,) bool: True for the actions choosing a target not yet reached (for MaskablePPO)."""
-    return ~reached_from_observation(obs)
+    """(5,) bool: True for the actions choosing an open target (:func:`open_targets`; for MaskablePPO)."""
+    return open_targets(obs)
