@@ -72,6 +72,10 @@ from uav_sim_bridge.ros_messages import bgr_image, cloud_to_array, image_to_bgr,
 from uav_sim_bridge.world import scenario_positions
 
 ACTION_RESET = 100
+# sim s in RESET after which "at the start point" relaxes from the 0.1 m / 0.1 m/s box to pos_toll_RL / 0.5 m/s:
+# with a noisy FCU estimate (the bridge's GPS noise) the believed position wanders and the box may never hold
+RESET_PATIENCE_S = 30.0
+RESET_RELAXED_SPEED = 0.5  # m/s
 ACTION_SCAN = 101
 N_TARGETS = 5
 
@@ -162,6 +166,8 @@ class ActuateRLChoice:
         self.limits = {k: P.get_float(k) for k in ("x_min", "x_max", "y_min", "y_max", "z_min", "z_max")}
         self.max_roll, self.max_pitch = P.get_rad("max_roll"), P.get_rad("max_pitch")
         self.pos_toll, self.vel_toll = P.get_float("pos_toll"), P.get_float("vel_toll")
+        self.pos_toll_RL = P.get_float("pos_toll_RL")
+        self._reset_from: Optional[float] = None  # sim time of the last action 100
         torch.set_num_threads(int(gp("~threads", 1)))
         model_path = gp("~model", "") or None
         # channels-last weights: the same masks, faster CPU kernels (see seg_eval.prepare_for_inference)
@@ -353,6 +359,7 @@ class ActuateRLChoice:
     def _start_action(self, action: int, t: float, pos: Sequence[float], yaw: float) -> None:
         if action == ACTION_RESET:
             self.episode += 1
+            self._reset_from = t
             self.phase = Phase.RESET
             self.target = -1
             if not (self.fcu_state.armed and self.fcu_state.mode == "OFFBOARD"):
@@ -478,7 +485,9 @@ class ActuateRLChoice:
                 near = max(abs(fcu_pos[0] - self.start_point[0]), abs(fcu_pos[1] - self.start_point[1]),
                            abs(fcu_pos[2] - self.start_point[2]))
                 speed = math.sqrt(v.x ** 2 + v.y ** 2 + v.z ** 2)
-                if near <= 0.1 and speed <= 0.1:
+                patient = self._reset_from is not None and t - self._reset_from >= RESET_PATIENCE_S
+                if (near <= 0.1 and speed <= 0.1) or (patient and near <= self.pos_toll_RL
+                                                      and speed <= RESET_RELAXED_SPEED):
                     self._finish_reset(t)
             elif self.phase == Phase.SCAN and t >= self.scan_plan[-1][0]:
                 if self.t_scan_end is None:  # the episode clock starts at the first scan's end, not at a rescan
