@@ -170,9 +170,11 @@ class FollowTargets:
         per_target = []
         for i, j in enumerate(match):
             hit = None
-            for r in reached:  # the reach event whose estimated target is this true cube
-                if r.get("target_xy") and math.hypot(r["target_xy"][0] - truth[i][0],
-                                                     r["target_xy"][1] - truth[i][1]) < 2.0:
+            for r in reached:
+                # the reach event over this true cube: where the UAV truly was when it declared it reached (with
+                # GPS noise the estimated target_xy is in the FCU's drifted frame, up to metres off); else its target
+                where = r.get("uav_true_xy") or r.get("target_xy")
+                if where and math.hypot(where[0] - truth[i][0], where[1] - truth[i][1]) < 2.0:
                     hit = r
                     break
             entry = {"true_xy": [round(c, 3) for c in truth[i]], "estimated_xy": [round(float(c), 3) for c in targ_LOC[j]],
