@@ -50,7 +50,8 @@ def test_noisy_mission_succeeds_and_is_reproducible(tmp_path: Path) -> None:
                                               "localization_error_m", "mission_time_s")})
         assert s["success"] and s["targets_reached"] == 5 and s["revisits"] == 0, shown
         assert all(t["reach_error_m"] < 0.3 for t in s["per_target"]), s["per_target"]
-    a, b = ({k: v for k, v in s.items() if k not in ("wall_time_s", "real_time_factor")} for s in runs)
+    wall_clock = ("wall_time_s", "wall_time_total_s", "real_time_factor")
+    a, b = ({k: v for k, v in s.items() if k not in wall_clock} for s in runs)
     assert a == b, f"two runs of one seed differ:\n{json.dumps(a)}\n{json.dumps(b)}"
 
 
