@@ -158,7 +158,6 @@ def test_key_node(env):
     c.state = State(connected=True, armed=True, mode="AUTO.LOITER")
     import drone_ml_main.key_control_node as kn
     kl = []
-    monkeypatch_logs = [("logwarn", kn.rospy)]
     node = KeyControlNode(c)
     orig = kn.rospy.logwarn
     kn.rospy.logwarn = lambda fmt, *a: kl.append(fmt % a)
