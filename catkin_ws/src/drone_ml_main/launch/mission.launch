@@ -23,7 +23,7 @@
     <arg name="scenario" value="$(arg scenario)"/>
     <arg name="lockstep" value="$(arg lockstep)"/>
     <arg name="lockstep_cameras" value="depth_camera_frontal,depth_camera_downward"/>
-    <arg name="lockstep_timeout" value="10.0"/>
+    <arg name="lockstep_timeout" value="40.0"/>  <!-- > actuate_RL_choice ~action_wait (30 s) -->
     <arg name="start_paused" value="true"/>  <!-- actuate_RL_choice unpauses: a reproducible start -->
     <arg name="gps_noise_sigma" value="$(arg gps_noise)"/>
     <arg name="output" value="log"/>

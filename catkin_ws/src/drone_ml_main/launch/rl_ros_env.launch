@@ -11,7 +11,7 @@
     <arg name="scenario" value="$(arg scenario)"/>
     <arg name="lockstep" value="true"/>
     <arg name="lockstep_cameras" value="depth_camera_frontal,depth_camera_downward"/>
-    <arg name="lockstep_timeout" value="10.0"/>
+    <arg name="lockstep_timeout" value="40.0"/>  <!-- > actuate_RL_choice ~action_wait (30 s) -->
     <arg name="start_paused" value="true"/>  <!-- actuate_RL_choice unpauses: a reproducible start -->
     <arg name="output" value="log"/>
   </include>
