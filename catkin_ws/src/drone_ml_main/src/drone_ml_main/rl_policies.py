@@ -35,6 +35,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
 from drone_ml_main import params as _params
 from drone_ml_main import rl_rewards as rw
+from drone_ml_main.allocation import TARG_LOC_EMPTY, free_mask
 from drone_ml_main.guidance import nearest_target
 from drone_ml_main.target_memory import REACHED_FLAG
 from drone_ml_main.travel_model import MIN_LEG_DISTANCE_M, TravelModel, load as load_travel_model
@@ -137,8 +138,8 @@ class OptimalPolicy(Policy):
         if int(reached.sum()) < int(self._last_reached.sum()) or np.any(self._last_reached & ~reached):
             return True
         # rows open in both states and holding a position in both (a row emptied by the allocation is no new episode)
-        both = (~reached & ~self._last_reached & ~np.all(targets == 0.0, axis=1)
-                & ~np.all(self._last_targets == 0.0, axis=1))
+        both = (~reached & ~self._last_reached & ~free_mask(targets, TARG_LOC_EMPTY)
+                & ~free_mask(self._last_targets, TARG_LOC_EMPTY))
         moved = np.hypot(*(targets[both] - self._last_targets[both]).T)
         return bool(np.any(moved > SAME_SCENARIO_TOLERANCE_M))
 

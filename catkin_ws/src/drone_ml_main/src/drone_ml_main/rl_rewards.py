@@ -27,6 +27,7 @@ import numpy as np
 from gymnasium import spaces
 
 from drone_ml_main import params as _params
+from drone_ml_main.allocation import TARG_LOC_EMPTY, free_mask
 from drone_ml_main.target_memory import REACHED_FLAG
 
 N_TARGETS: int = 5
@@ -230,8 +231,7 @@ def observation_from_state_cam(state_cam: Any) -> np.ndarray:
 
 def reached_from_observation(obs: Any) -> np.ndarray:
     """(5,) bool: True for the target rows flagged [100, 100] in an observation (12,)."""
-    rows = np.asarray(obs, dtype=np.float64).reshape(N_TARGETS + 1, 2)[:N_TARGETS]
-    return np.logical_and(rows[:, 0] == REACHED_FLAG, rows[:, 1] == REACHED_FLAG)
+    return free_mask(np.asarray(obs, dtype=np.float64).reshape(N_TARGETS + 1, 2)[:N_TARGETS], REACHED_FLAG)
 
 
 def split_observation(obs: Any) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -242,8 +242,7 @@ def split_observation(obs: Any) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def known_from_observation(obs: Any) -> np.ndarray:
     """(5,) bool: False for the empty target rows ([0, 0]: targ_LOC holds no position there)."""
-    rows = np.asarray(obs, dtype=np.float64).reshape(N_TARGETS + 1, 2)[:N_TARGETS]
-    return ~np.logical_and(rows[:, 0] == 0.0, rows[:, 1] == 0.0)
+    return ~free_mask(np.asarray(obs, dtype=np.float64).reshape(N_TARGETS + 1, 2)[:N_TARGETS], TARG_LOC_EMPTY)
 
 
 def open_targets(obs: Any) -> np.ndarray:
