@@ -165,7 +165,6 @@ class ActuateRLChoice:
         self.time_limit = P.get_float("time_limit")
         self.limits = {k: P.get_float(k) for k in ("x_min", "x_max", "y_min", "y_max", "z_min", "z_max")}
         self.max_roll, self.max_pitch = P.get_rad("max_roll"), P.get_rad("max_pitch")
-        self.pos_toll, self.vel_toll = P.get_float("pos_toll"), P.get_float("vel_toll")
         self.pos_toll_RL = P.get_float("pos_toll_RL")
         self._reset_from: Optional[float] = None  # sim time of the last action 100
         torch.set_num_threads(int(gp("~threads", 1)))
