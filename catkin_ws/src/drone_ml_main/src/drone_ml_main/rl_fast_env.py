@@ -79,14 +79,18 @@ class FastTargetEnv(gym.Env):
         self.revisit_time_s = float(revisit_time_s)
         self.observation_space = rw.observation_space()
         self.action_space = spaces.Discrete(rw.N_TARGETS)
-        self._targets = np.zeros((rw.N_TARGETS, 2))
+        self._start_episode(np.zeros((rw.N_TARGETS, 2)))
+        self._reset_once = False
+
+    def _start_episode(self, targets: np.ndarray) -> None:
+        """Episode state at the start point: these targets, none reached, clock and counters at zero."""
+        self._targets = targets
         self._reached = np.zeros(rw.N_TARGETS, dtype=bool)
         self._uav_xy = self.start_xy
         self._uav_yaw = self.start_yaw_rad
         self._t = 0.0
         self._steps = 0
         self._revisits = 0
-        self._reset_once = False
 
     # --- state accessors (read-only views for policies, tests and logs) ---------------------------------------
 
@@ -129,13 +133,7 @@ class FastTargetEnv(gym.Env):
         else:
             scenario_seed = int(self.np_random.integers(0, 2 ** 31 - 1))
             targets = np.asarray(scenario_positions(self.scenario, scenario_seed, self.limits, rw.N_TARGETS))
-        self._targets = targets
-        self._reached = np.zeros(rw.N_TARGETS, dtype=bool)
-        self._uav_xy = self.start_xy
-        self._uav_yaw = self.start_yaw_rad
-        self._t = 0.0
-        self._steps = 0
-        self._revisits = 0
+        self._start_episode(targets)
         self._reset_once = True
         info = {"scenario": self.scenario, "scenario_seed": scenario_seed, "scan_time_s": self.travel_model.scan_time_s,
                 "targets": self._targets.tolist()}
