@@ -70,7 +70,7 @@ def test_service_layouts() -> None:
     assert top_level_fields(ros_cmd("rossrv", "show", "gazebo_msgs/SetModelState")) == [
         ("gazebo_msgs/ModelState", "model_state"), ("---", "---"), ("bool", "success"), ("string", "status_message")]
     assert top_level_fields(ros_cmd("rossrv", "show", "mavros_msgs/CommandLong")) == (
-        [("bool", "broadcast"), ("uint8", "confirmation"), ("uint16", "command")]
+        [("bool", "broadcast"), ("uint16", "command"), ("uint8", "confirmation")]
         + [("float32", f"param{i}") for i in range(1, 8)] + [("---", "---"), ("bool", "success"), ("uint8", "result")])
 
 

@@ -42,7 +42,16 @@ fi
 
 # 3. catkin build. PYTHON_EXECUTABLE is the venv's python (a /usr/bin/python3 venv): catkin writes it into
 #    every node relay, so rosrun/roslaunch/rostest find the venv's packages with no activation step.
+# Our interface packages step aside when the real mavros_msgs / gazebo_msgs / geographic_msgs are installed or in
+# the workspace (tools/interface_packages.py; AGRI_UAV_INTERFACES=auto|ours|system); a change drops stale builds.
+ignores_before="$(ls catkin_ws/src/*/CATKIN_IGNORE 2>/dev/null || true)"
+"$sys_python" tools/interface_packages.py --workspace catkin_ws
+ignores_after="$(ls catkin_ws/src/*/CATKIN_IGNORE 2>/dev/null || true)"
 cd catkin_ws
+if [ "$ignores_before" != "$ignores_after" ] && [ -d .catkin_tools ]; then
+  log "interface packages changed: removing orphaned build products"
+  catkin clean --orphans --yes >/dev/null
+fi
 want_args="-DPYTHON_EXECUTABLE=$venv/bin/python3 -DCATKIN_ENABLE_TESTING=ON -DCMAKE_BUILD_TYPE=Release"
 if [ ! -d .catkin_tools ] || ! catkin config 2>/dev/null | grep -qF -- "-DPYTHON_EXECUTABLE=$venv/bin/python3"; then
   catkin config --init --cmake-args $want_args >/dev/null

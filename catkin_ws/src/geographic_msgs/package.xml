@@ -1,11 +1,16 @@
 <?xml version="1.0"?>
 <package format="2">
   <name>geographic_msgs</name>
-  <version>0.1.0</version>
-  <description>Interface-compatible subset of geographic_msgs (GeoPoint).</description>
+  <version>1.0.0</version>
+  <description>The geographic_msgs types mavros uses (GeoPoint, GeoPointStamped, GeoPose, GeoPoseStamped), wire-compatible with upstream (identical MD5 sums). Steps aside when the real geographic_msgs is installed or in the workspace.</description>
   <maintainer email="dev@agri-uav.invalid">agri-uav workspace</maintainer>
   <license>BSD-3-Clause</license>
   <buildtool_depend>catkin</buildtool_depend>
   <build_depend>message_generation</build_depend>
   <exec_depend>message_runtime</exec_depend>
+  <depend>std_msgs</depend>
+  <depend>geometry_msgs</depend>
+  <export>
+    <architecture_independent/>
+  </export>
 </package>

@@ -1,34 +1,13 @@
 cmake_minimum_required(VERSION 3.0.2)
 project(mavros_msgs)
 
-find_package(catkin REQUIRED COMPONENTS message_generation std_msgs geometry_msgs geographic_msgs)
+# Every interface of the upstream package: wire-compatible stand-ins (same MD5 sums, see tests/test_interface_md5.py).
+# tools/interface_packages.py writes CATKIN_IGNORE here when another mavros_msgs is on the system or in the workspace.
+find_package(catkin REQUIRED COMPONENTS message_generation std_msgs geometry_msgs sensor_msgs geographic_msgs)
 
-add_message_files(DIRECTORY msg FILES
-  Altitude.msg
-  AttitudeTarget.msg
-  ExtendedState.msg
-  HomePosition.msg
-  ParamValue.msg
-  PositionTarget.msg
-  State.msg
-  Waypoint.msg
-  WaypointList.msg
-  WaypointReached.msg
-)
-add_service_files(DIRECTORY srv FILES
-  CommandBool.srv
-  CommandLong.srv
-  CommandTOL.srv
-  ParamGet.srv
-  ParamSet.srv
-  SetMode.srv
-  StreamRate.srv
-  WaypointClear.srv
-  WaypointPull.srv
-  WaypointPush.srv
-  WaypointSetCurrent.srv
-)
+add_message_files(DIRECTORY msg)
+add_service_files(DIRECTORY srv)
 
-generate_messages(DEPENDENCIES std_msgs geometry_msgs geographic_msgs)
+generate_messages(DEPENDENCIES std_msgs geometry_msgs sensor_msgs geographic_msgs)
 
-catkin_package(CATKIN_DEPENDS message_runtime std_msgs geometry_msgs geographic_msgs)
+catkin_package(CATKIN_DEPENDS message_runtime std_msgs geometry_msgs sensor_msgs geographic_msgs)

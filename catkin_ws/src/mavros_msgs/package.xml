@@ -1,8 +1,8 @@
 <?xml version="1.0"?>
 <package format="2">
   <name>mavros_msgs</name>
-  <version>0.1.0</version>
-  <description>Interface-compatible subset of mavros_msgs (upstream field layouts) for the uav_sim_bridge simulator.</description>
+  <version>1.0.0</version>
+  <description>Every message and service of mavros_msgs (mavros 1.x), wire-compatible with upstream (identical MD5 sums), for the uav_sim_bridge simulator. Steps aside when the real mavros_msgs is installed or in the workspace.</description>
   <maintainer email="dev@agri-uav.invalid">agri-uav workspace</maintainer>
   <license>BSD-3-Clause</license>
   <buildtool_depend>catkin</buildtool_depend>
@@ -10,5 +10,9 @@
   <exec_depend>message_runtime</exec_depend>
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
+  <depend>sensor_msgs</depend>
   <depend>geographic_msgs</depend>
+  <export>
+    <architecture_independent/>
+  </export>
 </package>

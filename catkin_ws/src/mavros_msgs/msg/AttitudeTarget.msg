@@ -1,4 +1,6 @@
-# Attitude setpoint (MAVLink SET_ATTITUDE_TARGET).
+# Attitude, body-rate and thrust setpoint or target (MAVLink SET/ATTITUDE_TARGET).
+# Wire-compatible with upstream mavros_msgs (mavros 1.x master); field names, types, order and constants as there.
+
 std_msgs/Header header
 
 uint8 type_mask

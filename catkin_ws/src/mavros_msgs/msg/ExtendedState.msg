@@ -1,7 +1,5 @@
-# Extended autopilot state (MAVLink EXTENDED_SYS_STATE).
-std_msgs/Header header
-uint8 vtol_state
-uint8 landed_state
+# VTOL state and landed state of the vehicle (MAVLink EXTENDED_SYS_STATE).
+# Wire-compatible with upstream mavros_msgs (mavros 1.x master); field names, types, order and constants as there.
 
 uint8 VTOL_STATE_UNDEFINED = 0
 uint8 VTOL_STATE_TRANSITION_TO_FW = 1
@@ -14,3 +12,7 @@ uint8 LANDED_STATE_ON_GROUND = 1
 uint8 LANDED_STATE_IN_AIR = 2
 uint8 LANDED_STATE_TAKEOFF = 3
 uint8 LANDED_STATE_LANDING = 4
+
+std_msgs/Header header
+uint8 vtol_state
+uint8 landed_state

@@ -1,4 +1,6 @@
-# Local setpoint (MAVLink SET_POSITION_TARGET_LOCAL_NED); mavros converts ENU <-> NED.
+# Local position, velocity, acceleration and yaw setpoint (MAVLink SET_POSITION_TARGET_LOCAL_NED).
+# Wire-compatible with upstream mavros_msgs (mavros 1.x master); field names, types, order and constants as there.
+
 std_msgs/Header header
 
 uint8 coordinate_frame

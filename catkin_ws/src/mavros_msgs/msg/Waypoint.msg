@@ -1,4 +1,6 @@
 # One mission item (MAVLink MISSION_ITEM).
+# Wire-compatible with upstream mavros_msgs (mavros 1.x master); field names, types, order and constants as there.
+
 uint8 frame
 uint8 FRAME_GLOBAL = 0
 uint8 FRAME_LOCAL_NED = 1
@@ -13,18 +15,21 @@ uint8 FRAME_BODY_OFFSET_NED = 9
 uint8 FRAME_GLOBAL_TERRAIN_ALT = 10
 uint8 FRAME_GLOBAL_TERRAIN_ALT_INT = 11
 uint8 FRAME_BODY_FRD = 12
+uint8 FRAME_RESERVED_13 = 13
+uint8 FRAME_RESERVED_14 = 14
+uint8 FRAME_RESERVED_15 = 15
+uint8 FRAME_RESERVED_16 = 16
+uint8 FRAME_RESERVED_17 = 17
+uint8 FRAME_RESERVED_18 = 18
+uint8 FRAME_RESERVED_19 = 19
+uint8 FRAME_LOCAL_FRD = 20
+uint8 FRAME_LOCAL_FLU = 21
 
 uint16 command
-uint16 NAV_WAYPOINT = 16
-uint16 NAV_LOITER_UNLIM = 17
-uint16 NAV_LOITER_TURNS = 18
-uint16 NAV_LOITER_TIME = 19
-uint16 NAV_RETURN_TO_LAUNCH = 20
-uint16 NAV_LAND = 21
-uint16 NAV_TAKEOFF = 22
 
 bool is_current
 bool autocontinue
+
 float32 param1
 float32 param2
 float32 param3

@@ -8,7 +8,7 @@ import rostest
 from gazebo_msgs.msg import ModelState
 from gazebo_msgs.srv import GetModelState, SetModelState
 from geometry_msgs.msg import PoseStamped
-from mavros_msgs.msg import ExtendedState, ParamValue, Waypoint, WaypointReached
+from mavros_msgs.msg import CommandCode, ExtendedState, ParamValue, Waypoint, WaypointReached
 from mavros_msgs.srv import WaypointClear, WaypointPush
 from std_srvs.srv import Empty
 
@@ -95,12 +95,12 @@ class BridgeFlightTest(MavrosTestBase):
         push = rospy.ServiceProxy("/mavros/mission/push", WaypointPush)
         clear = rospy.ServiceProxy("/mavros/mission/clear", WaypointClear)
         self.assertTrue(clear().success)
-        wps = [Waypoint(frame=Waypoint.FRAME_LOCAL_ENU, command=Waypoint.NAV_TAKEOFF, z_alt=3.0, autocontinue=True),
-               Waypoint(frame=Waypoint.FRAME_LOCAL_ENU, command=Waypoint.NAV_WAYPOINT, x_lat=4.0, y_long=0.0,
+        wps = [Waypoint(frame=Waypoint.FRAME_LOCAL_ENU, command=CommandCode.NAV_TAKEOFF, z_alt=3.0, autocontinue=True),
+               Waypoint(frame=Waypoint.FRAME_LOCAL_ENU, command=CommandCode.NAV_WAYPOINT, x_lat=4.0, y_long=0.0,
                         z_alt=3.0, param2=0.5, autocontinue=True),
-               Waypoint(frame=Waypoint.FRAME_LOCAL_ENU, command=Waypoint.NAV_WAYPOINT, x_lat=4.0, y_long=4.0,
+               Waypoint(frame=Waypoint.FRAME_LOCAL_ENU, command=CommandCode.NAV_WAYPOINT, x_lat=4.0, y_long=4.0,
                         z_alt=3.0, param2=0.5, autocontinue=True),
-               Waypoint(frame=Waypoint.FRAME_LOCAL_ENU, command=Waypoint.NAV_LAND, x_lat=4.0, y_long=4.0,
+               Waypoint(frame=Waypoint.FRAME_LOCAL_ENU, command=CommandCode.NAV_LAND, x_lat=4.0, y_long=4.0,
                         z_alt=0.0, autocontinue=True)]
         self.assertTrue(push(start_index=0, waypoints=wps).success)
         reached = []

@@ -22,7 +22,7 @@ from typing import Dict, List, Tuple
 import rospy
 from gazebo_msgs.msg import ModelState
 from gazebo_msgs.srv import GetModelState, SetModelState
-from mavros_msgs.msg import State, Waypoint, WaypointReached
+from mavros_msgs.msg import CommandCode, State, Waypoint, WaypointReached
 from mavros_msgs.srv import CommandBool, SetMode, WaypointPush
 from nav_msgs.msg import Odometry
 
@@ -89,13 +89,13 @@ class WaypointMission:
             s = self.get_model(model_name=f"target_{i}", relative_entity_name="map")
             surveyed.append((s.pose.position.x, s.pose.position.y))
         order = nearest_first((0.0, 0.0), surveyed)
-        items = [Waypoint(frame=Waypoint.FRAME_LOCAL_ENU, command=Waypoint.NAV_TAKEOFF, z_alt=self.altitude,
+        items = [Waypoint(frame=Waypoint.FRAME_LOCAL_ENU, command=CommandCode.NAV_TAKEOFF, z_alt=self.altitude,
                           autocontinue=True)]
         for i in order:
-            items.append(Waypoint(frame=Waypoint.FRAME_LOCAL_ENU, command=Waypoint.NAV_WAYPOINT, autocontinue=True,
+            items.append(Waypoint(frame=Waypoint.FRAME_LOCAL_ENU, command=CommandCode.NAV_WAYPOINT, autocontinue=True,
                                   param1=self.hold_time, param2=self.radius, x_lat=surveyed[i][0],
                                   y_long=surveyed[i][1], z_alt=self.altitude))
-        items.append(Waypoint(frame=Waypoint.FRAME_LOCAL_ENU, command=Waypoint.NAV_RETURN_TO_LAUNCH,
+        items.append(Waypoint(frame=Waypoint.FRAME_LOCAL_ENU, command=CommandCode.NAV_RETURN_TO_LAUNCH,
                               autocontinue=True))
         if not self.push(start_index=0, waypoints=items).success:
             raise RuntimeError("mission upload refused")

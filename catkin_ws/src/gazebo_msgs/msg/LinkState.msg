@@ -1,0 +1,7 @@
+# Pose and twist of one link.
+# Wire-compatible with upstream gazebo_msgs (gazebo_ros_pkgs noetic-devel); field names, types, order and constants as there.
+
+string link_name
+geometry_msgs/Pose pose
+geometry_msgs/Twist twist
+string reference_frame

@@ -1,0 +1,7 @@
+# Legacy battery summary (voltage, current, remaining).
+# Wire-compatible with upstream mavros_msgs (mavros 1.x master); field names, types, order and constants as there.
+
+std_msgs/Header header
+float32 voltage
+float32 current
+float32 remaining

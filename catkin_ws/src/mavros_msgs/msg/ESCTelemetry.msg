@@ -1,0 +1,6 @@
+# Telemetry of a group of ESCs.
+# Wire-compatible with upstream mavros_msgs (mavros 1.x master); field names, types, order and constants as there.
+
+std_msgs/Header header
+
+mavros_msgs/ESCTelemetryItem[] esc_telemetry

@@ -1,0 +1,11 @@
+# Telemetry of one ESC.
+# Wire-compatible with upstream mavros_msgs (mavros 1.x master); field names, types, order and constants as there.
+
+std_msgs/Header header
+
+float32 temperature
+float32 voltage
+float32 current
+float32 totalcurrent
+int32 rpm
+uint16 count

@@ -1,0 +1,6 @@
+# RC input channels as the autopilot reads them.
+# Wire-compatible with upstream mavros_msgs (mavros 1.x master); field names, types, order and constants as there.
+
+std_msgs/Header header
+uint8 rssi
+uint16[] channels

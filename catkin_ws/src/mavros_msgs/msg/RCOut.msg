@@ -1,0 +1,5 @@
+# Servo and motor outputs of the autopilot.
+# Wire-compatible with upstream mavros_msgs (mavros 1.x master); field names, types, order and constants as there.
+
+std_msgs/Header header
+uint16[] channels

@@ -1,0 +1,5 @@
+# RTCM correction data for a GNSS receiver.
+# Wire-compatible with upstream mavros_msgs (mavros 1.x master); field names, types, order and constants as there.
+
+std_msgs/Header header
+uint8[] data

@@ -1,0 +1,6 @@
+# Normalised collective thrust for attitude setpoints.
+# Wire-compatible with upstream mavros_msgs (mavros 1.x master); field names, types, order and constants as there.
+
+std_msgs/Header header
+
+float32 thrust
