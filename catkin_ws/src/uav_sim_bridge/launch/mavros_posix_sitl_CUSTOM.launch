@@ -2,7 +2,26 @@
 <!-- The thesis's mavros_posix_sitl_CUSTOM.launch: world + Iris + PX4-like FCU + mavros-named interfaces,
      all in one PyBullet node. roslaunch starts the master. -->
 <launch>
-  <arg name="gui" default="false" doc="PyBullet GUI window (needs a display)"/>
+  <!-- PX4's mavros_posix_sitl.launch arguments: a parent launch file written for PX4 passes them unchanged.
+       x y z R P Y (spawn pose), paused and gui are honoured; the others are accepted and have no effect here. -->
+  <arg name="x" default="0" doc="spawn x in the world, m (the FCU's local origin is below the spawn point)"/>
+  <arg name="y" default="0" doc="spawn y in the world, m"/>
+  <arg name="z" default="0" doc="spawn height above the ground, m (0 = standing on it)"/>
+  <arg name="R" default="0" doc="spawn roll, rad"/>
+  <arg name="P" default="0" doc="spawn pitch, rad"/>
+  <arg name="Y" default="0" doc="spawn yaw, rad (ENU: 0 = east)"/>
+  <arg name="paused" default="false" doc="start with physics paused (as Gazebo's paused)"/>
+  <arg name="est" default="ekf2" doc="accepted, no effect (the FCU believes the true state, plus gps_noise_sigma)"/>
+  <arg name="vehicle" default="iris" doc="accepted, no effect (the vehicle is always the Iris)"/>
+  <arg name="world" default="" doc="accepted, no effect (use seed and scenario)"/>
+  <arg name="sdf" default="" doc="accepted, no effect"/>
+  <arg name="debug" default="false" doc="accepted, no effect"/>
+  <arg name="verbose" default="false" doc="accepted, no effect"/>
+  <arg name="respawn_gazebo" default="false" doc="accepted, no effect"/>
+  <arg name="fcu_url" default="udp://:14540@localhost:14557" doc="accepted, no effect (no separate mavros runs)"/>
+  <arg name="respawn_mavros" default="false" doc="accepted, no effect"/>
+  <arg name="interactive" default="true" doc="accepted, no effect (there is no PX4 shell)"/>
+  <arg name="gui" default="false" doc="PyBullet GUI window (needs a display); PX4's default is true"/>
   <arg name="rtf" default="1.0" doc="real-time factor target; 0 = as fast as possible"/>
   <arg name="seed" default="0" doc="terrain / trees / targets seed"/>
   <arg name="scenario" default="vineyard_row" doc="vineyard_row | scattered"/>
@@ -11,12 +30,12 @@
   <arg name="lockstep_cameras" default="depth_camera_frontal" doc="cameras whose frames the controller answers"/>
   <arg name="cameras" default="true" doc="render the frontal and downward depth cameras"/>
   <arg name="shadows" default="true" doc="shadows in the camera images"/>
-  <arg name="start_paused" default="false" doc="start with physics paused"/>
+  <arg name="start_paused" default="$(arg paused)" doc="start with physics paused (same as paused)"/>
   <arg name="gps_noise_sigma" default="0.0" doc="m, horizontal GPS noise the FCU believes"/>
   <arg name="fcu_params" default="{}" doc="PX4 parameter overrides as a YAML dict"/>
   <arg name="clock_rate" default="100" doc="Hz (sim time) of /clock"/>
   <arg name="telemetry_rate" default="50" doc="Hz (sim time) of pose, velocity, imu, tf"/>
-  <!-- MAVLink endpoint (issue 9): PX4 SITL instance 0's UDP links on the same flight controller -->
+  <!-- MAVLink endpoint: PX4 SITL instance 0's UDP links on the same flight controller -->
   <arg name="mavlink" default="true" doc="speak MAVLink v2 over UDP like PX4 SITL (QGC, MAVProxy, MAVSDK)"/>
   <arg name="mavlink_bind" default="127.0.0.1" doc="address the MAVLink links bind (loopback unless changed)"/>
   <arg name="mavlink_port" default="18570" doc="GCS link local UDP port (0 = any free, -1 = no GCS link)"/>
@@ -43,8 +62,14 @@
     <param name="gps_noise_sigma" value="$(arg gps_noise_sigma)"/>
     <param name="clock_rate" value="$(arg clock_rate)"/>
     <param name="telemetry_rate" value="$(arg telemetry_rate)"/>
+    <param name="x" value="$(arg x)"/>
+    <param name="y" value="$(arg y)"/>
+    <param name="z" value="$(arg z)"/>
+    <param name="R" value="$(arg R)"/>
+    <param name="P" value="$(arg P)"/>
+    <param name="Y" value="$(arg Y)"/>
+    <param name="inert_launch_args" type="str" value="est=$(arg est) vehicle=$(arg vehicle) world=$(arg world) sdf=$(arg sdf) debug=$(arg debug) verbose=$(arg verbose) respawn_gazebo=$(arg respawn_gazebo) fcu_url=$(arg fcu_url) respawn_mavros=$(arg respawn_mavros) interactive=$(arg interactive)"/>
     <rosparam param="fcu_params" subst_value="true">$(arg fcu_params)</rosparam>
-    <!-- MAVLink endpoint (issue 9) -->
     <param name="mavlink" value="$(arg mavlink)"/>
     <param name="mavlink_bind" type="str" value="$(arg mavlink_bind)"/>
     <param name="mavlink_port" value="$(arg mavlink_port)"/>

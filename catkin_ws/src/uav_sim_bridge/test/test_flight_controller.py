@@ -11,10 +11,11 @@ from typing import Callable, List, Optional, Tuple
 import pytest
 
 from uav_sim_bridge.dynamics import RigidBodyQuad
-from uav_sim_bridge.flight_controller import (FlightController, FlightMode, LandedState, MissionCommand,
-                                              MissionItem, Setpoint, SetpointError, SetpointFrame,
-                                              setpoint_from_position_target, validate_setpoint)
-from uav_sim_bridge.frames import wrap_pi, yaw_of
+from uav_sim_bridge.flight_controller import FlightController, FlightMode, LandedState
+from uav_sim_bridge.mission import MissionCommand, MissionItem
+from uav_sim_bridge.setpoints import (AttitudeSetpoint, Setpoint, SetpointError, SetpointFrame,
+                                      attitude_setpoint_from_target, setpoint_from_position_target, validate_setpoint)
+from uav_sim_bridge.frames import quat_from_euler, wrap_pi, yaw_of
 from uav_sim_bridge.vehicle import IRIS
 
 DT = 1.0 / 240.0
@@ -339,17 +340,21 @@ def test_mission_from_the_ground_inserts_takeoff_and_loiters_at_the_end() -> Non
 
 # --------------------------------------------------------------------------- PX4 rules
 
-def test_offboard_mode_needs_a_setpoint_stream() -> None:
+def test_offboard_needs_a_setpoint_within_com_of_loss_t() -> None:
+    """PX4's offboard check: the newest setpoint is younger than COM_OF_LOSS_T; one setpoint is enough."""
     sim = Sim()
     sim.run(0.1)
     ok, reason = sim.fc.set_mode("OFFBOARD", sim.t)
-    assert not ok and "no offboard setpoint stream" in reason
+    assert not ok and "no offboard setpoint within COM_OF_LOSS_T" in reason
     sp = Setpoint(position=(0.0, 0.0, 2.0))
     sim.fc.set_setpoint(sp, sim.t)
-    assert not sim.fc.set_mode("OFFBOARD", sim.t)[0]  # one setpoint is not a stream
-    sim.run(0.2, sp)
-    assert sim.fc.set_mode("offboard", sim.t)[0]  # mavros strings are case-insensitive
+    assert sim.fc.set_mode("offboard", sim.t)[0]  # one setpoint; mavros strings are case-insensitive
     assert sim.fc.mode == FlightMode.OFFBOARD.value
+    assert sim.fc.set_mode("AUTO.LOITER", sim.t)[0]
+    sim.run(1.05)  # older than COM_OF_LOSS_T = 1 s now
+    assert not sim.fc.set_mode("OFFBOARD", sim.t)[0]
+    assert sim.fc.set_param("COM_OF_LOSS_T", 3.0)[0]
+    assert sim.fc.set_mode("OFFBOARD", sim.t)[0]
 
 
 def test_arm_refusals_say_why() -> None:
@@ -384,7 +389,7 @@ def test_unknown_and_unsupported_modes_are_refused_with_reasons() -> None:
     fc = FlightController()
     ok, reason = fc.set_mode("WARP.SPEED", 0.0)
     assert not ok and "unknown mode" in reason and "AUTO.LOITER" in reason and "OFFBOARD" in reason
-    for name in ("MANUAL", "STABILIZED", "ALTCTL", "ACRO"):
+    for name in ("MANUAL", "STABILIZED", "ACRO"):
         ok, reason = fc.set_mode(name, 0.0)
         assert not ok and "not supported by this simulator" in reason
     ok, reason = fc.set_mode("AUTO.MISSION", 0.0)
@@ -397,7 +402,9 @@ def test_param_overrides_at_boot_and_reset_keep_params_and_mission() -> None:
     fc = FlightController(params={"MIS_TAKEOFF_ALT": 4.0, "COM_OBL_RC_ACT": 4})
     assert fc.get_param("MIS_TAKEOFF_ALT") == 4.0 and fc.get_param("COM_OBL_RC_ACT") == 4
     with pytest.raises(ValueError, match="COM_OBL_RC_ACT"):
-        FlightController(params={"COM_OBL_RC_ACT": 2})
+        FlightController(params={"COM_OBL_RC_ACT": 2.5})
+    with pytest.raises(ValueError, match="unknown parameter"):
+        FlightController(params={"NO_SUCH_PARAM": 1})
     assert fc.param_is_int("COM_OBL_RC_ACT") and not fc.param_is_int("MIS_TAKEOFF_ALT")
 
     sim = Sim()
@@ -495,7 +502,7 @@ def test_setpoint_from_position_target_mask_and_frames() -> None:
 
 def test_params_have_px4_defaults_and_checked_setters() -> None:
     fc = FlightController()
-    defaults = {"MIS_TAKEOFF_ALT": 2.5, "COM_OF_LOSS_T": 1.0, "COM_OBL_RC_ACT": 5, "RTL_RETURN_ALT": 5.0,
+    defaults = {"MIS_TAKEOFF_ALT": 2.5, "COM_OF_LOSS_T": 1.0, "COM_OBL_RC_ACT": 0, "RTL_RETURN_ALT": 5.0,
                 "COM_DISARM_LAND": 2.0, "COM_DISARM_PRFLT": 10.0, "MAV_TYPE": 2, "SYS_AUTOSTART": 10016}
     for name, value in defaults.items():
         assert fc.get_param(name) == value
@@ -510,8 +517,8 @@ def test_params_have_px4_defaults_and_checked_setters() -> None:
     assert fc.set_param("COM_OBL_RC_ACT", 4.0)[0] and fc.get_param("COM_OBL_RC_ACT") == 4
     ok, reason = fc.set_param("COM_OBL_RC_ACT", 4.5)
     assert not ok and "integer" in reason
-    ok, reason = fc.set_param("COM_OBL_RC_ACT", 3)
-    assert not ok and "not supported" in reason
+    ok, reason = fc.set_param("MPC_XY_CRUISE", 2.0)  # PX4's range is [3, 20]
+    assert not ok and "out of range [3, 20]" in reason
     ok, reason = fc.set_param("MPC_TILTMAX_AIR", 95.0)
     assert not ok and "out of range" in reason
     assert not fc.set_param("MPC_XY_VEL_MAX", float("nan"))[0]
@@ -536,3 +543,172 @@ def test_xy_velocity_limit_param_is_honoured() -> None:
 
     sim.run(5.0, Setpoint(position=(20.0, 0.0, 2.0)), each_step=track)
     assert 1.9 < top[0] < 2.15
+
+
+# --------------------------------------------------------------------------- attitude / rate offboard
+
+def _att(roll: float, pitch: float, yaw: float, thrust: float) -> AttitudeSetpoint:
+    q = quat_from_euler(roll, pitch, yaw)
+    return attitude_setpoint_from_target(7, q, (0.0, 0.0, 0.0), thrust)  # mask 7: ignore the body rates
+
+
+def _run_attitude(sim: Sim, sp: AttitudeSetpoint, duration: float, until=None) -> bool:
+    def feed(s: Sim) -> None:
+        if s.step_count % 12 == 0:  # 20 Hz
+            assert s.fc.set_attitude_setpoint(sp, s.t)[0]
+    return sim.run(duration, until=until, each_step=feed)
+
+
+def test_thrust_at_mpc_thr_hover_hovers_and_more_climbs() -> None:
+    sim = Sim()
+    sim.run(0.1)
+    hover = sim.fc.get_param("MPC_THR_HOVER")
+    assert sim.fc.set_attitude_setpoint(_att(0, 0, 0, hover + 0.2), sim.t)[0]
+    assert sim.fc.set_mode("OFFBOARD", sim.t)[0]  # one attitude setpoint is an offboard stream as well
+    assert sim.fc.arm(sim.t)[0]
+    assert _run_attitude(sim, _att(0, 0, 0, hover + 0.2), 10.0, until=lambda s: s.pos[2] > 3.0)
+    assert sim.fc.landed_state == LandedState.IN_AIR
+    vz0 = sim.quad.velocity[2]
+    _run_attitude(sim, _att(0, 0, 0, hover), 2.0)
+    accel = (sim.quad.velocity[2] - vz0) / 2.0  # only the (small) drag slows the climb
+    assert -0.6 < accel < 0.0, f"MPC_THR_HOVER should balance the weight; vertical acceleration {accel:.2f} m/s^2"
+
+
+def test_attitude_offboard_climbs_and_crosses_a_boundary() -> None:
+    """PX4's attctl integration test in miniature: a tilted attitude and 0.7 thrust carry the vehicle away."""
+    sim = Sim()
+    sim.run(0.1)
+    sp = _att(-0.25, 0.15, 0.0, 0.7)  # roll left, pitch nose down (FLU): flies +x and +y
+    assert sim.fc.set_attitude_setpoint(sp, sim.t)[0]
+    assert sim.fc.set_mode("OFFBOARD", sim.t)[0] and sim.fc.arm(sim.t)[0]
+    crossed = _run_attitude(sim, sp, 20.0, until=lambda s: s.pos[0] > 20 and s.pos[1] > 10 and s.pos[2] > 10)
+    assert crossed, (sim.t, sim.pos)
+    assert sim.fc.mode == "OFFBOARD" and sim.fc.armed
+
+
+def test_body_rate_offboard_turns_at_the_commanded_rate() -> None:
+    sim = Sim()
+    sim.offboard_takeoff(z=3.0)
+    hover = sim.fc.get_param("MPC_THR_HOVER")
+    sp = attitude_setpoint_from_target(128, (0, 0, 0, 0), (0.0, 0.0, 0.6), hover)  # rates only: yaw 0.6 rad/s
+    _run_attitude(sim, sp, 2.0)
+    assert sim.quad.angular_velocity[2] == pytest.approx(0.6, abs=0.05)
+    assert sim.fc.mode == "OFFBOARD"
+    sim.fc.set_setpoint(Setpoint(position=(0.0, 0.0, 3.0)), sim.t)  # back to position control
+    sim.run(6.0, Setpoint(position=(0.0, 0.0, 3.0)))
+    assert sim.pos == pytest.approx((0.0, 0.0, 3.0), abs=0.15)
+
+
+@pytest.mark.parametrize("mask, q, thrust, why", [
+    (7, (0.0, 0.0, 0.0, 0.0), 0.5, "zero quaternion"),
+    (7, (float("nan"), 0.0, 0.0, 1.0), 0.5, "NaN"),
+    (7, (0.0, 0.0, 0.0, 1.0), 1.2, "within 0..1"),
+    (7, (0.0, 0.0, 0.0, 1.0), -0.1, "within 0..1"),
+    (7, (0.0, 0.0, 0.0, 1.0), float("inf"), "within 0..1"),
+    (128 | 1 | 2, (0.0, 0.0, 0.0, 1.0), 0.5, "ignores both"),
+])
+def test_bad_attitude_setpoints_are_refused(mask: int, q, thrust: float, why: str) -> None:
+    with pytest.raises(SetpointError, match=why):
+        attitude_setpoint_from_target(mask, q, (0.0, 0.0, 0.0), thrust)
+
+
+# --------------------------------------------------------------------------- failsafe actions, manual control
+
+@pytest.mark.parametrize("act, mode, armed", [(0, "AUTO.LOITER", True), (3, "AUTO.RTL", True),
+                                              (4, "AUTO.LAND", True), (7, "OFFBOARD", False)])
+def test_offboard_loss_action_follows_com_obl_rc_act(act: int, mode: str, armed: bool) -> None:
+    sim = Sim()
+    assert sim.fc.set_param("COM_OBL_RC_ACT", act)[0]
+    sim.offboard_takeoff(z=2.0)
+    assert sim.run(2.0, until=lambda s: s.fc.mode != "OFFBOARD" or not s.fc.armed)
+    sim.run(0.1)
+    assert (sim.fc.mode, sim.fc.armed) == (mode, armed), list(sim.fc.events)[-3:]
+
+
+def _sticks(sim: Sim, x: float, y: float, z: float, r: float, duration: float, until=None) -> bool:
+    def feed(s: Sim) -> None:
+        if s.step_count % 12 == 0:
+            assert s.fc.set_manual_control(x, y, z, r, s.t)[0]
+    return sim.run(duration, until=until, each_step=feed)
+
+
+def test_posctl_sticks_fly_along_the_heading_and_release_holds() -> None:
+    sim = Sim(yaw=math.pi / 2)  # facing north
+    sim.run(0.1)
+    assert sim.fc.set_mode("POSCTL", sim.t)[0] and sim.fc.arm(sim.t)[0]
+    assert _sticks(sim, 0, 0, 1.0, 0, 10.0, until=lambda s: s.pos[2] > 3.0)  # full throttle: climb
+    _sticks(sim, 0, 0, 0.5, 0, 2.0)
+    z_hold = sim.pos[2]
+    _sticks(sim, 0.5, 0, 0.5, 0, 3.0)  # half forward: north at half MPC_VEL_MANUAL
+    assert sim.quad.velocity[1] > 4.0 and abs(sim.quad.velocity[0]) < 0.5
+    _sticks(sim, 0, 0, 0.5, 0, 10.0)  # released: brake and hold
+    hold = sim.pos
+    _sticks(sim, 0, 0, 0.5, 0, 3.0)
+    assert sim.pos == pytest.approx(hold, abs=0.05) and sim.pos[2] == pytest.approx(z_hold, abs=0.3)
+    _sticks(sim, 0, 0, 0.5, 0.5, 2.0)  # yaw stick right: clockwise
+    assert sim.quad.angular_velocity[2] < -0.5
+
+
+def test_manual_control_loss_triggers_nav_rcl_act() -> None:
+    sim = Sim()
+    assert sim.fc.set_param("NAV_RCL_ACT", 3)[0]  # Land
+    sim.run(0.1)
+    assert sim.fc.set_mode("ALTCTL", sim.t)[0] and sim.fc.arm(sim.t)[0]
+    assert _sticks(sim, 0, 0, 1.0, 0, 10.0, until=lambda s: s.pos[2] > 2.0)
+    _sticks(sim, 0.5, 0, 0.5, 0, 1.0)  # ALTCTL: the stick tilts, the vehicle accelerates forward
+    assert sim.quad.velocity[0] > 1.0
+    t_last = sim.t
+    assert sim.run(2.0, until=lambda s: s.fc.mode == "AUTO.LAND")
+    assert sim.t - t_last == pytest.approx(0.5, abs=0.05)  # COM_RC_LOSS_T
+    assert any("manual control lost, NAV_RCL_ACT=3" in e for e in sim.fc.events)
+
+
+# --------------------------------------------------------------------------- reposition, speed, missions
+
+def test_reposition_flies_to_the_point_in_hold_at_the_commanded_speed() -> None:
+    sim = Sim()
+    assert not sim.fc.reposition((5.0, 5.0, 4.0), None, sim.t)[0]  # on the ground: refused
+    sim.offboard_takeoff(z=3.0)
+    assert sim.fc.reposition((20.0, 0.0, None), math.pi / 2, sim.t)[0]
+    assert sim.fc.set_cruise_speed(2.0, sim.t)[0]
+    top = [0.0]
+    sim.run(20.0, each_step=lambda s: top.__setitem__(0, max(top[0], math.hypot(*s.quad.velocity[:2]))))
+    assert sim.fc.mode == "AUTO.LOITER"
+    assert sim.pos == pytest.approx((20.0, 0.0, 3.0), abs=0.15) and sim.yaw == pytest.approx(math.pi / 2, abs=0.03)
+    assert 1.8 < top[0] < 2.2, top[0]
+
+
+def test_mission_do_items_speed_jump_delay_home_and_camera() -> None:
+    C = MissionCommand
+    items = [
+        MissionItem(0.0, 0.0, 3.0, C.NAV_TAKEOFF),
+        MissionItem(0, 0, 0, C.DO_CHANGE_SPEED, params=(1.0, 2.0, -1.0, 0.0)),
+        MissionItem(0, 0, 0, C.DO_SET_CAM_TRIGG_DIST, params=(2.0, 0.0, 1.0, 0.0)),
+        MissionItem(8.0, 0.0, 3.0, acceptance_radius=0.3),
+        MissionItem(0, 0, 0, C.NAV_DELAY, hold_time=1.5, params=(1.5, 0, 0, 0)),
+        MissionItem(0.0, 0.0, 3.0, acceptance_radius=0.3),
+        MissionItem(0, 0, 0, C.DO_JUMP, params=(3.0, 1.0, 0.0, 0.0)),  # fly 3..5 once more
+        MissionItem(0, 0, 0, C.DO_SET_CAM_TRIGG_DIST, params=(0.0, 0.0, 0.0, 0.0)),
+        MissionItem(0, 0, 0, C.DO_SET_ROI_NONE),
+        MissionItem(0, 0, 0, C.DO_SET_HOME, params=(1.0, 0, 0, 0)),
+        MissionItem(0.0, 0.0, 0.0, C.NAV_LAND),
+    ]
+    sim = Sim()
+    sim.run(0.1)
+    assert sim.fc.upload_mission(items)[0]
+    assert sim.fc.set_mode("AUTO.MISSION", sim.t)[0] and sim.fc.arm(sim.t)[0]
+    top = [0.0]
+
+    def watch(s: Sim) -> None:
+        if s.pos[2] > 2.5:
+            top[0] = max(top[0], math.hypot(*s.quad.velocity[:2]))
+
+    assert sim.run(120.0, each_step=watch, until=lambda s: s.fc.landed_state == LandedState.ON_GROUND
+                   and s.fc.mission_reached == len(items) - 1 and s.t > 10)
+    reached = sim.fc.reached_since(0)[1]  # every item, also the DO items reached in the same step
+    assert reached == [0, 1, 2, 3, 4, 5, 6, 3, 4, 5, 6, 7, 8, 9, 10], reached
+    assert 1.8 < top[0] < 2.2, f"DO_CHANGE_SPEED 2 m/s, flew {top[0]:.2f}"
+    images = list(sim.fc.camera_images)
+    assert 14 <= len(images) <= 18, len(images)  # ~32 m at 2 m spacing, plus the first shot
+    assert any("NAV_DELAY" in e or "delay 1.5 s" in e for e in sim.fc.events)
+    assert any("DO_SET_ROI_NONE accepted, no effect" in e for e in sim.fc.events)

@@ -23,9 +23,9 @@ from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as M  # noqa: E402
 
 from uav_sim_bridge import commands, frames, px4_modes  # noqa: E402
-from uav_sim_bridge.flight_controller import (IGNORE_AFX, IGNORE_AFY, IGNORE_AFZ, IGNORE_VX,  # noqa: E402
-                                              IGNORE_VY, IGNORE_VZ, IGNORE_YAW_RATE, LandedState, SetpointError,
-                                              SetpointFrame)
+from uav_sim_bridge.flight_controller import LandedState  # noqa: E402
+from uav_sim_bridge.setpoints import (IGNORE_AFX, IGNORE_AFY, IGNORE_AFZ, IGNORE_VX, IGNORE_VY, IGNORE_VZ,  # noqa: E402
+                                      IGNORE_YAW_RATE, SetpointError, SetpointFrame)
 from uav_sim_bridge.mavlink_endpoint import (LinkConfig, MavlinkConfig, MavlinkEndpoint, decode_param,  # noqa: E402
                                              encode_param, setpoint_from_local_ned)
 from uav_sim_bridge.sim_core import SimConfig, Simulator  # noqa: E402
@@ -337,7 +337,8 @@ def test_2_parameter_protocol_shares_the_fc_store(rig: Rig) -> None:
                 return len(got) == len(names)
             got[m.param_index] = m
 
-    rig.run(3.0, all_in, "the whole parameter list")
+    rig.run(600.0, all_in, "the whole parameter list", wall=20.0)  # paced like PX4: about 1000 per second
+    assert len(names) > 1000, "PX4's multicopter parameter set"
     assert sorted(got) == list(range(len(names)))
     for i, m in got.items():
         assert m.param_count == len(names) == len(rig.fc.param_names())
@@ -363,7 +364,7 @@ def test_2_parameter_protocol_shares_the_fc_store(rig: Rig) -> None:
     assert rig.param_set("COM_OBL_RC_ACT", 5, M.MAV_PARAM_TYPE_INT32) and rig.fc.get_param("COM_OBL_RC_ACT") == 5
     # refused: out of range, read-only; the echo carries the value in force and a STATUSTEXT says why
     rig.api.inbox.clear()
-    echo = rig.param_set("MIS_TAKEOFF_ALT", 500.0, M.MAV_PARAM_TYPE_REAL32)
+    echo = rig.param_set("MIS_TAKEOFF_ALT", -1.0, M.MAV_PARAM_TYPE_REAL32)  # PX4 minimum 0
     assert echo.param_value == pytest.approx(3.5) and rig.fc.get_param("MIS_TAKEOFF_ALT") == 3.5
     assert rig.wait_msg(rig.api, "STATUSTEXT").severity == M.MAV_SEVERITY_WARNING
     echo = rig.param_set("MAV_TYPE", 13, M.MAV_PARAM_TYPE_INT32)
@@ -427,7 +428,7 @@ def test_3_takeoff_offboard_bad_input_and_land(rig: Rig) -> None:
     assert rig.set_mode_msg("OFFBOARD") == M.MAV_RESULT_ACCEPTED
     rig.api.conn.mav.set_mode_send(1, px4_modes.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 42 << 16)
     assert rig.wait_msg(rig.api, "COMMAND_ACK", lambda m: m.command == 176).result == M.MAV_RESULT_DENIED
-    assert rig.command(203) == M.MAV_RESULT_UNSUPPORTED  # DO_DIGICAM_CONTROL
+    assert rig.command(208) == M.MAV_RESULT_UNSUPPORTED  # DO_PARACHUTE: no parachute here
     assert rig.fc.mode == "OFFBOARD" and rig.fc.armed
 
     # bad input: 200 random datagrams, a bad CRC, a truncated packet, a NaN setpoint, an unhandled message
@@ -562,15 +563,18 @@ def test_5_mission_upload_stall_refusal_and_clear(rig: Rig) -> None:
     assert len(repeats) >= 2, "the endpoint should ask again for the missing item"
     assert rig.ep.stats["mission_timeouts"] == 1
     assert rig.fc.mission_items == before  # the mission in force is untouched
-    # an item the vehicle cannot fly: MAV_MISSION_UNSUPPORTED, mission unchanged
+    # items PX4 v1.14+ refuses: MAV_MISSION_UNSUPPORTED, mission unchanged
     a = _latlon(rig, 1.0, 1.0)
-    unflyable = [(6, 16, 0, 0, NAN, a[0], a[1], 3.0), (2, 178, 1, 5, 0, 0, 0, 0)]  # DO_CHANGE_SPEED
-    assert _upload(rig, unflyable) == M.MAV_MISSION_UNSUPPORTED
+    loiter_turns = [(6, 16, 0, 0, NAN, a[0], a[1], 3.0), (6, 18, 2, 0, 0, a[0], a[1], 3.0)]
+    assert _upload(rig, loiter_turns) == M.MAV_MISSION_UNSUPPORTED
+    assert _upload(rig, [(2, 183, 1, 1500, 0, 0, 0, 0)]) == M.MAV_MISSION_UNSUPPORTED  # DO_SET_SERVO
+    assert _upload(rig, [(6, 178, 1, 5, 0, 0, 0, 0)]) == M.MAV_MISSION_UNSUPPORTED  # a DO item needs MISSION frame
+    assert _upload(rig, [(2, 201, 3, 0, 0, 0, 0, 0)]) == M.MAV_MISSION_INVALID_PARAM1  # ROI location w/o position
     assert _upload(rig, [(10, 16, 0, 0, NAN, a[0], a[1], 3.0)]) == M.MAV_MISSION_UNSUPPORTED_FRAME
     assert rig.fc.mission_items == before
     # MISSION_SET_CURRENT 0 restarts; another item is refused with a STATUSTEXT
     c.inbox.clear()
-    c.conn.mav.mission_set_current_send(1, 1, 2)
+    c.conn.mav.mission_set_current_send(1, 1, 9)  # out of range: refused
     assert rig.wait_msg(c, "STATUSTEXT").severity == M.MAV_SEVERITY_WARNING
     # clear
     c.conn.mav.mission_clear_all_send(1, 1, 0)

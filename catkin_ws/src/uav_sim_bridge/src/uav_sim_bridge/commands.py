@@ -1,7 +1,9 @@
 """MAV_CMD handling shared by the mavros side (SimNode's cmd/command service) and the MAVLink endpoint.
 
-One function, one set of rules, one flight controller: whichever side sends MAV_CMD_COMPONENT_ARM_DISARM,
-MAV_CMD_DO_SET_MODE, NAV_TAKEOFF, NAV_LAND or NAV_RETURN_TO_LAUNCH gets the same answer. No ROS in here.
+One function, one set of rules, one flight controller: whichever side sends a command (arming, DO_SET_MODE,
+NAV_TAKEOFF, NAV_LAND, NAV_RETURN_TO_LAUNCH, DO_REPOSITION, DO_CHANGE_SPEED, DO_SET_HOME, the camera commands)
+gets the same answer. Positions are geodetic degrees with altitudes AMSL (COMMAND_INT callers convert their
+frame first), as PX4 takes them. No ROS in here.
 
 The caller holds the lock that guards the simulator (SimNode.lock) around :func:`execute_command_long`.
 """
@@ -10,7 +12,7 @@ from __future__ import annotations
 import math
 from typing import Optional, Sequence, Tuple
 
-from uav_sim_bridge import px4_modes
+from uav_sim_bridge import camera_trigger, frames, px4_modes
 
 MAV_RESULT_ACCEPTED = 0
 MAV_RESULT_TEMPORARILY_REJECTED = 1
@@ -23,6 +25,11 @@ MAV_CMD_NAV_RETURN_TO_LAUNCH = 20
 MAV_CMD_NAV_LAND = 21
 MAV_CMD_NAV_TAKEOFF = 22
 MAV_CMD_DO_SET_MODE = 176
+MAV_CMD_DO_CHANGE_SPEED = 178
+MAV_CMD_DO_SET_HOME = 179
+MAV_CMD_DO_REPOSITION = 192
+MAV_DO_REPOSITION_FLAGS_CHANGE_MODE = 1
+DO_TRIGGER_CONTROL = camera_trigger.DO_TRIGGER_CONTROL
 MAV_CMD_COMPONENT_ARM_DISARM = 400
 MAV_CMD_SET_MESSAGE_INTERVAL = 511
 MAV_CMD_REQUEST_MESSAGE = 512
@@ -33,7 +40,7 @@ def takeoff_altitude(sim, amsl: float) -> Optional[float]:
     """NAV_TAKEOFF / CommandTOL altitude is AMSL (as mavros/PX4); 0 or NaN means MIS_TAKEOFF_ALT (None)."""
     if amsl is None or not math.isfinite(amsl) or amsl == 0.0:
         return None
-    return amsl - sim.config.home_geodetic[2]
+    return amsl - sim.origin_geodetic[2]
 
 
 def execute_command_long(sim, command: int, params: Sequence[float]) -> Tuple[int, str]:
@@ -63,8 +70,60 @@ def execute_command_long(sim, command: int, params: Sequence[float]) -> Tuple[in
         ok, reason = fc.land(t)
     elif command == MAV_CMD_NAV_RETURN_TO_LAUNCH:
         ok, reason = fc.return_to_launch(t)
+    elif command == MAV_CMD_DO_REPOSITION:
+        return _reposition(sim, p)
+    elif command == MAV_CMD_DO_CHANGE_SPEED:
+        ok, reason = fc.set_cruise_speed(p2 if math.isfinite(p2) else None, t)
+    elif command == MAV_CMD_DO_SET_HOME:
+        ok, reason = _set_home(sim, p)
+    elif command in camera_trigger.COMMANDS:
+        return MAV_RESULT_ACCEPTED, fc.camera.command(command, p, t)
     elif command in (MAV_CMD_SET_MESSAGE_INTERVAL, MAV_CMD_REQUEST_MESSAGE, MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES):
         return MAV_RESULT_ACCEPTED, "accepted"
     else:
         return MAV_RESULT_UNSUPPORTED, f"MAV_CMD {command} is not supported by this simulator"
     return (MAV_RESULT_ACCEPTED if ok else MAV_RESULT_DENIED), reason
+
+
+def _local(sim, lat: float, lon: float, alt_amsl: float) -> Tuple[Optional[float], Optional[float], Optional[float]]:
+    """Geodetic (NaN = keep that part) -> map ENU, None where NaN."""
+    lat0, lon0, alt0 = sim.origin_geodetic
+    xy_given = math.isfinite(lat) and math.isfinite(lon)
+    e, n, _ = frames.enu_from_geodetic(lat, lon, alt0, lat0, lon0, alt0) if xy_given else (None, None, None)
+    return e, n, (alt_amsl - alt0) if math.isfinite(alt_amsl) else None
+
+
+def _reposition(sim, p: Sequence[float]) -> Tuple[int, str]:
+    """DO_REPOSITION (a GCS "go to"): param1 ground speed (-1 keep), param2 flags, param4 yaw deg, 5-7 position."""
+    fc, t = sim.fc, sim.time
+    flags = int(p[1]) if math.isfinite(p[1]) else 0
+    if not flags & MAV_DO_REPOSITION_FLAGS_CHANGE_MODE and fc.mode != "AUTO.LOITER":
+        return MAV_RESULT_DENIED, "DO_REPOSITION without MAV_DO_REPOSITION_FLAGS_CHANGE_MODE needs AUTO.LOITER"
+    yaw = frames.yaw_ned_to_enu(math.radians(p[3])) if math.isfinite(p[3]) else None
+    ok, reason = fc.reposition(_local(sim, p[4], p[5], p[6]), yaw, t)
+    if ok and math.isfinite(p[0]) and p[0] > 0.0:
+        fc.set_cruise_speed(p[0], t)
+    return (MAV_RESULT_ACCEPTED if ok else MAV_RESULT_DENIED), reason
+
+
+def _set_home(sim, p: Sequence[float]) -> Tuple[bool, str]:
+    """DO_SET_HOME: param1 = 1 uses the current position, else params 5-7 (lat, lon, alt AMSL)."""
+    if math.isfinite(p[0]) and p[0] >= 0.5:
+        return sim.fc.set_home(sim.estimated_state().position)
+    x, y, z = _local(sim, p[4], p[5], p[6])
+    if x is None or z is None:
+        return False, "DO_SET_HOME needs latitude, longitude and altitude (or param1 = 1 for here)"
+    return sim.fc.set_home((x, y, z))
+
+
+def command_int_params(sim, frame: int, params: Sequence[float], x: int, y: int, z: float) -> Tuple[float, ...]:
+    """COMMAND_INT's (frame, param1-4, x, y, z) -> COMMAND_LONG's param1-7: degrees for the global frames (x, y
+    are 1e7-scaled there) and altitudes AMSL, which is how execute_command_long takes positions."""
+    zf = float(z)
+    if frame in frames.GLOBAL_RELATIVE_FRAMES and math.isfinite(zf):
+        zf += sim.origin_geodetic[2]
+    if frame in frames.GLOBAL_AMSL_FRAMES or frame in frames.GLOBAL_RELATIVE_FRAMES:
+        xf, yf = x / 1e7, y / 1e7
+    else:
+        xf, yf = float(x), float(y)
+    return tuple(float(v) for v in params) + (xf, yf, zf)

@@ -24,13 +24,14 @@ import numbers
 from collections import deque
 from dataclasses import dataclass
 from enum import Enum, IntEnum
-from typing import Deque, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Deque, List, Mapping, Optional, Sequence, Tuple
 
+from .camera_trigger import CameraImage, CameraTrigger
 from .frames import Quat, Vec3, quat_multiply, wrap_pi, yaw_of
+from .mission import MissionCommand, MissionItem, MissionItemError, MissionRunner, checked_items, infeasible_reason
+from .px4_params import ParamSpec, ParamStore, ParamValue
+from .setpoints import (AttitudeSetpoint, OptVec3, Setpoint, SetpointError, SetpointFrame, validate_setpoint)
 from .vehicle import GRAVITY, IRIS, IrisParams, Mixer, Rotor4
-
-OptVec3 = Tuple[Optional[float], Optional[float], Optional[float]]
-ParamValue = Union[int, float]
 
 
 class FlightMode(str, Enum):
@@ -43,16 +44,18 @@ class FlightMode(str, Enum):
     AUTO_TAKEOFF = "AUTO.TAKEOFF"
     AUTO_MISSION = "AUTO.MISSION"
     POSCTL = "POSCTL"
+    ALTCTL = "ALTCTL"
 
 
-# PX4 modes mavros knows but this simulator does not fly (no RC, no manual attitude modes).
+# PX4 modes mavros knows but this simulator does not fly (no RC attitude modes).
 UNSUPPORTED_PX4_MODES: Tuple[str, ...] = (
-    "MANUAL", "ACRO", "ALTCTL", "STABILIZED", "RATTITUDE", "AUTO.RTGS", "AUTO.READY",
+    "MANUAL", "ACRO", "STABILIZED", "RATTITUDE", "AUTO.RTGS", "AUTO.READY",
     "AUTO.FOLLOW_TARGET", "AUTO.PRECLAND",
 )
 
-ARMABLE_MODES = frozenset({FlightMode.OFFBOARD, FlightMode.POSCTL, FlightMode.AUTO_LOITER,
+ARMABLE_MODES = frozenset({FlightMode.OFFBOARD, FlightMode.POSCTL, FlightMode.ALTCTL, FlightMode.AUTO_LOITER,
                            FlightMode.AUTO_TAKEOFF, FlightMode.AUTO_MISSION})
+MANUAL_MODES = frozenset({FlightMode.POSCTL, FlightMode.ALTCTL})
 
 
 class LandedState(IntEnum):
@@ -79,232 +82,7 @@ class VehicleState:
     angular_velocity: Vec3
 
 
-class SetpointFrame(IntEnum):
-    """mavros_msgs/PositionTarget coordinate frames (mavros presents them in ENU / FLU).
 
-    LOCAL: absolute map ENU. LOCAL_OFFSET: position is an offset from the current position, map axes.
-    BODY / BODY_OFFSET: the thesis's yaw-rotated frame (level, FLU axes turning with the heading); a
-    position is an offset from the current position in that frame, velocities and accelerations are
-    rotated by the heading. Like PX4, the frame is resolved once, when the setpoint is received.
-    """
-
-    LOCAL = 1
-    LOCAL_OFFSET = 7
-    BODY = 8
-    BODY_OFFSET = 9
-
-
-class SetpointError(ValueError):
-    """A setpoint that PX4 would reject (non-finite, out of range, unsupported frame or mask)."""
-
-
-@dataclass(frozen=True)
-class Setpoint:
-    """Offboard setpoint (mavros setpoint_raw/local semantics).
-
-    position / velocity / acceleration: 3-tuples, None = ignored; inside a tuple a single axis may be
-    None, but x and y go together (PX4 controls the horizontal plane as one). With a position the
-    velocity and acceleration are feedforward; velocity without position is velocity control;
-    acceleration alone is acceleration control. Axes with nothing hold their position.
-    yaw: heading, rad ENU (always absolute, also in BODY frames); yaw_rate: rad/s, positive = counter-
-    clockwise seen from above. Neither given: hold the heading.
-    """
-
-    position: Optional[OptVec3] = None
-    velocity: Optional[OptVec3] = None
-    acceleration: Optional[OptVec3] = None
-    yaw: Optional[float] = None
-    yaw_rate: Optional[float] = None
-    frame: SetpointFrame = SetpointFrame.LOCAL
-
-
-# mavros_msgs/PositionTarget type_mask bits.
-IGNORE_PX, IGNORE_PY, IGNORE_PZ = 1, 2, 4
-IGNORE_VX, IGNORE_VY, IGNORE_VZ = 8, 16, 32
-IGNORE_AFX, IGNORE_AFY, IGNORE_AFZ = 64, 128, 256
-FORCE = 512
-IGNORE_YAW, IGNORE_YAW_RATE = 1024, 2048
-
-MAX_POSITION_NORM = 10000.0  # m: a setpoint further than 10 km is a unit or frame bug, not a target
-MAX_VELOCITY_NORM = 50.0  # m/s
-MAX_ACCELERATION_NORM = 50.0  # m/s^2
-MAX_YAW_RATE = 20.0  # rad/s
-
-
-def _check_vec(name: str, vec: Optional[Sequence[Optional[float]]], limit: float) -> Optional[OptVec3]:
-    """Normalised optional 3-vector; raises SetpointError on a malformed or out-of-range one."""
-    if vec is None:
-        return None
-    if len(vec) != 3:
-        raise SetpointError(f"{name} must have 3 components, got {len(vec)}")
-    comps: List[Optional[float]] = []
-    for axis, c in zip("xyz", vec):
-        if c is None:
-            comps.append(None)
-            continue
-        try:
-            f = float(c)
-        except (TypeError, ValueError):
-            raise SetpointError(f"{name}.{axis} is not a number: {c!r}") from None
-        if not math.isfinite(f):
-            raise SetpointError(f"{name}.{axis} is {f} (NaN/inf rejected)")
-        comps.append(f)
-    if (comps[0] is None) != (comps[1] is None):
-        raise SetpointError(f"{name}: x and y must be given (or ignored) together")
-    if all(c is None for c in comps):
-        return None
-    norm = math.sqrt(sum(c * c for c in comps if c is not None))
-    if norm > limit:
-        raise SetpointError(f"|{name}| = {norm:.1f} exceeds the limit {limit:g}")
-    return (comps[0], comps[1], comps[2])
-
-
-def validate_setpoint(sp: Setpoint) -> Setpoint:
-    """Checked and normalised copy of a setpoint (floats, known frame); raises SetpointError."""
-    try:
-        frame = SetpointFrame(int(sp.frame))
-    except (TypeError, ValueError):
-        raise SetpointError(f"unknown setpoint frame {sp.frame!r}; supported: "
-                            + ", ".join(f"{f.value} ({f.name})" for f in SetpointFrame)) from None
-    pos = _check_vec("position", sp.position, MAX_POSITION_NORM)
-    vel = _check_vec("velocity", sp.velocity, MAX_VELOCITY_NORM)
-    acc = _check_vec("acceleration", sp.acceleration, MAX_ACCELERATION_NORM)
-    yaw: Optional[float] = None
-    if sp.yaw is not None:
-        yaw = float(sp.yaw)
-        if not math.isfinite(yaw):
-            raise SetpointError(f"yaw is {yaw} (NaN/inf rejected)")
-        yaw = wrap_pi(yaw)
-    yaw_rate: Optional[float] = None
-    if sp.yaw_rate is not None:
-        yaw_rate = float(sp.yaw_rate)
-        if not math.isfinite(yaw_rate):
-            raise SetpointError(f"yaw_rate is {yaw_rate} (NaN/inf rejected)")
-        if abs(yaw_rate) > MAX_YAW_RATE:
-            raise SetpointError(f"|yaw_rate| = {abs(yaw_rate):.1f} rad/s exceeds the limit {MAX_YAW_RATE:g}")
-    if pos is None and vel is None and acc is None and yaw is None and yaw_rate is None:
-        raise SetpointError("setpoint ignores everything (no position, velocity, acceleration, yaw or yaw rate)")
-    return Setpoint(pos, vel, acc, yaw, yaw_rate, frame)
-
-
-def setpoint_from_position_target(type_mask: int, coordinate_frame: int, position: Sequence[float],
-                                  velocity: Sequence[float], acceleration: Sequence[float],
-                                  yaw: float, yaw_rate: float) -> Setpoint:
-    """Setpoint from mavros_msgs/PositionTarget fields (already ENU/FLU, as mavros publishes them).
-
-    Raises SetpointError for the FORCE bit, an unknown frame, a mask that ignores everything, or values
-    that are non-finite or out of range. Ignored fields are not inspected (they may hold anything).
-    """
-    mask = int(type_mask)
-    if mask & FORCE:
-        raise SetpointError("type_mask FORCE (512): force setpoints are not supported")
-    try:
-        frame = SetpointFrame(int(coordinate_frame))
-    except ValueError:
-        raise SetpointError(f"unknown coordinate_frame {coordinate_frame}; supported: "
-                            + ", ".join(f"{f.value} (FRAME_{f.name}_NED)" for f in SetpointFrame)) from None
-
-    def pick(vec: Sequence[float], bits: Tuple[int, int, int]) -> Optional[OptVec3]:
-        out = tuple(None if mask & b else vec[i] for i, b in enumerate(bits))
-        return None if all(c is None for c in out) else out  # type: ignore[return-value]
-
-    sp = Setpoint(
-        position=pick(position, (IGNORE_PX, IGNORE_PY, IGNORE_PZ)),
-        velocity=pick(velocity, (IGNORE_VX, IGNORE_VY, IGNORE_VZ)),
-        acceleration=pick(acceleration, (IGNORE_AFX, IGNORE_AFY, IGNORE_AFZ)),
-        yaw=None if mask & IGNORE_YAW else yaw,
-        yaw_rate=None if mask & IGNORE_YAW_RATE else yaw_rate,
-        frame=frame,
-    )
-    return validate_setpoint(sp)
-
-
-class MissionCommand(IntEnum):
-    """MAVLink MAV_CMD values a mission may contain."""
-
-    NAV_WAYPOINT = 16
-    NAV_LOITER_UNLIM = 17
-    NAV_LOITER_TIME = 19
-    NAV_RETURN_TO_LAUNCH = 20
-    NAV_LAND = 21
-    NAV_TAKEOFF = 22
-
-
-@dataclass(frozen=True)
-class MissionItem:
-    """One mission item, position in map ENU (m).
-
-    command: MissionCommand value. hold_time: MAVLink param1, s to wait at the item (NAV_WAYPOINT,
-    NAV_LOITER_TIME). acceptance_radius: MAVLink param2, horizontal radius in m; None or 0 = NAV_ACC_RAD
-    (stored as 0.0 after upload). yaw: heading at the item (rad ENU), None = keep the heading.
-    TAKEOFF climbs vertically to z; LAND flies to (x, y) and lands there; RTL ignores x, y, z.
-    """
-
-    x: float
-    y: float
-    z: float
-    command: int = MissionCommand.NAV_WAYPOINT
-    hold_time: float = 0.0
-    acceptance_radius: Optional[float] = None
-    yaw: Optional[float] = None
-
-
-@dataclass(frozen=True)
-class ParamSpec:
-    """A PX4 parameter: type, default, inclusive range, and optionally the only allowed values."""
-
-    name: str
-    is_int: bool
-    default: ParamValue
-    minimum: float
-    maximum: float
-    description: str
-    allowed: Optional[Tuple[int, ...]] = None
-    read_only: bool = False
-
-
-def _f(name: str, default: float, lo: float, hi: float, desc: str) -> ParamSpec:
-    return ParamSpec(name, False, float(default), lo, hi, desc)
-
-
-PARAM_SPECS: Tuple[ParamSpec, ...] = (
-    _f("MIS_TAKEOFF_ALT", 2.5, 0.0, 80.0, "takeoff altitude above ground, m"),
-    _f("COM_OF_LOSS_T", 1.0, 0.0, 60.0, "offboard setpoint timeout before the failsafe, s"),
-    ParamSpec("COM_OBL_RC_ACT", True, 5, 0, 7, "offboard-loss action: 4 = Land, 5 = Hold (AUTO.LOITER)",
-              allowed=(4, 5)),
-    _f("RTL_RETURN_ALT", 5.0, 0.0, 150.0, "RTL return altitude above home, m"),
-    _f("COM_DISARM_LAND", 2.0, -1.0, 20.0, "auto-disarm delay after landing, s (<= 0 disables)"),
-    _f("COM_DISARM_PRFLT", 10.0, -1.0, 20.0, "auto-disarm if armed without taking off, s (<= 0 disables)"),
-    _f("MPC_XY_VEL_MAX", 12.0, 0.0, 20.0, "maximum horizontal velocity, m/s"),
-    _f("MPC_XY_CRUISE", 5.0, 0.5, 20.0, "horizontal speed in auto modes, m/s"),
-    _f("MPC_Z_VEL_MAX_UP", 3.0, 0.5, 8.0, "maximum climb rate, m/s"),
-    _f("MPC_Z_VEL_MAX_DN", 1.5, 0.5, 4.0, "maximum descent rate, m/s"),
-    _f("MPC_TILTMAX_AIR", 45.0, 20.0, 89.0, "maximum tilt in flight, deg"),
-    _f("MPC_LAND_SPEED", 0.7, 0.2, 3.0, "landing descent rate, m/s"),
-    _f("MPC_TKO_SPEED", 1.5, 0.5, 5.0, "takeoff climb rate, m/s"),
-    _f("MPC_TKO_RAMP_T", 3.0, 0.0, 5.0, "smooth-takeoff climb-rate ramp time, s"),
-    _f("NAV_ACC_RAD", 2.0, 0.05, 200.0, "mission horizontal acceptance radius, m (PX4's 10 m default is sized "
-       "for fixed wing; 2 m suits the small thesis fields)"),
-    _f("NAV_MC_ALT_RAD", 0.8, 0.05, 10.0, "mission vertical acceptance radius, m"),
-    _f("MPC_XY_P", 0.95, 0.0, 2.0, "horizontal position gain, 1/s"),
-    _f("MPC_Z_P", 1.0, 0.0, 1.5, "vertical position gain, 1/s"),
-    _f("MPC_XY_VEL_P_ACC", 1.8, 1.2, 5.0, "horizontal velocity P gain, 1/s"),
-    _f("MPC_XY_VEL_I_ACC", 0.4, 0.0, 60.0, "horizontal velocity I gain, 1/s^2"),
-    _f("MPC_XY_VEL_D_ACC", 0.2, 0.0, 2.0, "horizontal velocity D gain"),
-    _f("MPC_Z_VEL_P_ACC", 4.0, 2.0, 15.0, "vertical velocity P gain, 1/s"),
-    _f("MPC_Z_VEL_I_ACC", 2.0, 0.2, 3.0, "vertical velocity I gain, 1/s^2"),
-    _f("MPC_Z_VEL_D_ACC", 0.0, 0.0, 2.0, "vertical velocity D gain"),
-    _f("MPC_THR_MIN", 0.12, 0.05, 1.0, "minimum collective thrust in flight, fraction of full thrust"),
-    _f("MPC_THR_MAX", 1.0, 0.0, 1.0, "maximum collective thrust, fraction of full thrust"),
-    _f("MC_ROLL_P", 6.5, 0.0, 12.0, "roll attitude gain, 1/s"),
-    _f("MC_PITCH_P", 6.5, 0.0, 12.0, "pitch attitude gain, 1/s (the controller uses the roll gain for both)"),
-    _f("MC_YAW_P", 2.8, 0.0, 5.0, "yaw attitude gain, 1/s"),
-    _f("MC_ROLLRATE_MAX", 220.0, 0.0, 1800.0, "maximum roll/pitch rate, deg/s"),
-    _f("MC_YAWRATE_MAX", 200.0, 0.0, 1800.0, "maximum yaw rate, deg/s"),
-    _f("MPC_YAWRAUTO_MAX", 45.0, 0.0, 360.0, "maximum yaw rate in auto modes, deg/s"),
-    ParamSpec("MAV_TYPE", True, 2, 0, 255, "MAVLink vehicle type (2 = quadrotor)", read_only=True),
-    ParamSpec("SYS_AUTOSTART", True, 10016, 0, 9999999, "airframe (10016 = Gazebo Iris)", read_only=True),
-)
 
 # Rate-loop gains in angular-acceleration units (PX4's MC_*RATE_* gains are normalised to its actuator
 # range, so they do not transfer): crossover ~20 rad/s, well below the 50 rad/s motor pole and 240 Hz.
@@ -313,7 +91,6 @@ _RATE_I = (4.0, 4.0, 2.0)  # (rad/s^2) / rad
 _RATE_D = (0.3, 0.3, 0.0)  # (rad/s^2) / (rad/s^2)
 _RATE_I_LIMIT = (10.0, 10.0, 5.0)  # rad/s^2
 
-_STREAM_MAX_GAP = 0.5  # s: OFFBOARD needs > 2 Hz, i.e. two setpoints, each gap and the age at most 0.5 s
 _TAKEOFF_TRIGGER_HEIGHT = 0.2  # m: a landed vehicle spools up when its target is this far above it
 _TAKEOFF_TRIGGER_VEL = 0.2  # m/s: ... or a climb velocity this large is commanded
 _LIFTOFF_HEIGHT = 0.15  # m above the resting height: the land detector reports "in air"
@@ -367,15 +144,16 @@ class FlightController:
         self._mixer = Mixer(vehicle)
         self._outer_period = 1.0 / outer_rate_hz
         self._idle_cmd: Rotor4 = (vehicle.idle_rotor_speed,) * 4  # type: ignore[assignment]
-        self._specs: Dict[str, ParamSpec] = {s.name: s for s in PARAM_SPECS}
-        self._params: Dict[str, ParamValue] = {s.name: s.default for s in PARAM_SPECS}
+        self.params = ParamStore(params)  # PX4's parameter set (ValueError for a refused override)
+        self._params = self.params.values
+        self.params.add_listener(lambda name, value: self._apply_params())
         self.events: Deque[str] = deque(maxlen=max_events)
+        self.camera_images: Deque[CameraImage] = deque(maxlen=max_events)  # triggered images, drained by callers
+        self._reached_log: Deque[Tuple[int, int]] = deque(maxlen=max_events)  # (serial, item) per item reached
+        self._reached_serial = 0
+        self.mission_version = 0  # counts uploads and clears: who shows the mission knows when to refresh it
         self._init_runtime_state()
         self._apply_params()
-        for name, value in (params or {}).items():
-            ok, reason = self.set_param(name, value)
-            if not ok:
-                raise ValueError(f"flight controller parameter override refused: {reason}")
 
     def _init_runtime_state(self) -> None:
         """Boot state: disarmed, AUTO.LOITER, no stream, nothing known about the ground yet."""
@@ -393,6 +171,8 @@ class FlightController:
         # Offboard stream and resolved offboard targets.
         self._sp_times: Deque[float] = deque(maxlen=2)
         self._last_sp: Optional[Setpoint] = None
+        self._att_sp: Optional[AttitudeSetpoint] = None  # the newest setpoint is an attitude one when set
+        self._rate_sp: Optional[Vec3] = None  # body rates the rate loop tracks directly (rate offboard)
         self._sp_pending = False
         self._last_sp_error = ""
         self._off_tp: OptVec3 = (None, None, None)
@@ -410,13 +190,13 @@ class FlightController:
         self._tko_target: Vec3 = (0.0, 0.0, 0.0)
         self._rtl_phase = "done"
         self._rtl_alt = 0.0
-        self._mission: Tuple[MissionItem, ...] = ()
-        self._mis_seq = -1
-        self._mis_reached = -1
-        self._mis_phase = "done"
-        self._mis_target: Vec3 = (0.0, 0.0, 0.0)
-        self._mis_hold_until = 0.0
-        self._mis_yaw: Optional[float] = None
+        self._mis = MissionRunner()
+        self.camera = CameraTrigger()
+        self._cruise_override: Optional[float] = None  # m/s, DO_CHANGE_SPEED as a command
+        self._loiter_yaw: Optional[float] = None  # DO_REPOSITION heading
+        # Manual control (MANUAL_CONTROL, a GCS virtual joystick): sticks and when they last arrived.
+        self._man: Tuple[float, float, float, float] = (0.0, 0.0, 0.5, 0.0)
+        self._man_t: Optional[float] = None
 
         # Targets of the position controller (per axis, None = not controlled on that level).
         self._tp: OptVec3 = (None, None, None)
@@ -457,11 +237,9 @@ class FlightController:
 
         Parameters and the uploaded mission survive, as they do on PX4 (the mission restarts at item 0).
         """
-        mission = self._mission
+        mission = self._mis.items
         self._init_runtime_state()
-        self._mission = mission
-        self._mis_seq = 0 if mission else -1
-        self._mis_phase = "start"
+        self._mis.load(mission)
         self._log(t, "flight controller reset")
 
     def notify_teleport(self, t: float, state: VehicleState) -> None:
@@ -482,53 +260,28 @@ class FlightController:
     # ------------------------------------------------------------------ parameters
 
     def param_names(self) -> List[str]:
-        """All parameter names, sorted."""
-        return sorted(self._params)
+        """All parameter names, sorted (the MAVLink param_index is the position in this list)."""
+        return self.params.names()
 
     def param_spec(self, name: str) -> ParamSpec:
         """Specification of a parameter (type, default, range); KeyError if unknown."""
-        return self._specs[name]
+        return self.params.spec(name)
 
     def param_is_int(self, name: str) -> bool:
         """Whether the parameter is an integer (mavros ParamValue.integer) one; KeyError if unknown."""
-        return self._specs[name].is_int
+        return self.params.spec(name).is_int
 
     def has_param(self, name: str) -> bool:
         """Whether the parameter exists."""
-        return name in self._params
+        return self.params.has(name)
 
     def get_param(self, name: str) -> ParamValue:
         """Current value (int or float as the parameter's type); KeyError if unknown."""
-        if name not in self._params:
-            raise KeyError(f"unknown parameter {name!r}")
-        return self._params[name]
+        return self.params.get(name)
 
     def set_param(self, name: str, value: ParamValue) -> Tuple[bool, str]:
-        """Set a parameter after type and range checks; returns (ok, reason)."""
-        spec = self._specs.get(name)
-        if spec is None:
-            return False, f"unknown parameter {name!r}"
-        if spec.read_only:
-            return False, f"{name} is read-only in this simulator"
-        if isinstance(value, bool) or not isinstance(value, numbers.Real):
-            return False, f"{name} needs a number, got {type(value).__name__}"
-        if spec.is_int:
-            f = float(value)
-            if not math.isfinite(f) or f != math.floor(f):
-                return False, f"{name} is an integer parameter, got {value!r}"
-            v: ParamValue = int(f)
-        else:
-            v = float(value)
-            if not math.isfinite(v):
-                return False, f"{name} must be finite, got {value!r}"
-        if not spec.minimum <= v <= spec.maximum:
-            return False, f"{name}={v} out of range [{spec.minimum:g}, {spec.maximum:g}]"
-        if spec.allowed is not None and v not in spec.allowed:
-            return False, (f"{name}={v} not supported by this simulator; supported: "
-                           + ", ".join(str(a) for a in spec.allowed) + f" ({spec.description})")
-        self._params[name] = v
-        self._apply_params()
-        return True, f"{name} set to {v}"
+        """Set a parameter after PX4's type and range checks; returns (ok, reason)."""
+        return self.params.set(name, value)
 
     def _apply_params(self) -> None:
         """Cache parameter values in the units the control loops use."""
@@ -573,27 +326,27 @@ class FlightController:
         if not self._armed:
             return LandedState.IN_AIR
         m = self._mode
-        if m is FlightMode.AUTO_TAKEOFF or (m is FlightMode.AUTO_MISSION and self._mis_phase == "takeoff"):
+        if m is FlightMode.AUTO_TAKEOFF or (m is FlightMode.AUTO_MISSION and self._mis.phase == "takeoff"):
             return LandedState.TAKEOFF
         if (m is FlightMode.AUTO_LAND or (m is FlightMode.AUTO_RTL and self._rtl_phase == "land")
-                or (m is FlightMode.AUTO_MISSION and self._mis_phase == "land")):
+                or (m is FlightMode.AUTO_MISSION and self._mis.phase == "land")):
             return LandedState.LANDING
         return LandedState.IN_AIR
 
     @property
     def mission_seq(self) -> int:
         """Index of the current mission item, -1 without a mission."""
-        return self._mis_seq
+        return self._mis.seq
 
     @property
     def mission_reached(self) -> int:
         """Index of the last mission item reached, -1 if none yet."""
-        return self._mis_reached
+        return self._mis.reached
 
     @property
     def mission_items(self) -> Tuple[MissionItem, ...]:
         """The uploaded mission (validated copies, map ENU)."""
-        return self._mission
+        return self._mis.items
 
     @property
     def home(self) -> Optional[Vec3]:
@@ -621,9 +374,9 @@ class FlightController:
         return self._thrust_sp if self._armed and self._ctrl != "idle" else 0.0
 
     def offboard_stream_ok(self, t: float) -> bool:
-        """Whether setpoints are streaming fast enough for OFFBOARD (> 2 Hz, last one fresh)."""
+        """PX4's offboard check: a setpoint arrived within the last COM_OF_LOSS_T (one setpoint is enough)."""
         ts = self._sp_times
-        return (len(ts) == 2 and t - ts[1] <= _STREAM_MAX_GAP and ts[1] - ts[0] <= _STREAM_MAX_GAP)
+        return bool(ts) and t < ts[-1] + float(self._params["COM_OF_LOSS_T"])
 
     # ------------------------------------------------------------------ commands
 
@@ -655,15 +408,17 @@ class FlightController:
         except ValueError:
             return self._refuse(t, "mode change", f"unknown mode {mode_str!r}; valid modes: {valid}")
         if mode is FlightMode.OFFBOARD and not self.offboard_stream_ok(t):
-            return self._refuse(t, "mode OFFBOARD", "no offboard setpoint stream (need > 2 Hz, last setpoint "
-                                                    f"within {_STREAM_MAX_GAP} s)")
-        if mode is FlightMode.AUTO_MISSION and not self._mission:
+            return self._refuse(t, "mode OFFBOARD", "no offboard setpoint within COM_OF_LOSS_T "
+                                                    f"({float(self._params['COM_OF_LOSS_T']):g} s)")
+        if mode is FlightMode.AUTO_MISSION and not self._mis.items:
             return self._refuse(t, "mode AUTO.MISSION", "no mission uploaded")
+        infeasible = infeasible_reason(self._mis.items) if mode is FlightMode.AUTO_MISSION else None
+        if infeasible:
+            return self._refuse(t, "mode AUTO.MISSION", infeasible)
         if mode is FlightMode.AUTO_RTL and self._home is None:
             return self._refuse(t, "mode AUTO.RTL", "no home position")
         if mode is FlightMode.AUTO_MISSION and self._mode is not FlightMode.AUTO_MISSION:
-            if self._mis_phase == "done" and self._mis_seq >= len(self._mission) - 1:
-                self._mis_seq = 0  # a finished mission restarts from the first item
+            self._mis.restart_if_finished()
         self._enter_mode(mode, t, "commanded")
         return True, f"mode {mode.value}"
 
@@ -707,6 +462,7 @@ class FlightController:
 
     def _do_disarm(self, t: float, why: str) -> None:
         self._armed = False
+        self._cruise_override = None
         self._ctrl = "idle"
         self._home_user = False
         self._reset_integrators()
@@ -766,41 +522,74 @@ class FlightController:
         self._last_sp_error = ""
         self._sp_times.append(t)
         self._last_sp = sp
+        if self._att_sp is not None:  # from attitude to position control: start the position loop afresh
+            self._att_sp = self._rate_sp = None
+            self._reset_integrators()
         if self._st is not None:
             self._resolve_setpoint(sp, self._st)
         else:
             self._sp_pending = True
         return True, "ok"
 
+    def set_attitude_setpoint(self, setpoint: AttitudeSetpoint, t: float) -> Tuple[bool, str]:
+        """Accept an offboard attitude / body-rate + thrust setpoint (PX4 attitude and rate offboard control)."""
+        if not isinstance(setpoint, AttitudeSetpoint):
+            return False, f"expected an AttitudeSetpoint, got {type(setpoint).__name__}"
+        self._sp_times.append(t)
+        self._att_sp = setpoint
+        self._rate_sp = setpoint.body_rates if setpoint.orientation is None else None
+        return True, "ok"
+
+    def set_manual_control(self, x: float, y: float, z: float, r: float, t: float) -> Tuple[bool, str]:
+        """Sticks of a GCS virtual joystick (MANUAL_CONTROL scaled): x forward, y right, r yaw right, -1..1;
+        z throttle 0..1 (0.5 = hold the altitude). Used in POSCTL and ALTCTL."""
+        vals = (x, y, z, r)
+        if not all(isinstance(v, numbers.Real) and math.isfinite(v) for v in vals):
+            return False, f"manual control must be finite numbers, got {vals}"
+        clip = lambda v, lo, hi: lo if v < lo else (hi if v > hi else float(v))  # noqa: E731
+        self._man = (clip(x, -1.0, 1.0), clip(y, -1.0, 1.0), clip(z, 0.0, 1.0), clip(r, -1.0, 1.0))
+        self._man_t = t
+        return True, "ok"
+
+    def set_cruise_speed(self, speed: Optional[float], t: float) -> Tuple[bool, str]:
+        """DO_CHANGE_SPEED: horizontal speed of the AUTO modes (None or <= 0: back to MPC_XY_CRUISE)."""
+        if speed is not None and not (isinstance(speed, numbers.Real) and math.isfinite(speed)):
+            return self._refuse(t, "speed change", f"speed must be a finite number, got {speed!r}")
+        value = float(speed) if speed is not None and speed > 0.0 else None
+        if value is not None and value > float(self._params["MPC_XY_VEL_MAX"]):
+            value = float(self._params["MPC_XY_VEL_MAX"])
+        self._cruise_override = value
+        if self._mode is FlightMode.AUTO_MISSION:
+            self._mis.cruise_speed = value
+        self._log(t, f"cruise speed {'%.2f m/s' % value if value else 'MPC_XY_CRUISE'}")
+        return True, f"cruise speed {value if value else 'default'}"
+
+    def reposition(self, target: Sequence[Optional[float]], yaw: Optional[float], t: float) -> Tuple[bool, str]:
+        """DO_REPOSITION: AUTO.LOITER flying to target (map ENU, an axis None = keep it), heading yaw or kept."""
+        if not self._armed or self._landed or self._st is None:
+            return self._refuse(t, "reposition", "the vehicle must be armed and in the air")
+        pos = self._st.position
+        try:
+            goal = tuple(float(pos[i]) if target[i] is None else float(target[i]) for i in range(3))
+        except (TypeError, ValueError, IndexError):
+            return self._refuse(t, "reposition", f"target must be 3 numbers or None, got {target!r}")
+        if not all(math.isfinite(c) for c in goal) or math.dist(goal, (0.0, 0.0, 0.0)) > 10000.0:
+            return self._refuse(t, "reposition", f"target {goal} is not a finite point within 10 km")
+        if yaw is not None and not math.isfinite(yaw):
+            yaw = None
+        self._loiter_override = goal  # type: ignore[assignment]
+        self._loiter_yaw = None if yaw is None else wrap_pi(yaw)
+        self._enter_mode(FlightMode.AUTO_LOITER, t, "reposition to ({:.1f}, {:.1f}, {:.1f})".format(*goal))
+        return True, "repositioning"
+
     def upload_mission(self, items: Sequence[MissionItem]) -> Tuple[bool, str]:
-        """Replace the mission; execution (re)starts at item 0."""
-        checked: List[MissionItem] = []
-        if isinstance(items, (str, bytes)) or not isinstance(items, Sequence):
-            return False, f"mission must be a sequence of MissionItem, got {type(items).__name__}"
-        for i, it in enumerate(items):
-            if not isinstance(it, MissionItem):
-                return False, f"item {i}: expected a MissionItem, got {type(it).__name__}"
-            try:
-                cmd = MissionCommand(int(it.command))
-            except (TypeError, ValueError):
-                return False, (f"item {i}: command {it.command!r} not supported; supported: "
-                               + ", ".join(f"{c.value} ({c.name})" for c in MissionCommand))
-            radius = 0.0 if it.acceptance_radius is None else it.acceptance_radius
-            vals = (it.x, it.y, it.z, it.hold_time, radius)
-            if not all(isinstance(v, numbers.Real) and math.isfinite(v) for v in vals):
-                return False, f"item {i}: x, y, z, hold_time and acceptance_radius must be finite numbers"
-            if math.sqrt(it.x * it.x + it.y * it.y + it.z * it.z) > MAX_POSITION_NORM:
-                return False, f"item {i}: position further than {MAX_POSITION_NORM:g} m"
-            if it.hold_time < 0.0 or radius < 0.0:
-                return False, f"item {i}: hold_time and acceptance_radius must be >= 0"
-            if it.yaw is not None and not (isinstance(it.yaw, numbers.Real) and math.isfinite(it.yaw)):
-                return False, f"item {i}: yaw must be finite or None"
-            checked.append(MissionItem(float(it.x), float(it.y), float(it.z), cmd, float(it.hold_time),
-                                       float(radius), None if it.yaw is None else wrap_pi(float(it.yaw))))
-        self._mission = tuple(checked)
-        self._mis_seq = 0 if checked else -1
-        self._mis_reached = -1
-        self._mis_phase = "start"
+        """Replace the mission; execution (re)starts at item 0. (False, reason) for an item PX4 refuses."""
+        try:
+            checked = checked_items(items)
+        except MissionItemError as exc:
+            return False, str(exc)
+        self._mis.load(checked)
+        self.mission_version += 1
         if self._mode is FlightMode.AUTO_MISSION:
             if checked:
                 self._mode_init = True
@@ -809,10 +598,28 @@ class FlightController:
                 self._enter_mode(FlightMode.AUTO_LOITER, self._t_prev or 0.0, "mission cleared")
         return True, f"mission with {len(checked)} items"
 
+    def set_mission_current(self, seq: int, t: float) -> Tuple[bool, str]:
+        """Make item seq the current one (MISSION_SET_CURRENT); 0 restarts the mission. A running AUTO.MISSION
+        flies to it at once."""
+        items = self._mis.items
+        if not items:
+            return self._refuse(t, "mission set current", "no mission uploaded")
+        if not 0 <= seq < len(items):
+            return self._refuse(t, "mission set current", f"item {seq} out of range 0..{len(items) - 1}")
+        if seq == 0:
+            self._mis.load(items)
+        else:
+            self._mis.seq, self._mis.phase = seq, "start"
+        if self._mode is FlightMode.AUTO_MISSION:
+            self._mode_init = True
+            self._next_outer = -math.inf
+        self._log(t, f"mission item {seq} is current")
+        return True, f"mission item {seq} is current"
+
     def clear_mission(self) -> Tuple[bool, str]:
         """Delete the mission (an active AUTO.MISSION falls back to AUTO.LOITER)."""
         self.upload_mission(())
-        self._mis_phase = "done"
+        self._mis.phase = "done"
         return True, "mission cleared"
 
     # ------------------------------------------------------------------ the step
@@ -859,6 +666,8 @@ class FlightController:
             rx += r * 2.0 * (qx * qz - qw * qy)
             ry += r * 2.0 * (qy * qz + qw * qx)
             rz += r * (1.0 - 2.0 * (qx * qx + qy * qy))
+        if self._rate_sp is not None:  # rate offboard: the setpoint replaces the attitude loop's output
+            rx, ry, rz = self._rate_sp
         lim = self._rate_max
         rx = lim if rx > lim else (-lim if rx < -lim else rx)
         ry = lim if ry > lim else (-lim if ry < -lim else ry)
@@ -916,20 +725,13 @@ class FlightController:
         if self._home is None and self._landed:
             self._home = st.position
 
-        # Offboard loss failsafe (PX4 commander, armed vehicles).
-        if self._armed and self._mode is FlightMode.OFFBOARD:
-            ts = self._sp_times
-            age = t - ts[-1] if ts else math.inf
-            if age > float(p["COM_OF_LOSS_T"]):
-                act = int(p["COM_OBL_RC_ACT"])
-                target = FlightMode.AUTO_LAND if act == 4 else FlightMode.AUTO_LOITER
-                self._enter_mode(target, t, f"failsafe: offboard setpoints lost for {age:.2f} s, "
-                                            f"COM_OBL_RC_ACT={act} ({'Land' if act == 4 else 'Hold'})")
-
+        self._failsafes(t)
         if self._mode_init:
             self._mode_init = False
             self._init_mode(t, st, yaw)
         self._mode_targets(t, dt, st, yaw)
+        for image in self.camera.update(t, st.position, st.orientation):
+            self.camera_images.append(image)
 
         # --- land detector / control phase -------------------------------------------------------
         still = (abs(vz) < _CONTACT_VZ and vx * vx + vy * vy < _STILL_XY * _STILL_XY
@@ -951,6 +753,9 @@ class FlightController:
             climb = ((tpz is not None and tpz > pz + _TAKEOFF_TRIGGER_HEIGHT)
                      or (tpz is None and tvz is not None and tvz > _TAKEOFF_TRIGGER_VEL)
                      or (tpz is None and tvz is None and (self._ta[2] or 0.0) > 0.5))
+            if self._attitude_offboard():  # attitude/rate offboard: more thrust than the weight lifts off
+                climb = self._att_thrust_n() > self._vp.hover_thrust
+                self._vsp_z = -1.0 if self._att_thrust_n() < 0.9 * self._vp.hover_thrust else 0.0
             if self._ctrl == "idle":
                 if climb:
                     self._ctrl = "fly"
@@ -996,7 +801,10 @@ class FlightController:
                     if lim > 0.0 and t - self._arm_t >= lim:
                         self._do_disarm(t, f"auto: no takeoff within {lim:g} s of arming (COM_DISARM_PRFLT)")
 
-        if self._armed and self._ctrl == "fly":
+        if self._armed and self._ctrl == "fly" and self._attitude_offboard():
+            self._attitude_control(st, yaw)
+        elif self._armed and self._ctrl == "fly":
+            self._rate_sp = None
             self._position_control(t, dt, st, yaw)
         elif self._armed and self._ctrl == "contact":
             # Touchdown: level, ramp the thrust to idle, forget the integrators (PX4 limits thrust on landing).
@@ -1013,6 +821,79 @@ class FlightController:
             self._w_prev = st.angular_velocity  # no derivative kick when the rate loop starts
             self._dw = (0.0, 0.0, 0.0)
 
+    def _manual_live(self, t: float) -> bool:
+        """A MANUAL_CONTROL stream is there (the last message within COM_RC_LOSS_T)."""
+        return self._man_t is not None and t - self._man_t <= float(self._params["COM_RC_LOSS_T"])
+
+    def _failsafes(self, t: float) -> None:
+        """PX4 commander's offboard-loss and manual-control-loss failsafes (armed vehicles)."""
+        if not self._armed:
+            return
+        p = self._params
+        if self._mode is FlightMode.OFFBOARD:
+            age = t - self._sp_times[-1] if self._sp_times else math.inf
+            if age > float(p["COM_OF_LOSS_T"]):
+                act = int(p["COM_OBL_RC_ACT"])
+                self._failsafe_to(self._offboard_loss_mode(act, t), t, f"failsafe: offboard setpoints lost for "
+                                                                       f"{age:.2f} s, COM_OBL_RC_ACT={act}")
+        elif self._mode in MANUAL_MODES and self._man_t is not None and not self._manual_live(t):
+            act = int(p["NAV_RCL_ACT"])
+            self._man_t = None  # the loss is handled once; new sticks make the link live again
+            target = {1: FlightMode.AUTO_LOITER, 2: FlightMode.AUTO_RTL, 3: FlightMode.AUTO_LAND}.get(act, self._mode)
+            if act in (5, 6):
+                self._failsafe_to(None, t, f"failsafe: manual control lost, NAV_RCL_ACT={act}")
+            elif target is not self._mode:
+                self._failsafe_to(self._rtl_or_land(target), t, f"failsafe: manual control lost, NAV_RCL_ACT={act}")
+            else:
+                self._log(t, f"manual control lost, NAV_RCL_ACT={act}: sticks centred")
+
+    def _offboard_loss_mode(self, act: int, t: float) -> Optional[FlightMode]:
+        """COM_OBL_RC_ACT -> mode (None = cut the motors); manual modes need sticks, else Hold (as PX4 without RC)."""
+        live = self._manual_live(t)
+        if act == 0:
+            return FlightMode.POSCTL if live else FlightMode.AUTO_LOITER
+        if act in (1, 2):
+            return FlightMode.ALTCTL if live else FlightMode.AUTO_LOITER
+        if act == 3:
+            return self._rtl_or_land(FlightMode.AUTO_RTL)
+        if act == 4:
+            return FlightMode.AUTO_LAND
+        return None if act in (6, 7) else FlightMode.AUTO_LOITER
+
+    def _rtl_or_land(self, mode: FlightMode) -> FlightMode:
+        return FlightMode.AUTO_LAND if mode is FlightMode.AUTO_RTL and self._home is None else mode
+
+    def _failsafe_to(self, mode: Optional[FlightMode], t: float, why: str) -> None:
+        if mode is None:
+            self._do_disarm(t, why + " (terminate / disarm)")
+        else:
+            self._enter_mode(mode, t, why)
+
+    def _attitude_offboard(self) -> bool:
+        return self._mode is FlightMode.OFFBOARD and self._att_sp is not None
+
+    def _att_thrust_n(self) -> float:
+        """Collective thrust (N) of the attitude setpoint: MPC_THR_HOVER balances the weight, linear, clipped."""
+        thr = self._att_sp.thrust if self._att_sp is not None else 0.0
+        newtons = thr / float(self._params["MPC_THR_HOVER"]) * self._vp.hover_thrust
+        return min(newtons, self._vp.max_total_thrust)
+
+    def _attitude_control(self, st: VehicleState, yaw: float) -> None:
+        """Attitude / rate offboard: the setpoint goes straight to the attitude and rate loops (no position loop)."""
+        sp = self._att_sp
+        assert sp is not None
+        self._thrust_sp = self._att_thrust_n()
+        self._ix = self._iy = self._iz = 0.0
+        if sp.orientation is None:
+            self._rate_sp = sp.body_rates
+            self._q_sp = st.orientation
+            self._yawrate_ff = 0.0
+        else:
+            self._rate_sp = None
+            self._q_sp = sp.orientation
+            self._yawrate_ff = sp.body_rates[2]
+        self._yaw_sp = yaw
+
     def _set_landed(self, landed: bool, t: float) -> None:
         self._landed = landed
         self._still_timer = 0.0
@@ -1022,9 +903,8 @@ class FlightController:
             self._log(t, "landed")
             if self._home is None and self._st is not None:
                 self._home = self._st.position  # PX4 sets home once it has a position on the ground
-            if self._mode is FlightMode.AUTO_MISSION and self._mis_phase == "land":
-                self._mark_reached(t, "landed; mission finished")
-                self._mis_phase = "done"
+            if self._mode is FlightMode.AUTO_MISSION:
+                self._mis.on_landed(t, self)
         else:
             if self._armed:
                 self._has_flown = True
@@ -1041,10 +921,12 @@ class FlightController:
         self._hold_pos = (px, py, pz)
         self._hold_yaw = yaw
         self._yaw_sp = yaw
-        if m is FlightMode.AUTO_LOITER or m is FlightMode.POSCTL:
+        if m is FlightMode.AUTO_LOITER or m in MANUAL_MODES:
             if self._loiter_override is not None:
                 self._hold_pos = self._loiter_override
-            self._loiter_override = None
+            if self._loiter_yaw is not None:
+                self._hold_yaw = self._loiter_yaw
+            self._loiter_override = self._loiter_yaw = None
         elif m is FlightMode.AUTO_TAKEOFF:
             alt = float(p["MIS_TAKEOFF_ALT"]) if self._tko_alt is None else self._tko_alt
             if self._landed or self._home is None:
@@ -1059,59 +941,41 @@ class FlightController:
             self._rtl_alt = max(pz, home[2] + float(p["RTL_RETURN_ALT"]))
             self._rtl_phase = "done" if self._landed else "climb"
         elif m is FlightMode.AUTO_MISSION:
-            if self._mis_seq < 0 and self._mission:
-                self._mis_seq = 0
-            self._mis_yaw = None
-            self._mis_start_item(t, st)
+            self._mis.engage(t, st.position, self)
 
-    def _mis_start_item(self, t: float, st: VehicleState) -> None:
-        """Set up the phase for mission item _mis_seq."""
-        px, py, pz = st.position
-        if not self._mission or self._mis_seq < 0:
-            self._mis_phase = "done"
-            return
-        if self._mis_seq >= len(self._mission):
-            self._mis_seq = len(self._mission) - 1
-            self._mis_phase = "done"
-            return
-        it = self._mission[self._mis_seq]
-        cmd = it.command
-        if it.yaw is not None:
-            self._mis_yaw = it.yaw
-        if cmd == MissionCommand.NAV_RETURN_TO_LAUNCH:
-            self._mis_reached = self._mis_seq
-            self._mis_phase = "done"
-            self._enter_mode(FlightMode.AUTO_RTL, t, f"mission item {self._mis_seq}: return to launch")
-            return
-        if cmd == MissionCommand.NAV_TAKEOFF:
-            self._mis_phase = "takeoff"
-            self._mis_target = (px, py, it.z)
-        elif self._landed and cmd == MissionCommand.NAV_LAND:
-            self._mis_advance(t, st)
-        elif self._landed:
-            # PX4 inserts a vertical takeoff when a mission starts on the ground.
-            tz = max(it.z, pz - self._vp.rest_height + float(self._params["MIS_TAKEOFF_ALT"]))
-            self._mis_phase = "pre_takeoff"
-            self._mis_target = (px, py, tz)
-        else:
-            self._mis_phase = "goto"
-            self._mis_target = (it.x, it.y, pz) if cmd == MissionCommand.NAV_LAND else (it.x, it.y, it.z)
+    # MissionHost: what the mission runner asks of the controller.
 
-    def _mark_reached(self, t: float, note: str = "") -> None:
-        """Report the current item as reached once (mavros mission/reached)."""
-        if self._mis_reached != self._mis_seq:
-            self._mis_reached = self._mis_seq
-            self._log(t, f"mission item {self._mis_seq} reached" + (f", {note}" if note else ""))
+    @property
+    def landed(self) -> Optional[bool]:
+        """Land detector state (None until the first update)."""
+        return self._landed
 
-    def _mis_advance(self, t: float, st: VehicleState) -> None:
-        self._mark_reached(t)
-        if self._mis_seq + 1 >= len(self._mission):
-            self._mis_phase = "done"
-            self._mis_target = (st.position[0], st.position[1], st.position[2]) if self._landed else self._mis_target
-            self._log(t, "mission finished, holding at the last item")
-            return
-        self._mis_seq += 1
-        self._mis_start_item(t, st)
+    @property
+    def rest_height(self) -> float:
+        return self._vp.rest_height
+
+    def log(self, t: float, msg: str) -> None:
+        self._log(t, msg)
+
+    def mission_item_reached(self, seq: int) -> None:
+        self._reached_serial += 1
+        self._reached_log.append((self._reached_serial, seq))
+
+    def reached_since(self, cursor: int) -> Tuple[int, List[int]]:
+        """Mission items reached after `cursor` (a serial number; 0 = since boot), and the new cursor. Several
+        items can be reached in one step (DO items); each consumer (mavros side, MAVLink) keeps its own cursor."""
+        items = [seq for serial, seq in self._reached_log if serial > cursor]
+        return self._reached_serial, items
+
+    def mission_rtl(self, t: float, why: str) -> None:
+        self._enter_mode(FlightMode.AUTO_RTL, t, why)
+
+    def mission_set_home(self, position: Vec3, t: float) -> None:
+        ok, reason = self.set_home(position)
+        self._log(t, reason)
+
+    def camera_command(self, command: int, params: Sequence[float], t: float) -> str:
+        return self.camera.command(command, params, t)
 
     def _mode_targets(self, t: float, dt: float, st: VehicleState, yaw: float) -> None:
         """Targets and limits of the position controller for the current mode."""
@@ -1119,7 +983,9 @@ class FlightController:
         m = self._mode
         px, py, pz = st.position
         xy_max = float(p["MPC_XY_VEL_MAX"])
-        self._lim_xy = min(float(p["MPC_XY_CRUISE"]), xy_max)
+        cruise = self._mis.cruise_speed if m is FlightMode.AUTO_MISSION else None
+        cruise = cruise or self._cruise_override or float(p["MPC_XY_CRUISE"])
+        self._lim_xy = min(cruise, xy_max)
         self._lim_up = float(p["MPC_Z_VEL_MAX_UP"])
         self._lim_dn = float(p["MPC_Z_VEL_MAX_DN"])
         self._lim_yawrate = math.radians(float(p["MPC_YAWRAUTO_MAX"]))
@@ -1137,10 +1003,12 @@ class FlightController:
                 self._tyaw, self._tyawrate = self._off_yaw, self._off_yawrate
             else:
                 self._tp = hold
-        elif m is FlightMode.AUTO_LOITER or m is FlightMode.POSCTL:
-            if m is FlightMode.POSCTL:
-                self._lim_xy = xy_max
+        elif m is FlightMode.AUTO_LOITER:
             self._tp = hold
+        elif m in MANUAL_MODES:
+            self._lim_xy = xy_max
+            self._tp = hold
+            self._manual_targets(st, yaw)
         elif m is FlightMode.AUTO_LAND:
             self._tp = (hold[0], hold[1], None)
             self._tv = (0.0, 0.0, -float(p["MPC_LAND_SPEED"]))
@@ -1155,6 +1023,45 @@ class FlightController:
             self._rtl_targets(t, st)
         elif m is FlightMode.AUTO_MISSION:
             self._mission_targets(t, st)
+
+    def _manual_targets(self, st: VehicleState, yaw: float) -> None:
+        """POSCTL / ALTCTL from sticks (PX4's stick mapping, simplified): a centred stick holds what it controls.
+
+        POSCTL: forward/right sticks -> horizontal velocity (MPC_VEL_MANUAL) in the heading frame; ALTCTL: the same
+        sticks -> tilt (MPC_MAN_TILT_MAX), i.e. an acceleration, and no horizontal position hold. Both: throttle
+        -> climb rate (MPC_Z_VEL_MAX_UP / _DN), yaw stick -> yaw rate (MPC_MAN_Y_MAX). Deadzone MPC_HOLD_DZ. The
+        hold position and heading follow the vehicle while a stick is out, so releasing it holds where it is.
+        """
+        p = self._params
+        px, py, pz = st.position
+        x, y, z, r = self._man if self._man_t is not None else (0.0, 0.0, 0.5, 0.0)
+        dz = float(p["MPC_HOLD_DZ"])
+        fwd, right, climb, yaw_in = (v if abs(v) > dz else 0.0 for v in (x, y, (z - 0.5) * 2.0, r))
+        hx, hy, hz = self._hold_pos
+        tp: List[Optional[float]] = [hx, hy, hz]
+        tv: List[Optional[float]] = [0.0, 0.0, 0.0]
+        ta: List[Optional[float]] = [None, None, None]
+        c, s_ = math.cos(yaw), math.sin(yaw)
+        east, north = fwd * c + right * s_, fwd * s_ - right * c  # "right" is the heading minus 90 deg
+        if self._mode is FlightMode.ALTCTL:
+            a = GRAVITY * math.tan(math.radians(float(p["MPC_MAN_TILT_MAX"])))
+            tp[0] = tp[1] = tv[0] = tv[1] = None
+            ta[0], ta[1] = a * east, a * north
+        elif fwd or right:
+            v = float(p["MPC_VEL_MANUAL"])
+            tp[0] = tp[1] = None
+            tv[0], tv[1] = v * east, v * north
+            hx, hy = px, py
+        if climb:
+            tp[2] = None
+            tv[2] = climb * float(p["MPC_Z_VEL_MAX_UP"] if climb > 0.0 else p["MPC_Z_VEL_MAX_DN"])
+            hz = pz
+        self._hold_pos = (hx, hy, hz)
+        self._tp, self._tv, self._ta = tuple(tp), tuple(tv), tuple(ta)  # type: ignore[assignment]
+        if yaw_in:
+            self._tyaw, self._tyawrate = None, -yaw_in * math.radians(float(p["MPC_MAN_Y_MAX"]))
+            self._hold_yaw = yaw
+        self._lim_yawrate = math.radians(float(p["MPC_MAN_Y_MAX"]))
 
     def _rtl_targets(self, t: float, st: VehicleState) -> None:
         p = self._params
@@ -1179,59 +1086,62 @@ class FlightController:
 
     def _mission_targets(self, t: float, st: VehicleState) -> None:
         p = self._params
+        m = self._mis
         px, py, pz = st.position
-        if self._mis_yaw is not None:
-            self._tyaw = self._mis_yaw
+        if m.yaw is not None:
+            self._tyaw = m.yaw
         if not self._armed:
             self._tp = (px, py, pz)
             return
-        phase = self._mis_phase
-        tgt = self._mis_target
+        phase, tgt = m.phase, m.target
         alt_rad = float(p["NAV_MC_ALT_RAD"])
         if phase in ("takeoff", "pre_takeoff"):
             self._tp = tgt
             self._lim_up = float(p["MPC_TKO_SPEED"])
             if not self._landed and abs(pz - tgt[2]) < alt_rad:
                 if phase == "takeoff":
-                    self._mis_advance(t, st)
+                    m.advance(t, st.position, self)
                 else:
-                    it = self._mission[self._mis_seq]
-                    self._mis_phase = "goto"
-                    self._mis_target = (it.x, it.y, it.z)
-            return
-        if phase == "goto":
-            it = self._mission[self._mis_seq]
+                    it = m.items[m.seq]
+                    m.phase = "goto"
+                    m.target = (it.x, it.y, it.z)
+        elif phase == "goto":
             self._tp = tgt
-            radius = it.acceptance_radius if it.acceptance_radius else float(p["NAV_ACC_RAD"])
-            if it.command == MissionCommand.NAV_LAND:
-                radius = min(radius, _RTL_ACCEPT_RADIUS)  # descend on top of the landing point, like RTL
-            if math.hypot(tgt[0] - px, tgt[1] - py) < radius and abs(tgt[2] - pz) < alt_rad:
-                cmd = it.command
-                if cmd == MissionCommand.NAV_LAND:
-                    self._mis_phase = "land"
-                    self._log(t, f"mission item {self._mis_seq}: landing")
-                elif cmd == MissionCommand.NAV_LOITER_UNLIM:
-                    self._mark_reached(t, "loitering")
-                    self._mis_phase = "hold"
-                    self._mis_hold_until = math.inf
-                elif it.hold_time > 0.0:
-                    self._mark_reached(t, f"holding {it.hold_time:g} s")
-                    self._mis_phase = "hold"
-                    self._mis_hold_until = t + it.hold_time
-                else:
-                    self._mis_advance(t, st)
-            return
-        if phase == "hold":
+            self._mission_goto(t, st, m.items[m.seq], alt_rad)
+        elif phase == "hold":
             self._tp = tgt
-            if t >= self._mis_hold_until:
-                self._mis_advance(t, st)
-            return
-        if phase == "land":
+            if t >= m.hold_until:
+                m.advance(t, st.position, self)
+        elif phase == "land":
             self._tp = (tgt[0], tgt[1], None)
             self._tv = (0.0, 0.0, -float(p["MPC_LAND_SPEED"]))
+        else:  # done (or not started): hold the last target
+            self._tp = tgt if not self._landed else (px, py, pz)
+
+    def _mission_goto(self, t: float, st: VehicleState, it: MissionItem, alt_rad: float) -> None:
+        """Flying to a position item: on arrival land, loiter, hold or go on (PX4's acceptance rules)."""
+        m = self._mis
+        px, py, pz = st.position
+        tgt = m.target
+        radius = it.acceptance_radius if it.acceptance_radius else float(self._params["NAV_ACC_RAD"])
+        if it.command == MissionCommand.NAV_LAND:
+            radius = min(radius, _RTL_ACCEPT_RADIUS)  # descend on top of the landing point, like RTL
+        if math.hypot(tgt[0] - px, tgt[1] - py) >= radius or abs(tgt[2] - pz) >= alt_rad:
             return
-        # done (or not started): hold the last target
-        self._tp = tgt if not self._landed else (px, py, pz)
+        cmd = it.command
+        if cmd == MissionCommand.NAV_LAND:
+            m.phase = "land"
+            self._log(t, f"mission item {m.seq}: landing")
+        elif cmd == MissionCommand.NAV_LOITER_UNLIM:
+            m.mark_reached(t, self, "loitering")
+            m.phase = "hold"
+            m.hold_until = math.inf
+        elif it.hold_time > 0.0:
+            m.mark_reached(t, self, f"holding {it.hold_time:g} s")
+            m.phase = "hold"
+            m.hold_until = t + it.hold_time
+        else:
+            m.advance(t, st.position, self)
 
     # ------------------------------------------------------------------ offboard setpoints
 

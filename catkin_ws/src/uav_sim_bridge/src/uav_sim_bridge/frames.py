@@ -15,7 +15,7 @@ Plain-float math on purpose: these run inside the 240 Hz sim loop where numpy's 
 from __future__ import annotations
 
 import math
-from typing import Sequence, Tuple
+from typing import Callable, Optional, Sequence, Tuple
 
 Vec3 = Tuple[float, float, float]
 Quat = Tuple[float, float, float, float]
@@ -211,3 +211,25 @@ def enu_from_geodetic(lat_deg: float, lon_deg: float, alt_m: float,
     north = math.radians(lat_deg - lat0_deg) * rm
     east = math.radians(lon_deg - lon0_deg) * rn * math.cos(lat0)
     return (east, north, alt_m - alt0_m)
+
+
+# MAV_FRAME values of the global frames and what their altitude means.
+GLOBAL_AMSL_FRAMES = (0, 5)  # GLOBAL, GLOBAL_INT: metres above mean sea level
+GLOBAL_RELATIVE_FRAMES = (3, 6)  # GLOBAL_RELATIVE_ALT(_INT): metres above home
+GLOBAL_TERRAIN_FRAMES = (10, 11)  # GLOBAL_TERRAIN_ALT(_INT): metres above the ground below the point
+
+
+def local_from_global(frame: int, lat_deg: float, lon_deg: float, alt_m: float,
+                      home_geodetic: Sequence[float], home_z: float,
+                      terrain_z: Optional[Callable[[float, float], float]] = None) -> Vec3:
+    """A global-frame point -> map ENU (m). home_geodetic is the map origin (lat, lon, AMSL), home_z the home
+    height in map; terrain_z(x, y) the ground height, needed for the terrain frames. ValueError otherwise."""
+    lat0, lon0, alt0 = home_geodetic
+    e, n, u = enu_from_geodetic(lat_deg, lon_deg, alt_m, lat0, lon0, alt0)
+    if frame in GLOBAL_AMSL_FRAMES:
+        return (e, n, u)
+    if frame in GLOBAL_RELATIVE_FRAMES:
+        return (e, n, home_z + alt_m)
+    if frame in GLOBAL_TERRAIN_FRAMES and terrain_z is not None:
+        return (e, n, terrain_z(e, n) + alt_m)
+    raise ValueError(f"frame {frame} is not a global frame this simulator resolves")

@@ -91,10 +91,12 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from uav_sim_bridge import commands, frames, px4_modes
-from uav_sim_bridge.flight_controller import (FORCE, IGNORE_AFX, IGNORE_AFY, IGNORE_PX, IGNORE_PY, IGNORE_VX,
-                                              IGNORE_VY, MissionCommand, MissionItem, Setpoint, SetpointError,
-                                              setpoint_from_position_target)
+from uav_sim_bridge import commands, frames, mission, px4_modes
+from uav_sim_bridge.mission import MissionItem, MissionItemError
+from uav_sim_bridge.setpoints import (ATT_IGNORE_ATTITUDE, ATT_THRUST_BODY_SET, FORCE, IGNORE_AFX, IGNORE_AFY,
+                                      IGNORE_PX, IGNORE_PY, IGNORE_VX, IGNORE_VY, AttitudeSetpoint, Setpoint,
+                                      SetpointError, attitude_setpoint_from_target, setpoint_from_global_target,
+                                      setpoint_from_position_target)
 
 M = mavlink2
 Addr = Tuple[str, int]
@@ -141,6 +143,7 @@ STREAM_RATES: Dict[int, Tuple[float, float]] = {
     M.MAVLINK_MSG_ID_MISSION_CURRENT: (1.0, 1.0),
 }
 PROFILES = ("normal", "onboard")
+PARAM_BATCH = 10  # PARAM_VALUEs per receive-loop pass (~10 ms): the ~1200 parameters take about 1.2 s
 MIN_STREAM_INTERVAL = 1.0 / 250.0  # s: SET_MESSAGE_INTERVAL faster than this is clamped
 MAX_SCAN_PERIOD = 0.05  # s: change detection (landed state, mission) runs at least this often
 
@@ -151,7 +154,9 @@ _INT_PARAM_TYPES = {M.MAV_PARAM_TYPE_UINT8: "<B", M.MAV_PARAM_TYPE_INT8: "<b", M
 _GLOBAL_FRAMES = (M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_INT,
                   M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
 _LOCAL_FRAMES = (M.MAV_FRAME_LOCAL_NED, M.MAV_FRAME_LOCAL_ENU)
-_MISSION_COMMANDS = frozenset(int(c) for c in MissionCommand)
+_TO_INT_FRAME = {M.MAV_FRAME_GLOBAL: M.MAV_FRAME_GLOBAL_INT,
+                 M.MAV_FRAME_GLOBAL_RELATIVE_ALT: M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT}
+_TO_FLOAT_FRAME = {v: k for k, v in _TO_INT_FRAME.items()}
 _MISSION_MSGS = frozenset({M.MAVLINK_MSG_ID_MISSION_COUNT, M.MAVLINK_MSG_ID_MISSION_ITEM_INT,
                            M.MAVLINK_MSG_ID_MISSION_ITEM, M.MAVLINK_MSG_ID_MISSION_REQUEST_LIST,
                            M.MAVLINK_MSG_ID_MISSION_REQUEST_INT, M.MAVLINK_MSG_ID_MISSION_REQUEST,
@@ -188,6 +193,17 @@ def decode_param(raw: float, param_type: int):
                 return candidate
         return f
     raise ValueError(f"param_type {param_type} is not supported (use INT32 or REAL32)")
+
+
+def wire_from_msg(m, is_int: bool) -> mission.Wire:
+    """(frame, param1-4, x, y, z) of a MISSION_ITEM(_INT): degrees for global frames, metres for local ones."""
+    frame = int(m.frame)
+    x, y = float(m.x), float(m.y)
+    if is_int and frame in _GLOBAL_FRAMES:
+        x, y = x / 1e7, y / 1e7
+    elif is_int and frame in _LOCAL_FRAMES:
+        x, y = x / 1e4, y / 1e4
+    return (frame, float(m.param1), float(m.param2), float(m.param3), float(m.param4), x, y, float(m.z))
 
 
 def _swap_bits(mask: int, a: int, b: int) -> int:
@@ -355,13 +371,16 @@ class MavlinkEndpoint:
         self._last_hb_change_wall = -math.inf
         self._last_landed: Optional[int] = None
         self._last_mission_seq: Optional[int] = None
-        self._last_reached = -1
+        self._reached_cursor = owner.sim.fc.reached_since(0)[0]
         self._upload: Optional[_Upload] = None
+        self._param_lock = threading.Lock()
+        self._param_lists: Dict[Tuple[str, Addr], Tuple[_Link, int]] = {}  # PARAM_REQUEST_LIST in progress
         self._last_upload_done: Optional[Tuple[Addr, int, int]] = None  # (addr, count, result) for a lost ACK
         self._next_heartbeat = 0.0
         self._stop = threading.Event()
         self._closed = False
         self._thread = threading.Thread(target=self._run, name="mavlink_endpoint", daemon=True)
+        self.owner.sim.fc.params.add_listener(self._on_param_changed)
         if self.links:
             self._thread.start()
             self._log_info("uav_sim_bridge: MAVLink " + self.describe())
@@ -408,6 +427,7 @@ class MavlinkEndpoint:
         if self._closed:
             return
         self._closed = True
+        self.owner.sim.fc.params.remove_listener(self._on_param_changed)
         self._stop.set()
         if self._thread.is_alive():
             self._thread.join(timeout=2.0)
@@ -485,7 +505,7 @@ class MavlinkEndpoint:
         socks = [link.sock for link in self.links]
         while not self._stop.is_set():
             try:
-                readable, _, _ = select.select(socks, [], [], 0.05)
+                readable, _, _ = select.select(socks, [], [], 0.01 if self._param_lists else 0.05)
             except (OSError, ValueError):
                 if self._stop.is_set():
                     break
@@ -550,6 +570,8 @@ class MavlinkEndpoint:
             self._log_info(f"uav_sim_bridge: MAVLink {link.config.name}: peer {addr[0]}:{addr[1]}")
 
     def _periodic(self, wall: float) -> None:
+        if self._param_lists:
+            self._send_param_batch()
         if wall >= self._next_heartbeat:
             self._next_heartbeat = wall + self.config.heartbeat_period
             self._send_heartbeats()
@@ -612,10 +634,8 @@ class MavlinkEndpoint:
         self._command(link, addr, m, int(m.command), params)
 
     def _on_command_int(self, link: _Link, addr: Addr, m) -> None:
-        z = float(m.z)
-        if m.frame in (M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT) and math.isfinite(z):
-            z += self.owner.sim.config.home_geodetic[2]  # execute_command_long takes altitudes AMSL
-        params = (m.param1, m.param2, m.param3, m.param4, m.x / 1e7, m.y / 1e7, z)
+        params = commands.command_int_params(self.owner.sim, int(m.frame), (m.param1, m.param2, m.param3, m.param4),
+                                             m.x, m.y, m.z)
         self._command(link, addr, m, int(m.command), params)
 
     def _command(self, link: _Link, addr: Addr, m, cmd: int, params: Sequence[float]) -> None:
@@ -687,9 +707,47 @@ class MavlinkEndpoint:
     # --- setpoints ----------------------------------------------------------------------------------------
 
     def _on_set_position_target(self, link: _Link, addr: Addr, m) -> None:
+        self._apply_setpoint(lambda: setpoint_from_local_ned(
+            m.type_mask, m.coordinate_frame, (m.x, m.y, m.z), (m.vx, m.vy, m.vz), (m.afx, m.afy, m.afz), m.yaw,
+            m.yaw_rate))
+
+    def _on_set_position_target_global(self, link: _Link, addr: Addr, m) -> None:
+        sim = self.owner.sim
+
+        def convert() -> Setpoint:
+            mask = int(m.type_mask)
+            for a, b in ((IGNORE_VX, IGNORE_VY), (IGNORE_AFX, IGNORE_AFY)):
+                mask = _swap_bits(mask, a, b)
+            yaw = frames.yaw_ned_to_enu(m.yaw) if math.isfinite(m.yaw) else m.yaw
+            with self.owner.lock:
+                to_local = sim.global_to_local
+                return setpoint_from_global_target(
+                    mask, m.coordinate_frame, m.lat_int / 1e7, m.lon_int / 1e7, m.alt,
+                    frames.ned_to_enu((m.vx, m.vy, m.vz)), frames.ned_to_enu((m.afx, m.afy, m.afz)), yaw,
+                    -m.yaw_rate, to_local)
+
+        self._apply_setpoint(convert)
+
+    def _on_set_attitude_target(self, link: _Link, addr: Addr, m) -> None:
+        def convert() -> AttitudeSetpoint:
+            mask = int(m.type_mask)
+            q = (0.0, 0.0, 0.0, 1.0)
+            if not mask & ATT_IGNORE_ATTITUDE:
+                if not all(math.isfinite(c) for c in m.q) or sum(c * c for c in m.q) < 1e-12:
+                    raise SetpointError(f"attitude quaternion {tuple(m.q)} is NaN, inf or zero")
+                q = frames.quat_ned_frd_to_enu_flu((m.q[1], m.q[2], m.q[3], m.q[0]))
+            thrust = m.thrust
+            if mask & ATT_THRUST_BODY_SET:  # PX4: the body thrust vector; a multicopter uses its -z part
+                thrust = -float(getattr(m, "thrust_body", (0.0, 0.0, 0.0))[2])
+            rates = frames.frd_to_flu((m.body_roll_rate, m.body_pitch_rate, m.body_yaw_rate))
+            return attitude_setpoint_from_target(mask, q, rates, thrust)
+
+        self._apply_setpoint(convert)
+
+    def _apply_setpoint(self, convert: Callable[[], object]) -> None:
+        """Convert and hand a setpoint to the FCU; a bad one is dropped, counted and logged (throttled)."""
         try:
-            sp = setpoint_from_local_ned(m.type_mask, m.coordinate_frame, (m.x, m.y, m.z), (m.vx, m.vy, m.vz),
-                                         (m.afx, m.afy, m.afz), m.yaw, m.yaw_rate)
+            sp = convert()
         except (SetpointError, ValueError) as exc:
             self._count("dropped_setpoints")
             self._warn_throttled("setpoint", f"uav_sim_bridge: MAVLink setpoint dropped "
@@ -697,26 +755,55 @@ class MavlinkEndpoint:
                                              f"one: {exc}", 2.0)
             return
         with self.owner.lock:
-            ok, reason = self.owner.sim.fc.set_setpoint(sp, self.owner.sim.time)
+            fc, t = self.owner.sim.fc, self.owner.sim.time
+            ok, reason = (fc.set_attitude_setpoint(sp, t) if isinstance(sp, AttitudeSetpoint)
+                          else fc.set_setpoint(sp, t))
         if ok:
             self._count("setpoints")
         else:
             self._count("dropped_setpoints")
             self._warn_throttled("setpoint", f"uav_sim_bridge: MAVLink setpoint refused: {reason}", 2.0)
 
+    def _on_manual_control(self, link: _Link, addr: Addr, m) -> None:
+        """MANUAL_CONTROL (a GCS virtual joystick, PX4's COM_RC_IN_MODE joystick input): x, y, r -1000..1000,
+        z 0..1000 (500 = centre); used by POSCTL and ALTCTL."""
+        with self.owner.lock:
+            ok, reason = self.owner.sim.fc.set_manual_control(m.x / 1000.0, m.y / 1000.0, m.z / 1000.0,
+                                                              m.r / 1000.0, self.owner.sim.time)
+        if not ok:
+            self._count("dropped_setpoints")
+            self._warn_throttled("manual", f"uav_sim_bridge: MAVLink MANUAL_CONTROL dropped: {reason}", 2.0)
+
     # --- parameters ---------------------------------------------------------------------------------------
 
-    def _param_value_msg(self, name: str, index: int, count: int):
-        fc = self.owner.sim.fc
-        value, ptype = encode_param(fc.get_param(name), fc.param_is_int(name))
-        return M.MAVLink_param_value_message(_text(name, 16), value, ptype, count, index)
+    def _param_value_msg(self, name: str):
+        """PARAM_VALUE of one parameter (call under the lock), index and count as in the sorted list."""
+        store = self.owner.sim.fc.params
+        value, ptype = encode_param(store.get(name), store.spec(name).is_int)
+        return M.MAVLink_param_value_message(_text(name, 16), value, ptype, store.count(), store.index(name))
 
     def _on_param_request_list(self, link: _Link, addr: Addr, m) -> None:
-        with self.owner.lock:
-            names = self.owner.sim.fc.param_names()
-            msgs = [self._param_value_msg(n, i, len(names)) for i, n in enumerate(names)]
-        for msg in msgs:
-            self._send(link, msg, [addr])
+        """Queue the whole list for this peer; _send_param_batch paces it (PX4 streams it, too)."""
+        with self._param_lock:
+            self._param_lists[(link.config.name, addr)] = (link, 0)
+
+    def _send_param_batch(self) -> None:
+        """Up to PARAM_BATCH PARAM_VALUEs of each pending list (every receive-loop pass, about 10 ms)."""
+        with self._param_lock:
+            pending = list(self._param_lists.items())
+        for key, (link, start) in pending:
+            with self.owner.lock:
+                names = self.owner.sim.fc.param_names()
+                stop = min(start + PARAM_BATCH, len(names))
+                msgs = [self._param_value_msg(names[i]) for i in range(start, stop)]
+            for msg in msgs:
+                self._send(link, msg, [key[1]])
+            with self._param_lock:
+                if self._param_lists.get(key, (None, -1))[1] == start:  # not restarted meanwhile
+                    if stop >= len(names):
+                        del self._param_lists[key]
+                    else:
+                        self._param_lists[key] = (link, stop)
 
     def _on_param_request_read(self, link: _Link, addr: Addr, m) -> None:
         with self.owner.lock:
@@ -725,7 +812,7 @@ class MavlinkEndpoint:
                 name = names[m.param_index] if m.param_index < len(names) else None
             else:
                 name = m.param_id if m.param_id in names else None
-            msg = self._param_value_msg(name, names.index(name), len(names)) if name else None
+            msg = self._param_value_msg(name) if name else None
         if msg is None:
             what = f"index {m.param_index}" if m.param_index >= 0 else f"'{m.param_id}'"
             self._statustext(link, [addr], M.MAV_SEVERITY_WARNING, f"unknown parameter {what}")
@@ -733,26 +820,35 @@ class MavlinkEndpoint:
         self._send(link, msg, [addr])
 
     def _on_param_set(self, link: _Link, addr: Addr, m) -> None:
+        """PARAM_SET: an accepted value is broadcast by _on_param_changed (as PX4 does); a refused one is echoed
+        with the value in force, plus a STATUSTEXT; an unknown name gets only the STATUSTEXT (PX4 sends nothing)."""
         name = m.param_id
         with self.owner.lock:
             fc = self.owner.sim.fc
-            names = fc.param_names()
-            if name not in names:
-                ok, reason, msg = False, f"unknown parameter '{name}'", None
+            if not fc.has_param(name):
+                ok, reason = False, f"unknown parameter '{name}'"
             else:
                 try:
-                    value = decode_param(m.param_value, m.param_type)
-                    ok, reason = fc.set_param(name, value)
+                    ok, reason = fc.set_param(name, decode_param(m.param_value, m.param_type))
                 except (ValueError, struct.error) as exc:
                     ok, reason = False, f"{name}: {exc}"
-                msg = self._param_value_msg(name, names.index(name), len(names))
-        if msg is not None:
-            self._send(link, msg)  # PX4 broadcasts the new value on the link
+            echo = None if ok or not fc.has_param(name) else self._param_value_msg(name)
+        if echo is not None:
+            self._send(link, echo)
         if ok:
             self._log_info(f"uav_sim_bridge: MAVLink param {reason}")
         else:
             self._log_warn(f"uav_sim_bridge: MAVLink PARAM_SET refused: {reason}")
             self._statustext(link, [addr], M.MAV_SEVERITY_WARNING, reason)
+
+    def _on_param_changed(self, name: str, value) -> None:
+        """ParamStore listener: every accepted change (MAVLink, mavros, boot) goes out on every link."""
+        if self._closed:
+            return
+        with self.owner.lock:
+            msg = self._param_value_msg(name)
+        for link in self.links:
+            self._send(link, msg)
 
     # --- missions -----------------------------------------------------------------------------------------
 
@@ -819,50 +915,16 @@ class MavlinkEndpoint:
     def _finish_upload(self, up: _Upload) -> Tuple[int, str]:
         with self.owner.lock:
             sim = self.owner.sim
+            home = sim.fc.home if sim.fc.home is not None else (0.0, 0.0, 0.0)
             items = []
             for seq, (is_int, m) in enumerate(up.items):
-                if int(m.command) not in _MISSION_COMMANDS:
-                    return M.MAV_MISSION_UNSUPPORTED, f"item {seq}: MAV_CMD {m.command} not supported"
                 try:
-                    items.append(self._mission_item_from_msg(m, is_int))
-                except ValueError as exc:
-                    code = M.MAV_MISSION_UNSUPPORTED_FRAME if "frame" in str(exc) else M.MAV_MISSION_INVALID
-                    return code, f"item {seq}: {exc}"
+                    items.append(mission.item_from_wire(wire_from_msg(m, is_int), int(m.command),
+                                                        sim.origin_geodetic, home))
+                except MissionItemError as exc:
+                    return exc.result, f"item {seq}: {exc}"
             ok, reason = sim.fc.upload_mission(items)
         return (M.MAV_MISSION_ACCEPTED if ok else M.MAV_MISSION_ERROR), reason
-
-    def _mission_item_from_msg(self, m, is_int: bool) -> MissionItem:
-        """MISSION_ITEM(_INT) -> MissionItem in map ENU (call under the lock)."""
-        from uav_sim_bridge.ros_messages import waypoint_xyz  # rospy-free callers never reach missions
-
-        sim = self.owner.sim
-        fc = sim.fc
-        cmd = int(m.command)
-        frame = int(m.frame)
-        x, y, z = float(m.x), float(m.y), float(m.z)
-        if is_int:
-            if frame in _GLOBAL_FRAMES:
-                x, y = x / 1e7, y / 1e7
-            elif frame in _LOCAL_FRAMES:
-                x, y = x / 1e4, y / 1e4
-        home = fc.home if fc.home is not None else (0.0, 0.0, 0.0)
-        lat0, lon0, _ = sim.config.home_geodetic
-        if cmd == MissionCommand.NAV_RETURN_TO_LAUNCH or frame == M.MAV_FRAME_MISSION:
-            if cmd != MissionCommand.NAV_RETURN_TO_LAUNCH:
-                raise ValueError(f"frame MAV_FRAME_MISSION (2) only for NAV_RETURN_TO_LAUNCH, not MAV_CMD {cmd}")
-            xyz = tuple(home)
-        else:
-            if cmd == MissionCommand.NAV_TAKEOFF and frame in _GLOBAL_FRAMES and (
-                    not (math.isfinite(x) and math.isfinite(y)) or (x == 0.0 and y == 0.0)):
-                x, y = lat0, lon0  # a takeoff without a position climbs where the vehicle is (x, y unused)
-            xyz = waypoint_xyz(frame, x, y, z, sim.config.home_geodetic, home)
-        p1, p2, p4 = float(m.param1), float(m.param2), float(m.param4)
-        timed = cmd in (MissionCommand.NAV_WAYPOINT, MissionCommand.NAV_LOITER_TIME)
-        return MissionItem(
-            x=xyz[0], y=xyz[1], z=xyz[2], command=cmd,
-            hold_time=max(p1, 0.0) if timed and math.isfinite(p1) else 0.0,
-            acceptance_radius=p2 if cmd == MissionCommand.NAV_WAYPOINT and math.isfinite(p2) and p2 > 0 else None,
-            yaw=frames.yaw_ned_to_enu(math.radians(p4)) if math.isfinite(p4) else None)
 
     def _on_mission_request_list(self, link: _Link, addr: Addr, m) -> None:
         mtype = getattr(m, "mission_type", 0)
@@ -887,23 +949,18 @@ class MavlinkEndpoint:
         self._send(link, msg, [addr])
 
     def _mission_item_msg(self, req, seq: int, it: MissionItem, current: bool, as_int: bool):
-        sim = self.owner.sim
-        home = sim.fc.home if sim.fc.home is not None else (0.0, 0.0, 0.0)
-        p4 = math.degrees(frames.yaw_enu_to_ned(it.yaw)) if it.yaw is not None else math.nan
-        radius = float(it.acceptance_radius or 0.0)
+        """MISSION_ITEM(_INT) of a stored item: what was uploaded, in the encoding the request asks for."""
+        frame, p1, p2, p3, p4, x, y, z = mission.item_to_wire(it)
         ts, tc = req.get_srcSystem(), req.get_srcComponent()
-        if it.command == MissionCommand.NAV_RETURN_TO_LAUNCH:
-            frame, x, y, z = M.MAV_FRAME_MISSION, 0.0, 0.0, 0.0
-        else:
-            lat, lon, _ = sim.geodetic((it.x, it.y, it.z))
-            frame = M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT if as_int else M.MAV_FRAME_GLOBAL_RELATIVE_ALT
-            x, y, z = lat, lon, it.z - home[2]
         if as_int:
+            frame = _TO_INT_FRAME.get(frame, frame)
+            scale = 1e7 if frame in _GLOBAL_FRAMES else (1e4 if frame in _LOCAL_FRAMES else 1.0)
+            xi, yi = (_clamp_int(v * scale, -2 ** 31, 2 ** 31 - 1) for v in (x, y))
             return M.MAVLink_mission_item_int_message(ts, tc, seq, frame, int(it.command), int(current), 1,
-                                                      float(it.hold_time), radius, 0.0, p4,
-                                                      int(round(x * 1e7)), int(round(y * 1e7)), float(z), 0)
+                                                      p1, p2, p3, p4, xi, yi, float(z), 0)
+        frame = _TO_FLOAT_FRAME.get(frame, frame)
         return M.MAVLink_mission_item_message(ts, tc, seq, frame, int(it.command), int(current), 1,
-                                              float(it.hold_time), radius, 0.0, p4, x, y, float(z), 0)
+                                              p1, p2, p3, p4, x, y, float(z), 0)
 
     def _on_mission_ack(self, link: _Link, addr: Addr, m) -> None:
         up = self._upload
@@ -921,23 +978,17 @@ class MavlinkEndpoint:
         self._mission_ack(link, addr, m, M.MAV_MISSION_ACCEPTED, mtype)
 
     def _set_mission_current(self, seq_f: float, reset: bool = False) -> Tuple[int, str]:
+        """MISSION_SET_CURRENT / DO_SET_MISSION_CURRENT: make an item current (-1 = unchanged, reset restarts)."""
         if not math.isfinite(seq_f):
             return commands.MAV_RESULT_DENIED, "mission item number must be finite"
         seq = int(seq_f)
         with self.owner.lock:
             fc = self.owner.sim.fc
-            items = fc.mission_items
             if seq == -1 and not reset:
                 return commands.MAV_RESULT_ACCEPTED, "mission item unchanged"
-            if not items:
-                return commands.MAV_RESULT_DENIED, "no mission uploaded"
-            if reset or seq == 0:
-                ok, reason = fc.upload_mission(items)  # restarts at item 0 (also a running AUTO.MISSION)
-                self._last_mission_seq = None
-                return (commands.MAV_RESULT_ACCEPTED if ok else commands.MAV_RESULT_FAILED), "mission restarted"
-            if seq == fc.mission_seq:
-                return commands.MAV_RESULT_ACCEPTED, f"mission item {seq} is current"
-        return commands.MAV_RESULT_DENIED, f"jumping to mission item {seq} is not supported (0 restarts)"
+            ok, reason = fc.set_mission_current(0 if reset else seq, self.owner.sim.time)
+        self._last_mission_seq = None
+        return (commands.MAV_RESULT_ACCEPTED if ok else commands.MAV_RESULT_DENIED), reason
 
     def _on_mission_set_current(self, link: _Link, addr: Addr, m) -> None:
         result, reason = self._set_mission_current(float(m.seq))
@@ -983,7 +1034,7 @@ class MavlinkEndpoint:
             hb_key = (fc.mode, fc.armed)
             landed = int(fc.landed_state)
             mission_seq = fc.mission_seq
-            reached = fc.mission_reached
+            self._reached_cursor, reached = fc.reached_since(self._reached_cursor)
             extra: List[int] = []
             heartbeat = None
             if hb_key != self._last_hb_key:
@@ -999,20 +1050,16 @@ class MavlinkEndpoint:
             if mission_seq != self._last_mission_seq:
                 self._last_mission_seq = mission_seq
                 extra.append(M.MAVLINK_MSG_ID_MISSION_CURRENT)
-            reached_msg = None
-            if reached != self._last_reached:
-                self._last_reached = reached
-                if reached >= 0:
-                    reached_msg = M.MAVLink_mission_item_reached_message(reached)
-            if not due and not extra and heartbeat is None and reached_msg is None:
+            reached_msgs = [M.MAVLink_mission_item_reached_message(seq) for seq in reached]
+            if not due and not extra and heartbeat is None and not reached_msgs:
                 return
             wanted = {msgid for _, msgid in due} | set(extra)
             built = {msgid: self._build(msgid) for msgid in wanted}
         for link in self.links:
             if heartbeat is not None:
                 self._send(link, heartbeat)
-            if reached_msg is not None:
-                self._send(link, reached_msg)
+            for msg in reached_msgs:
+                self._send(link, msg)
             for msgid in extra:
                 if built[msgid] is not None:
                     self._send(link, built[msgid])
@@ -1144,9 +1191,9 @@ class MavlinkEndpoint:
         sim = self.owner.sim
         pos = sim.estimated_state().position
         home = sim.fc.home or (0.0, 0.0, 0.0)
-        alt0 = sim.config.home_geodetic[2]
-        terrain = sim.terrain_height(pos[0], pos[1])
-        true_z = sim.true_state().position[2]
+        alt0 = sim.origin_geodetic[2]
+        terrain = sim.terrain_height_local(pos[0], pos[1])
+        true_z = sim.true_state().position[2] - sim.origin[2]
         return M.MAVLink_altitude_message(int(sim.time * 1e6), pos[2], alt0 + pos[2], pos[2], pos[2] - home[2],
                                           alt0 + terrain, true_z - terrain)
 
@@ -1169,6 +1216,9 @@ _HANDLERS: Dict[int, Callable] = {
     M.MAVLINK_MSG_ID_COMMAND_INT: MavlinkEndpoint._on_command_int,
     M.MAVLINK_MSG_ID_SET_MODE: MavlinkEndpoint._on_set_mode,
     M.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED: MavlinkEndpoint._on_set_position_target,
+    M.MAVLINK_MSG_ID_SET_POSITION_TARGET_GLOBAL_INT: MavlinkEndpoint._on_set_position_target_global,
+    M.MAVLINK_MSG_ID_SET_ATTITUDE_TARGET: MavlinkEndpoint._on_set_attitude_target,
+    M.MAVLINK_MSG_ID_MANUAL_CONTROL: MavlinkEndpoint._on_manual_control,
     M.MAVLINK_MSG_ID_PARAM_REQUEST_LIST: MavlinkEndpoint._on_param_request_list,
     M.MAVLINK_MSG_ID_PARAM_REQUEST_READ: MavlinkEndpoint._on_param_request_read,
     M.MAVLINK_MSG_ID_PARAM_SET: MavlinkEndpoint._on_param_set,

@@ -6,7 +6,7 @@ and the bytes of a bgr8 image are just the array's buffer.
 from __future__ import annotations
 
 import math
-from typing import Optional, Sequence, Tuple
+from typing import Optional, Sequence
 
 import numpy as np
 import rospy
@@ -15,7 +15,10 @@ from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField
 from std_msgs.msg import Header
 
 from uav_sim_bridge.cameras import CameraSpec, intrinsics
-from uav_sim_bridge.flight_controller import Setpoint, SetpointError, SetpointFrame, setpoint_from_position_target
+from uav_sim_bridge.setpoints import (ATT_IGNORE_ATTITUDE, ATT_IGNORE_PITCH_RATE, ATT_IGNORE_ROLL_RATE,
+                                      ATT_IGNORE_YAW_RATE, AttitudeSetpoint, Setpoint, SetpointError, SetpointFrame,
+                                      attitude_setpoint_from_target, setpoint_from_global_target,
+                                      setpoint_from_position_target)
 
 _XYZ_FIELDS = [
     PointField(name="x", offset=0, datatype=PointField.FLOAT32, count=1),
@@ -147,9 +150,8 @@ def setpoint_from_pose(msg) -> Setpoint:
         yaw = frames.yaw_of(frames.quat_normalize(q))
     else:
         yaw = 0.0  # an all-zero quaternion (unset) means heading east, as mavros would send it
-    mask = 8 | 16 | 32 | 64 | 128 | 256 | 2048  # position + yaw
-    return setpoint_from_position_target(mask, SetpointFrame.LOCAL.value, (p_.x, p_.y, p_.z), (0, 0, 0), (0, 0, 0),
-                                         yaw, 0.0)
+    return setpoint_from_position_target(MASK_POSITION_YAW, SetpointFrame.LOCAL.value, (p_.x, p_.y, p_.z),
+                                         (0, 0, 0), (0, 0, 0), yaw, 0.0)
 
 
 def setpoint_from_twist(msg) -> Setpoint:
@@ -167,21 +169,53 @@ def stamp_seconds(msg_header: Optional[Header]) -> float:
     return msg_header.stamp.to_sec()
 
 
-def waypoint_xyz(frame: int, x_lat: float, y_long: float, z_alt: float,
-                 home_geodetic: Tuple[float, float, float], home_local: Sequence[float]) -> Tuple[float, float, float]:
-    """A mavros_msgs/Waypoint's coordinates -> map ENU (m); ValueError for a frame we do not fly."""
+# PositionTarget masks of mavros's fixed-kind setpoint topics.
+MASK_POSITION_YAW = 8 | 16 | 32 | 64 | 128 | 256 | 2048  # setpoint_position/*: position + yaw
+MASK_ACCEL = 1 | 2 | 4 | 8 | 16 | 32 | 1024 | 2048  # setpoint_accel/accel: acceleration only
+
+
+def attitude_from_target(msg) -> AttitudeSetpoint:
+    """AttitudeSetpoint from mavros_msgs/AttitudeTarget (setpoint_raw/attitude; base_link -> map, FLU rates)."""
+    o, b = msg.orientation, msg.body_rate
+    return attitude_setpoint_from_target(msg.type_mask, (o.x, o.y, o.z, o.w), (b.x, b.y, b.z), msg.thrust)
+
+
+def attitude_from_pose(msg, thrust: float) -> AttitudeSetpoint:
+    """setpoint_attitude/attitude (PoseStamped orientation) with setpoint_attitude/thrust: attitude, no rates."""
+    o = msg.pose.orientation
+    mask = ATT_IGNORE_ROLL_RATE | ATT_IGNORE_PITCH_RATE | ATT_IGNORE_YAW_RATE
+    return attitude_setpoint_from_target(mask, (o.x, o.y, o.z, o.w), (0.0, 0.0, 0.0), thrust)
+
+
+def rates_from_twist(msg, thrust: float) -> AttitudeSetpoint:
+    """setpoint_attitude/cmd_vel (TwistStamped angular = body rates, FLU) with setpoint_attitude/thrust."""
+    w = msg.twist.angular
+    return attitude_setpoint_from_target(ATT_IGNORE_ATTITUDE, (0.0, 0.0, 0.0, 1.0), (w.x, w.y, w.z), thrust)
+
+
+def setpoint_from_accel(msg) -> Setpoint:
+    """setpoint_accel/accel (Vector3Stamped, map ENU acceleration; mavros's send_force is not supported)."""
+    v = msg.vector
+    return setpoint_from_position_target(MASK_ACCEL, SetpointFrame.LOCAL.value, (0, 0, 0), (0, 0, 0),
+                                         (v.x, v.y, v.z), 0.0, 0.0)
+
+
+def setpoint_from_global_raw(msg, to_local) -> Setpoint:
+    """setpoint_raw/global (GlobalPositionTarget: lat/lon, altitude by coordinate_frame, ENU velocity)."""
+    return setpoint_from_global_target(
+        msg.type_mask, msg.coordinate_frame, msg.latitude, msg.longitude, msg.altitude,
+        (msg.velocity.x, msg.velocity.y, msg.velocity.z),
+        (msg.acceleration_or_force.x, msg.acceleration_or_force.y, msg.acceleration_or_force.z),
+        msg.yaw, msg.yaw_rate, to_local)
+
+
+def setpoint_from_geopose(msg, to_local) -> Setpoint:
+    """setpoint_position/global (GeoPoseStamped): mavros sends it as GLOBAL_INT, altitude AMSL, and the yaw."""
     from uav_sim_bridge import frames
 
-    _finite((x_lat, y_long, z_alt), "waypoint")
-    lat0, lon0, alt0 = home_geodetic
-    if frame == 4:  # FRAME_LOCAL_ENU
-        return (x_lat, y_long, z_alt)
-    if frame == 1:  # FRAME_LOCAL_NED
-        return frames.ned_to_enu((x_lat, y_long, z_alt))
-    if frame in (3, 6):  # FRAME_GLOBAL_REL_ALT(_INT): altitude above home
-        e, n, _ = frames.enu_from_geodetic(x_lat, y_long, alt0, lat0, lon0, alt0)
-        return (e, n, home_local[2] + z_alt)
-    if frame in (0, 5):  # FRAME_GLOBAL(_INT): altitude AMSL
-        return frames.enu_from_geodetic(x_lat, y_long, z_alt, lat0, lon0, alt0)
-    raise ValueError(f"waypoint frame {frame} is not supported (use FRAME_LOCAL_ENU 4, FRAME_LOCAL_NED 1, "
-                     "FRAME_GLOBAL_REL_ALT 3/6 or FRAME_GLOBAL 0/5)")
+    g, o = msg.pose.position, msg.pose.orientation
+    q = (o.x, o.y, o.z, o.w)
+    _finite(q, "geopose orientation")
+    yaw = frames.yaw_of(frames.quat_normalize(q)) if any(abs(c) > 1e-9 for c in q) else 0.0
+    return setpoint_from_global_target(MASK_POSITION_YAW, 5, g.latitude, g.longitude, g.altitude, (0, 0, 0),
+                                       (0, 0, 0), yaw, 0.0, to_local)

@@ -3,7 +3,10 @@
 No ROS in here: the ROS node (``sim_node``), the data-set generator and the benchmarks drive this class, and
 unit tests run it without a master. Time is simulated time in seconds from the start of the run.
 
-Frames: ``map`` is ENU with its origin on the ground at the spawn point; the body is ``base_link`` (FLU).
+Frames: the physics world is Gazebo's ``world`` (ENU; ``home_geodetic`` is the geodetic position of its origin,
+the models' poses are in it). The FCU's local frame ``map`` (ENU, what mavros's local_position shows) has its
+origin on the ground below the spawn point, as PX4's EKF origin is where the vehicle boots; with the default spawn
+at the world origin both coincide. The body is ``base_link`` (FLU).
 """
 from __future__ import annotations
 
@@ -41,6 +44,8 @@ class SimConfig:
     # GPS/estimator noise (m, 1 sigma, horizontal): the FCU itself believes a noisy position, like a vehicle
     # with degraded GPS. 0 = perfect state estimate.
     gps_noise_sigma: float = 0.0
+    # Spawn pose in the world, as PX4's launch arguments x, y, z, R, P, Y: m, m, m above the ground, rad.
+    spawn: Tuple[float, float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
 @dataclass
@@ -85,8 +90,15 @@ class Simulator:
             self._rng_gps = np.random.default_rng(config.seed + 7919)
         self._gps_offset = (0.0, 0.0)
         self._ground: Optional[float] = None
-        self.place_on_ground(0.0, 0.0, 0.0)
-        self.fc.set_home(self.true_state().position)
+        if not all(math.isfinite(v) for v in config.spawn) or len(config.spawn) != 6:
+            raise ValueError(f"spawn must be 6 finite numbers (x, y, z, R, P, Y), got {config.spawn!r}")
+        sx, sy = config.spawn[0], config.spawn[1]
+        # The FCU's local origin: on the ground below the spawn point (PX4's EKF origin is where it boots).
+        self.origin = (sx, sy, self.world.terrain_height(sx, sy) - self.world.terrain_height(0.0, 0.0))
+        lat0, lon0, alt0 = config.home_geodetic
+        self.origin_geodetic = frames.geodetic_from_enu(self.origin, lat0, lon0, alt0)
+        self.place_at_spawn()
+        self.fc.set_home(self.estimated_state().position)
 
     # --- state ----------------------------------------------------------------------------------------------
 
@@ -102,21 +114,33 @@ class Simulator:
         )
 
     def estimated_state(self) -> VehicleState:
-        """What the FCU believes: the true state plus the GPS noise offset (horizontal), if configured."""
+        """What the FCU believes, in its local frame: the true state less the local origin, plus the GPS noise
+        offset (horizontal), if configured."""
         s = self.true_state()
-        if self._rng_gps is None:
+        o = self.origin
+        if self._rng_gps is None and o == (0.0, 0.0, 0.0):
             return s
         ox, oy = self._gps_offset
         return VehicleState(
-            position=(s.position[0] + ox, s.position[1] + oy, s.position[2]),
+            position=(s.position[0] + ox - o[0], s.position[1] + oy - o[1], s.position[2] - o[2]),
             velocity=s.velocity,
             orientation=s.orientation,
             angular_velocity=s.angular_velocity,
         )
 
     def terrain_height(self, x: float, y: float) -> float:
-        """Terrain height (m, map z) under a point."""
+        """Terrain height (m, world z) under a world point."""
         return self.world.terrain_height(x, y)
+
+    def terrain_height_local(self, x: float, y: float) -> float:
+        """Terrain height (m, local z) under a point of the FCU's local frame."""
+        o = self.origin
+        return self.world.terrain_height(x + o[0], y + o[1]) - o[2]
+
+    def global_to_local(self, frame: int, lat: float, lon: float, alt: float) -> Tuple[float, float, float]:
+        """A point in a MAVLink global frame (AMSL, above home, above terrain) -> the FCU's local ENU frame."""
+        home = self.fc.home if self.fc.home is not None else (0.0, 0.0, 0.0)
+        return frames.local_from_global(frame, lat, lon, alt, self.origin_geodetic, home[2], self.terrain_height_local)
 
     # --- stepping -------------------------------------------------------------------------------------------
 
@@ -134,7 +158,7 @@ class Simulator:
         state = self.estimated_state()
         if self.steps % 8 == 0 or self._ground is None:
             # 30 Hz is plenty for the land detector, and the lookup costs more than the rest of the step.
-            self._ground = self.world.terrain_height(true.position[0], true.position[1])
+            self._ground = self.world.terrain_height(true.position[0], true.position[1]) - self.origin[2]
         ground = self._ground
         command = self.fc.update(self.time, state, ground)
         omegas = self.motors.step(command, self.dt)
@@ -213,10 +237,16 @@ class Simulator:
             self.motors.reset()
             self.fc.notify_teleport(self.time, self.estimated_state())
 
-    def place_on_ground(self, x: float, y: float, yaw: float) -> None:
-        """Put the Iris at rest on the terrain at (x, y) with the given heading (rad, ENU)."""
-        z = self.world.terrain_height(x, y) + self.vehicle.rest_height + 0.01
-        self.set_model(IRIS_MODEL_NAME, ModelPose((x, y, z), frames.quat_from_euler(0.0, 0.0, yaw)))
+    def place_on_ground(self, x: float, y: float, yaw: float, height: float = 0.0, roll: float = 0.0,
+                        pitch: float = 0.0) -> None:
+        """Put the Iris on the terrain at world (x, y) (height m above resting on it), heading yaw (rad, ENU)."""
+        z = self.world.terrain_height(x, y) + self.vehicle.rest_height + 0.01 + height
+        self.set_model(IRIS_MODEL_NAME, ModelPose((x, y, z), frames.quat_from_euler(roll, pitch, yaw)))
+
+    def place_at_spawn(self) -> None:
+        """The spawn pose of the launch arguments x, y, z, R, P, Y."""
+        x, y, z, roll, pitch, yaw = self.config.spawn
+        self.place_on_ground(x, y, yaw, height=z, roll=roll, pitch=pitch)
 
     def new_scenario(self, scenario: Optional[str] = None) -> List[Tuple[float, float]]:
         """Move the five cubes to a fresh draw of the scenario (seed + number of earlier draws)."""
@@ -229,14 +259,14 @@ class Simulator:
         return positions
 
     def reset_world(self) -> List[Tuple[float, float]]:
-        """Gazebo's reset_world as the thesis uses it: UAV back on the ground at the origin, cubes moved."""
+        """Gazebo's reset_world as the thesis uses it: UAV back at its spawn pose, cubes moved."""
         self.fc.reset(self.time)
-        self.place_on_ground(0.0, 0.0, 0.0)
+        self.place_at_spawn()
         return self.new_scenario()
 
     def geodetic(self, position: Sequence[float]) -> Tuple[float, float, float]:
-        """(lat deg, lon deg, alt m AMSL) of a map point."""
-        lat0, lon0, alt0 = self.config.home_geodetic
+        """(lat deg, lon deg, alt m AMSL) of a point of the FCU's local frame."""
+        lat0, lon0, alt0 = self.origin_geodetic
         return frames.geodetic_from_enu(position, lat0, lon0, alt0)
 
     def start_render_worker(self) -> RenderWorker:

@@ -25,7 +25,7 @@ ROS parameters (private):
     ~home_lat, ~home_lon, ~home_alt (deg, deg, m) geodetic position of the map origin
     ~fcu_params (dict, {})       PX4 parameter overrides, e.g. {COM_OF_LOSS_T: 1.0}
     ~mavros_ns (str, mavros)
-    MAVLink endpoint (issue 9, uav_sim_bridge.mavlink_endpoint; the same vehicle, FCU, params and mission):
+    MAVLink endpoint (uav_sim_bridge.mavlink_endpoint; the same vehicle, FCU, params and mission):
     ~mavlink (bool, true)        speak MAVLink v2 over UDP like PX4 SITL instance 0
     ~mavlink_bind (str, 127.0.0.1) address the links bind (loopback only unless you pass another)
     ~mavlink_port (int, 18570)   GCS link: local UDP port (PX4 SITL's), streams to ~mavlink_remote_port
@@ -53,32 +53,39 @@ Services: cmd/arming, cmd/command, cmd/takeoff, cmd/land, set_mode, param/get, p
 """
 from __future__ import annotations
 
+import math
 import threading
 import time
-from typing import Callable, List, Optional, Tuple
+from typing import Callable, Dict, List, Optional, Tuple, Union
 
 import rospy
 import tf2_ros
 from gazebo_msgs.msg import ModelStates
 from gazebo_msgs.srv import (GetModelState, GetModelStateResponse, SetModelState, SetModelStateResponse)
-from geometry_msgs.msg import PoseStamped, TransformStamped, Twist, TwistStamped
-from mavros_msgs.msg import (Altitude, ExtendedState, HomePosition, PositionTarget, State, Waypoint, WaypointList,
-                             WaypointReached)
-from mavros_msgs.srv import (CommandBool, CommandBoolResponse, CommandLong, CommandLongResponse, CommandTOL,
-                             CommandTOLResponse, ParamGet, ParamGetResponse, ParamSet, ParamSetResponse, SetMode,
-                             SetModeResponse, StreamRate, StreamRateResponse, WaypointClear, WaypointClearResponse,
-                             WaypointPull, WaypointPullResponse, WaypointPush, WaypointPushResponse)
+from geographic_msgs.msg import GeoPoseStamped
+from geometry_msgs.msg import PoseStamped, TransformStamped, Twist, TwistStamped, Vector3Stamped
+from mavros_msgs.msg import (Altitude, AttitudeTarget, CameraImageCaptured, EstimatorStatus, ExtendedState,
+                             GlobalPositionTarget, HomePosition, PositionTarget, RCIn, State, StatusText, Thrust,
+                             VFR_HUD, Waypoint, WaypointList, WaypointReached)
+from mavros_msgs.srv import (CommandBool, CommandBoolResponse, CommandHome, CommandHomeResponse, CommandInt,
+                             CommandIntResponse, CommandLong, CommandLongResponse, CommandTOL, CommandTOLResponse,
+                             CommandTriggerControl, CommandTriggerControlResponse, MessageInterval,
+                             MessageIntervalResponse, SetMode, SetModeResponse, StreamRate, StreamRateResponse,
+                             WaypointClear, WaypointClearResponse, WaypointPull, WaypointPullResponse, WaypointPush,
+                             WaypointPushResponse, WaypointSetCurrent, WaypointSetCurrentResponse)
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import BatteryState, Imu, NavSatFix, NavSatStatus
-from std_msgs.msg import Float64
+from sensor_msgs.msg import BatteryState, Imu, NavSatFix, NavSatStatus, TimeReference
+from std_msgs.msg import Float64, UInt32
 from std_srvs.srv import Empty, EmptyResponse
 
-from uav_sim_bridge import commands, frames
+from uav_sim_bridge import commands, frames, mission
 from uav_sim_bridge import ros_messages as rm
 from uav_sim_bridge.cameras import CameraSpec, camera_pose_in_world, organised_point_cloud
-from uav_sim_bridge.flight_controller import MissionItem, Setpoint, SetpointError
-from uav_sim_bridge.mavlink_endpoint import MavlinkConfig, MavlinkEndpoint  # MAVLink endpoint (issue 9)
+from uav_sim_bridge.mavlink_endpoint import MavlinkConfig, MavlinkEndpoint
+from uav_sim_bridge.mavros_param import MavrosParamPlugin
+from uav_sim_bridge.mission import MissionItemError
+from uav_sim_bridge.setpoints import AttitudeSetpoint, Setpoint, SetpointError
 from uav_sim_bridge.sim_core import ModelPose, SimConfig, Simulator
 
 MAV_RESULT_ACCEPTED = 0
@@ -88,6 +95,7 @@ MAV_RESULT_FAILED = 4
 FORCE_DISARM_MAGIC = 21196.0
 MAV_STATE_STANDBY = 3
 MAV_STATE_ACTIVE = 4
+ATTITUDE_PAIR_WINDOW = 0.1  # s between the stamps of an attitude (or rates) message and the thrust it goes with
 
 
 class SimNode:
@@ -115,19 +123,20 @@ class SimNode:
                            float(gp("~home_alt", 488.0))),
             fc_params=dict(gp("~fcu_params", {}) or {}),
             gps_noise_sigma=float(gp("~gps_noise_sigma", 0.0)),
+            spawn=tuple(float(gp(f"~{k}", 0.0)) for k in ("x", "y", "z", "R", "P", "Y")),  # type: ignore[arg-type]
         )
         self.sim = Simulator(config)
         self.lock = threading.RLock()
         self.paused = bool(gp("~start_paused", False))
         self._gate = threading.Condition(self.lock)
         # lockstep: (stamp, arrival number, setpoint) waiting for the next gate
-        self._pending: List[Tuple[float, int, Setpoint]] = []
+        self._pending: List[Tuple[float, int, Union[Setpoint, AttitudeSetpoint]]] = []
         self._arrivals = 0
         self._bad_setpoints = 0
         self._last_state_key: Optional[tuple] = None
         self._last_landed: Optional[int] = None
-        self._last_mission_seq = -1
-        self._last_reached = -1
+        self._last_mission_seq: Optional[Tuple[int, int]] = None
+        self._reached_cursor = 0
         self._pacing_reset = True
         self._frame_due = {spec.name: 0.0 for spec in config.cameras}
         self._next_clock = 0.0
@@ -137,12 +146,17 @@ class SimNode:
         self._achieved_rtf = 0.0
         self._battery = 1.0
         self._specs = {spec.name: spec for spec in config.cameras}
+        self._att_parts: Dict[str, Tuple[object, float]] = {}  # setpoint_attitude: newest (msg, stamp) per part
+        self._next_vfr = 0.0
+        self._home_seen: Optional[Tuple[float, float, float]] = None
         # Without lockstep, render in a child process on the other core; lockstep renders in line, since the
         # controller's answer to a frame has to arrive at that frame's sim time.
         self.worker = (self.sim.start_render_worker()
                        if self.cameras_on and bool(gp("~render_process", True)) and not self.lockstep else None)
         self._make_interfaces()
-        # MAVLink endpoint (issue 9): PX4 SITL's UDP links on the same flight controller.
+        self.params = MavrosParamPlugin(self.sim.fc.params, self.lock, f"/{self.mavros_ns}", self._log_result)
+        self.params.pull()  # mavros pulls the FCU's parameters once connected
+        # MAVLink endpoint: PX4 SITL's UDP links on the same flight controller.
         self.mavlink: Optional[MavlinkEndpoint] = None
         if bool(gp("~mavlink", True)):
             self.mavlink = MavlinkEndpoint(self, MavlinkConfig.px4_sitl(
@@ -152,6 +166,9 @@ class SimNode:
                 offboard_remote_port=int(gp("~mavlink_offboard_remote_port", 14540)),
                 remote_host=str(gp("~mavlink_remote_host", "127.0.0.1"))),
                 log_info=rospy.loginfo, log_warn=rospy.logwarn)
+        inert = str(gp("~inert_launch_args", "")).strip()
+        if inert:
+            rospy.loginfo(f"uav_sim_bridge: PX4 launch arguments accepted without effect: {inert}")
         rospy.loginfo("uav_sim_bridge: seed=%d scenario=%s rtf=%s lockstep=%s cameras=%s; models: %s",
                       config.seed, config.scenario, self.rtf or "max", self.lockstep, self.cameras_on,
                       ", ".join(self.sim.model_names()))
@@ -180,6 +197,16 @@ class SimNode:
         self.pub_waypoints = P(self._n("mission/waypoints"), WaypointList, queue_size=10, latch=True)
         self.pub_reached = P(self._n("mission/reached"), WaypointReached, queue_size=10)
         self.pub_models = P("/gazebo/model_states", ModelStates, queue_size=10)
+        self.pub_compass = P(self._n("global_position/compass_hdg"), Float64, queue_size=10)
+        self.pub_raw_fix = P(self._n("global_position/raw/fix"), NavSatFix, queue_size=10)
+        self.pub_raw_vel = P(self._n("global_position/raw/gps_vel"), TwistStamped, queue_size=10)
+        self.pub_raw_sats = P(self._n("global_position/raw/satellites"), UInt32, queue_size=10)
+        self.pub_vfr = P(self._n("vfr_hud"), VFR_HUD, queue_size=10)
+        self.pub_statustext = P(self._n("statustext/recv"), StatusText, queue_size=100)
+        self.pub_time_ref = P(self._n("time_reference"), TimeReference, queue_size=10)
+        self.pub_estimator = P(self._n("estimator_status"), EstimatorStatus, queue_size=10)
+        self.pub_rc_in = P(self._n("rc/in"), RCIn, queue_size=10)
+        self.pub_camera = P(self._n("camera/image_captured"), CameraImageCaptured, queue_size=100)
         self.pub_rtf = P("~real_time_factor", Float64, queue_size=1, latch=True)
         self.pub_truth = P("~ground_truth/odom", Odometry, queue_size=50)
         self.cam_pubs = {}
@@ -195,17 +222,24 @@ class SimNode:
         self.tf_static = tf2_ros.StaticTransformBroadcaster()
         self._send_static_tf()
 
-        S = rospy.Subscriber
-        self._subs = [
-            S(self._n("setpoint_raw/local"), PositionTarget, self._on_setpoint, (rm.setpoint_from_raw, True),
-              queue_size=10, tcp_nodelay=True),
-            S(self._n("setpoint_position/local"), PoseStamped, self._on_setpoint, (rm.setpoint_from_pose, True),
-              queue_size=10, tcp_nodelay=True),
-            S(self._n("setpoint_velocity/cmd_vel_unstamped"), Twist, self._on_setpoint,
-              (rm.setpoint_from_twist, False), queue_size=10, tcp_nodelay=True),
-            S(self._n("setpoint_velocity/cmd_vel"), TwistStamped, self._on_setpoint,
-              (lambda m: rm.setpoint_from_twist(m.twist), True), queue_size=10, tcp_nodelay=True),
+        to_local = self.sim.global_to_local
+        setpoint_topics = [  # (topic under mavros, type, message -> setpoint, stamped)
+            ("setpoint_raw/local", PositionTarget, rm.setpoint_from_raw, True),
+            ("setpoint_position/local", PoseStamped, rm.setpoint_from_pose, True),
+            ("setpoint_velocity/cmd_vel_unstamped", Twist, rm.setpoint_from_twist, False),
+            ("setpoint_velocity/cmd_vel", TwistStamped, lambda m: rm.setpoint_from_twist(m.twist), True),
+            ("setpoint_accel/accel", Vector3Stamped, rm.setpoint_from_accel, True),
+            ("setpoint_raw/attitude", AttitudeTarget, rm.attitude_from_target, True),
+            ("setpoint_raw/global", GlobalPositionTarget, lambda m: rm.setpoint_from_global_raw(m, to_local), True),
+            ("setpoint_position/global", GeoPoseStamped, lambda m: rm.setpoint_from_geopose(m, to_local), True),
         ]
+        attitude_parts = [("setpoint_attitude/attitude", PoseStamped, "attitude"),
+                          ("setpoint_attitude/cmd_vel", TwistStamped, "cmd_vel"),
+                          ("setpoint_attitude/thrust", Thrust, "thrust")]
+        self._subs = [rospy.Subscriber(self._n(topic), msg_type, self._on_setpoint, (convert, stamped), queue_size=10,
+                                       tcp_nodelay=True) for topic, msg_type, convert, stamped in setpoint_topics]
+        self._subs += [rospy.Subscriber(self._n(topic), msg_type, self._on_attitude_part, part, queue_size=10,
+                                        tcp_nodelay=True) for topic, msg_type, part in attitude_parts]
         V = rospy.Service
         self._srvs = [
             V(self._n("cmd/arming"), CommandBool, self._srv_arming),
@@ -213,11 +247,15 @@ class SimNode:
             V(self._n("cmd/takeoff"), CommandTOL, self._srv_takeoff),
             V(self._n("cmd/land"), CommandTOL, self._srv_land),
             V(self._n("set_mode"), SetMode, self._srv_set_mode),
-            V(self._n("param/get"), ParamGet, self._srv_param_get),
-            V(self._n("param/set"), ParamSet, self._srv_param_set),
             V(self._n("mission/push"), WaypointPush, self._srv_mission_push),
             V(self._n("mission/pull"), WaypointPull, self._srv_mission_pull),
             V(self._n("mission/clear"), WaypointClear, self._srv_mission_clear),
+            V(self._n("mission/set_current"), WaypointSetCurrent, self._srv_mission_set_current),
+            V(self._n("cmd/command_int"), CommandInt, self._srv_command_int),
+            V(self._n("cmd/set_home"), CommandHome, self._srv_set_home),
+            V(self._n("home_position/set"), CommandHome, self._srv_set_home),
+            V(self._n("cmd/trigger_control"), CommandTriggerControl, self._srv_trigger_control),
+            V(self._n("set_message_interval"), MessageInterval, self._srv_message_interval),
             V(self._n("set_stream_rate"), StreamRate, self._srv_stream_rate),
             V("/gazebo/set_model_state", SetModelState, self._srv_set_model_state),
             V("/gazebo/get_model_state", GetModelState, self._srv_get_model_state),
@@ -246,13 +284,41 @@ class SimNode:
         try:
             sp = convert(msg)
         except (SetpointError, ValueError) as exc:
-            self._bad_setpoints += 1
-            rospy.logwarn_throttle(2.0, f"uav_sim_bridge: setpoint dropped ({self._bad_setpoints} so far), "
-                                        f"keeping the last valid one: {exc}")
+            self._drop_setpoint(exc)
             return
+        self._submit(sp, rm.stamp_seconds(msg.header) if stamped else 0.0)
+
+    def _drop_setpoint(self, exc: Exception) -> None:
+        self._bad_setpoints += 1
+        rospy.logwarn_throttle(2.0, f"uav_sim_bridge: setpoint dropped ({self._bad_setpoints} so far), "
+                                    f"keeping the last valid one: {exc}")
+
+    def _on_attitude_part(self, msg, part: str) -> None:
+        """setpoint_attitude/{attitude,cmd_vel} + thrust: mavros pairs them by stamp (message_filters); so do we,
+        pairing each message with the newest of the other kind within ATTITUDE_PAIR_WINDOW s of its stamp."""
+        stamp = rm.stamp_seconds(msg.header)
+        with self.lock:
+            self._att_parts[part] = (msg, stamp)
+            if part != "thrust":
+                self._att_parts.pop("attitude" if part == "cmd_vel" else "cmd_vel", None)
+            thrust = self._att_parts.get("thrust")
+            target = self._att_parts.get("attitude") or self._att_parts.get("cmd_vel")
+        if thrust is None or target is None or abs(thrust[1] - target[1]) > ATTITUDE_PAIR_WINDOW:
+            return
+        try:
+            if isinstance(target[0], PoseStamped):
+                sp = rm.attitude_from_pose(target[0], thrust[0].thrust)
+            else:
+                sp = rm.rates_from_twist(target[0], thrust[0].thrust)
+        except (SetpointError, ValueError) as exc:
+            self._drop_setpoint(exc)
+            return
+        self._submit(sp, max(thrust[1], target[1]))
+
+    def _submit(self, sp, stamp: float) -> None:
+        """Hand a checked setpoint to the FCU now, or to the lockstep gate."""
         with self._gate:
             now = self.sim.time
-            stamp = rm.stamp_seconds(msg.header) if stamped else 0.0
             # An unstamped (0) setpoint counts as sent now, as mavros would stamp it on arrival.
             effective = stamp if stamp > 0.0 else now
             if self.lockstep:
@@ -260,14 +326,20 @@ class SimNode:
                 self._pending.append((effective, self._arrivals, sp))
                 self._gate.notify_all()
             else:
-                self.sim.fc.set_setpoint(sp, now)
+                self._apply_setpoint(sp, now)
+
+    def _apply_setpoint(self, sp, t: float) -> None:
+        fc = self.sim.fc
+        ok, reason = fc.set_attitude_setpoint(sp, t) if isinstance(sp, AttitudeSetpoint) else fc.set_setpoint(sp, t)
+        if not ok:
+            self._drop_setpoint(ValueError(reason))
 
     def _apply_pending(self) -> None:
         """Lockstep: apply the newest pending setpoint at the gate instant (deterministic in sim time)."""
         if self._pending:
             newest = max(self._pending, key=lambda item: (item[0], item[1]))  # newest stamp, then last to arrive
             self._pending.clear()
-            self.sim.fc.set_setpoint(newest[2], self.sim.time)
+            self._apply_setpoint(newest[2], self.sim.time)
 
     def _stream_active(self) -> bool:
         """A controller is streaming: setpoints wait at the gate, or the FCU saw one within COM_OF_LOSS_T."""
@@ -347,56 +419,33 @@ class SimNode:
         self._log_result(f"command {req.command}", result == MAV_RESULT_ACCEPTED, reason)
         return CommandLongResponse(success=result == MAV_RESULT_ACCEPTED, result=result)
 
-    def _param_value(self, name: str):
-        from mavros_msgs.msg import ParamValue
-
-        value = self.sim.fc.get_param(name)
-        if self.sim.fc.param_is_int(name):
-            return ParamValue(integer=int(value), real=0.0)
-        return ParamValue(integer=0, real=float(value))
-
-    def _srv_param_get(self, req) -> ParamGetResponse:
-        with self.lock:
-            if req.param_id not in self.sim.fc.param_names():
-                rospy.logwarn(f"uav_sim_bridge: param/get: unknown parameter {req.param_id!r}")
-                return ParamGetResponse(success=False)
-            return ParamGetResponse(success=True, value=self._param_value(req.param_id))
-
-    def _srv_param_set(self, req) -> ParamSetResponse:
-        with self.lock:
-            name = req.param_id
-            if name not in self.sim.fc.param_names():
-                rospy.logwarn(f"uav_sim_bridge: param/set: unknown parameter {name!r}")
-                return ParamSetResponse(success=False)
-            # mavros semantics: a non-zero integer field wins, otherwise the real field.
-            value = req.value.integer if req.value.integer != 0 else req.value.real
-            ok, reason = self.sim.fc.set_param(name, value)
-            self._log_result(f"param/set {name}={value}", ok, reason)
-            return ParamSetResponse(success=ok, value=self._param_value(name))
-
     def _waypoint_list(self) -> WaypointList:
+        """The mission in force as mavros shows it: each item as it was uploaded (frame, params, coordinates)."""
         fc = self.sim.fc
         wps = []
         for i, item in enumerate(fc.mission_items):
-            wps.append(Waypoint(frame=Waypoint.FRAME_LOCAL_ENU, command=item.command, is_current=(i == fc.mission_seq),
-                                autocontinue=True, param1=float(item.hold_time), param2=float(item.acceptance_radius),
-                                x_lat=item.x, y_long=item.y, z_alt=item.z))
+            frame, p1, p2, p3, p4, x, y, z = mission.item_to_wire(item)
+            wps.append(Waypoint(frame=frame, command=int(item.command), is_current=(i == fc.mission_seq),
+                                autocontinue=True, param1=p1, param2=p2, param3=p3, param4=p4, x_lat=x, y_long=y,
+                                z_alt=z))
         return WaypointList(current_seq=max(fc.mission_seq, 0), waypoints=wps)
 
     def _srv_mission_push(self, req) -> WaypointPushResponse:
         with self.lock:
             fc = self.sim.fc
-            items: List[MissionItem] = list(fc.mission_items[: req.start_index]) if req.start_index else []
+            items: List = list(fc.mission_items[: req.start_index]) if req.start_index else []
+            home = fc.home if fc.home is not None else (0.0, 0.0, 0.0)
             try:
-                home_local = fc.home
-                for wp in req.waypoints:
-                    x, y, z = rm.waypoint_xyz(wp.frame, wp.x_lat, wp.y_long, wp.z_alt, self.sim.config.home_geodetic,
-                                              home_local)
-                    items.append(MissionItem(x=x, y=y, z=z, command=int(wp.command), hold_time=float(wp.param1),
-                                             acceptance_radius=float(wp.param2) if wp.param2 > 0 else None))
+                for i, wp in enumerate(req.waypoints):
+                    wire = (int(wp.frame), wp.param1, wp.param2, wp.param3, wp.param4, wp.x_lat, wp.y_long, wp.z_alt)
+                    try:
+                        items.append(mission.item_from_wire(wire, int(wp.command), self.sim.origin_geodetic,
+                                                            home))
+                    except MissionItemError as exc:
+                        raise MissionItemError(exc.result, f"item {i + req.start_index}: {exc}") from None
                 ok, reason = fc.upload_mission(items)
-            except (ValueError, TypeError) as exc:
-                ok, reason = False, str(exc)
+            except MissionItemError as exc:
+                ok, reason = False, f"{exc} (MAV_MISSION_RESULT {exc.result})"
             self._log_result(f"mission/push of {len(req.waypoints)} items", ok, reason)
             if ok:
                 self.pub_waypoints.publish(self._waypoint_list())
@@ -414,6 +463,44 @@ class SimNode:
             wl = self._waypoint_list()
         self.pub_waypoints.publish(wl)
         return WaypointClearResponse(success=True)
+
+    def _srv_mission_set_current(self, req) -> WaypointSetCurrentResponse:
+        with self.lock:
+            ok, reason = self.sim.fc.set_mission_current(int(req.wp_seq), self.sim.time)
+            wl = self._waypoint_list()
+        self._log_result(f"mission/set_current {req.wp_seq}", ok, reason)
+        if ok:
+            self.pub_waypoints.publish(wl)
+        return WaypointSetCurrentResponse(success=ok)
+
+    def _srv_command_int(self, req) -> CommandIntResponse:
+        with self.lock:
+            params = commands.command_int_params(self.sim, int(req.frame), (req.param1, req.param2, req.param3,
+                                                                          req.param4), req.x, req.y, req.z)
+            result, reason = self.execute_command_long(int(req.command), params)
+        self._log_result(f"command_int {req.command}", result == MAV_RESULT_ACCEPTED, reason)
+        return CommandIntResponse(success=result == MAV_RESULT_ACCEPTED)
+
+    def _srv_set_home(self, req) -> CommandHomeResponse:
+        params = (1.0 if req.current_gps else 0.0, 0.0, 0.0, req.yaw, req.latitude, req.longitude, req.altitude)
+        with self.lock:
+            result, reason = self.execute_command_long(commands.MAV_CMD_DO_SET_HOME, params)
+        self._log_result("set home", result == MAV_RESULT_ACCEPTED, reason)
+        return CommandHomeResponse(success=result == MAV_RESULT_ACCEPTED, result=result)
+
+    def _srv_trigger_control(self, req) -> CommandTriggerControlResponse:
+        params = (1.0 if req.trigger_enable else 0.0, 1.0 if req.sequence_reset else 0.0,
+                  1.0 if req.trigger_pause else 0.0)
+        with self.lock:
+            result, reason = self.execute_command_long(commands.DO_TRIGGER_CONTROL, params)
+        self._log_result("trigger control", result == MAV_RESULT_ACCEPTED, reason)
+        return CommandTriggerControlResponse(success=result == MAV_RESULT_ACCEPTED, result=result)
+
+    def _srv_message_interval(self, req) -> MessageIntervalResponse:
+        # The ROS topics' rates are the node's (~telemetry_rate); MAVLink links honour SET_MESSAGE_INTERVAL.
+        rospy.loginfo(f"uav_sim_bridge: set_message_interval id={req.message_id} rate={req.message_rate} "
+                      "accepted; ROS topic rates are fixed by ~telemetry_rate")
+        return MessageIntervalResponse(success=True)
 
     def _srv_stream_rate(self, req) -> StreamRateResponse:
         # Telemetry rates are fixed by ~telemetry_rate; accept the request as PX4 does for unknown streams.
@@ -519,6 +606,7 @@ class SimNode:
             self.pub_imu.publish(imu)
         if self.pub_rel_alt.get_num_connections():
             self.pub_rel_alt.publish(Float64(data=pos[2] - home[2]))
+        self._publish_gps_extras(t, pos, vel, q)
         if self.pub_global.get_num_connections():
             lat, lon, alt = self.sim.geodetic(pos)
             self.pub_global.publish(NavSatFix(header=rm.header(t, "base_link"),
@@ -532,11 +620,12 @@ class SimNode:
             odom.twist.twist = rm.twist(vel, frames.rotate(q, w_body))
             self.pub_global_local.publish(odom)
         if self.pub_alt.get_num_connections():
-            terrain = self.sim.terrain_height(pos[0], pos[1])
-            amsl = self.sim.config.home_geodetic[2] + pos[2]
+            terrain = self.sim.terrain_height_local(pos[0], pos[1])
+            true_z -= self.sim.origin[2]
+            amsl = self.sim.origin_geodetic[2] + pos[2]
             self.pub_alt.publish(Altitude(header=rm.header(t, "map"), monotonic=pos[2], amsl=amsl, local=pos[2],
                                           relative=pos[2] - home[2],
-                                          terrain=self.sim.config.home_geodetic[2] + terrain,
+                                          terrain=self.sim.origin_geodetic[2] + terrain,
                                           bottom_clearance=true_z - terrain))
         if self.tf.pub_tf.get_num_connections():
             tf = TransformStamped()
@@ -553,14 +642,58 @@ class SimNode:
             self.pub_ext.publish(ExtendedState(header=rm.header(t, ""), vtol_state=ExtendedState.VTOL_STATE_MC,
                                                landed_state=landed))
 
-    def _publish_slow(self, t: float) -> None:
-        """1 Hz (sim) topics: state heartbeat, home, battery, model states."""
-        self._publish_state(t, force=True)
+    def _publish_home(self, t: float, force: bool = False) -> None:
+        """home_position/home (latched) once home is set, on every change and at 1 Hz."""
         home = self.sim.fc.home
+        if home is None or (not force and home == self._home_seen):
+            return
+        self._home_seen = home
         lat, lon, alt = self.sim.geodetic(home)
-        hp = HomePosition(header=rm.header(t, "map"), position=rm.point(home), orientation=rm.quaternion(frames.IDENTITY_QUAT))
+        hp = HomePosition(header=rm.header(t, "map"), position=rm.point(home),
+                          orientation=rm.quaternion(frames.IDENTITY_QUAT))
         hp.geo.latitude, hp.geo.longitude, hp.geo.altitude = lat, lon, alt
         self.pub_home.publish(hp)
+
+    def _publish_gps_extras(self, t: float, pos, vel, q) -> None:
+        """compass_hdg, raw GPS fix and velocity, vfr_hud (10 Hz), as mavros derives them from PX4's streams."""
+        heading = math.degrees(frames.yaw_enu_to_ned(frames.yaw_of(q))) % 360.0
+        if self.pub_compass.get_num_connections():
+            self.pub_compass.publish(Float64(data=heading))
+        if self.pub_raw_fix.get_num_connections():
+            lat, lon, alt = self.sim.geodetic(pos)
+            h_acc = max(0.3, 2.0 * self.sim.config.gps_noise_sigma)
+            fix = NavSatFix(header=rm.header(t, "base_link"), latitude=lat, longitude=lon, altitude=alt,
+                            status=NavSatStatus(status=NavSatStatus.STATUS_FIX, service=NavSatStatus.SERVICE_GPS),
+                            position_covariance_type=NavSatFix.COVARIANCE_TYPE_DIAGONAL_KNOWN)
+            fix.position_covariance = [h_acc ** 2, 0.0, 0.0, 0.0, h_acc ** 2, 0.0, 0.0, 0.0, 0.25]
+            self.pub_raw_fix.publish(fix)
+        if self.pub_raw_vel.get_num_connections():
+            self.pub_raw_vel.publish(TwistStamped(header=rm.header(t, "base_link"),
+                                                  twist=rm.twist(vel, (0.0, 0.0, 0.0))))
+        if t + 1e-9 >= self._next_vfr:
+            self._next_vfr = t + 0.1
+            if self.pub_vfr.get_num_connections():
+                ground_speed = math.hypot(vel[0], vel[1])
+                thrust = self.sim.fc.thrust_setpoint / self.sim.vehicle.max_total_thrust
+                self.pub_vfr.publish(VFR_HUD(header=rm.header(t, "base_link"), airspeed=ground_speed,
+                                             groundspeed=ground_speed, heading=int(round(heading)) % 360,
+                                             throttle=min(max(thrust, 0.0), 1.0),
+                                             altitude=self.sim.origin_geodetic[2] + pos[2], climb=vel[2]))
+
+    def _publish_slow(self, t: float) -> None:
+        """1 Hz (sim) topics: state heartbeat, home, battery, estimator status, time reference, empty rc/in."""
+        self._publish_state(t, force=True)
+        self._publish_home(t, force=True)
+        self.pub_estimator.publish(EstimatorStatus(
+            header=rm.header(t, "map"), attitude_status_flag=True, velocity_horiz_status_flag=True,
+            velocity_vert_status_flag=True, pos_horiz_rel_status_flag=True, pos_horiz_abs_status_flag=True,
+            pos_vert_abs_status_flag=True, pos_vert_agl_status_flag=True, const_pos_mode_status_flag=False,
+            pred_pos_horiz_rel_status_flag=True, pred_pos_horiz_abs_status_flag=True, gps_glitch_status_flag=False,
+            accel_error_status_flag=False))
+        self.pub_time_ref.publish(TimeReference(header=rm.header(t, ""), time_ref=rospy.Time.from_sec(t),
+                                                source="fcu"))
+        self.pub_rc_in.publish(RCIn(header=rm.header(t, ""), rssi=0, channels=[]))  # no RC, as PX4 SITL
+        self.pub_raw_sats.publish(UInt32(data=12))
         if self.sim.fc.armed:
             self._battery = max(0.0, self._battery - 1.0 / 1800.0)  # ~30 min endurance at hover
         self.pub_battery.publish(BatteryState(header=rm.header(t, "base_link"), voltage=10.5 + 2.1 * self._battery,
@@ -599,12 +732,28 @@ class SimNode:
             pubs["depth"].publish(rm.depth_image(frame.depth_m, t, optical))
 
     def _drain_events(self) -> None:
+        """FCU events -> the log and statustext/recv (refusals and failsafes as warnings); triggered images ->
+        camera/image_captured."""
         events = self.sim.fc.events
         while events:
-            rospy.loginfo(f"uav_sim_bridge: FCU: {events.popleft()}")
+            text = events.popleft()
+            rospy.loginfo(f"uav_sim_bridge: FCU: {text}")
+            warn = any(word in text for word in ("refused", "failsafe", "rejected", "lost"))
+            self.pub_statustext.publish(StatusText(header=rm.header(self.sim.time, ""), text=text[:200],
+                                                   severity=StatusText.WARNING if warn else StatusText.INFO))
+        images = self.sim.fc.camera_images
+        while images:
+            image = images.popleft()
+            lat, lon, alt = self.sim.geodetic(image.position)
+            home = self.sim.fc.home or (0.0, 0.0, 0.0)
+            msg = CameraImageCaptured(header=rm.header(image.t, "map"), orientation=rm.quaternion(image.orientation),
+                                      relative_alt=image.position[2] - home[2], image_index=image.index,
+                                      capture_result=1, file_url="")
+            msg.geo.latitude, msg.geo.longitude, msg.geo.altitude = lat, lon, alt
+            self.pub_camera.publish(msg)
 
     def _after_step(self, t: float) -> None:
-        if self.mavlink is not None:  # MAVLink streams (issue 9): a float comparison unless one is due
+        if self.mavlink is not None:  # MAVLink streams: a float comparison unless one is due
             self.mavlink.tick(t)
         if t + 1e-9 >= self._next_clock:
             self._publish_clock(t)
@@ -616,12 +765,10 @@ class SimNode:
             with self.lock:
                 self._publish_telemetry(t)
                 self._publish_state(t)
-                reached = self.sim.fc.mission_reached
-                if reached != self._last_reached:
-                    self._last_reached = reached
-                    if reached >= 0:
-                        self.pub_reached.publish(WaypointReached(header=rm.header(t, ""), wp_seq=reached))
-                seq = self.sim.fc.mission_seq
+                self._reached_cursor, reached = self.sim.fc.reached_since(self._reached_cursor)
+                for seq in reached:
+                    self.pub_reached.publish(WaypointReached(header=rm.header(t, ""), wp_seq=seq))
+                seq = (self.sim.fc.mission_seq, self.sim.fc.mission_version)
                 if seq != self._last_mission_seq:
                     self._last_mission_seq = seq
                     self.pub_waypoints.publish(self._waypoint_list())
@@ -661,6 +808,8 @@ class SimNode:
         wall0 = sim0 = 0.0
         rtf_wall, rtf_sim = time.monotonic(), self.sim.time
         self._publish_state(0.0, force=True)
+        self.pub_waypoints.publish(self._waypoint_list())  # mavros publishes the pulled mission, empty or not
+        self._publish_home(0.0)
         self._after_step(0.0)
         while not rospy.is_shutdown():
             if self.paused:
@@ -686,7 +835,8 @@ class SimNode:
                 rtf_wall, rtf_sim = now, t
 
     def shutdown(self) -> None:
-        if self.mavlink is not None:  # MAVLink endpoint (issue 9)
+        self.params.close()
+        if self.mavlink is not None:
             self.mavlink.close()
         with self.lock:
             self.sim.close()

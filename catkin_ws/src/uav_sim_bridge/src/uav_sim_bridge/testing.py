@@ -105,16 +105,20 @@ class MavrosTestBase(unittest.TestCase):
         sp.velocity.x, sp.velocity.y, sp.velocity.z, sp.yaw_rate = vx, vy, vz, yaw_rate
         self.setpoint = sp
 
-    def start_stream(self, rate_hz: float = 20.0) -> None:
-        """Publish self.setpoint at rate_hz (sim time) in a background thread, as an offboard client must."""
+    def start_stream(self, rate_hz: float = 20.0, send: Optional[Callable[[], None]] = None) -> None:
+        """Publish self.setpoint at rate_hz (sim time) in a background thread, as an offboard client must; or call
+        send() at that rate instead (a client streaming other setpoint topics)."""
         self._stream_on = True
+
+        def publish_setpoint() -> None:
+            sp = self.setpoint
+            sp.header.stamp = rospy.Time.now()
+            self.setpoint_pub.publish(sp)
 
         def loop() -> None:
             rate = rospy.Rate(rate_hz)
             while self._stream_on and not rospy.is_shutdown():
-                sp = self.setpoint
-                sp.header.stamp = rospy.Time.now()
-                self.setpoint_pub.publish(sp)
+                (send or publish_setpoint)()
                 try:
                     rate.sleep()
                 except rospy.ROSInterruptException:
