@@ -11,9 +11,14 @@ import math
 import rospy
 import rostest
 from geometry_msgs.msg import PoseStamped, Quaternion, TwistStamped
-from mavros_msgs.msg import (AttitudeTarget, CameraImageCaptured, CommandCode, HomePosition, Param, ParamValue, State,
-                             StatusText, Thrust, Waypoint, WaypointList, WaypointReached)
-from mavros_msgs.srv import ParamPull, WaypointClear, WaypointPush
+from sensor_msgs.msg import BatteryState, NavSatFix, TimeReference
+from std_msgs.msg import Float64
+from geographic_msgs.msg import GeoPoseStamped
+from mavros_msgs.msg import (VFR_HUD, Altitude, AttitudeTarget, CameraImageCaptured, CommandCode, EstimatorStatus,
+                             GlobalPositionTarget, HomePosition, Param, ParamValue, RCIn, State, StatusText, Thrust,
+                             Waypoint, WaypointList, WaypointReached)
+from mavros_msgs.srv import (CommandHome, CommandInt, CommandTriggerControl, ParamPull, ParamPush, WaypointClear,
+                             WaypointPush, WaypointSetCurrent)
 from pymavlink import mavutil
 
 from uav_sim_bridge.frames import quat_from_euler
@@ -34,6 +39,7 @@ class Px4ClientTest(MavrosTestBase):
             rospy.Subscriber("/mavros/camera/image_captured", CameraImageCaptured, self.events["images"].append),
         ]
         self.pose_pub = rospy.Publisher("/mavros/setpoint_position/local", PoseStamped, queue_size=10)
+        self.wait_for(lambda: all(s.get_num_connections() for s in self._extra), 10.0, "event topics connected")
 
     def tearDown(self):
         for s in self._extra:
@@ -90,6 +96,13 @@ class Px4ClientTest(MavrosTestBase):
         res = rospy.ServiceProxy("/mavros/param/pull", ParamPull)(force_pull=True)
         self.assertTrue(res.success and res.param_received == len(names), res)
         self.wait_for(lambda: len(self.events["param_value"]) >= len(names), 30.0, "param_value for every parameter")
+        for topic, msg_type in (("global_position/compass_hdg", Float64), ("global_position/raw/fix", NavSatFix),
+                                ("global_position/raw/gps_vel", TwistStamped), ("vfr_hud", VFR_HUD),
+                                ("time_reference", TimeReference), ("estimator_status", EstimatorStatus),
+                                ("rc/in", RCIn), ("altitude", Altitude), ("battery", BatteryState)):
+            rospy.wait_for_message(f"/mavros/{topic}", msg_type, timeout=10.0)
+        hdg = rospy.wait_for_message("/mavros/global_position/compass_hdg", Float64, timeout=10.0).data
+        self.assertAlmostEqual(hdg, 90.0, delta=1.0)  # yaw 0 ENU (facing east) is heading 90 deg
 
     def test_2_sets_standard_px4_parameters(self):
         for name, value in (("COM_RCL_EXCEPT", 4), ("NAV_DLL_ACT", 0), ("COM_ARM_WO_GPS", 1),
@@ -100,6 +113,14 @@ class Px4ClientTest(MavrosTestBase):
             self.wait_for(lambda n=name: any(p.param_id == n for p in self.events["param_value"]), 10.0,
                           f"param_value for {name}")
             self.assertEqual(rospy.get_param(f"/mavros/param/{name}"), value)
+        # param/push sends what is on the parameter server (mavros semantics): known names only
+        rospy.set_param("/mavros/param/MPC_XY_VEL_MAX", 9.0)
+        rospy.set_param("/mavros/param/NO_SUCH_PARAM", 3)
+        res = rospy.ServiceProxy("/mavros/param/push", ParamPush)()
+        self.assertTrue(res.success and res.param_transfered >= 1000, res)
+        self.assertAlmostEqual(self.param_get_srv(param_id="MPC_XY_VEL_MAX").value.real, 9.0, places=4)
+        rospy.delete_param("/mavros/param/NO_SUCH_PARAM")
+        self.param_set("MPC_XY_VEL_MAX", 12.0)
         self.param_set("NO_SUCH_PARAM", 1, expect=False)
         res = self.param_set("MPC_XY_CRUISE", 1.0, expect=False)  # PX4's range starts at 3 m/s
         self.assertAlmostEqual(res.value.real, 6.0, places=4)
@@ -126,42 +147,39 @@ class Px4ClientExtendedTest(Px4ClientTest):
     """The rtf-0 run: the same, plus attitude/thrust offboard and missions over mavros and MAVLink."""
 
     def test_4_attitude_thrust_offboard_climbs_and_crosses_a_boundary(self):
+        """PX4's attctl integration test: a tilted attitude at thrust 0.7 must climb and cross a boundary."""
         self.reset_world()
         att_pub = rospy.Publisher("/mavros/setpoint_raw/attitude", AttitudeTarget, queue_size=10)
+        pose_pub = rospy.Publisher("/mavros/setpoint_attitude/attitude", PoseStamped, queue_size=10)
+        thrust_pub = rospy.Publisher("/mavros/setpoint_attitude/thrust", Thrust, queue_size=10)
+        self.wait_for(lambda: all(p.get_num_connections() for p in (att_pub, pose_pub, thrust_pub)), 10.0, "subs")
         sp = AttitudeTarget(type_mask=AttitudeTarget.IGNORE_ROLL_RATE | AttitudeTarget.IGNORE_PITCH_RATE
                             | AttitudeTarget.IGNORE_YAW_RATE, thrust=0.7)
         sp.orientation = Quaternion(*quat_from_euler(-0.25, 0.15, 0.0))
-        self.wait_for(lambda: att_pub.get_num_connections() > 0, 10.0, "attitude subscriber")
-        sp.header.stamp = rospy.Time.now()
-        att_pub.publish(sp)
+        self._stamped(att_pub, sp)
         self.sim_sleep(0.05)
-        self.set_mode("OFFBOARD")
-        self.start_stream(20.0, lambda: self._stamped(att_pub, sp))
+        self.set_mode("OFFBOARD")  # one attitude setpoint is enough
+        send = [lambda: self._stamped(att_pub, sp)]
+        self.start_stream(20.0, lambda: send[0]())
         self.arm(True)
         p = lambda: self.pose.pose.position  # noqa: E731
         self.wait_for(lambda: p().x > 20.0 and p().y > 10.0 and p().z > 10.0, 60.0, "boundary x>20, y>10, z>10")
         # bad ones (zero quaternion, NaN, thrust > 1) are refused and the stream goes on
         for q, thrust in (((0, 0, 0, 0), 0.5), ((math.nan, 0, 0, 1), 0.5), ((0, 0, 0, 1), 1.5)):
             bad = AttitudeTarget(type_mask=7, thrust=thrust, orientation=Quaternion(*q))
-            bad.header.stamp = rospy.Time.now()
-            att_pub.publish(bad)
+            self._stamped(att_pub, bad)
         self.sim_sleep(0.5)
         self.assertEqual(self.state.mode, "OFFBOARD", self.describe())
-        self.stop_stream()
         # setpoint_attitude/attitude + thrust, level at MPC_THR_HOVER: the climb no longer accelerates
         hover = self.param_get_srv(param_id="MPC_THR_HOVER").value.real
-        pose_pub = rospy.Publisher("/mavros/setpoint_attitude/attitude", PoseStamped, queue_size=10)
-        thrust_pub = rospy.Publisher("/mavros/setpoint_attitude/thrust", Thrust, queue_size=10)
-        self.wait_for(lambda: pose_pub.get_num_connections() and thrust_pub.get_num_connections(), 10.0, "subs")
         level, thrust = self.pose_setpoint(0.0, 0.0, 0.0), Thrust(thrust=hover)
 
         def pair():
-            stamp = rospy.Time.now()
-            level.header.stamp = thrust.header.stamp = stamp  # mavros pairs the two by their stamps
+            level.header.stamp = thrust.header.stamp = rospy.Time.now()  # mavros pairs the two by their stamps
             pose_pub.publish(level)
             thrust_pub.publish(thrust)
 
-        self.start_stream(20.0, pair)
+        send[0] = pair
         self.sim_sleep(1.0)
         vz0 = self.velocity.twist.linear.z
         self.sim_sleep(2.0)
@@ -248,6 +266,55 @@ class Px4ClientExtendedTest(Px4ClientTest):
         speed = conn.recv_match(type="MISSION_ITEM_INT", blocking=True, timeout=10)
         self.assertEqual((speed.command, speed.frame, speed.param2), (178, 2, 3.0))
         conn.close()
+
+    def test_7_global_setpoints_gcs_commands_home_and_mission_current(self):
+        self.reset_world()
+        home = self.home()
+        geo_pub = rospy.Publisher("/mavros/setpoint_position/global", GeoPoseStamped, queue_size=10)
+        raw_pub = rospy.Publisher("/mavros/setpoint_raw/global", GlobalPositionTarget, queue_size=10)
+        self.wait_for(lambda: geo_pub.get_num_connections() and raw_pub.get_num_connections(), 10.0, "subscribers")
+        geo = GeoPoseStamped()
+        geo.pose.position.latitude, geo.pose.position.longitude = self.latlon(5.0, 5.0)
+        geo.pose.position.altitude = home.geo.altitude + 4.0  # AMSL, as mavros sends it (GLOBAL_INT)
+        geo.pose.orientation.w = 1.0
+        self._stamped(geo_pub, geo)
+        self.sim_sleep(0.05)
+        self.set_mode("OFFBOARD")
+        send = [lambda: self._stamped(geo_pub, geo)]
+        self.start_stream(20.0, lambda: send[0]())
+        self.arm(True)
+        self.wait_for(lambda: self.position_error((5.0, 5.0, home.position.z + 4.0)) < 0.3, 60.0, "global pose")
+        G = GlobalPositionTarget
+        raw = G(coordinate_frame=G.FRAME_GLOBAL_REL_ALT, type_mask=G.IGNORE_VX | G.IGNORE_VY | G.IGNORE_VZ | G.IGNORE_AFX
+                | G.IGNORE_AFY | G.IGNORE_AFZ | G.IGNORE_YAW_RATE)
+        raw.latitude, raw.longitude = self.latlon(10.0, 0.0)
+        raw.altitude = 3.0
+        send[0] = lambda: self._stamped(raw_pub, raw)  # the same stream goes on with the other setpoint kind
+        self.wait_for(lambda: self.position_error((10.0, 0.0, home.position.z + 3.0)) < 0.3, 60.0, "raw global")
+        self.stop_stream()
+        # a GCS "go to": COMMAND_INT DO_REPOSITION with the change-mode flag -> AUTO.LOITER flying there
+        lat, lon = self.latlon(0.0, 10.0)
+        res = rospy.ServiceProxy("/mavros/cmd/command_int", CommandInt)(
+            frame=6, command=CommandCode.DO_REPOSITION, param1=-1, param2=1, param4=math.nan,
+            x=int(lat * 1e7), y=int(lon * 1e7), z=5.0)
+        self.assertTrue(res.success, self.describe())
+        self.wait_for(lambda: self.state.mode == "AUTO.LOITER"
+                      and self.position_error((0.0, 10.0, home.position.z + 5.0)) < 0.3, 60.0, "reposition")
+        res = rospy.ServiceProxy("/mavros/home_position/set", CommandHome)(current_gps=True)
+        self.assertTrue(res.success, res)
+        self.wait_for(lambda: abs(self.home().position.y - 10.0) < 0.3, 10.0, "home moved here")
+        res = rospy.ServiceProxy("/mavros/cmd/trigger_control", CommandTriggerControl)(trigger_enable=True)
+        self.assertTrue(res.success, res)
+        # mission/set_current
+        wps = [Waypoint(frame=REL_ALT, command=CommandCode.NAV_WAYPOINT, autocontinue=True, x_lat=la, y_long=lo,
+                        z_alt=5.0) for la, lo in (self.latlon(0, 10), self.latlon(5, 10), self.latlon(5, 15))]
+        self.assertTrue(rospy.ServiceProxy("/mavros/mission/push", WaypointPush)(start_index=0, waypoints=wps).success)
+        self.assertTrue(rospy.ServiceProxy("/mavros/mission/set_current", WaypointSetCurrent)(wp_seq=2).success)
+        self.wait_for(lambda: rospy.wait_for_message("/mavros/mission/waypoints", WaypointList,
+                                                     timeout=5.0).current_seq == 2, 10.0, "current item 2")
+        self.assertFalse(rospy.ServiceProxy("/mavros/mission/set_current", WaypointSetCurrent)(wp_seq=7).success)
+        rospy.ServiceProxy("/mavros/mission/clear", WaypointClear)()
+        self.reset_world()
 
 
 if __name__ == "__main__":

@@ -585,6 +585,67 @@ def test_5_mission_upload_stall_refusal_and_clear(rig: Rig) -> None:
     assert rig.ep.stats["handler_errors"] == 0, rig.ep.stats
 
 
+def test_5b_gcs_commands_joystick_and_attitude_target(rig: Rig) -> None:
+    """What a GCS and an SDK send besides setpoints: COMMAND_INT DO_REPOSITION ("go to"), DO_CHANGE_SPEED,
+    DO_SET_HOME, MANUAL_CONTROL in POSCTL, SET_ATTITUDE_TARGET in OFFBOARD."""
+    rig.ensure_landed_disarmed()
+    c = rig.api
+    lat, lon = _latlon(rig, 12.0, 4.0)
+    rel = M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+
+    def command_int(cmd, frame, p1, p2, p3, p4, x, y, z):
+        c.inbox = [m for m in c.inbox if m.get_type() != "COMMAND_ACK"]
+        c.conn.mav.command_int_send(1, 1, frame, cmd, 0, 0, p1, p2, p3, p4, x, y, z)
+        return rig.wait_msg(c, "COMMAND_ACK", lambda m: m.command == cmd, what=f"ack {cmd}").result
+
+    flags = 1  # MAV_DO_REPOSITION_FLAGS_CHANGE_MODE
+    assert command_int(192, rel, -1, flags, 0, NAN, lat, lon, 4.0) == M.MAV_RESULT_DENIED  # on the ground
+    assert rig.command(22, 0, 0, 0, NAN, NAN, NAN, rig.sim.origin_geodetic[2] + 3.0) == M.MAV_RESULT_ACCEPTED
+    rig.run(30.0, lambda: rig.fc.mode == "AUTO.LOITER" and not rig.fc.landed, "takeoff done", wall=30.0)
+    assert rig.command(178, 1, 2.0, -1) == M.MAV_RESULT_ACCEPTED  # DO_CHANGE_SPEED 2 m/s
+    assert command_int(192, rel, -1, flags, 0, 90.0, lat, lon, 4.0) == M.MAV_RESULT_ACCEPTED
+    top = [0.0]
+
+    def near() -> bool:
+        v = rig.sim.estimated_state().velocity
+        top[0] = max(top[0], math.hypot(v[0], v[1]))
+        p = rig.sim.estimated_state().position
+        return math.hypot(p[0] - 12.0, p[1] - 4.0) < 0.2 and abs(p[2] - 4.0 - rig.fc.home[2]) < 0.2
+    rig.run(60.0, near, "DO_REPOSITION target", wall=30.0)
+    assert rig.fc.mode == "AUTO.LOITER" and 1.7 < top[0] < 2.3, (rig.describe(), top[0])
+    assert abs(frames.wrap_pi(frames.yaw_of(rig.sim.true_state().orientation))) < 0.1  # 90 deg NED = east
+    # DO_SET_HOME here (param1 = 1), then at a given place (params 5-7)
+    assert rig.command(179, 1.0) == M.MAV_RESULT_ACCEPTED
+    assert math.hypot(rig.fc.home[0] - 12.0, rig.fc.home[1] - 4.0) < 0.3
+    h_lat, h_lon = _latlon(rig, 0.0, 0.0)  # COMMAND_INT: float32 COMMAND_LONG params cannot carry lat/lon to 1 cm
+    amsl = M.MAV_FRAME_GLOBAL_INT
+    assert command_int(179, amsl, 0.0, 0, 0, 0, h_lat, h_lon, rig.sim.origin_geodetic[2]) == M.MAV_RESULT_ACCEPTED
+    assert math.hypot(*rig.fc.home[:2]) < 0.05, rig.fc.home
+    # a GCS virtual joystick in POSCTL: forward stick flies along the heading (east), released it holds
+    assert rig.set_mode_msg("POSCTL") == M.MAV_RESULT_ACCEPTED
+    x0 = rig.sim.estimated_state().position[0]
+    for _ in range(40):  # 2 s at 20 Hz
+        c.conn.mav.manual_control_send(1, 500, 0, 500, 0, 0)
+        rig.run(0.05)
+    assert rig.sim.estimated_state().position[0] - x0 > 3.0 and rig.fc.mode == "POSCTL", rig.describe()
+    # SET_ATTITUDE_TARGET (NED quaternion, body-rate bits ignored): hover thrust holds, a NaN one is dropped
+    hover = rig.fc.get_param("MPC_THR_HOVER")
+    q_level = [1.0, 0.0, 0.0, 0.0]
+    dropped = rig.ep.stats["dropped_setpoints"]
+    c.conn.mav.set_attitude_target_send(0, 1, 1, 7, q_level, 0, 0, 0, hover)
+    rig.run(0.05)
+    assert rig.set_mode_msg("OFFBOARD") == M.MAV_RESULT_ACCEPTED  # one attitude setpoint is enough
+    for i in range(40):
+        c.conn.mav.set_attitude_target_send(0, 1, 1, 7, q_level, 0, 0, 0, hover)
+        if i == 20:
+            c.conn.mav.set_attitude_target_send(0, 1, 1, 7, [NAN, 0, 0, 0], 0, 0, 0, hover)
+            c.conn.mav.set_attitude_target_send(0, 1, 1, 7, q_level, 0, 0, 0, 1.5)
+        rig.run(0.05)
+    assert rig.fc.mode == "OFFBOARD" and not rig.fc.landed, rig.describe()
+    assert rig.ep.stats["dropped_setpoints"] == dropped + 2
+    rig.ensure_landed_disarmed()
+
+
 def test_6_other_targets_ignored_and_busy_port_leaves_link_out(rig: Rig) -> None:
     before = rig.ep.stats["not_for_us"]
     rig.api.inbox.clear()
