@@ -51,6 +51,22 @@ def test_param_encoding_is_px4_bytewise() -> None:
         decode_param(1.0, M.MAV_PARAM_TYPE_INT64)
 
 
+def test_heartbeat_base_mode_is_px4s() -> None:
+    """PX4's heartbeat: OFFBOARD is neither auto nor guided (mavros State.guided is False there), AUTO modes are
+    both, manual modes carry MANUAL_INPUT."""
+    for name in ("CUSTOM_MODE_ENABLED", "GUIDED_ENABLED", "STABILIZE_ENABLED", "AUTO_ENABLED", "MANUAL_INPUT_ENABLED",
+                 "SAFETY_ARMED"):
+        assert getattr(px4_modes, f"MAV_MODE_FLAG_{name}") == getattr(M, f"MAV_MODE_FLAG_{name}")
+    F = M
+    assert px4_modes.base_mode("OFFBOARD", True) == (F.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | F.MAV_MODE_FLAG_SAFETY_ARMED
+                                                     | F.MAV_MODE_FLAG_STABILIZE_ENABLED)
+    assert px4_modes.base_mode("AUTO.MISSION", False) == (F.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+                                                          | F.MAV_MODE_FLAG_STABILIZE_ENABLED
+                                                          | F.MAV_MODE_FLAG_AUTO_ENABLED | F.MAV_MODE_FLAG_GUIDED_ENABLED)
+    assert px4_modes.base_mode("POSCTL", False) & F.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+    assert not px4_modes.base_mode("AUTO.LOITER", False) & F.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+
+
 def test_setpoint_local_ned_converts_to_enu() -> None:
     sp = setpoint_from_local_ned(POSITION_MASK, M.MAV_FRAME_LOCAL_NED, (3.0, -2.0, -4.0), (NAN,) * 3,
                                  (NAN,) * 3, 0.0, NAN)

@@ -1098,14 +1098,7 @@ class MavlinkEndpoint:
     def _heartbeat(self):
         fc = self.owner.sim.fc
         mode = fc.mode
-        base = px4_modes.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | M.MAV_MODE_FLAG_STABILIZE_ENABLED \
-            | M.MAV_MODE_FLAG_GUIDED_ENABLED
-        if mode.startswith("AUTO") or mode == "OFFBOARD":
-            base |= M.MAV_MODE_FLAG_AUTO_ENABLED
-        if mode == "POSCTL":
-            base |= M.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
-        if fc.armed:
-            base |= px4_modes.MAV_MODE_FLAG_SAFETY_ARMED
+        base = px4_modes.base_mode(mode, fc.armed)
         return M.MAVLink_heartbeat_message(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_PX4, base,
                                            px4_modes.mode_to_custom(mode),
                                            M.MAV_STATE_ACTIVE if fc.armed else M.MAV_STATE_STANDBY, 3)

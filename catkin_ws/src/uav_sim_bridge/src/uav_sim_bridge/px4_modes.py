@@ -8,7 +8,12 @@ from __future__ import annotations
 from typing import Dict, Optional, Tuple
 
 MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
+MAV_MODE_FLAG_GUIDED_ENABLED = 8
+MAV_MODE_FLAG_STABILIZE_ENABLED = 16
+MAV_MODE_FLAG_AUTO_ENABLED = 4
+MAV_MODE_FLAG_MANUAL_INPUT_ENABLED = 64
 MAV_MODE_FLAG_SAFETY_ARMED = 128
+MANUAL_MODES = frozenset({"MANUAL", "ALTCTL", "POSCTL", "ACRO", "STABILIZED", "RATTITUDE"})
 
 # PX4 main modes
 MAIN_MANUAL = 1
@@ -42,6 +47,22 @@ _MODE_TO_PAIR: Dict[str, Tuple[int, int]] = {
     "AUTO.LAND": (MAIN_AUTO, SUB_AUTO_LAND),
 }
 _PAIR_TO_MODE: Dict[Tuple[int, int], str] = {v: k for k, v in _MODE_TO_PAIR.items()}
+
+
+def base_mode(mode: str, armed: bool) -> int:
+    """HEARTBEAT.base_mode as PX4's heartbeat stream builds it from the control mode: custom mode always, armed,
+    manual input for the manual modes, stabilize for everything but ACRO/MANUAL, auto + guided (+ stabilize) for
+    the AUTO modes only; OFFBOARD is neither auto nor guided. mavros's State.guided / manual_input read it."""
+    flags = MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+    if armed:
+        flags |= MAV_MODE_FLAG_SAFETY_ARMED
+    if mode in MANUAL_MODES:
+        flags |= MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+    if mode not in ("MANUAL", "ACRO"):
+        flags |= MAV_MODE_FLAG_STABILIZE_ENABLED
+    if mode.startswith("AUTO"):
+        flags |= MAV_MODE_FLAG_AUTO_ENABLED | MAV_MODE_FLAG_GUIDED_ENABLED
+    return flags
 
 
 def mode_to_custom(mode: str) -> int:

@@ -79,7 +79,7 @@ from sensor_msgs.msg import BatteryState, Imu, NavSatFix, NavSatStatus, TimeRefe
 from std_msgs.msg import Float64, UInt32
 from std_srvs.srv import Empty, EmptyResponse
 
-from uav_sim_bridge import commands, frames, mission
+from uav_sim_bridge import commands, frames, mission, px4_modes
 from uav_sim_bridge import ros_messages as rm
 from uav_sim_bridge.cameras import CameraSpec, camera_pose_in_world, organised_point_cloud
 from uav_sim_bridge.mavlink_endpoint import MavlinkConfig, MavlinkEndpoint
@@ -570,9 +570,11 @@ class SimNode:
         if not force and key == self._last_state_key:
             return
         self._last_state_key = key
+        base = px4_modes.base_mode(fc.mode, fc.armed)  # mavros derives guided / manual_input from it
         self.pub_state.publish(State(header=rm.header(t, ""), connected=True, armed=fc.armed,
-                                     guided=fc.mode in ("OFFBOARD",) or fc.mode.startswith("AUTO"),
-                                     manual_input=False, mode=fc.mode,
+                                     guided=bool(base & px4_modes.MAV_MODE_FLAG_GUIDED_ENABLED),
+                                     manual_input=bool(base & px4_modes.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED),
+                                     mode=fc.mode,
                                      system_status=MAV_STATE_ACTIVE if fc.armed else MAV_STATE_STANDBY))
 
     def _publish_telemetry(self, t: float) -> None:
