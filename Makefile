@@ -19,7 +19,7 @@ SEG_DATA := catkin_ws/src/drone_ml_main/segmentation_model/dataset
 
 .DEFAULT_GOAL := help
 .PHONY: help setup build test unit-test rostest demo flight-demo clean mission benchmark-missions benchmark dataset \
-	train-segmentation eval-segmentation train-rl eval-rl bench-rl fit-travel-model plots rviz
+	train-segmentation eval-segmentation train-rl eval-rl bench-rl fit-travel-model plots rviz goldens
 
 help: ## list the targets
 	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-16s %s\n", $$1, $$2}'
@@ -85,6 +85,9 @@ rviz: setup ## open rviz with the mission view on your display (MASTER=uri of a 
 
 benchmark: setup ## every speed/quality figure measured in one run -> runs/benchmark.json and a table
 	@$(ROS_ENV) && $(VENV_PY) tools/benchmark.py
+
+goldens: setup ## fly the golden missions and record them anew (only when behaviour is meant to change; CASES= some)
+	@$(ROS_ENV) && $(VENV_PY) tools/goldens.py record $(CASES)
 
 clean: ## remove build outputs and run folders (keeps the venv)
 	rm -rf catkin_ws/build catkin_ws/devel catkin_ws/logs catkin_ws/.catkin_tools runs

@@ -1,0 +1,124 @@
+#!/usr/bin/env python3
+"""Golden missions: a few fixed cases whose summaries and debug streams must not change unless meant to.
+
+Missions are deterministic under lockstep, so each case flown again gives, to the last digit, the summary and the
+control node's debug stream (``/actuate_RL_choice/debug``, every frame's phase, target, mode and setpoint) it
+gave when recorded. ``tests/test_mission.py`` flies the cases and compares; ``make goldens`` records them anew
+(only when behaviour is meant to change: say so in the commit).
+
+Usage: goldens.py record [CASE ...] | check [CASE ...] | list
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import importlib.util
+import json
+import platform
+import sys
+import tempfile
+from pathlib import Path
+from typing import Dict, List, Optional
+
+ROOT = Path(__file__).resolve().parents[1]
+GOLDEN_DIR = ROOT / "tests" / "goldens"
+WALL_CLOCK_KEYS = ("wall_time_s", "wall_time_total_s", "real_time_factor")  # the only non-deterministic fields
+DEBUG_TOPIC = "/actuate_RL_choice/debug"
+
+# name -> mission.py arguments
+CASES: Dict[str, List[str]] = {
+    "vineyard_row-0": ["--scenario", "vineyard_row", "--seed", "0"],
+    "scattered-1": ["--scenario", "scattered", "--seed", "1"],
+    "scattered-1-sigma0.7": ["--scenario", "scattered", "--seed", "1", "--sigma", "0.7"],
+    "scattered-2-gps0.5": ["--scenario", "scattered", "--seed", "2", "--gps-noise", "0.5"],
+    "vineyard_row-3-rl": ["--scenario", "vineyard_row", "--seed", "3", "--policy", "rl"],
+}
+
+
+def _mission_tool():
+    spec = importlib.util.spec_from_file_location("mission_tool", ROOT / "tools" / "mission.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def debug_stream(bag_path: Path) -> Dict[str, object]:
+    """Count and SHA-256 of the debug stream's messages, in order (JSON text as published)."""
+    import rosbag
+
+    digest = hashlib.sha256()
+    count = 0
+    with rosbag.Bag(str(bag_path)) as bag:
+        for _, msg, _ in bag.read_messages(topics=[DEBUG_TOPIC]):
+            digest.update(msg.data.encode())
+            digest.update(b"\n")
+            count += 1
+    return {"messages": count, "sha256": digest.hexdigest()}
+
+
+def fly(name: str, out: Path) -> Optional[dict]:
+    """Fly one case; the golden record (summary without wall-clock fields, debug stream), None if it failed."""
+    tool = _mission_tool()
+    args = tool.parse(CASES[name] + ["--out", str(out), "--no-plots", "--timeout", "900"])
+    summary = tool.run_mission(args)
+    if summary is None:
+        return None
+    return {"case": name, "args": CASES[name],
+            "summary": {k: v for k, v in summary.items() if k not in WALL_CLOCK_KEYS},
+            "debug_stream": debug_stream(out / "mission.bag")}
+
+
+def golden_path(name: str) -> Path:
+    return GOLDEN_DIR / f"{name}.json"
+
+
+def load(name: str) -> dict:
+    return json.loads(golden_path(name).read_text())
+
+
+def differences(golden: dict, got: dict) -> List[str]:
+    """Human-readable differences between a golden record and a new one (empty: identical)."""
+    out = []
+    gs, ns = golden["summary"], got["summary"]
+    for key in sorted(set(gs) | set(ns)):
+        if gs.get(key) != ns.get(key):
+            out.append(f"summary[{key!r}]: golden {json.dumps(gs.get(key))} now {json.dumps(ns.get(key))}")
+    if golden["debug_stream"] != got["debug_stream"]:
+        out.append(f"debug stream: golden {golden['debug_stream']} now {got['debug_stream']}")
+    return out
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("action", choices=("record", "check", "list"))
+    parser.add_argument("cases", nargs="*", help=f"default: all ({', '.join(CASES)})")
+    args = parser.parse_args(argv)
+    unknown = [c for c in args.cases if c not in CASES]
+    if unknown:
+        parser.exit(2, f"goldens: unknown case(s) {', '.join(unknown)}; known: {', '.join(CASES)}\n")
+    names = args.cases or list(CASES)
+    if args.action == "list":
+        print("\n".join(f"{n}: {' '.join(CASES[n])}" for n in names))
+        return 0
+    failed = 0
+    for name in names:
+        with tempfile.TemporaryDirectory(prefix=f"golden-{name}-") as tmp:
+            got = fly(name, Path(tmp))
+        if got is None:
+            print(f"goldens: {name}: the mission wrote no summary", file=sys.stderr)
+            failed += 1
+            continue
+        if args.action == "record":
+            got["recorded_on"] = {"python": platform.python_version(), "machine": platform.machine()}
+            GOLDEN_DIR.mkdir(parents=True, exist_ok=True)
+            golden_path(name).write_text(json.dumps(got, indent=1, sort_keys=True) + "\n")
+            print(f"goldens: {name}: recorded ({got['debug_stream']['messages']} debug messages)")
+        else:
+            diff = differences(load(name), got)
+            failed += bool(diff)
+            print(f"goldens: {name}: " + ("identical" if not diff else "DIFFERS\n  " + "\n  ".join(diff)))
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
