@@ -11,9 +11,10 @@ from typing import Callable, List, Optional, Tuple
 import pytest
 
 from uav_sim_bridge.dynamics import RigidBodyQuad
-from uav_sim_bridge.flight_controller import FlightController, FlightMode, LandedState
-from uav_sim_bridge.mission import MissionCommand, MissionItem
-from uav_sim_bridge.setpoints import (AttitudeSetpoint, Setpoint, SetpointError, SetpointFrame,
+from uav_sim_bridge.fcu.controller import FlightController
+from uav_sim_bridge.fcu.mission import MissionCommand, MissionItem
+from uav_sim_bridge.fcu.modes import FlightMode, LandedState
+from uav_sim_bridge.fcu.setpoints import (AttitudeSetpoint, Setpoint, SetpointError, SetpointFrame,
                                       attitude_setpoint_from_target, setpoint_from_position_target, validate_setpoint)
 from uav_sim_bridge.frames import quat_from_euler, wrap_pi, yaw_of
 from uav_sim_bridge.vehicle import IRIS

@@ -22,9 +22,11 @@ import pytest  # noqa: E402
 from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as M  # noqa: E402
 
-from uav_sim_bridge import commands, frames, px4_modes  # noqa: E402
-from uav_sim_bridge.flight_controller import LandedState  # noqa: E402
-from uav_sim_bridge.setpoints import (IGNORE_AFX, IGNORE_AFY, IGNORE_AFZ, IGNORE_VX, IGNORE_VY, IGNORE_VZ,  # noqa: E402
+from uav_sim_bridge import frames  # noqa: E402
+from uav_sim_bridge.fcu import commands  # noqa: E402
+from uav_sim_bridge.fcu import modes as px4_modes  # noqa: E402
+from uav_sim_bridge.fcu.modes import LandedState  # noqa: E402
+from uav_sim_bridge.fcu.setpoints import (IGNORE_AFX, IGNORE_AFY, IGNORE_AFZ, IGNORE_VX, IGNORE_VY, IGNORE_VZ,  # noqa: E402
                                       IGNORE_YAW_RATE, SetpointError, SetpointFrame)
 from uav_sim_bridge.mavlink_endpoint import (LinkConfig, MavlinkConfig, MavlinkEndpoint, decode_param,  # noqa: E402
                                              encode_param, setpoint_from_local_ned)

@@ -6,9 +6,9 @@ import math
 import pytest
 from pymavlink.dialects.v20 import common as M
 
-from uav_sim_bridge import camera_trigger, mission
-from uav_sim_bridge.camera_trigger import CameraTrigger
-from uav_sim_bridge.mission import MissionCommand, MissionItemError, check_accepted, item_from_wire, item_to_wire
+from uav_sim_bridge.fcu import camera_trigger, mission
+from uav_sim_bridge.fcu.camera_trigger import CameraTrigger
+from uav_sim_bridge.fcu.mission import MissionCommand, MissionItemError, check_accepted, item_from_wire, item_to_wire
 
 HOME_GEO = (47.397742, 8.545594, 488.0)
 HOME = (0.0, 0.0, 0.055)

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from uav_sim_bridge import px4_params
-from uav_sim_bridge.px4_params import HONOURED, SIM_DEFAULTS, ParamStore, catalogue
+from uav_sim_bridge.fcu import params as px4_params
+from uav_sim_bridge.fcu.params import HONOURED, SIM_DEFAULTS, ParamStore, catalogue
 
 ROOT = Path(__file__).resolve().parents[4]
 sys.path.insert(0, str(ROOT / "tools"))

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from typing import Callable, Optional, Sequence, Union
 
-from .flight_controller import VehicleState
+from .vehicle import VehicleState
 from .frames import Quat, Vec3, quat_from_euler, rotate, rotate_inverse
 from .vehicle import GRAVITY, IRIS, IrisParams, MotorModel, Rotor4, rotor_wrench
 

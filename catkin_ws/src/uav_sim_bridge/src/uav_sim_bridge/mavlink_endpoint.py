@@ -91,9 +91,10 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from uav_sim_bridge import commands, frames, mission, px4_modes
-from uav_sim_bridge.mission import MissionItem, MissionItemError
-from uav_sim_bridge.setpoints import (ATT_IGNORE_ATTITUDE, ATT_THRUST_BODY_SET, FORCE, IGNORE_AFX, IGNORE_AFY,
+from uav_sim_bridge import frames
+from uav_sim_bridge.fcu import commands, mission, modes
+from uav_sim_bridge.fcu.mission import MissionItem, MissionItemError
+from uav_sim_bridge.fcu.setpoints import (ATT_IGNORE_ATTITUDE, ATT_THRUST_BODY_SET, FORCE, IGNORE_AFX, IGNORE_AFY,
                                       IGNORE_PX, IGNORE_PY, IGNORE_VX, IGNORE_VY, AttitudeSetpoint, Setpoint,
                                       SetpointError, attitude_setpoint_from_target, setpoint_from_global_target,
                                       setpoint_from_position_target)
@@ -672,7 +673,7 @@ class MavlinkEndpoint:
 
     def _on_set_mode(self, link: _Link, addr: Addr, m) -> None:
         self._count("commands")
-        if not m.base_mode & px4_modes.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+        if not m.base_mode & modes.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
             result = commands.MAV_RESULT_DENIED
             reason = f"SET_MODE base_mode {m.base_mode} without MAV_MODE_FLAG_CUSTOM_MODE_ENABLED is not supported"
         else:
@@ -1098,9 +1099,9 @@ class MavlinkEndpoint:
     def _heartbeat(self):
         fc = self.owner.sim.fc
         mode = fc.mode
-        base = px4_modes.base_mode(mode, fc.armed)
+        base = modes.base_mode(mode, fc.armed)
         return M.MAVLink_heartbeat_message(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_PX4, base,
-                                           px4_modes.mode_to_custom(mode),
+                                           modes.mode_to_custom(mode),
                                            M.MAV_STATE_ACTIVE if fc.armed else M.MAV_STATE_STANDBY, 3)
 
     def _autopilot_version(self):

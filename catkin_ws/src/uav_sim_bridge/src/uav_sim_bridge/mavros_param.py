@@ -24,7 +24,7 @@ from mavros_msgs.srv import (ParamGet, ParamGetResponse, ParamPull, ParamPullRes
                              ParamSet, ParamSetResponse)
 from std_msgs.msg import Header
 
-from uav_sim_bridge.px4_params import ParamStore
+from uav_sim_bridge.fcu.params import ParamStore
 
 
 def param_value(store: ParamStore, name: str) -> ParamValue:

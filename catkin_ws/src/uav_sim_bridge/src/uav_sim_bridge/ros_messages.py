@@ -15,7 +15,7 @@ from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField
 from std_msgs.msg import Header
 
 from uav_sim_bridge.cameras import CameraSpec, intrinsics
-from uav_sim_bridge.setpoints import (ATT_IGNORE_ATTITUDE, ATT_IGNORE_PITCH_RATE, ATT_IGNORE_ROLL_RATE,
+from uav_sim_bridge.fcu.setpoints import (ATT_IGNORE_ATTITUDE, ATT_IGNORE_PITCH_RATE, ATT_IGNORE_ROLL_RATE,
                                       ATT_IGNORE_YAW_RATE, AttitudeSetpoint, Setpoint, SetpointError, SetpointFrame,
                                       attitude_setpoint_from_target, setpoint_from_global_target,
                                       setpoint_from_position_target)

@@ -18,9 +18,9 @@ import pybullet as p
 
 from uav_sim_bridge import frames
 from uav_sim_bridge.cameras import DOWNWARD, FRONTAL, CameraFrame, CameraSpec, render
-from uav_sim_bridge.flight_controller import FlightController, VehicleState
+from uav_sim_bridge.fcu.controller import FlightController
 from uav_sim_bridge.render_worker import RenderWorker
-from uav_sim_bridge.vehicle import IrisParams, MotorModel, linear_drag_body, rotor_wrench
+from uav_sim_bridge.vehicle import IrisParams, MotorModel, VehicleState, linear_drag_body, rotor_wrench
 from uav_sim_bridge.world import World, WorldConfig, create_iris, scenario_positions
 
 GRAVITY = 9.81  # m/s^2

@@ -79,13 +79,14 @@ from sensor_msgs.msg import BatteryState, Imu, NavSatFix, NavSatStatus, TimeRefe
 from std_msgs.msg import Float64, UInt32
 from std_srvs.srv import Empty, EmptyResponse
 
-from uav_sim_bridge import commands, frames, mission, px4_modes
+from uav_sim_bridge import frames
+from uav_sim_bridge.fcu import commands, mission, modes
 from uav_sim_bridge import ros_messages as rm
 from uav_sim_bridge.cameras import CameraSpec, camera_pose_in_world, organised_point_cloud
 from uav_sim_bridge.mavlink_endpoint import MavlinkConfig, MavlinkEndpoint
 from uav_sim_bridge.mavros_param import MavrosParamPlugin
-from uav_sim_bridge.mission import MissionItemError
-from uav_sim_bridge.setpoints import AttitudeSetpoint, Setpoint, SetpointError
+from uav_sim_bridge.fcu.mission import MissionItemError
+from uav_sim_bridge.fcu.setpoints import AttitudeSetpoint, Setpoint, SetpointError
 from uav_sim_bridge.sim_core import ModelPose, SimConfig, Simulator
 
 MAV_RESULT_ACCEPTED = 0
@@ -570,10 +571,10 @@ class SimNode:
         if not force and key == self._last_state_key:
             return
         self._last_state_key = key
-        base = px4_modes.base_mode(fc.mode, fc.armed)  # mavros derives guided / manual_input from it
+        base = modes.base_mode(fc.mode, fc.armed)  # mavros derives guided / manual_input from it
         self.pub_state.publish(State(header=rm.header(t, ""), connected=True, armed=fc.armed,
-                                     guided=bool(base & px4_modes.MAV_MODE_FLAG_GUIDED_ENABLED),
-                                     manual_input=bool(base & px4_modes.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED),
+                                     guided=bool(base & modes.MAV_MODE_FLAG_GUIDED_ENABLED),
+                                     manual_input=bool(base & modes.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED),
                                      mode=fc.mode,
                                      system_status=MAV_STATE_ACTIVE if fc.armed else MAV_STATE_STANDBY))
 

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from typing import List, Optional, Sequence, Tuple
 
 Vec3 = Tuple[float, float, float]
+Quat = Tuple[float, float, float, float]
 Rotor4 = Tuple[float, float, float, float]
 
 GRAVITY = 9.81  # m/s^2, the value the whole simulator uses
@@ -294,3 +295,17 @@ class Mixer:
         u3 = t_min if u3 < t_min else (t_max if u3 > t_max else u3)
         sqrt = math.sqrt
         return (sqrt(u0 * inv_kf), sqrt(u1 * inv_kf), sqrt(u2 * inv_kf), sqrt(u3 * inv_kf))
+
+
+@dataclass
+class VehicleState:
+    """True vehicle state the simulator hands to the controller.
+
+    position: map ENU (m); velocity: map ENU (m/s); orientation: quaternion (x, y, z, w) base_link -> map;
+    angular_velocity: base_link FLU (rad/s).
+    """
+
+    position: Vec3
+    velocity: Vec3
+    orientation: Quat
+    angular_velocity: Vec3

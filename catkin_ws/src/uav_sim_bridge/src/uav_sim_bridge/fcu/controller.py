@@ -22,77 +22,20 @@ from __future__ import annotations
 import math
 import numbers
 from collections import deque
-from dataclasses import dataclass
-from enum import Enum, IntEnum
 from typing import Deque, List, Mapping, Optional, Sequence, Tuple
 
+from ..frames import Quat, Vec3, wrap_pi, yaw_of
+from ..vehicle import GRAVITY, IRIS, IrisParams, Rotor4, VehicleState
 from .camera_trigger import CameraImage, CameraTrigger
-from .frames import Quat, Vec3, quat_multiply, wrap_pi, yaw_of
+from .modes import ARMABLE_MODES, MANUAL_MODES, UNSUPPORTED_PX4_MODES, FlightMode, LandedState
 from .mission import MissionCommand, MissionItem, MissionItemError, MissionRunner, checked_items, infeasible_reason
-from .px4_params import ParamSpec, ParamStore, ParamValue
+from .attitude_control import RateController
+from .params import ParamSpec, ParamStore, ParamValue
+from .position_control import TAKEOFF_TRIGGER_VEL, PositionController, Targets
 from .setpoints import (AttitudeSetpoint, OptVec3, Setpoint, SetpointError, SetpointFrame, validate_setpoint)
-from .vehicle import GRAVITY, IRIS, IrisParams, Mixer, Rotor4
 
-
-class FlightMode(str, Enum):
-    """PX4 custom modes this simulator implements, spelled as mavros's SetMode custom_mode strings."""
-
-    OFFBOARD = "OFFBOARD"
-    AUTO_LOITER = "AUTO.LOITER"
-    AUTO_RTL = "AUTO.RTL"
-    AUTO_LAND = "AUTO.LAND"
-    AUTO_TAKEOFF = "AUTO.TAKEOFF"
-    AUTO_MISSION = "AUTO.MISSION"
-    POSCTL = "POSCTL"
-    ALTCTL = "ALTCTL"
-
-
-# PX4 modes mavros knows but this simulator does not fly (no RC attitude modes).
-UNSUPPORTED_PX4_MODES: Tuple[str, ...] = (
-    "MANUAL", "ACRO", "STABILIZED", "RATTITUDE", "AUTO.RTGS", "AUTO.READY",
-    "AUTO.FOLLOW_TARGET", "AUTO.PRECLAND",
-)
-
-ARMABLE_MODES = frozenset({FlightMode.OFFBOARD, FlightMode.POSCTL, FlightMode.ALTCTL, FlightMode.AUTO_LOITER,
-                           FlightMode.AUTO_TAKEOFF, FlightMode.AUTO_MISSION})
-MANUAL_MODES = frozenset({FlightMode.POSCTL, FlightMode.ALTCTL})
-
-
-class LandedState(IntEnum):
-    """mavros_msgs/ExtendedState landed_state values."""
-
-    UNDEFINED = 0
-    ON_GROUND = 1
-    IN_AIR = 2
-    TAKEOFF = 3
-    LANDING = 4
-
-
-@dataclass
-class VehicleState:
-    """True vehicle state the simulator hands to the controller.
-
-    position: map ENU (m); velocity: map ENU (m/s); orientation: quaternion (x, y, z, w) base_link -> map;
-    angular_velocity: base_link FLU (rad/s).
-    """
-
-    position: Vec3
-    velocity: Vec3
-    orientation: Quat
-    angular_velocity: Vec3
-
-
-
-
-# Rate-loop gains in angular-acceleration units (PX4's MC_*RATE_* gains are normalised to its actuator
-# range, so they do not transfer): crossover ~20 rad/s, well below the 50 rad/s motor pole and 240 Hz.
-_RATE_P = (20.0, 20.0, 8.0)  # (rad/s^2) / (rad/s)
-_RATE_I = (4.0, 4.0, 2.0)  # (rad/s^2) / rad
-_RATE_D = (0.3, 0.3, 0.0)  # (rad/s^2) / (rad/s^2)
-_RATE_I_LIMIT = (10.0, 10.0, 5.0)  # rad/s^2
 
 _TAKEOFF_TRIGGER_HEIGHT = 0.2  # m: a landed vehicle spools up when its target is this far above it
-_TAKEOFF_TRIGGER_VEL = 0.2  # m/s: ... or a climb velocity this large is commanded
 _LIFTOFF_HEIGHT = 0.15  # m above the resting height: the land detector reports "in air"
 _CONTACT_HEIGHT = 0.08  # m above the resting height counted as touching the ground
 _CONTACT_VZ = 0.25  # m/s
@@ -103,28 +46,6 @@ _STILL_XY = 0.5  # m/s
 _STILL_RATE = 0.5  # rad/s
 _TAKEOFF_DONE_TOL = 0.2  # m: AUTO.TAKEOFF hands over to AUTO.LOITER within this of the altitude
 _RTL_ACCEPT_RADIUS = 0.5  # m: RTL / mission LAND start descending this close to the landing point
-_XY_INT_LIMIT = 3.0  # m/s^2
-_Z_INT_LIMIT = 4.0  # m/s^2
-_ACC_EST_FILTER = 0.5  # first-order smoothing of the differentiated velocity (velocity D term)
-
-
-def _quat_from_axes(xb: Vec3, yb: Vec3, zb: Vec3) -> Quat:
-    """Quaternion (x, y, z, w) of the rotation whose matrix columns are the body axes in map."""
-    m00, m10, m20 = xb
-    m01, m11, m21 = yb
-    m02, m12, m22 = zb
-    tr = m00 + m11 + m22
-    if tr > 0.0:
-        s = 0.5 / math.sqrt(tr + 1.0)
-        return ((m21 - m12) * s, (m02 - m20) * s, (m10 - m01) * s, 0.25 / s)
-    if m00 > m11 and m00 > m22:
-        s = 2.0 * math.sqrt(1.0 + m00 - m11 - m22)
-        return (0.25 * s, (m01 + m10) / s, (m02 + m20) / s, (m21 - m12) / s)
-    if m11 > m22:
-        s = 2.0 * math.sqrt(1.0 + m11 - m00 - m22)
-        return ((m01 + m10) / s, 0.25 * s, (m12 + m21) / s, (m02 - m20) / s)
-    s = 2.0 * math.sqrt(1.0 + m22 - m00 - m11)
-    return ((m02 + m20) / s, (m12 + m21) / s, 0.25 * s, (m10 - m01) / s)
 
 
 class FlightController:
@@ -141,7 +62,8 @@ class FlightController:
     def __init__(self, params: Optional[Mapping[str, ParamValue]] = None, vehicle: IrisParams = IRIS,
                  outer_rate_hz: float = 60.0, max_events: int = 500) -> None:
         self._vp = vehicle
-        self._mixer = Mixer(vehicle)
+        self.pos = PositionController(vehicle)
+        self.rate = RateController(vehicle)
         self._outer_period = 1.0 / outer_rate_hz
         self._idle_cmd: Rotor4 = (vehicle.idle_rotor_speed,) * 4  # type: ignore[assignment]
         self.params = ParamStore(params)  # PX4's parameter set (ValueError for a refused override)
@@ -198,16 +120,7 @@ class FlightController:
         self._man: Tuple[float, float, float, float] = (0.0, 0.0, 0.5, 0.0)
         self._man_t: Optional[float] = None
 
-        # Targets of the position controller (per axis, None = not controlled on that level).
-        self._tp: OptVec3 = (None, None, None)
-        self._tv: OptVec3 = (None, None, None)
-        self._ta: OptVec3 = (None, None, None)
-        self._tyaw: Optional[float] = None
-        self._tyawrate = 0.0
-        self._lim_xy = 0.0
-        self._lim_up = 0.0
-        self._lim_dn = 0.0
-        self._lim_yawrate = 0.0
+        self._tg = Targets()  # what the current mode asks of the position controller
 
         # Controller state.
         self._ctrl = "idle"  # idle (landed or disarmed), fly, contact (thrust cut after touchdown)
@@ -215,17 +128,11 @@ class FlightController:
         self._contact_timer = 0.0
         self._contact_t0 = 0.0
         self._contact_thrust0 = 0.0
-        self._vsp_z = 0.0
-        self._yaw_sp = 0.0
-        self._ix = self._iy = self._iz = 0.0
-        self._aex = self._aey = self._aez = 0.0
-        self._v_prev: Optional[Vec3] = None
+        self.pos.restart()
+        self.rate.restart()
         self._q_sp: Quat = (0.0, 0.0, 0.0, 1.0)
         self._thrust_sp = 0.0
         self._yawrate_ff = 0.0
-        self._rix = self._riy = self._riz = 0.0
-        self._w_prev: Vec3 = (0.0, 0.0, 0.0)
-        self._dw: Vec3 = (0.0, 0.0, 0.0)
 
         self._st: Optional[VehicleState] = None
         self._t_prev: Optional[float] = None
@@ -285,24 +192,8 @@ class FlightController:
 
     def _apply_params(self) -> None:
         """Cache parameter values in the units the control loops use."""
-        p = self._params
-        vp = self._vp
-        self._k_xy = float(p["MPC_XY_P"])
-        self._k_z = float(p["MPC_Z_P"])
-        self._kv_xy = float(p["MPC_XY_VEL_P_ACC"])
-        self._ki_xy = float(p["MPC_XY_VEL_I_ACC"])
-        self._kd_xy = float(p["MPC_XY_VEL_D_ACC"])
-        self._kv_z = float(p["MPC_Z_VEL_P_ACC"])
-        self._ki_z = float(p["MPC_Z_VEL_I_ACC"])
-        self._kd_z = float(p["MPC_Z_VEL_D_ACC"])
-        self._tan_tilt = math.tan(math.radians(float(p["MPC_TILTMAX_AIR"])))
-        self._a_max = float(p["MPC_THR_MAX"]) * vp.max_total_thrust / vp.mass
-        self._a_min = min(float(p["MPC_THR_MIN"]) * vp.max_total_thrust / vp.mass, self._a_max)
-        self._att_p = float(p["MC_ROLL_P"])
-        roll_p = self._att_p
-        # PX4: yaw is weighted by MC_YAW_P / MC_ROLL_P in the reduced-attitude controller.
-        self._yaw_w = min(max(float(p["MC_YAW_P"]) / roll_p, 0.0), 1.0) if roll_p > 0.0 else 0.0
-        self._rate_max = math.radians(float(p["MC_ROLLRATE_MAX"]))
+        self.pos.configure(self._params)
+        self.rate.configure(self._params)
 
     # ------------------------------------------------------------------ read-only state
 
@@ -646,64 +537,12 @@ class FlightController:
             return (0.0, 0.0, 0.0, 0.0)
         if self._ctrl == "idle":
             return self._idle_cmd
-        return self._inner(dt, state)
-
-    def _inner(self, dt: float, st: VehicleState) -> Rotor4:
-        """Attitude P and body-rate PID, every call."""
-        qx, qy, qz, qw = st.orientation
-        sx, sy, sz, sw = self._q_sp
-        # Attitude error q_e = q^-1 * q_sp; 2 * imag(q_e) is the rotation vector for small errors.
-        ex = qw * sx - qx * sw - qy * sz + qz * sy
-        ey = qw * sy + qx * sz - qy * sw - qz * sx
-        ez = qw * sz - qx * sy + qy * sx - qz * sw
-        ew = qw * sw + qx * sx + qy * sy + qz * sz
-        k = 2.0 * self._att_p if ew >= 0.0 else -2.0 * self._att_p
-        rx = k * ex
-        ry = k * ey
-        rz = k * ez
-        r = self._yawrate_ff
-        if r != 0.0:  # world-z yaw rate expressed in the body frame
-            rx += r * 2.0 * (qx * qz - qw * qy)
-            ry += r * 2.0 * (qy * qz + qw * qx)
-            rz += r * (1.0 - 2.0 * (qx * qx + qy * qy))
-        if self._rate_sp is not None:  # rate offboard: the setpoint replaces the attitude loop's output
-            rx, ry, rz = self._rate_sp
-        lim = self._rate_max
-        rx = lim if rx > lim else (-lim if rx < -lim else rx)
-        ry = lim if ry > lim else (-lim if ry < -lim else ry)
-        lim = self._lim_yawrate
-        rz = lim if rz > lim else (-lim if rz < -lim else rz)
-
-        wx, wy, wz = st.angular_velocity
-        erx = rx - wx
-        ery = ry - wy
-        erz = rz - wz
-        if dt > 0.0:
-            pwx, pwy, pwz = self._w_prev
-            inv = 1.0 / dt
-            self._dw = dwx, dwy, dwz = ((wx - pwx) * inv, (wy - pwy) * inv, (wz - pwz) * inv)
-            if not self._mixer.saturated:  # anti-windup: freeze the integrators while the mixer clips
-                ix = self._rix + _RATE_I[0] * erx * dt
-                iy = self._riy + _RATE_I[1] * ery * dt
-                iz = self._riz + _RATE_I[2] * erz * dt
-                lx, ly, lz = _RATE_I_LIMIT
-                self._rix = lx if ix > lx else (-lx if ix < -lx else ix)
-                self._riy = ly if iy > ly else (-ly if iy < -ly else iy)
-                self._riz = lz if iz > lz else (-lz if iz < -lz else iz)
-        else:
-            dwx, dwy, dwz = self._dw
-        self._w_prev = (wx, wy, wz)
-        jx, jy, jz = self._vp.inertia
-        tx = jx * (_RATE_P[0] * erx + self._rix - _RATE_D[0] * dwx)
-        ty = jy * (_RATE_P[1] * ery + self._riy - _RATE_D[1] * dwy)
-        tz = jz * (_RATE_P[2] * erz + self._riz - _RATE_D[2] * dwz)
-        return self._mixer.mix(self._thrust_sp, tx, ty, tz)
+        return self.rate.run(dt, state, self._q_sp, self._thrust_sp, self._yawrate_ff, self._rate_sp,
+                             self._tg.lim_yawrate)
 
     def _reset_integrators(self) -> None:
-        self._ix = self._iy = self._iz = 0.0
-        self._rix = self._riy = self._riz = 0.0
-        self._aex = self._aey = self._aez = 0.0
-        self._v_prev = None
+        self.pos.reset()
+        self.rate.reset()
 
     # ------------------------------------------------------------------ outer loop
 
@@ -748,20 +587,20 @@ class FlightController:
             else:
                 self._still_timer = 0.0
         else:
-            tpz = self._tp[2]
-            tvz = self._tv[2]
+            tpz = self._tg.tp[2]
+            tvz = self._tg.tv[2]
             climb = ((tpz is not None and tpz > pz + _TAKEOFF_TRIGGER_HEIGHT)
-                     or (tpz is None and tvz is not None and tvz > _TAKEOFF_TRIGGER_VEL)
-                     or (tpz is None and tvz is None and (self._ta[2] or 0.0) > 0.5))
+                     or (tpz is None and tvz is not None and tvz > TAKEOFF_TRIGGER_VEL)
+                     or (tpz is None and tvz is None and (self._tg.ta[2] or 0.0) > 0.5))
             if self._attitude_offboard():  # attitude/rate offboard: more thrust than the weight lifts off
                 climb = self._att_thrust_n() > self._vp.hover_thrust
-                self._vsp_z = -1.0 if self._att_thrust_n() < 0.9 * self._vp.hover_thrust else 0.0
+                self.pos.vsp_z = -1.0 if self._att_thrust_n() < 0.9 * self._vp.hover_thrust else 0.0
             if self._ctrl == "idle":
                 if climb:
                     self._ctrl = "fly"
                     self._tko_t0 = t
                     self._reset_integrators()
-                    self._yaw_sp = yaw
+                    self.pos.yaw_sp = yaw
                     self._log(t, "takeoff: spooling up")
             elif self._ctrl == "fly":
                 if self._landed:
@@ -769,7 +608,7 @@ class FlightController:
                         self._set_landed(False, t)
                     elif not climb:
                         self._ctrl = "idle"
-                elif hag < _CONTACT_HEIGHT and abs(vz) < _CONTACT_VZ and self._vsp_z < -0.02:
+                elif hag < _CONTACT_HEIGHT and abs(vz) < _CONTACT_VZ and self.pos.vsp_z < -0.02:
                     self._contact_timer += dt
                     if self._contact_timer >= _CONTACT_DEBOUNCE:
                         self._ctrl = "contact"
@@ -805,21 +644,20 @@ class FlightController:
             self._attitude_control(st, yaw)
         elif self._armed and self._ctrl == "fly":
             self._rate_sp = None
-            self._position_control(t, dt, st, yaw)
+            self._q_sp, self._thrust_sp, self._yawrate_ff = self.pos.run(t, dt, st, yaw, self._tg, self._landed,
+                                                                         self._tko_t0)
         elif self._armed and self._ctrl == "contact":
             # Touchdown: level, ramp the thrust to idle, forget the integrators (PX4 limits thrust on landing).
             frac = max(0.0, 1.0 - (t - self._contact_t0) / _THRUST_CUT_TIME)
             self._thrust_sp = self._contact_thrust0 * frac
-            self._q_sp = (0.0, 0.0, math.sin(0.5 * self._yaw_sp), math.cos(0.5 * self._yaw_sp))
+            self._q_sp = (0.0, 0.0, math.sin(0.5 * self.pos.yaw_sp), math.cos(0.5 * self.pos.yaw_sp))
             self._yawrate_ff = 0.0
-            self._ix = self._iy = self._iz = 0.0
+            self.pos.clear_integrators()
         else:
             self._thrust_sp = 0.0
             self._q_sp = (0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))
-            self._yaw_sp = yaw
-            self._rix = self._riy = self._riz = 0.0
-            self._w_prev = st.angular_velocity  # no derivative kick when the rate loop starts
-            self._dw = (0.0, 0.0, 0.0)
+            self.pos.yaw_sp = yaw
+            self.rate.hold(st)
 
     def _manual_live(self, t: float) -> bool:
         """A MANUAL_CONTROL stream is there (the last message within COM_RC_LOSS_T)."""
@@ -883,7 +721,7 @@ class FlightController:
         sp = self._att_sp
         assert sp is not None
         self._thrust_sp = self._att_thrust_n()
-        self._ix = self._iy = self._iz = 0.0
+        self.pos.clear_integrators()
         if sp.orientation is None:
             self._rate_sp = sp.body_rates
             self._q_sp = st.orientation
@@ -892,7 +730,7 @@ class FlightController:
             self._rate_sp = None
             self._q_sp = sp.orientation
             self._yawrate_ff = sp.body_rates[2]
-        self._yaw_sp = yaw
+        self.pos.yaw_sp = yaw
 
     def _set_landed(self, landed: bool, t: float) -> None:
         self._landed = landed
@@ -920,7 +758,7 @@ class FlightController:
         rest = self._vp.rest_height
         self._hold_pos = (px, py, pz)
         self._hold_yaw = yaw
-        self._yaw_sp = yaw
+        self.pos.yaw_sp = yaw
         if m is FlightMode.AUTO_LOITER or m in MANUAL_MODES:
             if self._loiter_override is not None:
                 self._hold_pos = self._loiter_override
@@ -985,37 +823,37 @@ class FlightController:
         xy_max = float(p["MPC_XY_VEL_MAX"])
         cruise = self._mis.cruise_speed if m is FlightMode.AUTO_MISSION else None
         cruise = cruise or self._cruise_override or float(p["MPC_XY_CRUISE"])
-        self._lim_xy = min(cruise, xy_max)
-        self._lim_up = float(p["MPC_Z_VEL_MAX_UP"])
-        self._lim_dn = float(p["MPC_Z_VEL_MAX_DN"])
-        self._lim_yawrate = math.radians(float(p["MPC_YAWRAUTO_MAX"]))
-        self._tv = (0.0, 0.0, 0.0)
-        self._ta = (None, None, None)
-        self._tyawrate = 0.0
-        self._tyaw = self._hold_yaw
+        self._tg.lim_xy = min(cruise, xy_max)
+        self._tg.lim_up = float(p["MPC_Z_VEL_MAX_UP"])
+        self._tg.lim_dn = float(p["MPC_Z_VEL_MAX_DN"])
+        self._tg.lim_yawrate = math.radians(float(p["MPC_YAWRAUTO_MAX"]))
+        self._tg.tv = (0.0, 0.0, 0.0)
+        self._tg.ta = (None, None, None)
+        self._tg.yawrate = 0.0
+        self._tg.yaw = self._hold_yaw
         hold = self._hold_pos
 
         if m is FlightMode.OFFBOARD:
-            self._lim_xy = xy_max
-            self._lim_yawrate = math.radians(float(p["MC_YAWRATE_MAX"]))
+            self._tg.lim_xy = xy_max
+            self._tg.lim_yawrate = math.radians(float(p["MC_YAWRATE_MAX"]))
             if self._off_valid:
-                self._tp, self._tv, self._ta = self._off_tp, self._off_tv, self._off_ta
-                self._tyaw, self._tyawrate = self._off_yaw, self._off_yawrate
+                self._tg.tp, self._tg.tv, self._tg.ta = self._off_tp, self._off_tv, self._off_ta
+                self._tg.yaw, self._tg.yawrate = self._off_yaw, self._off_yawrate
             else:
-                self._tp = hold
+                self._tg.tp = hold
         elif m is FlightMode.AUTO_LOITER:
-            self._tp = hold
+            self._tg.tp = hold
         elif m in MANUAL_MODES:
-            self._lim_xy = xy_max
-            self._tp = hold
+            self._tg.lim_xy = xy_max
+            self._tg.tp = hold
             self._manual_targets(st, yaw)
         elif m is FlightMode.AUTO_LAND:
-            self._tp = (hold[0], hold[1], None)
-            self._tv = (0.0, 0.0, -float(p["MPC_LAND_SPEED"]))
+            self._tg.tp = (hold[0], hold[1], None)
+            self._tg.tv = (0.0, 0.0, -float(p["MPC_LAND_SPEED"]))
         elif m is FlightMode.AUTO_TAKEOFF:
             tgt = self._tko_target
-            self._tp = tgt
-            self._lim_up = float(p["MPC_TKO_SPEED"])
+            self._tg.tp = tgt
+            self._tg.lim_up = float(p["MPC_TKO_SPEED"])
             if self._armed and not self._landed and abs(pz - tgt[2]) < _TAKEOFF_DONE_TOL:
                 self._loiter_override = tgt
                 self._enter_mode(FlightMode.AUTO_LOITER, t, f"takeoff complete at {tgt[2]:.2f} m")
@@ -1057,11 +895,11 @@ class FlightController:
             tv[2] = climb * float(p["MPC_Z_VEL_MAX_UP"] if climb > 0.0 else p["MPC_Z_VEL_MAX_DN"])
             hz = pz
         self._hold_pos = (hx, hy, hz)
-        self._tp, self._tv, self._ta = tuple(tp), tuple(tv), tuple(ta)  # type: ignore[assignment]
+        self._tg.tp, self._tg.tv, self._tg.ta = tuple(tp), tuple(tv), tuple(ta)  # type: ignore[assignment]
         if yaw_in:
-            self._tyaw, self._tyawrate = None, -yaw_in * math.radians(float(p["MPC_MAN_Y_MAX"]))
+            self._tg.yaw, self._tg.yawrate = None, -yaw_in * math.radians(float(p["MPC_MAN_Y_MAX"]))
             self._hold_yaw = yaw
-        self._lim_yawrate = math.radians(float(p["MPC_MAN_Y_MAX"]))
+        self._tg.lim_yawrate = math.radians(float(p["MPC_MAN_Y_MAX"]))
 
     def _rtl_targets(self, t: float, st: VehicleState) -> None:
         p = self._params
@@ -1069,35 +907,35 @@ class FlightController:
         home = self._home if self._home is not None else self._hold_pos
         phase = self._rtl_phase
         if phase == "climb":
-            self._tp = (self._hold_pos[0], self._hold_pos[1], self._rtl_alt)
+            self._tg.tp = (self._hold_pos[0], self._hold_pos[1], self._rtl_alt)
             if pz >= self._rtl_alt - float(p["NAV_MC_ALT_RAD"]):
                 phase = self._rtl_phase = "return"
                 self._log(t, f"RTL: returning at {self._rtl_alt:.1f} m")
         if phase == "return":
-            self._tp = (home[0], home[1], self._rtl_alt)
+            self._tg.tp = (home[0], home[1], self._rtl_alt)
             if math.hypot(home[0] - px, home[1] - py) < _RTL_ACCEPT_RADIUS:
                 phase = self._rtl_phase = "land"
                 self._log(t, "RTL: landing at home")
         if phase == "land":
-            self._tp = (home[0], home[1], None)
-            self._tv = (0.0, 0.0, -float(p["MPC_LAND_SPEED"]))
+            self._tg.tp = (home[0], home[1], None)
+            self._tg.tv = (0.0, 0.0, -float(p["MPC_LAND_SPEED"]))
         elif phase == "done":
-            self._tp = (px, py, pz) if self._landed else self._hold_pos
+            self._tg.tp = (px, py, pz) if self._landed else self._hold_pos
 
     def _mission_targets(self, t: float, st: VehicleState) -> None:
         p = self._params
         m = self._mis
         px, py, pz = st.position
         if m.yaw is not None:
-            self._tyaw = m.yaw
+            self._tg.yaw = m.yaw
         if not self._armed:
-            self._tp = (px, py, pz)
+            self._tg.tp = (px, py, pz)
             return
         phase, tgt = m.phase, m.target
         alt_rad = float(p["NAV_MC_ALT_RAD"])
         if phase in ("takeoff", "pre_takeoff"):
-            self._tp = tgt
-            self._lim_up = float(p["MPC_TKO_SPEED"])
+            self._tg.tp = tgt
+            self._tg.lim_up = float(p["MPC_TKO_SPEED"])
             if not self._landed and abs(pz - tgt[2]) < alt_rad:
                 if phase == "takeoff":
                     m.advance(t, st.position, self)
@@ -1106,17 +944,17 @@ class FlightController:
                     m.phase = "goto"
                     m.target = (it.x, it.y, it.z)
         elif phase == "goto":
-            self._tp = tgt
+            self._tg.tp = tgt
             self._mission_goto(t, st, m.items[m.seq], alt_rad)
         elif phase == "hold":
-            self._tp = tgt
+            self._tg.tp = tgt
             if t >= m.hold_until:
                 m.advance(t, st.position, self)
         elif phase == "land":
-            self._tp = (tgt[0], tgt[1], None)
-            self._tv = (0.0, 0.0, -float(p["MPC_LAND_SPEED"]))
+            self._tg.tp = (tgt[0], tgt[1], None)
+            self._tg.tv = (0.0, 0.0, -float(p["MPC_LAND_SPEED"]))
         else:  # done (or not started): hold the last target
-            self._tp = tgt if not self._landed else (px, py, pz)
+            self._tg.tp = tgt if not self._landed else (px, py, pz)
 
     def _mission_goto(self, t: float, st: VehicleState, it: MissionItem, alt_rad: float) -> None:
         """Flying to a position item: on arrival land, loiter, hold or go on (PX4's acceptance rules)."""
@@ -1192,168 +1030,10 @@ class FlightController:
         else:
             tyaw = self._off_yaw if (self._off_valid and self._off_yaw is not None) else yaw
         if tyaw is None and self._off_yaw is not None:
-            self._yaw_sp = yaw  # start integrating from the current heading
+            self.pos.yaw_sp = yaw  # start integrating from the current heading
         self._off_tp = (tpx, tpy, tpz)
         self._off_tv = (tvx, tvy, tvz)
         self._off_ta = (tax, tay, taz)
         self._off_yaw = tyaw
         self._off_yawrate = sp.yaw_rate if sp.yaw_rate is not None else 0.0
         self._off_valid = True
-
-    # ------------------------------------------------------------------ position / velocity control
-
-    def _position_control(self, t: float, dt: float, st: VehicleState, yaw: float) -> None:
-        """Position P -> velocity PID -> thrust vector -> attitude setpoint (runs at the outer rate)."""
-        px, py, pz = st.position
-        vx, vy, vz = st.velocity
-        tpx, tpy, tpz = self._tp
-        tvx, tvy, tvz = self._tv
-        tax, tay, taz = self._ta
-        fax = tax if tax is not None else 0.0
-        fay = tay if tay is not None else 0.0
-        faz = taz if taz is not None else 0.0
-
-        # Velocity derivative for the D terms (smoothed finite difference).
-        vp = self._v_prev
-        if vp is not None and dt > 0.0:
-            a = _ACC_EST_FILTER
-            inv = 1.0 / dt
-            self._aex += a * ((vx - vp[0]) * inv - self._aex)
-            self._aey += a * ((vy - vp[1]) * inv - self._aey)
-            self._aez += a * ((vz - vp[2]) * inv - self._aez)
-        self._v_prev = (vx, vy, vz)
-
-        lim_up = self._lim_up
-        ramp = float(self._params["MPC_TKO_RAMP_T"])
-        if ramp > 0.0 and t - self._tko_t0 < ramp:
-            # PX4 smooth takeoff: the climb-rate limit ramps up after spool-up.
-            lim_up = max(_TAKEOFF_TRIGGER_VEL, lim_up * (t - self._tko_t0) / ramp)
-
-        # Horizontal: P on position (+ velocity feedforward), or velocity, or pure acceleration.
-        xy_vel = tpx is not None or tvx is not None
-        if xy_vel:
-            if tpx is not None:
-                vsx = self._k_xy * (tpx - px) + (tvx or 0.0)
-                vsy = self._k_xy * (tpy - py) + (tvy or 0.0)  # type: ignore[operator]
-            else:
-                vsx, vsy = tvx, tvy  # type: ignore[assignment]
-            n = math.sqrt(vsx * vsx + vsy * vsy)
-            if n > self._lim_xy:
-                f = self._lim_xy / n
-                vsx *= f
-                vsy *= f
-            exv = vsx - vx
-            eyv = vsy - vy
-            ax = self._kv_xy * exv + self._ix - self._kd_xy * self._aex + fax
-            ay = self._kv_xy * eyv + self._iy - self._kd_xy * self._aey + fay
-        else:
-            exv = eyv = 0.0
-            ax, ay = fax, fay
-            self._ix = self._iy = 0.0
-        if self._landed:
-            # Still on the ground during spool-up: no tilting, no horizontal integration (PX4 takeoff).
-            ax = ay = 0.0
-            xy_vel = False
-            self._ix = self._iy = 0.0
-
-        z_vel = tpz is not None or tvz is not None
-        if z_vel:
-            vsz = self._k_z * (tpz - pz) + (tvz or 0.0) if tpz is not None else tvz
-            if vsz > lim_up:  # type: ignore[operator]
-                vsz = lim_up
-            elif vsz < -self._lim_dn:  # type: ignore[operator]
-                vsz = -self._lim_dn
-            ezv = vsz - vz  # type: ignore[operator]
-            az = self._kv_z * ezv + self._iz - self._kd_z * self._aez + faz
-        else:
-            vsz = 0.0
-            ezv = 0.0
-            az = faz
-            self._iz = 0.0
-        self._vsp_z = vsz  # type: ignore[assignment]
-
-        # Thrust limits first, then tilt: vertical thrust has priority over horizontal (PX4).
-        azt = az + GRAVITY
-        sat_hi = azt > self._a_max
-        sat_lo = azt < self._a_min
-        if sat_hi:
-            azt = self._a_max
-        elif sat_lo:
-            azt = self._a_min
-        ah_max = azt * self._tan_tilt
-        room = self._a_max * self._a_max - azt * azt
-        ah_room = math.sqrt(room) if room > 0.0 else 0.0
-        if ah_room < ah_max:
-            ah_max = ah_room
-        ah = math.sqrt(ax * ax + ay * ay)
-        sat_xy = ah > ah_max
-        if sat_xy:
-            f = ah_max / ah
-            ax *= f
-            ay *= f
-
-        # Integrators with anti-windup: stop integrating into a saturated direction.
-        if z_vel and dt > 0.0 and not ((sat_hi and ezv > 0.0) or (sat_lo and ezv < 0.0)):
-            iz = self._iz + self._ki_z * ezv * dt
-            self._iz = _Z_INT_LIMIT if iz > _Z_INT_LIMIT else (-_Z_INT_LIMIT if iz < -_Z_INT_LIMIT else iz)
-        if xy_vel and dt > 0.0 and not sat_xy:
-            ix = self._ix + self._ki_xy * exv * dt
-            iy = self._iy + self._ki_xy * eyv * dt
-            n = math.sqrt(ix * ix + iy * iy)
-            if n > _XY_INT_LIMIT:
-                ix *= _XY_INT_LIMIT / n
-                iy *= _XY_INT_LIMIT / n
-            self._ix, self._iy = ix, iy
-
-        # Heading: absolute yaw, or yaw rate integrated into a yaw setpoint that stays near the heading.
-        tyaw = self._tyaw
-        rate = self._tyawrate
-        if tyaw is not None:
-            self._yaw_sp = tyaw
-        else:
-            ysp = self._yaw_sp + rate * dt
-            err = wrap_pi(ysp - yaw)
-            if err > 0.5:
-                ysp = yaw + 0.5
-            elif err < -0.5:
-                ysp = yaw - 0.5
-            self._yaw_sp = wrap_pi(ysp)
-        self._yawrate_ff = rate
-
-        # Thrust vector -> desired body axes (PX4 bodyzToAttitude) -> quaternion.
-        m = self._vp.mass
-        tn = math.sqrt(ax * ax + ay * ay + azt * azt)
-        self._thrust_sp = m * tn
-        zbx, zby, zbz = ax / tn, ay / tn, azt / tn
-        cy = math.cos(self._yaw_sp)
-        sy = math.sin(self._yaw_sp)
-        ybx, yby, ybz = -zbz * sy, zbz * cy, zbx * sy - zby * cy  # z_b x (cos yaw, sin yaw, 0)
-        n = math.sqrt(ybx * ybx + yby * yby + ybz * ybz)
-        ybx /= n
-        yby /= n
-        ybz /= n
-        xb = (yby * zbz - ybz * zby, ybz * zbx - ybx * zbz, ybx * zby - yby * zbx)
-        qd = _quat_from_axes(xb, (ybx, yby, ybz), (zbx, zby, zbz))
-
-        # Reduced attitude (PX4 AttitudeControl): tilt first, yaw weighted by MC_YAW_P / MC_ROLL_P.
-        q = st.orientation
-        qx, qy, qz, qw = q
-        ezx = 2.0 * (qx * qz + qw * qy)
-        ezy = 2.0 * (qy * qz - qw * qx)
-        ezz = 1.0 - 2.0 * (qx * qx + qy * qy)
-        dot = ezx * zbx + ezy * zby + ezz * zbz
-        if dot > -0.999:
-            crx = ezy * zbz - ezz * zby
-            cry = ezz * zbx - ezx * zbz
-            crz = ezx * zby - ezy * zbx
-            w = 1.0 + dot
-            n = math.sqrt(crx * crx + cry * cry + crz * crz + w * w)
-            q_red = quat_multiply((crx / n, cry / n, crz / n, w / n), q)
-            mx, my, mz, mw = quat_multiply((-q_red[0], -q_red[1], -q_red[2], q_red[3]), qd)
-            if mw < 0.0:
-                mz, mw = -mz, -mw
-            mw = min(mw, 1.0)
-            mz = max(-1.0, min(mz, 1.0))
-            yw = self._yaw_w
-            qd = quat_multiply(q_red, (0.0, 0.0, math.sin(yw * math.asin(mz)), math.cos(yw * math.acos(mw))))
-        self._q_sp = qd

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from enum import IntEnum
 from typing import List, Optional, Sequence, Tuple
 
-from .frames import Quat, wrap_pi
+from ..frames import Quat, wrap_pi
 
 OptVec3 = Tuple[Optional[float], Optional[float], Optional[float]]
 

@@ -1,10 +1,11 @@
-"""PX4 flight-mode encoding shared by the mavros side (DO_SET_MODE) and the MAVLink endpoint.
+"""PX4's flight modes: the ones the simulated FCU flies, their rules, and their MAVLink encoding.
 
 PX4 packs its mode into HEARTBEAT.custom_mode as ``main_mode << 16 | sub_mode << 24`` and signals it with
 MAV_MODE_FLAG_CUSTOM_MODE_ENABLED in base_mode. The numbers below are PX4's public px4_custom_mode values.
 """
 from __future__ import annotations
 
+from enum import Enum, IntEnum
 from typing import Dict, Optional, Tuple
 
 MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
@@ -13,7 +14,7 @@ MAV_MODE_FLAG_STABILIZE_ENABLED = 16
 MAV_MODE_FLAG_AUTO_ENABLED = 4
 MAV_MODE_FLAG_MANUAL_INPUT_ENABLED = 64
 MAV_MODE_FLAG_SAFETY_ARMED = 128
-MANUAL_MODES = frozenset({"MANUAL", "ALTCTL", "POSCTL", "ACRO", "STABILIZED", "RATTITUDE"})
+_MANUAL_INPUT_MODES = frozenset({"MANUAL", "ALTCTL", "POSCTL", "ACRO", "STABILIZED", "RATTITUDE"})
 
 # PX4 main modes
 MAIN_MANUAL = 1
@@ -56,7 +57,7 @@ def base_mode(mode: str, armed: bool) -> int:
     flags = MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
     if armed:
         flags |= MAV_MODE_FLAG_SAFETY_ARMED
-    if mode in MANUAL_MODES:
+    if mode in _MANUAL_INPUT_MODES:
         flags |= MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
     if mode not in ("MANUAL", "ACRO"):
         flags |= MAV_MODE_FLAG_STABILIZE_ENABLED
@@ -84,3 +85,37 @@ def main_sub_to_mode(main: int, sub: int) -> Optional[str]:
     if main != MAIN_AUTO:
         sub = 0
     return _PAIR_TO_MODE.get((main, sub))
+
+
+class FlightMode(str, Enum):
+    """PX4 custom modes this simulator implements, spelled as mavros's SetMode custom_mode strings."""
+
+    OFFBOARD = "OFFBOARD"
+    AUTO_LOITER = "AUTO.LOITER"
+    AUTO_RTL = "AUTO.RTL"
+    AUTO_LAND = "AUTO.LAND"
+    AUTO_TAKEOFF = "AUTO.TAKEOFF"
+    AUTO_MISSION = "AUTO.MISSION"
+    POSCTL = "POSCTL"
+    ALTCTL = "ALTCTL"
+
+
+# PX4 modes mavros knows but this simulator does not fly (no RC attitude modes).
+UNSUPPORTED_PX4_MODES: Tuple[str, ...] = (
+    "MANUAL", "ACRO", "STABILIZED", "RATTITUDE", "AUTO.RTGS", "AUTO.READY",
+    "AUTO.FOLLOW_TARGET", "AUTO.PRECLAND",
+)
+
+ARMABLE_MODES = frozenset({FlightMode.OFFBOARD, FlightMode.POSCTL, FlightMode.ALTCTL, FlightMode.AUTO_LOITER,
+                           FlightMode.AUTO_TAKEOFF, FlightMode.AUTO_MISSION})
+MANUAL_MODES = frozenset({FlightMode.POSCTL, FlightMode.ALTCTL})
+
+
+class LandedState(IntEnum):
+    """mavros_msgs/ExtendedState landed_state values."""
+
+    UNDEFINED = 0
+    ON_GROUND = 1
+    IN_AIR = 2
+    TAKEOFF = 3
+    LANDING = 4

@@ -22,8 +22,8 @@ from dataclasses import dataclass, field
 from enum import IntEnum
 from typing import Dict, Optional, Protocol, Sequence, Tuple
 
-from . import frames
-from .frames import Vec3, wrap_pi
+from .. import frames
+from ..frames import Vec3, wrap_pi
 
 Wire = Tuple[int, float, float, float, float, float, float, float]  # frame, param1..4, x, y, z
 

@@ -12,7 +12,8 @@ from __future__ import annotations
 import math
 from typing import Optional, Sequence, Tuple
 
-from uav_sim_bridge import camera_trigger, frames, px4_modes
+from uav_sim_bridge import frames
+from uav_sim_bridge.fcu import camera_trigger, modes
 
 MAV_RESULT_ACCEPTED = 0
 MAV_RESULT_TEMPORARILY_REJECTED = 1
@@ -60,7 +61,7 @@ def execute_command_long(sim, command: int, params: Sequence[float]) -> Tuple[in
         if not (math.isfinite(p2) and math.isfinite(p3)):
             return MAV_RESULT_DENIED, (f"DO_SET_MODE needs a PX4 main mode (param2) and sub mode (param3), "
                                        f"got {p2}, {p3}")
-        mode = px4_modes.main_sub_to_mode(int(p2), int(p3))
+        mode = modes.main_sub_to_mode(int(p2), int(p3))
         if mode is None:
             return MAV_RESULT_DENIED, f"unknown PX4 mode main={int(p2)} sub={int(p3)}"
         ok, reason = fc.set_mode(mode, t)
