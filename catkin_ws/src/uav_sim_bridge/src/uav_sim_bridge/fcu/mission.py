@@ -20,10 +20,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from enum import IntEnum
-from typing import Dict, Optional, Protocol, Sequence, Tuple
+from typing import Dict, Mapping, Optional, Protocol, Sequence, Tuple
 
 from .. import frames
 from ..frames import Vec3, wrap_pi
+from ..vehicle import VehicleState
+from .position_control import Targets
 
 Wire = Tuple[int, float, float, float, float, float, float, float]  # frame, param1..4, x, y, z
 
@@ -116,6 +118,7 @@ CAMERA_COMMANDS = frozenset({C.IMAGE_START_CAPTURE, C.IMAGE_STOP_CAPTURE, C.DO_D
 VTOL_COMMANDS = frozenset({C.NAV_VTOL_TAKEOFF, C.NAV_VTOL_LAND, C.DO_VTOL_TRANSITION})
 MAX_POSITION_NORM = 10000.0  # m, as for setpoints
 MAX_JUMPS_PER_STEP = 10  # PX4's MAX_JUMP_ITERATION: a chain of jumps that long is a loop, not a mission
+LAND_ACCEPT_RADIUS = 0.5  # m: RTL / mission LAND start descending this close to the landing point
 
 
 class MissionItemError(ValueError):
@@ -414,3 +417,64 @@ class MissionRunner:
             return
         self.seq += 1
         self.start_item(t, position, host)
+
+    def targets(self, t: float, st: VehicleState, tg: Targets, armed: bool, landed: Optional[bool],
+                p: Mapping[str, float], host: MissionHost) -> None:
+        """AUTO.MISSION's targets for the position controller this step; advances through the items."""
+        m = self
+        px, py, pz = st.position
+        if m.yaw is not None:
+            tg.yaw = m.yaw
+        if not armed:
+            tg.tp = (px, py, pz)
+            return
+        phase, tgt = m.phase, m.target
+        alt_rad = float(p["NAV_MC_ALT_RAD"])
+        if phase in ("takeoff", "pre_takeoff"):
+            tg.tp = tgt
+            tg.lim_up = float(p["MPC_TKO_SPEED"])
+            if not landed and abs(pz - tgt[2]) < alt_rad:
+                if phase == "takeoff":
+                    m.advance(t, st.position, host)
+                else:
+                    it = m.items[m.seq]
+                    m.phase = "goto"
+                    m.target = (it.x, it.y, it.z)
+        elif phase == "goto":
+            tg.tp = tgt
+            self._goto(t, st, m.items[m.seq], alt_rad, p, host)
+        elif phase == "hold":
+            tg.tp = tgt
+            if t >= m.hold_until:
+                m.advance(t, st.position, host)
+        elif phase == "land":
+            tg.tp = (tgt[0], tgt[1], None)
+            tg.tv = (0.0, 0.0, -float(p["MPC_LAND_SPEED"]))
+        else:  # done (or not started): hold the last target
+            tg.tp = tgt if not landed else (px, py, pz)
+
+    def _goto(self, t: float, st: VehicleState, it: MissionItem, alt_rad: float, p: Mapping[str, float],
+              host: MissionHost) -> None:
+        """Flying to a position item: on arrival land, loiter, hold or go on (PX4's acceptance rules)."""
+        m = self
+        px, py, pz = st.position
+        tgt = m.target
+        radius = it.acceptance_radius if it.acceptance_radius else float(p["NAV_ACC_RAD"])
+        if it.command == MissionCommand.NAV_LAND:
+            radius = min(radius, LAND_ACCEPT_RADIUS)  # descend on top of the landing point, like RTL
+        if math.hypot(tgt[0] - px, tgt[1] - py) >= radius or abs(tgt[2] - pz) >= alt_rad:
+            return
+        cmd = it.command
+        if cmd == MissionCommand.NAV_LAND:
+            m.phase = "land"
+            host.log(t, f"mission item {m.seq}: landing")
+        elif cmd == MissionCommand.NAV_LOITER_UNLIM:
+            m.mark_reached(t, host, "loitering")
+            m.phase = "hold"
+            m.hold_until = math.inf
+        elif it.hold_time > 0.0:
+            m.mark_reached(t, host, f"holding {it.hold_time:g} s")
+            m.phase = "hold"
+            m.hold_until = t + it.hold_time
+        else:
+            m.advance(t, st.position, host)
