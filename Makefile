@@ -36,7 +36,7 @@ test: setup ## run every test: pytest unit tests + rostest integration tests (wh
 unit-test: setup ## pytest unit tests only (no ROS master)
 	@$(ROS_ENV) && $(VENV_PY) -m pytest -q
 
-rostest: setup ## rostest integration tests only (ROSTEST_FILTER=name to pick some)
+rostest: setup ## rostest integration tests only (ROSTEST_FILTER="name1 name2" to pick some)
 	@ROSTEST_ONLY=1 bash tools/run_tests.sh
 
 demo: setup ## the vineyard-row mission, seed 0, headless: runs/demo/ gets summary.json, the bag, plots

@@ -51,7 +51,10 @@ for t in catkin_ws/src/*/test/*.test; do
   [ -e "$t" ] || continue
   pkg=$(basename "$(dirname "$(dirname "$t")")")
   name=$(basename "$t")
-  [ -n "${ROSTEST_FILTER:-}" ] && [[ "$name" != *${ROSTEST_FILTER}* ]] && continue
+  if [ -n "${ROSTEST_FILTER:-}" ]; then   # space-separated substrings of the launch file names
+    keep=0; for f in $ROSTEST_FILTER; do [[ "$name" == *"$f"* ]] && keep=1; done
+    [ "$keep" -eq 0 ] && continue
+  fi
   echo "[tests] rostest $pkg $name"
   out="$results/rostest-${pkg}-${name%.test}.log"
   timeout -k 10 600 rostest --text "$pkg" "$name" >"$out" 2>&1

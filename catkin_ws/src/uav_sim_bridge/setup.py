@@ -2,4 +2,5 @@
 from setuptools import setup
 from catkin_pkg.python_setup import generate_distutils_setup
 
-setup(**generate_distutils_setup(packages=["uav_sim_bridge", "uav_sim_bridge.fcu"], package_dir={"": "src"}))
+setup(**generate_distutils_setup(packages=["uav_sim_bridge", "uav_sim_bridge.fcu", "uav_sim_bridge.mavlink"],
+                                  package_dir={"": "src"}))

@@ -22,7 +22,7 @@ from pymavlink import mavutil  # noqa: E402
 
 from uav_sim_bridge import frames  # noqa: E402
 from uav_sim_bridge.fcu import modes as px4_modes  # noqa: E402
-from uav_sim_bridge.mavlink_endpoint import decode_param  # noqa: E402
+from uav_sim_bridge.mavlink import decode_param  # noqa: E402
 from uav_sim_bridge.testing import MavrosTestBase  # noqa: E402
 
 ON_GROUND = ExtendedState.LANDED_STATE_ON_GROUND

@@ -28,8 +28,8 @@ from uav_sim_bridge.fcu import modes as px4_modes  # noqa: E402
 from uav_sim_bridge.fcu.modes import LandedState  # noqa: E402
 from uav_sim_bridge.fcu.setpoints import (IGNORE_AFX, IGNORE_AFY, IGNORE_AFZ, IGNORE_VX, IGNORE_VY, IGNORE_VZ,  # noqa: E402
                                       IGNORE_YAW_RATE, SetpointError, SetpointFrame)
-from uav_sim_bridge.mavlink_endpoint import (LinkConfig, MavlinkConfig, MavlinkEndpoint, decode_param,  # noqa: E402
-                                             encode_param, setpoint_from_local_ned)
+from uav_sim_bridge.mavlink import (LinkConfig, MavlinkConfig, MavlinkEndpoint, decode_param,  # noqa: E402
+                                    encode_param, setpoint_from_local_ned)
 from uav_sim_bridge.sim_core import SimConfig, Simulator  # noqa: E402
 
 POSITION_MASK = IGNORE_VX | IGNORE_VY | IGNORE_VZ | IGNORE_AFX | IGNORE_AFY | IGNORE_AFZ | IGNORE_YAW_RATE

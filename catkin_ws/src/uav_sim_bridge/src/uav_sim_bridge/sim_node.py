@@ -25,7 +25,7 @@ ROS parameters (private):
     ~home_lat, ~home_lon, ~home_alt (deg, deg, m) geodetic position of the map origin
     ~fcu_params (dict, {})       PX4 parameter overrides, e.g. {COM_OF_LOSS_T: 1.0}
     ~mavros_ns (str, mavros)
-    MAVLink endpoint (uav_sim_bridge.mavlink_endpoint; the same vehicle, FCU, params and mission):
+    MAVLink endpoint (uav_sim_bridge.mavlink; the same vehicle, FCU, params and mission):
     ~mavlink (bool, true)        speak MAVLink v2 over UDP like PX4 SITL instance 0
     ~mavlink_bind (str, 127.0.0.1) address the links bind (loopback only unless you pass another)
     ~mavlink_port (int, 18570)   GCS link: local UDP port (PX4 SITL's), streams to ~mavlink_remote_port
@@ -83,7 +83,7 @@ from uav_sim_bridge import frames
 from uav_sim_bridge.fcu import commands, mission, modes
 from uav_sim_bridge import ros_messages as rm
 from uav_sim_bridge.cameras import CameraSpec, camera_pose_in_world, organised_point_cloud
-from uav_sim_bridge.mavlink_endpoint import MavlinkConfig, MavlinkEndpoint
+from uav_sim_bridge.mavlink import MavlinkConfig, MavlinkEndpoint
 from uav_sim_bridge.mavros_param import MavrosParamPlugin
 from uav_sim_bridge.fcu.mission import MissionItemError
 from uav_sim_bridge.fcu.setpoints import AttitudeSetpoint, Setpoint, SetpointError

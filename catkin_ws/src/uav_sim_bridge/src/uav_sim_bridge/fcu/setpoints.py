@@ -8,7 +8,7 @@ sees finite, checked values:
   MAVLink SET_ATTITUDE_TARGET semantics.
 
 Frames: map ENU and base_link FLU (REP-103), as mavros presents them; MAVLink's NED/FRD is converted by the caller
-(mavlink_endpoint) through :mod:`uav_sim_bridge.frames`.
+(uav_sim_bridge.mavlink) through :mod:`uav_sim_bridge.frames`.
 """
 from __future__ import annotations
 

@@ -1,0 +1,180 @@
+"""The MAVLink mission protocol of the endpoint: upload (with retries and a timeout), download, clear, current.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import List, Tuple
+
+from ..fcu import commands, mission
+from ..fcu.mission import MissionItem, MissionItemError
+from .codec import GLOBAL_FRAMES, LOCAL_FRAMES, TO_FLOAT_FRAME, TO_INT_FRAME, Addr, M, clamp_int, wire_from_msg
+from .transport import Link
+
+
+@dataclass
+class MissionUpload:
+    """A mission upload in progress: who sends it, how many items, what came so far and when."""
+
+    link: Link
+    addr: Addr
+    sysid: int
+    compid: int
+    count: int
+    items: List = field(default_factory=list)
+    last_progress: float = 0.0
+    last_request: float = 0.0
+
+
+class MissionProtocol:
+    """MISSION_* messages (a part of MavlinkEndpoint)."""
+
+    # missions -----------------------------------------------------------------------------------------
+
+    def _mission_ack(self, link: Link, addr: Addr, m, result: int, mission_type: int = 0) -> None:
+        self._send(link, M.MAVLink_mission_ack_message(m.get_srcSystem(), m.get_srcComponent(), result,
+                                                       mission_type), [addr])
+
+    def _on_mission_count(self, link: Link, addr: Addr, m) -> None:
+        mtype = getattr(m, "mission_type", 0)
+        up = self._upload
+        if up is not None and (up.addr != addr or up.link is not link):
+            self._mission_ack(link, addr, m, M.MAV_MISSION_DENIED, mtype)
+            self._statustext(link, [addr], M.MAV_SEVERITY_WARNING, "Mission upload busy with another client")
+            return
+        if mtype != M.MAV_MISSION_TYPE_MISSION:
+            self._mission_ack(link, addr, m, M.MAV_MISSION_ACCEPTED if m.count == 0 else M.MAV_MISSION_UNSUPPORTED,
+                              mtype)
+            return
+        if m.count == 0:
+            self._upload = None
+            with self.owner.lock:
+                self.owner.sim.fc.clear_mission()
+            self._mission_ack(link, addr, m, M.MAV_MISSION_ACCEPTED)
+            return
+        now = time.monotonic()
+        self._upload = MissionUpload(link, addr, m.get_srcSystem(), m.get_srcComponent(), int(m.count),
+                                     last_progress=now)
+        self._request_item(self._upload, now)
+
+    def _request_item(self, up: MissionUpload, wall: float) -> None:
+        up.last_request = wall
+        self._send(up.link, M.MAVLink_mission_request_int_message(up.sysid, up.compid, len(up.items), 0), [up.addr])
+
+    def _on_mission_item(self, link: Link, addr: Addr, m) -> None:
+        is_int = m.get_msgId() == M.MAVLINK_MSG_ID_MISSION_ITEM_INT
+        up = self._upload
+        if up is None or up.addr != addr or up.link is not link:
+            done = self._last_upload_done
+            if done is not None and done[0] == addr and m.seq == done[1] - 1:
+                self._mission_ack(link, addr, m, done[2])  # our final ACK got lost: repeat it
+            return
+        if getattr(m, "mission_type", 0) != M.MAV_MISSION_TYPE_MISSION:
+            return
+        now = time.monotonic()
+        if m.seq != len(up.items):
+            if m.seq > len(up.items):
+                self._request_item(up, now)  # out of order: ask again for the one we need
+            return  # a duplicate of an item we already have
+        up.items.append((is_int, m))
+        up.last_progress = now
+        if len(up.items) < up.count:
+            self._request_item(up, now)
+            return
+        self._upload = None
+        result, reason = self._finish_upload(up)
+        self._last_upload_done = (addr, up.count, result)
+        self._mission_ack(link, addr, m, result)
+        if result != M.MAV_MISSION_ACCEPTED:
+            self._log_warn(f"uav_sim_bridge: MAVLink mission upload refused: {reason}")
+            self._statustext(link, [addr], M.MAV_SEVERITY_WARNING, reason)
+        else:
+            self._log_info(f"uav_sim_bridge: MAVLink {reason}")
+            self._last_mission_seq = None  # announce MISSION_CURRENT on the next scan
+
+    def _finish_upload(self, up: MissionUpload) -> Tuple[int, str]:
+        with self.owner.lock:
+            sim = self.owner.sim
+            home = sim.fc.home if sim.fc.home is not None else (0.0, 0.0, 0.0)
+            items = []
+            for seq, (is_int, m) in enumerate(up.items):
+                try:
+                    items.append(mission.item_from_wire(wire_from_msg(m, is_int), int(m.command),
+                                                        sim.origin_geodetic, home))
+                except MissionItemError as exc:
+                    return exc.result, f"item {seq}: {exc}"
+            ok, reason = sim.fc.upload_mission(items)
+        return (M.MAV_MISSION_ACCEPTED if ok else M.MAV_MISSION_ERROR), reason
+
+    def _on_mission_request_list(self, link: Link, addr: Addr, m) -> None:
+        mtype = getattr(m, "mission_type", 0)
+        with self.owner.lock:
+            count = len(self.owner.sim.fc.mission_items) if mtype == M.MAV_MISSION_TYPE_MISSION else 0
+        self._send(link, M.MAVLink_mission_count_message(m.get_srcSystem(), m.get_srcComponent(), count, mtype),
+                   [addr])
+
+    def _on_mission_request(self, link: Link, addr: Addr, m) -> None:
+        as_int = m.get_msgId() == M.MAVLINK_MSG_ID_MISSION_REQUEST_INT
+        mtype = getattr(m, "mission_type", 0)
+        with self.owner.lock:  # a download during an upload is answered from the mission in force
+            fc = self.owner.sim.fc
+            items = fc.mission_items if mtype == M.MAV_MISSION_TYPE_MISSION else ()
+            if not 0 <= m.seq < len(items):
+                msg = None
+            else:
+                msg = self._mission_item_msg(m, m.seq, items[m.seq], m.seq == fc.mission_seq, as_int)
+        if msg is None:
+            self._mission_ack(link, addr, m, M.MAV_MISSION_INVALID_SEQUENCE, mtype)
+            return
+        self._send(link, msg, [addr])
+
+    def _mission_item_msg(self, req, seq: int, it: MissionItem, current: bool, as_int: bool):
+        """MISSION_ITEM(_INT) of a stored item: what was uploaded, in the encoding the request asks for."""
+        frame, p1, p2, p3, p4, x, y, z = mission.item_to_wire(it)
+        ts, tc = req.get_srcSystem(), req.get_srcComponent()
+        if as_int:
+            frame = TO_INT_FRAME.get(frame, frame)
+            scale = 1e7 if frame in GLOBAL_FRAMES else (1e4 if frame in LOCAL_FRAMES else 1.0)
+            xi, yi = (clamp_int(v * scale, -2 ** 31, 2 ** 31 - 1) for v in (x, y))
+            return M.MAVLink_mission_item_int_message(ts, tc, seq, frame, int(it.command), int(current), 1,
+                                                      p1, p2, p3, p4, xi, yi, float(z), 0)
+        frame = TO_FLOAT_FRAME.get(frame, frame)
+        return M.MAVLink_mission_item_message(ts, tc, seq, frame, int(it.command), int(current), 1,
+                                              p1, p2, p3, p4, x, y, float(z), 0)
+
+    def _on_mission_ack(self, link: Link, addr: Addr, m) -> None:
+        up = self._upload
+        if up is not None and up.addr == addr and up.link is link:
+            self._upload = None  # the client cancelled (or failed) its upload
+            self._log_warn(f"uav_sim_bridge: MAVLink mission upload ended by the client (MISSION_ACK {m.type})")
+        # otherwise: the end of a download, nothing to do
+
+    def _on_mission_clear_all(self, link: Link, addr: Addr, m) -> None:
+        mtype = getattr(m, "mission_type", 0)
+        if mtype in (M.MAV_MISSION_TYPE_MISSION, M.MAV_MISSION_TYPE_ALL):
+            with self.owner.lock:
+                self.owner.sim.fc.clear_mission()
+            self._last_mission_seq = None
+        self._mission_ack(link, addr, m, M.MAV_MISSION_ACCEPTED, mtype)
+
+    def _set_mission_current(self, seq_f: float, reset: bool = False) -> Tuple[int, str]:
+        """MISSION_SET_CURRENT / DO_SET_MISSION_CURRENT: make an item current (-1 = unchanged, reset restarts)."""
+        if not math.isfinite(seq_f):
+            return commands.MAV_RESULT_DENIED, "mission item number must be finite"
+        seq = int(seq_f)
+        with self.owner.lock:
+            fc = self.owner.sim.fc
+            if seq == -1 and not reset:
+                return commands.MAV_RESULT_ACCEPTED, "mission item unchanged"
+            ok, reason = fc.set_mission_current(0 if reset else seq, self.owner.sim.time)
+        self._last_mission_seq = None
+        return (commands.MAV_RESULT_ACCEPTED if ok else commands.MAV_RESULT_DENIED), reason
+
+    def _on_mission_set_current(self, link: Link, addr: Addr, m) -> None:
+        result, reason = self._set_mission_current(float(m.seq))
+        if result != commands.MAV_RESULT_ACCEPTED:
+            self._statustext(link, [addr], M.MAV_SEVERITY_WARNING, reason)
+        msg = self._build_requested(M.MAVLINK_MSG_ID_MISSION_CURRENT)
+        if msg is not None:
+            self._send(link, msg, [addr])

@@ -1,0 +1,85 @@
+"""The UDP links of the MAVLink endpoint: their configuration (PX4 SITL instance 0's ports by default) and state.
+"""
+from __future__ import annotations
+
+import socket
+import threading
+from dataclasses import dataclass, field
+from typing import Dict, Optional, Tuple
+
+from .codec import COMPONENT_ID, SYSTEM_ID, Addr, M
+
+
+# PX4 SITL instance 0 defaults (px4-rc.mavlink): GCS link and offboard (API) link.
+PX4_GCS_LOCAL_PORT = 18570
+PX4_GCS_REMOTE_PORT = 14550
+PX4_OFFBOARD_LOCAL_PORT = 14580
+PX4_OFFBOARD_REMOTE_PORT = 14540
+
+
+# --- configuration ----------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class LinkConfig:
+    """One UDP link: the local port it binds (0 = any free port), the port it streams to on ``remote_host``
+    (0 = only to learned peers) and the stream profile ('normal' = PX4's GCS defaults, 'onboard' = API)."""
+
+    name: str
+    local_port: int
+    remote_port: int
+    profile: str = "normal"
+
+
+@dataclass(frozen=True)
+class MavlinkConfig:
+    """Endpoint configuration; the defaults are PX4 SITL instance 0 on loopback."""
+
+    bind: str = "127.0.0.1"
+    remote_host: str = "127.0.0.1"
+    links: Tuple[LinkConfig, ...] = (
+        LinkConfig("gcs", PX4_GCS_LOCAL_PORT, PX4_GCS_REMOTE_PORT, "normal"),
+        LinkConfig("offboard", PX4_OFFBOARD_LOCAL_PORT, PX4_OFFBOARD_REMOTE_PORT, "onboard"),
+    )
+    system_id: int = SYSTEM_ID
+    component_id: int = COMPONENT_ID
+    heartbeat_period: float = 1.0  # s, wall clock
+    mission_retry: float = 0.5  # s (wall) before the expected mission item is requested again
+    mission_timeout: float = 5.0  # s (wall) without progress before an upload is abandoned (PX4: 5 s)
+    peer_timeout: float = 30.0  # s (wall) of silence before a learned peer is no longer streamed to
+    max_peers: int = 8  # per link
+
+    @staticmethod
+    def px4_sitl(bind: str = "127.0.0.1", gcs_port: int = PX4_GCS_LOCAL_PORT,
+                 gcs_remote_port: int = PX4_GCS_REMOTE_PORT, offboard_port: int = PX4_OFFBOARD_LOCAL_PORT,
+                 offboard_remote_port: int = PX4_OFFBOARD_REMOTE_PORT, remote_host: str = "127.0.0.1",
+                 **kwargs) -> "MavlinkConfig":
+        """The two PX4 SITL links; a local port < 0 leaves that link out."""
+        links = []
+        if gcs_port >= 0:
+            links.append(LinkConfig("gcs", int(gcs_port), int(gcs_remote_port), "normal"))
+        if offboard_port >= 0:
+            links.append(LinkConfig("offboard", int(offboard_port), int(offboard_remote_port), "onboard"))
+        return MavlinkConfig(bind=bind, remote_host=remote_host, links=tuple(links), **kwargs)
+
+
+@dataclass
+class Stream:
+    default_interval: float
+    interval: float
+    next_sim: float = 0.0
+    next_wall: float = 0.0
+
+
+@dataclass
+class Link:
+    config: LinkConfig
+    sock: socket.socket
+    mav: "M.MAVLink"
+    streams: Dict[int, Stream]
+    default_remote: Optional[Addr]
+    peers: Dict[Addr, float] = field(default_factory=dict)  # address -> wall time last heard
+    lock: threading.Lock = field(default_factory=threading.Lock)
+
+    @property
+    def local_address(self) -> Addr:
+        return self.sock.getsockname()[:2]
