@@ -26,13 +26,15 @@ import cv2
 import numpy as np
 import pybullet as p
 
+
 try:
+    from uav_common.frames import Quat, Vec3, quat_from_euler
     from uav_sim_bridge import cameras, world
-    from uav_sim_bridge.frames import Quat, Vec3, quat_from_euler
 except ImportError:  # run from a checkout without the workspace on sys.path
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "catkin_ws" / "src" / "uav_sim_bridge" / "src"))
+    for pkg in ("uav_common", "uav_sim_bridge"):
+        sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "catkin_ws" / "src" / pkg / "src"))
+    from uav_common.frames import Quat, Vec3, quat_from_euler
     from uav_sim_bridge import cameras, world
-    from uav_sim_bridge.frames import Quat, Vec3, quat_from_euler
 
 
 def flight_line(count: int) -> List[Tuple[Vec3, Quat]]:

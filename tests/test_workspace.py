@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+
 ROOT = Path(__file__).resolve().parents[1]
 WS = ROOT / "catkin_ws"
 VENV_PY = ROOT / ".venv" / "bin" / "python3"
@@ -123,7 +124,7 @@ def test_scripts_are_thin_entry_points() -> None:
 
 
 def test_rospack_finds_workspace_packages() -> None:
-    for pkg in ("drone_ml_main", "uav_sim_bridge", "mavros_msgs", "gazebo_msgs", "geographic_msgs"):
+    for pkg in ("drone_ml_main", "uav_common", "uav_sim_bridge", "mavros_msgs", "gazebo_msgs", "geographic_msgs"):
         path = ros_cmd("rospack", "find", pkg).strip()
         assert Path(path) == WS / "src" / pkg
 

@@ -25,6 +25,7 @@ from typing import Any, Dict, List, Optional
 
 import numpy as np
 
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -39,7 +40,7 @@ def unet_ms_per_frame(frames: int = 200) -> Dict[str, float]:
     import torch
 
     from drone_ml_main.segmentation import load_model, predict_mask
-    from uav_sim_bridge import frames as fr
+    from uav_common import frames as fr
     from uav_sim_bridge.cameras import FRONTAL
     from uav_sim_bridge.sim_core import ModelPose, SimConfig, Simulator
 

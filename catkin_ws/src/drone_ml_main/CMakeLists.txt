@@ -2,14 +2,14 @@ cmake_minimum_required(VERSION 3.0.2)
 project(drone_ml_main)
 
 find_package(catkin REQUIRED COMPONENTS
-  rospy message_generation std_msgs geometry_msgs sensor_msgs geographic_msgs mavros_msgs gazebo_msgs)
+  rospy uav_common message_generation std_msgs geometry_msgs sensor_msgs geographic_msgs mavros_msgs gazebo_msgs)
 
 catkin_python_setup()
 
 add_message_files(DIRECTORY msg FILES DroneState.msg)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs geographic_msgs)
 
-catkin_package(CATKIN_DEPENDS message_runtime rospy std_msgs geometry_msgs sensor_msgs geographic_msgs
+catkin_package(CATKIN_DEPENDS message_runtime rospy uav_common std_msgs geometry_msgs sensor_msgs geographic_msgs
   mavros_msgs gazebo_msgs)
 
 # Every node keeps its thesis file name; the relay catkin writes carries PYTHON_EXECUTABLE (the project venv),

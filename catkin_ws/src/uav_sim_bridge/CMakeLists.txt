@@ -2,11 +2,11 @@ cmake_minimum_required(VERSION 3.0.2)
 project(uav_sim_bridge)
 
 find_package(catkin REQUIRED COMPONENTS
-  rospy std_msgs geometry_msgs sensor_msgs nav_msgs rosgraph_msgs geographic_msgs mavros_msgs gazebo_msgs)
+  rospy uav_common std_msgs geometry_msgs sensor_msgs nav_msgs rosgraph_msgs geographic_msgs mavros_msgs gazebo_msgs)
 
 catkin_python_setup()
 
-catkin_package(CATKIN_DEPENDS rospy std_msgs geometry_msgs sensor_msgs nav_msgs rosgraph_msgs geographic_msgs
+catkin_package(CATKIN_DEPENDS rospy uav_common std_msgs geometry_msgs sensor_msgs nav_msgs rosgraph_msgs geographic_msgs
   mavros_msgs gazebo_msgs)
 
 # Relays carry PYTHON_EXECUTABLE (the project venv): pybullet and pymavlink import without activation.

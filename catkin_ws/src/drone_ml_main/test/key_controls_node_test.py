@@ -7,7 +7,7 @@ import rospy
 import rostest
 from std_msgs.msg import String
 
-from uav_sim_bridge import frames
+from uav_common import frames
 from uav_sim_bridge.testing import MavrosTestBase
 
 

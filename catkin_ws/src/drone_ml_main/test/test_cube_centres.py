@@ -7,7 +7,7 @@ import pytest
 
 from drone_ml_main.mask_analysis import pixel_coord_from_mask
 from drone_ml_main.perception import cube_centres_xy, targets_local_from_cloud
-from uav_sim_bridge import frames
+from uav_common import frames
 from uav_sim_bridge.cameras import FRONTAL, organised_point_cloud, target_mask
 from uav_sim_bridge.sim_core import ModelPose, SimConfig, Simulator
 

@@ -3,9 +3,10 @@ import math
 
 import numpy as np
 import pytest
-from uav_sim_bridge import frames
 
 from drone_ml_main.perception import pid_state_from_points, store_index, targets_local_from_cloud
+from uav_common import frames
+
 
 H, W = 168, 112
 U0, V0 = 56, 84          # the pixel the synthetic target sits on

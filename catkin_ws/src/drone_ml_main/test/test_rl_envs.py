@@ -20,10 +20,11 @@ from stable_baselines3.common.env_checker import check_env
 
 from drone_ml_main import rl_rewards as rw
 from drone_ml_main.rl_fast_env import ENV_ID, FastTargetEnv, make_fast_vec_env
-from drone_ml_main.rl_ros_env import (ACTION_RESET, ACTION_SCAN, ControlNodeError, ControlNodeLink,
-                                      ControlNodeTimeout, EpisodeStatus, RosTargetEnv, connect_rospy)
+from drone_ml_main.rl_ros_env import (ACTION_RESET, ACTION_SCAN, ControlNodeError, ControlNodeLink, ControlNodeTimeout,
+                                      EpisodeStatus, RosTargetEnv, connect_rospy)
 from drone_ml_main.travel_model import TravelModel
-from uav_sim_bridge.world import TargetLimits, scenario_positions
+from uav_common.scenarios import TargetLimits, scenario_positions
+
 
 RULES = rw.EpisodeRules.from_params()
 SIMPLE_MODEL = TravelModel(t_const_s=1.0, s_per_m=0.5, s_per_rad=0.0)  # t = 1 s + d / (2 m/s)

@@ -5,14 +5,15 @@ from typing import Dict
 import cv2
 import numpy as np
 import pytest
-from uav_sim_bridge import frames
-from uav_sim_bridge.cameras import FRONTAL, target_mask
-from uav_sim_bridge.sim_core import ModelPose, SimConfig, Simulator
-from uav_sim_bridge.world import WorldConfig
 
 from drone_ml_main.seg_dataset import (DEFAULT_COUNTS, KIND_SHARES, MANIFEST_NAME, SPLIT_SEED_BASE, SPLITS,
                                        generate_dataset, kind_schedule, main, read_manifest, scene_seed)
 from drone_ml_main.segmentation_training import SegmentationDataset
+from uav_common import frames
+from uav_sim_bridge.cameras import FRONTAL, target_mask
+from uav_sim_bridge.sim_core import ModelPose, SimConfig, Simulator
+from uav_sim_bridge.world import WorldConfig
+
 
 # 4 + 1 + 1 frames, 3 frames per scene: two training scenes and one scene per other split (about 4 s per run).
 COUNTS: Dict[str, int] = {"train": 4, "val": 1, "test": 1}

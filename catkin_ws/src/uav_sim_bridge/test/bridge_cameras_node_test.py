@@ -12,8 +12,8 @@ from gazebo_msgs.msg import ModelState
 from gazebo_msgs.srv import GetModelState, SetModelState
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 
-from uav_sim_bridge import frames
-from uav_sim_bridge.ros_messages import cloud_to_array, image_to_bgr
+from uav_common import frames
+from uav_common.sensor_messages import cloud_to_array, image_to_bgr
 from uav_sim_bridge.testing import MavrosTestBase
 
 CUBE_HALF = 0.5

@@ -20,7 +20,7 @@ from geometry_msgs.msg import PoseStamped  # noqa: E402
 from mavros_msgs.msg import ExtendedState  # noqa: E402
 from pymavlink import mavutil  # noqa: E402
 
-from uav_sim_bridge import frames  # noqa: E402
+from uav_common import frames  # noqa: E402
 from uav_sim_bridge.fcu import modes as px4_modes  # noqa: E402
 from uav_sim_bridge.mavlink import decode_param  # noqa: E402
 from uav_sim_bridge.testing import MavrosTestBase  # noqa: E402

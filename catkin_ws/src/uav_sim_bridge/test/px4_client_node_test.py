@@ -21,7 +21,7 @@ from mavros_msgs.srv import (CommandHome, CommandInt, CommandTriggerControl, Par
                              WaypointPush, WaypointSetCurrent)
 from pymavlink import mavutil
 
-from uav_sim_bridge.frames import quat_from_euler
+from uav_common.frames import quat_from_euler
 from uav_sim_bridge.testing import MavrosTestBase
 
 MISSION_FRAME, REL_ALT = Waypoint.FRAME_MISSION, Waypoint.FRAME_GLOBAL_REL_ALT

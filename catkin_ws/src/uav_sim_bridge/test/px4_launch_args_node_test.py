@@ -13,7 +13,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import NavSatFix
 from std_srvs.srv import Empty
 
-from uav_sim_bridge.frames import yaw_of
+from uav_common.frames import yaw_of
 
 HOME_LAT, HOME_LON = 47.397742, 8.545594  # the world origin (the launch file's default home_lat/home_lon)
 

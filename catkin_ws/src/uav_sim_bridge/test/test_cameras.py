@@ -8,18 +8,9 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from uav_sim_bridge import frames
-from uav_sim_bridge.cameras import (
-    DOWNWARD,
-    FRONTAL,
-    CameraSpec,
-    camera_pose_in_world,
-    intrinsics,
-    metric_depth,
-    organised_point_cloud,
-    render,
-    target_mask,
-)
+from uav_common import frames
+from uav_sim_bridge.cameras import (DOWNWARD, FRONTAL, CameraSpec, camera_pose_in_world, intrinsics, metric_depth,
+                                    organised_point_cloud, render, target_mask)
 from uav_sim_bridge.world import World
 
 

@@ -10,14 +10,16 @@ from typing import Callable, List, Optional, Tuple
 
 import pytest
 
+from uav_common.frames import quat_from_euler, wrap_pi, yaw_of
 from uav_sim_bridge.dynamics import RigidBodyQuad
 from uav_sim_bridge.fcu.controller import FlightController
 from uav_sim_bridge.fcu.mission import MissionCommand, MissionItem
 from uav_sim_bridge.fcu.modes import FlightMode, LandedState
 from uav_sim_bridge.fcu.setpoints import (AttitudeSetpoint, Setpoint, SetpointError, SetpointFrame,
-                                      attitude_setpoint_from_target, setpoint_from_position_target, validate_setpoint)
-from uav_sim_bridge.frames import quat_from_euler, wrap_pi, yaw_of
+                                          attitude_setpoint_from_target, setpoint_from_position_target,
+                                          validate_setpoint)
 from uav_sim_bridge.vehicle import IRIS
+
 
 DT = 1.0 / 240.0
 SP_RATE_HZ = 20.0

@@ -16,21 +16,23 @@ import time
 from collections import defaultdict
 from typing import Callable, Dict, List, Optional, Tuple
 
+
 os.environ.setdefault("MAVLINK20", "1")  # before pymavlink.mavutil picks its dialect
 
 import pytest  # noqa: E402
 from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as M  # noqa: E402
 
-from uav_sim_bridge import frames  # noqa: E402
+from uav_common import frames  # noqa: E402
 from uav_sim_bridge.fcu import commands  # noqa: E402
 from uav_sim_bridge.fcu import modes as px4_modes  # noqa: E402
 from uav_sim_bridge.fcu.modes import LandedState  # noqa: E402
-from uav_sim_bridge.fcu.setpoints import (IGNORE_AFX, IGNORE_AFY, IGNORE_AFZ, IGNORE_VX, IGNORE_VY, IGNORE_VZ,  # noqa: E402
-                                      IGNORE_YAW_RATE, SetpointError, SetpointFrame)
+from uav_sim_bridge.fcu.setpoints import (IGNORE_AFX, IGNORE_AFY, IGNORE_AFZ, IGNORE_VX, IGNORE_VY,  # noqa: E402
+                                          IGNORE_VZ, IGNORE_YAW_RATE, SetpointError, SetpointFrame)
 from uav_sim_bridge.mavlink import (LinkConfig, MavlinkConfig, MavlinkEndpoint, decode_param,  # noqa: E402
                                     encode_param, setpoint_from_local_ned)
 from uav_sim_bridge.sim_core import SimConfig, Simulator  # noqa: E402
+
 
 POSITION_MASK = IGNORE_VX | IGNORE_VY | IGNORE_VZ | IGNORE_AFX | IGNORE_AFY | IGNORE_AFZ | IGNORE_YAW_RATE
 NAN = float("nan")

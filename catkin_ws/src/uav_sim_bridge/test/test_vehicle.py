@@ -7,10 +7,11 @@ import random
 
 import pytest
 
+from uav_common.frames import quat_from_euler, yaw_of
 from uav_sim_bridge.dynamics import RigidBodyQuad
-from uav_sim_bridge.frames import quat_from_euler, yaw_of
 from uav_sim_bridge.vehicle import (GRAVITY, IRIS, IrisParams, Mixer, MotorModel, linear_drag_body, rotor_thrusts,
                                     rotor_wrench)
+
 
 DT = 1.0 / 240.0
 

@@ -1,30 +1,21 @@
-"""World: heightmap, terrain/collision agreement, scenarios (thesis table 5.4), targets, trees, textures, Iris body."""
+"""World: heightmap, terrain/collision agreement, targets, trees, textures, shadows, Iris body."""
 from __future__ import annotations
 
 import math
 import os
 from pathlib import Path
-from typing import Sequence, Tuple
+from typing import Tuple
 
 import cv2
 import numpy as np
 import pybullet as p
 import pytest
 
-from uav_sim_bridge import cameras, frames
-from uav_sim_bridge.world import (
-    IRIS_INERTIA_DIAG,
-    IRIS_MASS_KG,
-    SCENARIOS,
-    TargetLimits,
-    World,
-    WorldConfig,
-    create_iris,
-    default_cache_dir,
-    generate_heightmap,
-    material_tile_paths,
-    scenario_positions,
-)
+from uav_common import frames
+from uav_common.scenarios import TargetLimits, layout_violations, scenario_positions
+from uav_sim_bridge import cameras
+from uav_sim_bridge.world import (IRIS_INERTIA_DIAG, IRIS_MASS_KG, World, WorldConfig, create_iris, default_cache_dir,
+                                  generate_heightmap, material_tile_paths)
 
 
 SCENE_SEED = 3  # the `scene` fixture of conftest.py builds this world once per module
@@ -107,58 +98,6 @@ def test_max_slope_height_and_grid_are_parameters(client: int) -> None:
     assert hit[3][2] == pytest.approx(world.terrain_height(0.3, -0.7), abs=1e-5)
 
 
-# --- scenarios ----------------------------------------------------------------------------------------------
-
-def _assert_valid_layout(positions: Sequence[Tuple[float, float]], limits: TargetLimits) -> None:
-    x_lo, x_hi, y_lo, y_hi = limits.target_box
-    assert len(positions) == 5
-    for x, y in positions:
-        assert x_lo <= x <= x_hi and y_lo <= y <= y_hi
-    for i in range(5):
-        for j in range(i + 1, 5):
-            assert abs(positions[i][0] - positions[j][0]) > limits.cubes_toll
-            assert abs(positions[i][1] - positions[j][1]) > limits.cubes_toll
-
-
-def test_target_limits_are_thesis_table_5_4() -> None:
-    assert TargetLimits().target_box == (3.0, 19.0, -7.0, 12.0)
-    assert TargetLimits().cubes_toll == 2.5
-
-
-def test_scattered_respects_limits_and_cubes_toll_and_is_reproducible() -> None:
-    limits = TargetLimits()
-    layouts = [scenario_positions("scattered", seed) for seed in range(30)]
-    for layout in layouts:
-        _assert_valid_layout(layout, limits)
-    assert scenario_positions("scattered", 4) == layouts[4]
-    assert len({tuple(layout) for layout in layouts}) == len(layouts)
-
-
-def test_scattered_uses_the_given_limits() -> None:
-    limits = TargetLimits(x_min=0.0, x_max=30.0, x_min_lim=2.0, x_max_lim=2.0, cubes_toll=4.0)
-    for seed in range(10):
-        _assert_valid_layout(scenario_positions("scattered", seed, limits), limits)
-    with pytest.raises(RuntimeError, match="cubes_toll"):
-        scenario_positions("scattered", 0, TargetLimits(cubes_toll=5.0), max_draws=3000)
-
-
-def test_vineyard_row_is_evenly_spaced_on_the_diagonal() -> None:
-    row = scenario_positions("vineyard_row", 0)
-    assert row[0] == pytest.approx((4.0, -6.0)) and row[-1] == pytest.approx((18.0, 10.0))
-    pts = np.array(row)
-    steps = np.diff(pts, axis=0)
-    np.testing.assert_allclose(steps, np.tile(steps[0], (4, 1)), atol=1e-12)
-    assert row == scenario_positions("vineyard_row", 99)
-    _assert_valid_layout(row, TargetLimits())
-
-
-def test_unknown_scenario_lists_the_valid_ones() -> None:
-    with pytest.raises(ValueError) as info:
-        scenario_positions("orchard", 0)
-    for name in SCENARIOS:
-        assert name in str(info.value)
-
-
 # --- targets ------------------------------------------------------------------------------------------------
 
 def _assert_resting(client: int, world: World, i: int) -> None:
@@ -184,7 +123,7 @@ def test_targets_are_five_named_red_unit_cubes_resting_on_the_terrain(scene: Tup
         assert rgba[0] > 0.7 and rgba[1] < 0.2 and rgba[2] < 0.2
         assert p.getDynamicsInfo(body, -1, physicsClientId=client)[0] == 0.0  # static
         _assert_resting(client, world, i)
-    _assert_valid_layout([t[:2] for t in world.target_positions()], TargetLimits())
+    assert layout_violations([t[:2] for t in world.target_positions()]) == []
 
 
 def test_move_target_and_move_targets(scene: Tuple[int, World]) -> None:

@@ -63,13 +63,13 @@ from drone_ml_main.altitude_control import AltitudePID, h_avg_from_cloud
 from drone_ml_main.commander import POSITION_YAW_TYPE_MASK, VELOCITY_TYPE_MASK
 from drone_ml_main.guidance import GuidanceParams, TargetGuidance
 from drone_ml_main.mask_analysis import contour_image, pixel_coord_from_mask
-from drone_ml_main.perception import (cube_centres_xy, pid_state_from_points, store_index,
-                                      targets_local_from_cloud)
+from drone_ml_main.perception import cube_centres_xy, pid_state_from_points, store_index, targets_local_from_cloud
 from drone_ml_main.segmentation import load_model, predict_mask
 from drone_ml_main.target_memory import TargetMemory
-from uav_sim_bridge import frames
-from uav_sim_bridge.ros_messages import bgr_image, cloud_to_array, image_to_bgr, mono8_image
-from uav_sim_bridge.world import scenario_positions
+from uav_common import frames
+from uav_common.scenarios import scenario_positions
+from uav_common.sensor_messages import bgr_image, cloud_to_array, image_to_bgr, mono8_image
+
 
 ACTION_RESET = 100
 # sim s in RESET after which "at the start point" relaxes from the 0.1 m / 0.1 m/s box to pos_toll_RL / 0.5 m/s:

@@ -47,16 +47,16 @@ from gazebo_msgs.msg import ModelState
 from gazebo_msgs.srv import SetModelState, SetModelStateRequest
 from geometry_msgs.msg import Pose, PoseStamped, Twist, TwistStamped
 from mavros_msgs.msg import PositionTarget, State
-from mavros_msgs.srv import (CommandBool, CommandBoolRequest, CommandLong, CommandLongRequest, SetMode,
-                             SetModeRequest)
+from mavros_msgs.srv import CommandBool, CommandBoolRequest, CommandLong, CommandLongRequest, SetMode, SetModeRequest
 from sensor_msgs.msg import Imu, NavSatFix
 from std_msgs.msg import Float64, Header
 from std_srvs.srv import Empty, EmptyRequest
-from uav_sim_bridge import frames
 
 from drone_ml_main import params
 from drone_ml_main.drone_state import PositionNoise, compose_drone_state
 from drone_ml_main.msg import DroneState
+from uav_common import frames
+
 
 T = TypeVar("T")
 

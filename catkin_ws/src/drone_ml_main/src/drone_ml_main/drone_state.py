@@ -22,9 +22,9 @@ from geographic_msgs.msg import GeoPoint
 from geometry_msgs.msg import PoseStamped, Quaternion, TwistStamped, Vector3
 from sensor_msgs.msg import Imu, NavSatFix
 from std_msgs.msg import Float64
-from uav_sim_bridge import frames
 
 from drone_ml_main.msg import DroneState
+from uav_common import frames
 
 
 def _quat_tuple(q: Quaternion) -> Tuple[float, float, float, float]:

@@ -41,12 +41,12 @@ from dataclasses import dataclass
 from typing import Any, Dict, Optional, Sequence
 
 import numpy as np
-from uav_sim_bridge import frames
 
 from drone_ml_main import params as _params
 from drone_ml_main.allocation import TARG_LOC_EMPTY, free_mask
 from drone_ml_main.perception import PID_STATE_DIST, PID_STATE_X, PID_STATE_Y
 from drone_ml_main.target_memory import REACHED_FLAG
+from uav_common import frames
 
 
 class GuidanceMode(enum.Enum):

@@ -5,7 +5,7 @@ Frames:
 - frontal camera OPTICAL frame (thesis 2.1.4: x right, y down, z forward along the view), the frame of the
   organised point cloud (H, W, 3), NaN where the camera saw nothing;
 - ``base_link`` (FLU): the camera is mounted at ``camera_mount_translation`` (m) pitched ``camera_mount_pitch_deg``
-  down (table 2.1: (0.1, 0, 0) m, 55 deg), see :func:`uav_sim_bridge.frames.camera_mount_quat`;
+  down (table 2.1: (0.1, 0, 0) m, 55 deg), see :func:`uav_common.frames.camera_mount_quat`;
 - ``map`` (local, ENU): the UAV pose (position m, orientation quaternion x, y, z, w of base_link in map).
 
 The cloud is organised like the image, so the point of pixel (u, v) is ``cloud[v, u]``: no camera intrinsics are
@@ -24,10 +24,11 @@ from __future__ import annotations
 from typing import Any, Optional, Sequence, Tuple
 
 import numpy as np
-from uav_sim_bridge import frames
 
 from drone_ml_main.allocation import TARG_LOC_EMPTY, free_mask, greedy_pairs, xy_difference_matrix
 from drone_ml_main.mask_analysis import valid_pixel_rows
+from uav_common import frames
+
 
 PID_STATE_X: int = 0
 """PID_state column the thesis calls x: optical y coordinate (m)."""

@@ -27,17 +27,19 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
-from uav_sim_bridge.world import SCENARIOS, TargetLimits, scenario_positions
 
 from drone_ml_main import params as _params
 from drone_ml_main import rl_rewards as rw
-from drone_ml_main.travel_model import TravelModel, load as load_travel_model
+from drone_ml_main.travel_model import TravelModel
+from drone_ml_main.travel_model import load as load_travel_model
+from uav_common.scenarios import SCENARIOS, TargetLimits, scenario_positions
+
 
 ENV_ID = "drone_ml_main/FastTarget-v0"
 
 
 def target_limits_from_params(params: Optional[Dict[str, Any]] = None) -> TargetLimits:
-    """Table 5.4 workspace and target-placement limits (m) as :class:`uav_sim_bridge.world.TargetLimits`."""
+    """Table 5.4 workspace and target-placement limits (m) as :class:`uav_common.scenarios.TargetLimits`."""
     g = _params.get_float
     return TargetLimits(x_min=g("x_min", params), x_max=g("x_max", params), y_min=g("y_min", params),
                         y_max=g("y_max", params), x_min_lim=g("x_min_lim", params), x_max_lim=g("x_max_lim", params),
@@ -49,7 +51,7 @@ class FastTargetEnv(gym.Env):
     """Target-order environment driven by a travel-time model (see the module docstring).
 
     nsteps: maximum steps per episode (default: table 5.5 nsteps = 30; pass nst_eval = 10 to evaluate).
-    scenario: "scattered" or "vineyard_row" (uav_sim_bridge.world.scenario_positions).
+    scenario: "scattered" or "vineyard_row" (uav_common.scenarios.scenario_positions).
     travel_model: leg and scan durations (default: config/travel_model.json).
     params: parameter dict replacing Iris_param.yaml (table 5.4 rules, start point, limits).
     revisit_time_s: episode time (s) an already-reached choice costs.

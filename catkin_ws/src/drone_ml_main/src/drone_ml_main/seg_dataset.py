@@ -45,10 +45,13 @@ from typing import Dict, List, Optional, Sequence, Tuple, Union
 import cv2
 import numpy as np
 from tqdm import tqdm
-from uav_sim_bridge import frames
+
+from uav_common import frames
+from uav_common.scenarios import TARGET_EDGE_M, TargetLimits, scenario_positions
 from uav_sim_bridge.cameras import FRONTAL, camera_pose_in_world, intrinsics, target_mask
 from uav_sim_bridge.sim_core import ModelPose, SimConfig, Simulator
-from uav_sim_bridge.world import TARGET_EDGE_M, TargetLimits, WorldConfig, scenario_positions
+from uav_sim_bridge.world import WorldConfig
+
 
 PathLike = Union[str, os.PathLike]
 

@@ -37,12 +37,13 @@ import torch
 from sensor_msgs.msg import Image
 from std_msgs.msg import UInt32
 from torch import nn
-from uav_sim_bridge.ros_messages import bgr_image, mono8_image
 
 from drone_ml_main.mask_analysis import contour_image
 from drone_ml_main.seg_eval import load_inference_model
 from drone_ml_main.segmentation import DEFAULT_MODEL_PATH, INPUT_HEIGHT, INPUT_WIDTH, TARGET_THRESHOLD, predict_mask
 from drone_ml_main.snapshots import image_msg_to_bgr
+from uav_common.sensor_messages import bgr_image, mono8_image
+
 
 IMAGE_TOPIC = "/depth_camera_frontal/rgb/image_raw"
 PREDICTION_TOPIC = "prediction_img"

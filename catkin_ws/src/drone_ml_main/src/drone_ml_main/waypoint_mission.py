@@ -27,7 +27,7 @@ from mavros_msgs.srv import CommandBool, SetMode, WaypointPush
 from nav_msgs.msg import Odometry
 
 from drone_ml_main.follow_targets import write_summary
-from uav_sim_bridge.world import scenario_positions
+from uav_common.scenarios import scenario_positions
 
 
 def nearest_first(start: Tuple[float, float], targets: List[Tuple[float, float]]) -> List[int]:

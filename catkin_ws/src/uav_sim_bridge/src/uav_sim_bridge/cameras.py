@@ -2,7 +2,7 @@
 
 Pure Python, no ROS imports: the ROS node turns a :class:`CameraFrame` into Image / PointCloud2 / tf messages.
 
-Frames (see :mod:`uav_sim_bridge.frames`):
+Frames (see :mod:`uav_common.frames`):
 - the mount pose of each camera is given in ``base_link`` (FLU, m);
 - every image quantity here is in the camera *optical* frame: x right, y down, z forward along the view.
 
@@ -28,7 +28,7 @@ import cv2
 import numpy as np
 import pybullet as p
 
-from uav_sim_bridge.frames import Quat, Vec3, camera_mount_quat, quat_multiply, quat_normalize, rotate, transform_point
+from uav_common.frames import Quat, Vec3, camera_mount_quat, quat_multiply, quat_normalize, rotate, transform_point
 
 # Unit vector from the scene towards the sun, map frame (ENU): elevation 50 deg, from the north-west (azimuth 120 deg
 # counter-clockwise from east), so shadows fall to the south-east, sideways in a camera heading east (yaw 0).

@@ -18,7 +18,7 @@ import math
 from typing import Callable, Optional, Sequence, Union
 
 from .vehicle import VehicleState
-from .frames import Quat, Vec3, quat_from_euler, rotate, rotate_inverse
+from uav_common.frames import Quat, Vec3, quat_from_euler, rotate, rotate_inverse
 from .vehicle import GRAVITY, IRIS, IrisParams, MotorModel, Rotor4, rotor_wrench
 
 GroundModel = Union[float, Callable[[float, float], float]]

@@ -1,35 +1,22 @@
-"""Conversions between simulator data and ROS messages (no master needed; unit-tested directly).
+"""Conversions between simulator data and mavros / geometry_msgs messages (no master needed; unit-tested directly).
 
-Images are built with numpy, not cv_bridge: Debian's cv_bridge is compiled against its own numpy and OpenCV,
-and the bytes of a bgr8 image are just the array's buffer.
+Images and point clouds are in :mod:`uav_common.sensor_messages`.
 """
 from __future__ import annotations
 
 import math
 from typing import Optional, Sequence
 
-import numpy as np
-import rospy
 from geometry_msgs.msg import Point, Pose, Quaternion, Twist, Vector3
-from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField
+from sensor_msgs.msg import CameraInfo
 from std_msgs.msg import Header
 
+from uav_common.sensor_messages import header
 from uav_sim_bridge.cameras import CameraSpec, intrinsics
 from uav_sim_bridge.fcu.setpoints import (ATT_IGNORE_ATTITUDE, ATT_IGNORE_PITCH_RATE, ATT_IGNORE_ROLL_RATE,
-                                      ATT_IGNORE_YAW_RATE, AttitudeSetpoint, Setpoint, SetpointError, SetpointFrame,
-                                      attitude_setpoint_from_target, setpoint_from_global_target,
-                                      setpoint_from_position_target)
-
-_XYZ_FIELDS = [
-    PointField(name="x", offset=0, datatype=PointField.FLOAT32, count=1),
-    PointField(name="y", offset=4, datatype=PointField.FLOAT32, count=1),
-    PointField(name="z", offset=8, datatype=PointField.FLOAT32, count=1),
-]
-
-
-def header(stamp_s: float, frame_id: str) -> Header:
-    """A Header stamped with simulated time (s)."""
-    return Header(stamp=rospy.Time.from_sec(max(0.0, stamp_s)), frame_id=frame_id)
+                                          ATT_IGNORE_YAW_RATE, AttitudeSetpoint, Setpoint, SetpointError, SetpointFrame,
+                                          attitude_setpoint_from_target, setpoint_from_global_target,
+                                          setpoint_from_position_target)
 
 
 def vector3(v: Sequence[float]) -> Vector3:
@@ -50,64 +37,6 @@ def pose(position: Sequence[float], orientation: Sequence[float]) -> Pose:
 
 def twist(linear: Sequence[float], angular: Sequence[float]) -> Twist:
     return Twist(linear=vector3(linear), angular=vector3(angular))
-
-
-def bgr_image(bgr: np.ndarray, stamp_s: float, frame_id: str) -> Image:
-    """sensor_msgs/Image (bgr8) from an HxWx3 uint8 array."""
-    if bgr.dtype != np.uint8 or bgr.ndim != 3 or bgr.shape[2] != 3:
-        raise ValueError(f"expected HxWx3 uint8, got {bgr.dtype} {bgr.shape}")
-    h, w, _ = bgr.shape
-    return Image(header=header(stamp_s, frame_id), height=h, width=w, encoding="bgr8", is_bigendian=0,
-                 step=w * 3, data=np.ascontiguousarray(bgr).tobytes())
-
-
-def image_to_bgr(msg: Image) -> np.ndarray:
-    """HxWx3 uint8 BGR array from a bgr8 or rgb8 sensor_msgs/Image; ValueError for anything else."""
-    if msg.encoding not in ("bgr8", "rgb8"):
-        raise ValueError(f"unsupported image encoding '{msg.encoding}' (expected bgr8 or rgb8)")
-    expected = msg.height * msg.step
-    if len(msg.data) < expected or msg.step < msg.width * 3:
-        raise ValueError(f"image data has {len(msg.data)} bytes, expected {expected} for {msg.width}x{msg.height}")
-    rows = np.frombuffer(msg.data, dtype=np.uint8, count=expected).reshape(msg.height, msg.step)
-    img = rows[:, : msg.width * 3].reshape(msg.height, msg.width, 3)
-    return img[:, :, ::-1].copy() if msg.encoding == "rgb8" else img.copy()
-
-
-def mono8_image(mask: np.ndarray, stamp_s: float, frame_id: str) -> Image:
-    """sensor_msgs/Image (mono8) from an HxW uint8 array."""
-    if mask.dtype != np.uint8 or mask.ndim != 2:
-        raise ValueError(f"expected HxW uint8, got {mask.dtype} {mask.shape}")
-    h, w = mask.shape
-    return Image(header=header(stamp_s, frame_id), height=h, width=w, encoding="mono8", is_bigendian=0, step=w,
-                 data=np.ascontiguousarray(mask).tobytes())
-
-
-def depth_image(depth_m: np.ndarray, stamp_s: float, frame_id: str) -> Image:
-    """sensor_msgs/Image (32FC1, metres, NaN = no return) from an HxW float array."""
-    d = np.ascontiguousarray(depth_m, dtype="<f4")
-    h, w = d.shape
-    return Image(header=header(stamp_s, frame_id), height=h, width=w, encoding="32FC1", is_bigendian=0, step=w * 4,
-                 data=d.tobytes())
-
-
-def organised_cloud(points: np.ndarray, stamp_s: float, frame_id: str) -> PointCloud2:
-    """Organised sensor_msgs/PointCloud2 (x, y, z float32; NaN = no return) from an HxWx3 array."""
-    if points.ndim != 3 or points.shape[2] != 3:
-        raise ValueError(f"expected HxWx3 points, got {points.shape}")
-    h, w, _ = points.shape
-    data = np.ascontiguousarray(points, dtype="<f4").tobytes()
-    return PointCloud2(header=header(stamp_s, frame_id), height=h, width=w, fields=_XYZ_FIELDS, is_bigendian=False,
-                       point_step=12, row_step=12 * w, data=data, is_dense=False)
-
-
-def cloud_to_array(msg: PointCloud2) -> np.ndarray:
-    """HxWx3 float32 array from an organised x/y/z float32 PointCloud2 (as :func:`organised_cloud` writes)."""
-    offsets = {f.name: f.offset for f in msg.fields}
-    if any(offsets.get(n) != o for n, o in (("x", 0), ("y", 4), ("z", 8))):
-        raise ValueError(f"unsupported point layout {offsets}")
-    raw = np.frombuffer(msg.data, dtype=np.uint8).reshape(msg.height, msg.row_step)[:, : msg.width * msg.point_step]
-    pts = raw.reshape(msg.height, msg.width, msg.point_step)[:, :, :12].copy().view("<f4")
-    return pts.reshape(msg.height, msg.width, 3)
 
 
 def camera_info(spec: CameraSpec, stamp_s: float, frame_id: str) -> CameraInfo:
@@ -139,7 +68,7 @@ def setpoint_from_raw(msg) -> Setpoint:
 
 def setpoint_from_pose(msg) -> Setpoint:
     """Setpoint from geometry_msgs/PoseStamped (mavros/setpoint_position/local: position + yaw, map ENU)."""
-    from uav_sim_bridge import frames
+    from uav_common import frames
 
     p_ = msg.pose.position
     o = msg.pose.orientation
@@ -211,7 +140,7 @@ def setpoint_from_global_raw(msg, to_local) -> Setpoint:
 
 def setpoint_from_geopose(msg, to_local) -> Setpoint:
     """setpoint_position/global (GeoPoseStamped): mavros sends it as GLOBAL_INT, altitude AMSL, and the yaw."""
-    from uav_sim_bridge import frames
+    from uav_common import frames
 
     g, o = msg.pose.position, msg.pose.orientation
     q = (o.x, o.y, o.z, o.w)

@@ -16,12 +16,14 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import pybullet as p
 
-from uav_sim_bridge import frames
+from uav_common import frames
+from uav_common.scenarios import scenario_positions
 from uav_sim_bridge.cameras import DOWNWARD, FRONTAL, CameraFrame, CameraSpec, render
 from uav_sim_bridge.fcu.controller import FlightController
 from uav_sim_bridge.render_worker import RenderWorker
 from uav_sim_bridge.vehicle import IrisParams, MotorModel, VehicleState, linear_drag_body, rotor_wrench
-from uav_sim_bridge.world import World, WorldConfig, create_iris, scenario_positions
+from uav_sim_bridge.world import World, WorldConfig, create_iris
+
 
 GRAVITY = 9.81  # m/s^2
 IRIS_MODEL_NAME = "iris"

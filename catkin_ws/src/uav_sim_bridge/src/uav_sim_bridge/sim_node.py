@@ -61,12 +61,12 @@ from typing import Callable, Dict, List, Optional, Tuple, Union
 import rospy
 import tf2_ros
 from gazebo_msgs.msg import ModelStates
-from gazebo_msgs.srv import (GetModelState, GetModelStateResponse, SetModelState, SetModelStateResponse)
+from gazebo_msgs.srv import GetModelState, GetModelStateResponse, SetModelState, SetModelStateResponse
 from geographic_msgs.msg import GeoPoseStamped
 from geometry_msgs.msg import PoseStamped, TransformStamped, Twist, TwistStamped, Vector3Stamped
-from mavros_msgs.msg import (Altitude, AttitudeTarget, CameraImageCaptured, EstimatorStatus, ExtendedState,
+from mavros_msgs.msg import (VFR_HUD, Altitude, AttitudeTarget, CameraImageCaptured, EstimatorStatus, ExtendedState,
                              GlobalPositionTarget, HomePosition, PositionTarget, RCIn, State, StatusText, Thrust,
-                             VFR_HUD, Waypoint, WaypointList, WaypointReached)
+                             Waypoint, WaypointList, WaypointReached)
 from mavros_msgs.srv import (CommandBool, CommandBoolResponse, CommandHome, CommandHomeResponse, CommandInt,
                              CommandIntResponse, CommandLong, CommandLongResponse, CommandTOL, CommandTOLResponse,
                              CommandTriggerControl, CommandTriggerControlResponse, MessageInterval,
@@ -75,19 +75,21 @@ from mavros_msgs.srv import (CommandBool, CommandBoolResponse, CommandHome, Comm
                              WaypointPushResponse, WaypointSetCurrent, WaypointSetCurrentResponse)
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import BatteryState, Imu, NavSatFix, NavSatStatus, TimeReference
+from sensor_msgs.msg import BatteryState, CameraInfo, Image, Imu, NavSatFix, NavSatStatus, PointCloud2, TimeReference
 from std_msgs.msg import Float64, UInt32
 from std_srvs.srv import Empty, EmptyResponse
 
-from uav_sim_bridge import frames
-from uav_sim_bridge.fcu import commands, mission, modes
+from uav_common import frames
+from uav_common import sensor_messages as sm
 from uav_sim_bridge import ros_messages as rm
 from uav_sim_bridge.cameras import CameraSpec, camera_pose_in_world, organised_point_cloud
-from uav_sim_bridge.mavlink import MavlinkConfig, MavlinkEndpoint
-from uav_sim_bridge.mavros_param import MavrosParamPlugin
+from uav_sim_bridge.fcu import commands, mission, modes
 from uav_sim_bridge.fcu.mission import MissionItemError
 from uav_sim_bridge.fcu.setpoints import AttitudeSetpoint, Setpoint, SetpointError
+from uav_sim_bridge.mavlink import MavlinkConfig, MavlinkEndpoint
+from uav_sim_bridge.mavros_param import MavrosParamPlugin
 from uav_sim_bridge.sim_core import ModelPose, SimConfig, Simulator
+
 
 MAV_RESULT_ACCEPTED = 0
 MAV_RESULT_DENIED = 2
@@ -214,10 +216,10 @@ class SimNode:
         for spec in self.sim.config.cameras:
             base = f"/{spec.name}"
             self.cam_pubs[spec.name] = dict(
-                image=P(f"{base}/rgb/image_raw", rm.Image, queue_size=2),
-                info=P(f"{base}/rgb/camera_info", rm.CameraInfo, queue_size=2),
-                points=P(f"{base}/depth/points", rm.PointCloud2, queue_size=2),
-                depth=P(f"{base}/depth/image_raw", rm.Image, queue_size=2),
+                image=P(f"{base}/rgb/image_raw", Image, queue_size=2),
+                info=P(f"{base}/rgb/camera_info", CameraInfo, queue_size=2),
+                points=P(f"{base}/depth/points", PointCloud2, queue_size=2),
+                depth=P(f"{base}/depth/image_raw", Image, queue_size=2),
             )
         self.tf = tf2_ros.TransformBroadcaster()
         self.tf_static = tf2_ros.StaticTransformBroadcaster()
@@ -271,7 +273,7 @@ class SimNode:
         for spec in self.sim.config.cameras:
             t, q = camera_pose_in_world(spec, (0.0, 0.0, 0.0), frames.IDENTITY_QUAT)
             msg = TransformStamped()
-            msg.header = rm.header(0.0, "base_link")
+            msg.header = sm.header(0.0, "base_link")
             msg.child_frame_id = f"{spec.name}_optical_frame"
             msg.transform.translation = rm.vector3(t)
             msg.transform.rotation = rm.quaternion(q)
@@ -537,7 +539,7 @@ class SimNode:
             except KeyError as exc:
                 return GetModelStateResponse(success=False, status_message=str(exc).strip("'\""))
             stamp = self.sim.time
-        return GetModelStateResponse(header=rm.header(stamp, "map"), pose=rm.pose(m.position, m.orientation),
+        return GetModelStateResponse(header=sm.header(stamp, "map"), pose=rm.pose(m.position, m.orientation),
                                      twist=rm.twist(m.linear, m.angular), success=True, status_message="ok")
 
     def _srv_pause(self, req) -> EmptyResponse:
@@ -572,7 +574,7 @@ class SimNode:
             return
         self._last_state_key = key
         base = modes.base_mode(fc.mode, fc.armed)  # mavros derives guided / manual_input from it
-        self.pub_state.publish(State(header=rm.header(t, ""), connected=True, armed=fc.armed,
+        self.pub_state.publish(State(header=sm.header(t, ""), connected=True, armed=fc.armed,
                                      guided=bool(base & modes.MAV_MODE_FLAG_GUIDED_ENABLED),
                                      manual_input=bool(base & modes.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED),
                                      mode=fc.mode,
@@ -581,7 +583,7 @@ class SimNode:
     def _publish_telemetry(self, t: float) -> None:
         if self.pub_truth.get_num_connections():
             true = self.sim.true_state()
-            odom = Odometry(header=rm.header(t, "map"), child_frame_id="base_link")
+            odom = Odometry(header=sm.header(t, "map"), child_frame_id="base_link")
             odom.pose.pose = rm.pose(true.position, true.orientation)
             odom.twist.twist = rm.twist(frames.rotate_inverse(true.orientation, true.velocity), true.angular_velocity)
             self.pub_truth.publish(odom)
@@ -590,21 +592,21 @@ class SimNode:
         pos, vel, q, w_body = est.position, est.velocity, est.orientation, est.angular_velocity
         home = self.sim.fc.home
         if self.pub_pose.get_num_connections():
-            self.pub_pose.publish(PoseStamped(header=rm.header(t, "map"), pose=rm.pose(pos, q)))
+            self.pub_pose.publish(PoseStamped(header=sm.header(t, "map"), pose=rm.pose(pos, q)))
         if self.pub_vel.get_num_connections():
-            self.pub_vel.publish(TwistStamped(header=rm.header(t, "map"), twist=rm.twist(vel, frames.rotate(q, w_body))))
+            self.pub_vel.publish(TwistStamped(header=sm.header(t, "map"), twist=rm.twist(vel, frames.rotate(q, w_body))))
         v_body = frames.rotate_inverse(q, vel)
         if self.pub_vel_body.get_num_connections():
-            self.pub_vel_body.publish(TwistStamped(header=rm.header(t, "base_link"), twist=rm.twist(v_body, w_body)))
+            self.pub_vel_body.publish(TwistStamped(header=sm.header(t, "base_link"), twist=rm.twist(v_body, w_body)))
         if self.pub_odom.get_num_connections():
-            odom = Odometry(header=rm.header(t, "map"), child_frame_id="base_link")
+            odom = Odometry(header=sm.header(t, "map"), child_frame_id="base_link")
             odom.pose.pose = rm.pose(pos, q)
             odom.twist.twist = rm.twist(v_body, w_body)
             self.pub_odom.publish(odom)
         if self.pub_imu.get_num_connections():
             a = self.sim.linear_acceleration
             specific_force = frames.rotate_inverse(q, (a[0], a[1], a[2] + 9.81))
-            imu = Imu(header=rm.header(t, "base_link"), orientation=rm.quaternion(q),
+            imu = Imu(header=sm.header(t, "base_link"), orientation=rm.quaternion(q),
                       angular_velocity=rm.vector3(w_body), linear_acceleration=rm.vector3(specific_force))
             self.pub_imu.publish(imu)
         if self.pub_rel_alt.get_num_connections():
@@ -612,13 +614,13 @@ class SimNode:
         self._publish_gps_extras(t, pos, vel, q)
         if self.pub_global.get_num_connections():
             lat, lon, alt = self.sim.geodetic(pos)
-            self.pub_global.publish(NavSatFix(header=rm.header(t, "base_link"),
+            self.pub_global.publish(NavSatFix(header=sm.header(t, "base_link"),
                                               status=NavSatStatus(status=NavSatStatus.STATUS_FIX,
                                                                   service=NavSatStatus.SERVICE_GPS),
                                               latitude=lat, longitude=lon, altitude=alt,
                                               position_covariance_type=NavSatFix.COVARIANCE_TYPE_UNKNOWN))
         if self.pub_global_local.get_num_connections():
-            odom = Odometry(header=rm.header(t, "map"), child_frame_id="base_link")
+            odom = Odometry(header=sm.header(t, "map"), child_frame_id="base_link")
             odom.pose.pose = rm.pose((pos[0] - home[0], pos[1] - home[1], pos[2] - home[2]), q)
             odom.twist.twist = rm.twist(vel, frames.rotate(q, w_body))
             self.pub_global_local.publish(odom)
@@ -626,13 +628,13 @@ class SimNode:
             terrain = self.sim.terrain_height_local(pos[0], pos[1])
             true_z -= self.sim.origin[2]
             amsl = self.sim.origin_geodetic[2] + pos[2]
-            self.pub_alt.publish(Altitude(header=rm.header(t, "map"), monotonic=pos[2], amsl=amsl, local=pos[2],
+            self.pub_alt.publish(Altitude(header=sm.header(t, "map"), monotonic=pos[2], amsl=amsl, local=pos[2],
                                           relative=pos[2] - home[2],
                                           terrain=self.sim.origin_geodetic[2] + terrain,
                                           bottom_clearance=true_z - terrain))
         if self.tf.pub_tf.get_num_connections():
             tf = TransformStamped()
-            tf.header = rm.header(t, "map")
+            tf.header = sm.header(t, "map")
             tf.child_frame_id = "base_link"
             tf.transform.translation = rm.vector3(pos)
             tf.transform.rotation = rm.quaternion(q)
@@ -642,7 +644,7 @@ class SimNode:
             # on every change, and at 5 Hz otherwise (as mavros republishes EXTENDED_SYS_STATE)
             self._last_landed = landed
             self._next_state = t + 0.2
-            self.pub_ext.publish(ExtendedState(header=rm.header(t, ""), vtol_state=ExtendedState.VTOL_STATE_MC,
+            self.pub_ext.publish(ExtendedState(header=sm.header(t, ""), vtol_state=ExtendedState.VTOL_STATE_MC,
                                                landed_state=landed))
 
     def _publish_home(self, t: float, force: bool = False) -> None:
@@ -652,7 +654,7 @@ class SimNode:
             return
         self._home_seen = home
         lat, lon, alt = self.sim.geodetic(home)
-        hp = HomePosition(header=rm.header(t, "map"), position=rm.point(home),
+        hp = HomePosition(header=sm.header(t, "map"), position=rm.point(home),
                           orientation=rm.quaternion(frames.IDENTITY_QUAT))
         hp.geo.latitude, hp.geo.longitude, hp.geo.altitude = lat, lon, alt
         self.pub_home.publish(hp)
@@ -665,20 +667,20 @@ class SimNode:
         if self.pub_raw_fix.get_num_connections():
             lat, lon, alt = self.sim.geodetic(pos)
             h_acc = max(0.3, 2.0 * self.sim.config.gps_noise_sigma)
-            fix = NavSatFix(header=rm.header(t, "base_link"), latitude=lat, longitude=lon, altitude=alt,
+            fix = NavSatFix(header=sm.header(t, "base_link"), latitude=lat, longitude=lon, altitude=alt,
                             status=NavSatStatus(status=NavSatStatus.STATUS_FIX, service=NavSatStatus.SERVICE_GPS),
                             position_covariance_type=NavSatFix.COVARIANCE_TYPE_DIAGONAL_KNOWN)
             fix.position_covariance = [h_acc ** 2, 0.0, 0.0, 0.0, h_acc ** 2, 0.0, 0.0, 0.0, 0.25]
             self.pub_raw_fix.publish(fix)
         if self.pub_raw_vel.get_num_connections():
-            self.pub_raw_vel.publish(TwistStamped(header=rm.header(t, "base_link"),
+            self.pub_raw_vel.publish(TwistStamped(header=sm.header(t, "base_link"),
                                                   twist=rm.twist(vel, (0.0, 0.0, 0.0))))
         if t + 1e-9 >= self._next_vfr:
             self._next_vfr = t + 0.1
             if self.pub_vfr.get_num_connections():
                 ground_speed = math.hypot(vel[0], vel[1])
                 thrust = self.sim.fc.thrust_setpoint / self.sim.vehicle.max_total_thrust
-                self.pub_vfr.publish(VFR_HUD(header=rm.header(t, "base_link"), airspeed=ground_speed,
+                self.pub_vfr.publish(VFR_HUD(header=sm.header(t, "base_link"), airspeed=ground_speed,
                                              groundspeed=ground_speed, heading=int(round(heading)) % 360,
                                              throttle=min(max(thrust, 0.0), 1.0),
                                              altitude=self.sim.origin_geodetic[2] + pos[2], climb=vel[2]))
@@ -688,18 +690,18 @@ class SimNode:
         self._publish_state(t, force=True)
         self._publish_home(t, force=True)
         self.pub_estimator.publish(EstimatorStatus(
-            header=rm.header(t, "map"), attitude_status_flag=True, velocity_horiz_status_flag=True,
+            header=sm.header(t, "map"), attitude_status_flag=True, velocity_horiz_status_flag=True,
             velocity_vert_status_flag=True, pos_horiz_rel_status_flag=True, pos_horiz_abs_status_flag=True,
             pos_vert_abs_status_flag=True, pos_vert_agl_status_flag=True, const_pos_mode_status_flag=False,
             pred_pos_horiz_rel_status_flag=True, pred_pos_horiz_abs_status_flag=True, gps_glitch_status_flag=False,
             accel_error_status_flag=False))
-        self.pub_time_ref.publish(TimeReference(header=rm.header(t, ""), time_ref=rospy.Time.from_sec(t),
+        self.pub_time_ref.publish(TimeReference(header=sm.header(t, ""), time_ref=rospy.Time.from_sec(t),
                                                 source="fcu"))
-        self.pub_rc_in.publish(RCIn(header=rm.header(t, ""), rssi=0, channels=[]))  # no RC, as PX4 SITL
+        self.pub_rc_in.publish(RCIn(header=sm.header(t, ""), rssi=0, channels=[]))  # no RC, as PX4 SITL
         self.pub_raw_sats.publish(UInt32(data=12))
         if self.sim.fc.armed:
             self._battery = max(0.0, self._battery - 1.0 / 1800.0)  # ~30 min endurance at hover
-        self.pub_battery.publish(BatteryState(header=rm.header(t, "base_link"), voltage=10.5 + 2.1 * self._battery,
+        self.pub_battery.publish(BatteryState(header=sm.header(t, "base_link"), voltage=10.5 + 2.1 * self._battery,
                                               percentage=self._battery, present=True,
                                               power_supply_technology=BatteryState.POWER_SUPPLY_TECHNOLOGY_LIPO))
 
@@ -726,13 +728,13 @@ class SimNode:
         pubs = self.cam_pubs[spec.name]
         optical = f"{spec.name}_optical_frame"
         if pubs["image"].get_num_connections():
-            pubs["image"].publish(rm.bgr_image(frame.bgr, t, optical))
+            pubs["image"].publish(sm.bgr_image(frame.bgr, t, optical))
         if pubs["info"].get_num_connections():
             pubs["info"].publish(rm.camera_info(spec, t, optical))
         if pubs["points"].get_num_connections():
-            pubs["points"].publish(rm.organised_cloud(organised_point_cloud(frame.depth_m, spec), t, optical))
+            pubs["points"].publish(sm.organised_cloud(organised_point_cloud(frame.depth_m, spec), t, optical))
         if pubs["depth"].get_num_connections():
-            pubs["depth"].publish(rm.depth_image(frame.depth_m, t, optical))
+            pubs["depth"].publish(sm.depth_image(frame.depth_m, t, optical))
 
     def _drain_events(self) -> None:
         """FCU events -> the log and statustext/recv (refusals and failsafes as warnings); triggered images ->
@@ -742,14 +744,14 @@ class SimNode:
             text = events.popleft()
             rospy.loginfo(f"uav_sim_bridge: FCU: {text}")
             warn = any(word in text for word in ("refused", "failsafe", "rejected", "lost"))
-            self.pub_statustext.publish(StatusText(header=rm.header(self.sim.time, ""), text=text[:200],
+            self.pub_statustext.publish(StatusText(header=sm.header(self.sim.time, ""), text=text[:200],
                                                    severity=StatusText.WARNING if warn else StatusText.INFO))
         images = self.sim.fc.camera_images
         while images:
             image = images.popleft()
             lat, lon, alt = self.sim.geodetic(image.position)
             home = self.sim.fc.home or (0.0, 0.0, 0.0)
-            msg = CameraImageCaptured(header=rm.header(image.t, "map"), orientation=rm.quaternion(image.orientation),
+            msg = CameraImageCaptured(header=sm.header(image.t, "map"), orientation=rm.quaternion(image.orientation),
                                       relative_alt=image.position[2] - home[2], image_index=image.index,
                                       capture_result=1, file_url="")
             msg.geo.latitude, msg.geo.longitude, msg.geo.altitude = lat, lon, alt
@@ -770,7 +772,7 @@ class SimNode:
                 self._publish_state(t)
                 self._reached_cursor, reached = self.sim.fc.reached_since(self._reached_cursor)
                 for seq in reached:
-                    self.pub_reached.publish(WaypointReached(header=rm.header(t, ""), wp_seq=seq))
+                    self.pub_reached.publish(WaypointReached(header=sm.header(t, ""), wp_seq=seq))
                 seq = (self.sim.fc.mission_seq, self.sim.fc.mission_version)
                 if seq != self._last_mission_seq:
                     self._last_mission_seq = seq

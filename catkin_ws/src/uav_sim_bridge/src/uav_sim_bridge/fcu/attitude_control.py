@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 from typing import Mapping, Optional
 
-from ..frames import Quat, Vec3
+from uav_common.frames import Quat, Vec3
 from ..vehicle import IrisParams, Mixer, Rotor4, VehicleState
 
 # Rate-loop gains in angular-acceleration units (PX4's MC_*RATE_* gains are normalised to its actuator

@@ -19,7 +19,7 @@ import math
 from dataclasses import dataclass
 from typing import List, Optional, Sequence
 
-from ..frames import Quat, Vec3
+from uav_common.frames import Quat, Vec3
 
 IMAGE_START_CAPTURE, IMAGE_STOP_CAPTURE, DO_DIGICAM_CONTROL = 2000, 2001, 203
 DO_SET_CAM_TRIGG_DIST, DO_SET_CAM_TRIGG_INTERVAL, DO_TRIGGER_CONTROL = 206, 214, 2003

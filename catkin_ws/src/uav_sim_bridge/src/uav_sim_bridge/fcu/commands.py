@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from typing import Optional, Sequence, Tuple
 
-from uav_sim_bridge import frames
+from uav_common import frames
 from uav_sim_bridge.fcu import camera_trigger, modes
 
 MAV_RESULT_ACCEPTED = 0

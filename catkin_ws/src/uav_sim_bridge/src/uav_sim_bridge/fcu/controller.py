@@ -23,7 +23,7 @@ import math
 from collections import deque
 from typing import Deque, List, Mapping, Optional, Tuple
 
-from ..frames import Quat, Vec3, yaw_of
+from uav_common.frames import Quat, Vec3, yaw_of
 from ..vehicle import IRIS, IrisParams, Rotor4, VehicleState
 from .camera_trigger import CameraImage
 from .modes import ARMABLE_MODES, MANUAL_MODES, UNSUPPORTED_PX4_MODES, FlightMode, LandedState

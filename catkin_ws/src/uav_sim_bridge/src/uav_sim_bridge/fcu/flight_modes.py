@@ -11,7 +11,7 @@ import math
 import numbers
 from typing import List, Optional, Sequence, Tuple
 
-from ..frames import Vec3, wrap_pi
+from uav_common.frames import Vec3, wrap_pi
 from ..vehicle import GRAVITY, VehicleState
 from .camera_trigger import CameraTrigger
 from .mission import LAND_ACCEPT_RADIUS, MissionRunner

@@ -22,8 +22,8 @@ from dataclasses import dataclass, field
 from enum import IntEnum
 from typing import Dict, Mapping, Optional, Protocol, Sequence, Tuple
 
-from .. import frames
-from ..frames import Vec3, wrap_pi
+from uav_common import frames
+from uav_common.frames import Vec3, wrap_pi
 from ..vehicle import VehicleState
 from .position_control import Targets
 

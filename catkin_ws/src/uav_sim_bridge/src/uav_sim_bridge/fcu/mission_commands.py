@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from typing import List, Optional, Sequence, Tuple
 
-from ..frames import Vec3
+from uav_common.frames import Vec3
 from .mission import MissionItem, MissionItemError, checked_items
 from .modes import FlightMode
 

@@ -10,7 +10,7 @@ import math
 from collections import deque
 from typing import Deque, Optional, Tuple
 
-from ..frames import yaw_of
+from uav_common.frames import yaw_of
 from ..vehicle import VehicleState
 from .setpoints import AttitudeSetpoint, OptVec3, Setpoint, SetpointError, SetpointFrame, validate_setpoint
 

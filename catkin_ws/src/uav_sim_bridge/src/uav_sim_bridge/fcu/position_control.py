@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass
 from typing import Mapping, Optional, Tuple
 
-from ..frames import Quat, Vec3, quat_multiply, wrap_pi
+from uav_common.frames import Quat, Vec3, quat_multiply, wrap_pi
 from ..vehicle import GRAVITY, IrisParams, VehicleState
 from .setpoints import OptVec3
 

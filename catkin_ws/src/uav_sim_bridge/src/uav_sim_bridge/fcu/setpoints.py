@@ -8,7 +8,7 @@ sees finite, checked values:
   MAVLink SET_ATTITUDE_TARGET semantics.
 
 Frames: map ENU and base_link FLU (REP-103), as mavros presents them; MAVLink's NED/FRD is converted by the caller
-(uav_sim_bridge.mavlink) through :mod:`uav_sim_bridge.frames`.
+(uav_sim_bridge.mavlink) through :mod:`uav_common.frames`.
 """
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from enum import IntEnum
 from typing import List, Optional, Sequence, Tuple
 
-from ..frames import Quat, wrap_pi
+from uav_common.frames import Quat, wrap_pi
 
 OptVec3 = Tuple[Optional[float], Optional[float], Optional[float]]
 

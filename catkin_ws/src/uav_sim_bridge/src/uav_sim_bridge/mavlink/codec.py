@@ -11,7 +11,7 @@ from typing import Sequence, Tuple
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from .. import frames
+from uav_common import frames
 from ..fcu import mission
 from ..fcu.setpoints import (FORCE, IGNORE_AFX, IGNORE_AFY, IGNORE_PX, IGNORE_PY, IGNORE_VX, IGNORE_VY, Setpoint,
                              SetpointError, setpoint_from_position_target)

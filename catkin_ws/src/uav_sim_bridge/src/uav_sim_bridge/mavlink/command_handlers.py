@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from typing import Callable, Sequence, Tuple
 
-from .. import frames
+from uav_common import frames
 from ..fcu import commands, modes
 from ..fcu.setpoints import (ATT_IGNORE_ATTITUDE, ATT_THRUST_BODY_SET, IGNORE_AFX, IGNORE_AFY, IGNORE_VX, IGNORE_VY,
                              AttitudeSetpoint, Setpoint, SetpointError, attitude_setpoint_from_target,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from typing import Callable, Dict, Tuple
 
-from .. import frames
+from uav_common import frames
 from ..fcu import modes
 from .codec import CAPABILITIES, FLIGHT_SW_VERSION, INT16_MAX, SENSORS_PX4, UINT16_MAX, M, clamp_int, time_boot_ms
 

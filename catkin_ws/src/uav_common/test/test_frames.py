@@ -4,7 +4,8 @@ import random
 
 import pytest
 
-from uav_sim_bridge import frames
+from uav_common import frames
+
 
 DEG = math.pi / 180.0
 

@@ -1,0 +1,8 @@
+cmake_minimum_required(VERSION 3.0.2)
+project(uav_common)
+
+find_package(catkin REQUIRED COMPONENTS rospy std_msgs sensor_msgs)
+
+catkin_python_setup()
+
+catkin_package(CATKIN_DEPENDS rospy std_msgs sensor_msgs)

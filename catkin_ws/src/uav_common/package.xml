@@ -1,0 +1,17 @@
+<?xml version="1.0"?>
+<package format="2">
+  <name>uav_common</name>
+  <version>0.1.0</version>
+  <description>
+    The few pure-Python pieces both the thesis package (drone_ml_main) and the simulator (uav_sim_bridge) need,
+    so the thesis package runs without the simulator: frame conventions and conversions (REP-103/105),
+    sensor_msgs image and point-cloud conversions, and the thesis's target layouts (scenarios).
+  </description>
+  <maintainer email="dev@agri-uav.invalid">agri-uav workspace</maintainer>
+  <license>BSD-3-Clause</license>
+
+  <buildtool_depend>catkin</buildtool_depend>
+  <depend>rospy</depend>
+  <depend>std_msgs</depend>
+  <depend>sensor_msgs</depend>
+</package>

@@ -1,0 +1,52 @@
+"""The Iris quadrotor's pybullet body: mass and inertia of PX4 SITL's iris model, a light visual mesh.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+import pybullet as p
+
+from uav_common.frames import IDENTITY_QUAT, Quat
+
+from .meshes import box_triangles, cone, flat_mesh
+
+
+IRIS_MASS_KG = 1.5
+IRIS_INERTIA_DIAG = (0.029125, 0.029125, 0.055225)  # kg m^2, PX4 SITL iris model
+IRIS_COLLISION_SIZE_M = (0.47, 0.47, 0.11)
+
+
+def _iris_visual_triangles() -> np.ndarray:
+    """Dark central body and four rotor discs, placed so that neither camera sees them up to ~15 deg of tilt.
+
+    The frontal camera sits at x = 0.1 m, the downward one at z = -0.04 m; the body stays behind and above them
+    (x <= 0.06 m, z >= -0.02 m), the discs 7 cm above the lens plane, 0.1 m in radius, at the Iris rotor positions.
+    """
+    body = box_triangles((0.08, 0.06, 0.035), (-0.02, 0.0, 0.015))
+    parts = [body]
+    for sx, sy in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+        disc = cone(0.07, 0.0001, 0.10, 8, 0.0)  # a flat octagon: a cone of no height, closed below
+        disc[:, :, 0] += 0.13 * sx
+        disc[:, :, 1] += 0.22 * sy
+        parts.append(disc)
+    return np.concatenate(parts)
+
+
+def create_iris(client: int, position: Sequence[float] = (0.0, 0.0, 0.5 * IRIS_COLLISION_SIZE_M[2]),
+                orientation: Quat = IDENTITY_QUAT) -> int:
+    """Create the Iris quadrotor body (base_link at its centre of mass) and return its pybullet body id.
+
+    Box collision 0.47 x 0.47 x 0.11 m, 1.5 kg, inertia diag (0.029125, 0.029125, 0.055225) kg m^2, no damping
+    (aerodynamic drag is modelled by the flight dynamics code). Default pose: resting on the ground at the spawn.
+    """
+    half = [0.5 * s for s in IRIS_COLLISION_SIZE_M]
+    collision = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=client)
+    vertices, indices, normals = flat_mesh(_iris_visual_triangles())
+    visual = p.createVisualShape(p.GEOM_MESH, vertices=vertices, indices=indices, normals=normals,
+                                 rgbaColor=[0.12, 0.12, 0.13, 1.0], physicsClientId=client)
+    body = p.createMultiBody(IRIS_MASS_KG, collision, visual, basePosition=list(position),
+                             baseOrientation=list(orientation), physicsClientId=client)
+    p.changeDynamics(body, -1, mass=IRIS_MASS_KG, localInertiaDiagonal=list(IRIS_INERTIA_DIAG),
+                     linearDamping=0.0, angularDamping=0.0, physicsClientId=client)
+    return body
