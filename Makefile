@@ -62,26 +62,26 @@ train-segmentation: setup ## train the U-Net (thesis table 3.1) on the data set;
 	@$(ROS_ENV) && $(VENV_PY) catkin_ws/src/drone_ml_main/segmentation_model/model/train_model.py --data $(SEG_DATA) --base-channels 4 --threads 1
 
 eval-segmentation: setup ## IoU, dice, pixel accuracy, object recall, ms/frame on held-out scenes -> runs/segmentation_eval.json
-	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.seg_eval
+	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.segmentation.evaluate
 
 train-rl: setup ## train an RL target-order agent (AGENT=dqn_thesis|rl) in the fast env
-	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.rl_train --agent $(AGENT)
+	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.rl.train --agent $(AGENT)
 
 eval-rl: setup ## nearest/optimal/rl/dqn_thesis on the same episodes (ENV=fast|ros EPISODES=N) -> runs/rl_eval_<env>.json
-	@$(ROS_ENV) && $(if $(filter ros,$(ENV)),$(VENV_PY) tools/rl_ros.py rl_eval,$(VENV_PY) -m drone_ml_main.rl_eval) \
+	@$(ROS_ENV) && $(if $(filter ros,$(ENV)),$(VENV_PY) tools/rl_ros.py rl.evaluate,$(VENV_PY) -m drone_ml_main.rl.evaluate) \
 		--env $(ENV) $(if $(EPISODES),--episodes $(EPISODES)) $(if $(POLICIES),--policies $(POLICIES))
 
 bench-rl: setup ## fast-env episodes/s and dqn_thesis training time (JSON)
-	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.rl_bench
+	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.rl.bench
 
 fit-travel-model: setup ## fit config/travel_model.json to legs logged by missions (LEGS=path.jsonl)
-	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.travel_model fit --legs $(LEGS)
+	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.rl.travel_model fit --legs $(LEGS)
 
 plots: setup ## thesis chapter-6 figures from a recorded mission (BAG=OUT/mission.bag) into its plots/ folder
-	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.plots $(BAG)
+	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.results.plots $(BAG)
 
 rviz: setup ## open rviz with the mission view on your display (MASTER=uri of a running mission, see OUT/ros_master_uri)
-	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.rviz_capture open $(if $(MASTER),--master $(MASTER))
+	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.results.rviz_capture open $(if $(MASTER),--master $(MASTER))
 
 benchmark: setup ## every speed/quality figure measured in one run -> runs/benchmark.json and a table
 	@$(ROS_ENV) && $(VENV_PY) tools/benchmark.py

@@ -39,7 +39,7 @@ def _load_tool(name: str, path: Path):
 def unet_ms_per_frame(frames: int = 200) -> Dict[str, float]:
     import torch
 
-    from drone_ml_main.segmentation import load_model, predict_mask
+    from drone_ml_main.segmentation.unet import load_model, predict_mask
     from uav_common import frames as fr
     from uav_sim_bridge.cameras import FRONTAL
     from uav_sim_bridge.sim_core import ModelPose, SimConfig, Simulator
@@ -63,7 +63,7 @@ def unet_ms_per_frame(frames: int = 200) -> Dict[str, float]:
 
 
 def allocation_us_per_update(updates: int = 20000) -> float:
-    from drone_ml_main.allocation import TargetAllocator
+    from drone_ml_main.memory.allocation import TargetAllocator
 
     alloc = TargetAllocator.from_params()
     rng = np.random.default_rng(0)
@@ -88,7 +88,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     result["sim_rtf_bridge_detail"] = bridge
     result["unet_ms_per_frame"] = unet_ms_per_frame()
     result["allocation_us_per_update"] = allocation_us_per_update()
-    from drone_ml_main import rl_bench
+    from drone_ml_main.rl import bench as rl_bench
 
     result["fast_env_episodes_per_s"] = round(rl_bench.single_env_episodes_per_s(), 1)
     result["dqn_thesis_train_s"] = round(rl_bench.dqn_thesis_train_s()["train_s"], 2)

@@ -4,7 +4,7 @@
     make mission SCENARIO=vineyard_row|scattered POLICY=nearest SEED=N SIGMA=s OUT=dir [GPS_NOISE=m]
 
 Arguments are checked before anything starts. Writes OUT/summary.json and OUT/mission.bag (and OUT/plots when
-drone_ml_main.plots is available), and prints the summary as a short table.
+drone_ml_main.results.plots is available), and prints the summary as a short table.
 """
 from __future__ import annotations
 
@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import List, Optional
 
 from drone_ml_main.launcher import RosLaunch, wait_for_master_topic
+
 
 SCENARIOS = ("vineyard_row", "scattered")
 POLICIES = ("nearest", "optimal", "rl", "dqn_thesis", "waypoint")
@@ -67,7 +68,7 @@ def run_mission(args: argparse.Namespace) -> Optional[dict]:
         try:
             if args.rviz and args.policy != "waypoint" and wait_for_master_topic(
                     launch.env, "/actuate_RL_choice/debug", 120.0):
-                from drone_ml_main.rviz_capture import RvizCapture
+                from drone_ml_main.results.rviz_capture import RvizCapture
 
                 try:
                     capture = RvizCapture(out / "rviz", launch.env).start()  # its own Xvfb without DISPLAY
@@ -116,7 +117,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         return 1
     if not args.no_plots:
         try:
-            from drone_ml_main import plots
+            from drone_ml_main.results import plots
         except ImportError:
             plots = None
         if plots is not None:

@@ -2,7 +2,7 @@
 """Run a drone_ml_main RL module against the ROS environment: starts rl_ros_env.launch with its own master,
 then `python -m drone_ml_main.<module> ARGS` in that master's environment, and stops everything after.
 
-    tools/rl_ros.py rl_eval --env ros --episodes 20
+    tools/rl_ros.py rl.evaluate --env ros --episodes 20
 """
 from __future__ import annotations
 

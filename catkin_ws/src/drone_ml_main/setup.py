@@ -1,5 +1,9 @@
 """Installs the drone_ml_main Python library (catkin_python_setup)."""
-from setuptools import setup
 from catkin_pkg.python_setup import generate_distutils_setup
+from setuptools import setup
 
-setup(**generate_distutils_setup(packages=["drone_ml_main"], package_dir={"": "src"}))
+
+PACKAGES = ["drone_ml_main"] + [f"drone_ml_main.{sub}" for sub in
+                                ("control", "memory", "nodes", "perception", "results", "rl", "segmentation")]
+
+setup(**generate_distutils_setup(packages=PACKAGES, package_dir={"": "src"}))

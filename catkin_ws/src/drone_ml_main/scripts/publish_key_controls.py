@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-from drone_ml_main.key_control_node import main
+from drone_ml_main.nodes.publish_key_controls import main
+
 
 if __name__ == "__main__":
     main()

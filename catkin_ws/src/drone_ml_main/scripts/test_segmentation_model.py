@@ -1,3 +1,5 @@
 #!/usr/bin/env python3
-from drone_ml_main.segmentation_node import main
+from drone_ml_main.nodes.test_segmentation_model import main
+
+
 main()

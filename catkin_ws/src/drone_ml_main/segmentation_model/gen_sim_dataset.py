@@ -1,10 +1,13 @@
 #!/usr/bin/env python3
-"""Issue 5: render the simulator-labelled segmentation data set (logic: drone_ml_main.seg_dataset; see --help)."""
+"""Render the simulator-labelled segmentation data set (logic: drone_ml_main.segmentation.dataset; see --help)."""
 import importlib.util
 import pathlib
 import sys
 
+
 if importlib.util.find_spec("drone_ml_main") is None:  # run by path without a sourced workspace
     sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "src"))
-from drone_ml_main.seg_dataset import main  # noqa: E402
+from drone_ml_main.segmentation.dataset import main  # noqa: E402
+
+
 main()

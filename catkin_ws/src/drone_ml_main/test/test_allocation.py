@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from drone_ml_main import params
-from drone_ml_main.allocation import TargetAllocator, greedy_pairs, is_under, xy_difference
+from drone_ml_main.memory.allocation import TargetAllocator, greedy_pairs, is_under, xy_difference
+
 
 # Figure 4.3 as printed: one line per coordinate (x then y of buffer row 0, x then y of row 1, ...), one column per
 # slice, oldest first. Ideal case without noise, rows ordered "for representative purposes".

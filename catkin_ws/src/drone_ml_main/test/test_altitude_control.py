@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from drone_ml_main import params
-from drone_ml_main.altitude_control import AltitudePID, h_avg_from_cloud
+from drone_ml_main.control.altitude_control import AltitudePID, h_avg_from_cloud
 
 
 def test_h_avg_level_is_the_mean_range():

@@ -1,16 +1,18 @@
 """Commander and key-control node against a fake rospy: setpoint masks, every failure path (missing service,
 raising or hung call, FCU refusal), the OFFBOARD warm-up, setControlPosMode and the g -> AUTO.LOITER sequence."""
-import math, time
+import math
+import time
+
 import pytest
 import rospy
+from gazebo_msgs.srv import SetModelStateResponse
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from mavros_msgs.msg import PositionTarget, State
-from mavros_msgs.srv import SetModeResponse, CommandBoolResponse, CommandLongResponse
-from gazebo_msgs.srv import SetModelStateResponse
-from std_msgs.msg import String, Float64
+from mavros_msgs.srv import CommandBoolResponse, CommandLongResponse, SetModeResponse
+from std_msgs.msg import Float64, String
 
-from drone_ml_main import commander as cm
-from drone_ml_main.key_control_node import KeyControlNode
+from drone_ml_main.control import commander as cm
+from drone_ml_main.nodes.publish_key_controls import KeyControlNode
 
 
 class FakePub:
@@ -156,7 +158,7 @@ def test_key_node(env):
     c, calls, behaviour, logs = env
     c._stream_count = 100
     c.state = State(connected=True, armed=True, mode="AUTO.LOITER")
-    import drone_ml_main.key_control_node as kn
+    import drone_ml_main.nodes.publish_key_controls as kn
     kl = []
     node = KeyControlNode(c)
     orig = kn.rospy.logwarn

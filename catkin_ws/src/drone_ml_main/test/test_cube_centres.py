@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from drone_ml_main.mask_analysis import pixel_coord_from_mask
-from drone_ml_main.perception import cube_centres_xy, targets_local_from_cloud
+from drone_ml_main.perception.mask_analysis import pixel_coord_from_mask
+from drone_ml_main.perception.projection import cube_centres_xy, targets_local_from_cloud
 from uav_common import frames
 from uav_sim_bridge.cameras import FRONTAL, organised_point_cloud, target_mask
 from uav_sim_bridge.sim_core import ModelPose, SimConfig, Simulator

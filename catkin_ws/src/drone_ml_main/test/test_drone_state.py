@@ -6,7 +6,7 @@ from geometry_msgs.msg import PoseStamped, Quaternion, TwistStamped
 from sensor_msgs.msg import Imu, NavSatFix
 from std_msgs.msg import Float64
 
-from drone_ml_main.drone_state import angular_velocity_local, attitude_euler, compose_drone_state
+from drone_ml_main.control.drone_state import angular_velocity_local, attitude_euler, compose_drone_state
 from drone_ml_main.msg import DroneState
 from uav_common import frames
 

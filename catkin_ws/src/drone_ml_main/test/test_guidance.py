@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from drone_ml_main import params
-from drone_ml_main.guidance import GuidanceMode, GuidanceParams, TargetGuidance, nearest_target
+from drone_ml_main.control.guidance import GuidanceMode, GuidanceParams, TargetGuidance, nearest_target
+
 
 TARG_LOC = np.array([[-5.0, 5.0], [10.0, 0.5], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
 STILL = (0.0, 0.0)

@@ -3,8 +3,9 @@ import math
 
 import pytest
 
-from drone_ml_main.key_controls import (Axis, CommanderAction, KeyCommand, KeyCommandError, KeyControlState,
-                                        VelocityCommand, ZERO_VELOCITY, parse_key_command, point_reached)
+from drone_ml_main.control.key_controls import (ZERO_VELOCITY, Axis, CommanderAction, KeyCommand, KeyCommandError,
+                                                KeyControlState, VelocityCommand, parse_key_command, point_reached)
+
 
 LIN, ANG = 0.7, math.radians(30.0)
 LIN_FAST, ANG_FAST = 3.0, math.radians(90.0)

@@ -6,7 +6,8 @@ import os
 
 import pytest
 
-from drone_ml_main.key_panel import PANEL_KEYS, WINDOW_TITLE, KeyPanel
+from drone_ml_main.nodes.start_key_control_panel import PANEL_KEYS, WINDOW_TITLE, KeyPanel
+
 
 TABLE_2_2_KEYS = ["e", "r", "g", "o", "h", "k", "x", "q", "w", "s", "a", "d", "Up", "Down", "Left", "Right"]
 

@@ -3,7 +3,9 @@ import cv2
 import numpy as np
 import pytest
 
-from drone_ml_main.mask_analysis import contour_image, pixel_coord_from_mask, target_contours, valid_pixel_rows
+from drone_ml_main.perception.mask_analysis import (contour_image, pixel_coord_from_mask, target_contours,
+                                                    valid_pixel_rows)
+
 
 H, W = 168, 112  # frontal camera, table 2.1
 

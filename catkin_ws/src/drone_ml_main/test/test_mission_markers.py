@@ -11,8 +11,9 @@ import yaml
 from geometry_msgs.msg import Pose
 from visualization_msgs.msg import Marker
 
-from drone_ml_main import mission_markers as mm
-from drone_ml_main import rviz_capture as rc
+from drone_ml_main.results import markers as mm
+from drone_ml_main.results import rviz_capture as rc
+
 
 TRUE = {0: (4.0, -6.0, 0.6), 1: (7.5, -2.0, 0.55), 2: (11.0, 2.0, 0.5), 3: (14.5, 6.0, 0.5), 4: (18.0, 10.0, 0.5)}
 
@@ -68,20 +69,6 @@ def test_markers_without_truth_or_rows():
     assert not _by_ns(arr, mm.NS_UAV)
 
 
-def test_match_rows_one_to_one():
-    truth = {k: v[:2] for k, v in TRUE.items()}
-    # two rows near cube 0: the nearer keeps it, the other goes to the next cube (minimum total distance)
-    assert mm.match_rows_to_targets([[4.0, -6.0], [4.3, -5.7], [0.0, 0.0]], truth) == {0: 0, 1: 1}
-    match = mm.match_rows_to_targets([[18.0, 10.0], [4.0, -6.0]], truth)
-    assert match == {0: 4, 1: 0}
-    # more rows than cubes: the far one stays unmatched
-    match = mm.match_rows_to_targets([[4.0, -6.0], [50.0, 50.0]], {0: (4.0, -6.0)})
-    assert match == {0: 0}
-    assert mm.match_rows_to_targets([], truth) == {}
-    assert not mm.row_filled([0.0, 0.0]) and not mm.row_filled([100.0, 100.0]) and mm.row_filled([0.0, 1.0])
-    assert not mm.row_filled([float("nan"), 1.0]) and not mm.row_filled([1.0])
-
-
 def test_true_targets_from_model_states_and_debug_parsing():
     poses = []
     for x in (1.0, 2.0, 3.0, 4.0):
@@ -114,8 +101,9 @@ def test_path_decimator_and_path():
 
 
 def test_target_colours_match_the_plots():
-    from drone_ml_main import plots
     import matplotlib.colors as mcolors
+
+    from drone_ml_main.results import plots
 
     for k, name in enumerate(plots.TARGET_COLOURS):
         r, g, b = mcolors.to_rgb(name)

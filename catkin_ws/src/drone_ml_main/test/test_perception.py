@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from drone_ml_main.perception import pid_state_from_points, store_index, targets_local_from_cloud
+from drone_ml_main.perception.projection import pid_state_from_points, store_index, targets_local_from_cloud
 from uav_common import frames
 
 
@@ -129,3 +129,30 @@ def test_store_index_is_one_to_one():
     targ_LOC = np.array([[5.0, 1.0], [6.5, 1.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
     seen = np.array([[5.1, 1.0]])  # under tolerance of both rows: only the nearest gets it
     np.testing.assert_array_equal(store_index(targ_LOC, seen), [0, -1, -1, -1, -1])
+
+
+def test_camera_mount_from_tf_is_the_table_2_1_mount_the_simulator_publishes():
+    from geometry_msgs.msg import Transform
+
+    from drone_ml_main.perception.projection import TABLE_2_1_MOUNT, CameraMount, optical_to_map
+
+    q = frames.camera_mount_quat(55.0)
+    tf = Transform()
+    tf.translation.x = 0.1
+    tf.rotation.x, tf.rotation.y, tf.rotation.z, tf.rotation.w = q
+    assert CameraMount.from_transform(tf) == TABLE_2_1_MOUNT
+    ahead = np.array([[0.0, 0.0, 4.0]])  # 4 m along the optical axis
+    level = CameraMount.pitched((0.1, 0.0, 0.0), 0.0)
+    p55 = optical_to_map(ahead, (0.0, 0.0, 3.0), frames.IDENTITY_QUAT)[0]
+    p0 = optical_to_map(ahead, (0.0, 0.0, 3.0), frames.IDENTITY_QUAT, mount=level)[0]
+    assert p55 == pytest.approx([0.1 + 4.0 * math.cos(math.radians(55)), 0.0, 3.0 - 4.0 * math.sin(math.radians(55))])
+    assert p0 == pytest.approx([4.1, 0.0, 3.0])
+
+
+def test_control_node_mount_sources():
+    from drone_ml_main.nodes.actuate_RL_choice import camera_mount
+    from drone_ml_main.perception.projection import TABLE_2_1_MOUNT
+
+    assert camera_mount("table_2_1", "any", 0.1) is TABLE_2_1_MOUNT
+    with pytest.raises(ValueError, match="'tf' or 'table_2_1'"):
+        camera_mount("urdf", "any", 0.1)

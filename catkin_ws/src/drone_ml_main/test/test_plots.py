@@ -1,4 +1,4 @@
-"""drone_ml_main.plots: the chapter-6 figures from a small synthetic mission bag written here with rosbag.
+"""drone_ml_main.results.plots: the chapter-6 figures from a small synthetic mission bag written here with rosbag.
 
 The bag holds a few seconds of every topic the figures read (control-node debug JSON at 10 Hz with noise, a row
 switch and memory / visual guidance frames; cube poses; episode status; FCU and true poses). Each PNG is opened and
@@ -11,6 +11,7 @@ import cv2
 import numpy as np
 import pytest
 
+
 rosbag = pytest.importorskip("rosbag")
 import rospy  # noqa: E402
 from gazebo_msgs.msg import ModelStates  # noqa: E402
@@ -18,7 +19,8 @@ from geometry_msgs.msg import Pose, PoseStamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
-from drone_ml_main import plots  # noqa: E402
+from drone_ml_main.results import plots  # noqa: E402
+
 
 TRUE = [(4.0, -6.0), (7.5, -2.0), (11.0, 2.0), (14.5, 6.0), (18.0, 10.0)]
 EXPECTED = ["fig6_1_targets_xy.png", "fig6_2_workspace.png", "fig6_3_error.png", "fig6_4_x_command.png",
@@ -175,17 +177,6 @@ def test_missing_and_empty_bags_are_clear_errors(tmp_path, capsys):
     with pytest.raises(ValueError, match="no /actuate_RL_choice/debug"):
         plots.make_plots(tmp_path / "nodebug.bag")
     assert plots.main([]) == 2
-
-
-def test_assign_rows_one_to_one():
-    truth = np.array(TRUE)
-    loc = np.array([[7.4, -2.1], [4.1, -5.9], [0.0, 0.0], [18.2, 9.9], [11.1, 2.2]])
-    assert plots.assign_rows(loc, truth) == [1, 0, 4, -1, 3]  # row 2 empty: cube 4 (14.5, 6) unmatched
-    # two rows near one cube: only one gets it
-    loc2 = np.array([[4.0, -6.0], [4.2, -5.8], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
-    rows = plots.assign_rows(loc2, truth)
-    assert rows[0] == 0 and rows.count(1) == 1 and rows.count(-1) == 3
-    assert plots.row_is_filled(np.array([[0, 0], [100, 100], [1, 0]])).tolist() == [False, False, True]
 
 
 def test_memory_yaw_error_and_normal_curve():

@@ -1,7 +1,7 @@
 """FastTargetEnv and RosTargetEnv (thesis 5.2, tables 5.3 / 5.4): check_env, spaces, resets, rewards, episode rules.
 
 RosTargetEnv runs against FakeControlNode, an in-process stand-in for actuate_RL_choice.py that plays the episodes
-in a FastTargetEnv and answers on the interface of rl_ros_env (state_cam + JSON status), either by calling the link
+in a FastTargetEnv and answers on the interface of rl.ros_env (state_cam + JSON status), either by calling the link
 directly or over fake rospy publishers / subscribers with the real std_msgs types. No ROS master is needed.
 """
 import json
@@ -18,11 +18,13 @@ import pytest
 from gymnasium import spaces
 from stable_baselines3.common.env_checker import check_env
 
-from drone_ml_main import rl_rewards as rw
-from drone_ml_main.rl_fast_env import ENV_ID, FastTargetEnv, make_fast_vec_env
-from drone_ml_main.rl_ros_env import (ACTION_RESET, ACTION_SCAN, ControlNodeError, ControlNodeLink, ControlNodeTimeout,
-                                      EpisodeStatus, RosTargetEnv, connect_rospy)
-from drone_ml_main.travel_model import TravelModel
+from drone_ml_main import protocol
+from drone_ml_main.protocol import ACTION_RESET, ACTION_SCAN
+from drone_ml_main.rl import rewards as rw
+from drone_ml_main.rl.fast_env import ENV_ID, FastTargetEnv, make_fast_vec_env
+from drone_ml_main.rl.ros_env import (ControlNodeError, ControlNodeLink, ControlNodeTimeout, EpisodeStatus,
+                                      RosTargetEnv, connect_rospy)
+from drone_ml_main.rl.travel_model import TravelModel
 from uav_common.scenarios import TargetLimits, scenario_positions
 
 
@@ -90,7 +92,7 @@ class FakeControlNode:
         else:
             state, _, terminated, _, info = self.sim.step(action)
             result, answered = info["result"], action
-            if terminated and info["done_reason"] == rw.ALL_TARGET_REACHED:
+            if terminated and info["done_reason"] == protocol.ALL_TARGET_REACHED:
                 result = self.final_result
             elif terminated and self.end_action is not None:
                 answered = self.end_action
@@ -278,16 +280,16 @@ def test_rules_from_the_yaml_are_table_5_4():
 @pytest.mark.parametrize("t", [0.0, 30.0, 45.5, 90.0])
 def test_all_reached_reward_is_250_minus_0_03_t_squared(t):
     assert rw.all_targets_reward(t, RULES) == pytest.approx(250.0 - 0.03 * t * t)
-    assert rw.step_reward(RULES, True, False, rw.ALL_TARGET_REACHED, t) == pytest.approx(250.0 - 0.03 * t * t)
+    assert rw.step_reward(RULES, True, False, protocol.ALL_TARGET_REACHED, t) == pytest.approx(250.0 - 0.03 * t * t)
 
 
 def test_step_reward_cases_of_table_5_4():
     assert rw.step_reward(RULES, newly_reached=True, revisit=False, reason=None, t_s=12.0) == 0.0
     assert rw.step_reward(RULES, newly_reached=False, revisit=True, reason=None, t_s=12.0) == -10.0
-    assert rw.step_reward(RULES, False, False, rw.IS_OUT_OF_BONDS, 12.0) == 0.0
-    assert rw.step_reward(RULES, False, False, rw.IS_UPSIDE_DOWN, 12.0) == 0.0
-    assert rw.step_reward(RULES, False, False, rw.TIME_IS_UP, 100.0) == 0.0
-    assert rw.step_reward(RULES, False, True, rw.TIME_IS_UP, 100.0) == -10.0
+    assert rw.step_reward(RULES, False, False, protocol.IS_OUT_OF_BONDS, 12.0) == 0.0
+    assert rw.step_reward(RULES, False, False, protocol.IS_UPSIDE_DOWN, 12.0) == 0.0
+    assert rw.step_reward(RULES, False, False, protocol.TIME_IS_UP, 100.0) == 0.0
+    assert rw.step_reward(RULES, False, True, protocol.TIME_IS_UP, 100.0) == -10.0
 
 
 def test_episode_checks_of_table_5_3():
@@ -303,13 +305,13 @@ def test_episode_checks_of_table_5_3():
     assert not rw.time_is_up(99.99, RULES) and rw.time_is_up(100.0, RULES)
     assert rw.all_target_reached([True] * 5) and not rw.all_target_reached([True] * 4 + [False])
     # thesis order: the first check that holds is the reason; episode_done is any of them
-    assert rw.done_reason(RULES, 100.0, [True] * 5, position_xyz=(30.0, 0.0, 2.5)) == rw.IS_OUT_OF_BONDS
-    assert rw.done_reason(RULES, 100.0, [True] * 5) == rw.TIME_IS_UP
-    assert rw.done_reason(RULES, 50.0, [True] * 5) == rw.ALL_TARGET_REACHED
-    assert rw.done_reason(RULES, 50.0, [False] * 5, roll_rad=3.0) == rw.IS_UPSIDE_DOWN
-    assert rw.done_reason(RULES, 50.0, [False] * 5, armed=False, on_ground=True) == rw.IS_DISARMED
+    assert rw.done_reason(RULES, 100.0, [True] * 5, position_xyz=(30.0, 0.0, 2.5)) == protocol.IS_OUT_OF_BONDS
+    assert rw.done_reason(RULES, 100.0, [True] * 5) == protocol.TIME_IS_UP
+    assert rw.done_reason(RULES, 50.0, [True] * 5) == protocol.ALL_TARGET_REACHED
+    assert rw.done_reason(RULES, 50.0, [False] * 5, roll_rad=3.0) == protocol.IS_UPSIDE_DOWN
+    assert rw.done_reason(RULES, 50.0, [False] * 5, armed=False, on_ground=True) == protocol.IS_DISARMED
     assert rw.done_reason(RULES, 50.0, [False] * 5) is None
-    assert not rw.episode_done(None) and rw.episode_done(rw.TIME_IS_UP)
+    assert not rw.episode_done(None) and rw.episode_done(protocol.TIME_IS_UP)
     with pytest.raises(ValueError):
         rw.episode_done("crashed")
 
@@ -326,7 +328,7 @@ def test_fast_env_all_reached_reward_at_the_episode_time():
     assert info["episode_time_s"] == pytest.approx(t)
     assert rewards[:4] == [0.0] * 4
     assert rewards[4] == pytest.approx(250.0 - 0.03 * t * t)
-    assert terminated and not truncated and info["done_reason"] == rw.ALL_TARGET_REACHED and info["is_success"]
+    assert terminated and not truncated and info["done_reason"] == protocol.ALL_TARGET_REACHED and info["is_success"]
 
 
 def test_fast_env_revisit_costs_10_and_no_time_and_nsteps_truncates():
@@ -350,7 +352,7 @@ def test_fast_env_time_is_up_ends_the_episode_without_reaching():
     obs, r, terminated, truncated, info = env.step(0)         # 4 m: 40 s
     assert not terminated and info["episode_time_s"] == pytest.approx(40.0)
     obs, r, terminated, truncated, info = env.step(4)         # 16 m: 160 s > 100 s left
-    assert terminated and info["done_reason"] == rw.TIME_IS_UP and r == 0.0
+    assert terminated and info["done_reason"] == protocol.TIME_IS_UP and r == 0.0
     assert info["episode_time_s"] == 100.0 and info["targets_reached"] == 1
     assert obs[8:10].tolist() != [100.0, 100.0]
 
@@ -414,7 +416,7 @@ def test_ros_env_takes_an_episode_end_of_the_node_as_the_answer():
     env.reset(seed=2)
     far = int(np.argmax(np.hypot(*env._obs[:10].reshape(5, 2).T)))
     obs, r, terminated, truncated, info = env.step(far)        # > 10 m at 0.1 m/s: time_is_up in flight
-    assert terminated and info["done_reason"] == rw.TIME_IS_UP and r == 0.0
+    assert terminated and info["done_reason"] == protocol.TIME_IS_UP and r == 0.0
 
 
 def test_ros_env_ends_at_once_when_the_node_ended_the_episode_while_idle():
@@ -422,9 +424,9 @@ def test_ros_env_ends_at_once_when_the_node_ended_the_episode_while_idle():
     env = RosTargetEnv(link=link, nsteps=10)
     env.reset(seed=2)
     sent = len(link.node.actions)  # type: ignore[attr-defined]
-    link.on_status(EpisodeStatus(99, -1, "episode_done", 40.0, 0, rw.IS_OUT_OF_BONDS).to_json())
+    link.on_status(EpisodeStatus(99, -1, "episode_done", 40.0, 0, protocol.IS_OUT_OF_BONDS).to_json())
     obs, r, terminated, truncated, info = env.step(0)
-    assert terminated and info["done_reason"] == rw.IS_OUT_OF_BONDS and r == 0.0
+    assert terminated and info["done_reason"] == protocol.IS_OUT_OF_BONDS and r == 0.0
     assert len(link.node.actions) == sent                       # nothing published: the episode is over
     env.reset(seed=3)                                           # the old end does not leak into the next episode
     obs, r, terminated, *_ = env.step(0)
@@ -481,7 +483,7 @@ def test_ros_env_connect_times_out_without_a_subscriber():
 
 
 def test_sb3_learns_on_the_ros_env_with_the_fake_node(tmp_path):
-    from drone_ml_main.rl_train import train
+    from drone_ml_main.rl.train import train
 
     link = fake_link()
     result = train("dqn_thesis", env="ros", episodes=5, timesteps=120, out=tmp_path / "dqn_ros.zip",
@@ -492,7 +494,7 @@ def test_sb3_learns_on_the_ros_env_with_the_fake_node(tmp_path):
 
 
 def test_ros_evaluation_gives_every_policy_the_same_scenarios(tmp_path):
-    from drone_ml_main.rl_eval import run_evaluation
+    from drone_ml_main.rl.evaluate import run_evaluation
 
     link = fake_link()
     doc = run_evaluation("ros", episodes=2, seed=7, policy_names=["nearest", "optimal"], out=tmp_path / "ros.json",

@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 import torch as th
 
-from drone_ml_main import rl_rewards as rw
-from drone_ml_main.rl_fast_env import FastTargetEnv
-from drone_ml_main.rl_policies import (POLICY_NAMES, NearestPolicy, OptimalPolicy, TargetFeatures, agent_path,
+from drone_ml_main.rl import rewards as rw
+from drone_ml_main.rl.fast_env import FastTargetEnv
+from drone_ml_main.rl.policies import (POLICY_NAMES, NearestPolicy, OptimalPolicy, TargetFeatures, agent_path,
                                        best_order, make_policy)
-from drone_ml_main.travel_model import TravelModel
+from drone_ml_main.rl.travel_model import TravelModel
+
 
 MODEL = TravelModel(t_const_s=3.0, s_per_m=0.5, s_per_rad=1.5)  # turning matters: 180 deg costs 4.7 s
 

@@ -4,10 +4,10 @@ import json
 
 import pytest
 
-from drone_ml_main.rl_eval import THESIS_REFERENCE, format_table, run_evaluation
-from drone_ml_main.rl_fast_env import FastTargetEnv
-from drone_ml_main.rl_policies import load_agent, make_policy
-from drone_ml_main.rl_train import dqn_thesis_hyperparameters, train
+from drone_ml_main.rl.evaluate import THESIS_REFERENCE, format_table, run_evaluation
+from drone_ml_main.rl.fast_env import FastTargetEnv
+from drone_ml_main.rl.policies import load_agent, make_policy
+from drone_ml_main.rl.train import dqn_thesis_hyperparameters, train
 
 
 def test_dqn_thesis_uses_table_5_5():

@@ -1,4 +1,4 @@
-"""Simulator-labelled segmentation data set (drone_ml_main.seg_dataset): determinism, exact masks, splits, CLI."""
+"""Simulator-labelled segmentation data set (segmentation.dataset): determinism, exact masks, splits, CLI."""
 from pathlib import Path
 from typing import Dict
 
@@ -6,9 +6,9 @@ import cv2
 import numpy as np
 import pytest
 
-from drone_ml_main.seg_dataset import (DEFAULT_COUNTS, KIND_SHARES, MANIFEST_NAME, SPLIT_SEED_BASE, SPLITS,
-                                       generate_dataset, kind_schedule, main, read_manifest, scene_seed)
-from drone_ml_main.segmentation_training import SegmentationDataset
+from drone_ml_main.segmentation.dataset import (DEFAULT_COUNTS, KIND_SHARES, MANIFEST_NAME, SPLIT_SEED_BASE, SPLITS,
+                                                generate_dataset, kind_schedule, main, read_manifest, scene_seed)
+from drone_ml_main.segmentation.train import SegmentationDataset
 from uav_common import frames
 from uav_sim_bridge.cameras import FRONTAL, target_mask
 from uav_sim_bridge.sim_core import ModelPose, SimConfig, Simulator

@@ -1,4 +1,4 @@
-"""Live segmentation node (drone_ml_main.segmentation_node) without a ROS master: latest-frame-wins buffer, messages."""
+"""Live segmentation node (nodes.test_segmentation_model) without a ROS master: latest-frame-wins buffer, messages."""
 import threading
 import time
 from typing import List
@@ -9,10 +9,9 @@ import rospy
 import torch
 from sensor_msgs.msg import Image
 
-from drone_ml_main.seg_eval import prepare_for_inference
-from drone_ml_main.segmentation import INPUT_HEIGHT, INPUT_WIDTH, UNet, predict_mask
-from drone_ml_main.segmentation_node import LatestFrameBuffer, segment_message
-from drone_ml_main.snapshots import bgr_to_image_msg, image_msg_to_bgr
+from drone_ml_main.nodes.test_segmentation_model import LatestFrameBuffer, segment_message
+from drone_ml_main.segmentation.unet import INPUT_HEIGHT, INPUT_WIDTH, UNet, predict_mask, prepare_for_inference
+from uav_common.sensor_messages import bgr_image, image_to_bgr
 
 
 def test_newest_item_wins_and_drops_are_counted() -> None:
@@ -86,7 +85,7 @@ def model() -> UNet:
 
 def test_segment_message_keeps_the_header(model: UNet) -> None:
     bgr = np.random.default_rng(0).integers(0, 256, (INPUT_HEIGHT, INPUT_WIDTH, 3), dtype=np.uint8)
-    msg = bgr_to_image_msg(bgr, frame_id="depth_camera_frontal_optical")
+    msg = bgr_image(bgr, 0.0, frame_id="depth_camera_frontal_optical")
     msg.header.stamp = rospy.Time(12, 345)
     msg.header.seq = 7
     mask_msg, contour_msg = segment_message(model, msg)
@@ -97,7 +96,7 @@ def test_segment_message_keeps_the_header(model: UNet) -> None:
     assert mask_msg.encoding == "mono8" and mask_msg.step == INPUT_WIDTH
     mask = np.frombuffer(mask_msg.data, dtype=np.uint8).reshape(INPUT_HEIGHT, INPUT_WIDTH)
     np.testing.assert_array_equal(mask, predict_mask(model, bgr))
-    assert contour_msg.encoding == "bgr8" and image_msg_to_bgr(contour_msg).shape == bgr.shape
+    assert contour_msg.encoding == "bgr8" and image_to_bgr(contour_msg).shape == bgr.shape
 
 
 def test_channels_last_gives_the_same_mask() -> None:

@@ -1,6 +1,6 @@
 """The shipped U-Net weights (segmentation_model/model/unet_weights.pt) on freshly rendered frames of unseen scenes.
 
-The frames come from the test-split scene seeds of data-set seed 1 (seg_dataset.scene_seed): no training or
+The frames come from the test-split scene seeds of data-set seed 1 (segmentation.dataset.scene_seed): no training or
 validation scene of the shipped data set (seed 0) is among them, nor the default test split. The full bars
 (60 frames, latency) are checked by ``make eval-segmentation``.
 """
@@ -11,9 +11,11 @@ import numpy as np
 import pytest
 import torch
 
-from drone_ml_main.seg_dataset import SPLIT_SEED_BASE, generate_split
-from drone_ml_main.seg_eval import load_inference_model, load_split, quality
-from drone_ml_main.segmentation import DEFAULT_MODEL_PATH, DEPTH, binary_mask, predict_mask
+from drone_ml_main.segmentation.dataset import SPLIT_SEED_BASE, generate_split
+from drone_ml_main.segmentation.evaluate import load_split, quality
+from drone_ml_main.segmentation.unet import load_inference_model
+from drone_ml_main.segmentation.unet import DEFAULT_MODEL_PATH, DEPTH, binary_mask, predict_mask
+
 
 FRESH_SEED = 1
 FRESH_FRAMES = 12

@@ -9,12 +9,13 @@ import pytest
 import torch
 from torch import nn
 
-from drone_ml_main.segmentation import (INPUT_HEIGHT, INPUT_WIDTH, UNet, binary_mask, count_found_objects,
-                                        count_parameters, dice, iou, load_checkpoint, load_model, object_recall,
-                                        pixel_accuracy, predict_mask, preprocess, probability_to_mask,
-                                        save_checkpoint)
-from drone_ml_main.segmentation_training import (AUGMENTATIONS, DatasetError, SegmentationDataset, augment_pair,
-                                                 evaluate, main, split_dataset, train)
+from drone_ml_main.segmentation.train import (AUGMENTATIONS, DatasetError, SegmentationDataset, augment_pair, evaluate,
+                                              main, split_dataset, train)
+from drone_ml_main.segmentation.unet import (INPUT_HEIGHT, INPUT_WIDTH, UNet, binary_mask, count_found_objects,
+                                             count_parameters, dice, iou, load_checkpoint, load_model, object_recall,
+                                             pixel_accuracy, predict_mask, preprocess, probability_to_mask,
+                                             save_checkpoint)
+
 
 H, W = INPUT_HEIGHT, INPUT_WIDTH
 

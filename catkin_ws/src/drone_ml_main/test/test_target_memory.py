@@ -3,8 +3,9 @@ import numpy as np
 import pytest
 
 from drone_ml_main import params
-from drone_ml_main.allocation import TargetAllocator
-from drone_ml_main.target_memory import REACHED_FLAG, TargetMemory
+from drone_ml_main.memory.allocation import TargetAllocator
+from drone_ml_main.memory.target_memory import REACHED_FLAG, TargetMemory
+
 
 TARG_LOC = np.array([[5.0, 1.0], [9.0, 4.0], [15.0, -6.0], [0.0, 0.0], [0.0, 0.0]])
 

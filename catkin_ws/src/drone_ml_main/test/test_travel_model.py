@@ -5,8 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from drone_ml_main import travel_model as tm
-from drone_ml_main.travel_model import TravelModel
+from drone_ml_main.rl import travel_model as tm
+from drone_ml_main.rl.travel_model import TravelModel
+
 
 TRUE = TravelModel(t_const_s=3.5, s_per_m=0.55, s_per_rad=1.2)
 

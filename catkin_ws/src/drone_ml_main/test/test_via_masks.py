@@ -9,7 +9,9 @@ import cv2
 import numpy as np
 import pytest
 
-from drone_ml_main.via_masks import MissingImageError, ViaMaskError, generate_masks, mask_name, parse_via_json
+from drone_ml_main.segmentation.via_masks import (MissingImageError, ViaMaskError, generate_masks, mask_name,
+                                                  parse_via_json)
+
 
 FIXTURE = Path(__file__).resolve().parent / "fixtures" / "via" / "via_export.json"
 SCRIPT = Path(__file__).resolve().parents[1] / "segmentation_model" / "gen_masks_from_json.py"

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""rostest: one flight commanded half over mavros names and half over MAVLink (issue 9): one vehicle, one mode.
+"""rostest: one flight commanded half over mavros names and half over MAVLink: one vehicle, one mode.
 
 mavros side: setpoint stream, OFFBOARD, arming, param/get. MAVLink side (pymavlink on the bridge's offboard/API
 link, which streams to ~mavlink_port): DO_SET_MODE AUTO.LOITER, PARAM_SET, a refused disarm, NAV_LAND. Each side

@@ -1,4 +1,4 @@
-"""MAVLink endpoint (issue 9): a pymavlink client over loopback UDP flies the simulated PX4. No ROS master.
+"""MAVLink endpoint: a pymavlink client over loopback UDP flies the simulated PX4. No ROS master.
 
 A real Simulator (no cameras) is stepped here, as SimNode.spin does, with the endpoint ticking after every step;
 the client speaks to it through its two PX4-SITL-like links (bound on ephemeral loopback ports, streaming to the
@@ -391,6 +391,39 @@ def test_2_parameter_protocol_shares_the_fc_store(rig: Rig) -> None:
     assert decode_param(echo.param_value, echo.param_type) == 2
 
 
+def _assert_refused_commands(rig: Rig) -> None:
+    """COMMAND_ACK DENIED / UNSUPPORTED, never silence; the flight goes on."""
+    assert rig.command(400, 0.0) == M.MAV_RESULT_DENIED  # disarm in the air without force
+    assert rig.command(176, 1, 99, 0) == M.MAV_RESULT_DENIED  # unknown mode
+    assert rig.command(176, 1, px4_modes.MAIN_MANUAL, 0) == M.MAV_RESULT_DENIED  # a PX4 mode the sim does not fly
+    assert rig.command(176, 1, NAN, NAN) == M.MAV_RESULT_DENIED
+    assert rig.set_mode_msg("OFFBOARD") == M.MAV_RESULT_ACCEPTED
+    rig.api.conn.mav.set_mode_send(1, px4_modes.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 42 << 16)
+    assert rig.wait_msg(rig.api, "COMMAND_ACK", lambda m: m.command == 176).result == M.MAV_RESULT_DENIED
+    assert rig.command(208) == M.MAV_RESULT_UNSUPPORTED  # DO_PARACHUTE: no parachute here
+    assert rig.fc.mode == "OFFBOARD" and rig.fc.armed
+
+
+def _send_bad_input(rig: Rig) -> Dict[str, int]:
+    """200 random datagrams, a bad CRC, a truncated packet, a NaN setpoint, an unhandled message; the stats before."""
+    before = dict(rig.ep.stats)
+    rng = random.Random(9)
+    port = rig.ep.local_port("offboard")
+    good = M.MAVLink_command_long_message(1, 1, 400, 0, 0.0, 21196.0, 0, 0, 0, 0, 0).pack(M.MAVLink(None, 245, 190))
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        for i in range(200):
+            s.sendto(bytes(rng.getrandbits(8) for _ in range(rng.randint(1, 280))), ("127.0.0.1", port))
+            if i % 20 == 0:
+                rig.step(2)
+        s.sendto(good[:-2] + bytes([good[-2] ^ 0xFF, good[-1]]), ("127.0.0.1", port))  # force disarm, bad CRC
+        s.sendto(good[:12], ("127.0.0.1", port))  # truncated
+        mc = M.MAVLink_manual_control_message(1, 0, 0, 500, 0, 0).pack(M.MAVLink(None, 245, 190))
+        s.sendto(mc, ("127.0.0.1", port))
+    rig.api.conn.mav.set_position_target_local_ned_send(0, 1, 1, 1, POSITION_MASK, NAN, 0, -4, 0, 0, 0, 0, 0, 0,
+                                                        0, 0)
+    return before
+
+
 def test_3_takeoff_offboard_bad_input_and_land(rig: Rig) -> None:
     assert rig.fc.get_param("MIS_TAKEOFF_ALT") == 3.5
     lpn_errors: List[float] = []
@@ -440,33 +473,8 @@ def test_3_takeoff_offboard_bad_input_and_land(rig: Rig) -> None:
     lat, lon, _ = rig.sim.geodetic(frames.ned_to_enu((3.0, -2.0, -4.0)))
     assert abs(gpi.lat / 1e7 - lat) < 2e-6 and abs(gpi.lon / 1e7 - lon) < 2e-6
 
-    # refused commands: COMMAND_ACK DENIED / UNSUPPORTED, never silence; the flight goes on
-    assert rig.command(400, 0.0) == M.MAV_RESULT_DENIED  # disarm in the air without force
-    assert rig.command(176, 1, 99, 0) == M.MAV_RESULT_DENIED  # unknown mode
-    assert rig.command(176, 1, px4_modes.MAIN_MANUAL, 0) == M.MAV_RESULT_DENIED  # a PX4 mode the sim does not fly
-    assert rig.command(176, 1, NAN, NAN) == M.MAV_RESULT_DENIED
-    assert rig.set_mode_msg("OFFBOARD") == M.MAV_RESULT_ACCEPTED
-    rig.api.conn.mav.set_mode_send(1, px4_modes.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 42 << 16)
-    assert rig.wait_msg(rig.api, "COMMAND_ACK", lambda m: m.command == 176).result == M.MAV_RESULT_DENIED
-    assert rig.command(208) == M.MAV_RESULT_UNSUPPORTED  # DO_PARACHUTE: no parachute here
-    assert rig.fc.mode == "OFFBOARD" and rig.fc.armed
-
-    # bad input: 200 random datagrams, a bad CRC, a truncated packet, a NaN setpoint, an unhandled message
-    before = dict(rig.ep.stats)
-    rng = random.Random(9)
-    port = rig.ep.local_port("offboard")
-    good = M.MAVLink_command_long_message(1, 1, 400, 0, 0.0, 21196.0, 0, 0, 0, 0, 0).pack(M.MAVLink(None, 245, 190))
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        for i in range(200):
-            s.sendto(bytes(rng.getrandbits(8) for _ in range(rng.randint(1, 280))), ("127.0.0.1", port))
-            if i % 20 == 0:
-                rig.step(2)
-        s.sendto(good[:-2] + bytes([good[-2] ^ 0xFF, good[-1]]), ("127.0.0.1", port))  # force disarm, bad CRC
-        s.sendto(good[:12], ("127.0.0.1", port))  # truncated
-        mc = M.MAVLink_manual_control_message(1, 0, 0, 500, 0, 0).pack(M.MAVLink(None, 245, 190))
-        s.sendto(mc, ("127.0.0.1", port))
-    rig.api.conn.mav.set_position_target_local_ned_send(0, 1, 1, 1, POSITION_MASK, NAN, 0, -4, 0, 0, 0, 0, 0, 0,
-                                                        0, 0)
+    _assert_refused_commands(rig)
+    before = _send_bad_input(rig)
     rig.run(3.0)
     st = rig.ep.stats
     assert st["packets_bad"] - before["packets_bad"] >= 195, st

@@ -18,9 +18,12 @@ from typing import Any, Dict, Optional, Sequence, Tuple, Union
 
 import yaml
 
+
 PathLike = Union[str, os.PathLike]
 
-DEFAULT_PARAM_PATH: Path = Path(__file__).resolve().parent.parent.parent / "config" / "Iris_param.yaml"
+# The package folder (config/, segmentation_model/ and the data sets live under it): params.py -> ../..
+PACKAGE_DIR: Path = Path(__file__).resolve().parent.parent.parent
+DEFAULT_PARAM_PATH: Path = PACKAGE_DIR / "config" / "Iris_param.yaml"
 
 # Parameters the thesis gives in degrees (angles) or degrees per second (rates).
 DEG_PARAMS = frozenset({"yaw_lim", "start_yaw", "max_roll", "max_pitch"})

@@ -34,15 +34,24 @@ def bgr_image(bgr: np.ndarray, stamp_s: float, frame_id: str) -> Image:
 
 
 def image_to_bgr(msg: Image) -> np.ndarray:
-    """HxWx3 uint8 BGR array from a bgr8 or rgb8 sensor_msgs/Image; ValueError for anything else."""
+    """A bgr8 / rgb8 Image as a new H x W x 3 uint8 BGR array (rows padded to ``step`` bytes are fine, data as bytes
+    or as a list of ints); ValueError for other encodings or inconsistent sizes."""
     if msg.encoding not in ("bgr8", "rgb8"):
-        raise ValueError(f"unsupported image encoding '{msg.encoding}' (expected bgr8 or rgb8)")
-    expected = msg.height * msg.step
-    if len(msg.data) < expected or msg.step < msg.width * 3:
-        raise ValueError(f"image data has {len(msg.data)} bytes, expected {expected} for {msg.width}x{msg.height}")
-    rows = np.frombuffer(msg.data, dtype=np.uint8, count=expected).reshape(msg.height, msg.step)
-    img = rows[:, : msg.width * 3].reshape(msg.height, msg.width, 3)
-    return img[:, :, ::-1].copy() if msg.encoding == "rgb8" else img.copy()
+        raise ValueError(f"unsupported image encoding {msg.encoding!r} (expected bgr8 or rgb8)")
+    h, w, step = int(msg.height), int(msg.width), int(msg.step)
+    if h <= 0 or w <= 0:
+        raise ValueError(f"empty image {w} x {h}")
+    if step < 3 * w:
+        raise ValueError(f"image step {step} B is shorter than a {w}-pixel {msg.encoding} row ({3 * w} B)")
+    data = msg.data
+    buf = (np.frombuffer(data, dtype=np.uint8) if isinstance(data, (bytes, bytearray))
+           else np.asarray(data, dtype=np.uint8))
+    if buf.size < step * h:
+        raise ValueError(f"image data has {buf.size} B, {w} x {h} {msg.encoding} with step {step} needs {step * h}")
+    pixels = buf[:step * h].reshape(h, step)[:, :3 * w].reshape(h, w, 3)
+    if msg.encoding == "rgb8":
+        pixels = pixels[:, :, ::-1]
+    return np.ascontiguousarray(pixels)
 
 
 def mono8_image(mask: np.ndarray, stamp_s: float, frame_id: str) -> Image:

@@ -181,11 +181,6 @@ class Simulator:
                                     (lin[2] - lv[2]) / self.dt)
         self._last_velocity = tuple(lin)
 
-    def run_until(self, t_end: float) -> None:
-        """Step until the simulated time reaches t_end (s)."""
-        while self.time + 1e-9 < t_end:
-            self.step()
-
     # --- cameras ------------------------------------------------------------------------------------------
 
     def render_camera(self, spec: CameraSpec) -> CameraFrame:

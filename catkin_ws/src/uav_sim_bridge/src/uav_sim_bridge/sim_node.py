@@ -182,6 +182,12 @@ class SimNode:
         return f"/{self.mavros_ns}/{name}"
 
     def _make_interfaces(self) -> None:
+        """Publishers (mavros, Gazebo, cameras, tf), then the setpoint subscriptions, then the services."""
+        self._advertise()
+        self._subscribe_setpoints()
+        self._serve()
+
+    def _advertise(self) -> None:
         P = rospy.Publisher
         self.pub_clock = P("/clock", Clock, queue_size=10)
         self.pub_state = P(self._n("state"), State, queue_size=10, latch=True)
@@ -225,6 +231,7 @@ class SimNode:
         self.tf_static = tf2_ros.StaticTransformBroadcaster()
         self._send_static_tf()
 
+    def _subscribe_setpoints(self) -> None:
         to_local = self.sim.global_to_local
         setpoint_topics = [  # (topic under mavros, type, message -> setpoint, stamped)
             ("setpoint_raw/local", PositionTarget, rm.setpoint_from_raw, True),
@@ -243,6 +250,8 @@ class SimNode:
                                        tcp_nodelay=True) for topic, msg_type, convert, stamped in setpoint_topics]
         self._subs += [rospy.Subscriber(self._n(topic), msg_type, self._on_attitude_part, part, queue_size=10,
                                         tcp_nodelay=True) for topic, msg_type, part in attitude_parts]
+
+    def _serve(self) -> None:
         V = rospy.Service
         self._srvs = [
             V(self._n("cmd/arming"), CommandBool, self._srv_arming),
@@ -412,7 +421,7 @@ class SimNode:
         return CommandTOLResponse(success=ok, result=MAV_RESULT_ACCEPTED if ok else MAV_RESULT_DENIED)
 
     def execute_command_long(self, command: int, params: Tuple[float, ...]) -> Tuple[int, str]:
-        """MAV_CMD handling shared with the MAVLink endpoint (see uav_sim_bridge.commands): (MAV_RESULT, reason)."""
+        """MAV_CMD handling shared with the MAVLink endpoint (see uav_sim_bridge.fcu.commands): (MAV_RESULT, reason)."""
         return commands.execute_command_long(self.sim, command, params)
 
     def _srv_command(self, req) -> CommandLongResponse:
@@ -594,7 +603,8 @@ class SimNode:
         if self.pub_pose.get_num_connections():
             self.pub_pose.publish(PoseStamped(header=sm.header(t, "map"), pose=rm.pose(pos, q)))
         if self.pub_vel.get_num_connections():
-            self.pub_vel.publish(TwistStamped(header=sm.header(t, "map"), twist=rm.twist(vel, frames.rotate(q, w_body))))
+            twist = rm.twist(vel, frames.rotate(q, w_body))
+            self.pub_vel.publish(TwistStamped(header=sm.header(t, "map"), twist=twist))
         v_body = frames.rotate_inverse(q, vel)
         if self.pub_vel_body.get_num_connections():
             self.pub_vel_body.publish(TwistStamped(header=sm.header(t, "base_link"), twist=rm.twist(v_body, w_body)))

@@ -207,19 +207,9 @@ class Mixer:
         self.saturated = False  # True if the last mix had to reduce roll/pitch, shift thrust or cut yaw
 
     @property
-    def min_rotor_thrust(self) -> float:
-        """Per-rotor thrust at the idle speed, N."""
-        return self._t_min
-
-    @property
     def max_rotor_thrust(self) -> float:
         """Per-rotor thrust at the maximum speed, N."""
         return self._t_max
-
-    def allocate(self, thrust: float, tx: float, ty: float, tz: float) -> Rotor4:
-        """Unsaturated per-rotor thrusts (N) that produce exactly the requested wrench (may be out of range)."""
-        ct, cx, cy, cz = self._ct, self._cx, self._cy, self._cz
-        return tuple(ct[i] * thrust + cx[i] * tx + cy[i] * ty + cz[i] * tz for i in range(4))  # type: ignore
 
     def mix(self, thrust: float, tx: float, ty: float, tz: float) -> Rotor4:
         """Rotor speed commands (rad/s) for the wrench, saturated by the priority described in the class doc."""

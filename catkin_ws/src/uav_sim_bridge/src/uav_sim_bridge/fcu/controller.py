@@ -200,11 +200,6 @@ class FlightController(FlightModes, MissionCommands):
         return self._off.last_time
 
     @property
-    def attitude_setpoint(self) -> Quat:
-        """Attitude the controller is tracking (x, y, z, w), base_link -> map."""
-        return self._q_sp
-
-    @property
     def thrust_setpoint(self) -> float:
         """Collective thrust command, N (0 while disarmed or idle)."""
         return self._thrust_sp if self._armed and self.ld.phase != "idle" else 0.0

@@ -35,7 +35,7 @@ position (``Simulator.estimated_state()``, the pose mavros shows on local_positi
 attitudes are ``frames.quat_enu_flu_to_ned_frd`` of the estimated attitude, body rates FLU->FRD.
 
 Accepted:
-    COMMAND_LONG / COMMAND_INT -> COMMAND_ACK: everything :func:`uav_sim_bridge.commands.execute_command_long`
+    COMMAND_LONG / COMMAND_INT -> COMMAND_ACK: everything :func:`uav_sim_bridge.fcu.commands.execute_command_long`
         does (arm/disarm incl. force 21196, DO_SET_MODE with PX4 main/sub modes, NAV_TAKEOFF (param7 AMSL,
         NaN = MIS_TAKEOFF_ALT), NAV_LAND, NAV_RETURN_TO_LAUNCH), plus SET_MESSAGE_INTERVAL, REQUEST_MESSAGE,
         REQUEST_AUTOPILOT_CAPABILITIES (-> AUTOPILOT_VERSION), GET_HOME_POSITION and DO_SET_MISSION_CURRENT.
@@ -93,19 +93,18 @@ from .command_handlers import CommandHandlers
 from .messages import BUILDERS, STREAM_RATES, StreamBuilders
 from .mission_protocol import MissionProtocol, MissionUpload
 from .param_protocol import ParamProtocol
-from .transport import Link, LinkConfig, MavlinkConfig, Stream
+from .transport import EndpointOwner, Link, LinkConfig, MavlinkConfig, Stream
 
 
 class MavlinkEndpoint(CommandHandlers, ParamProtocol, MissionProtocol, StreamBuilders):
     """The simulated PX4's MAVLink side (see the module docstring).
 
-    owner: anything with ``.sim`` (Simulator), ``.lock`` (the lock guarding it) and
-    ``.execute_command_long(command, params) -> (MAV_RESULT, reason)`` (SimNode, or a test stub around
-    :func:`uav_sim_bridge.commands.execute_command_long`). The endpoint binds and starts its receive thread on
-    construction; call :meth:`tick` from the sim loop and :meth:`close` at the end.
+    :param owner: an :class:`~uav_sim_bridge.mavlink.transport.EndpointOwner` (SimNode, or a test harness around
+        :func:`uav_sim_bridge.fcu.commands.execute_command_long`). The endpoint binds and starts its receive thread
+        on construction; call :meth:`tick` from the sim loop and :meth:`close` at the end.
     """
 
-    def __init__(self, owner, config: Optional[MavlinkConfig] = None,
+    def __init__(self, owner: EndpointOwner, config: Optional[MavlinkConfig] = None,
                  log_info: Optional[Callable[[str], None]] = None,
                  log_warn: Optional[Callable[[str], None]] = None) -> None:
         self.owner = owner

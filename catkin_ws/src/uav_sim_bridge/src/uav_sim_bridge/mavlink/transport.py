@@ -5,9 +5,13 @@ from __future__ import annotations
 import socket
 import threading
 from dataclasses import dataclass, field
-from typing import Dict, Optional, Tuple
+from typing import TYPE_CHECKING, Any, Dict, Optional, Protocol, Sequence, Tuple
 
 from .codec import COMPONENT_ID, SYSTEM_ID, Addr, M
+
+
+if TYPE_CHECKING:  # typing only: the simulator imports this package
+    from ..sim_core import Simulator
 
 
 # PX4 SITL instance 0 defaults (px4-rc.mavlink): GCS link and offboard (API) link.
@@ -83,3 +87,13 @@ class Link:
     @property
     def local_address(self) -> Addr:
         return self.sock.getsockname()[:2]
+
+
+class EndpointOwner(Protocol):
+    """What the endpoint needs of the process it lives in (SimNode, or a test harness around a Simulator)."""
+
+    sim: "Simulator"  # the vehicle, FCU (``sim.fc``: modes, params, mission) and clock (``sim.time``, s)
+    lock: Any  # guards every access to ``sim``
+
+    def execute_command_long(self, command: int, params: Sequence[float]) -> Tuple[int, str]:
+        """A MAV_CMD on the FCU: (MAV_RESULT, reason)."""

@@ -1,0 +1,506 @@
+"""Commander: UAV state reading and flight-mode / setpoint methods (thesis 2.4, figures 2.17 and 2.18).
+
+Node ``commander`` (scripts/commander.py, :mod:`drone_ml_main.nodes.commander`) runs
+:meth:`Commander.updateStateAct` and logs the DroneState at 1 Hz. Other nodes build a :class:`Commander` after
+``rospy.init_node``.
+
+Parameters (drone_ml_main.params: private ~name, then global name, then config/Iris_param.yaml):
+    ~service_timeout (float, s, default 5.0): wait for a service / for its answer before giving up.
+    ~publishkey_rate (float, Hz, default 20.0): rate of the setpoint stream on setpoint_raw/local.
+    ~start_point (float[3], m, default [0, 0, 2.5]): local ENU position used by setModelStateDrone.
+    ~start_yaw (float, deg, default 0): yaw used by setModelStateDrone.
+    ~position_noise_sigma (float, m, default 0.0): sigma of the noise on the local x, y position (thesis 6.2.1).
+    ~noise_seed (int, default 0): seed of that noise.
+
+Subscribed topics (relative to ``namespace``, default ``mavros``), by updateStateAct():
+    mavros/state (mavros_msgs/State): FCU connection, armed flag, mode -> ``self.state``.
+    mavros/local_position/pose (geometry_msgs/PoseStamped, map ENU, m): position, attitude.
+    mavros/local_position/velocity_local (geometry_msgs/TwistStamped, map ENU, m/s): linear velocity.
+    mavros/global_position/global (sensor_msgs/NavSatFix, deg, m): GLOBAL_position.
+    mavros/global_position/rel_alt (std_msgs/Float64, m): rel_alt.
+    mavros/imu/data (sensor_msgs/Imu, rad/s): angular velocity.
+
+Published topics:
+    mavros/setpoint_raw/local (mavros_msgs/PositionTarget): the current target, re-sent at publishkey_rate once
+    any setpoint method or setOffboardMode has been called (OFFBOARD needs a live stream). mavros conventions:
+    FRAME_LOCAL_NED carries local ENU positions (m) and ENU yaw (rad, CCW from east); FRAME_BODY_NED carries
+    velocities in the yaw-rotated FLU command frame (m/s) and yaw rate (rad/s, CCW > 0).
+
+Services called (each waits at most service_timeout for the service and for the answer, returns True/False
+and logs why on failure):
+    mavros/cmd/arming (mavros_msgs/CommandBool): setArm, setDisarm.
+    mavros/cmd/command (mavros_msgs/CommandLong): setForceDisarm (MAV_CMD_COMPONENT_ARM_DISARM, 21196).
+    mavros/set_mode (mavros_msgs/SetMode): setHoldMode (AUTO.LOITER), setOffboardMode (OFFBOARD),
+        setAutoLandMode (AUTO.LAND), setAutoRTLMode (AUTO.RTL).
+    /gazebo/set_model_state (gazebo_msgs/SetModelState): setModelStateDrone (model "iris", frame "map").
+    /gazebo/pause_physics, /gazebo/unpause_physics (std_srvs/Empty): pausePhysics, unpausePhysics.
+"""
+from __future__ import annotations
+
+import copy
+import math
+import threading
+import time
+from typing import Any, Callable, List, Optional, Sequence, Tuple, TypeVar
+
+import rospy
+from gazebo_msgs.msg import ModelState
+from gazebo_msgs.srv import GetModelState, GetModelStateRequest, SetModelState, SetModelStateRequest
+from geometry_msgs.msg import Pose, PoseStamped, Twist, TwistStamped
+from mavros_msgs.msg import ExtendedState, PositionTarget, State
+from mavros_msgs.srv import CommandBool, CommandBoolRequest, CommandLong, CommandLongRequest, SetMode, SetModeRequest
+from sensor_msgs.msg import Imu, NavSatFix
+from std_msgs.msg import Float64, Header
+from std_srvs.srv import Empty, EmptyRequest
+
+from drone_ml_main import params
+from drone_ml_main.control.drone_state import PositionNoise, compose_drone_state
+from drone_ml_main.control.stamped_buffer import StampedBuffer
+from drone_ml_main.msg import DroneState
+from uav_common import frames
+
+
+T = TypeVar("T")
+
+MODE_OFFBOARD = "OFFBOARD"
+MODE_LOITER = "AUTO.LOITER"
+MODE_LAND = "AUTO.LAND"
+MODE_RTL = "AUTO.RTL"
+
+MAV_CMD_COMPONENT_ARM_DISARM = 400
+FORCE_DISARM_MAGIC = 21196.0  # param2 that makes PX4 disarm even in flight
+
+MODEL_NAME = "iris"
+MODEL_REFERENCE_FRAME = "map"
+GAZEBO_SET_MODEL_STATE = "/gazebo/set_model_state"
+GAZEBO_GET_MODEL_STATE = "/gazebo/get_model_state"
+GAZEBO_PAUSE_PHYSICS = "/gazebo/pause_physics"
+GAZEBO_UNPAUSE_PHYSICS = "/gazebo/unpause_physics"
+
+# type_mask values of mavros_msgs/PositionTarget for the three kinds of setpoint used.
+_IGNORE_ACCEL = PositionTarget.IGNORE_AFX | PositionTarget.IGNORE_AFY | PositionTarget.IGNORE_AFZ
+_IGNORE_POS = PositionTarget.IGNORE_PX | PositionTarget.IGNORE_PY | PositionTarget.IGNORE_PZ
+_IGNORE_VEL = PositionTarget.IGNORE_VX | PositionTarget.IGNORE_VY | PositionTarget.IGNORE_VZ
+VELOCITY_TYPE_MASK = _IGNORE_POS | _IGNORE_ACCEL | PositionTarget.IGNORE_YAW
+POSITION_TYPE_MASK = _IGNORE_VEL | _IGNORE_ACCEL | PositionTarget.IGNORE_YAW | PositionTarget.IGNORE_YAW_RATE
+POSITION_YAW_TYPE_MASK = _IGNORE_VEL | _IGNORE_ACCEL | PositionTarget.IGNORE_YAW_RATE
+# hold x, y and yaw, climb at vz: the control node's hover with the downward camera's z PID (thesis 5.1.2)
+HOLD_XY_VZ_TYPE_MASK = (PositionTarget.IGNORE_PZ | PositionTarget.IGNORE_VX | PositionTarget.IGNORE_VY | _IGNORE_ACCEL
+                        | PositionTarget.IGNORE_YAW_RATE)
+
+# PX4 accepts OFFBOARD only while setpoints arrive: send this many before asking (0.5 s at 20 Hz).
+OFFBOARD_PRESTREAM_MSGS = 10
+
+
+def velocity_setpoint(vx: float, vy: float, vz: float, yaw_rate: float) -> PositionTarget:
+    """Velocity + yaw-rate setpoint in the yaw-rotated command frame (FRAME_BODY_NED, FLU axes), m/s, rad/s."""
+    target = PositionTarget()
+    target.header.frame_id = "base_link"
+    target.coordinate_frame = PositionTarget.FRAME_BODY_NED
+    target.type_mask = VELOCITY_TYPE_MASK
+    target.velocity.x, target.velocity.y, target.velocity.z = float(vx), float(vy), float(vz)
+    target.yaw_rate = float(yaw_rate)
+    return target
+
+
+def position_setpoint(x: float, y: float, z: float, yaw: Optional[float] = None) -> PositionTarget:
+    """Position setpoint in the local frame (FRAME_LOCAL_NED, ENU values as mavros expects), m; optional ENU
+    yaw, rad."""
+    target = PositionTarget()
+    target.header.frame_id = "map"
+    target.coordinate_frame = PositionTarget.FRAME_LOCAL_NED
+    target.type_mask = POSITION_TYPE_MASK if yaw is None else POSITION_YAW_TYPE_MASK
+    target.position.x, target.position.y, target.position.z = float(x), float(y), float(z)
+    if yaw is not None:
+        target.yaw = float(yaw)
+    return target
+
+
+def start_model_state(start_point: Sequence[float], start_yaw_rad: float,
+                      model_name: str = MODEL_NAME) -> ModelState:
+    """Gazebo ModelState putting the UAV at rest at start_point (m, map ENU) with heading start_yaw_rad."""
+    state = ModelState()
+    state.model_name = model_name
+    state.reference_frame = MODEL_REFERENCE_FRAME
+    state.pose = Pose()
+    state.pose.position.x, state.pose.position.y, state.pose.position.z = (float(v) for v in start_point)
+    qx, qy, qz, qw = frames.quat_from_euler(0.0, 0.0, start_yaw_rad)
+    state.pose.orientation.x, state.pose.orientation.y = qx, qy
+    state.pose.orientation.z, state.pose.orientation.w = qz, qw
+    state.twist = Twist()
+    return state
+
+
+def format_drone_state(state: DroneState, fcu: State) -> str:
+    """One log line: FCU mode/armed, local position (m), attitude (deg), velocity (m/s), rel_alt, GPS."""
+    p, e, v, g = state.position, state.attitude_eul, state.linear_vel, state.GLOBAL_position
+    return (f"mode={fcu.mode or '?'} armed={fcu.armed} connected={fcu.connected} "
+            f"pos=({p.x:.2f}, {p.y:.2f}, {p.z:.2f}) m "
+            f"rpy=({math.degrees(e.x):.1f}, {math.degrees(e.y):.1f}, {math.degrees(e.z):.1f}) deg "
+            f"vel=({v.x:.2f}, {v.y:.2f}, {v.z:.2f}) m/s rel_alt={state.rel_alt.data:.2f} m "
+            f"gps=({g.latitude:.7f}, {g.longitude:.7f}, {g.altitude:.2f})")
+
+
+def call_with_timeout(fn: Callable[[], T], timeout: float) -> T:
+    """fn() on a daemon thread; TimeoutError when it does not return within timeout s (rospy service calls
+    have no timeout of their own and would block forever on a server that never answers)."""
+    outcome: dict = {}
+    done = threading.Event()
+
+    def run() -> None:
+        try:
+            outcome["value"] = fn()
+        except BaseException as exc:  # re-raised in the caller's thread below
+            outcome["error"] = exc
+        finally:
+            done.set()
+
+    threading.Thread(target=run, name="commander-service-call", daemon=True).start()
+    if not done.wait(timeout):
+        raise TimeoutError(f"no answer within {timeout:.1f} s")
+    if "error" in outcome:
+        raise outcome["error"]
+    return outcome["value"]
+
+
+class Commander:
+    """mavros / Gazebo client of the thesis: state reading, flight modes, setpoints (see the module doc)."""
+
+    def __init__(self, namespace: str = "mavros", service_timeout: Optional[float] = None,
+                 history: bool = False) -> None:
+        """:param history: also keep the last poses and velocities by stamp (:meth:`state_at`), for a node that
+            answers each camera frame with the state of the frame's own time."""
+        self._ns = namespace.rstrip("/")
+        self._timeout = float(service_timeout) if service_timeout is not None else params.get_float(
+            "service_timeout")
+        if not self._timeout > 0.0:
+            raise ValueError(f"service_timeout must be > 0 s, got {self._timeout}")
+        self._rate = params.get_float("publishkey_rate")
+        self._start_point = params.get_vec3("start_point")
+        self._start_yaw = params.get_rad("start_yaw")
+        self._noise = PositionNoise(params.get_float("position_noise_sigma"), params.get_int("noise_seed"))
+
+        self.state = State()
+        self.landed_state = ExtendedState.LANDED_STATE_UNDEFINED
+        self.drone_state = compose_drone_state()
+        self._history = history
+        self._poses = StampedBuffer()  # noisy PoseStamped by stamp (history only)
+        self._velocities = StampedBuffer()  # TwistStamped by stamp (history only)
+
+        self._lock = threading.Lock()
+        self._pose: Optional[PoseStamped] = None
+        self._velocity: Optional[TwistStamped] = None
+        self._global: Optional[NavSatFix] = None
+        self._rel_alt: Optional[Float64] = None
+        self._imu: Optional[Imu] = None
+        self._subscribers: List[rospy.Subscriber] = []
+        self._state_ready = threading.Event()
+
+        self._target: Optional[PositionTarget] = None
+        self._stream_timer: Optional[rospy.Timer] = None
+        self._stream_count = 0
+        self._setpoint_pub = rospy.Publisher(self.topic("setpoint_raw/local"), PositionTarget, queue_size=20,
+                                             tcp_nodelay=True)
+
+    # --- names ------------------------------------------------------------------------------------------
+
+    def topic(self, name: str) -> str:
+        """Name of a mavros topic / service under this Commander's namespace."""
+        return f"{self._ns}/{name}" if self._ns else name
+
+    @property
+    def service_timeout(self) -> float:
+        """Seconds every service wait / call may take."""
+        return self._timeout
+
+    # --- state (figure 2.17) ----------------------------------------------------------------------------
+
+    def updateStateAct(self) -> None:
+        """Subscribe to the mavros state topics; ``self.state`` and ``self.drone_state`` then stay current.
+
+        Calling it again does nothing. No topic is published: DroneState lives in this process only (2.4.2).
+        """
+        if self._subscribers:
+            return
+        queue = 200 if self._history else 1  # with a history every pose counts, not only the latest
+        self._subscribers = [
+            rospy.Subscriber(self.topic("state"), State, self._on_state, queue_size=10),
+            rospy.Subscriber(self.topic("extended_state"), ExtendedState, self._on_extended_state, queue_size=10),
+            rospy.Subscriber(self.topic("local_position/pose"), PoseStamped, self._on_pose, queue_size=queue,
+                             tcp_nodelay=True),
+            rospy.Subscriber(self.topic("local_position/velocity_local"), TwistStamped, self._on_velocity,
+                             queue_size=queue, tcp_nodelay=True),
+            rospy.Subscriber(self.topic("global_position/global"), NavSatFix, self._on_global, queue_size=1),
+            rospy.Subscriber(self.topic("global_position/rel_alt"), Float64, self._on_rel_alt, queue_size=1),
+            rospy.Subscriber(self.topic("imu/data"), Imu, self._on_imu, queue_size=1),
+        ]
+
+    @property
+    def state_received(self) -> bool:
+        """True once a connected FCU State and a local pose have arrived."""
+        return self._state_ready.is_set()
+
+    def wait_for_state(self, timeout: float) -> bool:
+        """Wait (wall clock, s) for a connected FCU State and a first local pose; False on timeout/shutdown."""
+        deadline = time.monotonic() + timeout
+        while not rospy.is_shutdown():
+            remaining = deadline - time.monotonic()
+            if remaining <= 0.0:
+                break
+            if self._state_ready.wait(min(remaining, 0.1)):
+                return True
+        return self._state_ready.is_set()
+
+    def _recompose(self) -> None:
+        # Called with self._lock held: one consistent snapshot, swapped in by a single assignment.
+        self.drone_state = compose_drone_state(self._pose, self._velocity, self._global, self._rel_alt, self._imu)
+        if self.state.connected and self._pose is not None:
+            self._state_ready.set()
+
+    def _on_state(self, msg: State) -> None:
+        with self._lock:
+            self.state = msg
+            if msg.connected and self._pose is not None:
+                self._state_ready.set()
+
+    def _on_extended_state(self, msg: ExtendedState) -> None:
+        self.landed_state = msg.landed_state
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        noisy = self._noise.apply_to_pose(msg)
+        if self._history:
+            self._poses.add(msg.header.stamp.to_sec(), noisy)
+        with self._lock:
+            self._pose = noisy
+            self._recompose()
+
+    def _on_velocity(self, msg: TwistStamped) -> None:
+        if self._history:
+            self._velocities.add(msg.header.stamp.to_sec(), msg)
+        with self._lock:
+            self._velocity = msg
+            self._recompose()
+
+    @property
+    def noise(self) -> PositionNoise:
+        """The thesis 6.2.1 noise added to every local pose read (``noise.at(stamp)`` gives a pose's draw)."""
+        return self._noise
+
+    def state_at(self, t: float, wall_timeout: float) -> Tuple[Optional[PoseStamped], Optional[TwistStamped]]:
+        """(noisy pose, velocity) stamped at or just before sim time ``t`` (s), waiting up to ``wall_timeout``
+        wall s for the messages of that time (Commander built with ``history=True``)."""
+        if not self._history:
+            raise RuntimeError("state_at needs a Commander built with history=True")
+        return self._poses.at(t, wall_timeout), self._velocities.at(t, wall_timeout)
+
+    def _on_global(self, msg: NavSatFix) -> None:
+        with self._lock:
+            self._global = msg
+            self._recompose()
+
+    def _on_rel_alt(self, msg: Float64) -> None:
+        with self._lock:
+            self._rel_alt = msg
+            self._recompose()
+
+    def _on_imu(self, msg: Imu) -> None:
+        with self._lock:
+            self._imu = msg
+            self._recompose()
+
+    # --- service plumbing ---------------------------------------------------------------------------------
+
+    def _call(self, what: str, service: str, srv_type: type, request: Any,
+              ok_field: Optional[str] = None) -> bool:
+        """Wait for ``service``, call it, check ``ok_field`` of the answer; log the reason of any failure."""
+        try:
+            rospy.wait_for_service(service, timeout=self._timeout)
+        except rospy.ROSInterruptException:
+            rospy.logwarn("%s: shutting down before service %s came up", what, service)
+            return False
+        except rospy.ROSException:
+            rospy.logerr("%s failed: service %s not available after %.1f s", what, service, self._timeout)
+            return False
+        try:
+            response = call_with_timeout(lambda: rospy.ServiceProxy(service, srv_type)(request), self._timeout)
+        except TimeoutError as exc:
+            rospy.logerr("%s failed: service %s gave %s", what, service, exc)
+            return False
+        except (rospy.ServiceException, rospy.ROSException, OSError, ValueError, TypeError) as exc:
+            rospy.logerr("%s failed: call to %s raised %s: %s", what, service, type(exc).__name__, exc)
+            return False
+        if ok_field is not None and not getattr(response, ok_field, False):
+            detail = getattr(response, "status_message", "")
+            rospy.logerr("%s refused by %s: %s false%s", what, service, ok_field, f" ({detail})" if detail else "")
+            return False
+        rospy.loginfo("%s: ok", what)
+        return True
+
+    def _set_mode(self, mode: str) -> bool:
+        return self._call(f"set mode {mode}", self.topic("set_mode"), SetMode,
+                          SetModeRequest(base_mode=0, custom_mode=mode), "mode_sent")
+
+    # --- arming (figure 2.18) -------------------------------------------------------------------------
+
+    def setArm(self) -> bool:
+        """Arm the UAV (rotors may spin)."""
+        return self._call("arm", self.topic("cmd/arming"), CommandBool, CommandBoolRequest(value=True), "success")
+
+    def setDisarm(self) -> bool:
+        """Disarm; the FCU accepts it only once it has detected a landing."""
+        return self._call("disarm", self.topic("cmd/arming"), CommandBool, CommandBoolRequest(value=False),
+                          "success")
+
+    def setForceDisarm(self) -> bool:
+        """Disarm regardless of the landed state: a flying UAV falls."""
+        request = CommandLongRequest(broadcast=False, confirmation=0, command=MAV_CMD_COMPONENT_ARM_DISARM,
+                                     param1=0.0, param2=FORCE_DISARM_MAGIC)
+        return self._call("force disarm", self.topic("cmd/command"), CommandLong, request, "success")
+
+    # --- flight modes -------------------------------------------------------------------------------------
+
+    def setHoldMode(self) -> bool:
+        """AUTO.LOITER: hover at the current position, setpoints are ignored."""
+        return self._set_mode(MODE_LOITER)
+
+    def setOffboardMode(self, stream: bool = True) -> bool:
+        """OFFBOARD: follow mavros/setpoint_raw/local. Starts the setpoint stream first (a zero-velocity hover
+        setpoint when no target was set yet) and waits for OFFBOARD_PRESTREAM_MSGS of it (at most
+        service_timeout s), because the FCU refuses OFFBOARD without a live stream. ``stream=False``: only ask
+        for the mode, for a node that sends its own setpoints (:meth:`publishSetpoint`) and already streams."""
+        if not stream:
+            return self._set_mode(MODE_OFFBOARD)
+        with self._lock:
+            if self._target is None:
+                self._target = velocity_setpoint(0.0, 0.0, 0.0, 0.0)
+        self._ensure_stream()
+        deadline = time.monotonic() + self._timeout
+        while self._stream_count < OFFBOARD_PRESTREAM_MSGS and time.monotonic() < deadline:
+            if rospy.is_shutdown():
+                return False
+            time.sleep(0.01)
+        return self._set_mode(MODE_OFFBOARD)
+
+    def setAutoLandMode(self) -> bool:
+        """AUTO.LAND: land where the UAV is."""
+        return self._set_mode(MODE_LAND)
+
+    def setAutoRTLMode(self) -> bool:
+        """AUTO.RTL: fly back to the take-off point and land."""
+        return self._set_mode(MODE_RTL)
+
+    # --- setpoints -----------------------------------------------------------------------------------------
+
+    def setPositionTarget(self, target: PositionTarget) -> None:
+        """Make ``target`` the streamed setpoint (sent now and then at publishkey_rate). Nodes that command
+        the UAV should go through here so mavros/setpoint_raw/local has one stream, not several."""
+        with self._lock:
+            self._target = copy.deepcopy(target)
+        self._ensure_stream()
+        self._publish_target()
+
+    def setpoint_connections(self) -> int:
+        """Subscribers of setpoint_raw/local (mavros, or the simulator standing in for it)."""
+        return self._setpoint_pub.get_num_connections()
+
+    def publishSetpoint(self, target: PositionTarget) -> None:
+        """Send ``target`` once, as it is (header included), without starting the stream: for a node that answers
+        every sensor frame with a setpoint stamped with the frame's time (the simulator's lockstep waits for it)."""
+        self._setpoint_pub.publish(target)
+
+    def setVelocityCommand(self, vx: float, vy: float, vz: float, yaw_rate: float) -> None:
+        """Stream a velocity setpoint in the yaw-rotated FLU command frame (m/s) with yaw rate (rad/s, CCW > 0).
+        Does not change the flight mode."""
+        self.setPositionTarget(velocity_setpoint(vx, vy, vz, yaw_rate))
+
+    def setControlPosMode(self, x: float, y: float, z: float, arm_if_needed: bool = True) -> bool:
+        """Fly to the local ENU point (m): stream the position setpoint, switch to OFFBOARD if not in it, then
+        arm if disarmed (unless arm_if_needed is False). True when every needed step succeeded."""
+        self.setPositionTarget(position_setpoint(x, y, z))
+        return self._engage_offboard(arm_if_needed)
+
+    def setControlPosYawMode(self, x: float, y: float, z: float, yaw: float, arm_if_needed: bool = True) -> bool:
+        """As setControlPosMode, also holding the ENU yaw ``yaw`` (rad, CCW from east)."""
+        self.setPositionTarget(position_setpoint(x, y, z, yaw))
+        return self._engage_offboard(arm_if_needed)
+
+    def _engage_offboard(self, arm_if_needed: bool) -> bool:
+        if self.state.mode != MODE_OFFBOARD and not self.setOffboardMode():
+            return False
+        if arm_if_needed and not self.state.armed:
+            return self.setArm()
+        return True
+
+    def stopSetpointStream(self) -> None:
+        """Stop re-sending the target (it is kept: the next setpoint or setOffboardMode restarts the stream)."""
+        with self._lock:
+            timer, self._stream_timer = self._stream_timer, None
+        if timer is not None:
+            timer.shutdown()
+
+    def _ensure_stream(self) -> None:
+        with self._lock:
+            if self._stream_timer is not None:
+                return
+            self._stream_count = 0
+            self._stream_timer = rospy.Timer(rospy.Duration(1.0 / self._rate), self._publish_target)
+
+    def _publish_target(self, _event: Optional[rospy.timer.TimerEvent] = None) -> None:
+        with self._lock:
+            target = self._target
+        if target is None:
+            return
+        msg = copy.copy(target)
+        # A fresh header per message: the stored target is shared with earlier (already serialised) sends.
+        msg.header = Header(stamp=rospy.Time.now(), frame_id=target.header.frame_id)
+        try:
+            self._setpoint_pub.publish(msg)
+        except rospy.ROSException:  # publisher closed by node shutdown while the timer was firing
+            if not rospy.is_shutdown():
+                raise
+            return
+        with self._lock:
+            self._stream_count += 1
+
+    # --- Gazebo ----------------------------------------------------------------------------------------------
+
+    def setModelStateDrone(self) -> bool:
+        """Put model "iris" at rest at start_point with start_yaw (map frame). Sensors need a moment to settle
+        before the next take-off."""
+        request = SetModelStateRequest(model_state=start_model_state(self._start_point, self._start_yaw))
+        return self._call("reset model state", GAZEBO_SET_MODEL_STATE, SetModelState, request, "success")
+
+    def setModelPosition(self, name: str, x: float, y: float) -> bool:
+        """Move model ``name`` (a target cube) to map (x, y) (m), upright; the simulator rests it on the ground."""
+        state = ModelState(model_name=name, reference_frame=MODEL_REFERENCE_FRAME)
+        state.pose.position.x, state.pose.position.y = float(x), float(y)
+        state.pose.orientation.w = 1.0
+        return self._call(f"move {name}", GAZEBO_SET_MODEL_STATE, SetModelState,
+                          SetModelStateRequest(model_state=state), "success")
+
+    def modelPosition(self, name: str = MODEL_NAME) -> Optional[Tuple[float, float, float]]:
+        """The true map position (m) of model ``name`` from Gazebo / the simulator, or None when unavailable
+        (for figures and summaries only: a real drone has no such service)."""
+        found: List[Tuple[float, float, float]] = []
+
+        def ask() -> bool:
+            answer = rospy.ServiceProxy(GAZEBO_GET_MODEL_STATE, GetModelState)(
+                GetModelStateRequest(model_name=name, relative_entity_name=MODEL_REFERENCE_FRAME))
+            if answer.success:
+                p = answer.pose.position
+                found.append((p.x, p.y, p.z))
+            return answer.success
+
+        try:
+            call_with_timeout(ask, self._timeout)
+        except (TimeoutError, rospy.ServiceException, rospy.ROSException) as exc:
+            rospy.logwarn_throttle(30.0, f"model position of {name}: {exc}")
+        return found[0] if found else None
+
+    def pausePhysics(self) -> bool:
+        """Stop the simulation clock and the integration of the dynamics."""
+        return self._call("pause physics", GAZEBO_PAUSE_PHYSICS, Empty, EmptyRequest())
+
+    def unpausePhysics(self) -> bool:
+        """Resume the simulation after pausePhysics."""
+        return self._call("unpause physics", GAZEBO_UNPAUSE_PHYSICS, Empty, EmptyRequest())

@@ -1,0 +1,405 @@
+"""Node ``actuate_RL_choice`` (scripts/actuate_RL_choice.py): the control node of thesis 5.1.3 / figure 4.1.
+
+Each frontal frame (image + organised cloud, same stamp) runs the chain of figure 4.1 at the camera rate (10 Hz =
+actuatecomm_rate): U-Net mask -> contours -> pixel_coord -> cloud points -> local frame with the pose of the
+frame's stamp -> buffer_matrix -> targ_LOC, then one step of the episode (:mod:`drone_ml_main.control.episode`:
+phases, actions, guidance, done reasons) and one setpoint stamped with the frame's time. Each downward cloud (3 Hz)
+updates h_avg and the z PID and answers with a setpoint too. Answering every frame with its own stamp is what the
+simulator's lockstep waits for, so a mission is reproducible on an idle or a loaded machine. The vehicle is read and
+commanded through the thesis's Commander (its DroneState pose, with the thesis 6.2.1 noise of PositionNoise).
+
+Subscribed: ``RL_choice`` (std_msgs/Int32, actions of table 5.1: 0-4 a targ_LOC row, 100 reset, 101 scan);
+    /depth_camera_frontal/rgb/image_raw + /depth_camera_frontal/depth/points (synchronised),
+    /depth_camera_downward/depth/points; mavros state, extended_state, local_position/pose and velocity_local.
+Published: ``RL_episode_status`` (std_msgs/String, JSON, latched): {"seq", "action", "result": reached |
+    already_reached | unknown_target | episode_done | reset_done | scan_done, "t": sim s, "t_episode": s since the
+    end of the scan, "targets_reached", "episode", "target", "uav_xy", "uav_true_xy", "target_xy", "done_reason":
+    a table 5.3 check or null, "true_targets": [[x, y], ...] (after a reset), "state_cam"};
+    ``BGRcam_state_env_topic`` (std_msgs/Float32MultiArray, state_cam flattened, 12 floats);
+    ``prediction_img`` (mono8 U-Net mask) and ``contour_img`` (bgr8, thesis 4.1.3), when someone listens;
+    ``~debug`` (String JSON per frontal frame: targ_LOC, pixel_coord, commands, guidance mode, h_avg: what the
+    figures of chapter 6 plot); mavros/setpoint_raw/local.
+Services called: mavros set_mode and cmd/arming (OFFBOARD + arm after a reset), /gazebo/set_model_state (the
+    cubes), /gazebo/get_model_state (the true UAV position for the summary), /gazebo/unpause_physics (~unpause).
+
+ROS params: every thesis table value from config/Iris_param.yaml (global names, loaded by the launch file), and
+private: ~scenario (vineyard_row), ~seed (0: the layout of episode n is seed + n - 1 unless the global
+RL_scenario_seed names it, as an RL environment does), ~preinit_targets (false; true = targ_LOC pre-initialised
+with the cube positions after a reset, thesis 6.3.1), ~model (U-Net weights; default the shipped ones), ~threads
+(1, torch threads), ~camera_mount (tf: the frontal camera's pose in base_link from /tf_static, frame
+~camera_frame, depth_camera_frontal_optical_frame, waiting up to ~tf_timeout 10 s; table_2_1: the thesis's
+(0.1, 0, 0) m, 55 deg down), ~scan_amplitude_deg (60, deg each side), ~pose_wait (1.0 s wall to wait for the pose of a
+frame's stamp), ~legs_log ("": a JSONL file to append one travel leg per target reached, for make
+fit-travel-model), ~cube_centres (true: correct the centroid's surface point to the cube centre; false: the
+thesis's centroid point as is), ~merge_duplicates (true), ~lost_after_frames (30), ~action_wait (30.0 s wall; 0 =
+never: after each status the next camera frame waits up to this long for the policy's action, so with the
+simulator's lockstep an action always takes effect at the same sim time; a policy that does not answer costs this
+wait once per status), ~unpause (false; true: the simulator was started paused, and this node unpauses it once it
+streams setpoints, so the run starts at the same sim time whatever the start-up order of the nodes).
+"""
+from __future__ import annotations
+
+import json
+import math
+import threading
+import time
+from typing import Any, Callable, Dict, List, Optional, Tuple
+
+import numpy as np
+import rospy
+import tf2_ros
+import torch
+from mavros_msgs.msg import ExtendedState, PositionTarget
+from message_filters import Subscriber as FilterSubscriber
+from message_filters import TimeSynchronizer
+from sensor_msgs.msg import Image, PointCloud2
+from std_msgs.msg import Float32MultiArray, Int32, String
+
+from drone_ml_main import protocol
+from drone_ml_main.control.altitude_control import AltitudePID, h_avg_from_cloud
+from drone_ml_main.control.commander import (HOLD_XY_VZ_TYPE_MASK, MODE_OFFBOARD, POSITION_YAW_TYPE_MASK,
+                                             VELOCITY_TYPE_MASK, Commander)
+from drone_ml_main.control.episode import Episode, EpisodeConfig, FrameInput, SetpointCommand, SetpointKind
+from drone_ml_main.control.guidance import GuidanceParams, TargetGuidance
+from drone_ml_main.memory.allocation import TargetAllocator
+from drone_ml_main.memory.target_memory import TargetMemory
+from drone_ml_main.perception.mask_analysis import contour_image, pixel_coord_from_mask
+from drone_ml_main.perception.projection import (TABLE_2_1_MOUNT, CameraMount, cube_centres_xy,
+                                                 pid_state_from_points, store_index, targets_local_from_cloud)
+from drone_ml_main.segmentation.unet import load_model, predict_mask
+from uav_common import frames
+from uav_common.scenarios import scenario_positions
+from uav_common.sensor_messages import bgr_image, cloud_to_array, image_to_bgr, mono8_image
+
+
+# mavros setpoint_raw/local (type mask, coordinate frame) of each setpoint the episode asks for
+SETPOINT_WIRE: Dict[SetpointKind, Tuple[int, int]] = {
+    SetpointKind.POSITION_YAW: (POSITION_YAW_TYPE_MASK, PositionTarget.FRAME_LOCAL_NED),
+    SetpointKind.BODY_VELOCITY: (VELOCITY_TYPE_MASK, PositionTarget.FRAME_BODY_NED),
+    SetpointKind.HOLD_XY_VZ: (HOLD_XY_VZ_TYPE_MASK, PositionTarget.FRAME_LOCAL_NED),
+}
+
+
+def position_target(stamp: rospy.Time, command: SetpointCommand) -> PositionTarget:
+    """The setpoint_raw/local message of one episode setpoint, stamped with the frame it answers."""
+    mask, frame = SETPOINT_WIRE[command.kind]
+    sp = PositionTarget(coordinate_frame=frame, type_mask=mask, yaw=command.yaw, yaw_rate=command.yaw_rate)
+    sp.header.stamp = stamp
+    sp.position.x, sp.position.y, sp.position.z = command.position
+    sp.velocity.x, sp.velocity.y, sp.velocity.z = command.velocity
+    return sp
+
+
+FRONTAL_OPTICAL_FRAME = "depth_camera_frontal_optical_frame"  # the simulator's; Gazebo's is its plugin's frameName
+
+
+def camera_mount(source: str, frame: str, timeout_s: float) -> CameraMount:
+    """The frontal camera's mount: from tf2 (base_link <- ``frame`` on /tf_static, waiting up to ``timeout_s``
+    wall s; a clear error when it is not there) or the thesis's table 2.1 values (``source`` = table_2_1)."""
+    if source == "table_2_1":
+        return TABLE_2_1_MOUNT
+    if source != "tf":
+        raise ValueError(f"~camera_mount must be 'tf' or 'table_2_1', got {source!r}")
+    buffer = tf2_ros.Buffer()
+    tf2_ros.TransformListener(buffer)
+    # a wall-clock wait: under /use_sim_time the clock stands still while the simulator waits, paused, for this
+    # node to come up (a tf2 timeout counts ROS time and would never end); /tf_static is latched meanwhile
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            stamped = buffer.lookup_transform("base_link", frame, rospy.Time(0))
+            break
+        except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException) as exc:
+            if time.monotonic() >= deadline or rospy.is_shutdown():
+                raise ValueError(f"no transform base_link <- {frame} on /tf_static within {timeout_s:.0f} s "
+                                 f"({exc}); set ~camera_frame to the frontal camera's optical frame, or "
+                                 f"~camera_mount:=table_2_1") from exc
+            time.sleep(0.05)
+    mount = CameraMount.from_transform(stamped.transform)
+    rospy.loginfo(f"actuate_RL_choice: frontal camera mount from tf: {frame} at {mount.translation} m")
+    return mount
+
+
+class RosEpisodeWorld:
+    """The episode's world over ROS: the cubes through Gazebo's set_model_state, the truth through
+    get_model_state, the legs into ~legs_log."""
+
+    def __init__(self, commander: Commander, scenario: str, seed: int, legs_log: str) -> None:
+        self.commander = commander
+        self.scenario = scenario
+        self.seed = seed
+        self.legs_log = legs_log
+
+    def place_targets(self, episode: int) -> List[Tuple[float, float]]:
+        # an RL environment names the episode's layout (ros_env sets RL_scenario_seed before action 100), so every
+        # policy of an evaluation flies the same episodes; otherwise seed + episode number
+        layout_seed = rospy.get_param(protocol.SCENARIO_SEED_PARAM, None)
+        if layout_seed is None:
+            layout_seed = self.seed + episode - 1
+        positions = scenario_positions(self.scenario, int(layout_seed))
+        for i, (x, y) in enumerate(positions):
+            if not self.commander.setModelPosition(f"target_{i}", x, y):
+                rospy.logerr(f"actuate_RL_choice: could not move target_{i}")
+        return positions
+
+    def true_uav_xy(self) -> Optional[List[float]]:
+        position = self.commander.modelPosition()
+        return [round(position[0], 4), round(position[1], 4)] if position is not None else None
+
+    def log_leg(self, leg: Dict[str, Any]) -> None:
+        if not self.legs_log:
+            return
+        try:
+            with open(self.legs_log, "a") as f:
+                f.write(json.dumps(leg) + "\n")
+        except OSError as exc:
+            rospy.logwarn_throttle(30.0, f"actuate_RL_choice: cannot log legs to {self.legs_log}: {exc}")
+
+    def log(self, level: str, message: str) -> None:
+        (rospy.logwarn if level == "warn" else rospy.loginfo)(f"actuate_RL_choice: {message}")
+
+
+class ActionGate:
+    """The policy's next action, and the hold of each camera frame's answer until the policy answered a status."""
+
+    def __init__(self, wait_s: float) -> None:
+        if wait_s < 0.0:
+            raise ValueError(f"~action_wait must be >= 0 s, got {wait_s}")
+        self.wait_s = wait_s
+        self._cond = threading.Condition()
+        self._pending: Optional[int] = None
+        self._awaiting = wait_s > 0.0
+
+    def put(self, action: int) -> None:
+        with self._cond:
+            self._pending = action
+            self._awaiting = False
+            self._cond.notify_all()
+
+    def status_sent(self) -> None:
+        """A status goes out: the next frames wait for the answer (before it is published: it may come at once)."""
+        with self._cond:
+            self._awaiting = self.wait_s > 0.0
+
+    def wait(self, t: float) -> None:
+        """Hold frame ``t`` (so the lockstep simulator) until the policy answers the last status, once per status."""
+        with self._cond:
+            if not self._awaiting or self._pending is not None:
+                return
+            answered = self._cond.wait_for(
+                lambda: self._pending is not None or not self._awaiting or rospy.is_shutdown(), timeout=self.wait_s)
+            if not answered:
+                self._awaiting = False  # once per status: a node without a policy still runs
+                rospy.logwarn(f"actuate_RL_choice: no action on {protocol.ACTION_TOPIC} within {self.wait_s:.1f} s "
+                              f"wall (frame t={t:.2f}); going on")
+
+    def take(self) -> Optional[int]:
+        with self._cond:
+            action, self._pending = self._pending, None
+            return action
+
+
+class ActuateRLChoice:
+    """The control node (see the module docstring): perception and ROS wiring around an :class:`Episode`."""
+
+    def __init__(self) -> None:
+        gp = rospy.get_param
+        self.pose_wait = float(gp("~pose_wait", 1.0))
+        self.gate = ActionGate(float(gp("~action_wait", 30.0)))
+        # beyond the thesis: locate the cube centre behind the seen face (projection.cube_centres_xy)
+        self.cube_centres = bool(gp("~cube_centres", True))
+        self.mount = camera_mount(str(gp("~camera_mount", "tf")), str(gp("~camera_frame", FRONTAL_OPTICAL_FRAME)),
+                                  float(gp("~tf_timeout", 10.0)))
+        torch.set_num_threads(int(gp("~threads", 1)))
+        # channels-last weights: the same masks, faster CPU kernels (see unet.prepare_for_inference)
+        self.model = load_model(gp("~model", "") or None).to(memory_format=torch.channels_last)
+        self.commander = Commander(history=True)
+        self.commander.updateStateAct()
+        allocator = TargetAllocator.from_params()
+        allocator.merge_duplicates = bool(gp("~merge_duplicates", True))
+        world = RosEpisodeWorld(self.commander, str(gp("~scenario", "vineyard_row")), int(gp("~seed", 0)),
+                                str(gp("~legs_log", "")))
+        config = EpisodeConfig.from_params(math.radians(float(gp("~scan_amplitude_deg", 60.0))),
+                                           int(gp("~lost_after_frames", 30)))
+        guidance = TargetGuidance(GuidanceParams.from_params())
+        self.episode = Episode(config, allocator, TargetMemory.from_params(), guidance, world,
+                               preinit_targets=bool(gp("~preinit_targets", False)))
+        self.z_pid = AltitudePID.from_params()
+        self.h_avg: Optional[float] = None
+        self.lock = threading.RLock()
+        self._advertise()
+        self._subscribe()
+        if bool(gp("~unpause", False)):
+            self._start_physics()
+        rospy.loginfo("actuate_RL_choice: ready (scenario %s, seed %d, noise sigma %.2f m)", world.scenario,
+                      world.seed, self.commander.noise.sigma)
+
+    def _advertise(self) -> None:
+        self.pub_state = rospy.Publisher(protocol.STATE_TOPIC, Float32MultiArray, queue_size=10, latch=True)
+        self.pub_status = rospy.Publisher(protocol.STATUS_TOPIC, String, queue_size=50, latch=True)
+        self.pub_pred = rospy.Publisher(protocol.PREDICTION_TOPIC, Image, queue_size=2)
+        self.pub_contour = rospy.Publisher(protocol.CONTOUR_TOPIC, Image, queue_size=2)
+        self.pub_debug = rospy.Publisher("~debug", String, queue_size=50)
+        for service in (self.commander.topic("set_mode"), self.commander.topic("cmd/arming"),
+                        "/gazebo/set_model_state"):
+            rospy.wait_for_service(service, timeout=60.0)
+
+    def _subscribe(self) -> None:
+        big = 2 ** 24
+        image = FilterSubscriber(protocol.FRONTAL_IMAGE_TOPIC, Image, queue_size=10, buff_size=big, tcp_nodelay=True)
+        cloud = FilterSubscriber(protocol.FRONTAL_CLOUD_TOPIC, PointCloud2, queue_size=10, buff_size=big,
+                                 tcp_nodelay=True)
+        self.sync = TimeSynchronizer([image, cloud], 20)
+        self.sync.registerCallback(self.bgr_points_frontal_callback)
+        rospy.Subscriber(protocol.DOWNWARD_CLOUD_TOPIC, PointCloud2, self.depth_points_downward_callback,
+                         queue_size=10, tcp_nodelay=True)
+        rospy.Subscriber(protocol.ACTION_TOPIC, Int32, self.callback_action_choice, queue_size=10)
+
+    def _start_physics(self) -> None:
+        """Stream from sim time 0 (a hold setpoint), then unpause: the lockstep gate holds from the first frame."""
+        deadline = time.monotonic() + 30.0
+        while self.commander.setpoint_connections() == 0 and time.monotonic() < deadline and not rospy.is_shutdown():
+            time.sleep(0.05)
+        start = self.episode.config
+        hold = SetpointCommand(SetpointKind.POSITION_YAW, position=(0.0, 0.0, start.start_point[2]),
+                               yaw=start.start_yaw)
+        self.commander.publishSetpoint(position_target(rospy.Time(0), hold))
+        time.sleep(0.3)  # wall clock (sim time is paused): the setpoint is at the simulator before physics runs
+        if self.commander.unpausePhysics():
+            rospy.loginfo("actuate_RL_choice: physics unpaused")
+
+    # --- inputs ---------------------------------------------------------------------------------------------------
+
+    def callback_action_choice(self, msg: Int32) -> None:
+        """Thesis callback_action_choice: actions take effect at the next frontal frame (a defined sim time)."""
+        action = int(msg.data)
+        if action not in protocol.ACTIONS:
+            rospy.logwarn(f"actuate_RL_choice: ignoring unknown action {action} (valid: 0-{protocol.N_TARGETS - 1}, "
+                          f"{protocol.ACTION_RESET}, {protocol.ACTION_SCAN})")
+            return
+        self.gate.put(action)
+
+    def bgr_points_frontal_callback(self, img: Image, cloud_msg: PointCloud2) -> None:
+        """Figure 4.1: mask -> pixel_coord -> targ_LOC -> episode step -> one setpoint stamped with this frame."""
+        seen = self._answer_frame(img.header.stamp, lambda t, state: self._frontal(t, state, img, cloud_msg),
+                                  after=self._publish_debug)
+        if seen is None:
+            rospy.logwarn_throttle(5.0, "actuate_RL_choice: no pose yet; frame skipped")
+            return
+        bgr, mask = seen[:2]
+        t = img.header.stamp.to_sec()
+        if self.pub_pred.get_num_connections():
+            self.pub_pred.publish(mono8_image(mask, t, img.header.frame_id))
+        if self.pub_contour.get_num_connections():
+            self.pub_contour.publish(bgr_image(contour_image(bgr, mask), t, img.header.frame_id))
+
+    def depth_points_downward_callback(self, cloud_msg: PointCloud2) -> None:
+        """Thesis 5.1.2 z control: h_avg from the downward cloud, PID to h_avg_des; answers with a setpoint."""
+        self._answer_frame(cloud_msg.header.stamp, lambda t, state: self._downward(state, cloud_msg))
+
+    def _answer_frame(self, stamp: rospy.Time, handle: Callable[[float, Any], Any],
+                      after: Optional[Callable[[Any], None]] = None) -> Any:
+        """Hold the frame until the policy answered (lockstep), then, under the node's lock, ``handle(t, vehicle
+        state)``, the episode's setpoint answering the frame, and ``after(what handle returned)``; returns that,
+        or None (no answer) before the first pose."""
+        t = stamp.to_sec()
+        self.gate.wait(t)
+        with self.lock:
+            state = self._vehicle_at(t)
+            if state is None:
+                return None
+            out = handle(t, state)
+            yaw = frames.euler_from_quat(state[1])[2]
+            self.commander.publishSetpoint(position_target(stamp, self.episode.setpoint(t, yaw)))
+            if after is not None:
+                after(out)
+            return out
+
+    def _frontal(self, t: float, state, img: Image, cloud_msg: PointCloud2) -> Tuple[Any, ...]:
+        """(bgr, mask, frame input, pixel_coord, guidance mode) of one frontal frame, after the episode step."""
+        bgr = image_to_bgr(img)
+        mask = predict_mask(self.model, bgr)
+        pixel_coord = pixel_coord_from_mask(mask)
+        frame = self._perceive(t, state, pixel_coord, mask, cloud_to_array(cloud_msg))
+        result = self.episode.on_frame(frame, self.gate.take())
+        for body, state_cam in result.statuses:
+            self._publish_status(body, state_cam)
+        if result.engage:
+            self._engage()
+        return bgr, mask, frame, pixel_coord, result.mode
+
+    def _downward(self, state, cloud_msg: PointCloud2) -> None:
+        _, quat, _, velocity = state
+        roll, pitch, _ = frames.euler_from_quat(quat)
+        h = h_avg_from_cloud(cloud_to_array(cloud_msg)[:, :, 2], roll, pitch)
+        if h is not None:
+            self.h_avg = round(float(h), 4)
+            self.episode.vz_cmd = self.z_pid.command(h, velocity[2])
+
+    def _vehicle_at(self, t: float):
+        """(believed position, quaternion, noise (dx, dy), velocity) of the pose stamped at or just before ``t``,
+        waiting up to ~pose_wait for the frame's own stamp; None before the first pose."""
+        pose, vel = self.commander.state_at(t, self.pose_wait)
+        if pose is None or vel is None:
+            return None
+        p, o, v = pose.pose.position, pose.pose.orientation, vel.twist.linear
+        noise = self.commander.noise.at(pose.header.stamp.to_sec())
+        return (p.x, p.y, p.z), (o.x, o.y, o.z, o.w), noise, (v.x, v.y, v.z)
+
+    def _perceive(self, t: float, state, pixel_coord: np.ndarray, mask: np.ndarray, cloud: np.ndarray) -> FrameInput:
+        """Figure 4.1 from pixel_coord on: the seen targets in the local frame and their PID_state."""
+        pos, quat, noise, velocity = state
+        roll, pitch, yaw = frames.euler_from_quat(quat)
+        seen_xy, cam_points = targets_local_from_cloud(pixel_coord, cloud, pos, quat, mount=self.mount)
+        if self.cube_centres:
+            seen_xy = cube_centres_xy(pixel_coord, mask, cloud, pos, quat, mount=self.mount)
+        fcu = self.commander.state
+        return FrameInput(t=t, position=pos, noise_xy=noise, roll=roll, pitch=pitch, yaw=yaw, velocity=velocity,
+                          armed=fcu.armed, offboard=fcu.mode == MODE_OFFBOARD,
+                          on_ground=self.commander.landed_state == ExtendedState.LANDED_STATE_ON_GROUND,
+                          seen_xy=seen_xy, pid_state=pid_state_from_points(cam_points))
+
+    # --- outputs ---------------------------------------------------------------------------------------------------
+
+    def _publish_status(self, body: Dict[str, Any], state_cam: np.ndarray) -> None:
+        self.gate.status_sent()
+        self.pub_state.publish(Float32MultiArray(data=state_cam.astype(np.float32).ravel().tolist()))
+        self.pub_status.publish(String(data=json.dumps(body)))
+        rospy.loginfo(f"actuate_RL_choice: {body['result']} (action {body['action']}) t={body['t']:.2f} "
+                      f"reached={body['targets_reached']} {body.get('done_reason') or ''}")
+
+    def _engage(self) -> None:
+        """OFFBOARD, then arm, before this frame is answered: a lockstep simulator is held at this frame until the
+        answer, so both happen at this frame's sim time (the stream has run since action 100)."""
+        if self.commander.setOffboardMode(stream=False) and self.commander.setArm():
+            self.episode.engaged()
+        else:
+            rospy.logwarn_throttle(2.0, "actuate_RL_choice: OFFBOARD/arm refused; retrying next frame")
+
+    def _publish_debug(self, seen: Tuple[Any, ...]) -> None:
+        """The frame's state on BGRcam_state_env_topic and everything the chapter-6 figures plot on ~debug."""
+        _, _, frame, pixel_coord, mode = seen
+        ep = self.episode
+        targ_LOC = ep.allocator.targ_LOC
+        seen_row = store_index(targ_LOC, frame.seen_xy)[ep.target] if ep.target >= 0 else -1
+        state = ep.state_cam(frame.position[:2])
+        self.pub_state.publish(Float32MultiArray(data=state.astype(np.float32).ravel().tolist()))
+        debug = {"t": round(frame.t, 4), "phase": ep.phase.value, "target": ep.target, "mode": mode,
+                 "targ_LOC": np.round(targ_LOC, 4).tolist(), "pixel_coord": pixel_coord.tolist(),
+                 "seen": int(len(frame.seen_xy)), "seen_xy": np.round(np.asarray(frame.seen_xy), 4).tolist(),
+                 "cmd": [round(c, 4) for c in ep.last_cmd], "vz_cmd": round(ep.vz_cmd, 4), "h_avg": self.h_avg,
+                 "uav": [round(c, 4) for c in frame.position], "yaw": round(frame.yaw, 4),
+                 "noise": [round(c, 4) for c in frame.noise_xy],
+                 "pid_state": np.round(frame.pid_state[seen_row], 4).tolist() if seen_row >= 0 else None}
+        self.pub_debug.publish(String(data=json.dumps(debug)))
+
+
+def main() -> None:
+    """Entry point of scripts/actuate_RL_choice.py."""
+    rospy.init_node("actuate_RL_choice")
+    try:
+        ActuateRLChoice()
+    except (ValueError, FileNotFoundError, rospy.ROSException) as exc:
+        rospy.logfatal(f"actuate_RL_choice: {exc}")
+        raise SystemExit(2)
+    rospy.spin()

@@ -1,0 +1,95 @@
+"""Node ``mission_markers`` (scripts/mission_markers.py): rviz markers of the remembered targets beside the true
+cubes, and the flown path (built by :mod:`drone_ml_main.results.markers`).
+
+Subscribed:
+    /actuate_RL_choice/debug            std_msgs/String, the control node's per-frame JSON: targ_LOC (5 x 2, map ENU,
+                                        [0, 0] = empty row), target (the chosen row, -1 none), uav [x, y, z] (the
+                                        position the control node used: FCU pose + the thesis 6.2.1 noise)
+    /gazebo/model_states                gazebo_msgs/ModelStates: true cube poses target_0..4
+    /uav_sim_bridge/ground_truth/odom   nav_msgs/Odometry: the true UAV pose (the flown path)
+Published:
+    /mission_markers   visualization_msgs/MarkerArray, frame ``map`` (namespaces: see results.markers)
+    /mission_path      nav_msgs/Path, frame ``map``: the true trajectory, decimated (a pose every ~min_dist m or
+                       max_dt s, at most max_poses poses).
+Private ROS params: ~rate (2.0 Hz, most marker arrays per second of ROS time), ~path_min_dist (0.1 m),
+~path_max_dt (1.0 s), ~path_max_poses (5000), ~frame_id (map).
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Dict, Optional, Tuple
+
+import rospy
+from gazebo_msgs.msg import ModelStates
+from nav_msgs.msg import Odometry, Path
+from std_msgs.msg import String
+from visualization_msgs.msg import MarkerArray
+
+from drone_ml_main.results.markers import (PathDecimator, build_markers, build_path, parse_debug,
+                                           true_targets_from_model_states)
+
+
+class MissionMarkers:
+    """The node: keeps the latest debug / cube poses, publishes markers at ~rate and the path as it grows."""
+
+    def __init__(self) -> None:
+        self.frame_id = rospy.get_param("~frame_id", "map")
+        self.period = 1.0 / max(0.1, float(rospy.get_param("~rate", 2.0)))
+        self.decimator = PathDecimator(float(rospy.get_param("~path_min_dist", 0.1)),
+                                       float(rospy.get_param("~path_max_dt", 1.0)),
+                                       int(rospy.get_param("~path_max_poses", 5000)))
+        self.debug: Optional[Dict[str, Any]] = None
+        self.truth: Dict[int, Tuple[float, float, float]] = {}
+        self._last_markers = -math.inf
+        self._last_path = -math.inf
+        self.pub_markers = rospy.Publisher("/mission_markers", MarkerArray, queue_size=2, latch=True)
+        self.pub_path = rospy.Publisher("/mission_path", Path, queue_size=2, latch=True)
+        rospy.Subscriber("/actuate_RL_choice/debug", String, self._on_debug, queue_size=5)
+        rospy.Subscriber("/gazebo/model_states", ModelStates, self._on_models, queue_size=2)
+        rospy.Subscriber("/uav_sim_bridge/ground_truth/odom", Odometry, self._on_odom, queue_size=20)
+
+    def _now(self) -> float:
+        return rospy.get_time()
+
+    def _on_debug(self, msg) -> None:
+        d = parse_debug(msg.data)
+        if d is None:
+            return
+        self.debug = d
+        self._maybe_publish()
+
+    def _on_models(self, msg) -> None:
+        truth = true_targets_from_model_states(msg.name, msg.pose)
+        changed = truth != self.truth
+        self.truth = truth
+        self._maybe_publish(force=changed)
+
+    def _on_odom(self, msg) -> None:
+        p = msg.pose.pose.position
+        t = msg.header.stamp.to_sec() or self._now()
+        if self.decimator.add(t, p.x, p.y, p.z):
+            now = self._now()
+            if now - self._last_path >= self.period or now < self._last_path:
+                self._last_path = now
+                self.pub_path.publish(build_path(self.decimator.points, self.frame_id))
+
+    def _maybe_publish(self, force: bool = False) -> None:
+        now = self._now()
+        if not force and self._last_markers <= now < self._last_markers + self.period:
+            return
+        self._last_markers = now
+        d = self.debug or {}
+        chosen = d.get("target")
+        chosen = int(chosen) if isinstance(chosen, (int, float)) else -1
+        self.pub_markers.publish(build_markers(d.get("targ_LOC"), self.truth, chosen, d.get("uav"), self.frame_id))
+
+
+def main() -> None:
+    """Entry point of scripts/mission_markers.py."""
+    rospy.init_node("mission_markers")
+    MissionMarkers()
+    rospy.spin()
+
+
+if __name__ == "__main__":
+    main()

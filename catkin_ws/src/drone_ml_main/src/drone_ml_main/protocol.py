@@ -1,0 +1,52 @@
+"""The words the thesis's nodes exchange: actions (table 5.1), results and done reasons (table 5.3), topic names.
+
+The control node (nodes/actuate_RL_choice.py) reads an action on ``RL_choice`` and answers on
+``RL_episode_status`` with a JSON status whose "result" is one of :data:`RESULTS` and whose "done_reason" is one of
+:data:`DONE_REASONS` or null; the state_cam observation goes out on ``BGRcam_state_env_topic``. The policies
+(nodes/iris_follow_targets.py), the ROS RL environment, the plots and the summary read the same names from here.
+"""
+from __future__ import annotations
+
+from typing import FrozenSet, Tuple
+
+
+N_TARGETS: int = 5
+"""Targets per episode: targ_LOC rows and target actions 0..4 (table 5.5 'n actions')."""
+
+# --- actions on RL_choice (std_msgs/Int32, table 5.1) -------------------------------------------------------------
+TARGET_ACTIONS: Tuple[int, ...] = tuple(range(N_TARGETS))  # fly to targ_LOC row n
+ACTION_RESET: int = 100  # stop, fly to start_point, clear targ_LOC, move the cubes to a new layout
+ACTION_SCAN: int = 101   # yaw right, left and back at yaw_rate_search
+ACTIONS: FrozenSet[int] = frozenset(TARGET_ACTIONS + (ACTION_RESET, ACTION_SCAN))
+
+# --- "result" of a status on RL_episode_status ---------------------------------------------------------------------
+RESULT_REACHED = "reached"                  # the chosen target was reached
+RESULT_ALREADY_REACHED = "already_reached"  # the chosen target had been reached before
+RESULT_UNKNOWN_TARGET = "unknown_target"    # the chosen row is empty, or was forgotten as a phantom
+RESULT_EPISODE_DONE = "episode_done"        # the episode ended while no target was chosen (done_reason says why)
+RESULT_RESET_DONE = "reset_done"            # at start_point, cubes moved ("true_targets" lists them)
+RESULT_SCAN_DONE = "scan_done"              # the scan is over; the episode clock runs from the first one
+RESULTS: Tuple[str, ...] = (RESULT_REACHED, RESULT_ALREADY_REACHED, RESULT_EPISODE_DONE, RESULT_RESET_DONE,
+                            RESULT_SCAN_DONE, RESULT_UNKNOWN_TARGET)
+STEP_RESULTS: FrozenSet[str] = frozenset({RESULT_REACHED, RESULT_ALREADY_REACHED, RESULT_EPISODE_DONE,
+                                          RESULT_UNKNOWN_TARGET})
+"""Results that answer a target action (0..4)."""
+
+# --- "done_reason" (table 5.3, thesis spelling), in the order the checks are evaluated -----------------------------
+IS_OUT_OF_BONDS = "is_out_of_bonds"
+IS_UPSIDE_DOWN = "is_upside_down"
+IS_DISARMED = "is_disarmed"
+TIME_IS_UP = "time_is_up"
+ALL_TARGET_REACHED = "all_target_reached"
+DONE_REASONS: Tuple[str, ...] = (IS_OUT_OF_BONDS, IS_UPSIDE_DOWN, IS_DISARMED, TIME_IS_UP, ALL_TARGET_REACHED)
+
+# --- topics and parameters ---------------------------------------------------------------------------------------
+ACTION_TOPIC = "RL_choice"                  # std_msgs/Int32
+STATUS_TOPIC = "RL_episode_status"          # std_msgs/String, JSON
+STATE_TOPIC = "BGRcam_state_env_topic"      # std_msgs/Float32MultiArray, state_cam flattened (12 floats)
+PREDICTION_TOPIC = "prediction_img"         # sensor_msgs/Image mono8, the U-Net mask
+CONTOUR_TOPIC = "contour_img"               # sensor_msgs/Image bgr8, thesis 4.1.3
+SCENARIO_SEED_PARAM = "RL_scenario_seed"    # int: the target layout of the next reset (set by an RL environment)
+FRONTAL_IMAGE_TOPIC = "/depth_camera_frontal/rgb/image_raw"
+FRONTAL_CLOUD_TOPIC = "/depth_camera_frontal/depth/points"
+DOWNWARD_CLOUD_TOPIC = "/depth_camera_downward/depth/points"

@@ -1,0 +1,102 @@
+"""The mission summary (OUT/summary.json): success, targets reached, times, localization and reach errors.
+
+Built from what the policy node saw of an episode (the statuses of RL_episode_status), the final targ_LOC of the
+control node and the true cube positions. Rows are paired with cubes by :mod:`drone_ml_main.results.matching`,
+empty rows included, so a cube never located shows up in the error figures instead of disappearing from them.
+Errors are metres in map x, y; times are sim seconds of the episode clock (from the end of the first scan).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from drone_ml_main import protocol
+from drone_ml_main.atomic_io import atomic_write_json
+from drone_ml_main.results.matching import match_rows
+
+
+REACH_MATCH_RADIUS_M = 2.0  # a reach event counts for the cube its UAV position is this close to
+
+
+@dataclass
+class EpisodeRecord:
+    """One episode as the policy node saw it.
+
+    :param reset: the reset_done status (its "t" and "true_targets"). :param reached: the "reached" statuses.
+    :param last: the last status. :param done_reason: why the episode ended (a table 5.3 check, or the node's own
+        "no_known_target"). :param wall_s: wall-clock duration (s).
+    """
+
+    reset: Dict[str, Any]
+    reached: List[Dict[str, Any]] = field(default_factory=list)
+    last: Dict[str, Any] = field(default_factory=dict)
+    done_reason: Optional[str] = None
+    revisits: int = 0
+    rescans: int = 0
+    steps: int = 0
+    wall_s: float = 0.0
+
+
+def _reach_event(reached: Sequence[Dict[str, Any]], cube_xy: Sequence[float]) -> Optional[Dict[str, Any]]:
+    """The reach event over this cube: where the UAV truly was when it declared it reached (with GPS noise the
+    estimated target_xy is in the FCU's drifted frame, metres off), else its target_xy."""
+    for r in reached:
+        where = r.get("uav_true_xy") or r.get("target_xy")
+        if where and math.hypot(where[0] - cube_xy[0], where[1] - cube_xy[1]) < REACH_MATCH_RADIUS_M:
+            return r
+    return None
+
+
+def per_target(reached: Sequence[Dict[str, Any]], truth: Sequence[Tuple[float, float]],
+               targ_LOC: np.ndarray, rows: Sequence[int]) -> List[Dict[str, Any]]:
+    """One entry per cube: true and estimated position, when it was reached and the UAV's error there."""
+    entries = []
+    for i, j in enumerate(rows):
+        hit = _reach_event(reached, truth[i])
+        entry = {"true_xy": [round(c, 3) for c in truth[i]],
+                 "estimated_xy": [round(float(c), 3) for c in targ_LOC[j]],
+                 "reached_at_s": round(hit["t_episode"], 2) if hit else None, "reach_error_m": None}
+        if hit and hit.get("uav_true_xy"):
+            entry["reach_error_m"] = round(math.hypot(hit["uav_true_xy"][0] - truth[i][0],
+                                                      hit["uav_true_xy"][1] - truth[i][1]), 3)
+        entries.append(entry)
+    return entries
+
+
+def episode_summary(meta: Dict[str, Any], record: EpisodeRecord, truth: Sequence[Tuple[float, float]],
+                    targ_LOC: np.ndarray) -> Dict[str, Any]:
+    """The summary of one episode: ``meta`` (scenario, policy, seed, noise) plus the figures.
+
+    Success: all five targets reached (done_reason all_target_reached) without a revisit.
+    """
+    rows = match_rows(targ_LOC, truth, include_empty=True) if truth else []
+    errors = [float(np.hypot(*(targ_LOC[j] - np.asarray(truth[i])))) for i, j in enumerate(rows)]
+    targets = per_target(record.reached, truth, targ_LOC, rows)
+    n_reached = sum(1 for e in targets if e["reached_at_s"] is not None)
+    success = (record.done_reason == protocol.ALL_TARGET_REACHED and n_reached == len(truth) == protocol.N_TARGETS
+               and record.revisits == 0)
+    t_reset = record.reset["t"]
+    t_end = record.last.get("t", t_reset)
+    summary = dict(meta)
+    summary.update({
+        "success": bool(success), "targets_reached": n_reached, "done_reason": record.done_reason,
+        "mission_time_s": round(record.reached[-1]["t_episode"], 2) if record.reached else None,
+        "localization_error_m": {"mean": round(float(np.mean(errors)), 3) if errors else None,
+                                 "max": round(float(np.max(errors)), 3) if errors else None},
+        "per_target": targets, "revisits": record.revisits, "rescans": record.rescans, "steps": record.steps,
+        "real_time_factor": round((t_end - t_reset) / record.wall_s, 2) if record.wall_s > 0 else None,
+        "wall_time_s": round(record.wall_s, 1)})
+    return summary
+
+
+def write_summary(out: str, results: List[Dict[str, Any]]) -> Optional[Path]:
+    """OUT/summary.json: one episode's summary, or {"episodes": [...], "success_rate"}; nothing when out is ""."""
+    if not out:
+        return None
+    body: Any = results[0] if len(results) == 1 else {
+        "episodes": results, "success_rate": float(np.mean([r["success"] for r in results]))}
+    return atomic_write_json(Path(out) / "summary.json", body)

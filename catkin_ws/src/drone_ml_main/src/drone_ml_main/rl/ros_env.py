@@ -1,0 +1,367 @@
+"""RosTargetEnv: the target-order task of thesis 5.2 played in the ROS simulation through actuate_RL_choice.py.
+
+Message interface of the control node (thesis 5.2.3, figure 4.1):
+
+- ``RL_choice`` (std_msgs/Int32), published here: 0..4 = reach that targ_LOC row, 100 = reset the episode (targets
+  moved, UAV back to start_point), 101 = scan (right, left, back; targ_LOC pre-initialised, thesis 6.3.1);
+- ``BGRcam_state_env_topic`` (std_msgs/Float32MultiArray, 12 floats), subscribed: the flattened state_cam;
+- ``RL_episode_status`` (std_msgs/String, JSON), subscribed: ``{"seq": int (one more per completed action),
+  "action": int, "result": "reached" | "already_reached" | "unknown_target" | "episode_done" | "reset_done" |
+  "scan_done", "t_episode": float (sim s since the end of the scan), "targets_reached": int, "done_reason": str |
+  null}`` (other keys are ignored). The node may end an episode on its own (time_is_up in flight, out of bounds,
+  ...) with an ``episode_done`` of action -1: that answers the pending step, or the next one at once.
+
+reset = publish 100 and wait for ``reset_done``, then 101 and wait for ``scan_done``; step = publish the action and
+wait for the status with a new seq; an ``unknown_target`` answer (empty targ_LOC row) scores 0. Every wait is
+bounded by a wall-clock timeout and fails with :class:`ControlNodeTimeout` naming the topic and action. The reward
+comes from the status through the same
+:mod:`drone_ml_main.rl.rewards` functions as the fast environment; the observation is the latest state_cam that
+agrees with the status (as many reached rows as ``targets_reached``).
+
+The node is reached through a :class:`ControlNodeLink` (thread-safe mailbox). :func:`connect_rospy` wires one to
+rospy publishers and subscribers; tests inject fake publisher / subscriber factories or drive the link directly,
+so no ROS master is needed. The scenario seed belongs to the control node: ``reset(seed=...)`` only seeds this
+environment's ``np_random``; when a seed is given and the link has a scenario-seed setter (:func:`connect_rospy`:
+the ROS parameter ``RL_scenario_seed``), it is set before action 100 so a control node that reads it on reset
+draws the same scenario for the same seed (how rl.evaluate gives every policy the same episodes).
+"""
+from __future__ import annotations
+
+import json
+import logging
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any, Callable, Collection, Dict, List, Optional, Tuple
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from drone_ml_main import params as _params
+from drone_ml_main import protocol
+from drone_ml_main.rl import rewards as rw
+
+
+LOG = logging.getLogger(__name__)
+
+class ControlNodeError(RuntimeError):
+    """The control node answered something the protocol does not allow here."""
+
+
+class ControlNodeTimeout(TimeoutError):
+    """No answer from the control node within the wall-clock timeout."""
+
+
+@dataclass(frozen=True)
+class EpisodeStatus:
+    """One ``RL_episode_status`` message (see the module docstring); t_episode in sim s."""
+
+    seq: int
+    action: int
+    result: str
+    t_episode: float
+    targets_reached: int
+    done_reason: Optional[str]
+
+    @classmethod
+    def parse(cls, text: str) -> "EpisodeStatus":
+        """Parse the JSON of a status message; ValueError naming the problem for a malformed one."""
+        try:
+            doc = json.loads(text)
+            status = cls(seq=int(doc["seq"]), action=int(doc["action"]), result=str(doc["result"]),
+                         t_episode=float(doc["t_episode"]), targets_reached=int(doc["targets_reached"]),
+                         done_reason=None if doc.get("done_reason") is None else str(doc["done_reason"]))
+        except (ValueError, KeyError, TypeError) as exc:
+            raise ValueError(f"malformed {protocol.STATUS_TOPIC} message ({exc}): {text!r}") from exc
+        if status.result not in protocol.RESULTS:
+            raise ValueError(f"{protocol.STATUS_TOPIC}: unknown result {status.result!r}; valid: "
+                             f"{', '.join(protocol.RESULTS)}")
+        if status.done_reason is not None and status.done_reason not in protocol.DONE_REASONS:
+            raise ValueError(f"{protocol.STATUS_TOPIC}: unknown done_reason {status.done_reason!r}; valid: "
+                             f"{', '.join(protocol.DONE_REASONS)}")
+        return status
+
+    def to_json(self) -> str:
+        """The JSON text of this status (what the control node publishes)."""
+        return json.dumps({"seq": self.seq, "action": self.action, "result": self.result, "t_episode": self.t_episode,
+                           "targets_reached": self.targets_reached, "done_reason": self.done_reason})
+
+
+class ControlNodeLink:
+    """Thread-safe mailbox between the environment and the control node's three topics.
+
+    ``publish_action(action)`` sends one RL_choice. Subscriber callbacks (any thread) feed :meth:`on_state` (the
+    12 floats of a BGRcam_state_env_topic message) and :meth:`on_status` (the JSON text of an RL_episode_status).
+    ``close`` (optional) is called by :meth:`close` to unregister subscribers. ``set_scenario_seed`` (optional)
+    hands the seed of the next scenario to the control node before a reset.
+    """
+
+    def __init__(self, publish_action: Callable[[int], None], close: Optional[Callable[[], None]] = None,
+                 set_scenario_seed: Optional[Callable[[int], None]] = None) -> None:
+        self._publish = publish_action
+        self._close = close
+        self.set_scenario_seed = set_scenario_seed
+        self._cond = threading.Condition(threading.RLock())
+        self._state: Optional[np.ndarray] = None
+        self._state_count = 0
+        self._statuses: List[Tuple[int, EpisodeStatus]] = []  # (arrival index, status), the recent ones
+        self._status_count = 0
+        self._consumed = 0  # arrival index of the last status returned by request
+
+    # --- subscriber side ------------------------------------------------------------------------------------
+
+    def on_state(self, data: Any) -> None:
+        """Store a state_cam message (12 floats); malformed messages are logged and dropped."""
+        try:
+            obs = rw.observation_from_state_cam(data)
+        except ValueError as exc:
+            LOG.warning("%s: dropped message: %s", protocol.STATE_TOPIC, exc)
+            return
+        with self._cond:
+            self._state = obs
+            self._state_count += 1
+            self._cond.notify_all()
+
+    def on_status(self, text: str) -> None:
+        """Store an episode status (JSON text); malformed messages are logged and dropped."""
+        try:
+            status = EpisodeStatus.parse(text)
+        except ValueError as exc:
+            LOG.warning("%s", exc)
+            return
+        with self._cond:
+            self._status_count += 1
+            self._statuses.append((self._status_count, status))
+            del self._statuses[:-64]  # only recent statuses matter
+            self._cond.notify_all()
+
+    # --- environment side -----------------------------------------------------------------------------------
+
+    @property
+    def latest_state(self) -> Optional[np.ndarray]:
+        """The last state_cam received as an observation (12,) float32, or None."""
+        with self._cond:
+            return None if self._state is None else self._state.copy()
+
+    def request(self, action: int, expected: Collection[str], timeout_s: float,
+                episode_end: bool = False) -> EpisodeStatus:
+        """Publish ``action`` on RL_choice and return the first status answering it with a new seq.
+
+        Statuses of other actions (late answers to an earlier request, latched repeats) are skipped. With
+        ``episode_end`` an ``episode_done`` status of any action (the node ends an episode on its own, e.g.
+        time_is_up in flight, with action -1) answers too, and one that arrived since the last answer is returned
+        at once without publishing. ControlNodeTimeout after ``timeout_s`` wall s; ControlNodeError when the
+        result is not in ``expected``.
+        """
+        with self._cond:
+            if episode_end:
+                for index, status in self._statuses:
+                    if index > self._consumed and status.result == protocol.RESULT_EPISODE_DONE:
+                        return self._consume(index, status, action, expected)
+            seen = self._status_count
+            seq0 = self._statuses[-1][1].seq if self._statuses else None
+        self._publish(int(action))
+        deadline = time.monotonic() + float(timeout_s)
+        with self._cond:
+            while True:
+                new = [(index, status) for index, status in self._statuses if index > seen]
+                seen = self._status_count
+                for index, status in new:
+                    answers = status.action == int(action) and status.seq != seq0
+                    ends = episode_end and status.result == protocol.RESULT_EPISODE_DONE
+                    if answers or ends:
+                        return self._consume(index, status, action, expected)
+                    LOG.info("%s: skipped status of another request: %s", protocol.STATUS_TOPIC, status)
+                remaining = deadline - time.monotonic()
+                if remaining <= 0.0:
+                    raise ControlNodeTimeout(
+                        f"no {protocol.STATUS_TOPIC} answer to action {action} on {protocol.ACTION_TOPIC} within "
+                        f"{timeout_s:.1f} s (wall); is actuate_RL_choice.py running and connected?")
+                self._cond.wait(remaining)
+
+    def _consume(self, index: int, status: EpisodeStatus, action: int, expected: Collection[str]) -> EpisodeStatus:
+        self._consumed = index
+        if status.result not in expected:
+            raise ControlNodeError(f"action {action}: control node answered {status.result!r} "
+                                   f"(expected {' or '.join(sorted(expected))}): {status}")
+        return status
+
+    def wait_state(self, predicate: Callable[[np.ndarray], bool], timeout_s: float,
+                   require: bool = False) -> np.ndarray:
+        """The latest state satisfying ``predicate``, waiting up to ``timeout_s`` wall s for one.
+
+        When none arrives in time: ControlNodeTimeout if ``require`` or no state was ever received, else the
+        latest state (logged as a warning).
+        """
+        deadline = time.monotonic() + float(timeout_s)
+        with self._cond:
+            while True:
+                if self._state is not None and predicate(self._state):
+                    return self._state.copy()
+                remaining = deadline - time.monotonic()
+                if remaining <= 0.0:
+                    if self._state is None or require:
+                        raise ControlNodeTimeout(f"no suitable {protocol.STATE_TOPIC} message within {timeout_s:.1f} s "
+                                                 f"(wall); is actuate_RL_choice.py publishing state_cam?")
+                    LOG.warning("%s: no state consistent with the last status within %.1f s, using the latest",
+                                protocol.STATE_TOPIC, timeout_s)
+                    return self._state.copy()
+                self._cond.wait(remaining)
+
+    def close(self) -> None:
+        """Unregister the subscribers (when the link was built with a ``close`` callable)."""
+        if self._close is not None:
+            self._close()
+            self._close = None
+
+
+def connect_rospy(action_topic: str = protocol.ACTION_TOPIC, state_topic: str = protocol.STATE_TOPIC,
+                  status_topic: str = protocol.STATUS_TOPIC,
+                  node_name: str = "start_RL_learning", connect_timeout_s: float = 30.0,
+                  publisher_factory: Optional[Callable[..., Any]] = None,
+                  subscriber_factory: Optional[Callable[..., Any]] = None,
+                  scenario_seed_param: Optional[str] = protocol.SCENARIO_SEED_PARAM,
+                  param_setter: Optional[Callable[[str, Any], None]] = None) -> ControlNodeLink:
+    """A :class:`ControlNodeLink` on rospy topics (std_msgs Int32 / Float32MultiArray / String).
+
+    With the default factories (rospy.Publisher / rospy.Subscriber) the node ``node_name`` is initialised when
+    rospy is not yet. Before the first action the publisher waits up to ``connect_timeout_s`` wall s for a
+    subscriber (the control node), so the first RL_choice is not lost. ``scenario_seed_param`` (None: never set)
+    is the parameter :meth:`RosTargetEnv.reset` sets to its seed, through ``param_setter`` (default rospy.set_param).
+    """
+    import rospy
+    from std_msgs.msg import Float32MultiArray, Int32, String
+
+    if publisher_factory is None and subscriber_factory is None and not rospy.core.is_initialized():
+        rospy.init_node(node_name, anonymous=False)
+    make_pub = publisher_factory if publisher_factory is not None else rospy.Publisher
+    make_sub = subscriber_factory if subscriber_factory is not None else rospy.Subscriber
+    publisher = make_pub(action_topic, Int32, queue_size=10)
+    connected = threading.Event()
+
+    def publish(action: int) -> None:
+        if not connected.is_set():
+            deadline = time.monotonic() + connect_timeout_s
+            count = getattr(publisher, "get_num_connections", None)
+            while count is not None and count() == 0:
+                if time.monotonic() > deadline:
+                    raise ControlNodeTimeout(f"nobody subscribes to {action_topic} after {connect_timeout_s:.1f} s "
+                                             f"(wall); start actuate_RL_choice.py")
+                time.sleep(0.05)
+            connected.set()
+        publisher.publish(Int32(data=int(action)))
+
+    subscribers: List[Any] = []
+
+    def close() -> None:
+        for sub in subscribers:
+            unregister = getattr(sub, "unregister", None)
+            if unregister is not None:
+                unregister()
+
+    setter = param_setter if param_setter is not None else rospy.set_param
+    seed_setter = None if scenario_seed_param is None else (lambda seed: setter(scenario_seed_param, int(seed)))
+    link = ControlNodeLink(publish, close, seed_setter)
+    subscribers.append(make_sub(state_topic, Float32MultiArray, lambda msg: link.on_state(list(msg.data)),
+                                queue_size=10))
+    subscribers.append(make_sub(status_topic, String, lambda msg: link.on_status(msg.data), queue_size=10))
+    return link
+
+
+def _is_scanned_state(obs: np.ndarray) -> bool:
+    """A state_cam after the scan: every targ_LOC row filled (not [0, 0]) and none flagged reached."""
+    rows = obs.reshape(protocol.N_TARGETS + 1, 2)[: protocol.N_TARGETS]
+    empty = (rows[:, 0] == 0.0) & (rows[:, 1] == 0.0)
+    return not empty.any() and not rw.reached_from_observation(obs).any()
+
+
+class RosTargetEnv(gym.Env):
+    """Target-order environment over the ROS control node (see the module docstring).
+
+    link: the control node connection (default: :func:`connect_rospy` on the thesis topics).
+    nsteps: maximum steps per episode (default table 5.5 nsteps = 30; nst_eval = 10 to evaluate).
+    step_timeout_s / reset_timeout_s: wall s to wait for a step's / the reset's and the scan's status.
+    state_timeout_s: wall s to wait for a state_cam that agrees with a status.
+    """
+
+    metadata: Dict[str, Any] = {"render_modes": []}
+
+    def __init__(self, link: Optional[ControlNodeLink] = None, nsteps: Optional[int] = None,
+                 params: Optional[Dict[str, Any]] = None, step_timeout_s: float = 300.0,
+                 reset_timeout_s: float = 600.0, state_timeout_s: float = 5.0) -> None:
+        super().__init__()
+        self.nsteps = int(nsteps) if nsteps is not None else _params.get_int("nsteps", params)
+        if self.nsteps < 1:
+            raise ValueError(f"nsteps must be >= 1, got {self.nsteps}")
+        for name, value in (("step_timeout_s", step_timeout_s), ("reset_timeout_s", reset_timeout_s),
+                            ("state_timeout_s", state_timeout_s)):
+            if not value > 0.0:
+                raise ValueError(f"{name} must be positive, got {value}")
+        self.rules = rw.EpisodeRules.from_params(params)
+        self.step_timeout_s = float(step_timeout_s)
+        self.reset_timeout_s = float(reset_timeout_s)
+        self.state_timeout_s = float(state_timeout_s)
+        self.observation_space = rw.observation_space()
+        self.action_space = spaces.Discrete(protocol.N_TARGETS)
+        self.link = link if link is not None else connect_rospy()
+        self._obs = np.zeros(rw.OBS_SIZE, dtype=np.float32)
+        self._targets_reached = 0
+        self._steps = 0
+        self._revisits = 0
+        self._reset_once = False
+
+    def action_masks(self) -> np.ndarray:
+        """(5,) bool: True for the targets not yet reached in the latest observation (MaskablePPO)."""
+        return rw.action_mask(self._obs)
+
+    def reset(self, *, seed: Optional[int] = None,
+              options: Optional[Dict[str, Any]] = None) -> Tuple[np.ndarray, Dict[str, Any]]:
+        """Action 100 (wait for reset_done), then 101 (wait for scan_done); the observation after the scan.
+
+        The observation is the first state_cam with targ_LOC filled and nothing reached (the latest one, with a
+        logged warning, when none arrives within state_timeout_s).
+        """
+        super().reset(seed=seed)
+        if seed is not None and self.link.set_scenario_seed is not None:
+            self.link.set_scenario_seed(int(seed))
+        reset_status = self.link.request(protocol.ACTION_RESET, {protocol.RESULT_RESET_DONE}, self.reset_timeout_s)
+        scan_status = self.link.request(protocol.ACTION_SCAN, {protocol.RESULT_SCAN_DONE}, self.reset_timeout_s)
+        self._obs = self.link.wait_state(_is_scanned_state, self.state_timeout_s)
+        self._targets_reached = 0
+        self._steps = 0
+        self._revisits = 0
+        self._reset_once = True
+        return self._obs.copy(), {"reset_seq": reset_status.seq, "scan_seq": scan_status.seq,
+                                  "t_episode": scan_status.t_episode}
+
+    def step(self, action: Any) -> Tuple[np.ndarray, float, bool, bool, Dict[str, Any]]:
+        """Publish ``action`` (0..4), wait for its status, score it with rl.rewards (table 5.4)."""
+        if not self._reset_once:
+            raise RuntimeError("RosTargetEnv.step() called before reset()")
+        a = int(action)
+        if not 0 <= a < protocol.N_TARGETS:
+            raise ValueError(f"action {action!r} out of range 0..{protocol.N_TARGETS - 1}")
+        status = self.link.request(a, protocol.STEP_RESULTS, self.step_timeout_s, episode_end=True)
+        if status.result == protocol.RESULT_EPISODE_DONE and status.done_reason is None:
+            raise ControlNodeError(f"episode_done without a done_reason: {status}")
+        self._steps += 1
+        revisit = status.result == protocol.RESULT_ALREADY_REACHED
+        newly_reached = status.targets_reached > self._targets_reached
+        self._revisits += int(revisit)
+        self._targets_reached = status.targets_reached
+        reason = status.done_reason
+        terminated = rw.episode_done(reason)
+        truncated = (not terminated) and self._steps >= self.nsteps
+        reward = rw.step_reward(self.rules, newly_reached, revisit, reason, status.t_episode)
+        expected_flags = status.targets_reached
+        self._obs = self.link.wait_state(
+            lambda obs: int(rw.reached_from_observation(obs).sum()) == expected_flags, self.state_timeout_s)
+        info = {"result": status.result, "episode_time_s": status.t_episode, "targets_reached": status.targets_reached,
+                "done_reason": reason, "revisit": revisit, "revisits": self._revisits,
+                "is_success": reason == protocol.ALL_TARGET_REACHED, "seq": status.seq}
+        return self._obs.copy(), float(reward), terminated, truncated, info
+
+    def close(self) -> None:
+        self.link.close()
+        super().close()
