@@ -22,25 +22,20 @@ from mavros_msgs.srv import CommandBool, SetMode
 from sensor_msgs.msg import Image
 from std_srvs.srv import Empty
 
-POSITION_MASK = (PositionTarget.IGNORE_VX | PositionTarget.IGNORE_VY | PositionTarget.IGNORE_VZ
-                 | PositionTarget.IGNORE_AFX | PositionTarget.IGNORE_AFY | PositionTarget.IGNORE_AFZ
-                 | PositionTarget.IGNORE_YAW_RATE)
-VELOCITY_MASK = (PositionTarget.IGNORE_PX | PositionTarget.IGNORE_PY | PositionTarget.IGNORE_PZ
-                 | PositionTarget.IGNORE_AFX | PositionTarget.IGNORE_AFY | PositionTarget.IGNORE_AFZ
-                 | PositionTarget.IGNORE_YAW)
+from uav_sim_bridge.ros_messages import MASK_POSITION_YAW, MASK_VELOCITY_YAW_RATE
 
 
 def scripted_setpoint(t: float) -> PositionTarget:
     """The flight as a function of sim time: climb, body-frame velocity with a turn, then a position step."""
     sp = PositionTarget()
     if t < 6.0:
-        sp.coordinate_frame, sp.type_mask = PositionTarget.FRAME_LOCAL_NED, POSITION_MASK
+        sp.coordinate_frame, sp.type_mask = PositionTarget.FRAME_LOCAL_NED, MASK_POSITION_YAW
         sp.position.z = 0.0 if t < 1.0 else 2.5
     elif t < 10.0:
-        sp.coordinate_frame, sp.type_mask = PositionTarget.FRAME_BODY_NED, VELOCITY_MASK
+        sp.coordinate_frame, sp.type_mask = PositionTarget.FRAME_BODY_NED, MASK_VELOCITY_YAW_RATE
         sp.velocity.x, sp.velocity.y, sp.yaw_rate = 1.0, 0.3, 0.2
     else:
-        sp.coordinate_frame, sp.type_mask = PositionTarget.FRAME_LOCAL_NED, POSITION_MASK
+        sp.coordinate_frame, sp.type_mask = PositionTarget.FRAME_LOCAL_NED, MASK_POSITION_YAW
         sp.position.x, sp.position.y, sp.position.z = 3.0, 1.0, 3.0
     return sp
 

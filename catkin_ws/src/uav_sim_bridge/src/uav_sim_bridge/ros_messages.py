@@ -98,9 +98,10 @@ def stamp_seconds(msg_header: Optional[Header]) -> float:
     return msg_header.stamp.to_sec()
 
 
-# PositionTarget masks of mavros's fixed-kind setpoint topics.
+# PositionTarget masks of mavros's fixed-kind setpoint topics (and of the simulator's own test pilots).
 MASK_POSITION_YAW = 8 | 16 | 32 | 64 | 128 | 256 | 2048  # setpoint_position/*: position + yaw
 MASK_ACCEL = 1 | 2 | 4 | 8 | 16 | 32 | 1024 | 2048  # setpoint_accel/accel: acceleration only
+MASK_VELOCITY_YAW_RATE = 1 | 2 | 4 | 64 | 128 | 256 | 1024  # setpoint_raw/local: velocity + yaw rate
 
 
 def attitude_from_target(msg) -> AttitudeSetpoint:

@@ -1,4 +1,18 @@
 """COMMAND_LONG / COMMAND_INT / SET_MODE, SET_MESSAGE_INTERVAL and the setpoint messages of the MAVLink endpoint.
+
+COMMAND_LONG / COMMAND_INT -> COMMAND_ACK: everything :func:`uav_sim_bridge.fcu.commands.execute_command_long`
+    does (arm/disarm incl. force 21196, DO_SET_MODE with PX4 main/sub modes, NAV_TAKEOFF (param7 AMSL,
+    NaN = MIS_TAKEOFF_ALT), NAV_LAND, NAV_RETURN_TO_LAUNCH, DO_REPOSITION, DO_CHANGE_SPEED, DO_SET_HOME),
+    plus SET_MESSAGE_INTERVAL, REQUEST_MESSAGE,
+    REQUEST_AUTOPILOT_CAPABILITIES (-> AUTOPILOT_VERSION), GET_HOME_POSITION and DO_SET_MISSION_CURRENT.
+    A command the vehicle refuses gets MAV_RESULT_DENIED plus a STATUSTEXT with the reason; an unknown one
+    MAV_RESULT_UNSUPPORTED. Never silence (except for commands addressed to another system/component).
+SET_MODE: base_mode with MAV_MODE_FLAG_CUSTOM_MODE_ENABLED and a PX4 custom_mode -> COMMAND_ACK for
+    MAV_CMD_DO_SET_MODE (as PX4 answers it).
+SET_POSITION_TARGET_LOCAL_NED: MAV_FRAME_LOCAL_NED (1), LOCAL_OFFSET_NED (7), BODY_NED (8),
+    BODY_OFFSET_NED (9), the same type_mask semantics as mavros' setpoint_raw/local (see
+    :func:`.codec.setpoint_from_local_ned`). Non-finite or out-of-range values, FORCE or unknown frames: dropped
+    and counted (``stats['dropped_setpoints']``), the last valid setpoint stays, as on the ROS side.
 """
 from __future__ import annotations
 

@@ -34,39 +34,10 @@ Frames: the simulator is ENU/FLU (REP-103); MAVLink is NED/FRD. LOCAL_POSITION_N
 position (``Simulator.estimated_state()``, the pose mavros shows on local_position/pose) converted ENU->NED;
 attitudes are ``frames.quat_enu_flu_to_ned_frd`` of the estimated attitude, body rates FLU->FRD.
 
-Accepted:
-    COMMAND_LONG / COMMAND_INT -> COMMAND_ACK: everything :func:`uav_sim_bridge.fcu.commands.execute_command_long`
-        does (arm/disarm incl. force 21196, DO_SET_MODE with PX4 main/sub modes, NAV_TAKEOFF (param7 AMSL,
-        NaN = MIS_TAKEOFF_ALT), NAV_LAND, NAV_RETURN_TO_LAUNCH), plus SET_MESSAGE_INTERVAL, REQUEST_MESSAGE,
-        REQUEST_AUTOPILOT_CAPABILITIES (-> AUTOPILOT_VERSION), GET_HOME_POSITION and DO_SET_MISSION_CURRENT.
-        A command the vehicle refuses gets MAV_RESULT_DENIED plus a STATUSTEXT with the reason; an unknown one
-        MAV_RESULT_UNSUPPORTED. Never silence (except for commands addressed to another system/component).
-    SET_MODE: base_mode with MAV_MODE_FLAG_CUSTOM_MODE_ENABLED and a PX4 custom_mode -> COMMAND_ACK for
-        MAV_CMD_DO_SET_MODE (as PX4 answers it).
-    SET_POSITION_TARGET_LOCAL_NED: MAV_FRAME_LOCAL_NED (1), LOCAL_OFFSET_NED (7), BODY_NED (8),
-        BODY_OFFSET_NED (9), the same type_mask semantics as mavros' setpoint_raw/local (see
-        :func:`setpoint_from_local_ned`). Non-finite or out-of-range values, FORCE or unknown frames: dropped
-        and counted (``stats['dropped_setpoints']``), the last valid setpoint stays, as on the ROS side.
-    Parameter protocol: PARAM_REQUEST_LIST (every PARAM_VALUE with param_count / param_index, index = position
-        in the sorted names), PARAM_REQUEST_READ (by id, or by index when param_index >= 0), PARAM_SET (->
-        PARAM_VALUE echo with the value now in force, plus a STATUSTEXT when refused). The store is the
-        flight controller's, so mavros' param/get|set see the same values. Encoding as PX4
-        (MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE): integer parameters are MAV_PARAM_TYPE_INT32 with the
-        int32 bytes copied into the float field (``struct.pack('<i')`` read back as ``'<f'``), floats are
-        MAV_PARAM_TYPE_REAL32. A PARAM_SET for an integer parameter is decoded bytewise when its param_type is
-        an integer type and as a plain number when it is REAL32/REAL64.
-    Mission protocol (mission_type MISSION; FENCE/RALLY lists are empty and can only be cleared): upload
-        MISSION_COUNT -> MISSION_REQUEST_INT ... MISSION_ITEM_INT (or MISSION_ITEM) -> MISSION_ACK, with the
-        request repeated every ``mission_retry`` s and the upload abandoned (MISSION_ACK OPERATION_CANCELLED,
-        ``stats['mission_timeouts']``) after ``mission_timeout`` s without progress; download
-        MISSION_REQUEST_LIST -> MISSION_COUNT, MISSION_REQUEST_INT / MISSION_REQUEST -> MISSION_ITEM_INT /
-        MISSION_ITEM (frame GLOBAL_RELATIVE_ALT(_INT)); MISSION_CLEAR_ALL; MISSION_SET_CURRENT (0 restarts the
-        mission; jumping to another item is not supported and is answered with a STATUSTEXT). Frames accepted:
-        GLOBAL(_INT) 0/5, GLOBAL_RELATIVE_ALT(_INT) 3/6, LOCAL_NED 1, LOCAL_ENU 4 (MISSION_ITEM_INT local x/y
-        scaled by 1e4 as MAVLink defines), MISSION 2 for RTL. Commands: the flight controller's MissionCommand
-        set (NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TIME, NAV_RETURN_TO_LAUNCH, NAV_LAND, NAV_TAKEOFF);
-        anything else is answered MAV_MISSION_UNSUPPORTED.
-    TIMESYNC (answered with sim time), HEARTBEAT / SYSTEM_TIME / COMMAND_ACK / RADIO_STATUS (accepted silently).
+Accepted (each microservice documents its rules): COMMAND_LONG / COMMAND_INT, SET_MODE, SET_MESSAGE_INTERVAL and
+the setpoints (:mod:`.command_handlers`), the parameter protocol (:mod:`.param_protocol`), the mission protocol
+(:mod:`.mission_protocol`); TIMESYNC (answered with sim time), HEARTBEAT / SYSTEM_TIME / COMMAND_ACK / RADIO_STATUS
+(accepted silently).
 
 Bad input: every datagram is parsed on its own; garbage, bad CRC, truncated packets count in
 ``stats['packets_bad']``, valid messages the endpoint does not handle in ``stats['unknown_msgs']``; both are

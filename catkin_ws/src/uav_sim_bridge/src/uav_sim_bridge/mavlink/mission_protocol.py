@@ -1,4 +1,16 @@
 """The MAVLink mission protocol of the endpoint: upload (with retries and a timeout), download, clear, current.
+
+Mission protocol (mission_type MISSION; FENCE/RALLY lists are empty and can only be cleared): upload
+    MISSION_COUNT -> MISSION_REQUEST_INT ... MISSION_ITEM_INT (or MISSION_ITEM) -> MISSION_ACK, with the
+    request repeated every ``mission_retry`` s and the upload abandoned (MISSION_ACK OPERATION_CANCELLED,
+    ``stats['mission_timeouts']``) after ``mission_timeout`` s without progress; download
+    MISSION_REQUEST_LIST -> MISSION_COUNT, MISSION_REQUEST_INT / MISSION_REQUEST -> MISSION_ITEM_INT /
+    MISSION_ITEM (frame GLOBAL_RELATIVE_ALT(_INT)); MISSION_CLEAR_ALL; MISSION_SET_CURRENT (0 restarts the
+    mission; jumping to another item is not supported and is answered with a STATUSTEXT). Frames accepted:
+    GLOBAL(_INT) 0/5, GLOBAL_RELATIVE_ALT(_INT) 3/6, LOCAL_NED 1, LOCAL_ENU 4 (MISSION_ITEM_INT local x/y
+    scaled by 1e4 as MAVLink defines), MISSION 2 for RTL. Commands: the flight controller's MissionCommand
+    set (NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TIME, NAV_RETURN_TO_LAUNCH, NAV_LAND, NAV_TAKEOFF);
+    anything else is answered MAV_MISSION_UNSUPPORTED.
 """
 from __future__ import annotations
 

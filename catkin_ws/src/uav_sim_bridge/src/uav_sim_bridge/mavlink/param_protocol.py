@@ -1,4 +1,13 @@
 """The MAVLink parameter protocol of the endpoint on the FCU's PX4 parameter store (paced list, read, set).
+
+Parameter protocol: PARAM_REQUEST_LIST (every PARAM_VALUE with param_count / param_index, index = position
+    in the sorted names), PARAM_REQUEST_READ (by id, or by index when param_index >= 0), PARAM_SET (->
+    PARAM_VALUE echo with the value now in force, plus a STATUSTEXT when refused). The store is the
+    flight controller's, so mavros' param/get|set see the same values. Encoding as PX4
+    (MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE): integer parameters are MAV_PARAM_TYPE_INT32 with the
+    int32 bytes copied into the float field (``struct.pack('<i')`` read back as ``'<f'``), floats are
+    MAV_PARAM_TYPE_REAL32. A PARAM_SET for an integer parameter is decoded bytewise when its param_type is
+    an integer type and as a plain number when it is REAL32/REAL64.
 """
 from __future__ import annotations
 
