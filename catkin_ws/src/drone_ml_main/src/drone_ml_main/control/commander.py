@@ -163,6 +163,23 @@ def call_with_timeout(fn: Callable[[], T], timeout: float) -> T:
     return outcome["value"]
 
 
+def model_position(name: str, timeout: float) -> Optional[Tuple[float, float, float]]:
+    """The true map position (m) of model ``name`` from Gazebo's / the simulator's get_model_state, or None when
+    the model or the service is not there or does not answer within ``timeout`` s (for figures and summaries
+    only: a real drone has no such service)."""
+    request = GetModelStateRequest(model_name=name, relative_entity_name=MODEL_REFERENCE_FRAME)
+    try:
+        answer = call_with_timeout(lambda: rospy.ServiceProxy(GAZEBO_GET_MODEL_STATE, GetModelState)(request),
+                                   timeout)
+    except (TimeoutError, rospy.ServiceException, rospy.ROSException) as exc:
+        rospy.logwarn_throttle(30.0, f"model position of {name}: {exc}")
+        return None
+    if not answer.success:
+        return None
+    p = answer.pose.position
+    return (p.x, p.y, p.z)
+
+
 class Commander:
     """mavros / Gazebo client of the thesis: state reading, flight modes, setpoints (see the module doc)."""
 
@@ -479,23 +496,8 @@ class Commander:
                           SetModelStateRequest(model_state=state), "success")
 
     def modelPosition(self, name: str = MODEL_NAME) -> Optional[Tuple[float, float, float]]:
-        """The true map position (m) of model ``name`` from Gazebo / the simulator, or None when unavailable
-        (for figures and summaries only: a real drone has no such service)."""
-        found: List[Tuple[float, float, float]] = []
-
-        def ask() -> bool:
-            answer = rospy.ServiceProxy(GAZEBO_GET_MODEL_STATE, GetModelState)(
-                GetModelStateRequest(model_name=name, relative_entity_name=MODEL_REFERENCE_FRAME))
-            if answer.success:
-                p = answer.pose.position
-                found.append((p.x, p.y, p.z))
-            return answer.success
-
-        try:
-            call_with_timeout(ask, self._timeout)
-        except (TimeoutError, rospy.ServiceException, rospy.ROSException) as exc:
-            rospy.logwarn_throttle(30.0, f"model position of {name}: {exc}")
-        return found[0] if found else None
+        """The true map position (m) of model ``name`` (see :func:`model_position`), within service_timeout."""
+        return model_position(name, self._timeout)
 
     def pausePhysics(self) -> bool:
         """Stop the simulation clock and the integration of the dynamics."""

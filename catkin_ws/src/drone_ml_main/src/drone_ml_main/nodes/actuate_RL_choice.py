@@ -43,7 +43,7 @@ import json
 import math
 import threading
 import time
-from typing import Any, Callable, Dict, List, Optional, Tuple
+from typing import Any, Callable, Dict, List, NamedTuple, Optional, Tuple
 
 import numpy as np
 import rospy
@@ -64,8 +64,8 @@ from drone_ml_main.control.guidance import GuidanceParams, TargetGuidance
 from drone_ml_main.memory.allocation import TargetAllocator
 from drone_ml_main.memory.target_memory import TargetMemory
 from drone_ml_main.perception.mask_analysis import contour_image, pixel_coord_from_mask
-from drone_ml_main.perception.projection import (TABLE_2_1_MOUNT, CameraMount, cube_centres_xy,
-                                                 pid_state_from_points, store_index, targets_local_from_cloud)
+from drone_ml_main.perception.projection import (TABLE_2_1_MOUNT, CameraMount, cube_centres_xy, pid_state_from_points,
+                                                 store_index, targets_local_from_cloud)
 from drone_ml_main.segmentation.unet import load_model, predict_mask
 from uav_common import frames
 from uav_common.scenarios import scenario_positions
@@ -157,6 +157,28 @@ class RosEpisodeWorld:
 
     def log(self, level: str, message: str) -> None:
         (rospy.logwarn if level == "warn" else rospy.loginfo)(f"actuate_RL_choice: {message}")
+
+
+class VehicleSample(NamedTuple):
+    """The vehicle at a frame's stamp: believed position (m, FCU estimate + thesis 6.2.1 noise), attitude
+    (quaternion and roll, pitch, yaw rad), the noise (dx, dy, m) and the velocity (m/s, map ENU)."""
+
+    position: Tuple[float, float, float]
+    orientation: Tuple[float, float, float, float]
+    rpy: Tuple[float, float, float]
+    noise: Tuple[float, float]
+    velocity: Tuple[float, float, float]
+
+
+class FrontalSeen(NamedTuple):
+    """One frontal frame after its episode step: image and mask (for the image topics), the episode's input,
+    the centroids and the guidance mode (for ~debug)."""
+
+    bgr: np.ndarray
+    mask: np.ndarray
+    frame: FrameInput
+    pixel_coord: np.ndarray
+    mode: Optional[str]
 
 
 class ActionGate:
@@ -286,18 +308,17 @@ class ActuateRLChoice:
         if seen is None:
             rospy.logwarn_throttle(5.0, "actuate_RL_choice: no pose yet; frame skipped")
             return
-        bgr, mask = seen[:2]
         t = img.header.stamp.to_sec()
         if self.pub_pred.get_num_connections():
-            self.pub_pred.publish(mono8_image(mask, t, img.header.frame_id))
+            self.pub_pred.publish(mono8_image(seen.mask, t, img.header.frame_id))
         if self.pub_contour.get_num_connections():
-            self.pub_contour.publish(bgr_image(contour_image(bgr, mask), t, img.header.frame_id))
+            self.pub_contour.publish(bgr_image(contour_image(seen.bgr, seen.mask), t, img.header.frame_id))
 
     def depth_points_downward_callback(self, cloud_msg: PointCloud2) -> None:
         """Thesis 5.1.2 z control: h_avg from the downward cloud, PID to h_avg_des; answers with a setpoint."""
         self._answer_frame(cloud_msg.header.stamp, lambda t, state: self._downward(state, cloud_msg))
 
-    def _answer_frame(self, stamp: rospy.Time, handle: Callable[[float, Any], Any],
+    def _answer_frame(self, stamp: rospy.Time, handle: Callable[[float, VehicleSample], Any],
                       after: Optional[Callable[[Any], None]] = None) -> Any:
         """Hold the frame until the policy answered (lockstep), then, under the node's lock, ``handle(t, vehicle
         state)``, the episode's setpoint answering the frame, and ``after(what handle returned)``; returns that,
@@ -309,14 +330,13 @@ class ActuateRLChoice:
             if state is None:
                 return None
             out = handle(t, state)
-            yaw = frames.euler_from_quat(state[1])[2]
-            self.commander.publishSetpoint(position_target(stamp, self.episode.setpoint(t, yaw)))
+            self.commander.publishSetpoint(position_target(stamp, self.episode.setpoint(t, state.rpy[2])))
             if after is not None:
                 after(out)
             return out
 
-    def _frontal(self, t: float, state, img: Image, cloud_msg: PointCloud2) -> Tuple[Any, ...]:
-        """(bgr, mask, frame input, pixel_coord, guidance mode) of one frontal frame, after the episode step."""
+    def _frontal(self, t: float, state: VehicleSample, img: Image, cloud_msg: PointCloud2) -> FrontalSeen:
+        """Perception and the episode step of one frontal frame (statuses published, OFFBOARD asked for)."""
         bgr = image_to_bgr(img)
         mask = predict_mask(self.model, bgr)
         pixel_coord = pixel_coord_from_mask(mask)
@@ -326,35 +346,37 @@ class ActuateRLChoice:
             self._publish_status(body, state_cam)
         if result.engage:
             self._engage()
-        return bgr, mask, frame, pixel_coord, result.mode
+        return FrontalSeen(bgr, mask, frame, pixel_coord, result.mode)
 
-    def _downward(self, state, cloud_msg: PointCloud2) -> None:
-        _, quat, _, velocity = state
-        roll, pitch, _ = frames.euler_from_quat(quat)
+    def _downward(self, state: VehicleSample, cloud_msg: PointCloud2) -> None:
+        roll, pitch, _ = state.rpy
         h = h_avg_from_cloud(cloud_to_array(cloud_msg)[:, :, 2], roll, pitch)
         if h is not None:
             self.h_avg = round(float(h), 4)
-            self.episode.vz_cmd = self.z_pid.command(h, velocity[2])
+            self.episode.vz_cmd = self.z_pid.command(h, state.velocity[2])
 
-    def _vehicle_at(self, t: float):
-        """(believed position, quaternion, noise (dx, dy), velocity) of the pose stamped at or just before ``t``,
-        waiting up to ~pose_wait for the frame's own stamp; None before the first pose."""
+    def _vehicle_at(self, t: float) -> Optional[VehicleSample]:
+        """The vehicle of the pose stamped at or just before ``t``, waiting up to ~pose_wait for the frame's own
+        stamp; None before the first pose."""
         pose, vel = self.commander.state_at(t, self.pose_wait)
         if pose is None or vel is None:
             return None
         p, o, v = pose.pose.position, pose.pose.orientation, vel.twist.linear
-        noise = self.commander.noise.at(pose.header.stamp.to_sec())
-        return (p.x, p.y, p.z), (o.x, o.y, o.z, o.w), noise, (v.x, v.y, v.z)
+        quat = (o.x, o.y, o.z, o.w)
+        return VehicleSample((p.x, p.y, p.z), quat, frames.euler_from_quat(quat),
+                             self.commander.noise.at(pose.header.stamp.to_sec()), (v.x, v.y, v.z))
 
-    def _perceive(self, t: float, state, pixel_coord: np.ndarray, mask: np.ndarray, cloud: np.ndarray) -> FrameInput:
+    def _perceive(self, t: float, state: VehicleSample, pixel_coord: np.ndarray, mask: np.ndarray,
+                  cloud: np.ndarray) -> FrameInput:
         """Figure 4.1 from pixel_coord on: the seen targets in the local frame and their PID_state."""
-        pos, quat, noise, velocity = state
-        roll, pitch, yaw = frames.euler_from_quat(quat)
+        pos, quat = state.position, state.orientation
+        roll, pitch, yaw = state.rpy
         seen_xy, cam_points = targets_local_from_cloud(pixel_coord, cloud, pos, quat, mount=self.mount)
         if self.cube_centres:
             seen_xy = cube_centres_xy(pixel_coord, mask, cloud, pos, quat, mount=self.mount)
         fcu = self.commander.state
-        return FrameInput(t=t, position=pos, noise_xy=noise, roll=roll, pitch=pitch, yaw=yaw, velocity=velocity,
+        return FrameInput(t=t, position=pos, noise_xy=state.noise, roll=roll, pitch=pitch, yaw=yaw,
+                          velocity=state.velocity,
                           armed=fcu.armed, offboard=fcu.mode == MODE_OFFBOARD,
                           on_ground=self.commander.landed_state == ExtendedState.LANDED_STATE_ON_GROUND,
                           seen_xy=seen_xy, pid_state=pid_state_from_points(cam_points))
@@ -376,9 +398,9 @@ class ActuateRLChoice:
         else:
             rospy.logwarn_throttle(2.0, "actuate_RL_choice: OFFBOARD/arm refused; retrying next frame")
 
-    def _publish_debug(self, seen: Tuple[Any, ...]) -> None:
+    def _publish_debug(self, seen: FrontalSeen) -> None:
         """The frame's state on BGRcam_state_env_topic and everything the chapter-6 figures plot on ~debug."""
-        _, _, frame, pixel_coord, mode = seen
+        frame, pixel_coord, mode = seen.frame, seen.pixel_coord, seen.mode
         ep = self.episode
         targ_LOC = ep.allocator.targ_LOC
         seen_row = store_index(targ_LOC, frame.seen_xy)[ep.target] if ep.target >= 0 else -1

@@ -21,16 +21,17 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 import rospy
-from gazebo_msgs.srv import GetModelState
 from std_msgs.msg import Float32MultiArray, Int32, String
 
 from drone_ml_main import protocol
+from drone_ml_main.control.commander import GAZEBO_GET_MODEL_STATE, model_position
 from drone_ml_main.results.summary import EpisodeRecord, episode_summary, write_summary
 from drone_ml_main.rl.policies import make_policy
 from drone_ml_main.rl.rewards import known_open_targets
 
 
 NO_KNOWN_TARGET = "no_known_target"  # done_reason of the node's own: the rescans found nothing more to fly to
+SERVICE_TIMEOUT_S = 60.0  # wall s for get_model_state to come up and to answer
 DEBUG_WAIT_S = 10.0  # wall s to wait for the debug message of the last status's frame
 TARGET_ANSWERS = (protocol.RESULT_REACHED, protocol.RESULT_ALREADY_REACHED, protocol.RESULT_UNKNOWN_TARGET)
 
@@ -60,8 +61,7 @@ class FollowTargets:
         rospy.Subscriber(protocol.STATUS_TOPIC, String, self._on_status, queue_size=50)
         rospy.Subscriber(protocol.STATE_TOPIC, Float32MultiArray, self._on_state, queue_size=10)
         rospy.Subscriber("actuate_RL_choice/debug", String, self._on_debug, queue_size=10)
-        rospy.wait_for_service("/gazebo/get_model_state", timeout=60.0)
-        self.get_model = rospy.ServiceProxy("/gazebo/get_model_state", GetModelState)
+        rospy.wait_for_service(GAZEBO_GET_MODEL_STATE, timeout=SERVICE_TIMEOUT_S)
 
     def _on_status(self, msg: String) -> None:
         status = json.loads(msg.data)
@@ -147,8 +147,8 @@ class FollowTargets:
         """The cubes where the simulator has them now (Gazebo get_model_state), else where the reset put them."""
         truth = []
         for i, xy in enumerate(reset.get("true_targets", [])):
-            s = self.get_model(model_name=f"target_{i}", relative_entity_name="map")
-            truth.append((s.pose.position.x, s.pose.position.y) if s.success else tuple(xy))
+            position = model_position(f"target_{i}", SERVICE_TIMEOUT_S)
+            truth.append(position[:2] if position is not None else tuple(xy))
         return truth
 
     def run(self) -> List[Dict[str, Any]]:

@@ -21,11 +21,12 @@ from typing import Dict, List, Tuple
 
 import rospy
 from gazebo_msgs.msg import ModelState
-from gazebo_msgs.srv import GetModelState, SetModelState
+from gazebo_msgs.srv import SetModelState
 from mavros_msgs.msg import CommandCode, State, Waypoint, WaypointReached
 from mavros_msgs.srv import CommandBool, SetMode, WaypointPush
 from nav_msgs.msg import Odometry
 
+from drone_ml_main.control.commander import model_position
 from drone_ml_main.results.summary import write_summary
 from uav_common.scenarios import scenario_positions
 
@@ -60,7 +61,6 @@ class WaypointMission:
         self.set_mode = rospy.ServiceProxy("/mavros/set_mode", SetMode)
         self.arm = rospy.ServiceProxy("/mavros/cmd/arming", CommandBool)
         self.set_model = rospy.ServiceProxy("/gazebo/set_model_state", SetModelState)
-        self.get_model = rospy.ServiceProxy("/gazebo/get_model_state", GetModelState)
         self.lock = threading.Lock()
         self.reached: Dict[int, float] = {}  # mission seq -> sim time reported reached
         self.truth: List[Tuple[float, float, float]] = []  # (t, x, y) of the true pose
@@ -84,10 +84,10 @@ class WaypointMission:
             ms.pose.position.x, ms.pose.position.y = x, y
             ms.pose.orientation.w = 1.0
             self.set_model(model_state=ms)
-        surveyed = []
-        for i in range(len(cubes)):
-            s = self.get_model(model_name=f"target_{i}", relative_entity_name="map")
-            surveyed.append((s.pose.position.x, s.pose.position.y))
+        surveyed = []  # where the simulator rested them (the GPS survey of this baseline); else where they were put
+        for i, xy in enumerate(cubes):
+            position = model_position(f"target_{i}", 60.0)
+            surveyed.append(position[:2] if position is not None else tuple(xy))
         order = nearest_first((0.0, 0.0), surveyed)
         items = [Waypoint(frame=Waypoint.FRAME_LOCAL_ENU, command=CommandCode.NAV_TAKEOFF, z_alt=self.altitude,
                           autocontinue=True)]
