@@ -20,10 +20,11 @@ import tempfile
 from pathlib import Path
 from typing import Dict, List, Optional
 
+from drone_ml_main.protocol import DEBUG_TOPIC
+
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN_DIR = ROOT / "tests" / "goldens"
 WALL_CLOCK_KEYS = ("wall_time_s", "wall_time_total_s", "real_time_factor")  # the only non-deterministic fields
-DEBUG_TOPIC = "/actuate_RL_choice/debug"
 
 # name -> mission.py arguments
 CASES: Dict[str, List[str]] = {

@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 from typing import List, Optional
 
+from drone_ml_main import protocol
 from drone_ml_main.launcher import RosLaunch, wait_for_master_topic
 
 
@@ -67,7 +68,7 @@ def run_mission(args: argparse.Namespace) -> Optional[dict]:
         capture = None
         try:
             if args.rviz and args.policy != "waypoint" and wait_for_master_topic(
-                    launch.env, "/actuate_RL_choice/debug", 120.0):
+                    launch.env, protocol.DEBUG_TOPIC, 120.0):
                 from drone_ml_main.results.rviz_capture import RvizCapture
 
                 try:

@@ -10,6 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from drone_ml_main import protocol
 from drone_ml_main.launcher import RosLaunch, wait_for_master_topic
 
 
@@ -20,7 +21,7 @@ def main() -> int:
     module, args = sys.argv[1], sys.argv[2:]
     log = Path("runs/rl_ros/launch.log")
     with RosLaunch(["drone_ml_main", "rl_ros_env.launch"], log_path=log) as launch:
-        if not wait_for_master_topic(launch.env, "/actuate_RL_choice/debug", 180.0):
+        if not wait_for_master_topic(launch.env, protocol.DEBUG_TOPIC, 180.0):
             print(f"rl_ros: the control node did not come up; see {log}", file=sys.stderr)
             return 1
         return subprocess.run([sys.executable, "-m", f"drone_ml_main.{module}", *args], env=launch.env).returncode

@@ -44,6 +44,7 @@ DONE_REASONS: Tuple[str, ...] = (IS_OUT_OF_BONDS, IS_UPSIDE_DOWN, IS_DISARMED, T
 ACTION_TOPIC = "RL_choice"                  # std_msgs/Int32
 STATUS_TOPIC = "RL_episode_status"          # std_msgs/String, JSON
 STATE_TOPIC = "BGRcam_state_env_topic"      # std_msgs/Float32MultiArray, state_cam flattened (12 floats)
+DEBUG_TOPIC = "/actuate_RL_choice/debug"    # std_msgs/String, JSON per frontal frame (the control node's ~debug)
 PREDICTION_TOPIC = "prediction_img"         # sensor_msgs/Image mono8, the U-Net mask
 CONTOUR_TOPIC = "contour_img"               # sensor_msgs/Image bgr8, thesis 4.1.3
 SCENARIO_SEED_PARAM = "RL_scenario_seed"    # int: the target layout of the next reset (set by an RL environment)

@@ -60,7 +60,7 @@ class FollowTargets:
         self.pub = rospy.Publisher(protocol.ACTION_TOPIC, Int32, queue_size=10, latch=True)
         rospy.Subscriber(protocol.STATUS_TOPIC, String, self._on_status, queue_size=50)
         rospy.Subscriber(protocol.STATE_TOPIC, Float32MultiArray, self._on_state, queue_size=10)
-        rospy.Subscriber("actuate_RL_choice/debug", String, self._on_debug, queue_size=10)
+        rospy.Subscriber(protocol.DEBUG_TOPIC, String, self._on_debug, queue_size=10)
         rospy.wait_for_service(GAZEBO_GET_MODEL_STATE, timeout=SERVICE_TIMEOUT_S)
 
     def _on_status(self, msg: String) -> None:

@@ -25,6 +25,7 @@ from nav_msgs.msg import Odometry, Path
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
+from drone_ml_main import protocol
 from drone_ml_main.results.markers import (PathDecimator, build_markers, build_path, parse_debug,
                                            true_targets_from_model_states)
 
@@ -44,7 +45,7 @@ class MissionMarkers:
         self._last_path = -math.inf
         self.pub_markers = rospy.Publisher("/mission_markers", MarkerArray, queue_size=2, latch=True)
         self.pub_path = rospy.Publisher("/mission_path", Path, queue_size=2, latch=True)
-        rospy.Subscriber("/actuate_RL_choice/debug", String, self._on_debug, queue_size=5)
+        rospy.Subscriber(protocol.DEBUG_TOPIC, String, self._on_debug, queue_size=5)
         rospy.Subscriber("/gazebo/model_states", ModelStates, self._on_models, queue_size=2)
         rospy.Subscriber("/uav_sim_bridge/ground_truth/odom", Odometry, self._on_odom, queue_size=20)
 

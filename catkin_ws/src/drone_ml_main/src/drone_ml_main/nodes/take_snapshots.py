@@ -28,6 +28,7 @@ import rospy
 from sensor_msgs.msg import Image
 from std_msgs.msg import Empty
 
+from drone_ml_main import protocol
 from drone_ml_main.params import PACKAGE_DIR
 from uav_common.sensor_messages import image_to_bgr
 
@@ -36,7 +37,6 @@ PathLike = Union[str, os.PathLike]
 
 DEFAULT_IMAGES_DIR: Path = (PACKAGE_DIR
                             / "segmentation_model" / "samples" / "images")
-IMAGE_TOPIC = "/depth_camera_frontal/rgb/image_raw"
 REQUEST_TOPIC = "/take_snapshot"
 _IMAGE_NAME = re.compile(r"^image(\d+)\.png$")
 _SUPPORTED_ENCODINGS = ("bgr8", "rgb8")
@@ -95,7 +95,7 @@ class SnapshotNode:
         with self._lock:
             msg = self._latest
         if msg is None:
-            rospy.logwarn("no frame received on %s yet: snapshot skipped", IMAGE_TOPIC)
+            rospy.logwarn("no frame received on %s yet: snapshot skipped", protocol.FRONTAL_IMAGE_TOPIC)
             return None
         try:
             path = save_snapshot(image_to_bgr(msg), self._images_dir)
@@ -121,7 +121,7 @@ def main() -> None:
     """Start the ``take_snapshots`` node."""
     rospy.init_node("take_snapshots")
     node = SnapshotNode(rospy.get_param("~images_dir", str(DEFAULT_IMAGES_DIR)))
-    rospy.Subscriber(IMAGE_TOPIC, Image, node.on_image, queue_size=1, buff_size=2 ** 24)
+    rospy.Subscriber(protocol.FRONTAL_IMAGE_TOPIC, Image, node.on_image, queue_size=1, buff_size=2 ** 24)
     rospy.Subscriber(REQUEST_TOPIC, Empty, node.on_request, queue_size=10)
     if rospy.get_param("~read_terminal", sys.stdin is not None and sys.stdin.isatty()):
         threading.Thread(target=node.read_terminal, name="snapshot-terminal", daemon=True).start()

@@ -38,15 +38,17 @@ from sensor_msgs.msg import Image
 from std_msgs.msg import UInt32
 from torch import nn
 
+from drone_ml_main import protocol
 from drone_ml_main.perception.mask_analysis import contour_image
 from drone_ml_main.segmentation.unet import (DEFAULT_MODEL_PATH, INPUT_HEIGHT, INPUT_WIDTH, TARGET_THRESHOLD,
                                              load_inference_model, predict_mask)
 from uav_common.sensor_messages import bgr_image, image_to_bgr, mono8_image
 
 
-IMAGE_TOPIC = "/depth_camera_frontal/rgb/image_raw"
-PREDICTION_TOPIC = "prediction_img"
-CONTOUR_TOPIC = "contour_img"
+# The thesis named this node test_segmentation_model; it is a node, not a test module: pytest must not collect it
+# (nor its TestSegm class, the thesis's name for the node class).
+__test__ = False
+
 DROPPED_TOPIC = "~dropped_frames"
 #: Subscriber buffer (bytes): far above one 168 x 112 bgr8 frame (56 kB), so rospy never splits a read.
 BUFF_SIZE = 2 ** 24
@@ -128,11 +130,12 @@ class TestSegm:
         self.frames: LatestFrameBuffer[Image] = LatestFrameBuffer()
         self.processed = 0
         self._busy_s = 0.0
-        self.prediction_pub = rospy.Publisher(PREDICTION_TOPIC, Image, queue_size=1)
-        self.contour_pub = rospy.Publisher(CONTOUR_TOPIC, Image, queue_size=1)
+        self.prediction_pub = rospy.Publisher(protocol.PREDICTION_TOPIC, Image, queue_size=1)
+        self.contour_pub = rospy.Publisher(protocol.CONTOUR_TOPIC, Image, queue_size=1)
         self.dropped_pub = rospy.Publisher(DROPPED_TOPIC, UInt32, queue_size=1, latch=True)
         self._worker = threading.Thread(target=self._work, name="segmentation_worker", daemon=True)
-        self.subscriber = rospy.Subscriber(IMAGE_TOPIC, Image, self.cam_callback, queue_size=1, buff_size=BUFF_SIZE)
+        self.subscriber = rospy.Subscriber(protocol.FRONTAL_IMAGE_TOPIC, Image, self.cam_callback, queue_size=1,
+                                           buff_size=BUFF_SIZE)
 
     def cam_callback(self, msg: Image) -> None:
         """Keep the newest frame only; the worker segments it when free (a frame it never took is dropped)."""
@@ -193,6 +196,7 @@ def main() -> None:
     node = TestSegm(model, threshold, stats_period)
     node.start()
     rospy.loginfo(f"test_segmentation_model: {model_path} (epoch {meta.get('epoch')}, validation IoU "
-                  f"{meta.get('val_iou')}), {threads} thread(s); {IMAGE_TOPIC} -> {PREDICTION_TOPIC}, {CONTOUR_TOPIC}")
+                  f"{meta.get('val_iou')}), {threads} thread(s); {protocol.FRONTAL_IMAGE_TOPIC} -> "
+                  f"{protocol.PREDICTION_TOPIC}, {protocol.CONTOUR_TOPIC}")
     rospy.spin()
     node.stop()

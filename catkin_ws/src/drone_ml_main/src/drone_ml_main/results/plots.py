@@ -52,7 +52,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.patches import Ellipse, Rectangle  # noqa: E402
 
-from drone_ml_main.protocol import N_TARGETS, RESULT_REACHED, RESULT_RESET_DONE  # noqa: E402
+from drone_ml_main.protocol import DEBUG_TOPIC, N_TARGETS, RESULT_REACHED, RESULT_RESET_DONE  # noqa: E402
 from drone_ml_main.results.matching import match_rows, position_rows  # noqa: E402
 
 
@@ -63,12 +63,11 @@ DPI = 100
 IMAGE_SIZE = (int(FIGSIZE[0] * DPI), int(FIGSIZE[1] * DPI))
 """(width, height) in pixels of every figure."""
 
-TOPIC_DEBUG = "/actuate_RL_choice/debug"
 TOPIC_MODELS = "/gazebo/model_states"
 TOPIC_STATUS = "/RL_episode_status"
 TOPIC_POSE = "/mavros/local_position/pose"
 TOPIC_ODOM = "/uav_sim_bridge/ground_truth/odom"
-TOPICS = (TOPIC_DEBUG, TOPIC_MODELS, TOPIC_STATUS, TOPIC_POSE, TOPIC_ODOM)
+TOPICS = (DEBUG_TOPIC, TOPIC_MODELS, TOPIC_STATUS, TOPIC_POSE, TOPIC_ODOM)
 
 FIGURES: Tuple[Tuple[str, str, str], ...] = (
     ("6.1", "fig6_1_targets_xy.png", "Predicted vs true target position (x, y)"),
@@ -150,7 +149,7 @@ def load_bag(path: Any, summary_path: Optional[Any] = None) -> MissionData:
         raise ValueError(f"cannot read {bag_path} as a rosbag: {exc}") from exc
     with bag:
         for topic, msg, stamp in bag.read_messages(topics=list(TOPICS)):
-            if topic == TOPIC_DEBUG:
+            if topic == DEBUG_TOPIC:
                 try:
                     d = json.loads(msg.data)
                 except (ValueError, TypeError):
@@ -186,7 +185,7 @@ def load_bag(path: Any, summary_path: Optional[Any] = None) -> MissionData:
                 truth_t.append(msg.header.stamp.to_sec() or stamp.to_sec())
                 truth_xyz.append((p.x, p.y, p.z))
     if not debug:
-        raise ValueError(f"mission bag {bag_path} has no {TOPIC_DEBUG} messages: nothing to plot "
+        raise ValueError(f"mission bag {bag_path} has no {DEBUG_TOPIC} messages: nothing to plot "
                          f"(was the control node running while it recorded?)")
     debug.sort(key=lambda d: float(d["t"]))
     status.sort(key=lambda s: float(s.get("t", 0.0)))
