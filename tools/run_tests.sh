@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Runs every test: pytest unit tests, then each rostest launch file, under one virtual display.
-# Prints one closing line "N passed, N failed" over both, and fails when nothing ran.
+# Prints one closing line "N passed, N failed" over both, and fails when nothing ran. A skipped test counts as
+# failed unless tests/skip_allowlist.txt names it (that file says why each entry may skip).
 set -o pipefail  # no -u: ROS setup scripts read unset variables
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -29,22 +30,68 @@ if [ -z "${DISPLAY:-}" ]; then
 fi
 
 passed=0; failed=0
+allowlist="$root/tests/skip_allowlist.txt"
 
-# 1. Unit tests (skipped with ROSTEST_ONLY=1).
+# 1. Unit tests (skipped with ROSTEST_ONLY=1). A skipped or xfail test not on the allow-list is a failure, named.
 if [ -z "${ROSTEST_ONLY:-}" ]; then
   "$root/.venv/bin/python3" -m pytest -q -p no:cacheprovider --junitxml="$results/pytest.xml" ${PYTEST_ARGS:-}
   pytest_rc=$?
-  read -r p f < <("$root/.venv/bin/python3" - "$results/pytest.xml" <<'PY'
+  read -r p f < <("$root/.venv/bin/python3" - "$results/pytest.xml" "$allowlist" <<'PY'
 import sys, xml.etree.ElementTree as ET
-r = ET.parse(sys.argv[1]).getroot()
-s = r if r.tag == "testsuite" else r.find("testsuite")
-t, e, fl, sk = (int(s.get(k, 0)) for k in ("tests", "errors", "failures", "skipped"))
-print(t - e - fl - sk, e + fl)
+
+def entries(path):
+    """Allow-list lines without comments and blanks."""
+    try:
+        lines = open(path, encoding="utf-8").read().splitlines()
+    except FileNotFoundError:
+        return []
+    return [e for e in (line.split("#", 1)[0].strip() for line in lines) if e]
+
+def allowed(classname, name, entry):
+    """pytest's junit names a test classname="dir.sub.test_mod[.Class]", name="test_x[param]"."""
+    if "::" not in entry:
+        return entry in (name, name.split("[")[0])
+    path, *rest = entry.split("::")
+    module = (path[:-3] if path.endswith(".py") else path).replace("/", ".")
+    return ".".join([module] + rest[:-1]) == classname and rest[-1] in (name, name.split("[")[0])
+
+root = ET.parse(sys.argv[1]).getroot()
+allow = [e for e in entries(sys.argv[2]) if not e.endswith(".py")]
+t = e = fl = ok_skips = 0
+bad = []
+for suite in ([root] if root.tag == "testsuite" else root.iter("testsuite")):
+    t += int(suite.get("tests", 0)); e += int(suite.get("errors", 0)); fl += int(suite.get("failures", 0))
+for case in root.iter("testcase"):
+    skip = case.find("skipped")
+    if skip is None:
+        continue
+    cls, name = case.get("classname", ""), case.get("name", "")
+    if any(allowed(cls, name, a) for a in allow):
+        ok_skips += 1
+    else:
+        bad.append(f"{cls}::{name}: {skip.get('message', '')}")
+for line in bad:
+    print(f"[tests] FAILED: skipped, not on tests/skip_allowlist.txt: {line}", file=sys.stderr)
+if ok_skips:
+    print(f"[tests] {ok_skips} skipped test(s) on the allow-list", file=sys.stderr)
+print(t - e - fl - ok_skips - len(bad), e + fl + len(bad))
 PY
   ) || { p=0; f=1; }
   passed=$((passed + p)); failed=$((failed + f))
   [ "$pytest_rc" -ne 0 ] && [ "$f" -eq 0 ] && failed=$((failed + 1))   # e.g. collection errors or zero tests
 fi
+
+# rosunit 1.15 records a skipTest as a pass and prints no skipped count, so a rostest's skips cannot be seen when
+# it runs: a node test file that can skip at all fails the run unless the allow-list names its path.
+for nt in catkin_ws/src/*/test/*_node_test.py; do
+  [ -e "$nt" ] || continue
+  grep -qE 'skipTest|unittest\.skip|SkipTest' "$nt" || continue
+  listed=$(sed -e 's/#.*//' -e 's/^[[:space:]]*//' -e 's/[[:space:]]*$//' "$allowlist" 2>/dev/null)
+  if ! grep -qxF "$nt" <<<"$listed"; then
+    echo "[tests] FAILED: $nt can skip (rosunit reports a skip as a pass) and is not on tests/skip_allowlist.txt"
+    failed=$((failed + 1))
+  fi
+done
 
 # 2. Integration tests: every catkin_ws/src/<pkg>/test/*.test, one rostest (own master) each.
 for t in catkin_ws/src/*/test/*.test; do

@@ -1,7 +1,10 @@
 """Commander and key-control node against a fake rospy: setpoint masks, every failure path (missing service,
-raising or hung call, FCU refusal), the OFFBOARD warm-up, setControlPosMode and the g -> AUTO.LOITER sequence."""
+raising or hung call, FCU refusal), the OFFBOARD warm-up, setControlPosMode and the g -> AUTO.LOITER sequence.
+
+No assertion reads the wall clock: a hung service is one that waits on an event the test holds, and the OFFBOARD
+warm-up runs on a virtual clock, so the tests check what happens in which order, not how fast the machine is."""
 import math
-import time
+import threading
 
 import pytest
 import rospy
@@ -26,6 +29,25 @@ class FakeTimer:
     def shutdown(self): pass
 
 
+class VirtualClock:
+    """Stands in for the commander's ``time`` module: monotonic() only moves when the code under test sleeps."""
+
+    def __init__(self) -> None:
+        self.now = 1000.0
+        self.slept = 0.0
+
+    def monotonic(self) -> float:
+        return self.now
+
+    def sleep(self, seconds: float) -> None:
+        self.slept += seconds
+        self.now += seconds
+
+
+# Set when the test ends: a "hang" service call blocks on it (the commander must give up long before).
+HUNG_CALLS_RELEASE = threading.Event()
+
+
 @pytest.fixture
 def env(monkeypatch):
     monkeypatch.setattr(cm.rospy, "Publisher", FakePub)
@@ -42,7 +64,9 @@ def env(monkeypatch):
             calls.append(("call", self.name, req))
             b = behaviour.get(self.name)
             if b == "raise": raise rospy.ServiceException("boom")
-            if b == "hang": time.sleep(10)
+            if b == "hang":
+                HUNG_CALLS_RELEASE.wait(60.0)
+                calls.append(("answered", self.name, req))
             if b == "refuse":
                 return {"SetMode": SetModeResponse(mode_sent=False)}.get(self.t.__name__, CommandBoolResponse(success=False))
             if self.t.__name__ == "SetMode": return SetModeResponse(mode_sent=True)
@@ -57,7 +81,9 @@ def env(monkeypatch):
     for lvl in ("loginfo", "logwarn", "logerr"):
         monkeypatch.setattr(cm.rospy, lvl, lambda fmt, *a, lvl=lvl: logs.append((lvl, fmt % a)))
     c = cm.Commander(service_timeout=0.3)
-    return c, calls, behaviour, logs
+    HUNG_CALLS_RELEASE.clear()
+    yield c, calls, behaviour, logs
+    HUNG_CALLS_RELEASE.set()  # let the abandoned call threads finish
 
 
 def test_masks():
@@ -101,25 +127,33 @@ def test_failures(env):
     behaviour["/gazebo/set_model_state"] = "gz_refuse"
     assert c.setModelStateDrone() is False and "(nope)" in logs[-1][1]
     behaviour["mavros/set_mode"] = "hang"
-    t0 = time.monotonic()
+    calls.clear()
     assert c.setHoldMode() is False
-    assert time.monotonic() - t0 < 1.0 and "no answer" in logs[-1][1]
-    print(logs)
+    # it gave up after service_timeout while the server still had not answered
+    assert logs[-1] == ("logerr", "set mode AUTO.LOITER failed: service mavros/set_mode gave no answer within 0.3 s")
+    assert [x[0] for x in calls] == ["wait", "call"] and not HUNG_CALLS_RELEASE.is_set()
 
 
-def test_offboard_prestream(env):
+def test_offboard_prestream(env, monkeypatch):
     c, calls, behaviour, logs = env
-    # the fake timer never fires: prestream waits out the timeout and still asks
-    t0 = time.monotonic()
+    clock = VirtualClock()
+    monkeypatch.setattr(cm, "time", clock)
+    # the fake timer never fires: prestream waits out the whole service_timeout, then still asks for OFFBOARD
+    calls.clear()
     assert c.setOffboardMode()
-    assert 0.25 < time.monotonic() - t0 < 1.0
+    assert clock.slept == pytest.approx(c.service_timeout, abs=0.011) and c._stream_count == 0
+    assert [(x[0], x[1]) for x in calls] == [("wait", "mavros/set_mode"), ("call", "mavros/set_mode")]
+    assert calls[-1][2].custom_mode == "OFFBOARD"
     timer = FakeTimer.instances[-1]
     assert abs(timer.period.to_sec() - 0.05) < 1e-9
-    for _ in range(12): timer.cb(None)
-    t0 = time.monotonic()
+    # once the stream has sent OFFBOARD_PRESTREAM_MSGS setpoints the mode is asked for without any wait
+    for _ in range(cm.OFFBOARD_PRESTREAM_MSGS + 2): timer.cb(None)
+    clock.slept = 0.0
+    calls.clear()
     assert c.setOffboardMode()
-    assert time.monotonic() - t0 < 0.1
+    assert clock.slept == 0.0 and [x[1] for x in calls if x[0] == "call"] == ["mavros/set_mode"]
     msgs = c._setpoint_pub.msgs
+    assert len(msgs) == cm.OFFBOARD_PRESTREAM_MSGS + 2
     assert msgs[-1].coordinate_frame == PositionTarget.FRAME_BODY_NED and msgs[-1].velocity.x == 0
 
 

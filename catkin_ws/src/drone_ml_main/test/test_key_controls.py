@@ -3,8 +3,9 @@ import math
 
 import pytest
 
-from drone_ml_main.control.key_controls import (ZERO_VELOCITY, Axis, CommanderAction, KeyCommand, KeyCommandError,
-                                                KeyControlState, VelocityCommand, parse_key_command, point_reached)
+from drone_ml_main.control.key_controls import (MAX_GOTO_DISTANCE, ZERO_VELOCITY, Axis, CommanderAction, KeyCommand,
+                                                KeyCommandError, KeyControlState, VelocityCommand, check_goto_point,
+                                                parse_key_command, point_reached)
 
 
 LIN, ANG = 0.7, math.radians(30.0)
@@ -167,6 +168,42 @@ def test_goto_sets_target_and_directional_key_cancels_it(keys):
     press(keys, "g -5 -2 4")
     assert press(keys, "Up").velocity == (0.0, 0.0, LIN, 0.0)
     assert keys.goto_target is None
+
+
+@pytest.mark.parametrize("text", ["g 1e9 0 0", "g 0 -1e9 3", "g 0 0 10000.5", "g 8000 7000 2", "g 1e308 1e308 0"])
+def test_goto_far_outside_the_workspace_refused(keys, text):
+    press(keys, "w")
+    with pytest.raises(KeyCommandError, match=r"point follow target \(.*\) is .* m from the local origin, beyond "
+                                              r"the 10000 m any setpoint may be"):
+        press(keys, text)
+    assert keys.goto_target is None and keys.direction(Axis.X) == 1  # refused before anything changed
+
+
+def test_goto_limit_is_the_bridges_setpoint_limit():
+    # the simulated PX4 refuses position setpoints beyond this norm (uav_sim_bridge.fcu.setpoints)
+    assert MAX_GOTO_DISTANCE == 10000.0
+    assert parse_key_command("g 10000 0 0").point == (10000.0, 0.0, 0.0)  # on the limit: still a target
+    assert parse_key_command("g -6000 -7000 3").point == (-6000.0, -7000.0, 3.0)
+
+
+def test_goto_point_built_by_hand_is_checked_too(keys):
+    with pytest.raises(KeyCommandError, match="beyond the 10000 m"):
+        keys.apply(KeyCommand("g", (0.0, 2e4, 1.0)))
+    with pytest.raises(KeyCommandError, match="not finite"):
+        keys.apply(KeyCommand("g", (0.0, float("inf"), 1.0)))
+    with pytest.raises(KeyCommandError, match="x, y and z in m"):
+        check_goto_point((1.0, 2.0))
+    assert keys.goto_target is None
+    assert check_goto_point([1, 2, 3]) == (1.0, 2.0, 3.0)
+
+
+def test_refusal_of_a_huge_message_stays_short():
+    with pytest.raises(KeyCommandError) as info:
+        parse_key_command("g 1 2 " + "x" * 100000)
+    assert len(str(info.value)) < 200 and "..." in str(info.value)
+    with pytest.raises(KeyCommandError) as info:
+        parse_key_command("z" * 100000)
+    assert len(str(info.value)) < 300
 
 
 def test_speeds_must_be_positive():

@@ -10,6 +10,7 @@ inline ``math.radians`` calls so the unit of every angle parameter is decided he
 from __future__ import annotations
 
 import copy
+import difflib
 import functools
 import math
 import os
@@ -39,20 +40,73 @@ ALIASES: Dict[str, str] = {
 _MISSING = object()
 
 
+class ParamFileError(ValueError):
+    """A parameter yaml that cannot be used as the catalogue; the message names the file (and line)."""
+
+
+class UnknownParamError(KeyError):
+    """A parameter name the catalogue does not hold; the message names it and the catalogue's file."""
+
+    def __str__(self) -> str:  # KeyError's own str() would quote the whole sentence
+        return str(self.args[0]) if self.args else ""
+
+
+class Catalogue(dict):
+    """The parsed parameter yaml: a plain dict that also remembers the file it came from (``source``)."""
+
+    source: Optional[Path] = None
+
+
+class _CatalogueLoader(yaml.SafeLoader):
+    """yaml.SafeLoader that refuses a key given twice in one mapping (safe_load would keep the last silently)."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> Dict[Any, Any]:
+        seen: Dict[Any, int] = {}
+        for key_node, _value in node.value:
+            key = self.construct_object(key_node, deep=True)
+            if isinstance(key, (str, int, float, bool)) and key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"key '{key}' given twice (first on line {seen[key]})", key_node.start_mark)
+            seen[key] = key_node.start_mark.line + 1
+        return super().construct_mapping(node, deep=deep)
+
+
 def load_params(path: Optional[PathLike] = None) -> Dict[str, Any]:
     """Parse a parameter yaml (default: the package's config/Iris_param.yaml) into a new dict.
 
-    Raises FileNotFoundError for a missing file and ValueError when the file is not a yaml mapping.
+    Raises FileNotFoundError for a missing file and ParamFileError (a ValueError) naming the file and line for
+    a yaml syntax error, a key given twice, text that is not UTF-8, or a file that is not a yaml mapping.
     """
     return _read_yaml(Path(path) if path is not None else DEFAULT_PARAM_PATH)
 
 
 def _read_yaml(path: Path) -> Dict[str, Any]:
-    with open(path, "r", encoding="utf-8") as f:
-        data = yaml.safe_load(f)
+    try:
+        with open(path, "r", encoding="utf-8") as f:
+            data = yaml.load(f, Loader=_CatalogueLoader)  # a SafeLoader: builds no arbitrary objects
+    except yaml.YAMLError as exc:
+        raise ParamFileError(f"parameter file {path}{_yaml_where(exc)}: invalid yaml: {_yaml_problem(exc)}") from None
+    except UnicodeDecodeError as exc:
+        raise ParamFileError(f"parameter file {path}: not UTF-8 text (byte {exc.start}: {exc.reason})") from None
     if not isinstance(data, dict):
-        raise ValueError(f"parameter file {path} is not a yaml mapping")
-    return data
+        raise ParamFileError(f"parameter file {path} is not a yaml mapping of name: value "
+                             f"(got {type(data).__name__})")
+    catalogue = Catalogue(data)
+    catalogue.source = path
+    return catalogue
+
+
+def _yaml_where(exc: yaml.YAMLError) -> str:
+    """' line L column C' of a yaml error (1-based), or '' when yaml gives no position."""
+    mark = getattr(exc, "problem_mark", None)
+    return "" if mark is None else f" line {mark.line + 1} column {mark.column + 1}"
+
+
+def _yaml_problem(exc: yaml.YAMLError) -> str:
+    """The one-line reason of a yaml error, without the source excerpt yaml adds to str(exc)."""
+    parts = [getattr(exc, "context", None), getattr(exc, "problem", None)]
+    text = ", ".join(p for p in parts if p)
+    return text or str(exc).splitlines()[0]
 
 
 @functools.lru_cache(maxsize=1)
@@ -87,14 +141,23 @@ def get_param(name: str, params: Optional[Dict[str, Any]] = None) -> Any:
     """Value of a thesis parameter: ROS (~name, then name) when rospy is initialised, else the yaml.
 
     ``params`` replaces the package yaml as catalogue and fallback (e.g. a dict from :func:`load_params`).
-    Raises KeyError naming the parameter and the file when the name is unknown.
+    Raises UnknownParamError (a KeyError) naming the parameter and the catalogue's file when the name is unknown.
     """
     key = canonical_name(name)
     catalogue = params if params is not None else _default_catalogue()
     if key not in catalogue:
-        raise KeyError(f"unknown drone_ml_main parameter '{name}' (not in {DEFAULT_PARAM_PATH.name})")
+        raise UnknownParamError(_unknown_message(name, catalogue))
     value = _rospy_value(key)
     return copy.deepcopy(catalogue[key]) if value is _MISSING else value
+
+
+def _unknown_message(name: str, catalogue: Dict[str, Any]) -> str:
+    """'unknown ... parameter' naming the catalogue's file and the closest names it does hold."""
+    source = getattr(catalogue, "source", None)
+    where = f"not in {source}" if source is not None else "not in the given parameter dict"
+    close = difflib.get_close_matches(name, [k for k in catalogue if isinstance(k, str)], n=3)
+    hint = f"; did you mean {', '.join(repr(c) for c in close)}?" if close else ""
+    return f"unknown drone_ml_main parameter '{name}' ({where}){hint}"
 
 
 def get_float(name: str, params: Optional[Dict[str, Any]] = None) -> float:

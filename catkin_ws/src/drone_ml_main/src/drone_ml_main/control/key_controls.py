@@ -4,6 +4,9 @@ Pure logic, no ROS. A key command is the text published on /key_control: a singl
 'h', 'k', 'x', 'q', 'w', 's', 'a', 'd', 'Up', 'Down', 'Left', 'Right') or "g x y z" (point follow, local ENU
 metres).
 
+A point follow target further than MAX_GOTO_DISTANCE from the local origin is refused (KeyCommandError): no
+field of the thesis is kilometres wide, so such a point is a typo or a unit slip ('g 1e9 0 0').
+
 Velocities are in the thesis's command frame (2.1.4): centred on the UAV, x-y plane level, turning with the
 heading; axes FLU (x forward, y left, z up), so 'd' (strafe right, "strafe velocity > 0" in table 2.2) is
 -y. Yaw rate is positive counter-clockwise seen from above ('Left').
@@ -80,6 +83,11 @@ KEY_DESCRIPTIONS: Dict[str, str] = {
 SINGLE_KEYS: Tuple[str, ...] = tuple(k for k in KEY_DESCRIPTIONS if k != "g")
 GOTO_KEY = "g"
 
+#: m, the furthest point follow target from the local origin. The simulated PX4 refuses position setpoints
+#: beyond the same norm (uav_sim_bridge/fcu/setpoints.py MAX_POSITION_NORM, and fcu/mission.py for mission
+#: items); it is repeated here because drone_ml_main must not import the simulator (it also flies real PX4).
+MAX_GOTO_DISTANCE: float = 10000.0
+
 
 @dataclass(frozen=True)
 class KeyCommand:
@@ -121,14 +129,41 @@ class KeyResult:
     goto: Optional[Vec3] = None
 
 
+def _shown(text: object, limit: int = 60) -> str:
+    """repr(text) cut to ``limit`` characters: a refusal is logged, and a megabyte message must not be."""
+    shown = repr(text)
+    return shown if len(shown) <= limit else shown[:limit - 3] + "..."
+
+
 def _parse_float(token: str, text: str) -> float:
+    value: Optional[float]
     try:
         value = float(token)
     except ValueError:
-        raise KeyCommandError(f"bad point follow command {text!r}: {token!r} is not a number") from None
-    if not math.isfinite(value):
-        raise KeyCommandError(f"bad point follow command {text!r}: {token!r} is not a finite number")
+        value = None
+    if value is None or not math.isfinite(value):
+        what = "a number" if value is None else "a finite number"
+        raise KeyCommandError(f"bad point follow command {_shown(text)}: {_shown(token, 30)} is not {what}")
     return value
+
+
+def check_goto_point(point: Sequence[float]) -> Vec3:
+    """The point follow target as a float triple; KeyCommandError when it is not three finite numbers within
+    MAX_GOTO_DISTANCE (m) of the local origin.
+
+    :param point: x, y, z in the local ENU frame, m.
+    """
+    try:
+        x, y, z = (float(v) for v in point)
+    except (TypeError, ValueError):
+        raise KeyCommandError(f"a point follow target is x, y and z in m, got {_shown(point)}") from None
+    if not all(math.isfinite(v) for v in (x, y, z)):
+        raise KeyCommandError(f"point follow target ({x:g}, {y:g}, {z:g}) is not finite")
+    distance = math.sqrt(x * x + y * y + z * z)
+    if distance > MAX_GOTO_DISTANCE:
+        raise KeyCommandError(f"point follow target ({x:g}, {y:g}, {z:g}) is {distance:g} m from the local origin, "
+                              f"beyond the {MAX_GOTO_DISTANCE:g} m any setpoint may be (local ENU metres?)")
+    return (x, y, z)
 
 
 def parse_key_command(text: str) -> KeyCommand:
@@ -141,13 +176,13 @@ def parse_key_command(text: str) -> KeyCommand:
     key = tokens[0]
     if key == GOTO_KEY:
         if len(tokens) != 4:
-            raise KeyCommandError(f"bad point follow command {text!r}: expected 'g x y z' with three numbers")
-        x, y, z = (_parse_float(t, text) for t in tokens[1:])
-        return KeyCommand(GOTO_KEY, (x, y, z))
+            raise KeyCommandError(f"bad point follow command {_shown(text)}: expected 'g x y z' with three numbers")
+        point = tuple(_parse_float(t, text) for t in tokens[1:])
+        return KeyCommand(GOTO_KEY, check_goto_point(point))
     if key not in SINGLE_KEYS:
-        raise KeyCommandError(f"unknown key {key!r}; valid keys: {', '.join(KEY_DESCRIPTIONS)}")
+        raise KeyCommandError(f"unknown key {_shown(key, 30)}; valid keys: {', '.join(KEY_DESCRIPTIONS)}")
     if len(tokens) != 1:
-        raise KeyCommandError(f"key {key!r} takes no arguments, got {text!r}")
+        raise KeyCommandError(f"key {key!r} takes no arguments, got {_shown(text)}")
     return KeyCommand(key)
 
 
@@ -227,9 +262,10 @@ class KeyControlState:
         if key == GOTO_KEY:
             if command.point is None:
                 raise KeyCommandError("'g' needs a point: 'g x y z'")
+            point = check_goto_point(command.point)  # a KeyCommand may be built without parse_key_command
             self.stop()
-            self._goto = command.point
-            return KeyResult(None, (CommanderAction.GOTO,), command.point)
+            self._goto = point
+            return KeyResult(None, (CommanderAction.GOTO,), point)
         if key == "x":
             self._fast = not self._fast
             return KeyResult(self.velocity_command(), (CommanderAction.OFFBOARD,))

@@ -11,6 +11,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import pickle
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Tuple, Union
 
@@ -37,6 +38,13 @@ DEFAULT_MODEL_PATH: Path = (PACKAGE_DIR
                             / "segmentation_model" / "model" / "unet_weights.pt")
 TRAIN_COMMAND: str = "make train-segmentation"
 _CHECKPOINT_FORMAT: str = "drone_ml_main.unet/1"
+# What torch.load raises for a file that is not a whole checkpoint: a truncated zip (OSError EINVAL, RuntimeError
+# from the zip reader), an empty file (EOFError), stray bytes (UnpicklingError, KeyError, ValueError).
+_UNREADABLE = (OSError, RuntimeError, EOFError, pickle.UnpicklingError, KeyError, ValueError, IndexError)
+
+
+class CheckpointError(ValueError):
+    """A U-Net weights file that cannot be used; the message names the file and what is wrong with it."""
 
 
 class _DoubleConv(nn.Sequential):
@@ -196,23 +204,63 @@ def load_checkpoint(path: Optional[PathLike] = None) -> Tuple[UNet, Dict[str, An
     """The UNet (eval mode, CPU) and the meta dict stored by save_checkpoint.
 
     :param path: checkpoint file (default: segmentation_model/model/unet_weights.pt of this package).
-    Raises FileNotFoundError, naming the training command, when the file is missing.
+    Raises FileNotFoundError, naming the training command, when the file is missing, and CheckpointError (a
+    ValueError) naming the file when it is truncated, corrupt, not a checkpoint of this package, or its weights
+    do not fit the network or are not finite.
     """
     target = DEFAULT_MODEL_PATH if path is None else Path(path)
     if not target.is_file():
         raise FileNotFoundError(f"no U-Net weights at {target}: train the segmentation model first "
                                 f"(`{TRAIN_COMMAND}`, or segmentation_model/model/train_model.py --out {target})")
-    payload = torch.load(target, map_location="cpu", weights_only=True)
-    if not isinstance(payload, dict) or payload.get("format") != _CHECKPOINT_FORMAT:
-        raise ValueError(f"{target} is not a drone_ml_main U-Net checkpoint (written by save_checkpoint)")
-    model = UNet(**payload["config"])
-    model.load_state_dict(payload["state_dict"])
+    payload = _read_payload(target)
+    try:
+        model = UNet(**payload["config"])
+        model.load_state_dict(payload["state_dict"])
+        meta = dict(payload.get("meta", {}))
+    except (KeyError, TypeError, ValueError, RuntimeError) as exc:
+        raise CheckpointError(f"{target}: damaged U-Net checkpoint ({_first_line(exc)}); {_REMEDY}") from None
+    if not all(torch.isfinite(t).all() for t in model.state_dict().values() if t.is_floating_point()):
+        raise CheckpointError(f"{target}: the U-Net weights hold NaN or infinite values (a diverged training run "
+                              f"or a damaged file); {_REMEDY}")
     model.eval()
-    return model, dict(payload.get("meta", {}))
+    return model, meta
+
+
+_REMEDY = f"restore the shipped file from git or retrain with `{TRAIN_COMMAND}`"
+
+
+def _first_line(exc: BaseException, limit: int = 160) -> str:
+    """'Type: the gist of the message', cut to ``limit`` characters: torch's messages run to paragraphs of
+    advice that does not apply here (the weights_only note of an UnpicklingError, miniz's bug-report hint)."""
+    if isinstance(exc, pickle.UnpicklingError):
+        return "UnpicklingError: no torch checkpoint data"
+    lines = [line.strip() for line in str(exc).strip().splitlines() if line.strip()]
+    if not lines:
+        return type(exc).__name__
+    gist = lines[0].split(". ")[0]
+    if gist.endswith(":") and len(lines) > 1:  # "Error(s) in loading state_dict for UNet:" + the first error
+        gist = f"{gist} {lines[1]}"
+    text = f"{type(exc).__name__}: {gist}"
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def _read_payload(target: Path) -> Dict[str, Any]:
+    """The dict save_checkpoint wrote to ``target``; CheckpointError naming the file when it is anything else."""
+    try:
+        payload = torch.load(target, map_location="cpu", weights_only=True)
+    except _UNREADABLE as exc:
+        raise CheckpointError(f"{target}: corrupt or truncated U-Net weights file, torch cannot read it "
+                              f"({_first_line(exc)}); {_REMEDY}") from None
+    if not isinstance(payload, dict) or payload.get("format") != _CHECKPOINT_FORMAT:
+        raise CheckpointError(f"{target} is not a drone_ml_main U-Net checkpoint (written by save_checkpoint)")
+    return payload
 
 
 def load_model(path: Optional[PathLike] = None) -> UNet:
-    """The trained UNet in eval mode on CPU (default path: segmentation_model/model/unet_weights.pt)."""
+    """The trained UNet in eval mode on CPU (default path: segmentation_model/model/unet_weights.pt).
+
+    Raises as load_checkpoint: FileNotFoundError for a missing file, CheckpointError for an unusable one.
+    """
     return load_checkpoint(path)[0]
 
 

@@ -13,6 +13,11 @@ Region shapes (``region["shape_attributes"]``, pixel coordinates, x to the right
     circle:  cx, cy, r
     ellipse: cx, cy, rx, ry, theta (radians, optional, default 0)
 
+Every point that places a region (polygon vertices, rect corners, circle and ellipse centres) must lie in the
+image, within EDGE_TOLERANCE pixels of its border, and a radius must not exceed the image diagonal: a region
+elsewhere comes from another image or a broken export, and is refused with its image and region index rather
+than clipped away unnoticed (and huge coordinates would overflow OpenCV's 32-bit pixel positions).
+
 Everything is checked before the first mask is written, so a bad export never leaves a half-written masks folder.
 """
 from __future__ import annotations
@@ -34,6 +39,9 @@ import numpy as np
 PathLike = Union[str, os.PathLike]
 
 MASK_VALUE: int = 255
+#: Pixels a placing point may lie beyond the image border: VIA rounds canvas clicks to whole pixels, so a click
+#: on the border can land just outside.
+EDGE_TOLERANCE: float = 1.0
 _IMAGE_NAME = re.compile(r"^image(\d+)\.[A-Za-z0-9]+$")
 _REQUIRED_KEYS: Dict[str, Tuple[str, ...]] = {
     "polygon": ("all_points_x", "all_points_y"),
@@ -91,9 +99,21 @@ def mask_name(image_filename: str) -> str:
 
 def _number(value: Any, what: str, filename: str, index: int) -> float:
     # bool is an int subclass in Python; a true/false coordinate is an export bug, not 1/0.
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ViaMaskError(f"{what} must be a finite number, got {value!r}", filename, index)
-    return float(value)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ViaMaskError(f"{what} must be a finite number, got {_short(value)}", filename, index)
+    try:
+        number = float(value)  # a JSON integer of hundreds of digits does not fit a float
+    except OverflowError:
+        number = math.inf
+    if not math.isfinite(number):
+        raise ViaMaskError(f"{what} must be a finite number, got {_short(value)}", filename, index)
+    return number
+
+
+def _short(value: Any, limit: int = 40) -> str:
+    """repr(value), cut to ``limit`` characters so one bad value does not flood the error line."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def parse_region(region: Any, filename: str, index: int) -> Region:
@@ -154,17 +174,56 @@ def parse_via_json(data: Any) -> List[ImageAnnotation]:
 
 
 def load_via_json(path: PathLike) -> List[ImageAnnotation]:
-    """parse_via_json of a file; ViaMaskError (with the path) for a file that is not JSON."""
+    """parse_via_json of a file; ViaMaskError (with the path) for a file that is not JSON (or not UTF-8)."""
     try:
         with open(path, "r", encoding="utf-8") as f:
             data = json.load(f)
     except json.JSONDecodeError as exc:
-        raise ViaMaskError(f"{path} is not valid JSON: {exc}") from exc
+        raise ViaMaskError(f"{path} is not valid JSON: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ViaMaskError(f"{path} is not UTF-8 text (byte {exc.start}: {exc.reason})") from None
+    except RecursionError:
+        raise ViaMaskError(f"{path} nests JSON too deeply to be a VIA export") from None
     return parse_via_json(data)
 
 
-def rasterize(regions: Sequence[Region], height: int, width: int) -> np.ndarray:
-    """An H x W uint8 mask, MASK_VALUE (255) inside any of ``regions``, 0 elsewhere; parts outside are clipped."""
+def _outside(region: Region, height: int, width: int) -> Optional[str]:
+    """Why ``region`` does not lie on an H x W image (see the module doc), or None when it does."""
+    p, tol = region.params, EDGE_TOLERANCE
+
+    def off(x: float, y: float) -> bool:
+        return not (-tol <= x <= width + tol and -tol <= y <= height + tol)
+
+    image = f"the {width} x {height} image"
+    if region.shape == "polygon":
+        for i, (x, y) in enumerate(p["points"]):
+            if off(x, y):
+                return f"polygon point {i} ({x:g}, {y:g}) is outside {image}"
+        return None
+    if region.shape == "rect":
+        corner = (p["x"] + p["width"], p["y"] + p["height"])
+        for x, y in ((p["x"], p["y"]), corner):
+            if off(x, y):
+                return f"rect corner ({x:g}, {y:g}) is outside {image}"
+        return None
+    if off(p["cx"], p["cy"]):
+        return f"{region.shape} centre ({p['cx']:g}, {p['cy']:g}) is outside {image}"
+    radii = [p["r"]] if region.shape == "circle" else [p["rx"], p["ry"]]
+    if max(radii) > math.hypot(width, height):
+        return f"{region.shape} radius {max(radii):g} exceeds the diagonal of {image}"
+    return None
+
+
+def rasterize(regions: Sequence[Region], height: int, width: int, filename: Optional[str] = None) -> np.ndarray:
+    """An H x W uint8 mask, MASK_VALUE (255) inside any of ``regions``, 0 elsewhere; parts outside are clipped.
+
+    :param filename: the image the regions belong to, named by the ViaMaskError raised for a region that does
+        not lie on the image (see the module doc).
+    """
+    for index, region in enumerate(regions):
+        reason = _outside(region, height, width)
+        if reason is not None:
+            raise ViaMaskError(reason, filename, index)
     mask = np.zeros((height, width), dtype=np.uint8)
     for region in regions:
         p = region.params
@@ -189,8 +248,9 @@ def generate_masks(via_json: PathLike, images_dir: PathLike, masks_dir: PathLike
     """Write maskN.png in ``masks_dir`` (created if needed) for every imageN.png annotated in ``via_json``.
 
     :return: the written mask paths, in export order.
-    Raises ViaMaskError for an unreadable region or image name and MissingImageError for an image the export
-    names that ``images_dir`` lacks (or OpenCV cannot read); nothing is written then.
+    Raises ViaMaskError for an unreadable region or image name or a region that does not lie on its image, and
+    MissingImageError for an image the export names that ``images_dir`` lacks (or OpenCV cannot read); nothing
+    is written then.
     """
     images = Path(images_dir)
     plan: List[Tuple[Path, np.ndarray]] = []
@@ -202,7 +262,8 @@ def generate_masks(via_json: PathLike, images_dir: PathLike, masks_dir: PathLike
         image = cv2.imread(str(image_path), cv2.IMREAD_UNCHANGED)
         if image is None:
             raise MissingImageError(f"OpenCV cannot read {image_path}", annotation.filename)
-        plan.append((Path(masks_dir) / name, rasterize(annotation.regions, image.shape[0], image.shape[1])))
+        mask = rasterize(annotation.regions, image.shape[0], image.shape[1], annotation.filename)
+        plan.append((Path(masks_dir) / name, mask))
     if plan:
         Path(masks_dir).mkdir(parents=True, exist_ok=True)
     for path, mask in plan:
@@ -223,6 +284,10 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
     args = parser.parse_args(argv)
     try:
         written = generate_masks(args.via_json, args.images_dir, args.masks_dir)
-    except (ViaMaskError, OSError) as exc:
+    except ViaMaskError as exc:
+        # A region or image error names the image; say which export it is in, too.
+        where = f"{args.via_json}: " if exc.filename is not None else ""
+        sys.exit(f"gen_masks_from_json: error: {where}{exc}")
+    except OSError as exc:
         sys.exit(f"gen_masks_from_json: error: {exc}")
     print(f"wrote {len(written)} masks to {args.masks_dir}")

@@ -41,7 +41,9 @@ the setpoints (:mod:`.command_handlers`), the parameter protocol (:mod:`.param_p
 
 Bad input: every datagram is parsed on its own; garbage, bad CRC, truncated packets count in
 ``stats['packets_bad']``, valid messages the endpoint does not handle in ``stats['unknown_msgs']``; both are
-otherwise ignored. Messages for another target_system / target_component are ignored (``not_for_us``).
+otherwise ignored. Messages for another target_system / target_component are ignored (``not_for_us``). What one
+client can cost is bounded: one mission upload at a time, of at most PX4's item count, within a deadline
+(:mod:`.mission_protocol`); one full parameter list per peer and interval (:mod:`.param_protocol`).
 
 Threads: one receive thread (select with a 50 ms timeout) answers requests; the owner's sim loop calls
 :meth:`MavlinkEndpoint.tick` after each physics step for the streams (a float comparison when nothing is due).
@@ -86,7 +88,8 @@ class MavlinkEndpoint(CommandHandlers, ParamProtocol, MissionProtocol, StreamBui
         self._throttle: Dict[str, float] = {}
         self.stats: Dict[str, int] = {k: 0 for k in (
             "packets_ok", "packets_bad", "unknown_msgs", "dropped_setpoints", "setpoints", "commands",
-            "not_for_us", "handler_errors", "mission_timeouts", "send_errors", "messages_sent")}
+            "not_for_us", "handler_errors", "mission_timeouts", "send_errors", "messages_sent",
+            "param_lists_refused")}
         self._stats_lock = threading.Lock()
         self.links: List[Link] = []
         for lc in self.config.links:
@@ -106,6 +109,7 @@ class MavlinkEndpoint(CommandHandlers, ParamProtocol, MissionProtocol, StreamBui
         self._upload: Optional[MissionUpload] = None
         self._param_lock = threading.Lock()
         self._param_lists: Dict[Tuple[str, Addr], Tuple[Link, int]] = {}  # PARAM_REQUEST_LIST in progress
+        self._param_list_started: Dict[Tuple[str, Addr], float] = {}  # wall time of each peer's last full list
         self._last_upload_done: Optional[Tuple[Addr, int, int]] = None  # (addr, count, result) for a lost ACK
         self._next_heartbeat = 0.0
         self._stop = threading.Event()
@@ -317,16 +321,7 @@ class MavlinkEndpoint(CommandHandlers, ParamProtocol, MissionProtocol, StreamBui
             self._log_info(f"uav_sim_bridge: MAVLink {link.config.name}: peer {addr[0]}:{addr[1]} silent, dropped")
         up = self._upload
         if up is not None:
-            if wall - up.last_progress > self.config.mission_timeout:
-                self._upload = None
-                self._count("mission_timeouts")
-                self._log_warn(f"uav_sim_bridge: MAVLink mission upload timed out at item "
-                               f"{len(up.items)}/{up.count}")
-                self._send(up.link, M.MAVLink_mission_ack_message(up.sysid, up.compid,
-                                                                  M.MAV_MISSION_OPERATION_CANCELLED, 0), [up.addr])
-                self._statustext(up.link, [up.addr], M.MAV_SEVERITY_WARNING, "Mission upload timed out")
-            elif wall - up.last_request > self.config.mission_retry:
-                self._request_item(up, wall)
+            self._check_upload(up, wall)
 
     # --- dispatch -----------------------------------------------------------------------------------------
 

@@ -3,7 +3,13 @@
 Mission protocol (mission_type MISSION; FENCE/RALLY lists are empty and can only be cleared): upload
     MISSION_COUNT -> MISSION_REQUEST_INT ... MISSION_ITEM_INT (or MISSION_ITEM) -> MISSION_ACK, with the
     request repeated every ``mission_retry`` s and the upload abandoned (MISSION_ACK OPERATION_CANCELLED,
-    ``stats['mission_timeouts']``) after ``mission_timeout`` s without progress; download
+    ``stats['mission_timeouts']``) after ``mission_timeout`` s without progress, or once it has taken longer
+    than ``mission_timeout + count * mission_item_budget`` s in all (PX4 restarts its 5 s timeout on every
+    message, so a client that trickles items would hold PX4's one upload slot for as long as it likes). One
+    upload at a time, over all links: while one is in progress, a MISSION_COUNT from any other peer is answered
+    MAV_MISSION_DENIED and a STATUSTEXT (PX4 refuses a second transfer while busy, with MAV_MISSION_ERROR). A
+    MISSION_COUNT above ``mission_max_items`` (PX4's mission storage) is answered MAV_MISSION_NO_SPACE and
+    nothing is buffered. Download
     MISSION_REQUEST_LIST -> MISSION_COUNT, MISSION_REQUEST_INT / MISSION_REQUEST -> MISSION_ITEM_INT /
     MISSION_ITEM (frame GLOBAL_RELATIVE_ALT(_INT)); MISSION_CLEAR_ALL; MISSION_SET_CURRENT (0 restarts the
     mission; jumping to another item is not supported and is answered with a STATUSTEXT). Frames accepted:
@@ -37,6 +43,7 @@ class MissionUpload:
     items: List = field(default_factory=list)
     last_progress: float = 0.0
     last_request: float = 0.0
+    deadline: float = math.inf  # wall time by which the whole upload must be in
 
 
 class MissionProtocol:
@@ -52,12 +59,18 @@ class MissionProtocol:
         mtype = getattr(m, "mission_type", 0)
         up = self._upload
         if up is not None and (up.addr != addr or up.link is not link):
-            self._mission_ack(link, addr, m, M.MAV_MISSION_DENIED, mtype)
-            self._statustext(link, [addr], M.MAV_SEVERITY_WARNING, "Mission upload busy with another client")
+            self._refuse_upload(link, addr, m, M.MAV_MISSION_DENIED, "Mission upload busy with another client",
+                                f"busy with {up.addr[0]}:{up.addr[1]} (item {len(up.items)}/{up.count})", mtype)
             return
         if mtype != M.MAV_MISSION_TYPE_MISSION:
             self._mission_ack(link, addr, m, M.MAV_MISSION_ACCEPTED if m.count == 0 else M.MAV_MISSION_UNSUPPORTED,
                               mtype)
+            return
+        if m.count > self.config.mission_max_items:
+            self._upload = None  # a new MISSION_COUNT ends this peer's own earlier upload in any case
+            limit = self.config.mission_max_items
+            self._refuse_upload(link, addr, m, M.MAV_MISSION_NO_SPACE, f"Mission too long: max {limit} items",
+                                f"{m.count} items announced, at most {limit} fit")
             return
         if m.count == 0:
             self._upload = None
@@ -66,9 +79,38 @@ class MissionProtocol:
             self._mission_ack(link, addr, m, M.MAV_MISSION_ACCEPTED)
             return
         now = time.monotonic()
-        self._upload = MissionUpload(link, addr, m.get_srcSystem(), m.get_srcComponent(), int(m.count),
-                                     last_progress=now)
+        count = int(m.count)
+        deadline = now + self.config.mission_timeout + count * self.config.mission_item_budget
+        self._upload = MissionUpload(link, addr, m.get_srcSystem(), m.get_srcComponent(), count,
+                                     last_progress=now, deadline=deadline)
         self._request_item(self._upload, now)
+
+    def _refuse_upload(self, link: Link, addr: Addr, m, result: int, text: str, reason: str,
+                       mission_type: int = 0) -> None:
+        """MISSION_ACK ``result`` and the STATUSTEXT ``text`` for a MISSION_COUNT that starts nothing, and a
+        throttled log line with ``reason`` (a client may repeat its MISSION_COUNT many times)."""
+        self._mission_ack(link, addr, m, result, mission_type)
+        self._statustext(link, [addr], M.MAV_SEVERITY_WARNING, text)
+        self._warn_throttled(f"mission_count{result}", f"uav_sim_bridge: MAVLink mission upload from "
+                                                       f"{addr[0]}:{addr[1]} refused: {reason}")
+
+    def _check_upload(self, up: MissionUpload, wall: float) -> None:
+        """Repeat the item request of a quiet upload; abandon one that stalled or is overdue (receive thread)."""
+        if wall - up.last_progress > self.config.mission_timeout:
+            self._abandon_upload(up, "timed out", "Mission upload timed out")
+        elif wall > up.deadline:
+            self._abandon_upload(up, "too slow", "Mission upload too slow")
+        elif wall - up.last_request > self.config.mission_retry:
+            self._request_item(up, wall)
+
+    def _abandon_upload(self, up: MissionUpload, why: str, text: str) -> None:
+        self._upload = None
+        self._count("mission_timeouts")
+        self._log_warn(f"uav_sim_bridge: MAVLink mission upload from {up.addr[0]}:{up.addr[1]} {why} at item "
+                       f"{len(up.items)}/{up.count}")
+        self._send(up.link, M.MAVLink_mission_ack_message(up.sysid, up.compid, M.MAV_MISSION_OPERATION_CANCELLED, 0),
+                   [up.addr])
+        self._statustext(up.link, [up.addr], M.MAV_SEVERITY_WARNING, text)
 
     def _request_item(self, up: MissionUpload, wall: float) -> None:
         up.last_request = wall

@@ -8,13 +8,42 @@ Parameter protocol: PARAM_REQUEST_LIST (every PARAM_VALUE with param_count / par
     int32 bytes copied into the float field (``struct.pack('<i')`` read back as ``'<f'``), floats are
     MAV_PARAM_TYPE_REAL32. A PARAM_SET for an integer parameter is decoded bytewise when its param_type is
     an integer type and as a plain number when it is REAL32/REAL64.
+
+Names: param_id is char[16] and, as MAVLink allows, carries no NUL terminator when the name is 16 characters
+long (BAT1_SMBUS_MODEL); bytes after a NUL are padding and are dropped; a name with bytes outside printable
+ASCII is unknown (a STATUSTEXT says so, as for any unknown name).
+
+Rate limit: a full list answers a 14-byte request with about 1160 PARAM_VALUEs (some 43 kB), so over UDP the
+endpoint could serve as an amplifier towards a spoofed source address. One peer (link and address) gets at most
+one full list per ``param_list_interval`` s and none while its list is still going out, and at most
+``max_peers`` lists per link are in progress at once; a request beyond that is ignored with a throttled log
+line (``stats['param_lists_refused']``). PX4 has no such limit (a repeated request restarts its list); a GCS
+that lost part of the list asks for the missing names with PARAM_REQUEST_READ, which is never limited.
 """
 from __future__ import annotations
 
 import struct
+import time
+from typing import Optional, Tuple, Union
 
 from .codec import PARAM_BATCH, Addr, M, decode_param, encode_param, text_bytes
 from .transport import Link
+
+
+def param_name(param_id: Union[str, bytes, bytearray]) -> str:
+    """The parameter name a PARAM_SET / PARAM_REQUEST_READ param_id carries: up to the first NUL (16 characters
+    when there is none), as str; characters outside printable ASCII are kept, so such a name is simply unknown.
+
+    :param param_id: the decoded field (pymavlink gives str; bytes are accepted too).
+    """
+    if isinstance(param_id, (bytes, bytearray)):
+        param_id = bytes(param_id).decode("ascii", errors="replace")
+    return str(param_id).split("\0", 1)[0][:16]
+
+
+def _printable(name: str) -> str:
+    """The name as it may appear in a log line or STATUSTEXT (non-printable characters escaped)."""
+    return name if name.isascii() and name.isprintable() else ascii(name)[1:-1]
 
 
 class ParamProtocol:
@@ -29,9 +58,33 @@ class ParamProtocol:
         return M.MAVLink_param_value_message(text_bytes(name, 16), value, ptype, store.count(), store.index(name))
 
     def _on_param_request_list(self, link: Link, addr: Addr, m) -> None:
-        """Queue the whole list for this peer; _send_param_batch paces it (PX4 streams it, too)."""
+        """Queue the whole list for this peer unless the rate limit says no; _send_param_batch paces it (PX4
+        streams it, too)."""
+        key = (link.config.name, addr)
+        now = time.monotonic()
         with self._param_lock:
-            self._param_lists[(link.config.name, addr)] = (link, 0)
+            refusal = self._param_list_refusal(key, now)
+            if refusal is None:
+                self._param_lists[key] = (link, 0)
+                self._param_list_started[key] = now
+        if refusal is not None:
+            self._count("param_lists_refused")
+            self._warn_throttled("param_list", f"uav_sim_bridge: MAVLink PARAM_REQUEST_LIST from {addr[0]}:{addr[1]} "
+                                               f"ignored: {refusal} ({self.stats['param_lists_refused']} so far)")
+
+    def _param_list_refusal(self, key: Tuple[str, Addr], now: float) -> Optional[str]:
+        """Why a full list to ``key`` is refused now, or None (call under _param_lock)."""
+        interval = self.config.param_list_interval
+        for old in [k for k, t in self._param_list_started.items() if now - t >= interval]:
+            del self._param_list_started[old]  # forget quiet peers: spoofed addresses must not pile up
+        if key in self._param_lists:
+            return "its list is still being sent"
+        started = self._param_list_started.get(key)
+        if started is not None:
+            return f"it got a full list {now - started:.1f} s ago (at most one per {interval:g} s)"
+        if sum(1 for k in self._param_lists if k[0] == key[0]) >= self.config.max_peers:
+            return f"{self.config.max_peers} lists are already going out on link {key[0]}"
+        return None
 
     def _send_param_batch(self) -> None:
         """Up to PARAM_BATCH PARAM_VALUEs of each pending list (every receive-loop pass, about 10 ms)."""
@@ -52,15 +105,16 @@ class ParamProtocol:
                         self._param_lists[key] = (link, stop)
 
     def _on_param_request_read(self, link: Link, addr: Addr, m) -> None:
+        wanted = param_name(m.param_id)
         with self.owner.lock:
             names = self.owner.sim.fc.param_names()
             if m.param_index >= 0:
                 name = names[m.param_index] if m.param_index < len(names) else None
             else:
-                name = m.param_id if m.param_id in names else None
+                name = wanted if self.owner.sim.fc.has_param(wanted) else None
             msg = self._param_value_msg(name) if name else None
         if msg is None:
-            what = f"index {m.param_index}" if m.param_index >= 0 else f"'{m.param_id}'"
+            what = f"index {m.param_index}" if m.param_index >= 0 else f"'{_printable(wanted)}'"
             self._statustext(link, [addr], M.MAV_SEVERITY_WARNING, f"unknown parameter {what}")
             return
         self._send(link, msg, [addr])
@@ -68,11 +122,11 @@ class ParamProtocol:
     def _on_param_set(self, link: Link, addr: Addr, m) -> None:
         """PARAM_SET: an accepted value is broadcast by _on_param_changed (as PX4 does); a refused one is echoed
         with the value in force, plus a STATUSTEXT; an unknown name gets only the STATUSTEXT (PX4 sends nothing)."""
-        name = m.param_id
+        name = param_name(m.param_id)
         with self.owner.lock:
             fc = self.owner.sim.fc
             if not fc.has_param(name):
-                ok, reason = False, f"unknown parameter '{name}'"
+                ok, reason = False, f"unknown parameter '{_printable(name)}'"
             else:
                 try:
                     ok, reason = fc.set_param(name, decode_param(m.param_value, m.param_type))

@@ -20,6 +20,12 @@ PX4_GCS_REMOTE_PORT = 14550
 PX4_OFFBOARD_LOCAL_PORT = 14580
 PX4_OFFBOARD_REMOTE_PORT = 14540
 
+# The most items a MISSION_COUNT may announce: PX4's SITL build (boards/px4/sitl/default.px4board,
+# CONFIG_NUM_MISSION_ITMES_SUPPORTED=10000, the size of dataman's DM_KEY_WAYPOINTS_OFFBOARD_* storage); PX4 answers
+# a larger count with MISSION_ACK MAV_MISSION_NO_SPACE (mavlink_mission.cpp, handle_mission_count). v1.14's SITL
+# allowed UINT16_MAX - 1; the later, smaller figure bounds what one client can make the endpoint buffer.
+PX4_MAX_MISSION_ITEMS = 10000
+
 
 # --- configuration ----------------------------------------------------------------------------------------
 
@@ -49,6 +55,9 @@ class MavlinkConfig:
     heartbeat_period: float = 1.0  # s, wall clock
     mission_retry: float = 0.5  # s (wall) before the expected mission item is requested again
     mission_timeout: float = 5.0  # s (wall) without progress before an upload is abandoned (PX4: 5 s)
+    mission_item_budget: float = 0.5  # s (wall) per announced item: an upload slower on average is abandoned too
+    mission_max_items: int = PX4_MAX_MISSION_ITEMS  # a larger MISSION_COUNT is answered MAV_MISSION_NO_SPACE
+    param_list_interval: float = 5.0  # s (wall): at most one full PARAM_REQUEST_LIST answer per peer in this time
     peer_timeout: float = 30.0  # s (wall) of silence before a learned peer is no longer streamed to
     max_peers: int = 8  # per link
 
