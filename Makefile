@@ -6,7 +6,7 @@ ROS_ENV := source $(ROOT)/catkin_ws/devel/setup.bash
 OUT ?= runs/mission
 SCENARIO ?= vineyard_row
 POLICY ?= nearest
-SEED ?= 0
+SEED ?= 10000
 SIGMA ?= 0.0
 GPS_NOISE ?= 0.0
 N ?= 20
@@ -16,16 +16,21 @@ EPISODES ?=
 POLICIES ?=
 BAG ?= $(OUT)/mission.bag
 SEG_DATA := catkin_ws/src/drone_ml_main/segmentation_model/dataset
+GEN_DATASET := catkin_ws/src/drone_ml_main/segmentation_model/gen_sim_dataset.py
+APPEARANCE ?= default
 
 .DEFAULT_GOAL := help
-.PHONY: help setup build test unit-test rostest demo flight-demo clean mission benchmark-missions benchmark dataset \
-	train-segmentation eval-segmentation train-rl eval-rl bench-rl fit-travel-model plots rviz goldens
+.PHONY: help setup setup-ray build test unit-test rostest demo flight-demo clean mission benchmark-missions benchmark dataset \
+	train-segmentation train-segmentation-thesis eval-segmentation train-rl eval-rl bench-rl fit-travel-model plots rviz goldens ablation install-check
 
 help: ## list the targets
 	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-16s %s\n", $$1, $$2}'
 
 setup: ## install Debian ROS packages, create the venv, catkin build (idempotent)
 	@bash tools/setup.sh
+
+setup-ray: setup ## the optional Ray engine of the benchmark runners (pinned in requirements-ray.txt)
+	@$(VENV_PY) -m pip install -q -r requirements-ray.txt
 
 build: setup ## (re)build the catkin workspace
 	@true
@@ -39,27 +44,34 @@ unit-test: setup ## pytest unit tests only (no ROS master)
 rostest: setup ## rostest integration tests only (ROSTEST_FILTER="name1 name2" to pick some)
 	@ROSTEST_ONLY=1 bash tools/run_tests.sh
 
-demo: setup ## the vineyard-row mission, seed 0, headless: runs/demo/ gets summary.json, the bag, plots
-	@$(ROS_ENV) && $(VENV_PY) tools/mission.py --scenario vineyard_row --policy nearest --seed 0 --out runs/demo --rviz
+demo: setup ## the vineyard-row mission, seed 10000, headless: runs/demo/ gets summary.json, the bag, plots
+	@$(ROS_ENV) && $(VENV_PY) tools/mission.py --scenario vineyard_row --policy nearest --seed 10000 --out runs/demo --rviz
 
 flight-demo: setup ## the basic flight only (takeoff, hover, land through Commander) and what it did
 	@$(ROS_ENV) && $(VENV_PY) tools/demo.py --out runs/flight-demo
 
-mission: setup ## one mission: SCENARIO=vineyard_row|scattered POLICY=nearest|optimal|rl|dqn_thesis|waypoint SEED SIGMA GPS_NOISE OUT
+mission: setup ## one mission: SCENARIO=vineyard_row|scattered POLICY=nearest|optimal|rl|dqn_thesis|waypoint SEED SIGMA GPS_NOISE APPEARANCE THESIS_MODE=1 SWITCHES=a=b,.. OUT
 	@$(ROS_ENV) && $(VENV_PY) tools/mission.py --scenario $(SCENARIO) --policy $(POLICY) --seed $(SEED) \
-		--sigma $(SIGMA) --gps-noise $(GPS_NOISE) --out $(OUT)
+		--sigma $(SIGMA) --gps-noise $(GPS_NOISE) --appearance $(APPEARANCE) --out $(OUT) \
+		$(if $(filter 1 true,$(THESIS_MODE)),--thesis-mode) $(if $(SWITCHES),--switches $(SWITCHES))
 
-benchmark-missions: setup ## N seeds per case (SIGMAS= POLICIES= GPS_NOISES= SCENARIOS= BENCH_OUT=): success, times, errors
+benchmark-missions: setup ## N evaluation seeds per case (SIGMAS= POLICIES= GPS_NOISES= SCENARIOS= APPEARANCES= BENCH_OUT= WORKERS= RAY_ADDRESS=)
 	@$(ROS_ENV) && $(VENV_PY) tools/benchmark_missions.py --n $(N) $(if $(SIGMAS),--sigmas $(SIGMAS)) \
 		$(if $(POLICIES),--policies $(POLICIES)) $(if $(GPS_NOISES),--gps-noises $(GPS_NOISES)) \
-		$(if $(SCENARIOS),--scenarios $(SCENARIOS)) $(if $(BENCH_OUT),--out $(BENCH_OUT))
+		$(if $(SCENARIOS),--scenarios $(SCENARIOS)) $(if $(APPEARANCES),--appearances $(APPEARANCES)) \
+		$(if $(BENCH_OUT),--out $(BENCH_OUT)) $(if $(WORKERS),--workers $(WORKERS)) \
+		$(if $(RAY_ADDRESS),--ray-address $(RAY_ADDRESS))
 
-dataset: setup ## generate the sim-labelled segmentation data set (train/val/test from disjoint scene seeds)
-	@$(ROS_ENV) && $(VENV_PY) catkin_ws/src/drone_ml_main/segmentation_model/gen_sim_dataset.py --out $(SEG_DATA) --seed 0
+dataset: setup ## generate the sim-labelled segmentation data set (disjoint scene seeds; every look but the left-out one)
+	@$(ROS_ENV) && $(VENV_PY) $(GEN_DATASET) --out $(SEG_DATA) --seed 0 --appearances training --force
 
-train-segmentation: setup ## train the U-Net (thesis table 3.1) on the data set; writes the shipped weights
-	@$(ROS_ENV) && [ -d $(SEG_DATA)/train ] || $(VENV_PY) catkin_ws/src/drone_ml_main/segmentation_model/gen_sim_dataset.py --out $(SEG_DATA) --seed 0
+train-segmentation: setup ## train the shipped U-Net (table 3.1 + appearance randomisation); writes weights + manifest
+	@$(ROS_ENV) && [ -d $(SEG_DATA)/train ] || $(VENV_PY) $(GEN_DATASET) --out $(SEG_DATA) --seed 0 --appearances training
 	@$(ROS_ENV) && $(VENV_PY) catkin_ws/src/drone_ml_main/segmentation_model/model/train_model.py --data $(SEG_DATA) --base-channels 4 --threads 1
+
+train-segmentation-thesis: setup ## the thesis's settings (table 3.1, one look, no randomisation) -> runs/segmentation_thesis/
+	@$(ROS_ENV) && [ -d runs/segmentation_thesis/dataset/train ] || $(VENV_PY) $(GEN_DATASET) --out runs/segmentation_thesis/dataset --seed 0 --appearances default
+	@$(ROS_ENV) && $(VENV_PY) catkin_ws/src/drone_ml_main/segmentation_model/model/train_model.py --data runs/segmentation_thesis/dataset --base-channels 4 --threads 1 --out runs/segmentation_thesis/unet_weights.pt
 
 eval-segmentation: setup ## IoU, dice, pixel accuracy, object recall, ms/frame on held-out scenes -> runs/segmentation_eval.json
 	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.segmentation.evaluate
@@ -74,8 +86,10 @@ eval-rl: setup ## nearest/optimal/rl/dqn_thesis on the same episodes (ENV=fast|r
 bench-rl: setup ## fast-env episodes/s and dqn_thesis training time (JSON)
 	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.rl.bench
 
-fit-travel-model: setup ## fit config/travel_model.json to legs logged by missions (LEGS=path.jsonl)
-	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.rl.travel_model fit --legs $(LEGS)
+fit-travel-model: setup ## fit config/travel_model.json to the legs of a benchmark run (BENCH=runs/benchmark_missions) or LEGS=a.jsonl
+	@legs="$(LEGS)"; if [ -n "$(BENCH)" ]; then legs="$$(ls $(BENCH)/*/legs.jsonl 2>/dev/null)"; fi; \
+	if [ -z "$$legs" ]; then echo "fit-travel-model: no legs: BENCH=<a benchmark-missions folder> or LEGS=<file.jsonl>" >&2; exit 2; fi; \
+	$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.rl.travel_model fit --legs $$legs
 
 plots: setup ## thesis chapter-6 figures from a recorded mission (BAG=OUT/mission.bag) into its plots/ folder
 	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.results.plots $(BAG)
@@ -83,8 +97,16 @@ plots: setup ## thesis chapter-6 figures from a recorded mission (BAG=OUT/missio
 rviz: setup ## open rviz with the mission view on your display (MASTER=uri of a running mission, see OUT/ros_master_uri)
 	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.results.rviz_capture open $(if $(MASTER),--master $(MASTER))
 
+ablation: setup ## thesis mode, the default, and the default minus one switch each, same seeds (N= SIGMAS= SCENARIOS= WORKERS=)
+	@$(ROS_ENV) && $(VENV_PY) tools/ablation.py $(if $(filter command line,$(origin N)),--n $(N)) $(if $(SIGMAS),--sigmas $(SIGMAS)) \
+		$(if $(SCENARIOS),--scenarios $(SCENARIOS)) $(if $(WORKERS),--workers $(WORKERS)) \
+		$(if $(RAY_ADDRESS),--ray-address $(RAY_ADDRESS)) $(if $(BENCH_OUT),--out $(BENCH_OUT))
+
 benchmark: setup ## every speed/quality figure measured in one run -> runs/benchmark.json and a table
 	@$(ROS_ENV) && $(VENV_PY) tools/benchmark.py
+
+install-check: setup ## build an install space in a temp folder, source only it, run one rostest from it (PKG= TEST=)
+	@bash tools/install_check.sh $(if $(TEST),$(or $(PKG),uav_sim_bridge) $(TEST))
 
 goldens: setup ## fly the golden missions and record them anew (only when behaviour is meant to change; CASES= some)
 	@$(ROS_ENV) && $(VENV_PY) tools/goldens.py record $(CASES)

@@ -7,18 +7,45 @@ import shutil
 import subprocess
 import time
 from pathlib import Path
+from typing import Dict
+from xmlrpc.client import ServerProxy
 
 import pytest
 
 from drone_ml_main.launcher import RosLaunch, wait_for_master_topic
 
+
 WINDOW = "drone_ml_main key control panel"
+PANEL_NODE = "/start_key_control_panel"
+CALLER_ID = "/test_key_panel_xdotool"
 
 
 def xdotool(*args: str, env: dict) -> str:
     out = subprocess.run(["xdotool", *args], capture_output=True, text=True, env=env, timeout=30)
     assert out.returncode == 0, f"xdotool {' '.join(args)} failed: {out.stderr}"
     return out.stdout.strip()
+
+
+def wait_for_subscriber(env: Dict[str, str], node: str, topic: str, timeout: float) -> bool:
+    """Poll ``node``'s bus info (its slave API) until it has an outbound connection on ``topic``: a subscriber has
+    finished connecting, so what the node publishes from now on reaches it. False after ``timeout`` s.
+
+    :param env: the environment of the master (ROS_MASTER_URI)
+    :param node: the publishing node's name
+    :param topic: the topic it publishes
+    :param timeout: s of wall clock
+    """
+    master = ServerProxy(env["ROS_MASTER_URI"])
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        code, _, uri = master.lookupNode(CALLER_ID, node)
+        if code == 1:
+            code, _, connections = ServerProxy(uri).getBusInfo(CALLER_ID)
+            # (id, destination, direction, transport, topic, connected, info): 'o' = to a subscriber
+            if code == 1 and any(c[2] == "o" and c[4] == topic for c in connections):
+                return True
+        time.sleep(0.1)
+    return False
 
 
 @pytest.mark.skipif(shutil.which("xdotool") is None, reason="xdotool is installed by make setup")
@@ -35,7 +62,8 @@ def test_panel_key_presses_reach_key_control(tmp_path: Path) -> None:
             assert wait_for_master_topic(env, "/key_control", 30.0), "the panel never advertised /key_control"
             echo = subprocess.Popen(["rostopic", "echo", "-p", "/key_control"], env=env, stdout=echo_log,
                                     stderr=subprocess.STDOUT)
-            time.sleep(3.0)  # rostopic echo connects to the panel's publisher
+            assert wait_for_subscriber(env, PANEL_NODE, "/key_control", 30.0), \
+                "rostopic echo never connected to the panel's /key_control publisher"
             for key in ("w", "s", "Up", "Left", "x", "q", "e", "h"):
                 xdotool("windowfocus", "--sync", window, env=env)
                 xdotool("key", key, env=env)

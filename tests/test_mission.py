@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+
 ROOT = Path(__file__).resolve().parents[1]
 _spec = importlib.util.spec_from_file_location("mission_tool", ROOT / "tools" / "mission.py")
 mission_tool = importlib.util.module_from_spec(_spec)
@@ -34,6 +35,8 @@ def test_golden_mission_flies_as_recorded(tmp_path: Path, name: str) -> None:
     shown = json.dumps({k: s[k] for k in ("success", "targets_reached", "revisits", "done_reason",
                                           "localization_error_m", "mission_time_s")})
     assert s["success"] and s["targets_reached"] == 5 and s["revisits"] == 0, shown
+    assert s["seed_range"] == "evaluation" and s["schema_version"] == 2, shown
+    assert s["fallbacks"] and not any(s["fallbacks"].values()), f"bounded waits ran out: {s['fallbacks']}"
     assert all(t["reach_error_m"] is not None and t["reach_error_m"] < 0.3 for t in s["per_target"]), s["per_target"]
     if "--sigma" not in goldens.CASES[name] and "--gps-noise" not in goldens.CASES[name]:
         assert s["localization_error_m"]["mean"] <= 0.3, shown

@@ -1,14 +1,16 @@
 #!/usr/bin/env python3
 """`make benchmark`: the speed and quality figures, measured in one run so they compare on a noisy machine.
 
-Writes runs/benchmark.json and prints a table. Keys:
+Writes OUT (default runs/benchmark.json) and prints a table; ``--smoke`` runs every part briefly (what the test
+suite checks: the command works on a clean clone), its figures are not results. Keys:
   sim_rtf_bridge            real-time factor of the bridge alone, headless, rtf:=0, both cameras subscribed
   sim_rtf_mission           real-time factor of a whole mission (lockstep, U-Net, allocation, guidance)
   unet_ms_per_frame         U-Net inference per 168 x 112 frame, one CPU thread (mean, p95)
   allocation_us_per_update  buffer_matrix / targ_LOC update with 3 detections (microseconds)
+  flight_controller_us_per_update  FlightController.update() in OFFBOARD position hold (microseconds, 240 Hz loop)
   fast_env_episodes_per_s   fast RL environment, one env
   dqn_thesis_train_s        time to train dqn_thesis (600 episodes, table 5.5)
-  missions                  success rate / mission time / localization error over --missions-n seeds per scenario
+  missions                  tools/benchmark_missions.py over --missions-n evaluation seeds per scenario (its cases)
 """
 from __future__ import annotations
 
@@ -75,40 +77,79 @@ def allocation_us_per_update(updates: int = 20000) -> float:
     return round((time.perf_counter() - t0) / updates * 1e6, 1)
 
 
+def flight_controller_us_per_update(updates: int = 4800) -> float:
+    """FlightController.update() against the reference plant in OFFBOARD position hold at 2 m (microseconds)."""
+    from uav_sim_bridge.dynamics import RigidBodyQuad
+    from uav_sim_bridge.fcu.controller import FlightController
+    from uav_sim_bridge.fcu.setpoints import Setpoint
+
+    dt = 1.0 / 240.0
+    fc, quad = FlightController(), RigidBodyQuad()
+    hover = Setpoint(position=(0.0, 0.0, 2.0))
+    fc.set_setpoint(hover, 0.0)
+    fc.set_mode("OFFBOARD", 0.0)
+    fc.arm(0.0)
+    spent = 0.0
+    for k in range(updates):
+        t = k * dt
+        if k % 12 == 0:  # a 20 Hz setpoint stream, as the thesis's
+            fc.set_setpoint(hover, t)
+        state, ground = quad.vehicle_state(), quad.ground_height_here()
+        t0 = time.perf_counter()
+        command = fc.update(t, state, ground)
+        spent += time.perf_counter() - t0
+        quad.step(dt, command)
+    return round(spent / updates * 1e6, 1)
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--missions-n", type=int, default=3, help="seeds per scenario for the mission figures")
+    parser.add_argument("--missions-n", type=int, default=3, help="evaluation seeds per scenario for the missions")
     parser.add_argument("--rtf-seconds", type=float, default=20.0)
+    parser.add_argument("--out", default="runs/benchmark.json", help="the JSON report (default: %(default)s)")
+    parser.add_argument("--smoke", action="store_true",
+                        help="every part briefly (one scattered mission, short loops): checks the command, "
+                             "not a result")
     args = parser.parse_args(argv)
+    if args.missions_n < 1 or args.rtf_seconds <= 0:
+        parser.error("--missions-n must be >= 1 and --rtf-seconds > 0")
+    out = Path(args.out)
+    scale = 0.05 if args.smoke else 1.0
     result: Dict[str, Any] = {"machine": {"cpus": os.cpu_count(), "platform": platform.platform(),
                                           "python": platform.python_version()}}
     sim_rtf = _load_tool("sim_rtf", ROOT / "benchmark" / "sim_rtf.py")
-    bridge = sim_rtf.measure(args.rtf_seconds, lockstep=False, seed=0)
+    bridge = sim_rtf.measure(2.0 if args.smoke else args.rtf_seconds, lockstep=False, seed=0)
     result["sim_rtf_bridge"] = bridge["rtf_clock"]
     result["sim_rtf_bridge_detail"] = bridge
-    result["unet_ms_per_frame"] = unet_ms_per_frame()
-    result["allocation_us_per_update"] = allocation_us_per_update()
+    result["smoke"] = args.smoke
+    result["unet_ms_per_frame"] = unet_ms_per_frame(int(200 * scale))
+    result["allocation_us_per_update"] = allocation_us_per_update(int(20000 * scale))
+    result["flight_controller_us_per_update"] = flight_controller_us_per_update(int(4800 * scale))
     from drone_ml_main.rl import bench as rl_bench
 
-    result["fast_env_episodes_per_s"] = round(rl_bench.single_env_episodes_per_s(), 1)
-    result["dqn_thesis_train_s"] = round(rl_bench.dqn_thesis_train_s()["train_s"], 2)
+    result["fast_env_episodes_per_s"] = round(rl_bench.single_env_episodes_per_s(
+        **({"episodes": 5} if args.smoke else {})), 1)
+    result["dqn_thesis_train_s"] = (None if args.smoke else round(rl_bench.dqn_thesis_train_s()["train_s"], 2))
     bm = _load_tool("benchmark_missions", ROOT / "tools" / "benchmark_missions.py")
-    bm.main(["--n", str(args.missions_n), "--out", "runs/benchmark/missions"])
-    missions = json.loads(Path("runs/benchmark_missions.json").read_text())["cases"]
+    missions_out = out.with_name(out.stem + "_missions")  # runs/benchmark.json -> runs/benchmark_missions/
+    bm.main(["--n", "1" if args.smoke else str(args.missions_n), "--out", str(missions_out)]
+            + (["--scenarios", "scattered"] if args.smoke else []))
+    missions = json.loads(Path(f"{missions_out}.json").read_text())["cases"]
     result["missions"] = missions
     rtfs = [c["mean_real_time_factor"] for c in missions if c.get("mean_real_time_factor")]
     result["sim_rtf_mission"] = round(statistics.fmean(rtfs), 2) if rtfs else None
-    Path("runs").mkdir(exist_ok=True)
-    tmp = Path("runs/benchmark.json.tmp")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(out.name + ".tmp")
     tmp.write_text(json.dumps(result, indent=2))
-    tmp.replace("runs/benchmark.json")
-    print("\nbenchmark (one run, this machine):")
+    tmp.replace(out)
+    print(f"\nbenchmark (one run, this machine{', SMOKE: not a result' if args.smoke else ''}): {out}")
     for key in ("sim_rtf_bridge", "sim_rtf_mission", "unet_ms_per_frame", "allocation_us_per_update",
-                "fast_env_episodes_per_s", "dqn_thesis_train_s"):
+                "flight_controller_us_per_update", "fast_env_episodes_per_s", "dqn_thesis_train_s"):
         print(f"  {key:26s} {result[key]}")
     for c in missions:
         print(f"  missions {c['scenario']:13s} n={c['missions']} success {c['success_rate']} "
-              f"time {c['mean_mission_time_s']} s loc.err {c['mean_localization_error_m']} m")
+              f"episode time (all runs) {c['mean_episode_time_s_all_runs']} s "
+              f"loc.err {c['mean_localization_error_m']} m")
     print(json.dumps(result))
     return 0
 

@@ -1,14 +1,20 @@
 #!/usr/bin/env python3
-"""`make benchmark-missions N=20`: missions over N seeds per scenario and noise level, as a table and JSON.
+"""`make benchmark-missions N=20`: missions over N evaluation seeds per case, as a table and JSON.
 
-For every (scenario, sigma, policy, gps_noise) case it runs seeds 1..N with tools/mission.py (lockstep, so each
-figure is reproducible) and reports success rate, mean mission time, mean localization error and mean reach error.
-Writes OUT.json (default runs/benchmark_missions.json) and each mission's folder under OUT/.
+For every (scenario, sigma, policy, gps_noise, appearance) case it runs the evaluation seeds 10000 .. 10000+N-1
+(uav_common.seeds.EVALUATION: worlds no data set has used) with tools/mission.py (lockstep, so each figure is
+reproducible) and reports, over all runs: success rate, targets reached, episode time, localization and reach
+error, real-time factor and the fallbacks (bounded waits that ran out: a reproducible run has none); the mission
+time of the successful runs only is labelled as such. A run that writes no summary counts as a failure, with its
+reason. Runs go side by side on WORKERS threads (default: the CPUs) or, with RAY_ADDRESS, as tasks of a Ray cluster
+(tools/run_pool.py); lockstep makes every figure the same whatever the engine and the number of workers.
+Writes OUT.json (default runs/benchmark_missions.json) and each mission's folder under OUT/ (its legs.jsonl feeds
+`make fit-travel-model BENCH=OUT`).
 
     make benchmark-missions N=20                                        # sigma 0, both scenarios
     make benchmark-missions N=10 SIGMAS=0.7,0.8 BENCH_OUT=runs/benchmark_noise
-    make benchmark-missions N=5 SCENARIOS=scattered POLICIES=nearest,waypoint GPS_NOISES=0,0.5,1.0 \
-        BENCH_OUT=runs/benchmark_gps
+    make benchmark-missions N=5 SCENARIOS=scattered APPEARANCES=low_sun,camera BENCH_OUT=runs/benchmark_looks
+    make benchmark-missions N=8 WORKERS=2 RAY_ADDRESS=local BENCH_OUT=runs/benchmark_ray
 """
 from __future__ import annotations
 
@@ -18,15 +24,24 @@ import itertools
 import json
 import statistics
 import sys
+import time
 from pathlib import Path
 from typing import Any, Dict, List, Optional
 
-from tqdm import tqdm
+from drone_ml_main.atomic_io import atomic_write_json
+from uav_common import seeds
+from uav_sim_bridge.world.appearance import APPEARANCES
+
 
 ROOT = Path(__file__).resolve().parents[1]
 _spec = importlib.util.spec_from_file_location("mission_tool", ROOT / "tools" / "mission.py")
 mission_tool = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(mission_tool)
+_pspec = importlib.util.spec_from_file_location("run_pool", ROOT / "tools" / "run_pool.py")
+run_pool = importlib.util.module_from_spec(_pspec)
+_pspec.loader.exec_module(run_pool)
+
+SCHEMA_VERSION = 2
 
 
 def _mean(values: List[Optional[float]]) -> Optional[float]:
@@ -35,61 +50,124 @@ def _mean(values: List[Optional[float]]) -> Optional[float]:
 
 
 def aggregate(summaries: List[Dict[str, Any]]) -> Dict[str, Any]:
-    """Success rate and means over one case's missions (failed runs count as failures)."""
+    """Success rate and means over one case's missions (a run without a summary counts as a failure)."""
     n = len(summaries)
     ok = [s for s in summaries if s.get("success")]
-    reach = [t["reach_error_m"] for s in summaries for t in s.get("per_target", []) if t.get("reach_error_m") is not None]
+    reach = [t["reach_error_m"] for s in summaries for t in s.get("per_target", [])
+             if t.get("reach_error_m") is not None]
+    fallbacks: Dict[str, int] = {}
+    for s in summaries:
+        for key, count in (s.get("fallbacks") or {}).items():
+            fallbacks[key] = fallbacks.get(key, 0) + int(count)
     return {
         "missions": n,
         "success_rate": round(len(ok) / n, 3) if n else None,
-        "mean_mission_time_s": _mean([s.get("mission_time_s") for s in ok]),
+        "failed_runs": [{"seed": s.get("seed"), "reason": s.get("failed_run") or s.get("done_reason")}
+                        for s in summaries if not s.get("success")],
+        "runs_without_summary": sum(1 for s in summaries if s.get("failed_run")),
+        "mean_targets_reached": _mean([s.get("targets_reached", 0) for s in summaries]),
+        "mean_episode_time_s_all_runs": _mean([s.get("episode_time_s") for s in summaries]),
+        "mean_mission_time_s_successes_only": _mean([s.get("mission_time_s") for s in ok]),
         "mean_localization_error_m": _mean([(s.get("localization_error_m") or {}).get("mean") for s in summaries]),
         "mean_reach_error_m": _mean(reach),
         "max_reach_error_m": round(max(reach), 3) if reach else None,
         "mean_real_time_factor": _mean([s.get("real_time_factor") for s in summaries]),
+        "fallbacks": fallbacks,
     }
 
 
-def main(argv: Optional[List[str]] = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--n", type=int, default=20, help="seeds per case (1..N)")
+def parse(argv: Optional[List[str]] = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--n", type=int, default=20, help="evaluation seeds per case")
+    parser.add_argument("--first-seed", type=int, default=seeds.EVALUATION.start,
+                        help="first world seed (default %(default)s; must be an evaluation seed)")
     parser.add_argument("--scenarios", default="vineyard_row,scattered")
     parser.add_argument("--sigmas", default="0.0", help="comma-separated position-noise sigmas (m)")
     parser.add_argument("--policies", default="nearest")
     parser.add_argument("--gps-noises", default="0.0", help="comma-separated GPS noise levels (m)")
+    parser.add_argument("--appearances", default="default", help=f"comma-separated: {', '.join(APPEARANCES)}")
     parser.add_argument("--out", default="runs/benchmark_missions",
                         help="folder of the missions; the table goes to OUT.json")
+    parser.add_argument("--workers", type=int, default=None, help="missions side by side (default: the CPUs)")
+    parser.add_argument("--ray-address", default=None,
+                        help="run the missions as Ray tasks: 'local', 'auto' or a cluster address (default: no Ray)")
     args = parser.parse_args(argv)
-    cases = list(itertools.product(args.scenarios.split(","), [float(s) for s in args.sigmas.split(",")],
-                                   args.policies.split(","), [float(g) for g in args.gps_noises.split(",")]))
-    results = []
-    bar = tqdm(total=len(cases) * args.n, desc="missions", unit="mission")
-    for scenario, sigma, policy, gps in cases:
-        summaries = []
-        for seed in range(1, args.n + 1):
-            out = Path(args.out) / f"{scenario}_{policy}_s{sigma}_g{gps}_seed{seed}"
-            margs = mission_tool.parse(["--scenario", scenario, "--policy", policy, "--seed", str(seed),
-                                        "--sigma", str(sigma), "--gps-noise", str(gps), "--out", str(out),
-                                        "--no-plots"])
-            s = mission_tool.run_mission(margs) or {"success": False, "per_target": []}
-            summaries.append(s)
-            bar.update(1)
-        row = {"scenario": scenario, "sigma": sigma, "policy": policy, "gps_noise": gps}
-        row.update(aggregate(summaries))
-        results.append(row)
-    bar.close()
-    print(f"\n{'scenario':13s} {'policy':9s} {'sigma':>5s} {'gps':>4s} {'n':>3s} {'success':>7s} "
-          f"{'time s':>7s} {'loc err':>7s} {'reach err':>9s}")
+    try:
+        args.workers = run_pool.check_workers(args.workers)
+    except run_pool.PoolError as exc:
+        parser.error(str(exc))
+    try:
+        args.seeds = list(seeds.EVALUATION.seeds(args.n, args.first_seed - seeds.EVALUATION.start))
+        args.sigma_list = [float(s) for s in args.sigmas.split(",")]
+        args.gps_list = [float(g) for g in args.gps_noises.split(",")]
+    except ValueError as exc:
+        parser.error(f"{exc} (first seed must be >= {seeds.EVALUATION.start}, N >= 1)")
+    if args.n < 1:
+        parser.error("N must be >= 1")
+    unknown = [a for a in args.appearances.split(",") if a not in APPEARANCES]
+    if unknown:
+        parser.error(f"unknown appearance(s) {unknown} (use: {', '.join(APPEARANCES)})")
+    return args
+
+
+def mission_runs(args: argparse.Namespace, case: tuple) -> List[Any]:
+    """The runs of one case: one mission per seed, each in its own folder under OUT."""
+    scenario, sigma, policy, gps, look = case
+    runs = []
+    for seed in args.seeds:
+        name = f"{scenario}_{policy}_s{sigma}_g{gps}_{look}_seed{seed}"
+        argv = ["--scenario", scenario, "--policy", policy, "--seed", str(seed), "--sigma", str(sigma),
+                "--gps-noise", str(gps), "--appearance", look, "--out", str(Path(args.out).resolve() / name),
+                "--no-plots"]
+        mission_tool.parse(argv)  # bad arguments stop here, before anything starts
+        runs.append(run_pool.Run(name, mission_tool.run_isolated, (argv,)))
+    return runs
+
+
+def case_row(args: argparse.Namespace, case: tuple, summaries: List[Dict[str, Any]]) -> Dict[str, Any]:
+    scenario, sigma, policy, gps, look = case
+    for seed, s in zip(args.seeds, summaries):
+        s.setdefault("seed", seed)
+    row = {"scenario": scenario, "sigma": sigma, "policy": policy, "gps_noise": gps, "appearance": look,
+           "seeds": [args.seeds[0], args.seeds[-1]], "seed_range": seeds.range_of(args.seeds[0])}
+    row.update(aggregate(summaries))
+    return row
+
+
+def print_table(results: List[Dict[str, Any]]) -> None:
+    print(f"\n{'scenario':13s} {'policy':9s} {'look':10s} {'sigma':>5s} {'gps':>4s} {'n':>3s} {'success':>7s} "
+          f"{'ep.time':>7s} {'t(succ)':>7s} {'loc err':>7s} {'reach err':>9s} fallbacks")
     for r in results:
-        print(f"{r['scenario']:13s} {r['policy']:9s} {r['sigma']:5.2f} {r['gps_noise']:4.1f} {r['missions']:3d} "
-              f"{r['success_rate']:7.2f} {str(r['mean_mission_time_s']):>7s} "
-              f"{str(r['mean_localization_error_m']):>7s} {str(r['mean_reach_error_m']):>9s}")
+        print(f"{r['scenario']:13s} {r['policy']:9s} {r['appearance']:10s} {r['sigma']:5.2f} {r['gps_noise']:4.1f} "
+              f"{r['missions']:3d} {r['success_rate']:7.2f} {str(r['mean_episode_time_s_all_runs']):>7s} "
+              f"{str(r['mean_mission_time_s_successes_only']):>7s} {str(r['mean_localization_error_m']):>7s} "
+              f"{str(r['mean_reach_error_m']):>9s} {sum(r['fallbacks'].values())}")
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    args = parse(argv)
+    cases = list(itertools.product(args.scenarios.split(","), args.sigma_list, args.policies.split(","),
+                                   args.gps_list, args.appearances.split(",")))
+    try:
+        pool = run_pool.RunPool(args.workers, args.ray_address)
+    except run_pool.PoolError as exc:
+        print(f"benchmark_missions: error: {exc}", file=sys.stderr)
+        return 2
+    runs = [run for case in cases for run in mission_runs(args, case)]
+    started = time.monotonic()
+    try:
+        summaries = pool.map(runs, desc="missions")
+    finally:
+        pool.close()
+    wall = time.monotonic() - started
+    results = [case_row(args, case, summaries[i * args.n:(i + 1) * args.n]) for i, case in enumerate(cases)]
+    print_table(results)
     report = Path(f"{args.out}.json")  # runs/benchmark_missions -> runs/benchmark_missions.json
-    report.parent.mkdir(parents=True, exist_ok=True)
-    tmp = report.with_name(report.name + ".tmp")
-    tmp.write_text(json.dumps({"n": args.n, "cases": results}, indent=2))
-    tmp.replace(report)
-    print(json.dumps({"n": args.n, "cases": results}))
+    doc = {"schema_version": SCHEMA_VERSION, "n": args.n, "workers": args.workers, "engine": pool.engine,
+           "wall_time_s": round(wall, 1), "missions_per_hour": round(len(runs) / wall * 3600.0, 1),
+           "cases": results}
+    atomic_write_json(report, doc)
+    print(json.dumps(doc))
     return 0
 
 

@@ -22,17 +22,18 @@ from typing import Dict, List, Optional
 
 from drone_ml_main.protocol import DEBUG_TOPIC
 
+
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN_DIR = ROOT / "tests" / "goldens"
 WALL_CLOCK_KEYS = ("wall_time_s", "wall_time_total_s", "real_time_factor")  # the only non-deterministic fields
 
-# name -> mission.py arguments
+# name -> mission.py arguments (evaluation worlds, uav_common.seeds)
 CASES: Dict[str, List[str]] = {
-    "vineyard_row-0": ["--scenario", "vineyard_row", "--seed", "0"],
-    "scattered-1": ["--scenario", "scattered", "--seed", "1"],
-    "scattered-1-sigma0.7": ["--scenario", "scattered", "--seed", "1", "--sigma", "0.7"],
-    "scattered-2-gps0.5": ["--scenario", "scattered", "--seed", "2", "--gps-noise", "0.5"],
-    "vineyard_row-3-rl": ["--scenario", "vineyard_row", "--seed", "3", "--policy", "rl"],
+    "vineyard_row-10000": ["--scenario", "vineyard_row", "--seed", "10000"],
+    "scattered-10001": ["--scenario", "scattered", "--seed", "10001"],
+    "scattered-10001-sigma0.7": ["--scenario", "scattered", "--seed", "10001", "--sigma", "0.7"],
+    "scattered-10002-gps0.5": ["--scenario", "scattered", "--seed", "10002", "--gps-noise", "0.5"],
+    "vineyard_row-10003-rl": ["--scenario", "vineyard_row", "--seed", "10003", "--policy", "rl"],
 }
 
 
@@ -62,8 +63,12 @@ def fly(name: str, out: Path) -> Optional[dict]:
     tool = _mission_tool()
     args = tool.parse(CASES[name] + ["--out", str(out), "--no-plots", "--timeout", "900"])
     summary = tool.run_mission(args)
-    if summary is None:
-        return None
+    return None if summary is None else record(name, summary, out)
+
+
+def record(name: str, summary: dict, out: Path) -> dict:
+    """The golden record of case ``name`` flown into ``out``: its summary without wall-clock fields and its
+    debug stream."""
     return {"case": name, "args": CASES[name],
             "summary": {k: v for k, v in summary.items() if k not in WALL_CLOCK_KEYS},
             "debug_stream": debug_stream(out / "mission.bag")}

@@ -121,6 +121,17 @@ for t in catkin_ws/src/*/test/*.test; do
   fi
 done
 
+# 3. The install space (make install-check): built in a temporary workspace, only its setup.bash sourced, one rostest
+#    run from it. Counted as one test; INSTALL_CHECK=0 leaves it out (it is left out with ROSTEST_FILTER too).
+if [ "${INSTALL_CHECK:-1}" != 0 ] && [ -z "${ROSTEST_FILTER:-}" ] && [ -z "${PYTEST_ARGS:-}" ]; then
+  echo "[tests] install space (tools/install_check.sh)"
+  if bash tools/install_check.sh >"$results/install-check.log" 2>&1; then
+    passed=$((passed + 1)); echo "[tests] ok: install space"
+  else
+    failed=$((failed + 1)); echo "[tests] FAILED: install space; log tail:"; tail -n 40 "$results/install-check.log"
+  fi
+fi
+
 echo
 if [ $((passed + failed)) -eq 0 ]; then
   echo "no tests ran: failing"

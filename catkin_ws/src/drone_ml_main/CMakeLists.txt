@@ -12,20 +12,15 @@ generate_messages(DEPENDENCIES std_msgs geometry_msgs geographic_msgs)
 catkin_package(CATKIN_DEPENDS message_runtime rospy uav_common std_msgs geometry_msgs sensor_msgs geographic_msgs
   mavros_msgs gazebo_msgs)
 
-# Every node keeps its thesis file name; the relay catkin writes carries PYTHON_EXECUTABLE (the project venv),
-# so rosrun/roslaunch find torch, pybullet and OpenCV without any activation step.
+# Every node keeps its thesis file name; the devel-space relay catkin writes carries PYTHON_EXECUTABLE (the project
+# venv), so rosrun/roslaunch find torch, pybullet and OpenCV without any activation step. Installed, a node starts
+# with `#!/usr/bin/env python3`: the python3 on PATH (the activated venv) must have them.
 file(GLOB NODE_SCRIPTS CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} scripts/*.py)
-file(GLOB TEST_NODE_SCRIPTS CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} test/*_node_test.py)
-catkin_install_python(PROGRAMS ${NODE_SCRIPTS} ${TEST_NODE_SCRIPTS}
-  DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+catkin_install_python(PROGRAMS ${NODE_SCRIPTS} DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 install(DIRECTORY launch config segmentation_model DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}
   PATTERN "dataset" EXCLUDE)
 
 if(CATKIN_ENABLE_TESTING)
-  find_package(rostest REQUIRED)
-  file(GLOB ROSTESTS CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} test/*.test)
-  foreach(t ${ROSTESTS})
-    add_rostest(${t})
-  endforeach()
+  uav_common_add_rostests()  # rostests and their test nodes (devel space only)
 endif()

@@ -5,4 +5,5 @@ find_package(catkin REQUIRED COMPONENTS rospy std_msgs sensor_msgs)
 
 catkin_python_setup()
 
-catkin_package(CATKIN_DEPENDS rospy std_msgs sensor_msgs)
+# The extras give the workspace's packages uav_common_add_rostests().
+catkin_package(CATKIN_DEPENDS rospy std_msgs sensor_msgs CFG_EXTRAS uav_common-extras.cmake)

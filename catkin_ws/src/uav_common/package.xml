@@ -1,5 +1,5 @@
 <?xml version="1.0"?>
-<package format="2">
+<package format="3">
   <name>uav_common</name>
   <version>0.1.0</version>
   <description>
@@ -10,8 +10,13 @@
   <maintainer email="dev@agri-uav.invalid">agri-uav workspace</maintainer>
   <license>BSD-3-Clause</license>
 
+  <!-- Every module a Python file imports is declared here (test/test_package_dependencies.py checks it). -->
   <buildtool_depend>catkin</buildtool_depend>
+  <buildtool_depend>python3-setuptools</buildtool_depend>
+  <buildtool_depend>python3-catkin-pkg</buildtool_depend>
   <depend>rospy</depend>
   <depend>std_msgs</depend>
   <depend>sensor_msgs</depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <test_depend>python3-pytest</test_depend>
 </package>

@@ -9,18 +9,13 @@ catkin_python_setup()
 catkin_package(CATKIN_DEPENDS rospy uav_common std_msgs geometry_msgs sensor_msgs nav_msgs rosgraph_msgs geographic_msgs
   mavros_msgs gazebo_msgs)
 
-# Relays carry PYTHON_EXECUTABLE (the project venv): pybullet and pymavlink import without activation.
+# Devel-space relays carry PYTHON_EXECUTABLE (the project venv): pybullet and pymavlink import without
+# activation. Installed, a node starts with `#!/usr/bin/env python3`: the python3 on PATH must have them.
 file(GLOB NODE_SCRIPTS CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} scripts/*.py)
-file(GLOB TEST_NODE_SCRIPTS CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} test/*_node_test.py)
-catkin_install_python(PROGRAMS ${NODE_SCRIPTS} ${TEST_NODE_SCRIPTS}
-  DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+catkin_install_python(PROGRAMS ${NODE_SCRIPTS} DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 install(DIRECTORY launch config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
-  find_package(rostest REQUIRED)
-  file(GLOB ROSTESTS CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} test/*.test)
-  foreach(t ${ROSTESTS})
-    add_rostest(${t})
-  endforeach()
+  uav_common_add_rostests()  # rostests and their test nodes (devel space only)
 endif()

@@ -2,6 +2,26 @@
 # Loaded by drone_ml_main.params (yaml fallback) or onto the parameter server with <rosparam file=.../>.
 # Angles are in deg as in the thesis; drone_ml_main.params converts them to rad in named helpers.
 
+# --- Table 2.1: cameras, as in the thesis's .sdf files (the simulator's uav_sim_bridge.cameras matches them) -----
+frontal_camera_rpy: [0.0, 55.0, 0.0]    # deg, angular position in base_link (pitched 55 deg down)
+frontal_camera_xyz: [0.1, 0.0, 0.0]     # m, linear position in base_link
+frontal_camera_rate: 10.0               # Hz, update rate
+frontal_camera_size: [112, 168]         # pixels, (width, height)
+frontal_camera_hfov: 90.0               # deg, horizontal field of view
+downward_camera_rpy: [0.0, 90.0, 0.0]   # deg, angular position in base_link (straight down)
+downward_camera_xyz: [0.0, 0.0, -0.04]  # m, linear position in base_link
+downward_camera_rate: 3.0               # Hz, update rate
+downward_camera_size: [10, 10]          # pixels, (width, height)
+downward_camera_hfov: 97.0              # deg, horizontal field of view
+
+# --- Table 3.1: U-Net training parameters (read by segmentation/train.py) ---------------------------
+unet_buffer_size: 10                    # [-], shuffle buffer (tf); torch shuffles the whole set each epoch instead
+unet_epochs: 30                         # [-], passes over the training set
+unet_batch_size: 5                      # [-], samples per update
+unet_optimizer: adam                    # [-], the only optimizer train.py implements
+unet_loss: binary_crossentropy          # [-], the only loss train.py implements
+unet_from_logits: false                 # [-], the network outputs probabilities (sigmoid), not logits
+
 # --- Table 2.3: key commands python modules ----------------------------------------------------------
 linvel_const: 0.7           # m/s, linear velocity on every axis in "Normal (slow) mode"
 angvel_const: 30.0          # deg/s, yaw rate in "Normal (slow) mode"
@@ -28,7 +48,7 @@ d_alt: 0.7                  # [-], derivative gain, z control (targ_LOC guidance
 p_tx: 2.2                   # [-], proportional gain, x control (visual guidance)
 p_ty_far: 35.0              # 1/s or deg/s, proportional gain, y control (visual guidance far)
 p_ty_near: 0.5              # 1/s, proportional gain, y control (visual guidance near)
-actuatecomm_rate: 10.0      # Hz, rate of the commands sent to the FCU
+actuatecomm_rate: 10.0      # Hz, rate of the commands sent to the FCU (= frontal_camera_rate: one per frame)
 
 # --- Table 5.4: environment ------------------------------------------------------------------------
 cubes_toll: 2.5             # m, minimum x and y distance between moved targets
@@ -63,7 +83,7 @@ nepisodes: 600              # [-], training episodes
 nsteps: 30                  # [-], maximum steps per training episode
 nep_eval: 100               # [-], evaluation episodes
 nst_eval: 10                # [-], maximum steps per evaluation episode
-agent: dqn                  # [-], agent specification
+agent: dqn                  # [-], agent specification (dqn_thesis is an SB3 DQN; rl/train.py checks it)
 memory: 66                  # [-], replay memory capacity
 batch_size: 64              # [-], timesteps per update batch
 

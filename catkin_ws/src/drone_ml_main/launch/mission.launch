@@ -2,8 +2,15 @@
 <!-- One mission of the thesis, headless: simulator (lockstep: reproducible), control node, policy node and a
      rosbag of the run. Ends when the policy node has written OUT/summary.json. -->
 <launch>
+  <!-- The nodes listen on loopback only unless the shell sets ROS_IP (or ROS_HOSTNAME, which wins over it):
+       README, "Running on a network". -->
+  <env name="ROS_IP" value="$(optenv ROS_IP 127.0.0.1)"/>
   <arg name="scenario" default="vineyard_row" doc="vineyard_row | scattered"/>
-  <arg name="seed" default="0"/>
+  <arg name="seed" default="10000" doc="world seed: 10000 and up are the evaluation worlds (uav_common.seeds)"/>
+  <arg name="appearance" default="default" doc="default | low_sun | overcast | dry_season | camera"/>
+  <arg name="thesis_mode" default="false" doc="the thesis's algorithms exactly: every switch of drone_ml_main.thesis_mode off"/>
+  <arg name="switches" default="{}" doc="single switches on top, e.g. {row_max_gaps: 0} (drone_ml_main.thesis_mode)"/>
+  <arg name="mavlink" default="true" doc="the simulator's MAVLink links (false: none, e.g. missions run side by side)"/>
   <arg name="policy" default="nearest" doc="nearest | optimal | rl | dqn_thesis"/>
   <arg name="sigma" default="0.0" doc="m, position noise on the DroneState x, y (thesis 6.2.1)"/>
   <arg name="gps_noise" default="0.0" doc="m, GPS noise the FCU itself believes"/>
@@ -14,6 +21,8 @@
   <arg name="lockstep" default="true"/>
 
   <rosparam command="load" file="$(find drone_ml_main)/config/Iris_param.yaml"/>
+  <param name="thesis_mode" value="$(arg thesis_mode)"/>
+  <rosparam param="switches" subst_value="true">$(arg switches)</rosparam>
   <param name="position_noise_sigma" value="$(arg sigma)"/>
   <param name="noise_seed" value="$(arg seed)"/>
 
@@ -21,9 +30,11 @@
     <arg name="rtf" value="$(arg rtf)"/>
     <arg name="seed" value="$(arg seed)"/>
     <arg name="scenario" value="$(arg scenario)"/>
+    <arg name="appearance" value="$(arg appearance)"/>
+    <arg name="mavlink" value="$(arg mavlink)"/>
     <arg name="lockstep" value="$(arg lockstep)"/>
     <arg name="lockstep_cameras" value="depth_camera_frontal,depth_camera_downward"/>
-    <arg name="lockstep_timeout" value="40.0"/>  <!-- > actuate_RL_choice ~action_wait (30 s) -->
+    <arg name="lockstep_timeout" value="20.0"/>  <!-- > actuate_RL_choice ~action_wait (15 s) -->
     <arg name="start_paused" value="true"/>  <!-- actuate_RL_choice unpauses: a reproducible start -->
     <arg name="gps_noise_sigma" value="$(arg gps_noise)"/>
     <arg name="output" value="log"/>
@@ -31,6 +42,7 @@
 
   <node pkg="drone_ml_main" type="actuate_RL_choice.py" name="actuate_RL_choice" output="log" required="true">
     <param name="unpause" value="true"/>
+    <param name="action_wait" value="15.0"/>  <!-- s wall: a policy answers in ms; a hung one costs this once -->
     <param name="scenario" value="$(arg scenario)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="legs_log" value="$(arg out)/legs.jsonl"/>
@@ -43,6 +55,7 @@
     <param name="scenario" value="$(arg scenario)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="noise_sigma" value="$(arg sigma)"/>
+    <param name="appearance" value="$(arg appearance)"/>
     <param name="gps_noise_sigma" value="$(arg gps_noise)"/>
   </node>
   <node if="$(arg record)" pkg="rosbag" type="record" name="mission_bag" output="log"

@@ -2,13 +2,22 @@
 <!-- The ROS side of the RL environment (thesis 5.2.3): simulator (lockstep) + control node with targ_LOC
      pre-initialised after each reset (thesis 6.3.1). start_RL_learning.py / `make eval-rl ENV=ros` talk to it. -->
 <launch>
+  <!-- The nodes listen on loopback only unless the shell sets ROS_IP (or ROS_HOSTNAME, which wins over it):
+       README, "Running on a network". -->
+  <env name="ROS_IP" value="$(optenv ROS_IP 127.0.0.1)"/>
   <arg name="scenario" default="scattered"/>
-  <arg name="seed" default="0"/>
+  <arg name="seed" default="10000" doc="world seed: 10000 and up are the evaluation worlds (uav_common.seeds)"/>
+  <arg name="appearance" default="default" doc="default | low_sun | overcast | dry_season | camera"/>
+  <arg name="thesis_mode" default="false" doc="the thesis's algorithms exactly: every switch of drone_ml_main.thesis_mode off"/>
+  <arg name="switches" default="{}" doc="single switches on top, e.g. {row_max_gaps: 0} (drone_ml_main.thesis_mode)"/>
   <rosparam command="load" file="$(find drone_ml_main)/config/Iris_param.yaml"/>
+  <param name="thesis_mode" value="$(arg thesis_mode)"/>
+  <rosparam param="switches" subst_value="true">$(arg switches)</rosparam>
   <include file="$(find uav_sim_bridge)/launch/mavros_posix_sitl_CUSTOM.launch">
     <arg name="rtf" value="0"/>
     <arg name="seed" value="$(arg seed)"/>
     <arg name="scenario" value="$(arg scenario)"/>
+    <arg name="appearance" value="$(arg appearance)"/>
     <arg name="lockstep" value="true"/>
     <arg name="lockstep_cameras" value="depth_camera_frontal,depth_camera_downward"/>
     <arg name="lockstep_timeout" value="40.0"/>  <!-- > actuate_RL_choice ~action_wait (30 s) -->

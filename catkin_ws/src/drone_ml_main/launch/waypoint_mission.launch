@@ -2,8 +2,13 @@
 <!-- The GPS-only baseline (thesis 1.1.1, 1.1.3): the surveyed cube positions flown as an AUTO.MISSION, no camera.
      Same arguments as mission.launch (sigma and policy are accepted and unused). -->
 <launch>
+  <!-- The nodes listen on loopback only unless the shell sets ROS_IP (or ROS_HOSTNAME, which wins over it):
+       README, "Running on a network". -->
+  <env name="ROS_IP" value="$(optenv ROS_IP 127.0.0.1)"/>
   <arg name="scenario" default="vineyard_row"/>
-  <arg name="seed" default="0"/>
+  <arg name="seed" default="10000" doc="world seed: 10000 and up are the evaluation worlds (uav_common.seeds)"/>
+  <arg name="appearance" default="default" doc="default | low_sun | overcast | dry_season | camera"/>
+  <arg name="mavlink" default="true" doc="the simulator's MAVLink links (false: none, e.g. missions run side by side)"/>
   <arg name="sigma" default="0.0"/>
   <arg name="gps_noise" default="0.0" doc="m, GPS noise the FCU believes"/>
   <arg name="out" default="/tmp/waypoint_mission"/>
@@ -13,6 +18,8 @@
     <arg name="rtf" value="0"/>
     <arg name="seed" value="$(arg seed)"/>
     <arg name="scenario" value="$(arg scenario)"/>
+    <arg name="appearance" value="$(arg appearance)"/>
+    <arg name="mavlink" value="$(arg mavlink)"/>
     <arg name="cameras" value="false"/>
     <arg name="gps_noise_sigma" value="$(arg gps_noise)"/>
     <arg name="output" value="log"/>

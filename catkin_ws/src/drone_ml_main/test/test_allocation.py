@@ -346,3 +346,54 @@ def test_last_merges_names_the_rows_merged_by_an_update() -> None:
     alloc.update(np.zeros((0, 2)))
     assert alloc.last_merges == [(0, 1)]
     np.testing.assert_allclose(alloc.targ_LOC[0], [10.4, 0.3])
+
+
+# --- gap-tolerant rows (beyond the thesis: max_gaps > 0) -------------------------------------------------------
+
+ROW = np.array([[4.0, -6.0], [7.5, -2.0], [11.0, 2.0], [14.5, 6.0], [18.0, 10.0]])  # thesis 6.1.2 vineyard row
+
+
+def _fly_over_the_row(alloc: TargetAllocator, sigma: float, seed: int, frames: int = 60) -> int:
+    """The view pans along the row (3 targets at a time, 20 frames each) with the thesis 6.2.1 noise, one draw per
+    frame for every target in it; returns how many targets targ_LOC holds within 0.7 m (per axis)."""
+    rng = np.random.default_rng(seed)
+    for f in range(frames):
+        start = (f // 20) % 3
+        alloc.update(ROW[start:start + 3] + rng.normal(0.0, sigma, 2))
+    loc = alloc.targ_LOC
+    return sum(1 for t in ROW if np.min(np.max(np.abs(loc - t), axis=1)) < 0.7)
+
+
+def test_gap_tolerant_rows_locate_the_row_at_sigma_0_8_where_the_thesis_rule_breaks():
+    thesis = [_fly_over_the_row(TargetAllocator(), 0.8, seed) for seed in range(20)]
+    gaps = [_fly_over_the_row(TargetAllocator(max_gaps=5), 0.8, seed) for seed in range(20)]
+    assert np.mean(gaps) >= 4.5 and np.mean(thesis) <= 2.0, (thesis, gaps)
+    # without noise both rules give the same memory
+    a, b = TargetAllocator(), TargetAllocator(max_gaps=5)
+    assert _fly_over_the_row(a, 0.0, 0) == _fly_over_the_row(b, 0.0, 0) == 5
+    assert np.allclose(a.targ_LOC, b.targ_LOC)
+
+
+def test_a_stray_entry_is_a_gap_and_a_split_row_is_joined():
+    target = np.array([10.0, 2.0])
+    stray = {3, 7, 11}  # frames whose noise throws the detection 1.75 m off: the thesis rule breaks the row there
+    frames = [target + (1.75 if k in stray else 0.0) for k in range(15)]
+    thesis, gaps = TargetAllocator(), TargetAllocator(max_gaps=3)
+    for xy in frames:
+        thesis.update([xy])
+        gaps.update([xy])
+    assert not thesis.targ_LOC_filled().any()
+    assert gaps.targ_LOC_filled().sum() == 1 and np.allclose(gaps.targ_LOC[0], target), gaps.targ_LOC
+    # the first two detections 1.8 m apart open two rows; the third, between them, shows they are one target
+    split = TargetAllocator(max_gaps=3)
+    for xy in [target - 0.9, target + 0.9] + [target] * 13:
+        split.update([xy])
+    held = ~np.all(split.buffer_matrix[:, 0, :] == -1.0, axis=1)
+    assert held.sum() == 1 and split.targ_LOC_filled().sum() == 1, split.buffer_matrix[:, 0, :]
+
+
+def test_max_gaps_is_checked():
+    with pytest.raises(ValueError, match="max_gaps"):
+        TargetAllocator(max_gaps=15)
+    with pytest.raises(ValueError, match="max_gaps"):
+        TargetAllocator(max_gaps=-1)

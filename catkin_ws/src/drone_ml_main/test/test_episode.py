@@ -9,8 +9,7 @@ import numpy as np
 import pytest
 
 from drone_ml_main import protocol
-from drone_ml_main.control.episode import (RESET_PATIENCE_S, Episode, EpisodeConfig, FrameInput, Phase,
-                                           SetpointKind)
+from drone_ml_main.control.episode import RESET_PATIENCE_S, Episode, EpisodeConfig, FrameInput, Phase, SetpointKind
 from drone_ml_main.control.guidance import GuidanceCommand, GuidanceMode
 from drone_ml_main.memory.allocation import TargetAllocator
 from drone_ml_main.memory.target_memory import TargetMemory
@@ -241,4 +240,4 @@ def test_config_rejects_bad_values() -> None:
     with pytest.raises(ValueError, match="yaw_rate_search"):
         EpisodeConfig(yaw_rate_search=0.0)
     with pytest.raises(ValueError, match="lost_after"):
-        EpisodeConfig(lost_after=0)
+        EpisodeConfig(lost_after=-1)  # 0 is "never" (thesis mode)

@@ -50,3 +50,17 @@ def test_rows_to_cubes_by_cube_index():
     assert rows_to_cubes([[18.0, 10.0], [4.0, -6.0]], truth) == {0: 4, 1: 0}
     assert rows_to_cubes([[4.0, -6.0], [0.0, 0.0]], {0: TRUE[0], 1: None}) == {0: 0}
     assert rows_to_cubes([[1.0, 1.0]], {}) == {}
+
+
+def test_events_match_cubes_one_to_one_within_the_radius() -> None:
+    from drone_ml_main.results.matching import match_events
+
+    cubes = [(0.0, 0.0), (0.8, 0.0), (5.0, 5.0)]
+    # one event between the two close cubes: it counts for the nearer one only
+    assert match_events([(0.3, 0.0)], cubes, 1.0) == [0, -1, -1]
+    # two events near the pair: each cube gets its own, the far cube none; an event beyond the radius never counts
+    assert match_events([(0.75, 0.1), (0.1, 0.0), (5.0, 6.5)], cubes, 1.0) == [1, 0, -1]
+    # more pairs beat a smaller total distance: both close cubes matched, though event 0 is nearest to cube 1
+    assert match_events([(0.7, 0.0), (1.5, 0.0)], cubes, 1.0) == [0, 1, -1]
+    assert match_events([(float("nan"), 0.0)], cubes, 1.0) == [-1, -1, -1]
+    assert match_events(np.zeros((0, 2)), cubes, 1.0) == [-1, -1, -1]

@@ -5,7 +5,16 @@ import pytest
 
 from drone_ml_main import params
 
+
 THESIS_VALUES = {
+    # table 2.1
+    "frontal_camera_rpy": [0.0, 55.0, 0.0], "frontal_camera_xyz": [0.1, 0.0, 0.0], "frontal_camera_rate": 10.0,
+    "frontal_camera_size": [112, 168], "frontal_camera_hfov": 90.0, "downward_camera_rpy": [0.0, 90.0, 0.0],
+    "downward_camera_xyz": [0.0, 0.0, -0.04], "downward_camera_rate": 3.0, "downward_camera_size": [10, 10],
+    "downward_camera_hfov": 97.0,
+    # table 3.1
+    "unet_buffer_size": 10, "unet_epochs": 30, "unet_batch_size": 5, "unet_optimizer": "adam",
+    "unet_loss": "binary_crossentropy", "unet_from_logits": False,
     # table 2.3
     "linvel_const": 0.7, "angvel_const": 30, "linvel_const_s": 3, "angvel_const_s": 90, "pos_toll": 0.07,
     "vel_toll": 0.04, "publishkey_rate": 20,

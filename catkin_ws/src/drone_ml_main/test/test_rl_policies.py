@@ -187,3 +187,66 @@ def test_shipped_agents_load_and_act(name):
                 assert not rw.reached_from_observation(obs)[a]  # masked: never a reached target
             obs, r, terminated, truncated, info = env.step(a)
             done = terminated or truncated
+
+
+# --- agents are code: shipped ones are checked against their recorded SHA-256 ------------------------------------
+
+def _copy_agent(root, name="rl", suffixes=(".zip", ".json", ".zip.sha256")):
+    """The shipped agent's files under root (a tmp dir): the zip, its metadata and its recorded hash."""
+    import shutil
+
+    if not agent_path(name).exists():
+        pytest.skip(f"{agent_path(name)} not trained yet (make train-rl AGENT={name})")
+    for suffix in suffixes:
+        shutil.copy(agent_path(name).with_name(name + suffix), root / (name + suffix))
+    return root / f"{name}.zip"
+
+
+@pytest.mark.parametrize("name", ["rl", "dqn_thesis"])
+def test_shipped_agents_match_their_recorded_sha256(name):
+    from drone_ml_main.rl.policies import agent_hash_path, file_sha256, verify_agent
+
+    zip_path = agent_path(name)
+    if not zip_path.exists():
+        pytest.skip(f"{zip_path} not trained yet (make train-rl AGENT={name})")
+    assert agent_hash_path(zip_path).read_text().split() == [file_sha256(zip_path), zip_path.name]  # sha256sum -c
+    verify_agent(zip_path)
+
+
+def test_a_shipped_agent_with_one_byte_changed_is_refused_naming_the_file(tmp_path):
+    import re
+
+    from drone_ml_main.rl.policies import AgentIntegrityError, load_agent
+
+    zip_path = _copy_agent(tmp_path)
+    make_policy("rl", agents_dir=tmp_path)  # the copy with its recorded hash loads
+    data = bytearray(zip_path.read_bytes())
+    data[len(data) // 2] ^= 0x01
+    zip_path.write_bytes(bytes(data))
+    with pytest.raises(AgentIntegrityError, match=re.escape(str(zip_path))) as err:
+        load_agent("rl", agents_dir=tmp_path)
+    assert "sha256sum rl.zip > rl.zip.sha256" in str(err.value)  # how to record a deliberate retraining
+
+
+def test_a_shipped_agent_without_a_recorded_hash_is_refused(tmp_path, monkeypatch):
+    from drone_ml_main.rl import policies
+
+    _copy_agent(tmp_path, suffixes=(".zip", ".json"))
+    monkeypatch.setattr(policies, "DEFAULT_AGENTS_DIR", tmp_path)  # as if the package's config/agents
+    with pytest.raises(policies.AgentIntegrityError, match="no recorded SHA-256"):
+        make_policy("rl")
+
+
+def test_a_user_given_agent_loads_with_a_note_that_it_is_trusted_code(tmp_path, caplog):
+    import logging
+
+    from drone_ml_main.rl.policies import AgentPolicy, load_agent
+
+    zip_path = _copy_agent(tmp_path, suffixes=(".zip", ".json"))
+    mine = zip_path.rename(tmp_path / "mine.zip")
+    (tmp_path / "rl.json").rename(tmp_path / "mine.json")
+    with caplog.at_level(logging.WARNING, logger="drone_ml_main.rl.policies"):
+        policy = AgentPolicy(load_agent("mine", path=mine), "mine")
+    assert any("trust" in r.getMessage() and str(mine) in r.getMessage() for r in caplog.records), caplog.text
+    obs = rw.build_observation([[5, 5], [1, 1], [9, 0], [2, -1], [20, 3]], [False] * 5, (0, 0))
+    assert 0 <= policy.act(obs) < 5

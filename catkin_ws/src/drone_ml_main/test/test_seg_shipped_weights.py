@@ -12,9 +12,8 @@ import pytest
 import torch
 
 from drone_ml_main.segmentation.dataset import SPLIT_SEED_BASE, generate_split
-from drone_ml_main.segmentation.evaluate import load_split, quality
-from drone_ml_main.segmentation.unet import load_inference_model
-from drone_ml_main.segmentation.unet import DEFAULT_MODEL_PATH, DEPTH, binary_mask, predict_mask
+from drone_ml_main.segmentation.evaluate import evaluate_presets, load_split, quality
+from drone_ml_main.segmentation.unet import DEFAULT_MODEL_PATH, DEPTH, binary_mask, load_inference_model, predict_mask
 
 
 FRESH_SEED = 1
@@ -61,8 +60,16 @@ def test_shipped_weights_reach_the_iou_bar(fresh: Tuple[List[np.ndarray], List[n
     model, _meta = load_inference_model()
     predictions = [binary_mask(predict_mask(model, image)) for image in images]
     figures = quality(predictions, masks)
-    assert figures["iou"] >= 0.90, figures  # pooled target IoU, the issue's bar
+    assert figures["iou"] >= 0.95, figures  # pooled target IoU, the README's bar
     assert figures["iou_per_frame_mean"] >= 0.90, figures
     assert figures["objects_total"] >= 15, figures
     assert figures["target_recall"] >= 0.98, figures
     assert figures["pixel_accuracy"] >= 0.99, figures
+
+
+def test_shipped_weights_hold_under_every_appearance_including_the_one_left_out_of_training() -> None:
+    """Fresh test scenes of data-set seed 1 under each preset; the camera preset was never in the training set."""
+    report = evaluate_presets(seed=FRESH_SEED, test_frames=FRESH_FRAMES, progress=False)
+    assert report["left_out_preset"] == "camera" and "camera" not in report["trained_on_presets"], report
+    for name, row in report["presets"].items():
+        assert row["iou"] >= 0.95 and row["target_recall"] >= 0.98 and row["object_precision"] >= 0.95, (name, row)

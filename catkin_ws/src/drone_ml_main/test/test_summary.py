@@ -60,3 +60,32 @@ def test_summary_file_one_episode_or_several(tmp_path) -> None:
     assert json.loads(path.read_text()) == {"success": True, "x": 1}
     path = write_summary(str(tmp_path / "b"), [{"success": True}, {"success": False}])
     assert json.loads(path.read_text())["success_rate"] == 0.5
+
+
+def test_one_reach_event_counts_for_one_cube_even_when_two_stand_close() -> None:
+    """Two cubes 0.8 m apart and one reach event between them: one cube reached, not two (one-to-one matching
+    within pos_toll_RL); the summary says so and is no success."""
+    truth = [(4.0, -6.0), (4.8, -6.0), (11.0, 2.0), (14.5, 6.0), (18.0, 10.0)]
+    events = [{"result": "reached", "t": 10.0, "t_episode": 5.0, "target": 0, "target_xy": [4.35, -6.0],
+               "uav_true_xy": [4.35, -6.0]}]
+    events += [{"result": "reached", "t": 11.0 + i, "t_episode": 6.0 + i, "target": i, "target_xy": list(truth[i]),
+                "uav_true_xy": list(truth[i])} for i in (2, 3, 4)]
+    record = EpisodeRecord(reset={"true_targets": truth, "t": 0.0}, reached=events, last=events[-1],
+                           done_reason="all_target_reached", steps=4, wall_s=10.0)
+    s = episode_summary(META, record, truth, np.array(truth))
+    reached = [t["reached_at_s"] is not None for t in s["per_target"]]
+    assert reached.count(True) == 4 and reached[0] != reached[1], s["per_target"]
+    assert s["targets_reached"] == 4 and not s["success"]
+
+
+def test_the_summary_carries_its_schema_the_episode_time_and_the_fallbacks() -> None:
+    reached = [{"result": "reached", "t": 10.0 + i, "t_episode": 5.0 + i, "target": i,
+                "target_xy": list(TRUTH[i]), "uav_true_xy": list(TRUTH[i])} for i in range(4)]
+    last = {"result": "episode_done", "t": 30.0, "t_episode": 25.0, "done_reason": "time_is_up"}
+    record = EpisodeRecord(reset={"true_targets": TRUTH, "t": 0.0}, reached=reached, last=last,
+                           done_reason="time_is_up", steps=5, wall_s=10.0,
+                           fallbacks={"pose_wait": 0, "action_wait": 2, "lockstep_gate": 0})
+    s = episode_summary(META, record, TRUTH, np.array(TRUTH))
+    assert s["schema_version"] == 2 and s["mission_time_s"] == 8.0 and s["episode_time_s"] == 25.0, s
+    assert s["fallbacks"] == {"pose_wait": 0, "action_wait": 2, "lockstep_gate": 0}
+    assert s["real_time_factor"] == 3.0  # (30 - 0) sim s over the 10 wall s of the same interval

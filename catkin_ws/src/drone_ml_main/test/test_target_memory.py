@@ -95,11 +95,13 @@ def test_thesis_6_1_4_target_switch_through_the_allocator():
         sighting(xy)
     np.testing.assert_allclose(alloc.targ_LOC[:2], [b, a])  # the rows' contents swapped
 
-    # The thesis's row-index flag now marks B (row 0) as reached and offers A again...
-    row_index_state = alloc.targ_LOC.copy()
-    row_index_state[list(memory.reached_row_ids)] = REACHED_FLAG
+    # The thesis's row-index flag (thesis mode: by_row) now marks B (row 0) as reached and offers A again...
+    thesis = TargetMemory(by_row=True)
+    thesis.mark_reached(0, a)
+    row_index_state = thesis.state_cam(alloc.targ_LOC, (10.0, 5.0))
     np.testing.assert_array_equal(row_index_state[0], [REACHED_FLAG, REACHED_FLAG])
     np.testing.assert_allclose(row_index_state[1], a)
+    assert thesis.is_reached(0, alloc.targ_LOC) and not thesis.is_reached(1, alloc.targ_LOC)
     # ...the position-based flag follows the physical target A, now on row 1, and leaves B selectable.
     state = memory.state_cam(alloc.targ_LOC, (10.0, 5.0))
     np.testing.assert_array_equal(state[1], [REACHED_FLAG, REACHED_FLAG])

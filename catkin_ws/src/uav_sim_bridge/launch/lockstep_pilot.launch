@@ -2,6 +2,9 @@
 <!-- Lockstep check: the bridge (paused, lockstep, as fast as possible) and a scripted pilot answering every
      frontal frame; ends when the pilot has written its trajectory. -->
 <launch>
+  <!-- The nodes listen on loopback only unless the shell sets ROS_IP (or ROS_HOSTNAME, which wins over it):
+       README, "Running on a network". -->
+  <env name="ROS_IP" value="$(optenv ROS_IP 127.0.0.1)"/>
   <arg name="out"/>
   <arg name="seed" default="0"/>
   <arg name="duration" default="12.0"/>

@@ -2,6 +2,9 @@
 <!-- The thesis's mavros_posix_sitl_CUSTOM.launch: world + Iris + PX4-like FCU + mavros-named interfaces,
      all in one PyBullet node. roslaunch starts the master. -->
 <launch>
+  <!-- The nodes listen on loopback only unless the shell sets ROS_IP (or ROS_HOSTNAME, which wins over it):
+       README, "Running on a network". -->
+  <env name="ROS_IP" value="$(optenv ROS_IP 127.0.0.1)"/>
   <!-- PX4's mavros_posix_sitl.launch arguments: a parent launch file written for PX4 passes them unchanged.
        x y z R P Y (spawn pose), paused and gui are honoured; the others are accepted and have no effect here. -->
   <arg name="x" default="0" doc="spawn x in the world, m (the FCU's local origin is below the spawn point)"/>
@@ -30,6 +33,7 @@
   <arg name="lockstep_cameras" default="depth_camera_frontal" doc="cameras whose frames the controller answers"/>
   <arg name="cameras" default="true" doc="render the frontal and downward depth cameras"/>
   <arg name="shadows" default="true" doc="shadows in the camera images"/>
+  <arg name="appearance" default="default" doc="default | low_sun | overcast | dry_season | camera (light, season, camera)"/>
   <arg name="start_paused" default="$(arg paused)" doc="start with physics paused (same as paused)"/>
   <arg name="gps_noise_sigma" default="0.0" doc="m, horizontal GPS noise the FCU believes"/>
   <arg name="fcu_params" default="{}" doc="PX4 parameter overrides as a YAML dict"/>
@@ -58,6 +62,7 @@
     <param name="lockstep_cameras" value="$(arg lockstep_cameras)"/>
     <param name="cameras" value="$(arg cameras)"/>
     <param name="shadows" value="$(arg shadows)"/>
+    <param name="appearance" value="$(arg appearance)"/>
     <param name="start_paused" value="$(arg start_paused)"/>
     <param name="gps_noise_sigma" value="$(arg gps_noise_sigma)"/>
     <param name="clock_rate" value="$(arg clock_rate)"/>

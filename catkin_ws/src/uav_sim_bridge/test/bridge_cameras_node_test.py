@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""rostest: frontal/downward camera topics, rates in sim time, and cloud points on a cube after tf2."""
+"""rostest: frontal/downward camera topics, rates in sim time, depth camera_info beside each depth image, and cloud
+points on a cube after tf2."""
 import math
 import threading
 
@@ -16,19 +17,23 @@ from uav_common import frames
 from uav_common.sensor_messages import cloud_to_array, image_to_bgr
 from uav_sim_bridge.testing import MavrosTestBase
 
+
 CUBE_HALF = 0.5
 
 
 class BridgeCamerasTest(MavrosTestBase):
     def setUp(self):
         super().setUp()
-        self.frames = {"front_img": [], "front_cloud": [], "down_img": [], "down_cloud": [], "front_info": []}
-        self.lock = threading.Lock()
         subs = [("/depth_camera_frontal/rgb/image_raw", Image, "front_img"),
                 ("/depth_camera_frontal/depth/points", PointCloud2, "front_cloud"),
-                ("/depth_camera_frontal/rgb/camera_info", CameraInfo, "front_info"),
                 ("/depth_camera_downward/rgb/image_raw", Image, "down_img"),
                 ("/depth_camera_downward/depth/points", PointCloud2, "down_cloud")]
+        subs += [(f"/depth_camera_{cam}/{topic}", cls, f"{cam}_{key}") for cam in ("frontal", "downward")
+                 for topic, cls, key in (("rgb/camera_info", CameraInfo, "rgb_info"),
+                                         ("depth/image_raw", Image, "depth"),
+                                         ("depth/camera_info", CameraInfo, "depth_info"))]
+        self.frames = {key: [] for _, _, key in subs}
+        self.lock = threading.Lock()
         self.cam_subs = [rospy.Subscriber(t, c, self.on_frame, k, queue_size=50) for t, c, k in subs]
 
     def tearDown(self):
@@ -51,7 +56,7 @@ class BridgeCamerasTest(MavrosTestBase):
         self.assertEqual([f.name for f in cloud.fields], ["x", "y", "z"])
         down = self.frames["down_img"][-1]
         self.assertEqual((down.width, down.height, down.encoding), (10, 10, "bgr8"))
-        info = self.frames["front_info"][-1]
+        info = self.frames["frontal_rgb_info"][-1]
         fx = info.K[0]
         self.assertAlmostEqual(2.0 * math.degrees(math.atan(info.width / 2.0 / fx)), 90.0, places=3)
         # rates in simulated time: stamps 0.1 s (10 Hz) and 1/3 s (3 Hz) apart
@@ -60,6 +65,23 @@ class BridgeCamerasTest(MavrosTestBase):
             ds = [m.header.stamp.to_sec() for m in self.frames["down_img"][-6:]]
         self.assertAlmostEqual(float(np.median(np.diff(fs))), 0.1, delta=0.005, msg=f"frontal stamps {fs}")
         self.assertAlmostEqual(float(np.median(np.diff(ds))), 1.0 / 3.0, delta=0.01, msg=f"downward stamps {ds}")
+
+    def test_1b_depth_camera_info_matches_the_depth_image(self):
+        self.wait_for(lambda: all(len(v) >= 3 for v in self.frames.values()), 60.0, "frames on every camera topic")
+        for cam, size in (("frontal", (112, 168)), ("downward", (10, 10))):
+            with self.lock:
+                depths = {m.header.stamp.to_nsec(): m for m in self.frames[f"{cam}_depth"]}
+                infos = {m.header.stamp.to_nsec(): m for m in self.frames[f"{cam}_depth_info"]}
+                rgb_info = self.frames[f"{cam}_rgb_info"][-1]
+            both = sorted(set(depths) & set(infos))
+            self.assertTrue(both, f"{cam}: no depth/camera_info stamped like a depth image")
+            depth, info = depths[both[-1]], infos[both[-1]]
+            self.assertEqual((depth.width, depth.height, depth.encoding), size + ("32FC1",), cam)
+            self.assertEqual((info.width, info.height), (depth.width, depth.height), cam)
+            self.assertEqual(info.header.frame_id, depth.header.frame_id, cam)
+            # depth is rendered through the rgb image's pinhole: the same intrinsics
+            self.assertEqual((tuple(info.K), tuple(info.P), tuple(info.D)),
+                             (tuple(rgb_info.K), tuple(rgb_info.P), tuple(rgb_info.D)), cam)
 
     def test_2_cloud_points_on_a_cube_after_tf2(self):
         buffer = tf2_ros.Buffer(rospy.Duration(30.0))

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
 """rostest: offboard flight, failsafes, arming rules, RTL, mission and Gazebo services through mavros names."""
+import itertools
 import math
 import time
 
@@ -8,11 +9,13 @@ import rostest
 from gazebo_msgs.msg import ModelState
 from gazebo_msgs.srv import GetModelState, SetModelState
 from geometry_msgs.msg import PoseStamped
-from mavros_msgs.msg import CommandCode, ExtendedState, ParamValue, Waypoint, WaypointReached
+from mavros_msgs.msg import CommandCode, ExtendedState, ParamValue, PositionTarget, Waypoint, WaypointReached
 from mavros_msgs.srv import WaypointClear, WaypointPush
 from std_srvs.srv import Empty
 
+from uav_sim_bridge.ros_messages import MASK_POSITION_YAW
 from uav_sim_bridge.testing import MavrosTestBase
+
 
 ON_GROUND = ExtendedState.LANDED_STATE_ON_GROUND
 
@@ -43,18 +46,44 @@ class BridgeFlightTest(MavrosTestBase):
         self.wait_hold((-5.0, -2.0, 4.0), 0.07, 0.04, 120.0)
         self.sim_sleep(2.0)
         self.assertLessEqual(self.position_error((-5.0, -2.0, 4.0)), 0.07, self.describe())
-        # bad setpoints (NaN, inf, absurd) are dropped: the vehicle keeps its last valid one, the node lives on
-        from mavros_msgs.msg import PositionTarget
-        for value in (float("nan"), float("inf"), 1e9):
-            bad = PositionTarget(coordinate_frame=PositionTarget.FRAME_LOCAL_NED, type_mask=0b101111111000)
-            bad.position.x, bad.position.y, bad.position.z = value, 0.0, 3.0
-            bad.header.stamp = rospy.Time.now()
-            self.setpoint_pub.publish(bad)
-        self.sim_sleep(2.0)
-        self.assertLessEqual(self.position_error((-5.0, -2.0, 4.0)), 0.07, f"bad setpoint obeyed; {self.describe()}")
+        self.bad_setpoints_are_refused((-5.0, -2.0, 4.0))
+        self.set_position_target(-5.0, -2.0, 4.0)
+        self.start_stream(20.0)
+        self.sim_sleep(0.5)
         self.set_mode("OFFBOARD")  # still answering services
         self.stop_stream()
         self.land_and_disarm()
+
+    def bad_setpoints_are_refused(self, hold):
+        """A stream of bad setpoints alone (NaN, inf, 1e9 m): each is refused, so the FCU sees no setpoint at all
+        and its offboard-loss failsafe follows after COM_OF_LOSS_T (the refusal as mavros shows it), while the
+        vehicle holds where it was instead of flying toward 1e9."""
+        values = itertools.cycle((float("nan"), float("inf"), 1e9))
+
+        def send_bad():
+            bad = PositionTarget(coordinate_frame=PositionTarget.FRAME_LOCAL_NED, type_mask=MASK_POSITION_YAW)
+            bad.position.x, bad.position.y, bad.position.z = next(values), 0.0, 3.0
+            bad.header.stamp = rospy.Time.now()
+            self.setpoint_pub.publish(bad)
+
+        worst = [0.0]  # m, the largest distance from hold seen in any pose message
+
+        def on_pose(msg):
+            p = msg.pose.position
+            worst[0] = max(worst[0], abs(p.x - hold[0]), abs(p.y - hold[1]), abs(p.z - hold[2]))
+
+        watch = rospy.Subscriber("/mavros/local_position/pose", PoseStamped, on_pose)
+        self.stop_stream()  # the valid stream stops: only bad setpoints arrive from now on
+        self.start_stream(20.0, send=send_bad)
+        try:
+            self.wait_for(lambda: self.state.mode == "AUTO.LOITER", 30.0,
+                          "offboard-loss failsafe under a stream of bad setpoints only")
+            self.sim_sleep(2.0)
+        finally:
+            self.stop_stream()
+            watch.unregister()
+        self.assertTrue(self.state.armed, self.describe())
+        self.assertLessEqual(worst[0], 0.1, f"moved {worst[0]:.3f} m: a bad setpoint obeyed; {self.describe()}")
 
     def test_2_arming_refusals_and_force_disarm(self):
         # Not armable: OFFBOARD without a stream is refused, AUTO.LAND is not an armable mode.

@@ -6,19 +6,39 @@ is stopped by the PID we started (SIGINT to its process group, then SIGTERM, the
 from __future__ import annotations
 
 import os
+import random
 import signal
 import socket
 import subprocess
+import threading
 import time
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, List, Optional, Sequence, Set
+
+
+# Masters listen below the kernel's ephemeral range (32768 and up on Linux), where every node's XML-RPC and TCPROS
+# server takes its port: a port handed out here cannot be taken by a node of a run started meanwhile.
+MASTER_PORTS = range(20000, 32000)
+_handed_out: Set[int] = set()  # ports given to runs of this process (runs side by side, tools/run_pool.py)
+_ports_lock = threading.Lock()
 
 
 def free_port() -> int:
-    """A TCP port nobody listens on right now."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+    """A TCP port for a master: free now, below the ephemeral range, never handed out twice by this process."""
+    with _ports_lock:
+        start = random.randrange(len(MASTER_PORTS))
+        for k in range(len(MASTER_PORTS)):
+            port = MASTER_PORTS[(start + k) % len(MASTER_PORTS)]
+            if port in _handed_out:
+                continue
+            with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+                try:
+                    s.bind(("127.0.0.1", port))
+                except OSError:
+                    continue
+            _handed_out.add(port)
+            return port
+    raise RuntimeError(f"no free master port in {MASTER_PORTS.start}..{MASTER_PORTS.stop - 1}")
 
 
 class RosLaunch:
@@ -71,6 +91,8 @@ class RosLaunch:
         except ProcessLookupError:
             pass
         self.process = None
+        with _ports_lock:
+            _handed_out.discard(self.port)  # the master is gone: the port may serve a later run
         if self._log_file is not None:
             self._log_file.close()
             self._log_file = None

@@ -22,8 +22,34 @@ import yaml
 
 PathLike = Union[str, os.PathLike]
 
-# The package folder (config/, segmentation_model/ and the data sets live under it): params.py -> ../..
-PACKAGE_DIR: Path = Path(__file__).resolve().parent.parent.parent
+PACKAGE_NAME = "drone_ml_main"
+
+
+def _find_package_dir() -> Path:
+    """The package folder (config/, segmentation_model/ and the data sets live under it).
+
+    Running from the source tree (devel space, pytest, tools) it is the tree this module sits in, so code and data
+    always come from the same checkout; installed (``<prefix>/lib/python3/dist-packages/drone_ml_main``) there is
+    no package.xml three levels up and ROS's share folder of the package (``<prefix>/share/drone_ml_main``) is it.
+
+    :raises RuntimeError: installed, and rospkg does not find the package (its setup.bash is not sourced).
+    """
+    source = Path(__file__).resolve().parent.parent.parent
+    if (source / "package.xml").is_file():
+        return source
+    try:
+        import rospkg
+    except ImportError as exc:
+        raise RuntimeError(f"{PACKAGE_NAME}: not in a source tree and rospkg is missing: {exc}") from exc
+    try:
+        return Path(rospkg.RosPack().get_path(PACKAGE_NAME))
+    except rospkg.ResourceNotFound as exc:
+        raise RuntimeError(f"{PACKAGE_NAME}: not in a source tree and not on ROS_PACKAGE_PATH: source the "
+                           f"setup.bash of the workspace or install space that holds it") from exc
+
+
+# The one home of the package folder: every module finds its data under it.
+PACKAGE_DIR: Path = _find_package_dir()
 DEFAULT_PARAM_PATH: Path = PACKAGE_DIR / "config" / "Iris_param.yaml"
 
 # Parameters the thesis gives in degrees (angles) or degrees per second (rates).

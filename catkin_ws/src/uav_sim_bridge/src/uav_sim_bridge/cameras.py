@@ -22,13 +22,14 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
-from typing import List, Sequence, Tuple
+from typing import Dict, List, Sequence, Tuple
 
 import cv2
 import numpy as np
 import pybullet as p
 
 from uav_common.frames import Quat, Vec3, camera_mount_quat, quat_multiply, quat_normalize, rotate, transform_point
+
 
 # Unit vector from the scene towards the sun, map frame (ENU): elevation 50 deg, from the north-west (azimuth 120 deg
 # counter-clockwise from east), so shadows fall to the south-east, sideways in a camera heading east (yaw 0).
@@ -45,6 +46,7 @@ DEFAULT_LIGHT_DIRECTION: Vec3 = (
 LIGHT_AMBIENT = 0.45
 LIGHT_DIFFUSE = 0.65
 LIGHT_SPECULAR = 0.0
+WHITE_LIGHT = (1.0, 1.0, 1.0)  # the renderer's default light colour
 
 # Distance of the renderer's shadow-map "light camera" from the map origin when shadows=True: far enough for its
 # frustum (the camera's own projection) to cover the thesis workspace around the origin, not more (texel size grows).
@@ -148,20 +150,25 @@ def view_matrix(client: int, spec: CameraSpec, body_position: Sequence[float],
 
 
 def render(client: int, spec: CameraSpec, body_position: Sequence[float], body_orientation: Sequence[float],
-           shadows: bool = False, light_direction: Sequence[float] = DEFAULT_LIGHT_DIRECTION) -> CameraFrame:
+           shadows: bool = False, light_direction: Sequence[float] = DEFAULT_LIGHT_DIRECTION,
+           ambient: float = LIGHT_AMBIENT, diffuse: float = LIGHT_DIFFUSE,
+           light_color: Sequence[float] = WHITE_LIGHT) -> CameraFrame:
     """Render one frame of ``spec`` for the UAV base_link pose (map, m / quaternion x y z w).
 
     shadows: also run the TinyRenderer's own shadow-map pass (about +3 ms for the frontal camera; faint, striped on
     terrain, see the module notes). The scene's visible shadows come from the world itself and need no flag.
     light_direction: unit vector from the scene towards the light in map; pass ``World.light_direction`` so the
-    shading agrees with the world's shadows.
+    shading agrees with the world's shadows. ambient, diffuse, light_color: the light (``World.render`` passes its
+    appearance's).
     """
     view = view_matrix(client, spec, body_position, body_orientation)
-    extra = {"lightDistance": RENDERER_SHADOW_LIGHT_DISTANCE_M} if shadows else {}
+    extra: Dict[str, object] = {"lightDistance": RENDERER_SHADOW_LIGHT_DISTANCE_M} if shadows else {}
+    if tuple(light_color) != WHITE_LIGHT:
+        extra["lightColor"] = list(light_color)
     _, _, rgba, depth_buffer, seg = p.getCameraImage(
         spec.width, spec.height, view, projection_matrix(spec),
         shadow=int(bool(shadows)), lightDirection=list(light_direction),
-        lightAmbientCoeff=LIGHT_AMBIENT, lightDiffuseCoeff=LIGHT_DIFFUSE, lightSpecularCoeff=LIGHT_SPECULAR,
+        lightAmbientCoeff=ambient, lightDiffuseCoeff=diffuse, lightSpecularCoeff=LIGHT_SPECULAR,
         renderer=p.ER_TINY_RENDERER, physicsClientId=client, **extra)
     shape = (spec.height, spec.width)
     rgba = np.asarray(rgba, dtype=np.uint8).reshape(shape + (4,))

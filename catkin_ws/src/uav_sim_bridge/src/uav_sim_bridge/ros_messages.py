@@ -5,10 +5,12 @@ Images and point clouds are in :mod:`uav_common.sensor_messages`.
 from __future__ import annotations
 
 import math
-from typing import Optional, Sequence
+from functools import lru_cache
+from typing import Optional, Sequence, Tuple
 
 from geometry_msgs.msg import Point, Pose, Quaternion, Twist, Vector3
-from sensor_msgs.msg import CameraInfo
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import CameraInfo, Imu
 from std_msgs.msg import Header
 
 from uav_common.sensor_messages import header
@@ -49,6 +51,78 @@ def camera_info(spec: CameraSpec, stamp_s: float, frame_id: str) -> CameraInfo:
     info.R = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
     info.P = [fx, 0.0, cx, 0.0, 0.0, fy, cy, 0.0, 0.0, 0.0, 1.0, 0.0]
     return info
+
+
+# 1-sigma errors behind the covariances of the state estimate topics (imu/data, local_position/odom,
+# global_position/local). The simulated estimate is exact but for ~gps_noise_sigma, yet a filter fusing these topics
+# (robot_localization, a planner) reads all-zero covariances as "unknown" (sensor_msgs/Imu), so they carry small
+# realistic figures: the gyro's and accelerometer's are mavros's imu plugin defaults (MPU6000 datasheet); attitude,
+# position and velocity are of the order PX4's EKF2 reports in steady flight with a good GPS fix (mavros's own
+# orientation default, 1 rad, is a placeholder). Nothing in drone_ml_main reads them.
+IMU_ACCEL_STDEV = 0.0003  # m/s^2
+IMU_GYRO_STDEV = math.radians(0.02)  # rad/s
+ATTITUDE_STDEV = math.radians(1.0)  # rad, each axis
+POSITION_STDEV = 0.1  # m, each axis; the horizontal one grows to ~gps_noise_sigma
+VELOCITY_STDEV = 0.05  # m/s, each axis
+
+
+def diagonal_covariance(stdevs: Sequence[float]) -> Tuple[float, ...]:
+    """Row-major n x n covariance matrix (n = len(stdevs)) with the variances stdevs**2 on its diagonal.
+
+    :param stdevs: 1-sigma error of each axis, in the message's units.
+    """
+    n = len(stdevs)
+    return tuple(float(stdevs[i]) ** 2 if i == j else 0.0 for i in range(n) for j in range(n))
+
+
+def imu(stamp_s: float, frame_id: str, orientation: Sequence[float], angular_velocity: Sequence[float],
+        linear_acceleration: Sequence[float]) -> Imu:
+    """sensor_msgs/Imu with the estimate covariances.
+
+    :param stamp_s: header stamp, s.
+    :param frame_id: the body frame (base_link).
+    :param orientation: body -> map quaternion (x, y, z, w).
+    :param angular_velocity: body rates (FLU), rad/s.
+    :param linear_acceleration: specific force (FLU), m/s^2.
+    """
+    return Imu(header=header(stamp_s, frame_id), orientation=quaternion(orientation),
+               orientation_covariance=diagonal_covariance((ATTITUDE_STDEV,) * 3),
+               angular_velocity=vector3(angular_velocity),
+               angular_velocity_covariance=diagonal_covariance((IMU_GYRO_STDEV,) * 3),
+               linear_acceleration=vector3(linear_acceleration),
+               linear_acceleration_covariance=diagonal_covariance((IMU_ACCEL_STDEV,) * 3))
+
+
+@lru_cache(maxsize=8)
+def estimate_covariances(gps_noise_sigma: float) -> Tuple[Tuple[float, ...], Tuple[float, ...]]:
+    """(pose, twist) covariances (6 x 6, row-major) of an odometry estimate whose horizontal position carries
+    ``gps_noise_sigma`` (m, 1 sigma) of GPS error.
+
+    :param gps_noise_sigma: the simulator's horizontal GPS noise, m.
+    """
+    horizontal = max(POSITION_STDEV, gps_noise_sigma)
+    pose_ = diagonal_covariance((horizontal, horizontal, POSITION_STDEV) + (ATTITUDE_STDEV,) * 3)
+    return pose_, diagonal_covariance((VELOCITY_STDEV,) * 3 + (IMU_GYRO_STDEV,) * 3)
+
+
+def odometry(stamp_s: float, position: Sequence[float], orientation: Sequence[float], linear: Sequence[float],
+             angular: Sequence[float], gps_noise_sigma: Optional[float] = None) -> Odometry:
+    """nav_msgs/Odometry of base_link in map.
+
+    :param stamp_s: header stamp, s.
+    :param position: map position, m.
+    :param orientation: base_link -> map quaternion (x, y, z, w).
+    :param linear: velocity, m/s (in base_link for local_position/odom, in map for global_position/local).
+    :param angular: angular velocity, rad/s, in the frame of ``linear``.
+    :param gps_noise_sigma: an estimate's horizontal GPS noise (m): its covariances are filled in; None for the
+        ground truth, which is exact (zero covariances).
+    """
+    odom = Odometry(header=header(stamp_s, "map"), child_frame_id="base_link")
+    odom.pose.pose = pose(position, orientation)
+    odom.twist.twist = twist(linear, angular)
+    if gps_noise_sigma is not None:
+        odom.pose.covariance, odom.twist.covariance = estimate_covariances(float(gps_noise_sigma))
+    return odom
 
 
 def _finite(values: Sequence[float], what: str) -> None:

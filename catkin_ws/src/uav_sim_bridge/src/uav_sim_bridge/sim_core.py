@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import pybullet as p
 
 from uav_common import frames
 from uav_common.scenarios import scenario_positions
-from uav_sim_bridge.cameras import DOWNWARD, FRONTAL, CameraFrame, CameraSpec, render
+from uav_sim_bridge.cameras import DOWNWARD, FRONTAL, CameraFrame, CameraSpec
 from uav_sim_bridge.fcu.controller import FlightController
 from uav_sim_bridge.render_worker import RenderWorker
 from uav_sim_bridge.vehicle import IrisParams, MotorModel, VehicleState, linear_drag_body, rotor_wrench
@@ -39,6 +39,7 @@ class SimConfig:
     physics_rate_hz: float = 240.0  # Hz
     gui: bool = False
     shadows: bool = True
+    appearance: str = "default"  # light / season / camera preset (world.appearance)
     cameras: Tuple[CameraSpec, ...] = (FRONTAL, DOWNWARD)
     home_geodetic: Tuple[float, float, float] = (47.397742, 8.545594, 488.0)  # deg, deg, m (PX4 SITL default)
     fc_params: Dict[str, float] = field(default_factory=dict)
@@ -69,7 +70,8 @@ class Simulator:
         self.client = p.connect(p.GUI if config.gui else p.DIRECT)
         p.setGravity(0.0, 0.0, -GRAVITY, physicsClientId=self.client)
         p.setTimeStep(self.dt, physicsClientId=self.client)
-        world_config = config.world or WorldConfig(seed=config.seed, shadows=config.shadows)
+        world_config = config.world or WorldConfig(seed=config.seed, shadows=config.shadows,
+                                                   appearance=config.appearance)
         self._world_config = world_config
         self.render_worker: Optional[RenderWorker] = None
         self.world = World(self.client, world_config)
@@ -183,11 +185,19 @@ class Simulator:
 
     # --- cameras ------------------------------------------------------------------------------------------
 
-    def render_camera(self, spec: CameraSpec) -> CameraFrame:
-        """Render one camera frame from the vehicle's true pose."""
-        s = self.true_state()
+    def render_camera(self, spec: CameraSpec, position: Optional[Sequence[float]] = None,
+                      orientation: Optional[Sequence[float]] = None) -> CameraFrame:
+        """Render one camera frame from the vehicle's true pose, or from the base_link pose given (map).
+
+        :param spec: the camera
+        :param position: m, base_link in map (with orientation: a frame a render worker lost, re-rendered here)
+        :param orientation: quaternion (x, y, z, w) of base_link in map
+        """
+        if position is None or orientation is None:
+            s = self.true_state()
+            position, orientation = s.position, s.orientation
         # The world paints its own shadows; the TinyRenderer's shadow pass is slower and striped (see cameras.py).
-        return render(self.client, spec, s.position, s.orientation, light_direction=self.world.light_direction)
+        return self.world.render(spec, position, orientation)
 
     # --- models (the gazebo_msgs side) ----------------------------------------------------------------------
 
@@ -266,18 +276,25 @@ class Simulator:
         lat0, lon0, alt0 = self.origin_geodetic
         return frames.geodetic_from_enu(position, lat0, lon0, alt0)
 
-    def start_render_worker(self) -> RenderWorker:
-        """Render cameras in a child process from now on (see render_worker); returns it."""
+    def start_render_worker(self, log_warn: Callable[[str], None] = lambda message: None) -> RenderWorker:
+        """Render cameras in a child process from now on (see render_worker); returns it.
+
+        :param log_warn: where the worker reports restarts and dropped frames
+        """
         if self.render_worker is None:
             xy = [(x, y) for x, y, _ in self.world.target_positions()]
-            self.render_worker = RenderWorker(self._world_config, xy, self.config.cameras)
+            self.render_worker = RenderWorker(self._world_config, xy, self.config.cameras, log_warn=log_warn)
         return self.render_worker
 
-    def close(self) -> None:
-        """Stop the render worker and disconnect the PyBullet client."""
+    def stop_render_worker(self) -> None:
+        """Render in this process from now on (:meth:`render_camera`): stop the worker, mirror no more moves."""
         if self.render_worker is not None:
             self.render_worker.close()
             self.render_worker = None
+
+    def close(self) -> None:
+        """Stop the render worker and disconnect the PyBullet client."""
+        self.stop_render_worker()
         if self.client is not None and p.isConnected(self.client):
             p.disconnect(self.client)
         self.client = None

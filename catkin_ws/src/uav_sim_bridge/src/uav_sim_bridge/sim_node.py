@@ -10,14 +10,20 @@ ROS parameters (private):
     ~rtf (float, 1.0)            real-time factor target; 0 (or >= 1000) = as fast as the CPU allows
     ~lockstep (bool, false)      while a setpoint stream is active, hold at each frame of the ~lockstep_cameras
                                  until the controller answers it: a setpoint stamped at or after the frame and
-                                 received after it was published (bounded by ~lockstep_timeout)
+                                 received after it was published (bounded by ~lockstep_timeout); setpoints
+                                 stamped more than one frame period ahead of sim time are refused (the node sets
+                                 ~lockstep_setpoints_ahead (int) to their number, at most every 5 s wall)
     ~lockstep_cameras (str, depth_camera_frontal) comma-separated cameras whose frames the controller answers
-    ~lockstep_timeout (float, 0.5) s of wall clock to wait at one frame for the controller
+    ~lockstep_timeout (float, 0.5) s of wall clock to wait at one frame for the controller; once a wait runs out,
+                                 frames run free (no wait) until a fresh setpoint arrives (uav_sim_bridge.lockstep);
+                                 the node sets ~lockstep_timeouts (int) to the number of waits that ran out
     ~gui (bool, false)           PyBullet GUI window
     ~cameras (bool, true)        render the two depth cameras
     ~shadows (bool, true)        shadows in the camera images (painted by the world)
+    ~appearance (str, default)   light / season / camera preset: default | low_sun | overcast | dry_season | camera
     ~render_process (bool, true) without lockstep, render the cameras in a child process (a frame is then
-                                 published a few ms of wall clock after its stamp)
+                                 published a few ms of wall clock after its stamp); a child that dies or hangs is
+                                 started again once, then the node renders in its own process (logged)
     ~start_paused (bool, false)  start with physics paused (/gazebo/unpause_physics starts it)
     ~gps_noise_sigma (float, 0)  m, horizontal GPS/estimator noise the FCU itself believes
     ~telemetry_rate (float, 50)  Hz (sim time) for pose, velocity, odom, imu, tf
@@ -42,9 +48,12 @@ Published: state (mavros_msgs/State, latched), extended_state, local_position/po
     altitude, imu/data, battery, mission/waypoints (latched), mission/reached; /clock; /tf (map -> base_link),
     /tf_static (base_link -> camera optical frames); /gazebo/model_states;
     /depth_camera_frontal/rgb/image_raw (bgr8 112x168, 10 Hz sim), /depth_camera_frontal/rgb/camera_info,
-    /depth_camera_frontal/depth/points (organised PointCloud2, optical frame), /depth_camera_frontal/depth/image_raw,
+    /depth_camera_frontal/depth/points (organised PointCloud2, optical frame), /depth_camera_frontal/depth/image_raw
+    (32FC1, m), /depth_camera_frontal/depth/camera_info (the rgb intrinsics: depth is registered to the image),
     the same for /depth_camera_downward (10x10, 3 Hz); ~real_time_factor (Float64, achieved, 1 Hz wall);
-    ~ground_truth/odom (Odometry: the true pose, whatever GPS noise the FCU believes).
+    ~ground_truth/odom (Odometry: the true pose, whatever GPS noise the FCU believes; zero covariances). imu/data,
+    local_position/odom and global_position/local carry covariances (uav_sim_bridge.ros_messages; ~gps_noise_sigma
+    widens the horizontal position's).
 Subscribed: setpoint_raw/local (PositionTarget), setpoint_position/local (PoseStamped),
     setpoint_velocity/cmd_vel_unstamped (Twist), setpoint_velocity/cmd_vel (TwistStamped).
 Services: cmd/arming, cmd/command, cmd/takeoff, cmd/land, set_mode, param/get, param/set, mission/push,
@@ -56,7 +65,7 @@ from __future__ import annotations
 import math
 import threading
 import time
-from typing import Callable, Dict, List, Optional, Tuple, Union
+from typing import Callable, Dict, List, Optional, Tuple
 
 import rospy
 import tf2_ros
@@ -85,9 +94,11 @@ from uav_sim_bridge import ros_messages as rm
 from uav_sim_bridge.cameras import CameraSpec, camera_pose_in_world, organised_point_cloud
 from uav_sim_bridge.fcu import commands, mission, modes
 from uav_sim_bridge.fcu.mission import MissionItemError
-from uav_sim_bridge.fcu.setpoints import AttitudeSetpoint, Setpoint, SetpointError
+from uav_sim_bridge.fcu.setpoints import AttitudeSetpoint, SetpointError
+from uav_sim_bridge.lockstep import LockstepGate, Outcome
 from uav_sim_bridge.mavlink import MavlinkConfig, MavlinkEndpoint
 from uav_sim_bridge.mavros_param import MavrosParamPlugin
+from uav_sim_bridge.render_worker import RenderWorkerFailed
 from uav_sim_bridge.sim_core import ModelPose, SimConfig, Simulator
 
 
@@ -99,6 +110,7 @@ FORCE_DISARM_MAGIC = 21196.0
 MAV_STATE_STANDBY = 3
 MAV_STATE_ACTIVE = 4
 ATTITUDE_PAIR_WINDOW = 0.1  # s between the stamps of an attitude (or rates) message and the thrust it goes with
+RENDER_WAIT_S = 5.0  # s (wall) the render worker may take for a frame before it counts as hung (restarted)
 
 
 class SimNode:
@@ -110,6 +122,7 @@ class SimNode:
         self.rtf = float(gp("~rtf", 1.0))
         self.lockstep = bool(gp("~lockstep", False))
         self.lockstep_timeout = float(gp("~lockstep_timeout", 0.5))
+        rospy.set_param("~lockstep_timeouts", 0)
         self.lockstep_cameras = {c.strip() for c in str(gp("~lockstep_cameras", "depth_camera_frontal")).split(",")
                                  if c.strip()}
         self.telemetry_period = 1.0 / float(gp("~telemetry_rate", 50.0))
@@ -122,6 +135,7 @@ class SimNode:
             scenario=str(gp("~scenario", "vineyard_row")),
             gui=bool(gp("~gui", False)),
             shadows=bool(gp("~shadows", True)),
+            appearance=str(gp("~appearance", "default")),
             home_geodetic=(float(gp("~home_lat", 47.397742)), float(gp("~home_lon", 8.545594)),
                            float(gp("~home_alt", 488.0))),
             fc_params=dict(gp("~fcu_params", {}) or {}),
@@ -132,9 +146,10 @@ class SimNode:
         self.lock = threading.RLock()
         self.paused = bool(gp("~start_paused", False))
         self._gate = threading.Condition(self.lock)
-        # lockstep: (stamp, arrival number, setpoint) waiting for the next gate
-        self._pending: List[Tuple[float, int, Union[Setpoint, AttitudeSetpoint]]] = []
-        self._arrivals = 0
+        # lockstep: a setpoint may lead sim time by one frame period of the gated cameras, no more
+        self._lockstep = LockstepGate(max_lead_s=max((1.0 / spec.rate_hz for spec in config.cameras
+                                                      if spec.name in self.lockstep_cameras), default=math.inf))
+        self._next_ahead_report = 0.0  # time.monotonic() of the next report of setpoints stamped ahead
         self._bad_setpoints = 0
         self._last_state_key: Optional[tuple] = None
         self._last_landed: Optional[int] = None
@@ -154,7 +169,7 @@ class SimNode:
         self._home_seen: Optional[Tuple[float, float, float]] = None
         # Without lockstep, render in a child process on the other core; lockstep renders in line, since the
         # controller's answer to a frame has to arrive at that frame's sim time.
-        self.worker = (self.sim.start_render_worker()
+        self.worker = (self.sim.start_render_worker(log_warn=lambda m: rospy.logwarn(f"uav_sim_bridge: {m}"))
                        if self.cameras_on and bool(gp("~render_process", True)) and not self.lockstep else None)
         self._make_interfaces()
         self.params = MavrosParamPlugin(self.sim.fc.params, self.lock, f"/{self.mavros_ns}", self._log_result)
@@ -226,6 +241,7 @@ class SimNode:
                 info=P(f"{base}/rgb/camera_info", CameraInfo, queue_size=2),
                 points=P(f"{base}/depth/points", PointCloud2, queue_size=2),
                 depth=P(f"{base}/depth/image_raw", Image, queue_size=2),
+                depth_info=P(f"{base}/depth/camera_info", CameraInfo, queue_size=2),
             )
         self.tf = tf2_ros.TransformBroadcaster()
         self.tf_static = tf2_ros.StaticTransformBroadcaster()
@@ -327,18 +343,35 @@ class SimNode:
             return
         self._submit(sp, max(thrust[1], target[1]))
 
+    @property
+    def lockstep_timeouts(self) -> int:
+        """Lockstep waits that ran out (the ~lockstep_timeouts param)."""
+        return self._lockstep.timeouts
+
     def _submit(self, sp, stamp: float) -> None:
         """Hand a checked setpoint to the FCU now, or to the lockstep gate."""
         with self._gate:
             now = self.sim.time
-            # An unstamped (0) setpoint counts as sent now, as mavros would stamp it on arrival.
-            effective = stamp if stamp > 0.0 else now
-            if self.lockstep:
-                self._arrivals += 1
-                self._pending.append((effective, self._arrivals, sp))
-                self._gate.notify_all()
-            else:
+            if not self.lockstep:
                 self._apply_setpoint(sp, now)
+                return
+            stalled = self._lockstep.stalled
+            refused = self._lockstep.offer(sp, stamp, now)
+            resumed, free_frames = stalled and not self._lockstep.stalled, self._lockstep.free_frames
+            self._gate.notify_all()
+        if refused is not None:
+            self._report_ahead(refused)
+        elif resumed:
+            rospy.loginfo(f"uav_sim_bridge: lockstep: a fresh setpoint at t={now:.2f}; the gate holds at frames "
+                          f"again ({free_frames} frames ran free so far)")
+
+    def _report_ahead(self, reason: str) -> None:
+        """Warn about a refused setpoint stamped ahead of sim time; the count goes to a param every 5 s wall."""
+        count = self._lockstep.rejected_ahead
+        rospy.logwarn_throttle(5.0, f"uav_sim_bridge: lockstep: setpoint refused ({count} so far): {reason}")
+        if time.monotonic() >= self._next_ahead_report:  # a master call per setpoint would slow a flooding client
+            self._next_ahead_report = time.monotonic() + 5.0
+            rospy.set_param("~lockstep_setpoints_ahead", count)
 
     def _apply_setpoint(self, sp, t: float) -> None:
         fc = self.sim.fc
@@ -346,39 +379,29 @@ class SimNode:
         if not ok:
             self._drop_setpoint(ValueError(reason))
 
-    def _apply_pending(self) -> None:
-        """Lockstep: apply the newest pending setpoint at the gate instant (deterministic in sim time)."""
-        if self._pending:
-            newest = max(self._pending, key=lambda item: (item[0], item[1]))  # newest stamp, then last to arrive
-            self._pending.clear()
-            self._apply_setpoint(newest[2], self.sim.time)
-
     def _stream_active(self) -> bool:
-        """A controller is streaming: setpoints wait at the gate, or the FCU saw one within COM_OF_LOSS_T."""
-        if self._pending:
+        """A controller is streaming: a setpoint waits at the gate, or the FCU saw one within COM_OF_LOSS_T."""
+        if self._lockstep.pending:
             return True
         last = self.sim.fc.last_setpoint_time
         return last is not None and self.sim.time - last <= float(self.sim.fc.get_param("COM_OF_LOSS_T"))
 
-    def _answered(self, frame_time: float, arrivals_before: int) -> bool:
-        return any(stamp >= frame_time - 1e-6 and n > arrivals_before for stamp, n, _ in self._pending)
-
-    def _lockstep_gate(self, frame_time: float, arrivals_before: int) -> None:
-        """Hold the sim at a camera frame until the controller answers it (bounded wall-clock wait)."""
+    def _lockstep_gate(self, frame_time: float) -> None:
+        """Hold the sim at a camera frame until the controller answers it (bounded wall-clock wait), then apply
+        the newest pending setpoint at the gate instant (deterministic in sim time)."""
         with self._gate:
-            if not self._stream_active():
-                self._apply_pending()
-                return
-            deadline = time.monotonic() + self.lockstep_timeout
-            while not self._answered(frame_time, arrivals_before) and not rospy.is_shutdown():
-                remaining = deadline - time.monotonic()
-                if remaining <= 0.0:
-                    rospy.logwarn_throttle(5.0, "uav_sim_bridge: lockstep: no setpoint for frame t=%.2f within "
-                                                "%.2f s wall; continuing" % (frame_time, self.lockstep_timeout))
-                    break
-                self._gate.wait(remaining)
-            self._apply_pending()
-        self._pacing_reset = True
+            outcome, sp = self._lockstep.hold(self._gate, frame_time, self._stream_active(), self.lockstep_timeout,
+                                              rospy.is_shutdown)
+            if sp is not None:
+                self._apply_setpoint(sp, self.sim.time)
+        if outcome is Outcome.TIMED_OUT:
+            rospy.set_param("~lockstep_timeouts", self.lockstep_timeouts)  # read by mission summaries
+            rospy.logwarn(f"uav_sim_bridge: lockstep: no setpoint for frame t={frame_time:.2f} within "
+                          f"{self.lockstep_timeout:g} s wall; frames run free until a fresh setpoint arrives "
+                          f"(COM_OF_LOSS_T={float(self.sim.fc.get_param('COM_OF_LOSS_T')):g} s of sim time "
+                          "without one is the offboard-loss failsafe)")
+        if outcome.waited:
+            self._pacing_reset = True
 
     # --- services: mavros ---------------------------------------------------------------------------------
 
@@ -592,10 +615,9 @@ class SimNode:
     def _publish_telemetry(self, t: float) -> None:
         if self.pub_truth.get_num_connections():
             true = self.sim.true_state()
-            odom = Odometry(header=sm.header(t, "map"), child_frame_id="base_link")
-            odom.pose.pose = rm.pose(true.position, true.orientation)
-            odom.twist.twist = rm.twist(frames.rotate_inverse(true.orientation, true.velocity), true.angular_velocity)
-            self.pub_truth.publish(odom)
+            self.pub_truth.publish(rm.odometry(t, true.position, true.orientation,
+                                               frames.rotate_inverse(true.orientation, true.velocity),
+                                               true.angular_velocity))
         est = self.sim.estimated_state()
         true_z = self.sim.true_state().position[2]
         pos, vel, q, w_body = est.position, est.velocity, est.orientation, est.angular_velocity
@@ -608,17 +630,13 @@ class SimNode:
         v_body = frames.rotate_inverse(q, vel)
         if self.pub_vel_body.get_num_connections():
             self.pub_vel_body.publish(TwistStamped(header=sm.header(t, "base_link"), twist=rm.twist(v_body, w_body)))
+        sigma = self.sim.config.gps_noise_sigma
         if self.pub_odom.get_num_connections():
-            odom = Odometry(header=sm.header(t, "map"), child_frame_id="base_link")
-            odom.pose.pose = rm.pose(pos, q)
-            odom.twist.twist = rm.twist(v_body, w_body)
-            self.pub_odom.publish(odom)
+            self.pub_odom.publish(rm.odometry(t, pos, q, v_body, w_body, sigma))
         if self.pub_imu.get_num_connections():
             a = self.sim.linear_acceleration
             specific_force = frames.rotate_inverse(q, (a[0], a[1], a[2] + 9.81))
-            imu = Imu(header=sm.header(t, "base_link"), orientation=rm.quaternion(q),
-                      angular_velocity=rm.vector3(w_body), linear_acceleration=rm.vector3(specific_force))
-            self.pub_imu.publish(imu)
+            self.pub_imu.publish(rm.imu(t, "base_link", q, w_body, specific_force))
         if self.pub_rel_alt.get_num_connections():
             self.pub_rel_alt.publish(Float64(data=pos[2] - home[2]))
         self._publish_gps_extras(t, pos, vel, q)
@@ -630,10 +648,8 @@ class SimNode:
                                               latitude=lat, longitude=lon, altitude=alt,
                                               position_covariance_type=NavSatFix.COVARIANCE_TYPE_UNKNOWN))
         if self.pub_global_local.get_num_connections():
-            odom = Odometry(header=sm.header(t, "map"), child_frame_id="base_link")
-            odom.pose.pose = rm.pose((pos[0] - home[0], pos[1] - home[1], pos[2] - home[2]), q)
-            odom.twist.twist = rm.twist(vel, frames.rotate(q, w_body))
-            self.pub_global_local.publish(odom)
+            above_home = (pos[0] - home[0], pos[1] - home[1], pos[2] - home[2])
+            self.pub_global_local.publish(rm.odometry(t, above_home, q, vel, frames.rotate(q, w_body), sigma))
         if self.pub_alt.get_num_connections():
             terrain = self.sim.terrain_height_local(pos[0], pos[1])
             true_z -= self.sim.origin[2]
@@ -734,13 +750,48 @@ class SimNode:
             frame = self.sim.render_camera(spec)
         self._publish_frame(spec, t, frame)
 
+    def _submit_frame(self, spec: CameraSpec, t: float) -> None:
+        """Ask the render worker for the frame of sim time t from the true pose now."""
+        with self.lock:
+            s = self.sim.true_state()
+        try:
+            self.worker.submit(spec, t, s.position, s.orientation)
+        except RenderWorkerFailed as exc:
+            self._render_in_process(exc)
+
+    def _collect_frames(self) -> None:
+        """Publish the frames the render worker has ready."""
+        # frames come back a few ms later; at most two in flight so rendering keeps pace with physics
+        try:
+            frames = self.worker.collect(block=self.worker.in_flight > 2, timeout=RENDER_WAIT_S)
+        except RenderWorkerFailed as exc:
+            self._render_in_process(exc)
+            return
+        for name, stamp, frame in frames:
+            self._publish_frame(self._specs[name], stamp, frame)
+
+    def _render_in_process(self, exc: RenderWorkerFailed) -> None:
+        """The render worker failed past its restarts: render the frames it lost, and every later one, here."""
+        rospy.logwarn(f"uav_sim_bridge: render worker: {exc}; rendering in this process from now on "
+                      f"({len(exc.unrendered)} lost frames rendered here)")
+        self.worker = None
+        with self.lock:
+            self.sim.stop_render_worker()
+        for name, stamp, position, orientation in exc.unrendered:
+            with self.lock:
+                frame = self.sim.render_camera(self._specs[name], position, orientation)
+            self._publish_frame(self._specs[name], stamp, frame)
+
     def _publish_frame(self, spec: CameraSpec, t: float, frame) -> None:
         pubs = self.cam_pubs[spec.name]
         optical = f"{spec.name}_optical_frame"
         if pubs["image"].get_num_connections():
             pubs["image"].publish(sm.bgr_image(frame.bgr, t, optical))
-        if pubs["info"].get_num_connections():
-            pubs["info"].publish(rm.camera_info(spec, t, optical))
+        info_pubs = [pubs[key] for key in ("info", "depth_info") if pubs[key].get_num_connections()]
+        if info_pubs:
+            info = rm.camera_info(spec, t, optical)  # depth is rendered through the rgb image's pinhole: one message
+            for pub in info_pubs:
+                pub.publish(info)
         if pubs["points"].get_num_connections():
             pubs["points"].publish(sm.organised_cloud(organised_point_cloud(frame.depth_m, spec), t, optical))
         if pubs["depth"].get_num_connections():
@@ -799,21 +850,18 @@ class SimNode:
                 if t + 1e-9 >= self._frame_due[spec.name]:
                     self._frame_due[spec.name] += 1.0 / spec.rate_hz
                     gated = self.lockstep and spec.name in self.lockstep_cameras
-                    with self.lock:
-                        arrivals_before = self._arrivals  # before publishing: an answer cannot precede it
+                    if gated:
+                        with self.lock:
+                            self._lockstep.frame_published()  # before publishing: an answer cannot precede it
                     if self._camera_wanted(spec):
                         if self.worker is not None:
-                            with self.lock:
-                                s = self.sim.true_state()
-                            self.worker.submit(spec, t, s.position, s.orientation)
+                            self._submit_frame(spec, t)
                         else:
                             self._publish_camera(spec, t)
                     if gated:
-                        self._lockstep_gate(t, arrivals_before)
+                        self._lockstep_gate(t)
             if self.worker is not None and self.worker.in_flight:
-                # frames come back a few ms later; at most two in flight so rendering keeps pace with physics
-                for name, stamp, frame in self.worker.collect(block=self.worker.in_flight > 2, timeout=5.0):
-                    self._publish_frame(self._specs[name], stamp, frame)
+                self._collect_frames()
 
     # --- main loop ----------------------------------------------------------------------------------------
 

@@ -303,6 +303,12 @@ class Commander:
         """The thesis 6.2.1 noise added to every local pose read (``noise.at(stamp)`` gives a pose's draw)."""
         return self._noise
 
+    @property
+    def state_wait_timeouts(self) -> int:
+        """How often :meth:`state_at` gave up waiting for the pose or velocity of the asked time (a fallback to an
+        older message, counted into the mission summary)."""
+        return self._poses.timeouts + self._velocities.timeouts
+
     def state_at(self, t: float, wall_timeout: float) -> Tuple[Optional[PoseStamped], Optional[TwistStamped]]:
         """(noisy pose, velocity) stamped at or just before sim time ``t`` (s), waiting up to ``wall_timeout``
         wall s for the messages of that time (Commander built with ``history=True``)."""

@@ -87,22 +87,25 @@ class EpisodeConfig:
     scan_amplitude: float = math.radians(60.0)
     pos_toll_RL: float = 0.5
     lost_after: int = 30  # frames of memory guidance near a stored row without seeing it, then it is forgotten
+    # (0: never, the thesis); the episode clock starts at the first scan's end, or at the reset (the thesis's)
+    clock_from_reset: bool = False
     rules: EpisodeRules = field(default_factory=EpisodeRules)
 
     def __post_init__(self) -> None:
         if not self.yaw_rate_search > 0.0:
             raise ValueError(f"yaw_rate_search must be > 0 rad/s, got {self.yaw_rate_search}")
-        if self.lost_after < 1:
-            raise ValueError(f"lost_after must be >= 1 frame, got {self.lost_after}")
+        if self.lost_after < 0:
+            raise ValueError(f"lost_after must be >= 0 frames (0: never), got {self.lost_after}")
 
     @classmethod
-    def from_params(cls, scan_amplitude: float, lost_after: int,
-                    params: Optional[Dict[str, Any]] = None) -> "EpisodeConfig":
-        """Values from Iris_param.yaml / the parameter server; scan amplitude (rad) and lost_after from the node."""
+    def from_params(cls, scan_amplitude: float, lost_after: int, params: Optional[Dict[str, Any]] = None,
+                    clock_from_reset: bool = False) -> "EpisodeConfig":
+        """Values from Iris_param.yaml / the parameter server; scan amplitude (rad), lost_after and the clock from
+        the node."""
         return cls(start_point=P.get_vec3("start_point", params), start_yaw=P.get_rad("start_yaw", params),
                    yaw_rate_search=P.get_rad("yaw_rate_search", params), scan_amplitude=scan_amplitude,
                    pos_toll_RL=P.get_float("pos_toll_RL", params), lost_after=lost_after,
-                   rules=EpisodeRules.from_params(params))
+                   clock_from_reset=clock_from_reset, rules=EpisodeRules.from_params(params))
 
 
 @dataclass(frozen=True)
@@ -311,7 +314,7 @@ class Episode:
         self.allocator.reset()
         self.memory.reset()
         self.guidance.reset()
-        self.t_scan_end = None
+        self.t_scan_end = frame.t if self.config.clock_from_reset else None  # the episode clock's start
         positions = self.world.place_targets(self.episode)
         self.true_targets = [[round(x, 4), round(y, 4)] for x, y in positions]
         if self.preinit_targets:
@@ -339,7 +342,7 @@ class Episode:
         stored = targ_LOC[self.target]
         near = math.hypot(stored[0] - frame.position[0], stored[1] - frame.position[1]) < LOST_RADIUS_M
         self._unseen_near = self._unseen_near + 1 if near and not cmd.mode.is_visual else 0
-        if self._unseen_near >= self.config.lost_after:
+        if self.config.lost_after and self._unseen_near >= self.config.lost_after:
             self._forget_target(frame, stored, out)
         if cmd.reached:
             self._target_reached(frame, out)

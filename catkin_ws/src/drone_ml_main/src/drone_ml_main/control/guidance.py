@@ -21,7 +21,8 @@ Visual guidance (target seen, PID_state row = [y_cam, x_cam, dist], see :mod:`dr
     positive), p_ty_far read as deg/s per rad and converted to rad/s. The thesis text feeds "the same PID_state(n,
     y) signal" (m) to this loop, but its result plots label the signal "heading camera target state [rad]"; with
     metres the loop gain grows with distance (0.61 * dist 1/s at 10 Hz: oscillating beyond ~16 m, unstable beyond
-    ~33 m), with the bearing it is 0.61 1/s at any distance, so the bearing is used.
+    ~33 m), with the bearing it is 0.61 1/s at any distance, so the bearing is used (``far_yaw_bearing``; False,
+    thesis mode: the metres).
     Reached: |PID_state(y)| < pos_toll_outer and |PID_state(x) - camera_x_targ| < pos_toll_outer and both
     horizontal speed components (command frame) < vel_toll_outer; the command is then zero (hover).
 
@@ -90,6 +91,7 @@ class GuidanceParams:
     pid_buffer_length: int = 5                          # calls, thesis 6.2.1
     vxy_limit: float = 3.0                              # m/s per axis
     yaw_rate_limit: float = math.radians(90.0)          # rad/s
+    far_yaw_bearing: bool = True                        # False: the thesis's -p_ty_far * PID_state(y) (m)
 
     def __post_init__(self) -> None:
         for name in ("cct", "pos_toll_outer", "vel_toll_outer", "vxy_limit", "yaw_rate_limit"):
@@ -201,8 +203,8 @@ class TargetGuidance:
         vx = _clip(p.p_tx * (p.camera_x_targ - y_cam) / dist, p.vxy_limit)
         if near:
             return GuidanceCommand(vx, _clip(-p.p_ty_near * x_cam, p.vxy_limit), 0.0, mode, False)
-        bearing = math.asin(max(-1.0, min(1.0, x_cam / dist)))
-        yaw_rate = _clip(-_params.deg_to_rad(p.p_ty_far) * bearing, p.yaw_rate_limit)
+        signal = math.asin(max(-1.0, min(1.0, x_cam / dist))) if p.far_yaw_bearing else x_cam  # rad, or m (thesis)
+        yaw_rate = _clip(-_params.deg_to_rad(p.p_ty_far) * signal, p.yaw_rate_limit)
         return GuidanceCommand(vx, 0.0, yaw_rate, mode, False)
 
 

@@ -15,6 +15,7 @@ class StampedBuffer:
         self._stamps: Deque[float] = deque(maxlen=maxlen)
         self._items: Deque[Any] = deque(maxlen=maxlen)
         self._cond = threading.Condition()
+        self.timeouts = 0  # calls of :meth:`at` whose wait ran out (the caller then used an older item)
 
     def add(self, stamp: float, item: Any) -> None:
         """Keep ``item`` under ``stamp`` (s); a stamp older than the last one starts the history over (a new run)."""
@@ -34,6 +35,7 @@ class StampedBuffer:
             while not self._stamps or self._stamps[-1] < t - 1e-6:
                 remaining = deadline - time.monotonic()
                 if remaining <= 0.0:
+                    self.timeouts += 1
                     break
                 self._cond.wait(remaining)
             if not self._stamps:

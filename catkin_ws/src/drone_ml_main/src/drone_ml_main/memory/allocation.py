@@ -22,6 +22,16 @@ test accepts (1.44 < 1.7) and a Euclidean test (2.02 m) would reject.
 "Under the tolerance" is strict (``d < toll``); a difference within 1e-9 m of the tolerance counts as equal to it
 (not under), so decimal inputs such as 16.22 - 14.52 = 1.70 (figure 4.4, second column: a new row) are not
 decided by float rounding.
+
+Gap-tolerant rows (beyond the thesis, ``max_gaps`` > 0; 0, the thesis's rule, by default): the thesis 6.2.1 noise
+is one draw per frame, so two successive detections of one target differ by sigma * sqrt(2) per axis, and at
+sigma 0.8 m one step in four exceeds buff_toll: a row then almost never holds 15 similar values (thesis 6.2.4: the
+limit of the algorithm). With ``max_gaps`` = G, a detection continues the row whose centre (the median of its
+entries) it is within buff_toll of, a row keeps its place through up to G free slices, two rows that noise split
+from one target (centres within buff_toll, never filled in the same slice) are joined, and a row counts as full
+when at most G of its slices are free or farther than buff_toll from the centre; its mean is that of the others. The
+deviation from a centre is sigma per axis instead of sigma * sqrt(2), and one stray frame costs a gap instead of
+the row.
 """
 from __future__ import annotations
 
@@ -30,6 +40,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from drone_ml_main import params as _params
+
 
 BUFFER_FREE: float = -1.0
 """Marker of a free buffer_matrix / buffer_matrix_slice entry (both coordinates)."""
@@ -122,7 +133,7 @@ class TargetAllocator:
     """
 
     def __init__(self, buff_toll: float = 1.7, targ_LOC_toll: float = 2.0, buffer_matrix_length: int = 15,
-                 n_targets: int = 5, merge_duplicates: bool = False) -> None:
+                 n_targets: int = 5, merge_duplicates: bool = False, max_gaps: int = 0) -> None:
         if buff_toll <= 0.0 or targ_LOC_toll <= 0.0:
             raise ValueError(f"tolerances must be positive, got buff_toll={buff_toll}, targ_LOC_toll={targ_LOC_toll}")
         if int(buffer_matrix_length) < 1 or int(n_targets) < 1:
@@ -135,6 +146,9 @@ class TargetAllocator:
         # Beyond the thesis (off by default): two targ_LOC rows closer than targ_LOC_toll in x AND y are one
         # physical target (cubes are placed more than cubes_toll = 2.5 m apart in both axes), split by noise.
         self.merge_duplicates = bool(merge_duplicates)
+        if not 0 <= int(max_gaps) < int(buffer_matrix_length):
+            raise ValueError(f"max_gaps must be in 0..{int(buffer_matrix_length) - 1}, got {max_gaps}")
+        self.max_gaps = int(max_gaps)  # beyond the thesis (0 = its rule), see the module notes
         # (kept, freed) targ_LOC rows merged by the last update: a controller following `freed` follows `kept`
         self.last_merges: List[Tuple[int, int]] = []
         self._buffer_matrix = np.empty((self.n_targets, 2, self.buffer_matrix_length))
@@ -176,9 +190,54 @@ class TargetAllocator:
         """
         slices = np.moveaxis(self._buffer_matrix, 2, 1)  # (n_targets, length, 2)
         free = free_mask(slices, BUFFER_FREE)
+        if self.max_gaps:
+            inliers = self._inliers()
+            return inliers.sum(axis=1) >= self.buffer_matrix_length - self.max_gaps
         steps = np.max(np.abs(np.diff(slices, axis=1)), axis=2)  # (n_targets, length - 1), xy_difference
         similar = np.all(steps < self.buff_toll - _TOL_EPS, axis=1)
         return ~np.any(free, axis=1) & similar
+
+    def row_centres(self) -> np.ndarray:
+        """(n_targets, 2) median of each buffer row's entries (m); NaN for a row without any."""
+        slices = np.moveaxis(self._buffer_matrix, 2, 1).copy()
+        slices[free_mask(slices, BUFFER_FREE)] = np.nan
+        centres = np.full((self.n_targets, 2), np.nan)
+        held = ~np.all(np.isnan(slices[:, :, 0]), axis=1)
+        centres[held] = np.nanmedian(slices[held], axis=1)
+        return centres
+
+    def _inliers(self) -> np.ndarray:
+        """(n_targets, length) bool: entries within buff_toll of their row's centre (gap-tolerant rows)."""
+        slices = np.moveaxis(self._buffer_matrix, 2, 1)  # (n_targets, length, 2)
+        centres = self.row_centres()
+        with np.errstate(invalid="ignore"):
+            spread = np.max(np.abs(slices - centres[:, None, :]), axis=2)  # xy_difference, NaN for an empty row
+            return ~free_mask(slices, BUFFER_FREE) & (spread < self.buff_toll - _TOL_EPS)
+
+    def _row_means(self, rows: np.ndarray) -> np.ndarray:
+        """(m, 2) mean of the entries of buffer ``rows``: the thesis's x_m, y_m; with gap-tolerant rows the mean of
+        the entries within buff_toll of the centre (a stray entry counts as a gap)."""
+        if not self.max_gaps:
+            return self._buffer_matrix[rows].mean(axis=2)
+        slices = np.moveaxis(self._buffer_matrix[rows], 2, 1)
+        keep = self._inliers()[rows][..., None]
+        return (slices * keep).sum(axis=1) / keep.sum(axis=1)
+
+    def _merge_split_rows(self) -> None:
+        """Gap-tolerant rows: two rows whose centres are within buff_toll and which never hold an entry in the
+        same slice are one target that noise split in two (a frame sees a target once): join them in the lower."""
+        centres = self.row_centres()
+        held = ~free_mask(np.moveaxis(self._buffer_matrix, 2, 1), BUFFER_FREE)  # (n_targets, length)
+        for i in range(self.n_targets):
+            for j in range(i + 1, self.n_targets):
+                if not (held[i].any() and held[j].any()) or np.any(held[i] & held[j]):
+                    continue
+                if is_under(xy_difference(centres[i], centres[j]), self.buff_toll):
+                    self._buffer_matrix[i][:, held[j]] = self._buffer_matrix[j][:, held[j]]
+                    self._buffer_matrix[j] = BUFFER_FREE
+                    held[i] |= held[j]
+                    held[j] = False
+                    centres = self.row_centres()
 
     # --- life cycle --------------------------------------------------------------------------------------------
 
@@ -210,9 +269,14 @@ class TargetAllocator:
         """
         detections = _as_xy_array(targets_xy_local, "targets_xy_local", self.n_targets)
         buffer_matrix_slice = self.sort_slice(detections)
+        if self.max_gaps:  # a row no detection continued starts a new line: its old entries were another target's
+            _, closed = self._row_references()
+            self._buffer_matrix[closed & ~free_mask(buffer_matrix_slice, BUFFER_FREE)] = BUFFER_FREE
         # Append the slice at the end and drop slice k = 0: the dimensions never change.
         self._buffer_matrix[:, :, :-1] = self._buffer_matrix[:, :, 1:]
         self._buffer_matrix[:, :, -1] = buffer_matrix_slice
+        if self.max_gaps:
+            self._merge_split_rows()
         self._update_targ_LOC()
         self.last_merges = self.merge_duplicate_rows() if self.merge_duplicates else []
 
@@ -252,8 +316,7 @@ class TargetAllocator:
         """
         det = _as_xy_array(detections, "detections", self.n_targets)
         buffer_matrix_slice = np.full((self.n_targets, 2), BUFFER_FREE)
-        last = self._buffer_matrix[:, :, -1]
-        last_free = free_mask(last, BUFFER_FREE)
+        last, last_free = self._row_references()
         candidate_rows = np.flatnonzero(~last_free)
         assigned = np.zeros(det.shape[0], dtype=bool)
         if det.shape[0] and candidate_rows.size:
@@ -267,6 +330,18 @@ class TargetAllocator:
             row = int(preferred[0]) if preferred.size else int(np.flatnonzero(slice_free)[0])
             buffer_matrix_slice[row] = det[i]
         return buffer_matrix_slice
+
+    def _row_references(self) -> Tuple[np.ndarray, np.ndarray]:
+        """(n_targets, 2) what a detection is compared with, per row, and (n_targets,) True for a row no detection
+        continues: the last slice (thesis), or, with gaps allowed, the centre of a row with an entry in its last
+        max_gaps + 1 slices."""
+        if not self.max_gaps:
+            last = self._buffer_matrix[:, :, -1]
+            return last, free_mask(last, BUFFER_FREE)
+        recent = self._buffer_matrix[:, :, -(self.max_gaps + 1):]
+        open_rows = ~np.all(free_mask(np.moveaxis(recent, 2, 1), BUFFER_FREE), axis=1)
+        centres = self.row_centres()
+        return np.where(open_rows[:, None], np.nan_to_num(centres, nan=BUFFER_FREE), BUFFER_FREE), ~open_rows
 
     def _update_targ_LOC(self) -> None:
         """Allocate the mean (x_m, y_m) of every full buffer row to targ_LOC by the rules of thesis 4.2.1.
@@ -282,7 +357,7 @@ class TargetAllocator:
         rows = np.flatnonzero(self.full_rows())
         if rows.size == 0:
             return
-        means = self._buffer_matrix[rows].mean(axis=2)  # (m, 2)
+        means = self._row_means(rows)  # (m, 2)
         filled = self.targ_LOC_filled()
         if np.any(filled):
             start_diff = xy_difference_matrix(means, self._targ_LOC[filled]).min(axis=1)

@@ -3,7 +3,8 @@
 The thesis flags a reached target by its targ_LOC row index. Thesis 6.1.4 shows the flaw: the allocation algorithm
 can move two close targets to each other's rows after one of them was reached, and the flag then points at the
 wrong physical target. Here a reached target is remembered by WHERE it was reached (local x, y), and a targ_LOC row
-is flagged when its current position is the nearest one to a reached position, within ``tolerance``.
+is flagged when its current position is the nearest one to a reached position, within ``tolerance``. ``by_row``
+(thesis mode) flags the rows by index, as the thesis does, 6.1.4 swap and all.
 
 Frames and units: local (map ENU) x, y in metres. ``state_cam``: (n_targets + 1, 2); rows 0..n-1 are targ_LOC with
 reached rows replaced by ``[100, 100]`` and unfilled rows ``[0, 0]``, the last row is the UAV x, y.
@@ -41,12 +42,14 @@ class TargetMemory:
     cubes_toll = 2.5 m apart, so this cannot merge two real targets.
     """
 
-    def __init__(self, tolerance: float = 2.0, same_target_toll: float = 1.0, n_targets: int = 5) -> None:
+    def __init__(self, tolerance: float = 2.0, same_target_toll: float = 1.0, n_targets: int = 5,
+                 by_row: bool = False) -> None:
         if tolerance <= 0.0 or same_target_toll <= 0.0:
             raise ValueError(f"tolerances must be positive, got {tolerance}, {same_target_toll}")
         if int(n_targets) < 1:
             raise ValueError(f"n_targets must be >= 1, got {n_targets}")
         self.tolerance = float(tolerance)
+        self.by_row = bool(by_row)  # the thesis's flags: the row ids the targets had when reached (thesis mode)
         self.same_target_toll = float(same_target_toll)
         self.n_targets = int(n_targets)
         self._reached: List[Tuple[int, Tuple[float, float]]] = []  # (row id when reached, (x, y) where reached)
@@ -103,6 +106,9 @@ class TargetMemory:
         loc = self._check_targ_LOC(targ_LOC)
         flags = np.zeros(self.n_targets, dtype=bool)
         if not self._reached:
+            return flags
+        if self.by_row:  # thesis 5.2.2: the row is flagged, whichever target the allocation moved into it since
+            flags[list(self.reached_row_ids)] = True
             return flags
         filled_rows = np.flatnonzero(~free_mask(loc, TARG_LOC_EMPTY))
         matched_reached: set = set()

@@ -14,7 +14,8 @@ Subscribed: ``RL_choice`` (std_msgs/Int32, actions of table 5.1: 0-4 a targ_LOC 
 Published: ``RL_episode_status`` (std_msgs/String, JSON, latched): {"seq", "action", "result": reached |
     already_reached | unknown_target | episode_done | reset_done | scan_done, "t": sim s, "t_episode": s since the
     end of the scan, "targets_reached", "episode", "target", "uav_xy", "uav_true_xy", "target_xy", "done_reason":
-    a table 5.3 check or null, "true_targets": [[x, y], ...] (after a reset), "state_cam"};
+    a table 5.3 check or null, "true_targets": [[x, y], ...] (after a reset), "state_cam", "fallbacks": {"pose_wait",
+    "action_wait"}: how often a bounded wait of this node ran out so far};
     ``BGRcam_state_env_topic`` (std_msgs/Float32MultiArray, state_cam flattened, 12 floats);
     ``prediction_img`` (mono8 U-Net mask) and ``contour_img`` (bgr8, thesis 4.1.3), when someone listens;
     ``~debug`` (String JSON per frontal frame: targ_LOC, pixel_coord, commands, guidance mode, h_avg: what the
@@ -31,7 +32,9 @@ with the cube positions after a reset, thesis 6.3.1), ~model (U-Net weights; def
 (0.1, 0, 0) m, 55 deg down), ~scan_amplitude_deg (60, deg each side), ~pose_wait (1.0 s wall to wait for the pose of a
 frame's stamp), ~legs_log ("": a JSONL file to append one travel leg per target reached, for make
 fit-travel-model), ~cube_centres (true: correct the centroid's surface point to the cube centre; false: the
-thesis's centroid point as is), ~merge_duplicates (true), ~lost_after_frames (30), ~action_wait (30.0 s wall; 0 =
+thesis's centroid point as is), ~merge_duplicates (true), ~row_max_gaps (5: buffer rows tolerate this many free or
+stray slices, robust to the thesis 6.2.1 noise; 0 = the thesis's full line of similar values, see
+memory/allocation.py), ~lost_after_frames (30), ~action_wait (30.0 s wall; 0 =
 never: after each status the next camera frame waits up to this long for the policy's action, so with the
 simulator's lockstep an action always takes effect at the same sim time; a policy that does not answer costs this
 wait once per status), ~unpause (false; true: the simulator was started paused, and this node unpauses it once it
@@ -55,7 +58,8 @@ from message_filters import TimeSynchronizer
 from sensor_msgs.msg import Image, PointCloud2
 from std_msgs.msg import Float32MultiArray, Int32, String
 
-from drone_ml_main import protocol
+from drone_ml_main import params as P
+from drone_ml_main import protocol, thesis_mode
 from drone_ml_main.control.altitude_control import AltitudePID, h_avg_from_cloud
 from drone_ml_main.control.commander import (HOLD_XY_VZ_TYPE_MASK, MODE_OFFBOARD, POSITION_YAW_TYPE_MASK,
                                              VELOCITY_TYPE_MASK, Commander)
@@ -191,6 +195,7 @@ class ActionGate:
         self._cond = threading.Condition()
         self._pending: Optional[int] = None
         self._awaiting = wait_s > 0.0
+        self.timeouts = 0  # statuses the policy did not answer within wait_s (counted into the summary)
 
     def put(self, action: int) -> None:
         with self._cond:
@@ -212,6 +217,7 @@ class ActionGate:
                 lambda: self._pending is not None or not self._awaiting or rospy.is_shutdown(), timeout=self.wait_s)
             if not answered:
                 self._awaiting = False  # once per status: a node without a policy still runs
+                self.timeouts += 1
                 rospy.logwarn(f"actuate_RL_choice: no action on {protocol.ACTION_TOPIC} within {self.wait_s:.1f} s "
                               f"wall (frame t={t:.2f}); going on")
 
@@ -227,9 +233,11 @@ class ActuateRLChoice:
     def __init__(self) -> None:
         gp = rospy.get_param
         self.pose_wait = float(gp("~pose_wait", 1.0))
+        self.callback_errors = 0  # frames whose handling raised: answered with a hold setpoint (counted, logged)
         self.gate = ActionGate(float(gp("~action_wait", 30.0)))
+        self.thesis_mode, sw = self._switches()
         # beyond the thesis: locate the cube centre behind the seen face (projection.cube_centres_xy)
-        self.cube_centres = bool(gp("~cube_centres", True))
+        self.cube_centres = sw["cube_centres"]
         self.mount = camera_mount(str(gp("~camera_mount", "tf")), str(gp("~camera_frame", FRONTAL_OPTICAL_FRAME)),
                                   float(gp("~tf_timeout", 10.0)))
         torch.set_num_threads(int(gp("~threads", 1)))
@@ -238,13 +246,16 @@ class ActuateRLChoice:
         self.commander = Commander(history=True)
         self.commander.updateStateAct()
         allocator = TargetAllocator.from_params()
-        allocator.merge_duplicates = bool(gp("~merge_duplicates", True))
+        allocator.merge_duplicates = sw["merge_duplicates"]
+        allocator.max_gaps = sw["row_max_gaps"]  # beyond the thesis: gap-tolerant rows (allocation.py)
         world = RosEpisodeWorld(self.commander, str(gp("~scenario", "vineyard_row")), int(gp("~seed", 0)),
                                 str(gp("~legs_log", "")))
         config = EpisodeConfig.from_params(math.radians(float(gp("~scan_amplitude_deg", 60.0))),
-                                           int(gp("~lost_after_frames", 30)))
-        guidance = TargetGuidance(GuidanceParams.from_params())
-        self.episode = Episode(config, allocator, TargetMemory.from_params(), guidance, world,
+                                           sw["lost_after_frames"], clock_from_reset=sw["episode_clock"] == "reset")
+        guidance = TargetGuidance(GuidanceParams.from_params(far_yaw_bearing=sw["far_yaw"] == "bearing"))
+        memory = TargetMemory.from_params()
+        memory.by_row = sw["reached_flags"] == "row"
+        self.episode = Episode(config, allocator, memory, guidance, world,
                                preinit_targets=bool(gp("~preinit_targets", False)))
         self.z_pid = AltitudePID.from_params()
         self.h_avg: Optional[float] = None
@@ -255,6 +266,19 @@ class ActuateRLChoice:
             self._start_physics()
         rospy.loginfo("actuate_RL_choice: ready (scenario %s, seed %d, noise sigma %.2f m)", world.scenario,
                       world.seed, self.commander.noise.sigma)
+
+    def _switches(self) -> Tuple[bool, Dict[str, Any]]:
+        """(thesis_mode, effective switches): the global thesis_mode / switches parameters (drone_ml_main.thesis_mode),
+        then this node's private parameters of the same names (the older way to set them) on top."""
+        mode, sw = thesis_mode.from_ros()
+        private = {name: rospy.get_param(f"~{name}") for name in sw if rospy.has_param(f"~{name}")}
+        sw = thesis_mode.effective(mode, dict(rospy.get_param("switches", {}) or {}, **private))
+        if not 0 <= sw["row_max_gaps"] < P.get_int("buffer_matrix_length"):
+            raise ValueError(f"row_max_gaps must be in 0..buffer_matrix_length - 1, got {sw['row_max_gaps']}")
+        if sw["lost_after_frames"] < 0:
+            raise ValueError(f"lost_after_frames must be >= 0 (0: never), got {sw['lost_after_frames']}")
+        self.switches = sw
+        return mode, sw
 
     def _advertise(self) -> None:
         self.pub_state = rospy.Publisher(protocol.STATE_TOPIC, Float32MultiArray, queue_size=10, latch=True)
@@ -306,7 +330,7 @@ class ActuateRLChoice:
         seen = self._answer_frame(img.header.stamp, lambda t, state: self._frontal(t, state, img, cloud_msg),
                                   after=self._publish_debug)
         if seen is None:
-            rospy.logwarn_throttle(5.0, "actuate_RL_choice: no pose yet; frame skipped")
+            rospy.logwarn_throttle(5.0, "actuate_RL_choice: frame skipped (no pose yet, or its handling failed)")
             return
         t = img.header.stamp.to_sec()
         if self.pub_pred.get_num_connections():
@@ -329,8 +353,17 @@ class ActuateRLChoice:
             state = self._vehicle_at(t)
             if state is None:
                 return None
-            out = handle(t, state)
-            self.commander.publishSetpoint(position_target(stamp, self.episode.setpoint(t, state.rpy[2])))
+            try:
+                out = handle(t, state)
+                command = self.episode.setpoint(t, state.rpy[2])
+            except Exception as exc:  # a failed frame is still answered (a hold), or the lockstep sim would wait
+                self.callback_errors += 1
+                rospy.logerr_throttle(2.0, f"actuate_RL_choice: frame t={t:.2f} failed ({type(exc).__name__}: {exc});"
+                                           f" holding position ({self.callback_errors} failed frames)")
+                hold = SetpointCommand(SetpointKind.POSITION_YAW, position=state.position, yaw=state.rpy[2])
+                self.commander.publishSetpoint(position_target(stamp, hold))
+                return None
+            self.commander.publishSetpoint(position_target(stamp, command))
             if after is not None:
                 after(out)
             return out
@@ -383,7 +416,17 @@ class ActuateRLChoice:
 
     # --- outputs ---------------------------------------------------------------------------------------------------
 
+    def fallbacks(self) -> Dict[str, int]:
+        """Every bounded wait of this node that ran out so far: a frame read an older pose (pose_wait) or went on
+        without the policy's answer (action_wait); and the frames whose handling failed and were answered with a
+        hold (callback_error). A reproducible mission has none."""
+        return {"pose_wait": self.commander.state_wait_timeouts, "action_wait": self.gate.timeouts,
+                "callback_error": self.callback_errors}
+
     def _publish_status(self, body: Dict[str, Any], state_cam: np.ndarray) -> None:
+        body = dict(body, fallbacks=self.fallbacks())
+        if body["result"] == protocol.RESULT_RESET_DONE:  # what this episode runs with, for its summary
+            body.update(thesis_mode=self.thesis_mode, switches=self.switches)
         self.gate.status_sent()
         self.pub_state.publish(Float32MultiArray(data=state_cam.astype(np.float32).ravel().tolist()))
         self.pub_status.publish(String(data=json.dumps(body)))

@@ -4,35 +4,55 @@ Runs episodes against actuate_RL_choice: reset (100), scan (101), then one actio
 (default ``nearest``, the deterministic policy of thesis 5.3; also optimal, rl, dqn_thesis of
 :mod:`drone_ml_main.rl.policies`) until the episode ends. When no target not yet reached is known (targ_LOC), the
 UAV scans again instead (at most ~max_rescans times). After the last episode it writes OUT/summary.json
-(:mod:`drone_ml_main.results.summary`) and exits, which ends a ``roslaunch`` whose node is ``required``.
+(:mod:`drone_ml_main.results.summary`) and exits, which ends a ``roslaunch`` whose node is ``required``. An episode
+that cannot go on ends with a summary too: done_reason ``timeout`` (no answer within ~status_timeout) or
+``lockstep_stall`` (the simulator's lockstep gate gave up on the control node and no frame's debug message came
+for STALL_GRACE_S). OUT/progress.json holds the summary so far after every reach, for tools/mission.py when a node
+dies.
 
 ROS params (private): ~policy (nearest), ~episodes (1), ~max_steps (nst_eval, 10: thesis table 5.5 evaluation),
-~max_rescans (3), ~out (folder, "" = no file), ~scenario, ~seed, ~noise_sigma (for the summary only),
-~gps_noise_sigma (likewise), ~status_timeout (s wall per action, 600).
+~max_rescans (3; 0 in thesis mode: drone_ml_main.thesis_mode), ~out (folder, "" = no file), ~scenario, ~seed,
+~noise_sigma (for the summary only),
+~gps_noise_sigma (likewise), ~appearance (likewise), ~status_timeout (s wall per action, 600), ~simulator_node
+(/uav_sim_bridge: whose ~lockstep_timeouts the summary's fallbacks report).
 Topics: RL_choice (out, Int32), RL_episode_status and BGRcam_state_env_topic (in), actuate_RL_choice/debug (in:
 the final targ_LOC). Service: /gazebo/get_model_state (true cube positions, for the summary).
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import threading
 import time
+from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 import rospy
 from std_msgs.msg import Float32MultiArray, Int32, String
 
-from drone_ml_main import protocol
+from drone_ml_main import protocol, thesis_mode
+from drone_ml_main.atomic_io import atomic_write_json
 from drone_ml_main.control.commander import GAZEBO_GET_MODEL_STATE, model_position
 from drone_ml_main.results.summary import EpisodeRecord, episode_summary, write_summary
 from drone_ml_main.rl.policies import make_policy
 from drone_ml_main.rl.rewards import known_open_targets
+from uav_common import seeds
 
 
 NO_KNOWN_TARGET = "no_known_target"  # done_reason of the node's own: the rescans found nothing more to fly to
 SERVICE_TIMEOUT_S = 60.0  # wall s for get_model_state to come up and to answer
 DEBUG_WAIT_S = 10.0  # wall s to wait for the debug message of the last status's frame
+STALL_GRACE_S = 5.0  # wall s without a status after the simulator's lockstep gate gave up: the controller is stuck
+PROGRESS_FILE = "progress.json"
+
+
+class EpisodeAborted(RuntimeError):
+    """The episode cannot go on; ``reason`` becomes the summary's done_reason."""
+
+    def __init__(self, reason: str, message: str) -> None:
+        super().__init__(message)
+        self.reason = reason
 TARGET_ANSWERS = (protocol.RESULT_REACHED, protocol.RESULT_ALREADY_REACHED, protocol.RESULT_UNKNOWN_TARGET)
 
 
@@ -45,17 +65,22 @@ class FollowTargets:
         self.policy = make_policy(self.policy_name)
         self.episodes = int(gp("~episodes", 1))
         self.max_steps = int(gp("~max_steps", 10))
-        self.max_rescans = int(gp("~max_rescans", 3))
+        self.thesis_mode, switches = thesis_mode.from_ros()
+        self.max_rescans = int(gp("~max_rescans", switches["max_rescans"]))  # thesis mode: 0, no rescans
         self.out = str(gp("~out", ""))
         self.status_timeout = float(gp("~status_timeout", 600.0))
+        self.simulator_node = str(gp("~simulator_node", "/uav_sim_bridge"))
+        seed = int(gp("~seed", 0))
         self.meta = {"scenario": str(gp("~scenario", "vineyard_row")), "policy": self.policy_name,
-                     "seed": int(gp("~seed", 0)), "noise_sigma": float(gp("~noise_sigma", 0.0)),
+                     "seed": seed, "seed_range": seeds.range_of(seed), "appearance": str(gp("~appearance", "default")),
+                     "noise_sigma": float(gp("~noise_sigma", 0.0)),
                      "gps_noise_sigma": float(gp("~gps_noise_sigma", 0.0))}
         self.cond = threading.Condition()
         self.statuses: List[Dict[str, Any]] = []
         self.state_cam = np.zeros((6, 2))
         self.last_debug: Optional[Dict[str, Any]] = None
         self.debug_timeouts = 0
+        self.last_debug_wall = time.monotonic()  # when the control node last answered a frame (its debug message)
         # latched: an action published while the control node's subscription is still connecting is not lost
         self.pub = rospy.Publisher(protocol.ACTION_TOPIC, Int32, queue_size=10, latch=True)
         rospy.Subscriber(protocol.STATUS_TOPIC, String, self._on_status, queue_size=50)
@@ -77,6 +102,7 @@ class FollowTargets:
     def _on_debug(self, msg: String) -> None:
         with self.cond:
             self.last_debug = json.loads(msg.data)
+            self.last_debug_wall = time.monotonic()
             self.cond.notify_all()
 
     def act(self, action: int, wait_for: Sequence[str]) -> Dict[str, Any]:
@@ -87,21 +113,51 @@ class FollowTargets:
             time.sleep(0.05)
         self.pub.publish(Int32(data=action))
         deadline = time.monotonic() + self.status_timeout
-        with self.cond:
-            while not rospy.is_shutdown():
+        stalls0, stalled_since = self.lockstep_timeouts(), None
+        while not rospy.is_shutdown():
+            with self.cond:
                 for s in self.statuses[n0:]:
                     if s["result"] in wait_for or s["result"] == protocol.RESULT_EPISODE_DONE:
                         return s
                 remaining = deadline - time.monotonic()
                 if remaining <= 0.0:
-                    raise TimeoutError(f"no answer to action {action} within {self.status_timeout:.0f} s")
-                self.cond.wait(remaining)
+                    raise EpisodeAborted("timeout", f"no answer to action {action} within {self.status_timeout:.0f} s")
+                self.cond.wait(min(remaining, 1.0))
+            if stalled_since is None and self.lockstep_timeouts() > stalls0:
+                stalled_since = time.monotonic()  # the gate gave up on a frame: is the control node still there?
+            quiet = time.monotonic() - max(self.last_debug_wall, stalled_since or 0.0)
+            if stalled_since is not None and quiet > STALL_GRACE_S:
+                raise EpisodeAborted("lockstep_stall", f"the control node stopped answering frames (action {action}):"
+                                                       f" the simulator's lockstep gate gave up, no frame for "
+                                                       f"{quiet:.0f} s")
         raise rospy.ROSInterruptException("shutdown")
 
+    def lockstep_timeouts(self) -> int:
+        """Frames the simulator's lockstep gate went on without an answer so far (its ~lockstep_timeouts)."""
+        return int(rospy.get_param(f"{self.simulator_node}/lockstep_timeouts", 0))
+
     def run_episode(self) -> Dict[str, Any]:
-        """Reset, scan, then the policy's choices until the episode ends (or max_steps); its summary."""
-        wall0 = time.monotonic()
+        """Reset, scan, then the policy's choices until the episode ends (or max_steps); its summary, also when
+        the episode is aborted (done_reason: the abort's reason)."""
         record = EpisodeRecord(reset=self.act(protocol.ACTION_RESET, (protocol.RESULT_RESET_DONE,)))
+        self.meta.update(thesis_mode=bool(record.reset.get("thesis_mode", self.thesis_mode)),
+                         switches=dict(record.reset.get("switches", {}), max_rescans=self.max_rescans))
+        wall0 = time.monotonic()  # the real-time factor's interval starts where its sim time does: reset_done
+        aborted = False
+        try:
+            self.fly_episode(record)
+        except EpisodeAborted as exc:
+            rospy.logerr(f"iris_follow_targets: episode aborted: {exc}")
+            record.done_reason, aborted = exc.reason, True
+        record.wall_s = time.monotonic() - wall0
+        truth = self.true_cubes(record.reset)
+        # after an abort no debug message of the last status's frame is coming: take the latest one
+        targ_LOC = self.final_targ_LOC(-1.0 if aborted else record.last.get("t", 0.0))
+        record.fallbacks = self.fallbacks(record.last)
+        return episode_summary(self.meta, record, truth, targ_LOC)
+
+    def fly_episode(self, record: EpisodeRecord) -> None:
+        """The scan and the policy's choices, into ``record``; EpisodeAborted when the episode cannot go on."""
         record.last = self.act(protocol.ACTION_SCAN, (protocol.RESULT_SCAN_DONE,))
         record.done_reason = record.last.get("done_reason")
         while record.done_reason is None and record.steps < self.max_steps:
@@ -117,15 +173,30 @@ class FollowTargets:
                 record.last = self.act(int(self.policy.act(obs)), TARGET_ANSWERS)
                 if record.last["result"] == protocol.RESULT_REACHED:
                     record.reached.append(record.last)
+                    self.write_progress(record)
                 elif record.last["result"] == protocol.RESULT_ALREADY_REACHED:
                     record.revisits += 1
             record.done_reason = record.last.get("done_reason")
-        record.wall_s = time.monotonic() - wall0
-        truth = self.true_cubes(record.reset)
-        summary = episode_summary(self.meta, record, truth, self.final_targ_LOC(record.last.get("t", 0.0)))
-        if self.debug_timeouts:
-            summary["debug_wait_timeouts"] = self.debug_timeouts
-        return summary
+
+    def write_progress(self, record: EpisodeRecord) -> None:
+        """OUT/progress.json: the summary so far (done_reason in_progress), kept if a node dies mid-mission."""
+        if not self.out:
+            return
+        with self.cond:
+            debug = self.last_debug
+        targ_LOC = np.asarray(debug["targ_LOC"]) if debug else np.zeros((protocol.N_TARGETS, 2))
+        partial = dataclasses.replace(record, done_reason="in_progress", fallbacks=self.fallbacks(record.last))
+        truth = [tuple(xy) for xy in record.reset.get("true_targets", [])]
+        atomic_write_json(Path(self.out) / PROGRESS_FILE, episode_summary(self.meta, partial, truth, targ_LOC))
+
+    def fallbacks(self, last: Dict[str, Any]) -> Dict[str, int]:
+        """Every bounded wait that ran out so far: the control node's (in its last status), the simulator's
+        lockstep gate (its ~lockstep_timeouts parameter) and this node's wait for the last debug message."""
+        counts = {"pose_wait": 0, "action_wait": 0}
+        counts.update({k: int(v) for k, v in (last.get("fallbacks") or {}).items()})
+        counts["lockstep_gate"] = int(rospy.get_param(f"{self.simulator_node}/lockstep_timeouts", 0))
+        counts["debug_wait"] = self.debug_timeouts
+        return counts
 
     def final_targ_LOC(self, t: float) -> np.ndarray:
         """targ_LOC of the control node's debug message of the frame at sim time ``t`` (the last status's): the

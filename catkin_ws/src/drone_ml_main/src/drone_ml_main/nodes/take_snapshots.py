@@ -1,12 +1,13 @@
 """Node ``take_snapshots`` (scripts/take_snapshots.py): frontal camera snapshots for the segmentation data set
-(thesis 3.2: images saved as segmentation_model/samples/images/image0.png, image1.png, ...).
+(thesis 3.2: image0.png, image1.png, ..., which the thesis kept in segmentation_model/samples/images).
 
 Each request saves the latest frame as imageN.png with N one past the highest existing index, so an existing
 image is never overwritten (the file is created exclusively).
 
 Parameters:
-    ~images_dir (str, default <drone_ml_main>/segmentation_model/samples/images): output folder, created if
-        missing.
+    ~images_dir (str, default $ROS_HOME/drone_ml_main/snapshots, i.e. ~/.ros/drone_ml_main/snapshots): output
+        folder, created if missing (``~`` is expanded). Not under the package: an installed package's share folder
+        is read-only, and snapshots are the user's data.
     ~read_terminal (bool, default: true when stdin is a terminal): also take a snapshot on every Enter.
 
 Subscribed topics:
@@ -24,22 +25,34 @@ from typing import Optional, Union
 
 import cv2
 import numpy as np
+import rospkg
 import rospy
 from sensor_msgs.msg import Image
 from std_msgs.msg import Empty
 
 from drone_ml_main import protocol
-from drone_ml_main.params import PACKAGE_DIR
+from drone_ml_main.params import PACKAGE_NAME
 from uav_common.sensor_messages import image_to_bgr
 
 
 PathLike = Union[str, os.PathLike]
 
-DEFAULT_IMAGES_DIR: Path = (PACKAGE_DIR
-                            / "segmentation_model" / "samples" / "images")
 REQUEST_TOPIC = "/take_snapshot"
 _IMAGE_NAME = re.compile(r"^image(\d+)\.png$")
 _SUPPORTED_ENCODINGS = ("bgr8", "rgb8")
+
+
+def default_images_dir() -> Path:
+    """$ROS_HOME/drone_ml_main/snapshots (ROS_HOME defaults to ~/.ros), where ROS keeps a user's run data."""
+    return Path(rospkg.get_ros_home()) / PACKAGE_NAME / "snapshots"
+
+
+def images_dir_param(value: Optional[str]) -> Path:
+    """The output folder from the ``~images_dir`` value: ``~`` expanded, the default when unset or empty.
+
+    :param value: the parameter's value, or None when it is not set.
+    """
+    return Path(os.path.expanduser(value)) if value else default_images_dir()
 
 
 def next_free_index(directory: PathLike) -> int:
@@ -120,7 +133,7 @@ class SnapshotNode:
 def main() -> None:
     """Start the ``take_snapshots`` node."""
     rospy.init_node("take_snapshots")
-    node = SnapshotNode(rospy.get_param("~images_dir", str(DEFAULT_IMAGES_DIR)))
+    node = SnapshotNode(images_dir_param(rospy.get_param("~images_dir", None)))
     rospy.Subscriber(protocol.FRONTAL_IMAGE_TOPIC, Image, node.on_image, queue_size=1, buff_size=2 ** 24)
     rospy.Subscriber(REQUEST_TOPIC, Empty, node.on_request, queue_size=10)
     if rospy.get_param("~read_terminal", sys.stdin is not None and sys.stdin.isatty()):

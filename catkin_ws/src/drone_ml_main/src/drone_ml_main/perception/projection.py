@@ -28,6 +28,7 @@ from typing import Any, Optional, Sequence, Tuple
 
 import numpy as np
 
+from drone_ml_main import params as _params
 from drone_ml_main.memory.allocation import TARG_LOC_EMPTY, free_mask, greedy_pairs, xy_difference_matrix
 from drone_ml_main.perception.mask_analysis import valid_pixel_rows
 from uav_common import frames
@@ -61,8 +62,8 @@ class CameraMount:
         return cls((t.x, t.y, t.z), frames.quat_normalize((q.x, q.y, q.z, q.w)))
 
 
-TABLE_2_1_MOUNT = CameraMount.pitched((0.1, 0.0, 0.0), 55.0)
-"""The frontal camera of thesis table 2.1: 0.1 m ahead of the centre of gravity, pitched 55 deg down."""
+TABLE_2_1_MOUNT = CameraMount.pitched(_params.get_vec3("frontal_camera_xyz"), _params.get_vec3("frontal_camera_rpy")[1])
+"""The frontal camera of thesis table 2.1 (Iris_param.yaml): 0.1 m ahead of the centre of gravity, 55 deg down."""
 
 def cloud_point_at(cloud: np.ndarray, u: float, v: float, window_px: int = 2) -> Optional[np.ndarray]:
     """Optical-frame point (3,) of pixel (u, v) of an organised (H, W, 3) cloud, or None without a return.

@@ -68,3 +68,34 @@ def rows_to_cubes(targ_LOC: Any, true_xy: Dict[int, Sequence[float]]) -> Dict[in
         if xy is not None:
             truth[k] = (float(xy[0]), float(xy[1]))
     return {r: k for k, r in enumerate(match_rows(targ_LOC, truth)) if r >= 0}
+
+
+def match_events(events_xy: Any, cubes_xy: Any, radius: float) -> List[int]:
+    """``events[k]``: the event matched to cube k, or -1: one to one, only pairs closer than ``radius`` (m).
+
+    An event (e.g. where the UAV was when it declared a target reached) counts for at most one cube and a cube
+    for at most one event, however close two cubes are. Among the assignments, the one with the most pairs wins,
+    then the smallest total distance (exhaustive: a mission has 5 cubes and a handful of events). A non-finite
+    event or cube takes no part.
+    """
+    events = np.asarray(events_xy, dtype=float).reshape(-1, 2)
+    cubes = np.asarray(cubes_xy, dtype=float).reshape(-1, 2)
+    dist = np.hypot(events[:, None, 0] - cubes[None, :, 0], events[:, None, 1] - cubes[None, :, 1])
+    near = [[e for e in range(len(events)) if np.isfinite(dist[e, c]) and dist[e, c] < radius]
+            for c in range(len(cubes))]
+    best: List[int] = [-1] * len(cubes)
+    best_key = (0, 0.0)
+
+    def search(c: int, used: frozenset, chosen: List[int], pairs: int, cost: float) -> None:
+        nonlocal best, best_key
+        if c == len(cubes):
+            if (pairs, -cost) > (best_key[0], -best_key[1] + _TIE_M):
+                best, best_key = list(chosen), (pairs, cost)
+            return
+        for e in near[c]:
+            if e not in used:
+                search(c + 1, used | {e}, chosen + [e], pairs + 1, cost + float(dist[e, c]))
+        search(c + 1, used, chosen + [-1], pairs, cost)
+
+    search(0, frozenset(), [], 0, 0.0)
+    return best

@@ -3,7 +3,13 @@
 Built from what the policy node saw of an episode (the statuses of RL_episode_status), the final targ_LOC of the
 control node and the true cube positions. Rows are paired with cubes by :mod:`drone_ml_main.results.matching`,
 empty rows included, so a cube never located shows up in the error figures instead of disappearing from them.
-Errors are metres in map x, y; times are sim seconds of the episode clock (from the end of the first scan).
+Reach events are matched to cubes one to one within pos_toll_RL (the reward's own tolerance), so one event never
+counts for two cubes standing close together. Errors are metres in map x, y; times are sim seconds of the episode
+clock (from the end of the first scan): ``mission_time_s`` is the last reach (None unless a target was reached),
+``episode_time_s`` the end of the episode whatever its outcome. ``real_time_factor`` is sim time over wall time of
+the same interval, reset_done to the last status. ``fallbacks`` counts every bounded wait that ran out (the control
+node's pose_wait and action_wait, the simulator's lockstep gate, this summary's wait for the last debug message):
+a reproducible mission has none.
 """
 from __future__ import annotations
 
@@ -14,12 +20,12 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from drone_ml_main import protocol
+from drone_ml_main import params, protocol
 from drone_ml_main.atomic_io import atomic_write_json
-from drone_ml_main.results.matching import match_rows
+from drone_ml_main.results.matching import match_events, match_rows
 
 
-REACH_MATCH_RADIUS_M = 2.0  # a reach event counts for the cube its UAV position is this close to
+SCHEMA_VERSION = 2  # 2: one-to-one reach matching, episode_time_s, fallbacks, one-interval real_time_factor
 
 
 @dataclass
@@ -28,7 +34,8 @@ class EpisodeRecord:
 
     :param reset: the reset_done status (its "t" and "true_targets"). :param reached: the "reached" statuses.
     :param last: the last status. :param done_reason: why the episode ended (a table 5.3 check, or the node's own
-        "no_known_target"). :param wall_s: wall-clock duration (s).
+        "no_known_target"). :param wall_s: wall-clock duration (s) from reset_done to the last status.
+    :param fallbacks: counters of the waits that ran out (see the module doc).
     """
 
     reset: Dict[str, Any]
@@ -39,24 +46,26 @@ class EpisodeRecord:
     rescans: int = 0
     steps: int = 0
     wall_s: float = 0.0
+    fallbacks: Dict[str, int] = field(default_factory=dict)
 
 
-def _reach_event(reached: Sequence[Dict[str, Any]], cube_xy: Sequence[float]) -> Optional[Dict[str, Any]]:
-    """The reach event over this cube: where the UAV truly was when it declared it reached (with GPS noise the
-    estimated target_xy is in the FCU's drifted frame, metres off), else its target_xy."""
-    for r in reached:
-        where = r.get("uav_true_xy") or r.get("target_xy")
-        if where and math.hypot(where[0] - cube_xy[0], where[1] - cube_xy[1]) < REACH_MATCH_RADIUS_M:
-            return r
-    return None
+def _event_xy(r: Dict[str, Any]) -> Tuple[float, float]:
+    """Where a reach event happened: where the UAV truly was (with GPS noise the estimated target_xy is in the
+    FCU's drifted frame, metres off), else its target_xy; NaN when neither is known."""
+    where = r.get("uav_true_xy") or r.get("target_xy")
+    return (float(where[0]), float(where[1])) if where else (math.nan, math.nan)
 
 
 def per_target(reached: Sequence[Dict[str, Any]], truth: Sequence[Tuple[float, float]],
-               targ_LOC: np.ndarray, rows: Sequence[int]) -> List[Dict[str, Any]]:
-    """One entry per cube: true and estimated position, when it was reached and the UAV's error there."""
+               targ_LOC: np.ndarray, rows: Sequence[int], radius: Optional[float] = None) -> List[Dict[str, Any]]:
+    """One entry per cube: true and estimated position, when it was reached and the UAV's error there.
+
+    :param radius: reach events count for a cube within this distance (m), one to one (default pos_toll_RL)."""
+    radius = params.get_float("pos_toll_RL") if radius is None else radius
+    events = match_events([_event_xy(r) for r in reached], truth, radius) if reached else [-1] * len(truth)
     entries = []
     for i, j in enumerate(rows):
-        hit = _reach_event(reached, truth[i])
+        hit = reached[events[i]] if events[i] >= 0 else None
         entry = {"true_xy": [round(c, 3) for c in truth[i]],
                  "estimated_xy": [round(float(c), 3) for c in targ_LOC[j]],
                  "reached_at_s": round(hit["t_episode"], 2) if hit else None, "reach_error_m": None}
@@ -81,15 +90,19 @@ def episode_summary(meta: Dict[str, Any], record: EpisodeRecord, truth: Sequence
                and record.revisits == 0)
     t_reset = record.reset["t"]
     t_end = record.last.get("t", t_reset)
-    summary = dict(meta)
+    summary = {"schema_version": SCHEMA_VERSION}
+    summary.update(meta)
     summary.update({
         "success": bool(success), "targets_reached": n_reached, "done_reason": record.done_reason,
         "mission_time_s": round(record.reached[-1]["t_episode"], 2) if record.reached else None,
+        "episode_time_s": round(float(record.last.get("t_episode", 0.0)), 2),
+        # the thesis's clock counts the whole episode, from the reset (5.2.2): the same runs, measured its way
+        "mission_time_thesis_clock_s": round(record.reached[-1]["t"] - t_reset, 2) if record.reached else None,
         "localization_error_m": {"mean": round(float(np.mean(errors)), 3) if errors else None,
                                  "max": round(float(np.max(errors)), 3) if errors else None},
         "per_target": targets, "revisits": record.revisits, "rescans": record.rescans, "steps": record.steps,
         "real_time_factor": round((t_end - t_reset) / record.wall_s, 2) if record.wall_s > 0 else None,
-        "wall_time_s": round(record.wall_s, 1)})
+        "wall_time_s": round(record.wall_s, 1), "fallbacks": dict(record.fallbacks)})
     return summary
 
 

@@ -34,6 +34,7 @@ from tqdm import tqdm
 from drone_ml_main import params as _params
 from drone_ml_main.rl.policies import (AGENT_POLICIES, POLICY_NAMES, AgentPolicy, Policy, agent_metadata_path,
                                        load_agent, make_policy)
+from uav_common import seeds
 
 
 PathLike = Union[str, os.PathLike]
@@ -44,6 +45,8 @@ THESIS_REFERENCE: Dict[str, Any] = {
     "mean_reward": {"dqn_thesis": 77.41, "nearest": 141.29},
 }
 DEFAULT_EPISODES: Dict[str, int] = {"fast": 100, "ros": 20}
+#: First episode seed: the evaluation worlds (uav_common.seeds), never a training environment's seed.
+DEFAULT_SEED: int = seeds.EVALUATION.start
 RUNS_DIR = Path("runs")
 DEFAULT_FIGURES_DIR = RUNS_DIR / "rl_figures"
 DEFAULT_TRAINING_LOG_DIR = RUNS_DIR / "rl_training"
@@ -311,7 +314,7 @@ def draw_figures(doc: Dict[str, Any], figures_dir: PathLike = DEFAULT_FIGURES_DI
 
 # --- entry points -----------------------------------------------------------------------------------------------
 
-def run_evaluation(env_name: str = "fast", episodes: Optional[int] = None, seed: int = 0,
+def run_evaluation(env_name: str = "fast", episodes: Optional[int] = None, seed: int = DEFAULT_SEED,
                    policy_names: Sequence[str] = POLICY_NAMES, out: Optional[PathLike] = None,
                    figures_dir: Optional[PathLike] = DEFAULT_FIGURES_DIR, scenario: str = "scattered",
                    agents_dir: Optional[PathLike] = None, env: Any = None, progress: bool = True,
@@ -342,7 +345,7 @@ def run_evaluation(env_name: str = "fast", episodes: Optional[int] = None, seed:
 
 
 def evaluate_trained_agent(model_path: PathLike, name: str, env: str = "ros", episodes: int = 100,
-                           seed: int = 0) -> Dict[str, Any]:
+                           seed: int = DEFAULT_SEED) -> Dict[str, Any]:
     """Evaluate one freshly trained agent zip (start_RL_learning.py); writes runs/rl_eval_<env>_<name>.json."""
     model_path = Path(model_path)
     model = load_agent(name, path=model_path)
@@ -361,7 +364,8 @@ def main(argv: Optional[Iterable[str]] = None) -> int:
     p = argparse.ArgumentParser(prog="python -m drone_ml_main.rl.evaluate", description=__doc__.split("\n")[0])
     p.add_argument("--env", choices=("fast", "ros"), default="fast")
     p.add_argument("--episodes", type=int, default=None, help="episodes per policy (fast: 100, ros: 20)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the first episode")
+    p.add_argument("--seed", type=int, default=DEFAULT_SEED,
+                   help="seed of the first episode (default %(default)s: the evaluation seeds, disjoint from training)")
     p.add_argument("--policies", default=",".join(POLICY_NAMES), help="comma-separated policy names")
     p.add_argument("--scenario", default="scattered", choices=("scattered", "vineyard_row"))
     p.add_argument("--out", default=None, help="JSON to write (default runs/rl_eval_<env>.json)")

@@ -15,14 +15,20 @@ reached rows [100, 100], then the UAV x, y in m) to the targ_LOC row to reach ne
 - ``rl``: the shipped better agent (config/agents/rl.zip, MaskablePPO, reached targets masked).
 - ``dqn_thesis``: the shipped DQN of the thesis setting (config/agents/dqn_thesis.zip).
 
+An agent zip is code: loading it unpickles what is inside. A shipped agent is checked against the SHA-256 recorded
+next to it (``<agent>.zip.sha256``, ``sha256sum`` format) and refused when it differs or none is recorded; any
+other agent loads with a logged note that it runs as trusted code.
+
 :class:`TargetFeatures` is the feature extractor of the ``rl`` agent's networks (positions relative to the UAV,
 distances, reached flags, target-to-target distances, scaled to ~1).
 """
 from __future__ import annotations
 
+import hashlib
 import importlib
 import itertools
 import json
+import logging
 import math
 from abc import ABC, abstractmethod
 from pathlib import Path
@@ -53,6 +59,8 @@ SAME_SCENARIO_TOLERANCE_M = 2.5
 """m, a target row moving more than this between two observations means a new episode: more than the drift of a
 targ_LOC estimate in the ROS simulation, and cubes_toll, the least a new layout differs by."""
 
+_log = logging.getLogger(__name__)
+
 
 def agent_path(name: str, agents_dir: Optional[Union[str, Path]] = None) -> Path:
     """config/agents/<name>.zip (or under ``agents_dir``)."""
@@ -62,6 +70,64 @@ def agent_path(name: str, agents_dir: Optional[Union[str, Path]] = None) -> Path
 def agent_metadata_path(name: str, agents_dir: Optional[Union[str, Path]] = None) -> Path:
     """config/agents/<name>.json: algorithm, hyperparameters, seed and training summary written by rl_train."""
     return Path(agents_dir if agents_dir is not None else DEFAULT_AGENTS_DIR) / f"{name}.json"
+
+
+class AgentIntegrityError(RuntimeError):
+    """A shipped agent zip differs from its recorded SHA-256 (or has none): it is not unpickled."""
+
+
+def agent_hash_path(zip_path: Union[str, Path]) -> Path:
+    """<agent>.zip.sha256 next to the zip: its SHA-256 as ``sha256sum`` writes it."""
+    zip_path = Path(zip_path)
+    return zip_path.with_name(zip_path.name + ".sha256")
+
+
+def file_sha256(path: Union[str, Path]) -> str:
+    """Hex SHA-256 of a file's bytes."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def record_agent_hash(zip_path: Union[str, Path]) -> Path:
+    """Write <agent>.zip.sha256 for a zip (for an agent meant to ship); returns its path."""
+    zip_path = Path(zip_path)
+    out = agent_hash_path(zip_path)
+    out.write_text(f"{file_sha256(zip_path)}  {zip_path.name}\n", encoding="utf-8")
+    return out
+
+
+def _is_shipped(zip_path: Path) -> bool:
+    """An agent of :data:`AGENT_POLICIES` in config/agents, or any zip with a recorded hash next to it."""
+    in_package = zip_path.resolve().parent == DEFAULT_AGENTS_DIR.resolve() and zip_path.stem in AGENT_POLICIES
+    return in_package or agent_hash_path(zip_path).exists()
+
+
+def verify_agent(zip_path: Union[str, Path]) -> None:
+    """Refuse a shipped agent whose bytes are not the ones recorded; note that any other agent is trusted code.
+
+    :param zip_path: the agent zip about to be unpickled
+    :raises AgentIntegrityError: naming the file, when a shipped agent's SHA-256 differs or none is recorded
+    """
+    zip_path = Path(zip_path)
+    if not _is_shipped(zip_path):
+        _log.warning("loading agent %s: an agent zip is unpickled, i.e. runs as code; load only agents you trust",
+                     zip_path)
+        return
+    hash_path = agent_hash_path(zip_path)
+    redo = f"if you retrained it on purpose, record it: (cd {zip_path.parent} && sha256sum {zip_path.name} > " \
+           f"{hash_path.name})"
+    if not hash_path.exists():
+        raise AgentIntegrityError(f"shipped agent {zip_path} has no recorded SHA-256 ({hash_path} is missing), so "
+                                  f"it is not unpickled; {redo}")
+    recorded = hash_path.read_text(encoding="utf-8").split()
+    actual = file_sha256(zip_path)
+    if not recorded or recorded[0].lower() != actual:
+        raise AgentIntegrityError(f"shipped agent {zip_path} has SHA-256 {actual}, not the "
+                                  f"{recorded[0] if recorded else 'empty'} recorded in {hash_path}: refused (an "
+                                  f"agent zip is unpickled, i.e. runs as code); {redo}")
 
 
 class Policy(ABC):
@@ -221,11 +287,13 @@ def load_agent(name: str, agents_dir: Optional[Union[str, Path]] = None, path: O
     """The stable-baselines3 model of a shipped agent (``name`` = rl | dqn_thesis, or any trained name).
 
     The algorithm comes from the agent's metadata JSON (written by rl.train), else from :data:`DEFAULT_ALGORITHMS`.
-    FileNotFoundError (with the make command that creates it) when the zip is missing.
+    FileNotFoundError (with the make command that creates it) when the zip is missing; AgentIntegrityError when a
+    shipped agent differs from its recorded SHA-256 (:func:`verify_agent`).
     """
     zip_path = Path(path) if path is not None else agent_path(name, agents_dir)
     if not zip_path.exists():
         raise FileNotFoundError(f"agent {name!r} not found at {zip_path}; train it with `make train-rl AGENT={name}`")
+    verify_agent(zip_path)
     meta_path = zip_path.with_suffix(".json")
     meta: Dict[str, Any] = {}
     if meta_path.exists():

@@ -73,7 +73,10 @@ def save_model_atomic(model: Any, path: PathLike) -> Path:
 # --- agent settings ----------------------------------------------------------------------------------------------
 
 def dqn_thesis_hyperparameters(params: Optional[Dict[str, Any]] = None) -> Dict[str, Any]:
-    """DQN keyword arguments: table 5.5 (memory, batch_size, 64-unit layers) + Tensorforce 0.6 DQN defaults."""
+    """DQN keyword arguments: table 5.5 (memory, batch_size, 64-unit layers) + Tensorforce 0.6 DQN defaults;
+    ValueError unless table 5.5's agent is "dqn" (the only agent dqn_thesis implements)."""
+    if _params.get_str("agent", params) != "dqn":
+        raise ValueError(f"table 5.5 agent is {_params.get_str('agent', params)!r}; dqn_thesis implements 'dqn'")
     batch = _params.get_int("batch_size", params)
     return {
         "buffer_size": _params.get_int("memory", params),     # table 5.5 replay memory 66

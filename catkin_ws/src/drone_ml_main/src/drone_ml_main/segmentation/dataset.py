@@ -15,8 +15,10 @@ a target cube and 0 elsewhere (shadows, trees and terrain are 0). The layout is 
 Scenes. Frame i of a split belongs to scene i // frames_per_scene; a scene is
 ``Simulator(SimConfig(seed=scene_seed, scenario=...))`` with ``scenario`` "scattered" (70 %) or "vineyard_row"; its
 terrain, trees, baked shadows and textures follow from the scene seed. Scene seeds are
-``SPLIT_SEED_BASE[split] + seed * SCENES_PER_SEED + k``: the three splits never share a scene (any ``seed`` below
-1000), and a training scene seed is always below ``SPLIT_SEED_BASE["val"]``.
+``SPLIT_SEED_BASE[split] + seed * SCENES_PER_SEED + k`` (uav_common.seeds.SEGMENTATION): the three splits never
+share a scene (any ``seed`` below 1000), and no data set ever uses a mission's (evaluation) world seed. Scene k is
+seen under appearance ``appearances[k % len(appearances)]`` (uav_sim_bridge.world.appearance; default: the
+default preset only, as in the thesis), so the presets are balanced over the scenes.
 
 Frames. Every frame has a kind (KIND_SHARES, exact proportions per split, shuffled): the scenario's own layout seen
 from around and between the targets (``scene``), 1-5 targets placed at random pixels of the view (``cluster``), a
@@ -48,11 +50,12 @@ from tqdm import tqdm
 
 from drone_ml_main.atomic_io import atomic_write_json
 from drone_ml_main.params import PACKAGE_DIR
-from uav_common import frames
+from uav_common import frames, seeds
 from uav_common.scenarios import TARGET_EDGE_M, TargetLimits, scenario_positions
 from uav_sim_bridge.cameras import FRONTAL, camera_pose_in_world, intrinsics, target_mask
 from uav_sim_bridge.sim_core import ModelPose, SimConfig, Simulator
 from uav_sim_bridge.world import WorldConfig
+from uav_sim_bridge.world.appearance import APPEARANCES, appearance
 
 
 PathLike = Union[str, os.PathLike]
@@ -65,8 +68,13 @@ SPLITS: Tuple[str, ...] = ("train", "val", "test")
 DEFAULT_COUNTS: Dict[str, int] = {"train": 300, "val": 60, "test": 60}
 DEFAULT_FRAMES_PER_SCENE: int = 6
 #: Scene seed of frame k of a split: SPLIT_SEED_BASE[split] + seed * SCENES_PER_SEED + k (disjoint splits).
-SPLIT_SEED_BASE: Dict[str, int] = {"train": 0, "val": 100_000_000, "test": 200_000_000}
+SPLIT_SEED_BASE: Dict[str, int] = dict(seeds.SEGMENTATION_SPLIT_BASE)
 SCENES_PER_SEED: int = 100_000
+#: Thesis settings: one look. The shipped weights train on every preset but LEFT_OUT_APPEARANCE, which
+#: make eval-segmentation then measures as a look the U-Net has never seen.
+DEFAULT_APPEARANCES: Tuple[str, ...] = ("default",)
+LEFT_OUT_APPEARANCE: str = "camera"
+TRAINING_APPEARANCES: Tuple[str, ...] = tuple(a for a in APPEARANCES if a != LEFT_OUT_APPEARANCE)
 MAX_SEED: int = 999
 
 #: Share of the frames of each kind (sums to 1).
@@ -504,10 +512,12 @@ def _split_id(split: str) -> int:
 
 def generate_split(split_dir: PathLike, split: str, count: int, seed: int = 0,
                    frames_per_scene: int = DEFAULT_FRAMES_PER_SCENE, cache_dir: Optional[PathLike] = None,
-                   progress: Optional[tqdm] = None) -> Dict[str, object]:
+                   progress: Optional[tqdm] = None, appearances: Sequence[str] = DEFAULT_APPEARANCES
+                   ) -> Dict[str, object]:
     """Render ``count`` frames of ``split`` into ``split_dir``/images and /masks; returns the split's manifest.
 
     :param cache_dir: the simulator's texture cache (default: a private temporary folder, removed afterwards).
+    :param appearances: presets the scenes cycle through (scene k: ``appearances[k % len]``).
     :param progress: a tqdm bar advanced once per frame.
     """
     if count < 0 or frames_per_scene < 1:
@@ -524,19 +534,22 @@ def generate_split(split_dir: PathLike, split: str, count: int, seed: int = 0,
             s_seed = scene_seed(split, seed, k)
             scene_rng = np.random.default_rng([seed, _split_id(split), _STREAM_SCENE, k])
             scenario = "scattered" if scene_rng.random() < SCATTERED_SHARE else "vineyard_row"
-            sim = Simulator(SimConfig(seed=s_seed, scenario=scenario,
-                                      world=WorldConfig(seed=s_seed, scenario=scenario, cache_dir=cache)))
+            look = appearances[k % len(appearances)]
+            sim = Simulator(SimConfig(seed=s_seed, scenario=scenario, world=WorldConfig(
+                seed=s_seed, scenario=scenario, cache_dir=cache, appearance=look)))
             try:
                 layout = scenario_positions(scenario, s_seed)
                 planner = _FramePlanner(sim, layout)
-                scenes.append({"scene_seed": s_seed, "scenario": scenario, "trees": len(sim.world.tree_positions)})
+                scenes.append({"scene_seed": s_seed, "scenario": scenario, "appearance": look,
+                               "trees": len(sim.world.tree_positions)})
                 for n in range(k * frames_per_scene, min(count, (k + 1) * frames_per_scene)):
                     rng = np.random.default_rng([seed, _split_id(split), _STREAM_FRAME, n])
                     frame = render_frame(sim, planner, kinds[n], rng)
                     _write_png(root / "images" / f"image{n}.png", frame.bgr)
                     _write_png(root / "masks" / f"mask{n}.png", frame.mask)
                     records.append({"index": n, "image": f"images/image{n}.png", "mask": f"masks/mask{n}.png",
-                                    "scene_seed": s_seed, "scenario": scenario, **frame.record})
+                                    "scene_seed": s_seed, "scenario": scenario, "appearance": look,
+                                    **frame.record})
                     if progress is not None:
                         progress.update(1)
             finally:
@@ -561,13 +574,15 @@ def _is_nonempty(path: Path) -> bool:
 
 def generate_dataset(out_dir: PathLike = DEFAULT_OUT_DIR, seed: int = 0, counts: Optional[Dict[str, int]] = None,
                      frames_per_scene: int = DEFAULT_FRAMES_PER_SCENE, force: bool = False,
-                     progress: bool = True, cache_dir: Optional[PathLike] = None) -> Dict[str, object]:
+                     progress: bool = True, cache_dir: Optional[PathLike] = None,
+                     appearances: Sequence[str] = DEFAULT_APPEARANCES) -> Dict[str, object]:
     """Generate the splits in ``counts`` (default DEFAULT_COUNTS; a split with 0 frames is skipped) into ``out_dir``.
 
     Frames are rendered into a staging folder next to ``out_dir`` and moved into place when every split is done,
     the manifest last, so an interrupted run leaves no half data set behind. Raises FileExistsError when
     ``out_dir`` is not empty, unless ``force``: then its train/, val/, test/ and manifest.json are replaced
-    (anything else in it is left alone). ``cache_dir``: the simulator's texture cache (see generate_split).
+    (anything else in it is left alone). ``cache_dir``: the simulator's texture cache, ``appearances``: the presets
+    the scenes cycle through (see generate_split).
     Returns the manifest (also written as ``out_dir``/manifest.json).
     """
     counts = dict(DEFAULT_COUNTS if counts is None else counts)
@@ -578,6 +593,11 @@ def generate_dataset(out_dir: PathLike = DEFAULT_OUT_DIR, seed: int = 0, counts:
         raise ValueError(f"frame counts must be >= 0, got {counts}")
     if not 0 <= seed <= MAX_SEED:
         raise ValueError(f"seed must be in 0..{MAX_SEED}, got {seed}")
+    appearances = tuple(appearances)
+    if not appearances:
+        raise ValueError("need at least one appearance")
+    for name in appearances:
+        appearance(name)  # ValueError naming the presets
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise FileExistsError(f"{out} exists and is not a folder")
@@ -589,6 +609,7 @@ def generate_dataset(out_dir: PathLike = DEFAULT_OUT_DIR, seed: int = 0, counts:
     try:
         manifest: Dict[str, object] = {
             "format": MANIFEST_FORMAT, "seed": seed, "frames_per_scene": frames_per_scene,
+            "appearances": list(appearances),
             "camera": {"name": FRONTAL.name, "width": FRONTAL.width, "height": FRONTAL.height,
                        "hfov_deg": FRONTAL.hfov_deg, "pitch_down_deg": FRONTAL.mount_pitch_down_deg},
             "mask": "255 = target cube (renderer segmentation buffer), 0 = anything else",
@@ -602,7 +623,7 @@ def generate_dataset(out_dir: PathLike = DEFAULT_OUT_DIR, seed: int = 0, counts:
                     continue
                 bar.set_postfix(split=split)
                 part = generate_split(staging / split, split, counts[split], seed, frames_per_scene, cache_dir,
-                                      progress=bar)
+                                      progress=bar, appearances=appearances)
                 part["summary"] = _summary(part["frames"])  # type: ignore[arg-type]
                 manifest["splits"][split] = part  # type: ignore[index]
         out.mkdir(parents=True, exist_ok=True)
@@ -630,6 +651,35 @@ def read_manifest(data_dir: PathLike) -> Optional[Dict[str, object]]:
         return json.load(f)
 
 
+def weights_manifest_path(weights: PathLike) -> Path:
+    """The manifest next to a weights file: <stem>_manifest.json."""
+    w = Path(weights)
+    return w.with_name(f"{w.stem}_manifest.json")
+
+
+def weights_manifest(data_manifest: Dict[str, object], weights: PathLike) -> Dict[str, object]:
+    """What a U-Net trained on a data set has seen: its scene seeds per split and its appearance presets.
+
+    :param data_manifest: the data set's manifest (read_manifest). :param weights: the weights file it describes.
+    """
+    splits: Dict[str, Dict[str, object]] = data_manifest.get("splits", {})  # type: ignore[assignment]
+    looks = list(data_manifest.get("appearances", DEFAULT_APPEARANCES))  # type: ignore[arg-type]
+    unseen = [a for a in APPEARANCES if a not in looks]
+    return {"weights": Path(weights).name, "dataset_format": data_manifest.get("format"),
+            "dataset_seed": data_manifest.get("seed"), "appearances": looks, "unseen_appearances": unseen,
+            "left_out_appearance": unseen[0] if len(unseen) == 1 else None,
+            "scene_seeds": {split: list(part.get("scene_seeds", [])) for split, part in splits.items()}}
+
+
+def read_weights_manifest(weights: PathLike) -> Optional[Dict[str, object]]:
+    """The manifest shipped with ``weights`` (weights_manifest), None when there is none."""
+    path = weights_manifest_path(weights)
+    if not path.is_file():
+        return None
+    with open(path, encoding="utf-8") as f:
+        return json.load(f)
+
+
 def main(argv: Optional[Sequence[str]] = None) -> None:
     """CLI of segmentation_model/gen_sim_dataset.py (see --help)."""
     parser = argparse.ArgumentParser(
@@ -643,11 +693,16 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
                             help=f"{split} frames (default: %(default)s)")
     parser.add_argument("--frames-per-scene", type=int, default=DEFAULT_FRAMES_PER_SCENE,
                         help="frames rendered in one seeded scene before the next (default: %(default)s)")
+    parser.add_argument("--appearances", default=",".join(DEFAULT_APPEARANCES),
+                        help="comma-separated presets the scenes cycle through, or 'training' for those of the "
+                             f"shipped weights ({','.join(TRAINING_APPEARANCES)}); default: %(default)s")
     parser.add_argument("--force", action="store_true", help="replace the splits and manifest of a non-empty --out")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
     try:
         generate_dataset(args.out, args.seed, {s: getattr(args, s) for s in SPLITS}, args.frames_per_scene,
-                         force=args.force, progress=not args.quiet)
+                         force=args.force, progress=not args.quiet,
+                         appearances=(TRAINING_APPEARANCES if args.appearances == "training"
+                                      else args.appearances.split(",")))
     except (FileExistsError, ValueError) as exc:
         raise SystemExit(f"gen_sim_dataset: error: {exc}") from exc

@@ -22,6 +22,11 @@ Figures (a pixel is target when the thesis mask, probability x 255, is >= 200; g
   format, which the CPU convolution and pooling kernels process markedly faster); ``ms_per_frame_nchw`` is the same
   figure for the model exactly as segmentation.load_model returns it.
 
+Per appearance (``presets``): the same test scenes (test scene seeds of ``--seed``) rendered under every preset of
+uav_sim_bridge.world.appearance, with ``iou``, ``target_recall``, ``object_precision`` and ``ms_per_frame`` for each;
+``left_out_preset`` names the preset the weights never saw in training (from their manifest, see
+segmentation.train), so its row measures generalisation to a new look.
+
 The script only reports: it exits 0 whatever the figures are and prints PASS / FAIL per bar.
 """
 from __future__ import annotations
@@ -42,10 +47,11 @@ from torch import nn
 from tqdm import tqdm
 
 from drone_ml_main.atomic_io import atomic_write_json
-from drone_ml_main.segmentation.dataset import generate_dataset, read_manifest
+from drone_ml_main.segmentation.dataset import generate_dataset, read_manifest, read_weights_manifest
 from drone_ml_main.segmentation.train import DEFAULT_DATA_DIR, MASK_PNG_THRESHOLD, find_pairs
 from drone_ml_main.segmentation.unet import (DEFAULT_MODEL_PATH, TARGET_THRESHOLD, binary_mask, count_found_objects,
                                              count_parameters, load_checkpoint, load_inference_model, predict_mask)
+from uav_sim_bridge.world.appearance import APPEARANCES
 
 
 PathLike = Union[str, os.PathLike]
@@ -57,10 +63,10 @@ OBJECT_MIN_PIXELS: int = 20
 
 #: (report key, bar, higher is better): the quality bars of the README's segmentation section.
 BARS: Tuple[Tuple[str, float, bool], ...] = (
-    ("iou", 0.90, True),
+    ("iou", 0.95, True),
     ("iou_per_frame_mean", 0.90, True),
     ("target_recall", 0.98, True),
-    ("ms_per_frame", 10.0, False),
+    ("ms_per_frame", 5.0, False),
 )
 
 
@@ -221,11 +227,56 @@ def evaluate_model(model_path: Optional[PathLike] = None, data_dir: PathLike = D
         "threshold": TARGET_THRESHOLD, "object_min_pixels": OBJECT_MIN_PIXELS,
         "torch": str(torch.__version__), "cpu": _cpu_name(),
     })
-    report["bars"] = {key: {"value": report[key], "bar": bar, "higher_is_better": higher,
-                            "pass": bool(report[key] >= bar if higher else report[key] <= bar)
-                            if isinstance(report[key], float) and math.isfinite(report[key]) else False}
-                      for key, bar, higher in BARS}
+    report["bars"] = _bars(report)
     return report
+
+
+def _bars(figures: Dict[str, object]) -> Dict[str, Dict[str, object]]:
+    return {key: {"value": figures.get(key), "bar": bar, "higher_is_better": higher,
+                  "pass": bool(figures[key] >= bar if higher else figures[key] <= bar)  # type: ignore[operator]
+                  if isinstance(figures.get(key), float) and math.isfinite(figures[key]) else False}  # type: ignore
+            for key, bar, higher in BARS if key in figures}
+
+
+def evaluate_presets(model_path: Optional[PathLike] = None, seed: int = 0, test_frames: int = DEFAULT_TEST_FRAMES,
+                     presets: Sequence[str] = tuple(APPEARANCES), threads: int = 1,
+                     progress: bool = True) -> Dict[str, object]:
+    """Figures per appearance preset on the same freshly rendered test scenes (see the module doc)."""
+    model_file = Path(model_path) if model_path is not None else DEFAULT_MODEL_PATH
+    model, _meta = load_inference_model(model_file)
+    manifest = read_weights_manifest(model_file)
+    rows: Dict[str, Dict[str, object]] = {}
+    with tempfile.TemporaryDirectory(prefix="seg_eval_presets_") as tmp:
+        for name in presets:
+            generated = generate_dataset(Path(tmp) / name, seed, {"test": test_frames}, progress=False,
+                                         appearances=(name,))
+            images, truths = load_split(Path(tmp) / name / "test")
+            with _threads(threads):
+                predictions = [binary_mask(predict_mask(model, image), TARGET_THRESHOLD)
+                               for image in tqdm(images, desc=name, unit="frame", disable=not progress)]
+            figures = quality(predictions, truths)
+            latency = measure_latency(model, images, MIN_LATENCY_FRAMES, threads=threads)
+            rows[name] = {"iou": figures["iou"], "iou_per_frame_mean": figures["iou_per_frame_mean"],
+                          "target_recall": figures["target_recall"], "object_precision": figures["object_precision"],
+                          "ms_per_frame": latency["ms_per_frame"], "n_frames": figures["n_frames"]}
+            rows[name]["bars"] = _bars(rows[name])
+            test_seeds = _scene_seeds(generated, "test")
+    trained_on = (manifest or {}).get("appearances")
+    return {"presets": rows, "preset_test_scene_seeds": test_seeds,
+            "trained_on_presets": trained_on, "left_out_preset": (manifest or {}).get("left_out_appearance")}
+
+
+class _threads:
+    """torch.set_num_threads(n) for a with-block."""
+
+    def __init__(self, n: int) -> None:
+        self.n, self.before = n, torch.get_num_threads()
+
+    def __enter__(self) -> None:
+        torch.set_num_threads(self.n)
+
+    def __exit__(self, *exc: object) -> None:
+        torch.set_num_threads(self.before)
 
 
 def format_table(report: Dict[str, object]) -> str:
@@ -264,6 +315,16 @@ def format_table(report: Dict[str, object]) -> str:
                  f"{report['cpu']}")
     if report["scene_seeds_disjoint_from_training"] is False:
         lines.append("WARNING: test scenes overlap the training / validation scenes")
+    presets: Dict[str, Dict[str, object]] = report.get("presets") or {}  # type: ignore[assignment]
+    if presets:
+        lines += ["", f"per appearance preset (same {len(report.get('preset_test_scene_seeds') or [])} test scenes; "
+                      f"left out of training: {report.get('left_out_preset')}):",
+                  f"{'preset':<12} {'iou':>7} {'recall':>7} {'precision':>9} {'ms/frame':>8}  bars"]
+        for name, row in presets.items():
+            ok = all(b["pass"] for b in row["bars"].values())  # type: ignore[union-attr]
+            mark = " (left out)" if name == report.get("left_out_preset") else ""
+            lines.append(f"{name:<12} {row['iou']:7.4f} {row['target_recall']:7.4f} {row['object_precision']:9.4f} "
+                         f"{row['ms_per_frame']:8.2f}  {'PASS' if ok else 'FAIL'}{mark}")
     return "\n".join(lines)
 
 
@@ -299,6 +360,8 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
     parser.add_argument("--latency-calls", type=int, default=MIN_LATENCY_FRAMES,
                         help=f"timed predict_mask calls, at least {MIN_LATENCY_FRAMES} (default: %(default)s)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default: %(default)s, the bar's)")
+    parser.add_argument("--presets", default=",".join(APPEARANCES),
+                        help="appearance presets to evaluate one by one ('' for none; default: %(default)s)")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
     if args.threads < 1 or args.test_frames < 1:
@@ -306,6 +369,10 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
     try:
         report = evaluate_model(args.model, args.data, args.seed, args.test_frames, args.latency_calls,
                                 args.threads, progress=not args.quiet)
+        presets = [p for p in args.presets.split(",") if p]
+        if presets:
+            report.update(evaluate_presets(args.model, args.seed, args.test_frames, presets, args.threads,
+                                           progress=not args.quiet))
     except (FileNotFoundError, ValueError) as exc:
         raise SystemExit(f"eval_segmentation: error: {exc}") from exc
     print(format_table(report))

@@ -436,11 +436,23 @@ def train(data_dir: PathLike = DEFAULT_DATA_DIR, out_path: PathLike = DEFAULT_MO
         atomic_write_json(history_file, history.to_dict(), allow_nan=False)
         plot_history(history, figure_file)
 
+    _write_weights_manifest(data, out_path)
     if (data / "test").is_dir():
         best, _meta = load_checkpoint(out_path)
         history.test = {k: float(v) for k, v in evaluate(best, SegmentationDataset(data / "test"), batch_size).items()}
         atomic_write_json(history_file, history.to_dict(), allow_nan=False)
     return history
+
+
+def _write_weights_manifest(data: Path, out_path: PathLike) -> Optional[Path]:
+    """<stem>_manifest.json next to the weights: the scene seeds and appearances they were trained on (a data set
+    without a manifest, e.g. a VIA-annotated one, gets none)."""
+    from drone_ml_main.segmentation.dataset import read_manifest, weights_manifest, weights_manifest_path
+
+    manifest = read_manifest(data)
+    if manifest is None:
+        return None
+    return atomic_write_json(weights_manifest_path(out_path), weights_manifest(manifest, out_path), indent=1)
 
 
 def _train_epoch(model: nn.Module, loader: DataLoader, optimizer: torch.optim.Optimizer, loss_fn: nn.Module,
@@ -458,6 +470,20 @@ def _train_epoch(model: nn.Module, loader: DataLoader, optimizer: torch.optim.Op
     return tally.result()
 
 
+def thesis_table_3_1() -> Dict[str, object]:
+    """Table 3.1 from Iris_param.yaml; ValueError for an optimizer, loss or output this trainer does not implement
+    (Adam on the binary cross-entropy of sigmoid probabilities, as the thesis)."""
+    from drone_ml_main import params
+
+    table = {k: params.get_param(k) for k in ("unet_buffer_size", "unet_epochs", "unet_batch_size", "unet_optimizer",
+                                              "unet_loss", "unet_from_logits")}
+    if (table["unet_optimizer"], table["unet_loss"], table["unet_from_logits"]) != ("adam", "binary_crossentropy",
+                                                                                    False):
+        raise ValueError(f"table 3.1 asks for {table['unet_optimizer']} / {table['unet_loss']} / from_logits="
+                         f"{table['unet_from_logits']}; train.py implements adam / binary_crossentropy / False")
+    return table
+
+
 def main(argv: Optional[Sequence[str]] = None) -> None:
     """CLI of segmentation_model/model/train_model.py (see --help)."""
     parser = argparse.ArgumentParser(
@@ -469,8 +495,11 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
                              "masks/maskN.png (default: %(default)s)")
     parser.add_argument("--out", type=Path, default=DEFAULT_MODEL_PATH,
                         help="checkpoint of the best validation IoU (default: %(default)s)")
-    parser.add_argument("--epochs", type=int, default=30, help="default: %(default)s (thesis table 3.1)")
-    parser.add_argument("--batch-size", type=int, default=5, help="default: %(default)s (thesis table 3.1)")
+    table_3_1 = thesis_table_3_1()
+    parser.add_argument("--epochs", type=int, default=table_3_1["unet_epochs"],
+                        help="default: %(default)s (thesis table 3.1, Iris_param.yaml)")
+    parser.add_argument("--batch-size", type=int, default=table_3_1["unet_batch_size"],
+                        help="default: %(default)s (thesis table 3.1, Iris_param.yaml)")
     parser.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate (default: %(default)s)")
     parser.add_argument("--seed", type=int, default=0, help="seed of weights, shuffle, augmentation (default: 0)")
     parser.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's choice)")

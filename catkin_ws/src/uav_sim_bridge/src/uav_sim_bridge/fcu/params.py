@@ -22,6 +22,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Callable, Dict, List, Mapping, Optional, Tuple, Union
 
+
 ParamValue = Union[int, float]
 ParamListener = Callable[[str, ParamValue], None]
 
@@ -101,7 +102,7 @@ class ParamSpec:
 
 def _catalogue_path() -> Path:
     """config/px4_parameters.json of this package (source layout, else the installed share folder)."""
-    here = Path(__file__).resolve().parents[2] / "config" / CATALOGUE_FILE
+    here = Path(__file__).resolve().parents[3] / "config" / CATALOGUE_FILE  # src/uav_sim_bridge/fcu -> package
     if here.is_file():
         return here
     import rospkg  # installed layout: the share folder of the package

@@ -10,7 +10,8 @@ from typing import Optional
 
 from uav_common.frames import Vec3
 from uav_common.scenarios import XY, TargetLimits, check_seed
-from uav_sim_bridge.cameras import DEFAULT_LIGHT_DIRECTION
+
+from .appearance import Appearance, appearance
 
 
 # Independent random streams derived from one seed, so that e.g. changing the tree count leaves the terrain alone.
@@ -18,6 +19,7 @@ STREAM_HEIGHTMAP = 1
 STREAM_TREES = 2
 STREAM_TEXTURE = 3
 STREAM_MATERIALS = 4
+STREAM_CAMERA = 5
 
 
 @dataclass
@@ -30,8 +32,11 @@ class WorldConfig:
     max_slope_height_m: height range of the hills (thesis heightmap "size z"), 1-2 m.
     num_trees / pine_fraction: trees placed from the seed outside the area the UAV flies through between the
     spawn point and the targets. shadows: bake tree shadows into the terrain and drape shadows under the targets.
-    light_direction: unit vector towards the sun; pass the same to cameras.render. texture_size_px: side of the
-    terrain texture (60 m / 1024 px = 6 cm per texel, about the frontal camera's ground resolution below the UAV).
+    appearance: name of the light / season / camera preset (:mod:`.appearance`); it never changes the geometry.
+    light_direction: unit vector towards the sun (default: the appearance's); pass the same to cameras.render.
+    shadows=False turns cast shadows off whatever the appearance; an appearance without them turns them off too.
+    texture_size_px: side of the terrain texture (60 m / 1024 px = 6 cm per texel, about the frontal camera's
+    ground resolution below the UAV).
     cache_dir: where generated textures are kept (default: <tmp>/uav_sim_bridge_cache), keyed by seed and
     parameters. scenario: initial target layout (see scenario_positions), with limits from table 5.4.
     spawn_pad_radius_m: the ground is level within this radius of the spawn point (blending back to the hills at
@@ -46,7 +51,8 @@ class WorldConfig:
     num_trees: int = 12
     pine_fraction: float = 0.4
     shadows: bool = True
-    light_direction: Vec3 = DEFAULT_LIGHT_DIRECTION
+    appearance: str = "default"
+    light_direction: Optional[Vec3] = None
     texture_size_px: int = 1024
     cache_dir: Optional[str] = None
     scenario: str = "scattered"
@@ -64,10 +70,19 @@ class WorldConfig:
             raise ValueError(f"max_slope_height_m must be >= 0, got {self.max_slope_height_m}")
         if self.num_trees < 0:
             raise ValueError(f"num_trees must be >= 0, got {self.num_trees}")
+        look = self.look  # ValueError for an unknown preset
+        if self.light_direction is None:
+            self.light_direction = look.light_direction
+        self.shadows = self.shadows and look.cast_shadows
         norm = math.sqrt(sum(c * c for c in self.light_direction))
         if not norm > 0.0 or self.light_direction[2] <= 0.05 * norm:
             raise ValueError(f"light_direction must point above the horizon, got {self.light_direction}")
         self.light_direction = tuple(c / norm for c in self.light_direction)  # type: ignore[assignment]
+
+    @property
+    def look(self) -> Appearance:
+        """The :class:`~.appearance.Appearance` preset named by ``appearance``."""
+        return appearance(self.appearance)
 
 
 def default_cache_dir() -> str:

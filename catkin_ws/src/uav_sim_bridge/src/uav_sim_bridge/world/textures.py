@@ -11,8 +11,8 @@ import cv2
 import numpy as np
 
 from uav_common.scenarios import check_seed
-from uav_sim_bridge.cameras import LIGHT_AMBIENT, LIGHT_DIFFUSE
 
+from .appearance import DEFAULT, RGB, Appearance
 from .config import STREAM_MATERIALS, STREAM_TEXTURE, WorldConfig, default_cache_dir
 from .terrain import TerrainGrid, fractal_noise, vertex_field_at
 from .trees import TreeSpec
@@ -23,15 +23,20 @@ _TILE_PX = 256  # material tile size (texels); tiles wrap seamlessly
 GRAIN_TILE_M = 4.0  # the shadows' grain texture spans 4 m (64 texels: ~6 cm, like the terrain texture)
 
 
-def _material_tile(kind: str, rng: np.random.Generator) -> np.ndarray:
-    """Seamless (wrapping) RGB float tile, _TILE_PX square, values 0..255: 'grass', 'dirt' or 'fungus'."""
+_GREEN_GRASS: Tuple[RGB, RGB, RGB] = ((55, 92, 30), (92, 132, 46), (150, 148, 70))  # dark, mid, dry
+
+
+def _material_tile(kind: str, rng: np.random.Generator,
+                   grass_rgb: Optional[Tuple[RGB, RGB, RGB]] = None) -> np.ndarray:
+    """Seamless (wrapping) RGB float tile, _TILE_PX square, values 0..255: 'grass', 'dirt' or 'fungus';
+    ``grass_rgb`` replaces the green grass colours (dark, mid, dry) of an appearance."""
     n = _TILE_PX
     coarse = fractal_noise(rng, n, n, 4, 4, 0.55, periodic=True)
     fine = fractal_noise(rng, n, n, 32, 3, 0.5, periodic=True)
     grain = rng.random((n, n))
     shift = rng.uniform(-10.0, 10.0, 3)  # per-seed shade variation
     if kind == "grass":
-        dark, mid, dry = np.array([55, 92, 30]), np.array([92, 132, 46]), np.array([150, 148, 70])
+        dark, mid, dry = (np.array(c) for c in (grass_rgb or _GREEN_GRASS))
         w_dry = np.clip((coarse - 0.55) * 3.0, 0.0, 1.0)[..., None]
         base = dark + (mid - dark) * fine[..., None]
         rgb = base * (1.0 - w_dry) + dry * w_dry
@@ -60,15 +65,21 @@ def _write_png_atomic(path: str, rgb: np.ndarray) -> None:
     os.replace(tmp, path)
 
 
-def material_tile_paths(seed: int, cache_dir: Optional[str] = None) -> Dict[str, str]:
+def _look_key(look: Appearance) -> str:
+    """File-name part of an appearance's textures ("" for the default's, so their cache names stay as they were)."""
+    return "" if look.texture_fields == DEFAULT.texture_fields else f"_{_cache_key(look.texture_fields)}"
+
+
+def material_tile_paths(seed: int, cache_dir: Optional[str] = None, look: Appearance = DEFAULT) -> Dict[str, str]:
     """Generate (or reuse) the seeded grass / dirt / fungus tiles as PNGs; returns material -> path."""
     directory = cache_dir or default_cache_dir()
     os.makedirs(directory, exist_ok=True)
     paths = {}
     for index, kind in enumerate(("grass", "dirt", "fungus")):
-        path = os.path.join(directory, f"{kind}_seed{check_seed(seed)}_v{_CACHE_VERSION}.png")
+        path = os.path.join(directory, f"{kind}_seed{check_seed(seed)}_v{_CACHE_VERSION}{_look_key(look)}.png")
         if not os.path.exists(path):
-            _write_png_atomic(path, _material_tile(kind, np.random.default_rng([seed, STREAM_MATERIALS, index])))
+            rng = np.random.default_rng([seed, STREAM_MATERIALS, index])
+            _write_png_atomic(path, _material_tile(kind, rng, look.grass_rgb))
         paths[kind] = path
     return paths
 
@@ -126,9 +137,9 @@ def _shadow_mask(triangles_world: np.ndarray, mapper: TextureMapper, light: np.n
     return cv2.GaussianBlur(mask, (3, 3), 0).astype(np.float64) / 255.0
 
 
-def _ambient_only_factor(normals_dot_light: np.ndarray) -> np.ndarray:
+def _ambient_only_factor(normals_dot_light: np.ndarray, look: Appearance) -> np.ndarray:
     """Texel multiplier that turns the renderer's lit shading into shadow (ambient-only) shading."""
-    return LIGHT_AMBIENT / (LIGHT_AMBIENT + LIGHT_DIFFUSE * np.maximum(normals_dot_light, 0.0))
+    return look.ambient / (look.ambient + look.diffuse * np.maximum(normals_dot_light, 0.0))
 
 
 def _cache_key(fields: Dict[str, object]) -> str:
@@ -140,12 +151,17 @@ def terrain_textures(config: WorldConfig, grid: TerrainGrid, trees: Sequence[Tre
     when shadows are off. Cached under keys of everything that shapes them."""
     directory = config.cache_dir or default_cache_dir()
     os.makedirs(directory, exist_ok=True)
+    look = config.look
     base_fields: Dict[str, object] = {"v": _CACHE_VERSION, "seed": config.seed, "px": config.texture_size_px,
                                       "bounds": [round(b, 6) for b in grid.bounds]}
+    if _look_key(look):
+        base_fields["look"] = look.texture_fields
+    light_fields = {"ambient": look.ambient, "diffuse": look.diffuse} if look.name != DEFAULT.name else {}
     base_path = os.path.join(directory, f"terrain_base_seed{config.seed}_{_cache_key(base_fields)}.png")
     lit_fields = dict(base_fields, heights=hashlib.sha1(grid.heights.tobytes()).hexdigest(),
                       light=[round(c, 6) for c in config.light_direction],
-                      trees=[[t.shape.kind, round(t.x, 4), round(t.y, 4), round(t.z, 4)] for t in trees])
+                      trees=[[t.shape.kind, round(t.x, 4), round(t.y, 4), round(t.z, 4)] for t in trees],
+                      **light_fields)
     lit_path = os.path.join(directory, f"terrain_seed{config.seed}_{_cache_key(lit_fields)}.png")
     shadows = config.shadows and bool(trees)
     if os.path.exists(base_path) and (not shadows or os.path.exists(lit_path)):
@@ -154,10 +170,10 @@ def terrain_textures(config: WorldConfig, grid: TerrainGrid, trees: Sequence[Tre
     mapper = TextureMapper(grid, config.texture_size_px)
     n = mapper.px
     tiles = {kind: cv2.cvtColor(cv2.imread(path), cv2.COLOR_BGR2RGB).astype(np.float32)
-             for kind, path in material_tile_paths(config.seed, directory).items()}
+             for kind, path in material_tile_paths(config.seed, directory, look).items()}
     rng = np.random.default_rng([config.seed, STREAM_TEXTURE])
     # Patches of dirt and fungus in the grass; patch size ~ 5-15 m (lattice 6 over 60 m).
-    dirt_w = np.clip((fractal_noise(rng, n, n, 6, 3, 0.5) - 0.58) * 6.0, 0.0, 1.0)
+    dirt_w = np.clip((fractal_noise(rng, n, n, 6, 3, 0.5) - (0.58 - look.bare_soil)) * 6.0, 0.0, 1.0)
     fungus_w = np.clip((fractal_noise(rng, n, n, 5, 3, 0.5) - 0.6) * 6.0, 0.0, 1.0) * (1.0 - dirt_w)
     tone = 0.9 + 0.2 * fractal_noise(rng, n, n, 12, 2, 0.5)  # breaks the tile repetition
     reps = -(-n // _TILE_PX)
@@ -175,7 +191,7 @@ def terrain_textures(config: WorldConfig, grid: TerrainGrid, trees: Sequence[Tre
         rows, cols = np.nonzero(mask > 0.0)
         xs_c, ys_c = mapper.texel_centres()
         n_dot_l = vertex_field_at(grid, grid.vertex_normals() @ light, xs_c[cols], ys_c[rows])
-        darken = 1.0 - mask[rows, cols] * (1.0 - _ambient_only_factor(n_dot_l))
+        darken = 1.0 - mask[rows, cols] * (1.0 - _ambient_only_factor(n_dot_l, look))
         lit = base.copy()
         lit[rows, cols] *= darken[:, None].astype(np.float32)
         _write_png_atomic(lit_path, lit)

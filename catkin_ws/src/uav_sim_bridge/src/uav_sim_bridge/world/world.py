@@ -1,6 +1,7 @@
 """The scene: builds terrain, trees, targets and their shadows into a pybullet client and moves the targets."""
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Dict, List, Optional, Sequence, Tuple
 
@@ -9,8 +10,9 @@ import pybullet as p
 
 from uav_common.frames import IDENTITY_QUAT, Vec3, quat_from_euler
 from uav_common.scenarios import TARGET_EDGE_M, XY, scenario_positions
+from uav_sim_bridge.cameras import CameraFrame, CameraSpec, render
 
-from .config import WorldConfig
+from .config import STREAM_CAMERA, WorldConfig
 from .meshes import flat_mesh
 from .shadows import TargetShadows
 from .terrain import make_terrain_grid
@@ -61,7 +63,22 @@ class World:
         self._shadows = (TargetShadows(client, self.grid, self._mapper, self._light, base_path, cfg.cache_dir,
                                        len(positions)) if cfg.shadows else None)
         self._target_poses: List[Tuple[float, float, float, float]] = [(0.0, 0.0, 0.0, 0.0)] * len(positions)
+        self._frames_rendered = 0
         self.move_targets(positions)
+
+    # --- cameras -------------------------------------------------------------------------------------------
+
+    def render(self, spec: CameraSpec, position: Sequence[float], orientation: Sequence[float]) -> CameraFrame:
+        """One camera frame of this world for the UAV base_link pose (map), under its appearance: the light, then
+        the camera's effects with noise drawn from (seed, frame number), so a lockstep run renders the same."""
+        look = self.config.look
+        frame = render(self.client, spec, position, orientation, light_direction=self.light_direction,
+                       ambient=look.ambient, diffuse=look.diffuse, light_color=look.light_rgb)
+        if not look.has_camera_effects:
+            return frame
+        self._frames_rendered += 1
+        rng = np.random.default_rng([self.config.seed, STREAM_CAMERA, self._frames_rendered])
+        return dataclasses.replace(frame, bgr=look.apply_camera(frame.bgr, rng))
 
     # --- terrain -------------------------------------------------------------------------------------------
 

@@ -1,0 +1,69 @@
+"""Thesis mode: the thesis's algorithms exactly, and every improvement of this port as a named switch.
+
+Each :class:`Switch` has this port's default (``ours``) and the thesis's behaviour (``thesis``). A mission runs
+with ``ours`` unless the global ROS parameter ``thesis_mode`` is true (``make mission THESIS_MODE=1``, launch
+argument ``thesis_mode:=true``), which turns every switch to ``thesis``; the global dict ``switches`` (launch
+argument ``switches:="{row_max_gaps: 0}"``) overrides single switches on top, which is how ``make ablation`` takes
+one improvement away at a time. The nodes report the values they ran with in the summary (``switches``).
+
+README "Thesis mode" lists the table below with the thesis section each switch departs from and why.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Dict, Mapping, Optional, Tuple
+
+
+@dataclass(frozen=True)
+class Switch:
+    """One improvement: :param name: its parameter name. :param ours: this port's default. :param thesis: the
+    thesis's behaviour. :param section: the thesis section it departs from. :param why: what it buys."""
+
+    name: str
+    ours: Any
+    thesis: Any
+    section: str
+    why: str
+
+
+SWITCHES: Tuple[Switch, ...] = (
+    Switch("cube_centres", True, False, "4.1.3",
+           "locate the cube centre behind the seen face instead of the centroid's surface point"),
+    Switch("merge_duplicates", True, False, "4.2.1",
+           "merge two targ_LOC rows closer than targ_LOC_toll (one cube split by noise)"),
+    Switch("lost_after_frames", 30, 0, "5.1.3",
+           "forget a row not seen after this many frames over its position (0: never; phantom rows)"),
+    Switch("row_max_gaps", 5, 0, "4.2.1, 6.2.3",
+           "buffer rows tolerate free or stray slices (robust to the 6.2.1 noise; 0: a full line of similar values)"),
+    Switch("reached_flags", "position", "row", "5.2.2, 6.1.4",
+           "reached flags follow where the target was reached, not its targ_LOC row (the 6.1.4 swap)"),
+    Switch("far_yaw", "bearing", "pid_state", "5.1.2",
+           "far yaw loop on the bearing (rad) instead of PID_state(y) (m): a gain that does not grow with distance"),
+    Switch("max_rescans", 3, 0, "5.3",
+           "scan again when no known target is left, instead of ending the episode"),
+    Switch("episode_clock", "scan_end", "reset", "5.2.2, table 5.3",
+           "the episode clock (time limit, reward 250 - 0.03 t^2) starts at the end of the scan, not at the reset"),
+)
+BY_NAME: Dict[str, Switch] = {s.name: s for s in SWITCHES}
+
+
+def effective(thesis_mode: bool = False, overrides: Optional[Mapping[str, Any]] = None) -> Dict[str, Any]:
+    """Every switch's value: ``thesis`` in thesis mode, else ``ours``, then ``overrides`` (ValueError naming the
+    switches for an unknown name, or a value of another type than the switch's)."""
+    values = {s.name: (s.thesis if thesis_mode else s.ours) for s in SWITCHES}
+    for name, value in dict(overrides or {}).items():
+        if name not in BY_NAME:
+            raise ValueError(f"unknown switch {name!r} (switches: {', '.join(BY_NAME)})")
+        expected = type(BY_NAME[name].ours)
+        if type(value) is not expected:
+            raise ValueError(f"switch {name} must be a {expected.__name__}, got {value!r}")
+        values[name] = value
+    return values
+
+
+def from_ros() -> Tuple[bool, Dict[str, Any]]:
+    """(thesis_mode, effective switches) from the global ROS parameters ``thesis_mode`` and ``switches``."""
+    import rospy
+
+    mode = bool(rospy.get_param("thesis_mode", False))
+    return mode, effective(mode, rospy.get_param("switches", {}) or {})

@@ -1,0 +1,142 @@
+"""The lockstep gate of the simulator node: hold physics at a camera frame until the controller answers it.
+
+A controller answers a frame with a setpoint stamped at or after the frame's sim time and received after the
+frame went out. While physics waits, only the newest setpoint is kept (newest stamp, then last to arrive): it is
+the one applied at the gate, at the gate's sim time, so a run is deterministic however loaded the machine is.
+
+Faults must not stall the simulation: after one wait runs out, frames run free (no wall-clock wait) until a
+fresh setpoint arrives (received after the timeout and stamped at or after the frame that timed out), so a hung
+controller costs one timeout and PX4's offboard-loss failsafe (COM_OF_LOSS_T of sim time) follows at the
+simulation's own pace; a stream whose stamps lag behind the frames costs one timeout, not one per frame. A
+setpoint stamped further ahead of sim time than ``max_lead_s`` (a node stamping with wall time while the simulator
+publishes /clock) would answer every frame at once: it is refused. The class holds no lock of its own: the node
+calls it with the condition's lock held.
+"""
+from __future__ import annotations
+
+import enum
+import math
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any, Callable, Optional, Tuple
+
+
+STAMP_TOLERANCE_S = 1e-6  # s: a stamp copied from the frame's header (rospy.Time, ns) answers it despite rounding
+
+
+class Outcome(enum.Enum):
+    """What one frame's gate did."""
+
+    IDLE = "idle"  # no setpoint stream: nothing to wait for
+    FREE = "free"  # frames run free since a wait ran out, until a fresh setpoint arrives
+    ANSWERED = "answered"  # the controller answered the frame
+    TIMED_OUT = "timed_out"  # the wait ran out; frames run free from now on
+    SHUTDOWN = "shutdown"  # the node is shutting down
+
+    @property
+    def waited(self) -> bool:
+        """The gate held physics for wall-clock time (the node restarts its real-time pacing after it)."""
+        return self in (Outcome.ANSWERED, Outcome.TIMED_OUT, Outcome.SHUTDOWN)
+
+
+@dataclass(frozen=True)
+class Pending:
+    """A setpoint waiting for the next gate: its effective stamp (s sim), its arrival number and itself."""
+
+    stamp: float
+    arrival: int
+    setpoint: Any
+
+
+class LockstepGate:
+    """The gate's state: the newest pending setpoint, whether the current frame is answered, the stall."""
+
+    def __init__(self, max_lead_s: float) -> None:
+        """:param max_lead_s: s, the most a setpoint's stamp may lie ahead of sim time (one frame period)."""
+        if not max_lead_s > 0.0:
+            raise ValueError(f"max_lead_s must be > 0, got {max_lead_s}")
+        self.max_lead_s = max_lead_s
+        self.arrivals = 0  # setpoints accepted so far
+        self.timeouts = 0  # waits that ran out
+        self.free_frames = 0  # frames that went on without a wait after a timeout
+        self.rejected_ahead = 0  # setpoints refused for a stamp ahead of sim time
+        self._newest: Optional[Pending] = None
+        self._answer_stamp = -math.inf  # newest stamp received since the current frame went out
+        self._stalled_at: Optional[float] = None  # s sim: the frame whose wait ran out, until a fresh setpoint
+
+    @property
+    def pending(self) -> bool:
+        """A setpoint waits for the next gate."""
+        return self._newest is not None
+
+    @property
+    def stalled(self) -> bool:
+        """A wait ran out and no fresh setpoint arrived since: frames run free."""
+        return self._stalled_at is not None
+
+    def offer(self, setpoint: Any, stamp: float, now: float) -> Optional[str]:
+        """Queue a checked setpoint for the next gate; None, or why it was refused.
+
+        :param setpoint: the setpoint, applied as is at the gate
+        :param stamp: s sim, its header stamp; 0 (unset, rospy.Time(0)) counts as sent now, as mavros stamps it
+        :param now: s, the simulation time at its arrival
+        """
+        effective = stamp if stamp > 0.0 else now
+        if effective - now > self.max_lead_s:
+            self.rejected_ahead += 1
+            return (f"stamped {effective:.3f} s, {effective - now:.3f} s ahead of sim time {now:.3f} s (more than "
+                    f"one frame, {self.max_lead_s:g} s): stamp setpoints with /clock time (use_sim_time)")
+        self.arrivals += 1
+        item = Pending(effective, self.arrivals, setpoint)
+        # newest stamp wins; of equal stamps the last to arrive (arrival numbers only grow)
+        if self._newest is None or item.stamp >= self._newest.stamp:
+            self._newest = item
+        self._answer_stamp = max(self._answer_stamp, effective)
+        if self._stalled_at is not None and effective >= self._stalled_at - STAMP_TOLERANCE_S:
+            self._stalled_at = None
+        return None
+
+    def frame_published(self) -> None:
+        """A gated frame goes out: only setpoints received from now on can answer it."""
+        self._answer_stamp = -math.inf
+
+    def answered(self, frame_time: float) -> bool:
+        """A setpoint received since the frame went out is stamped at or after ``frame_time`` (s sim)."""
+        return self._answer_stamp >= frame_time - STAMP_TOLERANCE_S
+
+    def take(self) -> Optional[Any]:
+        """The setpoint to apply at this gate (the newest pending one, or None); forgets every pending one."""
+        newest, self._newest = self._newest, None
+        self._answer_stamp = -math.inf  # what was taken answers nothing more
+        return None if newest is None else newest.setpoint
+
+    def hold(self, cond: threading.Condition, frame_time: float, stream_active: bool, timeout_s: float,
+             is_shutdown: Callable[[], bool] = lambda: False,
+             clock: Callable[[], float] = time.monotonic) -> Tuple[Outcome, Optional[Any]]:
+        """Wait (with ``cond``'s lock held, releasing it while waiting) until the frame is answered; returns what
+        happened and the setpoint to apply now.
+
+        :param cond: notified by whoever calls :meth:`offer`
+        :param frame_time: s sim, the frame's stamp
+        :param stream_active: a controller streams setpoints (else the gate does not wait)
+        :param timeout_s: s of wall clock to wait at most
+        :param is_shutdown: stops the wait early
+        :param clock: wall clock (s)
+        """
+        if not stream_active:
+            return Outcome.IDLE, self.take()
+        if self._stalled_at is not None:
+            self.free_frames += 1
+            return Outcome.FREE, self.take()
+        deadline = clock() + timeout_s
+        while not self.answered(frame_time):
+            if is_shutdown():
+                return Outcome.SHUTDOWN, self.take()
+            remaining = deadline - clock()
+            if remaining <= 0.0:
+                self.timeouts += 1
+                self._stalled_at = frame_time
+                return Outcome.TIMED_OUT, self.take()
+            cond.wait(remaining)
+        return Outcome.ANSWERED, self.take()

@@ -1,0 +1,162 @@
+"""The render worker under faults: a killed child is started again once (frames in flight asked for again, target
+moves replayed), a hung one (SIGSTOP) is killed and restarted with its overdue frames dropped, and past the
+restarts the lost frames come back to the caller, who renders them in its own process."""
+from __future__ import annotations
+
+import os
+import signal
+import time
+from typing import Iterator, List, Tuple
+
+import numpy as np
+import pytest
+
+from uav_common import frames
+from uav_sim_bridge.cameras import FRONTAL
+from uav_sim_bridge.render_worker import RenderWorker, RenderWorkerFailed
+from uav_sim_bridge.sim_core import SimConfig, Simulator
+
+
+TARGETS = [(20.0, 20.0), (22.0, 20.0), (24.0, 20.0), (26.0, 20.0), (28.0, 20.0)]
+LOOK_EAST = ((1.0, 0.0, 1.5), frames.IDENTITY_QUAT)  # base_link pose: the frontal camera looks along +x
+
+
+@pytest.fixture
+def sim() -> Iterator[Simulator]:
+    s = Simulator(SimConfig(seed=1))
+    try:
+        yield s
+    finally:
+        s.close()
+
+
+@pytest.fixture
+def stopped() -> Iterator[List[int]]:
+    """PIDs a test stopped with SIGSTOP: continued afterwards, whether the worker killed them or not."""
+    pids: List[int] = []
+    yield pids
+    for pid in pids:
+        try:
+            os.kill(pid, signal.SIGCONT)
+        except ProcessLookupError:
+            pass
+
+
+def _frames(worker: RenderWorker, n: int) -> List[Tuple[float, np.ndarray]]:
+    """Collect n frames (stamp, bgr), failing after 30 s."""
+    got: List[Tuple[float, np.ndarray]] = []
+    deadline = time.monotonic() + 30.0
+    while len(got) < n and time.monotonic() < deadline:
+        got += [(t, frame.bgr) for _, t, frame in worker.collect(block=True, timeout=30.0)]
+    assert len(got) == n, f"{len(got)} of {n} frames"
+    return got
+
+
+def _frame(worker: RenderWorker, stamp: float, pose: Tuple = LOOK_EAST) -> np.ndarray:
+    worker.submit(FRONTAL, stamp, *pose)
+    [(t, bgr)] = _frames(worker, 1)
+    assert t == stamp
+    return bgr
+
+
+def _stop(worker: RenderWorker, stopped: List[int]) -> None:
+    """Freeze the child: what is submitted now stays in the pipe, unrendered."""
+    stopped.append(worker.pid)
+    os.kill(worker.pid, signal.SIGSTOP)
+
+
+def _kill(pid: int) -> None:
+    os.kill(pid, signal.SIGKILL)
+    time.sleep(0.2)  # the kernel closes the child's end of the pipe
+
+
+def test_a_killed_child_is_started_again_with_the_targets_where_they_are(sim: Simulator,
+                                                                        stopped: List[int]) -> None:
+    worker = RenderWorker(sim.world.config, TARGETS, (FRONTAL,))
+    try:
+        empty = _frame(worker, 0.1)
+        worker.move_model("target_0", 4.0, 0.0, 0.0)  # into the camera's view
+        seen = _frame(worker, 0.2)
+        assert np.abs(seen.astype(int) - empty.astype(int)).max() > 50, "the moved cube is not in view"
+        first = worker.pid
+        _stop(worker, stopped)
+        worker.submit(FRONTAL, 0.3, *LOOK_EAST)
+        worker.submit(FRONTAL, 0.4, *LOOK_EAST)
+        _kill(first)  # dies with two frames in flight
+        worker.submit(FRONTAL, 0.5, *LOOK_EAST)  # no BrokenPipeError: restarted, the lost frames asked again
+        got = _frames(worker, 3)
+        assert [t for t, _ in got] == [0.3, 0.4, 0.5]
+        assert worker.restarts == 1 and worker.pid != first
+        for _, bgr in got:  # the move was replayed into the new child's world
+            np.testing.assert_array_equal(bgr, seen)
+        _stop(worker, stopped)
+        worker.submit(FRONTAL, 0.6, *LOOK_EAST)
+        _kill(worker.pid)
+        with pytest.raises(RenderWorkerFailed) as failed:  # a second death: no more restarts
+            worker.submit(FRONTAL, 0.7, *LOOK_EAST)
+        assert [stamp for _, stamp, _, _ in failed.value.unrendered] == [0.6, 0.7]
+        assert "not restarted again" in str(failed.value) and worker.in_flight == 0
+    finally:
+        worker.close()
+
+
+def test_past_its_restarts_the_lost_frames_render_in_process(sim: Simulator) -> None:
+    warnings: List[str] = []
+    worker = sim.start_render_worker(log_warn=warnings.append)
+    reference = _frame(worker, 0.1)
+    _kill(worker.pid)
+    _frame(worker, 0.2)
+    assert len(warnings) == 1 and "died" in warnings[0]
+    _kill(worker.pid)
+    with pytest.raises(RenderWorkerFailed) as failed:  # from submit (or, had the pipe taken it, from collect)
+        worker.submit(FRONTAL, 0.3, *LOOK_EAST)
+        worker.collect(block=True, timeout=30.0)
+    sim.stop_render_worker()  # as the node does: render here from now on
+    assert sim.render_worker is None
+    name, stamp, position, orientation = failed.value.unrendered[0]
+    assert (name, stamp) == (FRONTAL.name, 0.3)
+    np.testing.assert_array_equal(sim.render_camera(FRONTAL, position, orientation).bgr, reference)
+    sim.set_model("target_1", sim.get_model("target_1"))  # no worker to mirror moves into: no error
+
+
+def test_a_hung_child_is_killed_and_restarted_and_its_overdue_frames_dropped(sim: Simulator,
+                                                                             stopped: List[int]) -> None:
+    worker = RenderWorker(sim.world.config, TARGETS, (FRONTAL,))
+    try:
+        _frame(worker, 0.1)
+        hung = worker.pid
+        _stop(worker, stopped)
+        for k in range(3):
+            worker.submit(FRONTAL, 0.2 + 0.1 * k, *LOOK_EAST)
+        start = time.monotonic()
+        assert worker.collect(block=True, timeout=1.0) == []
+        assert time.monotonic() - start < 10.0
+        assert worker.in_flight == 0 and worker.dropped_frames == 3 and worker.restarts == 1
+        with pytest.raises(ProcessLookupError):  # killed by its PID, stopped or not
+            deadline = time.monotonic() + 5.0
+            while time.monotonic() < deadline:
+                os.kill(hung, 0)
+                time.sleep(0.05)
+        _frame(worker, 0.5)  # the new child renders
+        _stop(worker, stopped)
+        worker.submit(FRONTAL, 0.6, *LOOK_EAST)
+        with pytest.raises(RenderWorkerFailed) as failed:  # hung again: no more restarts
+            worker.collect(block=True, timeout=1.0)
+        assert failed.value.unrendered == [] and worker.dropped_frames == 4
+    finally:
+        worker.close()
+
+
+def test_in_flight_stays_bounded_while_the_child_hangs(sim: Simulator, stopped: List[int]) -> None:
+    worker = RenderWorker(sim.world.config, TARGETS, (FRONTAL,), max_restarts=5)
+    try:
+        seen = 0
+        for k in range(12):  # the node's loop: submit, then collect, blocking once more than two are in flight
+            if k % 3 == 0:  # every child hangs
+                _stop(worker, stopped)
+            worker.submit(FRONTAL, 0.1 * k, *LOOK_EAST)
+            seen += len(worker.collect(block=worker.in_flight > 2, timeout=0.5))
+            assert worker.in_flight <= 3
+        assert worker.restarts == 4 and worker.dropped_frames == 12 and seen == 0
+    finally:
+        worker.close()

@@ -1,0 +1,29 @@
+"""`make benchmark` works on a clean clone: its smoke mode runs every part once, briefly, and writes the report.
+
+The figures of a smoke run are not results (a 2 s bridge run, one mission); the test checks that each part ran and
+wrote a plausible value, never a speed.
+"""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_benchmark_smoke_writes_every_figure(tmp_path: Path) -> None:
+    out = tmp_path / "benchmark.json"
+    proc = subprocess.run([sys.executable, str(ROOT / "tools" / "benchmark.py"), "--smoke", "--out", str(out)],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
+    doc = json.loads(out.read_text())
+    assert doc["smoke"] is True
+    for key in ("sim_rtf_bridge", "unet_ms_per_frame", "allocation_us_per_update", "flight_controller_us_per_update",
+                "fast_env_episodes_per_s", "sim_rtf_mission"):
+        assert doc[key], (key, doc.get(key))
+    (case,) = doc["missions"]
+    assert case["missions"] == 1 and case["seed_range"] == "evaluation" and case["success_rate"] == 1.0, case
+    assert (tmp_path / "benchmark_missions.json").is_file()

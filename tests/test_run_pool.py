@@ -1,0 +1,75 @@
+"""Runs side by side (tools/run_pool.py): same results whatever the workers or engine, a failed run never stops the
+others, bad settings are refused before anything starts."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from tool_loader import load_tool as _tool
+
+
+run_pool = _tool("run_pool")
+
+
+def _square(x: int) -> dict:
+    return {"success": True, "value": x * x}
+
+
+def _crash(x: int) -> dict:
+    raise RuntimeError(f"run {x} crashed")
+
+
+def _nothing(x: int) -> None:
+    return None
+
+
+def _runs() -> list:
+    return [run_pool.Run("a", _square, (2,)), run_pool.Run("b", _crash, (1,)), run_pool.Run("c", _nothing, (0,)),
+            run_pool.Run("d", _square, (3,))]
+
+
+def _check(results: list) -> None:
+    assert [r.get("value") for r in results] == [4, None, None, 9], results
+    assert results[1]["success"] is False and "RuntimeError: run 1 crashed" in results[1]["failed_run"]
+    assert results[2]["success"] is False and "no summary" in results[2]["failed_run"]
+
+
+def test_local_pool_keeps_order_and_reports_failed_runs() -> None:
+    for workers in (1, 3):
+        _check(run_pool.RunPool(workers).map(_runs()))
+
+
+def test_bad_settings_are_refused_before_anything_starts(capsys: pytest.CaptureFixture) -> None:
+    for workers in (0, -2):
+        with pytest.raises(run_pool.PoolError, match="WORKERS must be a positive integer"):
+            run_pool.RunPool(workers)
+    bench = _tool("benchmark_missions")
+    with pytest.raises(SystemExit):
+        bench.parse(["--n", "2", "--workers", "0"])
+    assert "WORKERS must be a positive integer" in capsys.readouterr().err
+
+
+def test_ray_local_instance_gives_the_same_results_and_an_unreachable_cluster_is_refused() -> None:
+    pytest.importorskip("ray")  # optional engine: make setup-ray (CI installs it, see tests/skip_allowlist.txt)
+    with pytest.raises(run_pool.PoolError, match="cannot reach the Ray cluster"):
+        run_pool.RunPool(1, "127.0.0.1:1")
+    pool = run_pool.RunPool(2, "local")
+    try:
+        _check(pool.map(_runs()))
+    finally:
+        pool.close()
+
+
+def test_two_workers_fly_a_golden_mission_as_one_worker_did_while_a_failed_run_is_reported(tmp_path: Path) -> None:
+    """The golden scattered mission was recorded by one worker alone; flown beside a run that times out, it gives
+    the recorded summary to the last digit, and the other run is a failure with its reason (a summary all the
+    same: tools/mission.py writes one for every fault)."""
+    goldens, mission = _tool("goldens"), _tool("mission")
+    name = "scattered-10001"
+    good = goldens.CASES[name] + ["--out", str(tmp_path / "good"), "--no-plots"]
+    doomed = ["--scenario", "vineyard_row", "--out", str(tmp_path / "doomed"), "--no-plots", "--timeout", "3"]
+    results = run_pool.RunPool(2).map([run_pool.Run("good", mission.run_isolated, (good,)),
+                                       run_pool.Run("doomed", mission.run_isolated, (doomed,))])
+    assert results[1]["success"] is False and results[1]["done_reason"] == "timeout", results[1]
+    diff = goldens.differences(goldens.load(name), goldens.record(name, results[0], tmp_path / "good"))
+    assert results[0]["success"] and not diff, "\n".join(diff)

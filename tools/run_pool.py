@@ -1,0 +1,153 @@
+"""Independent runs (missions, RL episodes in the simulator) side by side: local worker threads or a Ray cluster.
+
+Each run is a subprocess tree of its own (roslaunch with a private master, ROS_HOME and no MAVLink ports, see
+tools/mission.py --isolated), so a worker thread only waits for it and the runs share nothing but the CPUs. Under
+lockstep a mission's result does not depend on the load, so N workers give the very results one worker gives.
+
+Engines: ``local`` (default): ``workers`` threads on this machine. ``ray``: every run is a Ray task on an existing
+cluster (``ray_address``: "auto", "ray://host:10001" or "host:6379") or on a local instance (``ray_address``
+"local"); each node needs this workspace at the same path, set up (`make setup setup-ray`), and its Ray started from
+a shell that sourced catkin_ws/devel/setup.bash. A run that fails or raises is reported with its reason and never
+stops the others; results come back in the order the runs were given.
+"""
+from __future__ import annotations
+
+import concurrent.futures as cf
+import os
+import socket
+import sys
+import threading
+import traceback
+from pathlib import Path
+from typing import Any, Callable, Dict, List, NamedTuple, Optional, Sequence
+
+from tqdm import tqdm
+
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+class Run(NamedTuple):
+    """One run: ``fn(*args)`` returns a dict (its summary), or None when it produced none."""
+
+    name: str
+    fn: Callable[..., Optional[Dict[str, Any]]]
+    args: Sequence[Any]
+
+
+class PoolError(ValueError):
+    """Bad pool settings (workers, Ray address): raised before any run starts."""
+
+
+def check_workers(workers: Optional[int]) -> int:
+    """``workers`` (default: the number of CPUs) after checking it is a positive integer."""
+    n = (os.cpu_count() or 1) if workers is None else workers
+    if not isinstance(n, int) or n < 1:
+        raise PoolError(f"WORKERS must be a positive integer, got {workers!r}")
+    return n
+
+
+def _safe(run: Run) -> Dict[str, Any]:
+    """The run's result, or a failure record with its reason (an exception never escapes a worker)."""
+    try:
+        result = run.fn(*run.args)
+    except (Exception, SystemExit) as exc:  # a crashed run is a failed run, the others go on
+        return {"success": False, "failed_run": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc()}
+    if result is None:
+        return {"success": False, "failed_run": "no summary written (see the run's launch.log)"}
+    return result
+
+
+def _check_reachable(address: str, timeout_s: float = 3.0) -> None:
+    """PoolError unless a host:port (or ray://host:port) address accepts a TCP connection: Ray itself retries an
+    unreachable address for minutes before it gives up."""
+    if address in ("local", "auto"):
+        return
+    host, _, port = address.split("://", 1)[-1].rpartition(":")
+    if not host or not port.isdigit():
+        raise PoolError(f"RAY_ADDRESS must be 'local', 'auto', host:port or ray://host:port, got {address!r}")
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout_s).close()
+    except OSError as exc:
+        raise PoolError(f"cannot reach the Ray cluster at RAY_ADDRESS={address!r}: {exc}") from exc
+
+
+class RunPool:
+    """Runs :class:`Run` s on ``workers`` local threads, or as Ray tasks when ``ray_address`` is given."""
+
+    def __init__(self, workers: Optional[int] = None, ray_address: Optional[str] = None) -> None:
+        self.workers = check_workers(workers)
+        self.ray_address = ray_address or None
+        self.engine = "ray" if self.ray_address else "local"
+        self._ray = self._connect_ray() if self.ray_address else None
+
+    def _connect_ray(self) -> Any:
+        try:
+            import ray
+        except ImportError as exc:
+            raise PoolError("RAY_ADDRESS is set but Ray is not installed: run `make setup-ray`") from exc
+        _check_reachable(self.ray_address)
+        try:
+            if self.ray_address == "local":
+                ray.init(num_cpus=self.workers, include_dashboard=False, log_to_driver=False)
+            else:
+                ray.init(address=self.ray_address, include_dashboard=False, log_to_driver=False)
+        except Exception as exc:  # ConnectionError, TimeoutError, ValueError: all mean "no cluster there"
+            raise PoolError(f"cannot reach the Ray cluster at RAY_ADDRESS={self.ray_address!r}: {exc}") from exc
+        return ray
+
+    def map(self, runs: Sequence[Run], desc: str = "runs") -> List[Dict[str, Any]]:
+        """Every run's result (or failure record), in the order given; a bar shows done / running / failed."""
+        bar = tqdm(total=len(runs), desc=desc, unit="run")
+        counts = {"running": 0, "failed": 0}
+        lock = threading.Lock()
+
+        def track(result: Dict[str, Any]) -> None:
+            with lock:
+                counts["running"] -= 1
+                counts["failed"] += 0 if result.get("success") else 1
+                bar.set_postfix(running=counts["running"], failed=counts["failed"])
+                bar.update(1)
+
+        try:
+            if self._ray is not None:
+                return self._map_ray(runs, counts, track)
+            with cf.ThreadPoolExecutor(max_workers=self.workers) as pool:
+                def job(run: Run) -> Dict[str, Any]:
+                    with lock:
+                        counts["running"] += 1
+                    result = _safe(run)
+                    track(result)
+                    return result
+
+                return list(pool.map(job, runs))
+        finally:
+            bar.close()
+
+    def _map_ray(self, runs: Sequence[Run], counts: Dict[str, int],
+                 track: Callable[[Dict[str, Any]], None]) -> List[Dict[str, Any]]:
+        ray = self._ray
+        for run in runs:  # functions of test or tool files travel by value: Ray workers cannot import those files
+            module = sys.modules.get(getattr(run.fn, "__module__", ""))
+            if module is not None and str(getattr(module, "__file__", "")).startswith(str(ROOT / "tests")):
+                ray.cloudpickle.register_pickle_by_value(module)
+        remote = ray.remote(num_cpus=1)(_safe)
+        refs = [remote.remote(run) for run in runs]
+        counts["running"] = len(refs)
+        index = {ref: i for i, ref in enumerate(refs)}
+        results: List[Optional[Dict[str, Any]]] = [None] * len(refs)
+        pending = list(refs)
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            for ref in done:
+                try:
+                    result = ray.get(ref)
+                except Exception as exc:  # the task's worker died: the run failed, the others go on
+                    result = {"success": False, "failed_run": f"ray task lost: {exc}"}
+                results[index[ref]] = result
+                track(result)
+        return [r or {"success": False, "failed_run": "no result"} for r in results]
+
+    def close(self) -> None:
+        if self._ray is not None and self.ray_address == "local":
+            self._ray.shutdown()
