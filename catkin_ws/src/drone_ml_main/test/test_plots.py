@@ -122,13 +122,15 @@ def noisy_run(tmp_path_factory):
 def test_noisy_bag_gives_every_figure(noisy_run):
     d, files = noisy_run
     out = d / "plots"
-    assert [p.name for p in files] == EXPECTED + [NOISE_FIG]
-    for name in EXPECTED + [NOISE_FIG]:
+    noise_figs = [NOISE_FIG, "fig6_15_noisy_position.png", "fig6_16_noise_ratio.png"]
+    assert [p.name for p in files] == EXPECTED + noise_figs
+    for name in EXPECTED + noise_figs:
         assert (out / name).is_file()
         assert_real_png(out / name)
     index = json.loads((out / "index.json").read_text())
-    assert index["files"] == EXPECTED + [NOISE_FIG]
-    assert {f["figure"] for f in index["figures"]} == {"6.1", "6.2", "6.3", "6.4", "6.5", "6.6", "6.14"}
+    assert index["files"] == EXPECTED + noise_figs
+    assert {f["figure"] for f in index["figures"]} == {"6.1", "6.2", "6.3", "6.4", "6.5", "6.6", "6.14", "6.15",
+                                                     "6.16"}
     assert index["noise"] is True
     assert index["image_size"] == list(plots.IMAGE_SIZE)
 

@@ -77,7 +77,10 @@ FIGURES: Tuple[Tuple[str, str, str], ...] = (
     ("6.5", "fig6_5_y_yaw_command.png", "y and yaw rate commands"),
     ("6.6", "fig6_6_z_command.png", "z command"),
     ("6.14", "fig6_14_noise_hist.png", "Position noise histograms"),
+    ("6.15", "fig6_15_noisy_position.png", "UAV position with the noise added, and without"),
+    ("6.16", "fig6_16_noise_ratio.png", "Ratio of the noisy to the ideal UAV position"),
 )
+NOISE_FIGURES: Tuple[str, ...] = ("6.14", "6.15", "6.16")  # only for a run with position noise
 FIGURE_FILES: Dict[str, str] = {fig: name for fig, name, _ in FIGURES}
 
 _PHASE_COLOURS = {"reset": "#d9d9d9", "scan": "#fff2b3", "chase": "#e0f0ff", "hover": "#e6ffe6", "done": "#f2e0ff"}
@@ -663,6 +666,42 @@ def plot_noise_hist(data: MissionData, out_dir: Path) -> Path:
     return _save(fig, out_dir, FIGURE_FILES["6.14"])
 
 
+def _positions(data: MissionData) -> Tuple[np.ndarray, np.ndarray]:
+    """(K, 2) UAV x, y as the control node believed them (with the noise) and (K, 2) without it (m)."""
+    noisy = _debug_array(data, "uav", 3)[:, :2]
+    return noisy, noisy - noise_samples(data)
+
+
+def plot_noisy_position(data: MissionData, out_dir: Path) -> Path:
+    """Figure 6.15: the UAV's local x and y with the 6.2.1 noise added (what the guidance used) and without."""
+    noisy, ideal = _positions(data)
+    fig, axes = _new_figure(2, "Fig. 6.15 - UAV position in local coordinates with noise added (thesis 6.2.1)")
+    for axis, ax in enumerate(axes):
+        name = "xy"[axis]
+        ax.plot(data.debug_t, noisy[:, axis], "-", color="tab:red", lw=0.8, label=f"{name} with noise [m]")
+        ax.plot(data.debug_t, ideal[:, axis], "-", color="black", lw=1.6, label=f"{name} ideal (FCU estimate) [m]")
+        _finish(ax, f"{name} [m]", "time [s]" if axis == 1 else None)
+    _xlim(axes, data)
+    return _save(fig, out_dir, FIGURE_FILES["6.15"])
+
+
+def plot_noise_ratio(data: MissionData, out_dir: Path) -> Path:
+    """Figure 6.16: noisy / ideal position per axis; left out where the ideal coordinate is within 0.5 m of 0,
+    where the ratio says nothing but how small the denominator is."""
+    noisy, ideal = _positions(data)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(np.abs(ideal) > 0.5, noisy / ideal, np.nan)
+    fig, axes = _new_figure(2, "Fig. 6.16 - ratio of the noisy to the ideal UAV position (|ideal| > 0.5 m)")
+    for axis, ax in enumerate(axes):
+        name = "xy"[axis]
+        ax.plot(data.debug_t, ratio[:, axis], ".", ms=2.5, color=("tab:red" if axis == 0 else "tab:blue"),
+                label=f"{name} noisy / {name} ideal [-]")
+        ax.axhline(1.0, color="black", lw=1.0, ls="--", label="1 (no noise)")
+        _finish(ax, f"{name} ratio [-]", "time [s]" if axis == 1 else None)
+    _xlim(axes, data)
+    return _save(fig, out_dir, FIGURE_FILES["6.16"])
+
+
 # --- entry points ---------------------------------------------------------------------------------------------
 
 
@@ -685,11 +724,11 @@ def make_plots(bag: Any, out_dir: Optional[Any] = None, matching: str = "time",
         plot_y_yaw_command(data, out),
         plot_z_command(data, out, cfg["h_avg_des"]),
     ]
-    stale = out / FIGURE_FILES["6.14"]
     if has_noise(data):
-        written.append(plot_noise_hist(data, out))
-    elif stale.exists():
-        stale.unlink()  # a noise-free run must not leave an old run's histogram behind
+        written += [plot_noise_hist(data, out), plot_noisy_position(data, out), plot_noise_ratio(data, out)]
+    else:
+        for fig in NOISE_FIGURES:  # a noise-free run must not leave an old run's noise figures behind
+            (out / FIGURE_FILES[fig]).unlink(missing_ok=True)
     names = {p.name for p in written}
     index = {
         "bag": str(Path(bag).resolve()),
