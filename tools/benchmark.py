@@ -132,7 +132,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     result["dqn_thesis_train_s"] = (None if args.smoke else round(rl_bench.dqn_thesis_train_s()["train_s"], 2))
     bm = _load_tool("benchmark_missions", ROOT / "tools" / "benchmark_missions.py")
     missions_out = out.with_name(out.stem + "_missions")  # runs/benchmark.json -> runs/benchmark_missions/
-    bm.main(["--n", "1" if args.smoke else str(args.missions_n), "--out", str(missions_out)]
+    # one worker: the mission's real-time factor is a figure of one mission alone on the machine
+    bm.main(["--n", "1" if args.smoke else str(args.missions_n), "--out", str(missions_out), "--workers", "1"]
             + (["--scenarios", "scattered"] if args.smoke else []))
     missions = json.loads(Path(f"{missions_out}.json").read_text())["cases"]
     result["missions"] = missions
