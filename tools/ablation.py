@@ -22,7 +22,6 @@ import argparse
 import importlib.util
 import statistics
 import sys
-import time
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Tuple
 
@@ -105,20 +104,15 @@ def main(argv: Optional[List[str]] = None) -> int:
             mission_tool.parse(argv_m)  # bad arguments stop here
             runs.append(run_pool.Run(f"{config} {scenario} {sigma} {seed}", mission_tool.run_isolated, (argv_m,)))
     try:
-        pool = run_pool.RunPool(args.workers, args.ray_address)
+        summaries, engine, wall = run_pool.run_all(runs, args.workers, args.ray_address, desc="ablation")
     except run_pool.PoolError as exc:
         print(f"ablation: error: {exc}", file=sys.stderr)
         return 2
-    started = time.monotonic()
-    try:
-        summaries = pool.map(runs, desc="ablation")
-    finally:
-        pool.close()
     n = args.n
     rows = [row(config, scenario, sigma, summaries[i * n:(i + 1) * n])
             for i, ((config, _), scenario, sigma) in enumerate(cases)]
     doc = {"schema_version": SCHEMA_VERSION, "n": n, "seeds": [args.seeds[0], args.seeds[-1]],
-           "workers": args.workers, "engine": pool.engine, "wall_time_s": round(time.monotonic() - started, 1),
+           "workers": args.workers, "engine": engine, "wall_time_s": round(wall, 1),
            "rows": rows}
     report = atomic_write_json(f"{args.out}.json", doc)
     print_table(rows)

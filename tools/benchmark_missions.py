@@ -24,7 +24,6 @@ import itertools
 import json
 import statistics
 import sys
-import time
 from pathlib import Path
 from typing import Any, Dict, List, Optional
 
@@ -148,22 +147,16 @@ def main(argv: Optional[List[str]] = None) -> int:
     args = parse(argv)
     cases = list(itertools.product(args.scenarios.split(","), args.sigma_list, args.policies.split(","),
                                    args.gps_list, args.appearances.split(",")))
+    runs = [run for case in cases for run in mission_runs(args, case)]
     try:
-        pool = run_pool.RunPool(args.workers, args.ray_address)
+        summaries, engine, wall = run_pool.run_all(runs, args.workers, args.ray_address, desc="missions")
     except run_pool.PoolError as exc:
         print(f"benchmark_missions: error: {exc}", file=sys.stderr)
         return 2
-    runs = [run for case in cases for run in mission_runs(args, case)]
-    started = time.monotonic()
-    try:
-        summaries = pool.map(runs, desc="missions")
-    finally:
-        pool.close()
-    wall = time.monotonic() - started
     results = [case_row(args, case, summaries[i * args.n:(i + 1) * args.n]) for i, case in enumerate(cases)]
     print_table(results)
     report = Path(f"{args.out}.json")  # runs/benchmark_missions -> runs/benchmark_missions.json
-    doc = {"schema_version": SCHEMA_VERSION, "n": args.n, "workers": args.workers, "engine": pool.engine,
+    doc = {"schema_version": SCHEMA_VERSION, "n": args.n, "workers": args.workers, "engine": engine,
            "wall_time_s": round(wall, 1), "missions_per_hour": round(len(runs) / wall * 3600.0, 1),
            "cases": results}
     atomic_write_json(report, doc)

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import List, Optional
 
 from drone_ml_main import protocol
+from drone_ml_main.atomic_io import atomic_write_json
 from drone_ml_main.launcher import RosLaunch, wait_for_master_topic
 from uav_common import seeds
 from uav_sim_bridge.world.appearance import APPEARANCES
@@ -111,11 +112,10 @@ def run_mission(args: argparse.Namespace) -> Optional[dict]:
                    f"sigma:={args.sigma}", f"gps_noise:={args.gps_noise}", f"out:={out}",
                    f"appearance:={args.appearance}"]
     if args.policy != "waypoint":
-        launch_args.append(f"policy:={args.policy}")
+        launch_args += [f"policy:={args.policy}", f"thesis_mode:={str(args.thesis_mode).lower()}",
+                        f"switches:={json.dumps(args.switch_values)}"]
     if args.isolated:
         launch_args.append("mavlink:=false")
-    if args.policy != "waypoint":
-        launch_args += [f"thesis_mode:={str(args.thesis_mode).lower()}", f"switches:={json.dumps(args.switch_values)}"]
     started = time.monotonic()
     launch = RosLaunch(launch_args, log_path=out / "launch.log")
     if args.isolated:  # each run its own ROS_HOME (logs, roslaunch's run id files); the master port is its own anyway
@@ -176,18 +176,16 @@ def write_fault_summary(out: Path, args: argparse.Namespace, reason: str) -> Non
         "mission_time_s": None, "localization_error_m": {"mean": None, "max": None}, "real_time_factor": None,
         "revisits": 0, "fallbacks": {}}
     summary.update(success=False, done_reason=reason)
-    tmp = out / "summary.json.tmp"
-    tmp.write_text(json.dumps(summary, indent=1))
-    tmp.replace(out / "summary.json")
+    atomic_write_json(out / "summary.json", summary, indent=1)
 
 
 def run_isolated(argv: List[str]) -> Optional[dict]:
     """One mission for a run pool (tools/run_pool.py): its own ROS_HOME, no MAVLink ports; its summary."""
-    summary = run_mission(parse(list(argv) + ["--isolated"]))
-    out = Path(parse(list(argv)).out)
-    if summary is not None and not (out / "summary.json").exists():  # ran on another machine: keep a copy here
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    args = parse(list(argv) + ["--isolated"])
+    summary = run_mission(args)
+    local = Path(args.out) / "summary.json"
+    if summary is not None and not local.exists():  # ran on another machine: keep a copy here
+        atomic_write_json(local, summary, indent=1)
     return summary
 
 

@@ -17,9 +17,10 @@ import os
 import socket
 import sys
 import threading
+import time
 import traceback
 from pathlib import Path
-from typing import Any, Callable, Dict, List, NamedTuple, Optional, Sequence
+from typing import Any, Callable, Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 from tqdm import tqdm
 
@@ -151,3 +152,15 @@ class RunPool:
     def close(self) -> None:
         if self._ray is not None and self.ray_address == "local":
             self._ray.shutdown()
+
+
+def run_all(runs: Sequence[Run], workers: Optional[int], ray_address: Optional[str],
+            desc: str = "runs") -> Tuple[List[Dict[str, Any]], str, float]:
+    """(results in the order given, engine name, wall s) of ``runs`` on a pool that is closed afterwards;
+    PoolError before any run starts when the settings are bad."""
+    pool = RunPool(workers, ray_address)
+    started = time.monotonic()
+    try:
+        return pool.map(runs, desc=desc), pool.engine, time.monotonic() - started
+    finally:
+        pool.close()

@@ -156,12 +156,15 @@ class TargetAllocator:
         self.reset()
 
     @classmethod
-    def from_params(cls, params: Optional[Dict[str, Any]] = None) -> "TargetAllocator":
-        """Allocator with the table 4.1 values (Iris_param.yaml / ROS parameters); n_targets = n_actions."""
+    def from_params(cls, params: Optional[Dict[str, Any]] = None, merge_duplicates: bool = False,
+                    max_gaps: int = 0) -> "TargetAllocator":
+        """Allocator with the table 4.1 values (Iris_param.yaml / ROS parameters); n_targets = n_actions; the two
+        beyond-thesis switches as given (checked like the constructor's)."""
         return cls(buff_toll=_params.get_float("buff_toll", params),
                    targ_LOC_toll=_params.get_float("targ_LOC_toll", params),
                    buffer_matrix_length=_params.get_int("buffer_matrix_length", params),
-                   n_targets=_params.get_int("n_actions", params))
+                   n_targets=_params.get_int("n_actions", params), merge_duplicates=merge_duplicates,
+                   max_gaps=max_gaps)
 
     # --- read-only state ---------------------------------------------------------------------------------------
 

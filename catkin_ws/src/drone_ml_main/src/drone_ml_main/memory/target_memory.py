@@ -55,11 +55,11 @@ class TargetMemory:
         self._reached: List[Tuple[int, Tuple[float, float]]] = []  # (row id when reached, (x, y) where reached)
 
     @classmethod
-    def from_params(cls, params: Optional[Dict[str, Any]] = None) -> "TargetMemory":
-        """tolerance = targ_LOC_toll, same_target_toll = pos_toll_RL, n_targets = n_actions."""
+    def from_params(cls, params: Optional[Dict[str, Any]] = None, by_row: bool = False) -> "TargetMemory":
+        """tolerance = targ_LOC_toll, same_target_toll = pos_toll_RL, n_targets = n_actions; ``by_row`` as given."""
         return cls(tolerance=_params.get_float("targ_LOC_toll", params),
                    same_target_toll=_params.get_float("pos_toll_RL", params),
-                   n_targets=_params.get_int("n_actions", params))
+                   n_targets=_params.get_int("n_actions", params), by_row=by_row)
 
     # --- bookkeeping -------------------------------------------------------------------------------------------
 

@@ -15,7 +15,7 @@ Published: ``RL_episode_status`` (std_msgs/String, JSON, latched): {"seq", "acti
     already_reached | unknown_target | episode_done | reset_done | scan_done, "t": sim s, "t_episode": s since the
     end of the scan, "targets_reached", "episode", "target", "uav_xy", "uav_true_xy", "target_xy", "done_reason":
     a table 5.3 check or null, "true_targets": [[x, y], ...] (after a reset), "state_cam", "fallbacks": {"pose_wait",
-    "action_wait"}: how often a bounded wait of this node ran out so far};
+    "action_wait", "callback_error"}: how often a bounded wait of this node ran out so far, and failed frames};
     ``BGRcam_state_env_topic`` (std_msgs/Float32MultiArray, state_cam flattened, 12 floats);
     ``prediction_img`` (mono8 U-Net mask) and ``contour_img`` (bgr8, thesis 4.1.3), when someone listens;
     ``~debug`` (String JSON per frontal frame: targ_LOC, pixel_coord, commands, guidance mode, h_avg: what the
@@ -58,7 +58,6 @@ from message_filters import TimeSynchronizer
 from sensor_msgs.msg import Image, PointCloud2
 from std_msgs.msg import Float32MultiArray, Int32, String
 
-from drone_ml_main import params as P
 from drone_ml_main import protocol, thesis_mode
 from drone_ml_main.control.altitude_control import AltitudePID, h_avg_from_cloud
 from drone_ml_main.control.commander import (HOLD_XY_VZ_TYPE_MASK, MODE_OFFBOARD, POSITION_YAW_TYPE_MASK,
@@ -245,16 +244,14 @@ class ActuateRLChoice:
         self.model = load_model(gp("~model", "") or None).to(memory_format=torch.channels_last)
         self.commander = Commander(history=True)
         self.commander.updateStateAct()
-        allocator = TargetAllocator.from_params()
-        allocator.merge_duplicates = sw["merge_duplicates"]
-        allocator.max_gaps = sw["row_max_gaps"]  # beyond the thesis: gap-tolerant rows (allocation.py)
+        # beyond the thesis: merged noise-split rows, gap-tolerant rows (memory/allocation.py)
+        allocator = TargetAllocator.from_params(merge_duplicates=sw["merge_duplicates"], max_gaps=sw["row_max_gaps"])
         world = RosEpisodeWorld(self.commander, str(gp("~scenario", "vineyard_row")), int(gp("~seed", 0)),
                                 str(gp("~legs_log", "")))
         config = EpisodeConfig.from_params(math.radians(float(gp("~scan_amplitude_deg", 60.0))),
                                            sw["lost_after_frames"], clock_from_reset=sw["episode_clock"] == "reset")
         guidance = TargetGuidance(GuidanceParams.from_params(far_yaw_bearing=sw["far_yaw"] == "bearing"))
-        memory = TargetMemory.from_params()
-        memory.by_row = sw["reached_flags"] == "row"
+        memory = TargetMemory.from_params(by_row=sw["reached_flags"] == "row")
         self.episode = Episode(config, allocator, memory, guidance, world,
                                preinit_targets=bool(gp("~preinit_targets", False)))
         self.z_pid = AltitudePID.from_params()
@@ -270,13 +267,10 @@ class ActuateRLChoice:
     def _switches(self) -> Tuple[bool, Dict[str, Any]]:
         """(thesis_mode, effective switches): the global thesis_mode / switches parameters (drone_ml_main.thesis_mode),
         then this node's private parameters of the same names (the older way to set them) on top."""
-        mode, sw = thesis_mode.from_ros()
-        private = {name: rospy.get_param(f"~{name}") for name in sw if rospy.has_param(f"~{name}")}
+        # ranges are checked where the values are used: TargetAllocator (row_max_gaps), EpisodeConfig (lost_after)
+        mode = bool(rospy.get_param("thesis_mode", False))
+        private = {name: rospy.get_param(f"~{name}") for name in thesis_mode.BY_NAME if rospy.has_param(f"~{name}")}
         sw = thesis_mode.effective(mode, dict(rospy.get_param("switches", {}) or {}, **private))
-        if not 0 <= sw["row_max_gaps"] < P.get_int("buffer_matrix_length"):
-            raise ValueError(f"row_max_gaps must be in 0..buffer_matrix_length - 1, got {sw['row_max_gaps']}")
-        if sw["lost_after_frames"] < 0:
-            raise ValueError(f"lost_after_frames must be >= 0 (0: never), got {sw['lost_after_frames']}")
         self.switches = sw
         return mode, sw
 

@@ -43,7 +43,7 @@ from uav_common import seeds
 NO_KNOWN_TARGET = "no_known_target"  # done_reason of the node's own: the rescans found nothing more to fly to
 SERVICE_TIMEOUT_S = 60.0  # wall s for get_model_state to come up and to answer
 DEBUG_WAIT_S = 10.0  # wall s to wait for the debug message of the last status's frame
-STALL_GRACE_S = 5.0  # wall s without a status after the simulator's lockstep gate gave up: the controller is stuck
+STALL_GRACE_S = 5.0  # wall s without a frame's debug message after the lockstep gate gave up: the controller is stuck
 PROGRESS_FILE = "progress.json"
 
 
@@ -152,7 +152,7 @@ class FollowTargets:
         record.wall_s = time.monotonic() - wall0
         truth = self.true_cubes(record.reset)
         # after an abort no debug message of the last status's frame is coming: take the latest one
-        targ_LOC = self.final_targ_LOC(-1.0 if aborted else record.last.get("t", 0.0))
+        targ_LOC = self.latest_targ_LOC() if aborted else self.final_targ_LOC(record.last.get("t", 0.0))
         record.fallbacks = self.fallbacks(record.last)
         return episode_summary(self.meta, record, truth, targ_LOC)
 
@@ -182,19 +182,17 @@ class FollowTargets:
         """OUT/progress.json: the summary so far (done_reason in_progress), kept if a node dies mid-mission."""
         if not self.out:
             return
-        with self.cond:
-            debug = self.last_debug
-        targ_LOC = np.asarray(debug["targ_LOC"]) if debug else np.zeros((protocol.N_TARGETS, 2))
         partial = dataclasses.replace(record, done_reason="in_progress", fallbacks=self.fallbacks(record.last))
         truth = [tuple(xy) for xy in record.reset.get("true_targets", [])]
-        atomic_write_json(Path(self.out) / PROGRESS_FILE, episode_summary(self.meta, partial, truth, targ_LOC))
+        atomic_write_json(Path(self.out) / PROGRESS_FILE,
+                          episode_summary(self.meta, partial, truth, self.latest_targ_LOC()))
 
     def fallbacks(self, last: Dict[str, Any]) -> Dict[str, int]:
         """Every bounded wait that ran out so far: the control node's (in its last status), the simulator's
         lockstep gate (its ~lockstep_timeouts parameter) and this node's wait for the last debug message."""
         counts = {"pose_wait": 0, "action_wait": 0}
         counts.update({k: int(v) for k, v in (last.get("fallbacks") or {}).items()})
-        counts["lockstep_gate"] = int(rospy.get_param(f"{self.simulator_node}/lockstep_timeouts", 0))
+        counts["lockstep_gate"] = self.lockstep_timeouts()
         counts["debug_wait"] = self.debug_timeouts
         return counts
 
@@ -211,6 +209,11 @@ class FollowTargets:
                                   "the summary uses the latest targ_LOC")
                     break
                 self.cond.wait(remaining)
+            return self.latest_targ_LOC()  # under the same hold of the lock: the message waited for
+
+    def latest_targ_LOC(self) -> np.ndarray:
+        """targ_LOC of the latest debug message (empty rows before the first); self.cond is re-entrant."""
+        with self.cond:
             debug = self.last_debug
         return np.asarray(debug["targ_LOC"]) if debug else np.zeros((protocol.N_TARGETS, 2))
 
