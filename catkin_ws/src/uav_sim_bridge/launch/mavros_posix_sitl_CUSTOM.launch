@@ -47,12 +47,27 @@
   <arg name="mavlink_offboard_port" default="14580" doc="offboard/API link local UDP port (-1 = no such link)"/>
   <arg name="mavlink_offboard_remote_port" default="14540" doc="port the API link streams to (MAVSDK udp://:14540)"/>
   <arg name="mavlink_remote_host" default="127.0.0.1" doc="host both links stream to (they also answer senders)"/>
+  <!-- Names, as PX4 SITL's multi-vehicle launch files set them (README, "Two vehicles") -->
+  <arg name="ns" default="" doc="namespace of the vehicle's topics (e.g. uav1: /uav1/mavros/state); /clock and /gazebo stay global"/>
+  <arg name="mavros_ns" default="mavros" doc="mavros's namespace inside ns"/>
+  <arg name="tf_prefix" default="" doc="frame names prefix: tf_prefix/map, tf_prefix/base_link, ... (empty = map, base_link)"/>
+  <arg name="instance" default="0" doc="PX4 SITL instance (its -i): MAVLink ports offset by it, system id instance+1"/>
+  <arg name="model_name" default="iris" doc="the vehicle's Gazebo model name"/>
+  <arg name="vehicles" default="1" doc="vehicles in the world: uav0, uav1, ... (multi_uav.launch sets it)"/>
+  <arg name="spacing" default="3.0" doc="m along y between the vehicles' spawn points (several vehicles)"/>
   <arg name="output" default="screen"/>
   <arg name="launch_prefix" default="" doc="e.g. a profiler command in front of the node"/>
 
   <param name="/use_sim_time" value="true"/>
   <node pkg="uav_sim_bridge" type="sim_node.py" name="uav_sim_bridge" output="$(arg output)" required="true"
         launch-prefix="$(arg launch_prefix)">
+    <param name="ns" type="str" value="$(arg ns)"/>
+    <param name="mavros_ns" type="str" value="$(arg mavros_ns)"/>
+    <param name="tf_prefix" type="str" value="$(arg tf_prefix)"/>
+    <param name="instance" value="$(arg instance)"/>
+    <param name="model_name" type="str" value="$(arg model_name)"/>
+    <param name="vehicles" value="$(arg vehicles)"/>
+    <param name="spacing" value="$(arg spacing)"/>
     <param name="gui" value="$(arg gui)"/>
     <param name="rtf" value="$(arg rtf)"/>
     <param name="seed" value="$(arg seed)"/>

@@ -8,7 +8,7 @@ import math
 from functools import lru_cache
 from typing import Optional, Sequence, Tuple
 
-from geometry_msgs.msg import Point, Pose, Quaternion, Twist, Vector3
+from geometry_msgs.msg import Point, Pose, Quaternion, TransformStamped, Twist, Vector3
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import CameraInfo, Imu
 from std_msgs.msg import Header
@@ -39,6 +39,20 @@ def pose(position: Sequence[float], orientation: Sequence[float]) -> Pose:
 
 def twist(linear: Sequence[float], angular: Sequence[float]) -> Twist:
     return Twist(linear=vector3(linear), angular=vector3(angular))
+
+
+def transform(parent: str, child: str, translation: Sequence[float], rotation: Sequence[float],
+              stamp_s: float = 0.0) -> TransformStamped:
+    """The tf of frame ``child`` in frame ``parent``.
+
+    :param translation: child's origin in parent, m.
+    :param rotation: child -> parent quaternion (x, y, z, w).
+    :param stamp_s: header stamp, s (0 for a static transform).
+    """
+    msg = TransformStamped(header=header(stamp_s, parent), child_frame_id=child)
+    msg.transform.translation = vector3(translation)
+    msg.transform.rotation = quaternion(rotation)
+    return msg
 
 
 def camera_info(spec: CameraSpec, stamp_s: float, frame_id: str) -> CameraInfo:
@@ -106,8 +120,9 @@ def estimate_covariances(gps_noise_sigma: float) -> Tuple[Tuple[float, ...], Tup
 
 
 def odometry(stamp_s: float, position: Sequence[float], orientation: Sequence[float], linear: Sequence[float],
-             angular: Sequence[float], gps_noise_sigma: Optional[float] = None) -> Odometry:
-    """nav_msgs/Odometry of base_link in map.
+             angular: Sequence[float], gps_noise_sigma: Optional[float] = None, frame_id: str = "map",
+             child_frame_id: str = "base_link") -> Odometry:
+    """nav_msgs/Odometry of base_link in map (or of ``child_frame_id`` in ``frame_id``).
 
     :param stamp_s: header stamp, s.
     :param position: map position, m.
@@ -117,7 +132,7 @@ def odometry(stamp_s: float, position: Sequence[float], orientation: Sequence[fl
     :param gps_noise_sigma: an estimate's horizontal GPS noise (m): its covariances are filled in; None for the
         ground truth, which is exact (zero covariances).
     """
-    odom = Odometry(header=header(stamp_s, "map"), child_frame_id="base_link")
+    odom = Odometry(header=header(stamp_s, frame_id), child_frame_id=child_frame_id)
     odom.pose.pose = pose(position, orientation)
     odom.twist.twist = twist(linear, angular)
     if gps_noise_sigma is not None:

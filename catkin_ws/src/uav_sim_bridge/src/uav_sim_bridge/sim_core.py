@@ -49,6 +49,8 @@ class SimConfig:
     gps_noise_sigma: float = 0.0
     # Spawn pose in the world, as PX4's launch arguments x, y, z, R, P, Y: m, m, m above the ground, rad.
     spawn: Tuple[float, float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    model_name: str = IRIS_MODEL_NAME  # the vehicle's Gazebo model name (PX4's multi-vehicle worlds: iris_0, ...)
+    instance: int = 0  # the vehicle's number in a world with several (PX4 SITL's -i); seeds its GPS noise
 
 
 @dataclass
@@ -62,21 +64,30 @@ class ModelPose:
 
 
 class Simulator:
-    """One simulated world with one Iris; call :meth:`step` at the physics rate."""
+    """One simulated world with one Iris; call :meth:`step` at the physics rate.
 
-    def __init__(self, config: SimConfig) -> None:
+    Several vehicles share one world (PX4's multi-vehicle SITL): the first Simulator owns the world and the
+    PyBullet client, each further one is made with ``share_world_with`` the first and adds its own Iris, FCU and
+    cameras. Each is the view of its own vehicle (``fc``, ``true_state()``, ...); the world (cubes, models, time)
+    is common, and :meth:`step` advances every vehicle of the world by one physics step.
+    """
+
+    def __init__(self, config: SimConfig, share_world_with: Optional["Simulator"] = None) -> None:
         self.config = config
         self.dt = 1.0 / config.physics_rate_hz
-        self.client = p.connect(p.GUI if config.gui else p.DIRECT)
-        p.setGravity(0.0, 0.0, -GRAVITY, physicsClientId=self.client)
-        p.setTimeStep(self.dt, physicsClientId=self.client)
-        world_config = config.world or WorldConfig(seed=config.seed, shadows=config.shadows,
-                                                   appearance=config.appearance)
-        self._world_config = world_config
         self.render_worker: Optional[RenderWorker] = None
-        self.world = World(self.client, world_config)
-        self.scenario_draws = 0
-        self.world.move_targets(scenario_positions(config.scenario, config.seed))
+        if share_world_with is None:
+            self.client = p.connect(p.GUI if config.gui else p.DIRECT)
+            p.setGravity(0.0, 0.0, -GRAVITY, physicsClientId=self.client)
+            p.setTimeStep(self.dt, physicsClientId=self.client)
+            self._world_config = config.world or WorldConfig(seed=config.seed, shadows=config.shadows,
+                                                             appearance=config.appearance)
+            self.world = World(self.client, self._world_config)
+            self.scenario_draws = 0
+            self.world.move_targets(scenario_positions(config.scenario, config.seed))
+            self.fleet: List[Simulator] = [self]
+        else:
+            self._join(share_world_with)
         self.vehicle = IrisParams()
         self.iris = create_iris(self.client)
         self.motors = MotorModel(self.vehicle)
@@ -91,7 +102,7 @@ class Simulator:
         if config.gps_noise_sigma > 0.0:
             import numpy as np
 
-            self._rng_gps = np.random.default_rng(config.seed + 7919)
+            self._rng_gps = np.random.default_rng(config.seed + 7919 + 104729 * config.instance)
         self._gps_offset = (0.0, 0.0)
         self._ground: Optional[float] = None
         if not all(math.isfinite(v) for v in config.spawn) or len(config.spawn) != 6:
@@ -103,6 +114,27 @@ class Simulator:
         self.origin_geodetic = frames.geodetic_from_enu(self.origin, lat0, lon0, alt0)
         self.place_at_spawn()
         self.fc.set_home(self.estimated_state().position)
+
+    def _join(self, owner: "Simulator") -> None:
+        """Live in the world of ``owner`` (same client, terrain, cubes and clock) as one more vehicle."""
+        if owner.fleet[0] is not owner:
+            raise ValueError("share_world_with must be the Simulator that made the world")
+        if self.config.model_name in owner.model_names():
+            raise ValueError(f"model name '{self.config.model_name}' is taken in this world")
+        if self.dt != owner.dt or owner.steps:
+            raise ValueError("a vehicle joins a world before its first step, at the world's physics rate")
+        self.client, self.world, self._world_config = owner.client, owner.world, owner._world_config
+        self.fleet = owner.fleet
+        self.fleet.append(self)
+
+    @property
+    def scenario_draws(self) -> int:
+        """Scenario draws since the start (the world's, common to its vehicles)."""
+        return self.fleet[0]._scenario_draws
+
+    @scenario_draws.setter
+    def scenario_draws(self, value: int) -> None:
+        self._scenario_draws = value
 
     # --- state ----------------------------------------------------------------------------------------------
 
@@ -149,7 +181,16 @@ class Simulator:
     # --- stepping -------------------------------------------------------------------------------------------
 
     def step(self) -> None:
-        """Advance one physics step: flight controller -> motors -> rotor wrench + drag -> PyBullet."""
+        """Advance the world one physics step: each vehicle's flight controller -> motors -> rotor wrench + drag,
+        then PyBullet once for all of them."""
+        for sim in self.fleet:
+            sim._apply_wrench()
+        p.stepSimulation(physicsClientId=self.client)
+        for sim in self.fleet:
+            sim._advance_clock()
+
+    def _apply_wrench(self) -> None:
+        """This vehicle's share of a step: its FCU's command turned into the force and torque on its body."""
         true = self.true_state()
         if self._rng_gps is not None and self.steps % int(self.config.physics_rate_hz / 10) == 0:
             # A GPS fix at 10 Hz. GPS error wanders slowly rather than jumping fix to fix: a first-order
@@ -174,7 +215,9 @@ class Simulator:
         tau = frames.rotate(q, torque_body)
         p.applyExternalForce(self.iris, -1, f, true.position, p.WORLD_FRAME, physicsClientId=self.client)
         p.applyExternalTorque(self.iris, -1, tau, p.WORLD_FRAME, physicsClientId=self.client)
-        p.stepSimulation(physicsClientId=self.client)
+
+    def _advance_clock(self) -> None:
+        """After the physics step: the clock, and the acceleration the IMU reports."""
         self.time = (self.steps + 1) * self.dt  # no float drift over long runs
         self.steps += 1
         lin, _ = p.getBaseVelocity(self.iris, physicsClientId=self.client)
@@ -202,12 +245,17 @@ class Simulator:
     # --- models (the gazebo_msgs side) ----------------------------------------------------------------------
 
     def model_names(self) -> List[str]:
-        """Names accepted by :meth:`get_model` / :meth:`set_model`."""
-        return [IRIS_MODEL_NAME] + sorted(self.world.models().keys())
+        """Names accepted by :meth:`get_model` / :meth:`set_model`: the vehicles of the world, then the others."""
+        return [sim.config.model_name for sim in self.fleet] + sorted(self.world.models().keys())
+
+    def _vehicle(self, name: str) -> Optional["Simulator"]:
+        """The Simulator of the vehicle called ``name`` in this world, if one is."""
+        return next((sim for sim in self.fleet if sim.config.model_name == name), None)
 
     def _body(self, name: str) -> int:
-        if name == IRIS_MODEL_NAME:
-            return self.iris
+        vehicle = self._vehicle(name)
+        if vehicle is not None:
+            return vehicle.iris
         models = self.world.models()
         if name not in models:
             raise KeyError(f"unknown model '{name}'; known models: {', '.join(self.model_names())}")
@@ -222,6 +270,10 @@ class Simulator:
 
     def set_model(self, name: str, pose: ModelPose) -> None:
         """Teleport a model (Gazebo's set_model_state); KeyError for an unknown name, ValueError for bad values."""
+        vehicle = self._vehicle(name)
+        if vehicle is not None and vehicle is not self:
+            vehicle.set_model(name, pose)
+            return
         body = self._body(name)
         if name in self.world.models():
             # cubes rest on the terrain with their painted shadow; only x, y and yaw are honoured
@@ -229,8 +281,8 @@ class Simulator:
                 raise ValueError("pose contains NaN or inf")
             yaw = frames.yaw_of(frames.quat_normalize(pose.orientation))
             self.world.move_model(name, pose.position[0], pose.position[1], yaw)
-            if self.render_worker is not None:
-                self.render_worker.move_model(name, pose.position[0], pose.position[1], yaw)
+            for worker in self._render_workers():
+                worker.move_model(name, pose.position[0], pose.position[1], yaw)
             return
         values = list(pose.position) + list(pose.orientation) + list(pose.linear) + list(pose.angular)
         if not all(math.isfinite(v) for v in values):
@@ -248,7 +300,7 @@ class Simulator:
                         pitch: float = 0.0) -> None:
         """Put the Iris on the terrain at world (x, y) (height m above resting on it), heading yaw (rad, ENU)."""
         z = self.world.terrain_height(x, y) + self.vehicle.rest_height + 0.01 + height
-        self.set_model(IRIS_MODEL_NAME, ModelPose((x, y, z), frames.quat_from_euler(roll, pitch, yaw)))
+        self.set_model(self.config.model_name, ModelPose((x, y, z), frames.quat_from_euler(roll, pitch, yaw)))
 
     def place_at_spawn(self) -> None:
         """The spawn pose of the launch arguments x, y, z, R, P, Y."""
@@ -257,18 +309,24 @@ class Simulator:
 
     def new_scenario(self, scenario: Optional[str] = None) -> List[Tuple[float, float]]:
         """Move the five cubes to a fresh draw of the scenario (seed + number of earlier draws)."""
-        self.scenario_draws += 1
-        positions = scenario_positions(scenario or self.config.scenario, self.config.seed + self.scenario_draws)
+        owner = self.fleet[0]
+        owner.scenario_draws += 1
+        positions = scenario_positions(scenario or self.config.scenario, self.config.seed + owner.scenario_draws)
         self.world.move_targets(positions)
-        if self.render_worker is not None:
+        for worker in self._render_workers():
             for name, (x, y) in zip(self.world.target_names, positions):
-                self.render_worker.move_model(name, x, y, 0.0)
+                worker.move_model(name, x, y, 0.0)
         return positions
 
+    def _render_workers(self) -> List[RenderWorker]:
+        """The render workers of this world's vehicles: each holds a copy of the world to keep in step."""
+        return [sim.render_worker for sim in self.fleet if sim.render_worker is not None]
+
     def reset_world(self) -> List[Tuple[float, float]]:
-        """Gazebo's reset_world as the thesis uses it: UAV back at its spawn pose, cubes moved."""
-        self.fc.reset(self.time)
-        self.place_at_spawn()
+        """Gazebo's reset_world as the thesis uses it: every UAV back at its spawn pose, cubes moved."""
+        for sim in self.fleet:
+            sim.fc.reset(sim.time)
+            sim.place_at_spawn()
         return self.new_scenario()
 
     def geodetic(self, position: Sequence[float]) -> Tuple[float, float, float]:
@@ -293,8 +351,8 @@ class Simulator:
             self.render_worker = None
 
     def close(self) -> None:
-        """Stop the render worker and disconnect the PyBullet client."""
+        """Stop the render worker; the world's owner also disconnects the PyBullet client (every vehicle's)."""
         self.stop_render_worker()
-        if self.client is not None and p.isConnected(self.client):
+        if self.fleet[0] is self and self.client is not None and p.isConnected(self.client):
             p.disconnect(self.client)
         self.client = None

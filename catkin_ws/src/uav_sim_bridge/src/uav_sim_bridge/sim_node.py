@@ -1,8 +1,15 @@
 """ROS node ``uav_sim_bridge``: the simulator behind mavros- and Gazebo-named interfaces (scripts/sim_node.py).
 
 Every mavros client talks to it as it would to PX4 through mavros. Names below are relative to ``~mavros_ns``
-(default ``mavros``, i.e. ``/mavros/...``). Stamps are simulated time; /clock is published, so clients run
-with ``/use_sim_time: true``.
+(default ``mavros``), itself inside ``~ns`` and the node's namespace: ``/mavros/...`` in the root namespace,
+``/uav1/mavros/...`` with ``~ns`` uav1 or when launched in ``<group ns="uav1">``. /clock and /gazebo/* are global, as Gazebo's. Stamps
+are simulated time; /clock is published, so clients run with ``/use_sim_time: true``.
+
+Several vehicles in one world (PX4's multi-vehicle SITL, ``~vehicles`` > 1): vehicle i lives under ``uav<i>/``
+(``/uav1/mavros/state``, ``/uav1/depth_camera_frontal/...``, ``~uav1/ground_truth/odom``), is the Gazebo model
+``<model_name>_<i>`` (``iris_1``) spawned ``~spacing`` m further along y than vehicle i-1, names its frames
+``uav<i>/map``, ``uav<i>/base_link``, ... (a static ``world`` -> ``uav<i>/map`` transform places its local frame),
+and speaks MAVLink as PX4 SITL instance ``~instance`` + i.
 
 ROS parameters (private):
     ~seed (int, 0)               terrain, trees and target scenario seed
@@ -30,9 +37,18 @@ ROS parameters (private):
     ~clock_rate (float, 100)     Hz (sim time) for /clock
     ~home_lat, ~home_lon, ~home_alt (deg, deg, m) geodetic position of the map origin
     ~fcu_params (dict, {})       PX4 parameter overrides, e.g. {COM_OF_LOSS_T: 1.0}
-    ~mavros_ns (str, mavros)
+    ~ns (str, "")                namespace of this vehicle's names, inside the node's (uav1: /uav1/mavros/...)
+    ~mavros_ns (str, mavros)     mavros's namespace, inside ~ns
+    ~model_name (str, iris)      the vehicle's Gazebo model name (with several: <model_name>_<i>)
+    ~tf_prefix (str, "")         prefix of the frame names: <tf_prefix>/map, <tf_prefix>/base_link, ... (with
+                                 several vehicles: uav<i>)
+    ~vehicles (int, 1)           vehicles in the world (uav0, uav1, ...; PX4's multi-vehicle SITL)
+    ~spacing (float, 3.0)        m along y between consecutive vehicles' spawn points (PX4's sitl_multiple_run.sh)
+    ~instance (int, 0)           PX4 SITL instance number (its -i): the MAVLink local ports and the offboard
+                                 link's remote port are offset by it, and MAV_SYS_ID is instance + 1
     MAVLink endpoint (uav_sim_bridge.mavlink; the same vehicle, FCU, params and mission):
-    ~mavlink (bool, true)        speak MAVLink v2 over UDP like PX4 SITL instance 0
+    ~mavlink (bool, true)        speak MAVLink v2 over UDP like PX4 SITL instance ~instance (ports below are
+                                 instance 0's)
     ~mavlink_bind (str, 127.0.0.1) address the links bind (loopback only unless you pass another)
     ~mavlink_port (int, 18570)   GCS link: local UDP port (PX4 SITL's), streams to ~mavlink_remote_port
     ~mavlink_remote_port (int, 14550) where the GCS link streams (QGroundControl / MAVProxy listen here)
@@ -114,15 +130,40 @@ RENDER_WAIT_S = 5.0  # s (wall) the render worker may take for a frame before it
 
 
 class SimNode:
-    """Owns the :class:`Simulator`; one thread steps it, ROS callbacks talk to it under one lock."""
+    """Owns the :class:`Simulator` of one vehicle; one thread steps it, ROS callbacks talk to it under one lock.
 
-    def __init__(self) -> None:
+    With several vehicles there is one SimNode per vehicle in the one process: the first (the primary) owns the
+    world, /clock, the Gazebo services and the loop that steps every vehicle; each further one is made with
+    ``primary`` and serves its own vehicle's interfaces under ``uav<index>/``.
+    """
+
+    def __init__(self, index: int = 0, primary: Optional["SimNode"] = None) -> None:
         gp = rospy.get_param
+        self.index = index
+        self.primary = primary or self
+        self.vehicles = int(gp("~vehicles", 1))
+        if self.vehicles < 1:
+            raise ValueError(f"~vehicles must be >= 1, got {self.vehicles}")
+        ns = str(gp("~ns", "")).strip("/")
+        vehicle_ns = "/".join(part for part in (ns, "" if self.vehicles == 1 else f"uav{index}") if part)
+        self.prefix = f"{vehicle_ns}/" if vehicle_ns else ""  # PX4's multi-vehicle namespaces: uav0, uav1, ...
+        tf_prefix = str(gp("~tf_prefix", "")).strip("/") if self.vehicles == 1 else self.prefix.strip("/")
+        self.frame_prefix = f"{tf_prefix}/" if tf_prefix else ""
+        self.map_frame, self.base_frame = f"{self.frame_prefix}map", f"{self.frame_prefix}base_link"
+        self.world_frame = "map" if self.vehicles == 1 else "world"  # the frame of the Gazebo model poses
+        self.instance = int(gp("~instance", 0)) + index
+        if self.instance < 0:
+            raise ValueError(f"~instance must be >= 0, got {self.instance}")
+        model_name = str(gp("~model_name", "iris")).strip()
+        if not model_name:
+            raise ValueError("~model_name must not be empty")
+        spawn = [float(gp(f"~{k}", 0.0)) for k in ("x", "y", "z", "R", "P", "Y")]
+        spawn[1] += float(gp("~spacing", 3.0)) * index
         self.mavros_ns = gp("~mavros_ns", "mavros").strip("/")
         self.rtf = float(gp("~rtf", 1.0))
         self.lockstep = bool(gp("~lockstep", False))
         self.lockstep_timeout = float(gp("~lockstep_timeout", 0.5))
-        rospy.set_param("~lockstep_timeouts", 0)
+        rospy.set_param(self._private("lockstep_timeouts"), 0)
         self.lockstep_cameras = {c.strip() for c in str(gp("~lockstep_cameras", "depth_camera_frontal")).split(",")
                                  if c.strip()}
         self.telemetry_period = 1.0 / float(gp("~telemetry_rate", 50.0))
@@ -138,12 +179,19 @@ class SimNode:
             appearance=str(gp("~appearance", "default")),
             home_geodetic=(float(gp("~home_lat", 47.397742)), float(gp("~home_lon", 8.545594)),
                            float(gp("~home_alt", 488.0))),
-            fc_params=dict(gp("~fcu_params", {}) or {}),
+            # PX4's rcS sets MAV_SYS_ID to instance + 1 (instance 0 keeps the default, 1)
+            fc_params={**({"MAV_SYS_ID": self.instance + 1} if self.instance else {}),
+                       **dict(gp("~fcu_params", {}) or {})},
             gps_noise_sigma=float(gp("~gps_noise_sigma", 0.0)),
-            spawn=tuple(float(gp(f"~{k}", 0.0)) for k in ("x", "y", "z", "R", "P", "Y")),  # type: ignore[arg-type]
+            spawn=tuple(spawn),  # type: ignore[arg-type]
+            model_name=model_name if self.vehicles == 1 else f"{model_name}_{index}",
+            instance=self.instance,
         )
-        self.sim = Simulator(config)
-        self.lock = threading.RLock()
+        self.sim = Simulator(config, share_world_with=primary.sim if primary is not None else None)
+        self.lock = primary.lock if primary is not None else threading.RLock()
+        self.nodes: List[SimNode] = primary.nodes if primary is not None else []  # every vehicle's, primary first
+        self.nodes.append(self)
+        self._static_tfs: List[TransformStamped] = []  # the primary's broadcaster latches them all at once
         self.paused = bool(gp("~start_paused", False))
         self._gate = threading.Condition(self.lock)
         # lockstep: a setpoint may lead sim time by one frame period of the gated cameras, no more
@@ -168,33 +216,49 @@ class SimNode:
         self._next_vfr = 0.0
         self._home_seen: Optional[Tuple[float, float, float]] = None
         # Without lockstep, render in a child process on the other core; lockstep renders in line, since the
-        # controller's answer to a frame has to arrive at that frame's sim time.
+        # controller's answer to a frame has to arrive at that frame's sim time. Several vehicles render in line
+        # too: a worker per vehicle would need the cores the vehicles' controllers run on.
         self.worker = (self.sim.start_render_worker(log_warn=lambda m: rospy.logwarn(f"uav_sim_bridge: {m}"))
-                       if self.cameras_on and bool(gp("~render_process", True)) and not self.lockstep else None)
+                       if self.cameras_on and bool(gp("~render_process", True)) and not self.lockstep
+                       and self.vehicles == 1 else None)
         self._make_interfaces()
-        self.params = MavrosParamPlugin(self.sim.fc.params, self.lock, f"/{self.mavros_ns}", self._log_result)
+        self.params = MavrosParamPlugin(self.sim.fc.params, self.lock, rospy.resolve_name(self._n("")).rstrip("/"),
+                                        self._log_result)
         self.params.pull()  # mavros pulls the FCU's parameters once connected
         # MAVLink endpoint: PX4 SITL's UDP links on the same flight controller.
         self.mavlink: Optional[MavlinkEndpoint] = None
         if bool(gp("~mavlink", True)):
+            i = self.instance
             self.mavlink = MavlinkEndpoint(self, MavlinkConfig.px4_sitl(
-                bind=str(gp("~mavlink_bind", "127.0.0.1")), gcs_port=int(gp("~mavlink_port", 18570)),
+                bind=str(gp("~mavlink_bind", "127.0.0.1")), gcs_port=instance_port(int(gp("~mavlink_port", 18570)), i),
                 gcs_remote_port=int(gp("~mavlink_remote_port", 14550)),
-                offboard_port=int(gp("~mavlink_offboard_port", 14580)),
-                offboard_remote_port=int(gp("~mavlink_offboard_remote_port", 14540)),
-                remote_host=str(gp("~mavlink_remote_host", "127.0.0.1"))),
+                offboard_port=instance_port(int(gp("~mavlink_offboard_port", 14580)), i),
+                offboard_remote_port=instance_port(int(gp("~mavlink_offboard_remote_port", 14540)), i),
+                remote_host=str(gp("~mavlink_remote_host", "127.0.0.1")),
+                system_id=int(self.sim.fc.get_param("MAV_SYS_ID"))),
                 log_info=rospy.loginfo, log_warn=rospy.logwarn)
         inert = str(gp("~inert_launch_args", "")).strip()
-        if inert:
+        if inert and primary is None:
             rospy.loginfo(f"uav_sim_bridge: PX4 launch arguments accepted without effect: {inert}")
-        rospy.loginfo("uav_sim_bridge: seed=%d scenario=%s rtf=%s lockstep=%s cameras=%s; models: %s",
-                      config.seed, config.scenario, self.rtf or "max", self.lockstep, self.cameras_on,
-                      ", ".join(self.sim.model_names()))
+        rospy.loginfo("uav_sim_bridge: %sseed=%d scenario=%s rtf=%s lockstep=%s cameras=%s; models: %s",
+                      f"vehicle {index} ({self.prefix.strip('/')}, MAVLink instance {self.instance}): "
+                      if self.vehicles > 1 else "", config.seed, config.scenario, self.rtf or "max", self.lockstep,
+                      self.cameras_on, ", ".join(self.sim.model_names()))
 
     # --- wiring -------------------------------------------------------------------------------------------
 
+    @property
+    def is_primary(self) -> bool:
+        """This node owns the world, /clock, the Gazebo services and the stepping loop."""
+        return self.primary is self
+
     def _n(self, name: str) -> str:
-        return f"/{self.mavros_ns}/{name}"
+        """A mavros name of this vehicle, relative to the node's namespace."""
+        return f"{self.prefix}{self.mavros_ns}/{name}"
+
+    def _private(self, name: str) -> str:
+        """A private name of this vehicle (``~name``, ``~uav<i>/name`` with several vehicles)."""
+        return f"~{self.prefix}{name}"
 
     def _make_interfaces(self) -> None:
         """Publishers (mavros, Gazebo, cameras, tf), then the setpoint subscriptions, then the services."""
@@ -204,7 +268,14 @@ class SimNode:
 
     def _advertise(self) -> None:
         P = rospy.Publisher
-        self.pub_clock = P("/clock", Clock, queue_size=10)
+        if self.is_primary:
+            self.pub_clock = P("/clock", Clock, queue_size=10)
+            self.pub_models = P("/gazebo/model_states", ModelStates, queue_size=10)
+            self.pub_rtf = P("~real_time_factor", Float64, queue_size=1, latch=True)
+            self.tf = tf2_ros.TransformBroadcaster()
+            self.tf_static = tf2_ros.StaticTransformBroadcaster()
+        else:  # one broadcaster per process: a second latched /tf_static publisher would hide the first's
+            self.tf, self.tf_static = self.primary.tf, self.primary.tf_static
         self.pub_state = P(self._n("state"), State, queue_size=10, latch=True)
         self.pub_ext = P(self._n("extended_state"), ExtendedState, queue_size=10)
         self.pub_pose = P(self._n("local_position/pose"), PoseStamped, queue_size=10)
@@ -220,7 +291,6 @@ class SimNode:
         self.pub_battery = P(self._n("battery"), BatteryState, queue_size=10)
         self.pub_waypoints = P(self._n("mission/waypoints"), WaypointList, queue_size=10, latch=True)
         self.pub_reached = P(self._n("mission/reached"), WaypointReached, queue_size=10)
-        self.pub_models = P("/gazebo/model_states", ModelStates, queue_size=10)
         self.pub_compass = P(self._n("global_position/compass_hdg"), Float64, queue_size=10)
         self.pub_raw_fix = P(self._n("global_position/raw/fix"), NavSatFix, queue_size=10)
         self.pub_raw_vel = P(self._n("global_position/raw/gps_vel"), TwistStamped, queue_size=10)
@@ -231,11 +301,10 @@ class SimNode:
         self.pub_estimator = P(self._n("estimator_status"), EstimatorStatus, queue_size=10)
         self.pub_rc_in = P(self._n("rc/in"), RCIn, queue_size=10)
         self.pub_camera = P(self._n("camera/image_captured"), CameraImageCaptured, queue_size=100)
-        self.pub_rtf = P("~real_time_factor", Float64, queue_size=1, latch=True)
-        self.pub_truth = P("~ground_truth/odom", Odometry, queue_size=50)
+        self.pub_truth = P(self._private("ground_truth/odom"), Odometry, queue_size=50)
         self.cam_pubs = {}
         for spec in self.sim.config.cameras:
-            base = f"/{spec.name}"
+            base = f"{self.prefix}{spec.name}"
             self.cam_pubs[spec.name] = dict(
                 image=P(f"{base}/rgb/image_raw", Image, queue_size=2),
                 info=P(f"{base}/rgb/camera_info", CameraInfo, queue_size=2),
@@ -243,8 +312,6 @@ class SimNode:
                 depth=P(f"{base}/depth/image_raw", Image, queue_size=2),
                 depth_info=P(f"{base}/depth/camera_info", CameraInfo, queue_size=2),
             )
-        self.tf = tf2_ros.TransformBroadcaster()
-        self.tf_static = tf2_ros.StaticTransformBroadcaster()
         self._send_static_tf()
 
     def _subscribe_setpoints(self) -> None:
@@ -285,6 +352,10 @@ class SimNode:
             V(self._n("cmd/trigger_control"), CommandTriggerControl, self._srv_trigger_control),
             V(self._n("set_message_interval"), MessageInterval, self._srv_message_interval),
             V(self._n("set_stream_rate"), StreamRate, self._srv_stream_rate),
+        ]
+        if not self.is_primary:
+            return
+        self._srvs += [
             V("/gazebo/set_model_state", SetModelState, self._srv_set_model_state),
             V("/gazebo/get_model_state", GetModelState, self._srv_get_model_state),
             V("/gazebo/pause_physics", Empty, self._srv_pause),
@@ -293,17 +364,20 @@ class SimNode:
             V("/gazebo/reset_simulation", Empty, self._srv_reset_world),
         ]
 
+    def _optical_frame(self, spec: CameraSpec) -> str:
+        return f"{self.frame_prefix}{spec.name}_optical_frame"
+
     def _send_static_tf(self) -> None:
+        """base_link -> each camera's optical frame; with several vehicles also world -> this vehicle's map."""
         transforms = []
         for spec in self.sim.config.cameras:
             t, q = camera_pose_in_world(spec, (0.0, 0.0, 0.0), frames.IDENTITY_QUAT)
-            msg = TransformStamped()
-            msg.header = sm.header(0.0, "base_link")
-            msg.child_frame_id = f"{spec.name}_optical_frame"
-            msg.transform.translation = rm.vector3(t)
-            msg.transform.rotation = rm.quaternion(q)
-            transforms.append(msg)
-        self.tf_static.sendTransform(transforms)
+            transforms.append(rm.transform(self.base_frame, self._optical_frame(spec), t, q))
+        if self.vehicles > 1:  # the FCU's local frame has its origin on the ground below the vehicle's spawn point
+            transforms.append(rm.transform(self.world_frame, self.map_frame, self.sim.origin, frames.IDENTITY_QUAT))
+        static = self.primary._static_tfs
+        static.extend(transforms)
+        self.tf_static.sendTransform(list(static))
 
     # --- setpoints ---------------------------------------------------------------------------------------
 
@@ -371,7 +445,7 @@ class SimNode:
         rospy.logwarn_throttle(5.0, f"uav_sim_bridge: lockstep: setpoint refused ({count} so far): {reason}")
         if time.monotonic() >= self._next_ahead_report:  # a master call per setpoint would slow a flooding client
             self._next_ahead_report = time.monotonic() + 5.0
-            rospy.set_param("~lockstep_setpoints_ahead", count)
+            rospy.set_param(self._private("lockstep_setpoints_ahead"), count)
 
     def _apply_setpoint(self, sp, t: float) -> None:
         fc = self.sim.fc
@@ -395,13 +469,13 @@ class SimNode:
             if sp is not None:
                 self._apply_setpoint(sp, self.sim.time)
         if outcome is Outcome.TIMED_OUT:
-            rospy.set_param("~lockstep_timeouts", self.lockstep_timeouts)  # read by mission summaries
+            rospy.set_param(self._private("lockstep_timeouts"), self.lockstep_timeouts)  # read by mission summaries
             rospy.logwarn(f"uav_sim_bridge: lockstep: no setpoint for frame t={frame_time:.2f} within "
                           f"{self.lockstep_timeout:g} s wall; frames run free until a fresh setpoint arrives "
                           f"(COM_OF_LOSS_T={float(self.sim.fc.get_param('COM_OF_LOSS_T')):g} s of sim time "
                           "without one is the offboard-loss failsafe)")
         if outcome.waited:
-            self._pacing_reset = True
+            self.primary._pacing_reset = True
 
     # --- services: mavros ---------------------------------------------------------------------------------
 
@@ -571,7 +645,7 @@ class SimNode:
             except KeyError as exc:
                 return GetModelStateResponse(success=False, status_message=str(exc).strip("'\""))
             stamp = self.sim.time
-        return GetModelStateResponse(header=sm.header(stamp, "map"), pose=rm.pose(m.position, m.orientation),
+        return GetModelStateResponse(header=sm.header(stamp, self.world_frame), pose=rm.pose(m.position, m.orientation),
                                      twist=rm.twist(m.linear, m.angular), success=True, status_message="ok")
 
     def _srv_pause(self, req) -> EmptyResponse:
@@ -617,54 +691,51 @@ class SimNode:
             true = self.sim.true_state()
             self.pub_truth.publish(rm.odometry(t, true.position, true.orientation,
                                                frames.rotate_inverse(true.orientation, true.velocity),
-                                               true.angular_velocity))
+                                               true.angular_velocity, frame_id=self.world_frame,
+                                               child_frame_id=self.base_frame))
         est = self.sim.estimated_state()
         true_z = self.sim.true_state().position[2]
         pos, vel, q, w_body = est.position, est.velocity, est.orientation, est.angular_velocity
         home = self.sim.fc.home
         if self.pub_pose.get_num_connections():
-            self.pub_pose.publish(PoseStamped(header=sm.header(t, "map"), pose=rm.pose(pos, q)))
+            self.pub_pose.publish(PoseStamped(header=sm.header(t, self.map_frame), pose=rm.pose(pos, q)))
         if self.pub_vel.get_num_connections():
             twist = rm.twist(vel, frames.rotate(q, w_body))
-            self.pub_vel.publish(TwistStamped(header=sm.header(t, "map"), twist=twist))
+            self.pub_vel.publish(TwistStamped(header=sm.header(t, self.map_frame), twist=twist))
         v_body = frames.rotate_inverse(q, vel)
         if self.pub_vel_body.get_num_connections():
-            self.pub_vel_body.publish(TwistStamped(header=sm.header(t, "base_link"), twist=rm.twist(v_body, w_body)))
+            self.pub_vel_body.publish(TwistStamped(header=sm.header(t, self.base_frame), twist=rm.twist(v_body, w_body)))
         sigma = self.sim.config.gps_noise_sigma
         if self.pub_odom.get_num_connections():
-            self.pub_odom.publish(rm.odometry(t, pos, q, v_body, w_body, sigma))
+            self.pub_odom.publish(rm.odometry(t, pos, q, v_body, w_body, sigma, self.map_frame, self.base_frame))
         if self.pub_imu.get_num_connections():
             a = self.sim.linear_acceleration
             specific_force = frames.rotate_inverse(q, (a[0], a[1], a[2] + 9.81))
-            self.pub_imu.publish(rm.imu(t, "base_link", q, w_body, specific_force))
+            self.pub_imu.publish(rm.imu(t, self.base_frame, q, w_body, specific_force))
         if self.pub_rel_alt.get_num_connections():
             self.pub_rel_alt.publish(Float64(data=pos[2] - home[2]))
         self._publish_gps_extras(t, pos, vel, q)
         if self.pub_global.get_num_connections():
             lat, lon, alt = self.sim.geodetic(pos)
-            self.pub_global.publish(NavSatFix(header=sm.header(t, "base_link"),
+            self.pub_global.publish(NavSatFix(header=sm.header(t, self.base_frame),
                                               status=NavSatStatus(status=NavSatStatus.STATUS_FIX,
                                                                   service=NavSatStatus.SERVICE_GPS),
                                               latitude=lat, longitude=lon, altitude=alt,
                                               position_covariance_type=NavSatFix.COVARIANCE_TYPE_UNKNOWN))
         if self.pub_global_local.get_num_connections():
             above_home = (pos[0] - home[0], pos[1] - home[1], pos[2] - home[2])
-            self.pub_global_local.publish(rm.odometry(t, above_home, q, vel, frames.rotate(q, w_body), sigma))
+            self.pub_global_local.publish(rm.odometry(t, above_home, q, vel, frames.rotate(q, w_body), sigma,
+                                                      self.map_frame, self.base_frame))
         if self.pub_alt.get_num_connections():
             terrain = self.sim.terrain_height_local(pos[0], pos[1])
             true_z -= self.sim.origin[2]
             amsl = self.sim.origin_geodetic[2] + pos[2]
-            self.pub_alt.publish(Altitude(header=sm.header(t, "map"), monotonic=pos[2], amsl=amsl, local=pos[2],
+            self.pub_alt.publish(Altitude(header=sm.header(t, self.map_frame), monotonic=pos[2], amsl=amsl, local=pos[2],
                                           relative=pos[2] - home[2],
                                           terrain=self.sim.origin_geodetic[2] + terrain,
                                           bottom_clearance=true_z - terrain))
         if self.tf.pub_tf.get_num_connections():
-            tf = TransformStamped()
-            tf.header = sm.header(t, "map")
-            tf.child_frame_id = "base_link"
-            tf.transform.translation = rm.vector3(pos)
-            tf.transform.rotation = rm.quaternion(q)
-            self.tf.sendTransform(tf)
+            self.tf.sendTransform(rm.transform(self.map_frame, self.base_frame, pos, q, t))
         landed = int(self.sim.fc.landed_state)
         if landed != self._last_landed or t >= self._next_state:
             # on every change, and at 5 Hz otherwise (as mavros republishes EXTENDED_SYS_STATE)
@@ -680,7 +751,7 @@ class SimNode:
             return
         self._home_seen = home
         lat, lon, alt = self.sim.geodetic(home)
-        hp = HomePosition(header=sm.header(t, "map"), position=rm.point(home),
+        hp = HomePosition(header=sm.header(t, self.map_frame), position=rm.point(home),
                           orientation=rm.quaternion(frames.IDENTITY_QUAT))
         hp.geo.latitude, hp.geo.longitude, hp.geo.altitude = lat, lon, alt
         self.pub_home.publish(hp)
@@ -693,20 +764,20 @@ class SimNode:
         if self.pub_raw_fix.get_num_connections():
             lat, lon, alt = self.sim.geodetic(pos)
             h_acc = max(0.3, 2.0 * self.sim.config.gps_noise_sigma)
-            fix = NavSatFix(header=sm.header(t, "base_link"), latitude=lat, longitude=lon, altitude=alt,
+            fix = NavSatFix(header=sm.header(t, self.base_frame), latitude=lat, longitude=lon, altitude=alt,
                             status=NavSatStatus(status=NavSatStatus.STATUS_FIX, service=NavSatStatus.SERVICE_GPS),
                             position_covariance_type=NavSatFix.COVARIANCE_TYPE_DIAGONAL_KNOWN)
             fix.position_covariance = [h_acc ** 2, 0.0, 0.0, 0.0, h_acc ** 2, 0.0, 0.0, 0.0, 0.25]
             self.pub_raw_fix.publish(fix)
         if self.pub_raw_vel.get_num_connections():
-            self.pub_raw_vel.publish(TwistStamped(header=sm.header(t, "base_link"),
+            self.pub_raw_vel.publish(TwistStamped(header=sm.header(t, self.base_frame),
                                                   twist=rm.twist(vel, (0.0, 0.0, 0.0))))
         if t + 1e-9 >= self._next_vfr:
             self._next_vfr = t + 0.1
             if self.pub_vfr.get_num_connections():
                 ground_speed = math.hypot(vel[0], vel[1])
                 thrust = self.sim.fc.thrust_setpoint / self.sim.vehicle.max_total_thrust
-                self.pub_vfr.publish(VFR_HUD(header=sm.header(t, "base_link"), airspeed=ground_speed,
+                self.pub_vfr.publish(VFR_HUD(header=sm.header(t, self.base_frame), airspeed=ground_speed,
                                              groundspeed=ground_speed, heading=int(round(heading)) % 360,
                                              throttle=min(max(thrust, 0.0), 1.0),
                                              altitude=self.sim.origin_geodetic[2] + pos[2], climb=vel[2]))
@@ -716,7 +787,7 @@ class SimNode:
         self._publish_state(t, force=True)
         self._publish_home(t, force=True)
         self.pub_estimator.publish(EstimatorStatus(
-            header=sm.header(t, "map"), attitude_status_flag=True, velocity_horiz_status_flag=True,
+            header=sm.header(t, self.map_frame), attitude_status_flag=True, velocity_horiz_status_flag=True,
             velocity_vert_status_flag=True, pos_horiz_rel_status_flag=True, pos_horiz_abs_status_flag=True,
             pos_vert_abs_status_flag=True, pos_vert_agl_status_flag=True, const_pos_mode_status_flag=False,
             pred_pos_horiz_rel_status_flag=True, pred_pos_horiz_abs_status_flag=True, gps_glitch_status_flag=False,
@@ -727,7 +798,7 @@ class SimNode:
         self.pub_raw_sats.publish(UInt32(data=12))
         if self.sim.fc.armed:
             self._battery = max(0.0, self._battery - 1.0 / 1800.0)  # ~30 min endurance at hover
-        self.pub_battery.publish(BatteryState(header=sm.header(t, "base_link"), voltage=10.5 + 2.1 * self._battery,
+        self.pub_battery.publish(BatteryState(header=sm.header(t, self.base_frame), voltage=10.5 + 2.1 * self._battery,
                                               percentage=self._battery, present=True,
                                               power_supply_technology=BatteryState.POWER_SUPPLY_TECHNOLOGY_LIPO))
 
@@ -784,7 +855,7 @@ class SimNode:
 
     def _publish_frame(self, spec: CameraSpec, t: float, frame) -> None:
         pubs = self.cam_pubs[spec.name]
-        optical = f"{spec.name}_optical_frame"
+        optical = self._optical_frame(spec)
         if pubs["image"].get_num_connections():
             pubs["image"].publish(sm.bgr_image(frame.bgr, t, optical))
         info_pubs = [pubs[key] for key in ("info", "depth_info") if pubs[key].get_num_connections()]
@@ -812,7 +883,7 @@ class SimNode:
             image = images.popleft()
             lat, lon, alt = self.sim.geodetic(image.position)
             home = self.sim.fc.home or (0.0, 0.0, 0.0)
-            msg = CameraImageCaptured(header=sm.header(image.t, "map"), orientation=rm.quaternion(image.orientation),
+            msg = CameraImageCaptured(header=sm.header(image.t, self.map_frame), orientation=rm.quaternion(image.orientation),
                                       relative_alt=image.position[2] - home[2], image_index=image.index,
                                       capture_result=1, file_url="")
             msg.geo.latitude, msg.geo.longitude, msg.geo.altitude = lat, lon, alt
@@ -821,7 +892,7 @@ class SimNode:
     def _after_step(self, t: float) -> None:
         if self.mavlink is not None:  # MAVLink streams: a float comparison unless one is due
             self.mavlink.tick(t)
-        if t + 1e-9 >= self._next_clock:
+        if self.is_primary and t + 1e-9 >= self._next_clock:
             self._publish_clock(t)
             self._next_clock += self.clock_period
         frame_now = self.cameras_on and any(t + 1e-9 >= due for due in self._frame_due.values())
@@ -843,7 +914,8 @@ class SimNode:
         if t + 1e-9 >= self._next_slow:
             with self.lock:
                 self._publish_slow(t)
-                self._publish_models(t)
+                if self.is_primary:
+                    self._publish_models(t)
             self._next_slow += 1.0
         if self.cameras_on:
             for spec in self.sim.config.cameras:
@@ -866,14 +938,15 @@ class SimNode:
     # --- main loop ----------------------------------------------------------------------------------------
 
     def spin(self) -> None:
-        """Step the simulation until shutdown, pacing to ~rtf."""
+        """Step the simulation (every vehicle of the world) until shutdown, pacing to ~rtf; on the primary."""
         unlimited = self.rtf == 0.0 or self.rtf >= 1000.0
         wall0 = sim0 = 0.0
         rtf_wall, rtf_sim = time.monotonic(), self.sim.time
-        self._publish_state(0.0, force=True)
-        self.pub_waypoints.publish(self._waypoint_list())  # mavros publishes the pulled mission, empty or not
-        self._publish_home(0.0)
-        self._after_step(0.0)
+        for node in self.nodes:
+            node._publish_state(0.0, force=True)
+            node.pub_waypoints.publish(node._waypoint_list())  # mavros publishes the pulled mission, empty or not
+            node._publish_home(0.0)
+            node._after_step(0.0)
         while not rospy.is_shutdown():
             if self.paused:
                 time.sleep(0.005)
@@ -881,9 +954,11 @@ class SimNode:
                 continue
             with self.lock:
                 self.sim.step()
-                self._drain_events()
+                for node in self.nodes:
+                    node._drain_events()
                 t = self.sim.time
-            self._after_step(t)
+            for node in self.nodes:
+                node._after_step(t)
             now = time.monotonic()
             if self._pacing_reset:
                 wall0, sim0 = now, t
@@ -905,15 +980,25 @@ class SimNode:
             self.sim.close()
 
 
+def instance_port(port: int, instance: int) -> int:
+    """A PX4 SITL port of instance 0 moved to instance ``instance`` (its -i adds it); 0 (any) and < 0 (none) stay."""
+    return port + instance if port > 0 else port
+
+
 def main() -> None:
     """Entry point of scripts/sim_node.py."""
     rospy.init_node("uav_sim_bridge")
+    nodes: List[SimNode] = []
     try:
-        node = SimNode()
+        nodes.append(SimNode())
+        nodes += [SimNode(i, nodes[0]) for i in range(1, nodes[0].vehicles)]
     except (ValueError, KeyError) as exc:
         rospy.logfatal(f"uav_sim_bridge: bad configuration: {exc}")
+        for node in reversed(nodes):
+            node.shutdown()
         raise SystemExit(2)
     try:
-        node.spin()
+        nodes[0].spin()
     finally:
-        node.shutdown()
+        for node in reversed(nodes):  # the world's owner last: it disconnects the physics client
+            node.shutdown()

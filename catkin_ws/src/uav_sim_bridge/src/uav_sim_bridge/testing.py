@@ -16,22 +16,27 @@ from geometry_msgs.msg import PoseStamped, TwistStamped
 from mavros_msgs.msg import ExtendedState, PositionTarget, State
 from mavros_msgs.srv import CommandBool, CommandLong, CommandTOL, ParamGet, ParamSet, SetMode
 
+
 WALL_TIMEOUT = 60.0  # s: default bound of every wait
 
 
-class MavrosTestBase(unittest.TestCase):
-    """Subscribes to the mavros topics a flight test needs and offers bounded waits and service helpers."""
+class MavrosVehicle:
+    """One vehicle seen through mavros: the topics a flight test needs, bounded waits and service helpers.
 
-    mavros_ns = "mavros"
+    :param ns: mavros's namespace, e.g. "/mavros" or "/uav1/mavros"
+    :param case: the test case whose assertions (and failure messages) the waits use
+    """
 
-    def setUp(self) -> None:
+    def __init__(self, ns: str, case: unittest.TestCase) -> None:
+        self.ns = ns.rstrip("/")
+        self.case = case
         self.ready: Dict[str, bool] = {"state": False, "extended_state": False, "pose": False, "velocity": False}
         self.state = State()
         self.extended_state = ExtendedState()
         self.pose = PoseStamped()
         self.velocity = TwistStamped()
         self._lock = threading.Lock()
-        ns = f"/{self.mavros_ns}"
+        ns = self.ns
         self._subs = [
             rospy.Subscriber(f"{ns}/state", State, self._cb, "state"),
             rospy.Subscriber(f"{ns}/extended_state", ExtendedState, self._cb, "extended_state"),
@@ -51,16 +56,17 @@ class MavrosTestBase(unittest.TestCase):
         self.land_srv = rospy.ServiceProxy(f"{ns}/cmd/land", CommandTOL)
         self.param_get_srv = rospy.ServiceProxy(f"{ns}/param/get", ParamGet)
         self.param_set_srv = rospy.ServiceProxy(f"{ns}/param/set", ParamSet)
-        self.wait_for(lambda: all(self.ready.values()), 60.0, "all mavros topics ready")
+        self.wait_for(lambda: all(self.ready.values()), 60.0, f"all {ns} topics ready")
 
-    def tearDown(self) -> None:
+    def close(self) -> None:
+        """Stop the setpoint stream and unsubscribe."""
         self.stop_stream()
         for s in self._subs:
             s.unregister()
 
     def _cb(self, msg, name: str) -> None:
         with self._lock:
-            setattr(self, {"pose": "pose", "velocity": "velocity"}.get(name, name), msg)
+            setattr(self, name, msg)
             self.ready[name] = True
 
     # --- the one polling loop -------------------------------------------------------------------------------
@@ -68,7 +74,7 @@ class MavrosTestBase(unittest.TestCase):
     def describe(self) -> str:
         """The vehicle state, for assertion messages."""
         p, v = self.pose.pose.position, self.velocity.twist.linear
-        return (f"mode={self.state.mode} armed={self.state.armed} landed_state={self.extended_state.landed_state} "
+        return (f"{self.ns}: mode={self.state.mode} armed={self.state.armed} landed_state={self.extended_state.landed_state} "
                 f"pos=({p.x:.3f}, {p.y:.3f}, {p.z:.3f}) vel=({v.x:.3f}, {v.y:.3f}, {v.z:.3f}) "
                 f"t_sim={self.pose.header.stamp.to_sec():.2f}")
 
@@ -79,7 +85,7 @@ class MavrosTestBase(unittest.TestCase):
             if predicate():
                 return
             time.sleep(period)
-        self.fail(f"timed out after {timeout:.0f} s waiting for {what}; {self.describe()}")
+        self.case.fail(f"timed out after {timeout:.0f} s waiting for {what}; {self.describe()}")
 
     def sim_sleep(self, seconds: float, timeout: float = WALL_TIMEOUT) -> None:
         """Wait for `seconds` of simulated time (bounded by wall clock)."""
@@ -138,19 +144,19 @@ class MavrosTestBase(unittest.TestCase):
     def set_mode(self, mode: str, expect: bool = True, timeout: float = 20.0) -> None:
         res = self.set_mode_srv(base_mode=0, custom_mode=mode)
         if expect:
-            self.assertTrue(res.mode_sent, f"set_mode {mode} refused; {self.describe()}")
+            self.case.assertTrue(res.mode_sent, f"set_mode {mode} refused; {self.describe()}")
             self.wait_for(lambda: self.state.mode == mode, timeout, f"mode {mode}")
         else:
-            self.assertFalse(res.mode_sent, f"set_mode {mode} was accepted but should be refused; {self.describe()}")
+            self.case.assertFalse(res.mode_sent, f"set_mode {mode} was accepted but should be refused; {self.describe()}")
 
     def arm(self, value: bool = True, expect: bool = True, timeout: float = 20.0) -> None:
         res = self.arming_srv(value=value)
         what = "arm" if value else "disarm"
         if expect:
-            self.assertTrue(res.success, f"{what} refused; {self.describe()}")
+            self.case.assertTrue(res.success, f"{what} refused; {self.describe()}")
             self.wait_for(lambda: self.state.armed == value, timeout, f"armed == {value}")
         else:
-            self.assertFalse(res.success, f"{what} accepted but should be refused; {self.describe()}")
+            self.case.assertFalse(res.success, f"{what} accepted but should be refused; {self.describe()}")
 
     def reset_world(self) -> None:
         """/gazebo/reset_world: vehicle disarmed on the ground at the origin, cubes moved; waits until settled."""
@@ -174,3 +180,22 @@ class MavrosTestBase(unittest.TestCase):
         """Wait until the vehicle is inside the box around target and slower than max_speed."""
         self.wait_for(lambda: self.position_error(target) <= box and self.speed() <= max_speed, timeout,
                       f"hold inside {box} m of {tuple(target)} at speed < {max_speed} m/s")
+
+
+class MavrosTestBase(unittest.TestCase):
+    """A test of the vehicle under ``mavros_ns``: :class:`MavrosVehicle`'s attributes and helpers are the test's
+    own (``self.state``, ``self.arm()``, ``self.wait_for(...)``, ...)."""
+
+    mavros_ns = "mavros"
+
+    def setUp(self) -> None:
+        self.vehicle = MavrosVehicle(f"/{self.mavros_ns}", self)
+
+    def tearDown(self) -> None:
+        self.vehicle.close()
+
+    def __getattr__(self, name: str):
+        # only reached for names the test case itself lacks; "vehicle" guards against recursion before setUp
+        if name == "vehicle":
+            raise AttributeError(name)
+        return getattr(self.vehicle, name)
