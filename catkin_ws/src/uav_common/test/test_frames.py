@@ -67,6 +67,16 @@ def test_camera_mount_optical_axes() -> None:
     assert close(frames.rotate(down, (0.0, 0.0, 1.0)), (0.0, 0.0, -1.0), 1e-12)
 
 
+def test_camera_link_looks_along_its_x_axis_with_z_up() -> None:
+    """<camera>_link (REP-103): x along the view (= the optical z), y left (= -optical x), z up-ish."""
+    link = frames.camera_link_quat(55.0)
+    optical = frames.camera_mount_quat(55.0)
+    assert close(frames.rotate(link, (1.0, 0.0, 0.0)), frames.rotate(optical, (0.0, 0.0, 1.0)), 1e-12)
+    assert close(frames.rotate(link, (0.0, 1.0, 0.0)), frames.rotate(optical, (-1.0, 0.0, 0.0)), 1e-12)
+    assert close(frames.rotate(link, (0.0, 0.0, 1.0)), frames.rotate(optical, (0.0, -1.0, 0.0)), 1e-12)
+    assert frames.rotate(link, (0.0, 0.0, 1.0))[2] > 0.5
+
+
 def test_heading_frame_round_trip() -> None:
     v = frames.heading_frame_to_enu((2.0, 0.0, 0.5), 90 * DEG)
     assert close(v, (0.0, 2.0, 0.5), 1e-12)

@@ -15,6 +15,7 @@ from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 
 from uav_common import frames
 from uav_common.sensor_messages import cloud_to_array, image_to_bgr
+from uav_sim_bridge.cameras import DOWNWARD, FRONTAL
 from uav_sim_bridge.testing import MavrosTestBase
 
 
@@ -82,6 +83,21 @@ class BridgeCamerasTest(MavrosTestBase):
             # depth is rendered through the rgb image's pinhole: the same intrinsics
             self.assertEqual((tuple(info.K), tuple(info.P), tuple(info.D)),
                              (tuple(rgb_info.K), tuple(rgb_info.P), tuple(rgb_info.D)), cam)
+
+    def test_1c_camera_link_frames(self):
+        """base_link -> <camera>_link (at the mount, x along the view) -> <camera>_optical_frame (z along it)."""
+        buffer = tf2_ros.Buffer(rospy.Duration(30.0))
+        tf2_ros.TransformListener(buffer)
+        for spec in (FRONTAL, DOWNWARD):
+            link = buffer.lookup_transform("base_link", f"{spec.name}_link", rospy.Time(0), rospy.Duration(10.0))
+            t = link.transform.translation
+            self.assertEqual(link.header.frame_id, "base_link")
+            np.testing.assert_allclose((t.x, t.y, t.z), spec.mount_xyz, atol=1e-9)
+            optical = buffer.lookup_transform(f"{spec.name}_link", f"{spec.name}_optical_frame", rospy.Time(0),
+                                              rospy.Duration(10.0))
+            r = optical.transform.rotation
+            view_in_link = frames.rotate((r.x, r.y, r.z, r.w), (0.0, 0.0, 1.0))
+            np.testing.assert_allclose(view_in_link, (1.0, 0.0, 0.0), atol=1e-9, err_msg=spec.name)
 
     def test_2_cloud_points_on_a_cube_after_tf2(self):
         buffer = tf2_ros.Buffer(rospy.Duration(30.0))

@@ -165,16 +165,21 @@ def enu_to_heading_frame(v: Sequence[float], yaw: float) -> Vec3:
 
 # --- camera optical frame ---------------------------------------------------------------------------------
 
-def camera_mount_quat(pitch_down_deg: float) -> Quat:
-    """Orientation of a camera *optical* frame in base_link for a camera pitched down by the given angle.
+# The optical frame (z along the view, x right, y down) in the camera's body frame <camera>_link (x along the view,
+# y left, z up: REP-103), the usual fixed rotation between the two.
+OPTICAL_IN_CAMERA_LINK: Quat = quat_from_euler(-math.pi / 2.0, 0.0, -math.pi / 2.0)
 
-    The camera body (x forward along the view) is pitched down about base_link's y axis; the optical frame
-    (z along the view, x right, y down) is the usual fixed rotation of the camera body frame.
-    """
+
+def camera_link_quat(pitch_down_deg: float) -> Quat:
+    """Orientation of a camera's body frame ``<camera>_link`` in base_link, pitched down by the given angle."""
     # base_link pitch is positive nose-down for a rotation about +y in FLU.
-    q_body = quat_from_euler(0.0, math.radians(pitch_down_deg), 0.0)
-    q_optical_in_camera = quat_from_euler(-math.pi / 2.0, 0.0, -math.pi / 2.0)
-    return quat_normalize(quat_multiply(q_body, q_optical_in_camera))
+    return quat_from_euler(0.0, math.radians(pitch_down_deg), 0.0)
+
+
+def camera_mount_quat(pitch_down_deg: float) -> Quat:
+    """Orientation of a camera *optical* frame in base_link for a camera pitched down by the given angle: the
+    camera's body frame (:func:`camera_link_quat`), then :data:`OPTICAL_IN_CAMERA_LINK`."""
+    return quat_normalize(quat_multiply(camera_link_quat(pitch_down_deg), OPTICAL_IN_CAMERA_LINK))
 
 
 def transform_point(translation: Sequence[float], q: Sequence[float], p: Sequence[float]) -> Vec3:

@@ -62,7 +62,7 @@ Published: state (mavros_msgs/State, latched), extended_state, local_position/po
     local_position/velocity_body, local_position/odom, global_position/global (NavSatFix),
     global_position/rel_alt (Float64, m above home), global_position/local (Odometry), home_position/home,
     altitude, imu/data, battery, mission/waypoints (latched), mission/reached; /clock; /tf (map -> base_link),
-    /tf_static (base_link -> camera optical frames); /gazebo/model_states;
+    /tf_static (base_link -> <camera>_link -> <camera>_optical_frame); /gazebo/model_states;
     /depth_camera_frontal/rgb/image_raw (bgr8 112x168, 10 Hz sim), /depth_camera_frontal/rgb/camera_info,
     /depth_camera_frontal/depth/points (organised PointCloud2, optical frame), /depth_camera_frontal/depth/image_raw
     (32FC1, m), /depth_camera_frontal/depth/camera_info (the rgb intrinsics: depth is registered to the image),
@@ -107,7 +107,7 @@ from std_srvs.srv import Empty, EmptyResponse
 from uav_common import frames
 from uav_common import sensor_messages as sm
 from uav_sim_bridge import ros_messages as rm
-from uav_sim_bridge.cameras import CameraSpec, camera_pose_in_world, organised_point_cloud
+from uav_sim_bridge.cameras import CameraSpec, organised_point_cloud
 from uav_sim_bridge.fcu import commands, mission, modes
 from uav_sim_bridge.fcu.mission import MissionItemError
 from uav_sim_bridge.fcu.setpoints import AttitudeSetpoint, SetpointError
@@ -368,11 +368,15 @@ class SimNode:
         return f"{self.frame_prefix}{spec.name}_optical_frame"
 
     def _send_static_tf(self) -> None:
-        """base_link -> each camera's optical frame; with several vehicles also world -> this vehicle's map."""
+        """base_link -> each camera's body frame <camera>_link (REP-103, at the mount, pitched down) -> its optical
+        frame; with several vehicles also world -> this vehicle's map."""
         transforms = []
         for spec in self.sim.config.cameras:
-            t, q = camera_pose_in_world(spec, (0.0, 0.0, 0.0), frames.IDENTITY_QUAT)
-            transforms.append(rm.transform(self.base_frame, self._optical_frame(spec), t, q))
+            link = f"{self.frame_prefix}{spec.name}_link"
+            transforms.append(rm.transform(self.base_frame, link, spec.mount_xyz,
+                                           frames.camera_link_quat(spec.mount_pitch_down_deg)))
+            transforms.append(rm.transform(link, self._optical_frame(spec), (0.0, 0.0, 0.0),
+                                           frames.OPTICAL_IN_CAMERA_LINK))
         if self.vehicles > 1:  # the FCU's local frame has its origin on the ground below the vehicle's spawn point
             transforms.append(rm.transform(self.world_frame, self.map_frame, self.sim.origin, frames.IDENTITY_QUAT))
         static = self.primary._static_tfs
