@@ -86,7 +86,7 @@ def test_every_listed_interface_exists() -> None:
         "gazebo_msgs.msg": ["ModelState", "ModelStates"],
         "gazebo_msgs.srv": ["SetModelState", "GetModelState"],
         "geographic_msgs.msg": ["GeoPoint"],
-        "drone_ml_main.msg": ["DroneState"],
+        "drone_ml_main.msg": ["DroneState", "ControlDebug", "EpisodeStatus"],
     }
     for module, names in wanted.items():
         mod = importlib.import_module(module)

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Dict, List, Optional
 
 from drone_ml_main.protocol import DEBUG_TOPIC, STATUS_TOPIC
+from drone_ml_main.protocol_messages import debug_record
 
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -45,20 +46,21 @@ def _mission_tool():
 
 
 def debug_stream(bag_path: Path) -> Dict[str, object]:
-    """Count and SHA-256 of the debug stream's messages, in order (JSON text as published), up to and without the
-    frame of the episode's last status: the messages after it race the launch's shutdown (rosbag may or may not
-    have written the last one), the ones before it are all in the bag."""
+    """Count and SHA-256 of the debug stream's messages, in order, up to and without the frame of the episode's
+    last status: the messages after it race the launch's shutdown (rosbag may or may not have written the last
+    one), the ones before it are all in the bag. Each message counts as the JSON text of the record it carries
+    (protocol_messages.debug_record), the text the node once published, so the digests stay comparable."""
     import rosbag
 
     digest = hashlib.sha256()
     count = 0
     with rosbag.Bag(str(bag_path)) as bag:
-        statuses = [json.loads(m.data) for _, m, _ in bag.read_messages(topics=["/" + STATUS_TOPIC.lstrip("/")])]
-        t_end = max((float(s["t"]) for s in statuses), default=float("inf"))
+        statuses = [m for _, m, _ in bag.read_messages(topics=["/" + STATUS_TOPIC.lstrip("/")])]
+        t_end = max((float(s.t) for s in statuses), default=float("inf"))
         for _, msg, _ in bag.read_messages(topics=[DEBUG_TOPIC]):
-            if json.loads(msg.data)["t"] >= t_end - 1e-6:
+            if msg.t >= t_end - 1e-6:
                 continue
-            digest.update(msg.data.encode())
+            digest.update(json.dumps(debug_record(msg)).encode())
             digest.update(b"\n")
             count += 1
     return {"messages": count, "sha256": digest.hexdigest(), "until_t": t_end}

@@ -90,13 +90,7 @@ def parse_switches(text: str) -> dict:
         name, sep, raw = item.partition("=")
         if not sep or name not in thesis_mode.BY_NAME:
             raise ValueError(f"{item!r}: expected name=value with a name of {', '.join(thesis_mode.BY_NAME)}")
-        kind = type(thesis_mode.BY_NAME[name].ours)
-        if kind is bool:
-            if raw.lower() not in ("true", "false", "1", "0"):
-                raise ValueError(f"{name} takes true or false, got {raw!r}")
-            values[name] = raw.lower() in ("true", "1")
-        else:
-            values[name] = kind(raw)
+        values[name] = thesis_mode.parse_value(name, raw)
     thesis_mode.effective(False, values)  # checks the types once more
     return values
 

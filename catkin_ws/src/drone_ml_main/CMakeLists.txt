@@ -2,15 +2,16 @@ cmake_minimum_required(VERSION 3.0.2)
 project(drone_ml_main)
 
 find_package(catkin REQUIRED COMPONENTS
-  rospy uav_common message_generation std_msgs geometry_msgs sensor_msgs geographic_msgs mavros_msgs gazebo_msgs)
+  rospy uav_common message_generation std_msgs geometry_msgs sensor_msgs geographic_msgs mavros_msgs gazebo_msgs
+  diagnostic_msgs)
 
 catkin_python_setup()
 
-add_message_files(DIRECTORY msg FILES DroneState.msg)
-generate_messages(DEPENDENCIES std_msgs geometry_msgs geographic_msgs)
+add_message_files(DIRECTORY msg FILES DroneState.msg ControlDebug.msg EpisodeStatus.msg)
+generate_messages(DEPENDENCIES std_msgs geometry_msgs geographic_msgs diagnostic_msgs)
 
 catkin_package(CATKIN_DEPENDS message_runtime rospy uav_common std_msgs geometry_msgs sensor_msgs geographic_msgs
-  mavros_msgs gazebo_msgs)
+  mavros_msgs gazebo_msgs diagnostic_msgs)
 
 # Every node keeps its thesis file name; the devel-space relay catkin writes carries PYTHON_EXECUTABLE (the project
 # venv), so rosrun/roslaunch find torch, pybullet and OpenCV without any activation step. Installed, a node starts

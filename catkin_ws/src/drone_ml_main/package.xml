@@ -26,6 +26,7 @@
   <depend>geographic_msgs</depend>
   <depend>mavros_msgs</depend>
   <depend>gazebo_msgs</depend>
+  <depend>diagnostic_msgs</depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>message_filters</exec_depend>

@@ -69,7 +69,7 @@ def test_markers_without_truth_or_rows():
     assert not _by_ns(arr, mm.NS_UAV)
 
 
-def test_true_targets_from_model_states_and_debug_parsing():
+def test_true_targets_from_model_states():
     poses = []
     for x in (1.0, 2.0, 3.0, 4.0):
         p = Pose()
@@ -77,8 +77,6 @@ def test_true_targets_from_model_states_and_debug_parsing():
         poses.append(p)
     names = ["iris", "target_1", "target_x", "target_0"]
     assert mm.true_targets_from_model_states(names, poses) == {1: (2.0, -2.0, 0.5), 0: (4.0, -4.0, 0.5)}
-    assert mm.parse_debug('{"t": 1.0, "targ_LOC": []}') == {"t": 1.0, "targ_LOC": []}
-    assert mm.parse_debug("[1, 2]") is None and mm.parse_debug("not json") is None
 
 
 def test_path_decimator_and_path():

@@ -1,6 +1,6 @@
 """drone_ml_main.results.plots: the chapter-6 figures from a small synthetic mission bag written here with rosbag.
 
-The bag holds a few seconds of every topic the figures read (control-node debug JSON at 10 Hz with noise, a row
+The bag holds a few seconds of every topic the figures read (control-node debug messages at 10 Hz with noise, a row
 switch and memory / visual guidance frames; cube poses; episode status; FCU and true poses). Each PNG is opened and
 checked to be a real picture of the expected size with non-uniform content.
 """
@@ -19,6 +19,7 @@ from geometry_msgs.msg import Pose, PoseStamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
+from drone_ml_main.protocol_messages import control_debug, episode_status  # noqa: E402
 from drone_ml_main.results import plots  # noqa: E402
 
 
@@ -46,7 +47,8 @@ def _debug(t, sigma, rng):
         if chase and t >= 3.5 else None
     return {"t": round(t, 4), "phase": "chase" if chase else ("scan" if t > 1.0 else "reset"),
             "target": 0 if chase else -1, "mode": mode, "targ_LOC": loc, "pixel_coord": [[-1.0, -1.0]] * 5,
-            "seen": 2, "cmd": [round(0.5 * math.sin(t), 4), round(0.2 * math.cos(t), 4), round(0.1 * t, 4)],
+            "seen": 2, "seen_xy": [list(TRUE[0]), list(TRUE[1])],
+            "cmd": [round(0.5 * math.sin(t), 4), round(0.2 * math.cos(t), 4), round(0.1 * t, 4)],
             "vz_cmd": round(max(-1.0, 3.5 - uav[2]), 4), "h_avg": round(uav[2] + 0.05, 4) if t > 0.5 else None,
             "uav": [round(c, 4) for c in uav], "yaw": round(0.05 * t, 4), "noise": noise, "pid_state": pid}
 
@@ -84,15 +86,17 @@ def write_bag(path, sigma=0.5, duration=6.0, seed=0):
                 p.orientation.w = 1.0
                 ms.pose.append(p)
             bag.write("/gazebo/model_states", ms, stamp(float(s)))
-        status = {"seq": 1, "action": 100, "result": "reset_done", "t": 10.5, "true_targets": [list(p) for p in TRUE]}
-        bag.write("/RL_episode_status", String(data=json.dumps(status)), stamp(0.5))
-        reached = {"seq": 2, "action": 0, "result": "reached", "t": 15.5, "target": 0, "targets_reached": 1}
-        bag.write("/RL_episode_status", String(data=json.dumps(reached)), stamp(5.5))
+        base = {"t_episode": 0.0, "episode": 1, "done_reason": None, "state_cam": [[0.0, 0.0]] * 6}
+        status = dict(base, seq=1, action=100, result="reset_done", t=10.5, targets_reached=0,
+                      true_targets=[list(p) for p in TRUE])
+        bag.write("/RL_episode_status", episode_status(status, stamp(0.5), "map"), stamp(0.5))
+        reached = dict(base, seq=2, action=0, result="reached", t=15.5, target=0, targets_reached=1)
+        bag.write("/RL_episode_status", episode_status(reached, stamp(5.5), "map"), stamp(5.5))
         for k in range(int(duration * 10)):  # debug at 10 Hz
             t = k / 10.0
             d = _debug(t, sigma, rng)
             d["t"] = round(10.0 + t, 4)
-            bag.write("/actuate_RL_choice/debug", String(data=json.dumps(d)), stamp(t))
+            bag.write("/actuate_RL_choice/debug", control_debug(d, stamp(t), "map"), stamp(t))
     return path
 
 

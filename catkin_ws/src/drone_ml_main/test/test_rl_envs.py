@@ -4,7 +4,6 @@ RosTargetEnv runs against FakeControlNode, an in-process stand-in for actuate_RL
 in a FastTargetEnv and answers on the interface of rl.ros_env (state_cam + JSON status), either by calling the link
 directly or over fake rospy publishers / subscribers with the real std_msgs types. No ROS master is needed.
 """
-import json
 import math
 import threading
 import time
@@ -44,14 +43,15 @@ def _strict_check_env(env: gym.Env) -> None:
 class FakeControlNode:
     """actuate_RL_choice.py stand-in: 100 resets, 101 scans (targ_LOC pre-initialised), 0..4 reach targets.
 
-    ``emit_state(list_of_12_floats)`` and ``emit_status(json_text)`` deliver its messages; ``delay_s`` > 0 answers
-    from a timer thread, with the status *before* the new state (the env must wait for a consistent state).
+    ``emit_state(list_of_12_floats)`` and ``emit_status(an EpisodeStatus message)`` deliver its messages;
+    ``delay_s`` > 0 answers from a timer thread, with the status *before* the new state (the env must wait for a
+    consistent state).
     ``final_result`` is the result of the step that reaches the last target ("episode_done" or "reached").
     Episodes ending for another reason are reported as "episode_done" of action ``end_action`` (the real node
     uses -1: it ends the episode on its own).
     """
 
-    def __init__(self, emit_state: Callable[[List[float]], None], emit_status: Callable[[str], None],
+    def __init__(self, emit_state: Callable[[List[float]], None], emit_status: Callable[[Any], None],
                  delay_s: float = 0.0, final_result: str = "episode_done", end_action: Optional[int] = None,
                  travel_model: TravelModel = SIMPLE_MODEL) -> None:
         self.emit_state = emit_state
@@ -74,9 +74,9 @@ class FakeControlNode:
         else:
             self._handle(int(action))
 
-    def _status(self, action: int, result: str, t: float, reached: int, reason: Optional[str]) -> str:
+    def _status(self, action: int, result: str, t: float, reached: int, reason: Optional[str]) -> Any:
         self.seq += 1
-        return EpisodeStatus(self.seq, action, result, t, reached, reason).to_json()
+        return EpisodeStatus(self.seq, action, result, t, reached, reason).to_msg()
 
     def _handle(self, action: int) -> None:
         if action == ACTION_RESET:
@@ -154,13 +154,14 @@ class FakeBus:
 
 def rospy_fake_link() -> ControlNodeLink:
     """connect_rospy over a FakeBus with a FakeControlNode subscribed to RL_choice (real std_msgs messages)."""
-    from std_msgs.msg import Float32MultiArray, Int32, String
+    from std_msgs.msg import Float32MultiArray, Int32
+
+    from drone_ml_main.msg import EpisodeStatus as EpisodeStatusMsg
 
     bus = FakeBus()
     state_pub = bus.publisher("BGRcam_state_env_topic", Float32MultiArray)
-    status_pub = bus.publisher("RL_episode_status", String)
-    node = FakeControlNode(lambda s: state_pub.publish(Float32MultiArray(data=s)),
-                           lambda j: status_pub.publish(String(data=j)))
+    status_pub = bus.publisher("RL_episode_status", EpisodeStatusMsg)
+    node = FakeControlNode(lambda s: state_pub.publish(Float32MultiArray(data=s)), status_pub.publish)
     bus.subscriber("RL_choice", Int32, lambda msg: node.on_action(msg.data))
     link = connect_rospy(publisher_factory=bus.publisher, subscriber_factory=bus.subscriber,
                          param_setter=lambda name, value: (bus.params.__setitem__(name, value),
@@ -424,7 +425,7 @@ def test_ros_env_ends_at_once_when_the_node_ended_the_episode_while_idle():
     env = RosTargetEnv(link=link, nsteps=10)
     env.reset(seed=2)
     sent = len(link.node.actions)  # type: ignore[attr-defined]
-    link.on_status(EpisodeStatus(99, -1, "episode_done", 40.0, 0, protocol.IS_OUT_OF_BONDS).to_json())
+    link.on_status(EpisodeStatus(99, -1, "episode_done", 40.0, 0, protocol.IS_OUT_OF_BONDS).to_msg())
     obs, r, terminated, truncated, info = env.step(0)
     assert terminated and info["done_reason"] == protocol.IS_OUT_OF_BONDS and r == 0.0
     assert len(link.node.actions) == sent                       # nothing published: the episode is over
@@ -440,7 +441,7 @@ def test_ros_env_unknown_target_scores_zero():
 
     def node(action: int) -> None:                              # scripted node: one fixed answer per action
         link.on_state([5.0, 1.0] * 5 + [0.0, 0.0])
-        link.on_status(EpisodeStatus(next(seq), action, answers[action], 0.0, 0, None).to_json())
+        link.on_status(EpisodeStatus(next(seq), action, answers[action], 0.0, 0, None).to_msg())
 
     link = ControlNodeLink(node)
     env = RosTargetEnv(link=link, state_timeout_s=0.1)
@@ -459,19 +460,22 @@ def test_ros_env_step_times_out_with_a_clear_error():
 def test_ros_env_rejects_protocol_violations_and_skips_stale_statuses():
     sent: List[int] = []
     link = ControlNodeLink(sent.append)
-    link.on_status(EpisodeStatus(1, 100, "scan_done", 0.0, 0, None).to_json())
+    link.on_status(EpisodeStatus(1, 100, "scan_done", 0.0, 0, None).to_msg())
     with pytest.raises(ControlNodeError, match="reset_done"):
-        threading.Timer(0.05, link.on_status, (EpisodeStatus(2, 100, "scan_done", 0.0, 0, None).to_json(),)).start()
+        threading.Timer(0.05, link.on_status, (EpisodeStatus(2, 100, "scan_done", 0.0, 0, None).to_msg(),)).start()
         link.request(100, {"reset_done"}, 2.0)
     # a late answer to another action is skipped; the answer to ours is returned
-    threading.Timer(0.02, link.on_status, (EpisodeStatus(3, 4, "reached", 1.0, 1, None).to_json(),)).start()
-    threading.Timer(0.06, link.on_status, (EpisodeStatus(4, 2, "reached", 2.0, 2, None).to_json(),)).start()
+    threading.Timer(0.02, link.on_status, (EpisodeStatus(3, 4, "reached", 1.0, 1, None).to_msg(),)).start()
+    threading.Timer(0.06, link.on_status, (EpisodeStatus(4, 2, "reached", 2.0, 2, None).to_msg(),)).start()
     status = link.request(2, {"reached"}, 2.0)
     assert status.seq == 4 and sent == [100, 2]
-    link.on_status("not json")                                # malformed messages are dropped, not raised
+    link.on_status(EpisodeStatus(5, 2, "flying", 0.0, 0, None).to_msg())  # off-protocol: dropped, not raised
     with pytest.raises(ValueError, match="unknown result"):
-        EpisodeStatus.parse(json.dumps({"seq": 1, "action": 0, "result": "flying", "t_episode": 0,
-                                        "targets_reached": 0, "done_reason": None}))
+        EpisodeStatus.from_msg(EpisodeStatus(1, 0, "flying", 0.0, 0, None).to_msg())
+    with pytest.raises(ValueError, match="unknown done_reason"):
+        EpisodeStatus.from_msg(EpisodeStatus(1, 0, "episode_done", 0.0, 0, "bored").to_msg())
+    assert EpisodeStatus.from_msg(EpisodeStatus(6, 1, "reached", 2.5, 3, None).to_msg()) == \
+        EpisodeStatus(6, 1, "reached", 2.5, 3, None)  # "" on the wire is no done_reason
 
 
 def test_ros_env_connect_times_out_without_a_subscriber():

@@ -1,8 +1,9 @@
 """The words the thesis's nodes exchange: actions (table 5.1), results and done reasons (table 5.3), topic names.
 
 The control node (nodes/actuate_RL_choice.py) reads an action on ``RL_choice`` and answers on
-``RL_episode_status`` with a JSON status whose "result" is one of :data:`RESULTS` and whose "done_reason" is one of
-:data:`DONE_REASONS` or null; the state_cam observation goes out on ``BGRcam_state_env_topic``. The policies
+``RL_episode_status`` with a status (drone_ml_main/EpisodeStatus) whose result is one of :data:`RESULTS` and whose
+done_reason is one of :data:`DONE_REASONS` or ""; the state_cam observation goes out on ``BGRcam_state_env_topic``.
+The typed messages and the records they carry are in :mod:`drone_ml_main.protocol_messages`. The policies
 (nodes/iris_follow_targets.py), the ROS RL environment, the plots and the summary read the same names from here.
 """
 from __future__ import annotations
@@ -42,12 +43,13 @@ DONE_REASONS: Tuple[str, ...] = (IS_OUT_OF_BONDS, IS_UPSIDE_DOWN, IS_DISARMED, T
 
 # --- topics and parameters ---------------------------------------------------------------------------------------
 ACTION_TOPIC = "RL_choice"                  # std_msgs/Int32
-STATUS_TOPIC = "RL_episode_status"          # std_msgs/String, JSON
+STATUS_TOPIC = "RL_episode_status"          # drone_ml_main/EpisodeStatus, latched
 STATE_TOPIC = "BGRcam_state_env_topic"      # std_msgs/Float32MultiArray, state_cam flattened (12 floats)
-DEBUG_TOPIC = "/actuate_RL_choice/debug"    # std_msgs/String, JSON per frontal frame (the control node's ~debug)
+DEBUG_TOPIC = "/actuate_RL_choice/debug"    # drone_ml_main/ControlDebug per frontal frame (the control node's ~debug)
 PREDICTION_TOPIC = "prediction_img"         # sensor_msgs/Image mono8, the U-Net mask
 CONTOUR_TOPIC = "contour_img"               # sensor_msgs/Image bgr8, thesis 4.1.3
 SCENARIO_SEED_PARAM = "RL_scenario_seed"    # int: the target layout of the next reset (set by an RL environment)
 FRONTAL_IMAGE_TOPIC = "/depth_camera_frontal/rgb/image_raw"
 FRONTAL_CLOUD_TOPIC = "/depth_camera_frontal/depth/points"
 DOWNWARD_CLOUD_TOPIC = "/depth_camera_downward/depth/points"
+MAP_FRAME = "map"                           # the local ENU frame of every position the nodes exchange (REP-105)

@@ -61,6 +61,27 @@ def effective(thesis_mode: bool = False, overrides: Optional[Mapping[str, Any]] 
     return values
 
 
+def parse_value(name: str, text: str) -> Any:
+    """The value of switch ``name`` written as ``text`` (:func:`value_text`'s; true/false or 1/0 for a flag),
+    typed as the switch's default; ValueError naming the switches or the expected type otherwise."""
+    if name not in BY_NAME:
+        raise ValueError(f"unknown switch {name!r} (switches: {', '.join(BY_NAME)})")
+    kind = type(BY_NAME[name].ours)
+    if kind is bool:
+        if text.lower() not in ("true", "false", "1", "0"):
+            raise ValueError(f"{name} takes true or false, got {text!r}")
+        return text.lower() in ("true", "1")
+    try:
+        return kind(text)
+    except ValueError as exc:
+        raise ValueError(f"switch {name} must be a {kind.__name__}, got {text!r}") from exc
+
+
+def value_text(value: Any) -> str:
+    """A switch value as text (true / false for a flag), what :func:`parse_value` reads back."""
+    return str(value).lower() if isinstance(value, bool) else str(value)
+
+
 def from_ros() -> Tuple[bool, Dict[str, Any]]:
     """(thesis_mode, effective switches) from the global ROS parameters ``thesis_mode`` and ``switches``."""
     import rospy

@@ -11,15 +11,17 @@ commanded through the thesis's Commander (its DroneState pose, with the thesis 6
 Subscribed: ``RL_choice`` (std_msgs/Int32, actions of table 5.1: 0-4 a targ_LOC row, 100 reset, 101 scan);
     /depth_camera_frontal/rgb/image_raw + /depth_camera_frontal/depth/points (synchronised),
     /depth_camera_downward/depth/points; mavros state, extended_state, local_position/pose and velocity_local.
-Published: ``RL_episode_status`` (std_msgs/String, JSON, latched): {"seq", "action", "result": reached |
-    already_reached | unknown_target | episode_done | reset_done | scan_done, "t": sim s, "t_episode": s since the
-    end of the scan, "targets_reached", "episode", "target", "uav_xy", "uav_true_xy", "target_xy", "done_reason":
-    a table 5.3 check or null, "true_targets": [[x, y], ...] (after a reset), "state_cam", "fallbacks": {"pose_wait",
-    "action_wait", "callback_error"}: how often a bounded wait of this node ran out so far, and failed frames};
+Published: ``RL_episode_status`` (drone_ml_main/EpisodeStatus, latched, stamped with the frame's sim time): seq,
+    action, result (reached | already_reached | unknown_target | episode_done | reset_done | scan_done), t (sim s),
+    t_episode (s since the end of the scan), targets_reached, episode, target, uav_xy, uav_true_xy, target_xy (m),
+    done_reason (a table 5.3 check or ""), true_targets (m, after a reset), state_cam, fallback_pose_wait,
+    fallback_action_wait, fallback_callback_error (how often a bounded wait of this node ran out so far, and failed
+    frames), thesis_mode and switches (after a reset);
     ``BGRcam_state_env_topic`` (std_msgs/Float32MultiArray, state_cam flattened, 12 floats);
     ``prediction_img`` (mono8 U-Net mask) and ``contour_img`` (bgr8, thesis 4.1.3), when someone listens;
-    ``~debug`` (String JSON per frontal frame: targ_LOC, pixel_coord, commands, guidance mode, h_avg: what the
-    figures of chapter 6 plot); mavros/setpoint_raw/local.
+    ``~debug`` (drone_ml_main/ControlDebug per frontal frame, stamped with its sim time, frame ``map``: targ_LOC,
+    pixel_coord, commands (m/s, rad/s), guidance mode, h_avg (m): what the figures of chapter 6 plot);
+    mavros/setpoint_raw/local.
 Services called: mavros set_mode and cmd/arming (OFFBOARD + arm after a reset), /gazebo/set_model_state (the
     cubes), /gazebo/get_model_state (the true UAV position for the summary), /gazebo/unpause_physics (~unpause).
 
@@ -56,7 +58,7 @@ from mavros_msgs.msg import ExtendedState, PositionTarget
 from message_filters import Subscriber as FilterSubscriber
 from message_filters import TimeSynchronizer
 from sensor_msgs.msg import Image, PointCloud2
-from std_msgs.msg import Float32MultiArray, Int32, String
+from std_msgs.msg import Float32MultiArray, Int32
 
 from drone_ml_main import protocol, thesis_mode
 from drone_ml_main.control.altitude_control import AltitudePID, h_avg_from_cloud
@@ -66,9 +68,11 @@ from drone_ml_main.control.episode import Episode, EpisodeConfig, FrameInput, Se
 from drone_ml_main.control.guidance import GuidanceParams, TargetGuidance
 from drone_ml_main.memory.allocation import TargetAllocator
 from drone_ml_main.memory.target_memory import TargetMemory
+from drone_ml_main.msg import ControlDebug, EpisodeStatus
 from drone_ml_main.perception.mask_analysis import contour_image, pixel_coord_from_mask
 from drone_ml_main.perception.projection import (TABLE_2_1_MOUNT, CameraMount, cube_centres_xy, pid_state_from_points,
                                                  store_index, targets_local_from_cloud)
+from drone_ml_main.protocol_messages import control_debug, episode_status
 from drone_ml_main.segmentation.unet import load_model, predict_mask
 from uav_common import frames
 from uav_common.scenarios import scenario_positions
@@ -276,10 +280,10 @@ class ActuateRLChoice:
 
     def _advertise(self) -> None:
         self.pub_state = rospy.Publisher(protocol.STATE_TOPIC, Float32MultiArray, queue_size=10, latch=True)
-        self.pub_status = rospy.Publisher(protocol.STATUS_TOPIC, String, queue_size=50, latch=True)
+        self.pub_status = rospy.Publisher(protocol.STATUS_TOPIC, EpisodeStatus, queue_size=50, latch=True)
         self.pub_pred = rospy.Publisher(protocol.PREDICTION_TOPIC, Image, queue_size=2)
         self.pub_contour = rospy.Publisher(protocol.CONTOUR_TOPIC, Image, queue_size=2)
-        self.pub_debug = rospy.Publisher("~debug", String, queue_size=50)
+        self.pub_debug = rospy.Publisher("~debug", ControlDebug, queue_size=50)
         for service in (self.commander.topic("set_mode"), self.commander.topic("cmd/arming"),
                         "/gazebo/set_model_state"):
             rospy.wait_for_service(service, timeout=60.0)
@@ -322,7 +326,7 @@ class ActuateRLChoice:
     def bgr_points_frontal_callback(self, img: Image, cloud_msg: PointCloud2) -> None:
         """Figure 4.1: mask -> pixel_coord -> targ_LOC -> episode step -> one setpoint stamped with this frame."""
         seen = self._answer_frame(img.header.stamp, lambda t, state: self._frontal(t, state, img, cloud_msg),
-                                  after=self._publish_debug)
+                                  after=lambda seen: self._publish_debug(img.header.stamp, seen))
         if seen is None:
             rospy.logwarn_throttle(5.0, "actuate_RL_choice: frame skipped (no pose yet, or its handling failed)")
             return
@@ -370,7 +374,7 @@ class ActuateRLChoice:
         frame = self._perceive(t, state, pixel_coord, mask, cloud_to_array(cloud_msg))
         result = self.episode.on_frame(frame, self.gate.take())
         for body, state_cam in result.statuses:
-            self._publish_status(body, state_cam)
+            self._publish_status(img.header.stamp, body, state_cam)
         if result.engage:
             self._engage()
         return FrontalSeen(bgr, mask, frame, pixel_coord, result.mode)
@@ -417,13 +421,13 @@ class ActuateRLChoice:
         return {"pose_wait": self.commander.state_wait_timeouts, "action_wait": self.gate.timeouts,
                 "callback_error": self.callback_errors}
 
-    def _publish_status(self, body: Dict[str, Any], state_cam: np.ndarray) -> None:
+    def _publish_status(self, stamp: rospy.Time, body: Dict[str, Any], state_cam: np.ndarray) -> None:
         body = dict(body, fallbacks=self.fallbacks())
         if body["result"] == protocol.RESULT_RESET_DONE:  # what this episode runs with, for its summary
             body.update(thesis_mode=self.thesis_mode, switches=self.switches)
         self.gate.status_sent()
         self.pub_state.publish(Float32MultiArray(data=state_cam.astype(np.float32).ravel().tolist()))
-        self.pub_status.publish(String(data=json.dumps(body)))
+        self.pub_status.publish(episode_status(body, stamp, protocol.MAP_FRAME))
         rospy.loginfo(f"actuate_RL_choice: {body['result']} (action {body['action']}) t={body['t']:.2f} "
                       f"reached={body['targets_reached']} {body.get('done_reason') or ''}")
 
@@ -435,7 +439,7 @@ class ActuateRLChoice:
         else:
             rospy.logwarn_throttle(2.0, "actuate_RL_choice: OFFBOARD/arm refused; retrying next frame")
 
-    def _publish_debug(self, seen: FrontalSeen) -> None:
+    def _publish_debug(self, stamp: rospy.Time, seen: FrontalSeen) -> None:
         """The frame's state on BGRcam_state_env_topic and everything the chapter-6 figures plot on ~debug."""
         frame, pixel_coord, mode = seen.frame, seen.pixel_coord, seen.mode
         ep = self.episode
@@ -450,7 +454,7 @@ class ActuateRLChoice:
                  "uav": [round(c, 4) for c in frame.position], "yaw": round(frame.yaw, 4),
                  "noise": [round(c, 4) for c in frame.noise_xy],
                  "pid_state": np.round(frame.pid_state[seen_row], 4).tolist() if seen_row >= 0 else None}
-        self.pub_debug.publish(String(data=json.dumps(debug)))
+        self.pub_debug.publish(control_debug(debug, stamp, protocol.MAP_FRAME))
 
 
 def main() -> None:

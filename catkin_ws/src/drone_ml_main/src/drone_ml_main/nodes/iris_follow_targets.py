@@ -15,13 +15,13 @@ ROS params (private): ~policy (nearest), ~episodes (1), ~max_steps (nst_eval, 10
 ~noise_sigma (for the summary only),
 ~gps_noise_sigma (likewise), ~appearance (likewise), ~status_timeout (s wall per action, 600), ~simulator_node
 (/uav_sim_bridge: whose ~lockstep_timeouts the summary's fallbacks report).
-Topics: RL_choice (out, Int32), RL_episode_status and BGRcam_state_env_topic (in), actuate_RL_choice/debug (in:
-the final targ_LOC). Service: /gazebo/get_model_state (true cube positions, for the summary).
+Topics: RL_choice (out, Int32), RL_episode_status (in, drone_ml_main/EpisodeStatus) and BGRcam_state_env_topic
+(in), actuate_RL_choice/debug (in, drone_ml_main/ControlDebug: the final targ_LOC). Service:
+/gazebo/get_model_state (true cube positions, for the summary).
 """
 from __future__ import annotations
 
 import dataclasses
-import json
 import threading
 import time
 from pathlib import Path
@@ -29,11 +29,13 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 import rospy
-from std_msgs.msg import Float32MultiArray, Int32, String
+from std_msgs.msg import Float32MultiArray, Int32
 
 from drone_ml_main import protocol, thesis_mode
 from drone_ml_main.atomic_io import atomic_write_json
 from drone_ml_main.control.commander import GAZEBO_GET_MODEL_STATE, model_position
+from drone_ml_main.msg import ControlDebug, EpisodeStatus
+from drone_ml_main.protocol_messages import debug_record, status_record
 from drone_ml_main.results.summary import EpisodeRecord, episode_summary, write_summary
 from drone_ml_main.rl.policies import make_policy
 from drone_ml_main.rl.rewards import known_open_targets
@@ -83,13 +85,13 @@ class FollowTargets:
         self.last_debug_wall = time.monotonic()  # when the control node last answered a frame (its debug message)
         # latched: an action published while the control node's subscription is still connecting is not lost
         self.pub = rospy.Publisher(protocol.ACTION_TOPIC, Int32, queue_size=10, latch=True)
-        rospy.Subscriber(protocol.STATUS_TOPIC, String, self._on_status, queue_size=50)
+        rospy.Subscriber(protocol.STATUS_TOPIC, EpisodeStatus, self._on_status, queue_size=50)
         rospy.Subscriber(protocol.STATE_TOPIC, Float32MultiArray, self._on_state, queue_size=10)
-        rospy.Subscriber(protocol.DEBUG_TOPIC, String, self._on_debug, queue_size=10)
+        rospy.Subscriber(protocol.DEBUG_TOPIC, ControlDebug, self._on_debug, queue_size=10)
         rospy.wait_for_service(GAZEBO_GET_MODEL_STATE, timeout=SERVICE_TIMEOUT_S)
 
-    def _on_status(self, msg: String) -> None:
-        status = json.loads(msg.data)
+    def _on_status(self, msg: EpisodeStatus) -> None:
+        status = status_record(msg)
         with self.cond:
             if "state_cam" in status:
                 self.state_cam = np.asarray(status["state_cam"], dtype=float).reshape(6, 2)
@@ -99,9 +101,9 @@ class FollowTargets:
     def _on_state(self, msg: Float32MultiArray) -> None:
         self.state_cam = np.asarray(msg.data, dtype=float).reshape(6, 2)
 
-    def _on_debug(self, msg: String) -> None:
+    def _on_debug(self, msg: ControlDebug) -> None:
         with self.cond:
-            self.last_debug = json.loads(msg.data)
+            self.last_debug = debug_record(msg)
             self.last_debug_wall = time.monotonic()
             self.cond.notify_all()
 

@@ -2,9 +2,9 @@
 cubes, and the flown path (built by :mod:`drone_ml_main.results.markers`).
 
 Subscribed:
-    /actuate_RL_choice/debug            std_msgs/String, the control node's per-frame JSON: targ_LOC (5 x 2, map ENU,
-                                        [0, 0] = empty row), target (the chosen row, -1 none), uav [x, y, z] (the
-                                        position the control node used: FCU pose + the thesis 6.2.1 noise)
+    /actuate_RL_choice/debug            drone_ml_main/ControlDebug, the control node's frames: targ_LOC (5 x 2, map
+                                        ENU, [0, 0] = empty row), target (the chosen row, -1 none), uav [x, y, z]
+                                        (the position the control node used: FCU pose + the thesis 6.2.1 noise)
     /gazebo/model_states                gazebo_msgs/ModelStates: true cube poses target_0..4
     /uav_sim_bridge/ground_truth/odom   nav_msgs/Odometry: the true UAV pose (the flown path)
 Published:
@@ -22,12 +22,12 @@ from typing import Any, Dict, Optional, Tuple
 import rospy
 from gazebo_msgs.msg import ModelStates
 from nav_msgs.msg import Odometry, Path
-from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from drone_ml_main import protocol
-from drone_ml_main.results.markers import (PathDecimator, build_markers, build_path, parse_debug,
-                                           true_targets_from_model_states)
+from drone_ml_main.msg import ControlDebug
+from drone_ml_main.protocol_messages import debug_record
+from drone_ml_main.results.markers import PathDecimator, build_markers, build_path, true_targets_from_model_states
 
 
 class MissionMarkers:
@@ -45,18 +45,15 @@ class MissionMarkers:
         self._last_path = -math.inf
         self.pub_markers = rospy.Publisher("/mission_markers", MarkerArray, queue_size=2, latch=True)
         self.pub_path = rospy.Publisher("/mission_path", Path, queue_size=2, latch=True)
-        rospy.Subscriber(protocol.DEBUG_TOPIC, String, self._on_debug, queue_size=5)
+        rospy.Subscriber(protocol.DEBUG_TOPIC, ControlDebug, self._on_debug, queue_size=5)
         rospy.Subscriber("/gazebo/model_states", ModelStates, self._on_models, queue_size=2)
         rospy.Subscriber("/uav_sim_bridge/ground_truth/odom", Odometry, self._on_odom, queue_size=20)
 
     def _now(self) -> float:
         return rospy.get_time()
 
-    def _on_debug(self, msg) -> None:
-        d = parse_debug(msg.data)
-        if d is None:
-            return
-        self.debug = d
+    def _on_debug(self, msg: ControlDebug) -> None:
+        self.debug = debug_record(msg)
         self._maybe_publish()
 
     def _on_models(self, msg) -> None:

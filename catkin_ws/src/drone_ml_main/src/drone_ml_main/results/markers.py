@@ -13,7 +13,6 @@ target 1 red, 2 blue, 3 green, 4 magenta, 5 black.
 """
 from __future__ import annotations
 
-import json
 import math
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
@@ -59,15 +58,6 @@ def true_targets_from_model_states(names: Sequence[str], poses: Sequence[Any]) -
         p = pose.position
         out[i] = (float(p.x), float(p.y), float(p.z))
     return out
-
-
-def parse_debug(data: str) -> Optional[Dict[str, Any]]:
-    """The control node's debug JSON as a dict, or None when it is not one."""
-    try:
-        d = json.loads(data)
-    except (TypeError, ValueError):
-        return None
-    return d if isinstance(d, dict) else None
 
 
 def _marker(ns: str, mid: int, mtype: int, frame_id: str, stamp: Any, xyz: Sequence[float],

@@ -2,10 +2,11 @@
 
     python -m drone_ml_main.results.plots OUT/mission.bag [--out OUT/plots] [--matching time|end] [--summary FILE]
 
-Reads (``rosbag``, no ROS master): /actuate_RL_choice/debug (the control node's per-frame JSON: targ_LOC, commands,
-PID_state, h_avg, the position it used and its noise), /gazebo/model_states (true cube poses), /RL_episode_status
-(reset_done true_targets, reached events), /mavros/local_position/pose (FCU estimate) and
-/uav_sim_bridge/ground_truth/odom (true pose). Time axis: simulated (ROS) time of the run, s.
+Reads (``rosbag``, no ROS master): /actuate_RL_choice/debug (drone_ml_main/ControlDebug, the control node's
+frames: targ_LOC, commands, PID_state, h_avg, the position it used and its noise), /gazebo/model_states (true cube
+poses), /RL_episode_status (drone_ml_main/EpisodeStatus: reset_done true_targets, reached events),
+/mavros/local_position/pose (FCU estimate) and /uav_sim_bridge/ground_truth/odom (true pose). Time axis: simulated
+(ROS) time of the run, s.
 
 Figures written into OUT/plots (default: the bag's folder / plots), each a fixed-size PNG:
     fig6_1_targets_xy.png      predicted targ_LOC x and y of each target vs the true cube positions (dotted), with the
@@ -53,6 +54,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.patches import Ellipse, Rectangle  # noqa: E402
 
 from drone_ml_main.protocol import DEBUG_TOPIC, N_TARGETS, RESULT_REACHED, RESULT_RESET_DONE  # noqa: E402
+from drone_ml_main.protocol_messages import debug_record, status_record  # noqa: E402
 from drone_ml_main.results.matching import match_rows, position_rows  # noqa: E402
 
 
@@ -153,24 +155,15 @@ def load_bag(path: Any, summary_path: Optional[Any] = None) -> MissionData:
     with bag:
         for topic, msg, stamp in bag.read_messages(topics=list(TOPICS)):
             if topic == DEBUG_TOPIC:
-                try:
-                    d = json.loads(msg.data)
-                except (ValueError, TypeError):
-                    continue
-                if isinstance(d, dict) and "t" in d:
-                    debug.append(d)
+                debug.append(debug_record(msg))
             elif topic == TOPIC_STATUS:
-                try:
-                    s = json.loads(msg.data)
-                except (ValueError, TypeError):
-                    continue
-                if isinstance(s, dict):
-                    status.append(s)
-                    if s.get("result") == RESULT_RESET_DONE and s.get("true_targets"):
-                        xy = np.full((N_TARGETS, 2), np.nan)
-                        for i, p in enumerate(s["true_targets"][:N_TARGETS]):
-                            xy[i] = p[:2]
-                        targ_events.append((float(s.get("t", stamp.to_sec())), xy))
+                s = status_record(msg)
+                status.append(s)
+                if s["result"] == RESULT_RESET_DONE and s.get("true_targets"):
+                    xy = np.full((N_TARGETS, 2), np.nan)
+                    for i, p in enumerate(s["true_targets"][:N_TARGETS]):
+                        xy[i] = p[:2]
+                    targ_events.append((float(s["t"]), xy))
             elif topic == TOPIC_MODELS:
                 xy = np.full((N_TARGETS, 2), np.nan)
                 for name, pose in zip(msg.name, msg.pose):

@@ -5,11 +5,11 @@ Message interface of the control node (thesis 5.2.3, figure 4.1):
 - ``RL_choice`` (std_msgs/Int32), published here: 0..4 = reach that targ_LOC row, 100 = reset the episode (targets
   moved, UAV back to start_point), 101 = scan (right, left, back; targ_LOC pre-initialised, thesis 6.3.1);
 - ``BGRcam_state_env_topic`` (std_msgs/Float32MultiArray, 12 floats), subscribed: the flattened state_cam;
-- ``RL_episode_status`` (std_msgs/String, JSON), subscribed: ``{"seq": int (one more per completed action),
-  "action": int, "result": "reached" | "already_reached" | "unknown_target" | "episode_done" | "reset_done" |
-  "scan_done", "t_episode": float (sim s since the end of the scan), "targets_reached": int, "done_reason": str |
-  null}`` (other keys are ignored). The node may end an episode on its own (time_is_up in flight, out of bounds,
-  ...) with an ``episode_done`` of action -1: that answers the pending step, or the next one at once.
+- ``RL_episode_status`` (drone_ml_main/EpisodeStatus), subscribed: seq (one more per completed action), action,
+  result (reached | already_reached | unknown_target | episode_done | reset_done | scan_done), t_episode (sim s
+  since the end of the scan), targets_reached, done_reason (a table 5.3 check, "" none); other fields are ignored.
+  The node may end an episode on its own (time_is_up in flight, out of bounds, ...) with an ``episode_done`` of
+  action -1: that answers the pending step, or the next one at once.
 
 reset = publish 100 and wait for ``reset_done``, then 101 and wait for ``scan_done``; step = publish the action and
 wait for the status with a new seq; an ``unknown_target`` answer (empty targ_LOC row) scores 0. Every wait is
@@ -27,7 +27,6 @@ draws the same scenario for the same seed (how rl.evaluate gives every policy th
 """
 from __future__ import annotations
 
-import json
 import logging
 import threading
 import time
@@ -65,15 +64,12 @@ class EpisodeStatus:
     done_reason: Optional[str]
 
     @classmethod
-    def parse(cls, text: str) -> "EpisodeStatus":
-        """Parse the JSON of a status message; ValueError naming the problem for a malformed one."""
-        try:
-            doc = json.loads(text)
-            status = cls(seq=int(doc["seq"]), action=int(doc["action"]), result=str(doc["result"]),
-                         t_episode=float(doc["t_episode"]), targets_reached=int(doc["targets_reached"]),
-                         done_reason=None if doc.get("done_reason") is None else str(doc["done_reason"]))
-        except (ValueError, KeyError, TypeError) as exc:
-            raise ValueError(f"malformed {protocol.STATUS_TOPIC} message ({exc}): {text!r}") from exc
+    def from_msg(cls, msg: Any) -> "EpisodeStatus":
+        """The status of a drone_ml_main/EpisodeStatus message; ValueError naming the problem for a result or a
+        done_reason the protocol does not know."""
+        status = cls(seq=int(msg.seq), action=int(msg.action), result=str(msg.result),
+                     t_episode=float(msg.t_episode), targets_reached=int(msg.targets_reached),
+                     done_reason=str(msg.done_reason) or None)
         if status.result not in protocol.RESULTS:
             raise ValueError(f"{protocol.STATUS_TOPIC}: unknown result {status.result!r}; valid: "
                              f"{', '.join(protocol.RESULTS)}")
@@ -82,17 +78,19 @@ class EpisodeStatus:
                              f"{', '.join(protocol.DONE_REASONS)}")
         return status
 
-    def to_json(self) -> str:
-        """The JSON text of this status (what the control node publishes)."""
-        return json.dumps({"seq": self.seq, "action": self.action, "result": self.result, "t_episode": self.t_episode,
-                           "targets_reached": self.targets_reached, "done_reason": self.done_reason})
+    def to_msg(self) -> Any:
+        """This status as a drone_ml_main/EpisodeStatus message (the fields it has; the others their defaults)."""
+        from drone_ml_main.msg import EpisodeStatus as EpisodeStatusMsg
+
+        return EpisodeStatusMsg(seq=self.seq, action=self.action, result=self.result, t_episode=self.t_episode,
+                                targets_reached=self.targets_reached, done_reason=self.done_reason or "")
 
 
 class ControlNodeLink:
     """Thread-safe mailbox between the environment and the control node's three topics.
 
     ``publish_action(action)`` sends one RL_choice. Subscriber callbacks (any thread) feed :meth:`on_state` (the
-    12 floats of a BGRcam_state_env_topic message) and :meth:`on_status` (the JSON text of an RL_episode_status).
+    12 floats of a BGRcam_state_env_topic message) and :meth:`on_status` (an RL_episode_status message).
     ``close`` (optional) is called by :meth:`close` to unregister subscribers. ``set_scenario_seed`` (optional)
     hands the seed of the next scenario to the control node before a reset.
     """
@@ -123,10 +121,11 @@ class ControlNodeLink:
             self._state_count += 1
             self._cond.notify_all()
 
-    def on_status(self, text: str) -> None:
-        """Store an episode status (JSON text); malformed messages are logged and dropped."""
+    def on_status(self, msg: Any) -> None:
+        """Store an episode status (a drone_ml_main/EpisodeStatus message); one the protocol does not allow is
+        logged and dropped."""
         try:
-            status = EpisodeStatus.parse(text)
+            status = EpisodeStatus.from_msg(msg)
         except ValueError as exc:
             LOG.warning("%s", exc)
             return
@@ -223,7 +222,7 @@ def connect_rospy(action_topic: str = protocol.ACTION_TOPIC, state_topic: str = 
                   subscriber_factory: Optional[Callable[..., Any]] = None,
                   scenario_seed_param: Optional[str] = protocol.SCENARIO_SEED_PARAM,
                   param_setter: Optional[Callable[[str, Any], None]] = None) -> ControlNodeLink:
-    """A :class:`ControlNodeLink` on rospy topics (std_msgs Int32 / Float32MultiArray / String).
+    """A :class:`ControlNodeLink` on rospy topics (std_msgs Int32 / Float32MultiArray, drone_ml_main/EpisodeStatus).
 
     With the default factories (rospy.Publisher / rospy.Subscriber) the node ``node_name`` is initialised when
     rospy is not yet. Before the first action the publisher waits up to ``connect_timeout_s`` wall s for a
@@ -231,7 +230,9 @@ def connect_rospy(action_topic: str = protocol.ACTION_TOPIC, state_topic: str = 
     is the parameter :meth:`RosTargetEnv.reset` sets to its seed, through ``param_setter`` (default rospy.set_param).
     """
     import rospy
-    from std_msgs.msg import Float32MultiArray, Int32, String
+    from std_msgs.msg import Float32MultiArray, Int32
+
+    from drone_ml_main.msg import EpisodeStatus as EpisodeStatusMsg
 
     if publisher_factory is None and subscriber_factory is None and not rospy.core.is_initialized():
         rospy.init_node(node_name, anonymous=False)
@@ -265,7 +266,7 @@ def connect_rospy(action_topic: str = protocol.ACTION_TOPIC, state_topic: str = 
     link = ControlNodeLink(publish, close, seed_setter)
     subscribers.append(make_sub(state_topic, Float32MultiArray, lambda msg: link.on_state(list(msg.data)),
                                 queue_size=10))
-    subscribers.append(make_sub(status_topic, String, lambda msg: link.on_status(msg.data), queue_size=10))
+    subscribers.append(make_sub(status_topic, EpisodeStatusMsg, link.on_status, queue_size=10))
     return link
 
 
