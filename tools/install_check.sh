@@ -50,7 +50,8 @@ install="$ws/install"
 stray="$(find "$install/lib" -name '*_node_test.py' | head -n 3)"
 [ -z "$stray" ] || fail "test nodes installed as programs: $stray"
 for f in share/uav_sim_bridge/config/px4_parameters.json share/drone_ml_main/config/Iris_param.yaml \
-         share/drone_ml_main/segmentation_model/model/unet_weights.pt share/uav_sim_bridge/launch; do
+         share/drone_ml_main/segmentation_model/model/unet_weights.pt share/uav_sim_bridge/launch \
+         share/uav_sim_bridge/urdf/iris.urdf share/uav_sim_bridge/config/scene.rviz; do
   [ -e "$install/$f" ] || fail "not installed: $f"
 done
 

@@ -2,19 +2,20 @@ cmake_minimum_required(VERSION 3.0.2)
 project(uav_sim_bridge)
 
 find_package(catkin REQUIRED COMPONENTS
-  rospy uav_common std_msgs geometry_msgs sensor_msgs nav_msgs rosgraph_msgs geographic_msgs mavros_msgs gazebo_msgs)
+  rospy uav_common std_msgs geometry_msgs sensor_msgs nav_msgs rosgraph_msgs geographic_msgs mavros_msgs gazebo_msgs
+  visualization_msgs)
 
 catkin_python_setup()
 
 catkin_package(CATKIN_DEPENDS rospy uav_common std_msgs geometry_msgs sensor_msgs nav_msgs rosgraph_msgs geographic_msgs
-  mavros_msgs gazebo_msgs)
+  mavros_msgs gazebo_msgs visualization_msgs)
 
 # Devel-space relays carry PYTHON_EXECUTABLE (the project venv): pybullet and pymavlink import without
 # activation. Installed, a node starts with `#!/usr/bin/env python3`: the python3 on PATH must have them.
 file(GLOB NODE_SCRIPTS CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} scripts/*.py)
 catkin_install_python(PROGRAMS ${NODE_SCRIPTS} DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
-install(DIRECTORY launch config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+install(DIRECTORY launch config urdf DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
   uav_common_add_rostests()  # rostests and their test nodes (devel space only)

@@ -27,7 +27,10 @@
   <depend>geographic_msgs</depend>
   <depend>mavros_msgs</depend>
   <depend>gazebo_msgs</depend>
+  <depend>visualization_msgs</depend>
   <exec_depend>tf2_ros</exec_depend>
+  <!-- launch/rviz.launch starts rviz (rviz:=true) with the Iris model (urdf/iris.urdf) and the scene markers -->
+  <exec_depend>rviz</exec_depend>
   <exec_depend>python3-rospkg</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-opencv</exec_depend>

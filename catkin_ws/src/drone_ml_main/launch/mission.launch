@@ -39,6 +39,14 @@
     <arg name="gps_noise_sigma" value="$(arg gps_noise)"/>
     <arg name="output" value="log"/>
   </include>
+  <!-- rviz's scene: robot_description (the Iris) and the terrain and trees (/scene_markers/scene); the cubes are
+       mission_markers' (results/rviz_capture.py starts it), so the scene leaves them out -->
+  <include file="$(find uav_sim_bridge)/launch/rviz.launch">
+    <arg name="seed" value="$(arg seed)"/>
+    <arg name="appearance" value="$(arg appearance)"/>
+    <arg name="cubes" value="false"/>
+    <arg name="rviz" value="false"/>
+  </include>
 
   <node pkg="drone_ml_main" type="actuate_RL_choice.py" name="actuate_RL_choice" output="log" required="true">
     <param name="unpause" value="true"/>

@@ -2,7 +2,8 @@
 
 Modules: :mod:`.config` (WorldConfig, seed streams), :mod:`.terrain` (heightmap, Bullet-identical grid),
 :mod:`.meshes` (primitives), :mod:`.trees`, :mod:`.textures` (terrain texture, baked shadows), :mod:`.shadows`
-(the targets' shadows), :mod:`.world` (:class:`World`: the bodies and targets), :mod:`.iris` (the UAV body).
+(the targets' shadows), :mod:`.world` (:class:`World`: the bodies and targets), :mod:`.iris` (the UAV body),
+:mod:`.scene_mesh` (terrain and trees as plain triangle meshes for rviz).
 Target layouts come from :mod:`uav_common.scenarios` (no pybullet).
 
 Pure Python, no ROS imports. Frame: ``map`` (ENU, z up, m), origin at the UAV spawn point, where the terrain height
@@ -28,8 +29,9 @@ from .config import WorldConfig, default_cache_dir
 from .iris import IRIS_COLLISION_SIZE_M, IRIS_INERTIA_DIAG, IRIS_MASS_KG, create_iris
 from .terrain import TerrainGrid, generate_heightmap
 from .textures import material_tile_paths
-from .world import TARGET_COLOR_RGBA, World
+from .world import TARGET_COLOR_RGBA, TARGET_MODEL_PREFIX, World
 
 
-__all__ = ["IRIS_COLLISION_SIZE_M", "IRIS_INERTIA_DIAG", "IRIS_MASS_KG", "TARGET_COLOR_RGBA", "TerrainGrid", "World",
-           "WorldConfig", "create_iris", "default_cache_dir", "generate_heightmap", "material_tile_paths"]
+__all__ = ["IRIS_COLLISION_SIZE_M", "IRIS_INERTIA_DIAG", "IRIS_MASS_KG", "TARGET_COLOR_RGBA", "TARGET_MODEL_PREFIX",
+           "TerrainGrid", "World", "WorldConfig", "create_iris", "default_cache_dir", "generate_heightmap",
+           "material_tile_paths"]

@@ -15,6 +15,11 @@ from .meshes import box_triangles, cone, flat_mesh
 IRIS_MASS_KG = 1.5
 IRIS_INERTIA_DIAG = (0.029125, 0.029125, 0.055225)  # kg m^2, PX4 SITL iris model
 IRIS_COLLISION_SIZE_M = (0.47, 0.47, 0.11)
+# The light visual's body box and rotor discs, base_link FLU, m (urdf/iris.urdf shows the same in rviz).
+IRIS_VISUAL_BODY_HALF_M = (0.08, 0.06, 0.035)
+IRIS_VISUAL_BODY_CENTRE_M = (-0.02, 0.0, 0.015)
+IRIS_ROTOR_DISC_RADIUS_M = 0.10
+IRIS_ROTOR_DISC_Z_M = 0.07  # disc height above the centre of gravity
 
 
 def _iris_visual_triangles() -> np.ndarray:
@@ -23,10 +28,11 @@ def _iris_visual_triangles() -> np.ndarray:
     The frontal camera sits at x = 0.1 m, the downward one at z = -0.04 m; the body stays behind and above them
     (x <= 0.06 m, z >= -0.02 m), the discs 7 cm above the lens plane, 0.1 m in radius, at the Iris rotor positions.
     """
-    body = box_triangles((0.08, 0.06, 0.035), (-0.02, 0.0, 0.015))
+    body = box_triangles(IRIS_VISUAL_BODY_HALF_M, IRIS_VISUAL_BODY_CENTRE_M)
     parts = [body]
     for sx, sy in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
-        disc = cone(0.07, 0.0001, 0.10, 8, 0.0)  # a flat octagon: a cone of no height, closed below
+        # a flat octagon: a cone of no height, closed below
+        disc = cone(IRIS_ROTOR_DISC_Z_M, 0.0001, IRIS_ROTOR_DISC_RADIUS_M, 8, 0.0)
         disc[:, :, 0] += 0.13 * sx
         disc[:, :, 1] += 0.22 * sy
         parts.append(disc)

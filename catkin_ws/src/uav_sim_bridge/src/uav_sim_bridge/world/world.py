@@ -21,6 +21,7 @@ from .trees import TreeSpec, place_trees
 
 
 TARGET_COLOR_RGBA = (0.85, 0.04, 0.04, 1.0)
+TARGET_MODEL_PREFIX = "target_"  # the targets' Gazebo model names: target_0, target_1, ...
 
 
 class World:
@@ -54,7 +55,7 @@ class World:
         self.tree_kinds: List[str] = [t.shape.kind for t in self._trees]  # 'oak' or 'pine'
         positions = list(target_xy) if target_xy is not None else scenario_positions(cfg.scenario, cfg.seed,
                                                                                      cfg.limits)
-        self.target_names: List[str] = [f"target_{i}" for i in range(len(positions))]
+        self.target_names: List[str] = [f"{TARGET_MODEL_PREFIX}{i}" for i in range(len(positions))]
         self.target_body_ids: List[int] = [self._create_target() for _ in positions]
         self.terrain_body_id = self._create_terrain()
         self._terrain_texture = p.loadTexture(lit_path, physicsClientId=client)
