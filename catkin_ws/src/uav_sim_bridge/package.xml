@@ -38,6 +38,7 @@
   <exec_depend>python3-pymavlink-pip</exec_depend>
   <test_depend>rostest</test_depend>
   <test_depend>rosgraph</test_depend>
+  <test_depend>tf2_msgs</test_depend>
   <test_depend>python3-pytest</test_depend>
   <!-- No rosdep key exists for MAVSDK-Python (a real MAVLink client in mavsdk.test): the *-pip naming is kept
        for when one is added; until then `rosdep install` needs skip-keys="python3-mavsdk-pip" and pip installs it

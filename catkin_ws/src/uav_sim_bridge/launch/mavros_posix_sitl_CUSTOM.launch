@@ -55,6 +55,8 @@
   <arg name="model_name" default="iris" doc="the vehicle's Gazebo model name"/>
   <arg name="vehicles" default="1" doc="vehicles in the world: uav0, uav1, ... (multi_uav.launch sets it)"/>
   <arg name="spacing" default="3.0" doc="m along y between the vehicles' spawn points (several vehicles)"/>
+  <arg name="rviz" default="false" doc="rviz with the Iris, the terrain, trees and cubes (launch/rviz.launch)"/>
+  <arg name="rviz_config" default="$(find uav_sim_bridge)/config/scene.rviz" doc="rviz config (rviz:=true)"/>
   <arg name="output" default="screen"/>
   <arg name="launch_prefix" default="" doc="e.g. a profiler command in front of the node"/>
 
@@ -98,4 +100,14 @@
     <param name="mavlink_offboard_remote_port" value="$(arg mavlink_offboard_remote_port)"/>
     <param name="mavlink_remote_host" type="str" value="$(arg mavlink_remote_host)"/>
   </node>
+  <!-- rviz's scene: the Iris (robot_description), terrain, trees and cubes; with several vehicles in the world frame -->
+  <include if="$(arg rviz)" file="$(find uav_sim_bridge)/launch/rviz.launch">
+    <arg name="seed" value="$(arg seed)"/>
+    <arg name="appearance" value="$(arg appearance)"/>
+    <arg name="shadows" value="$(arg shadows)"/>
+    <arg name="x" value="$(eval x if int(vehicles) == 1 else 0)"/>
+    <arg name="y" value="$(eval y if int(vehicles) == 1 else 0)"/>
+    <arg name="frame_id" value="$(eval ('%s/map' % tf_prefix.strip('/') if tf_prefix.strip('/') else 'map') if int(vehicles) == 1 else 'world')"/>
+    <arg name="rviz_config" value="$(arg rviz_config)"/>
+  </include>
 </launch>

@@ -16,6 +16,7 @@
   <arg name="mavlink" default="true" doc="a MAVLink endpoint per vehicle (instance i)"/>
   <arg name="paused" default="false" doc="start with physics paused"/>
   <arg name="fcu_params" default="{}" doc="PX4 parameter overrides for every vehicle, as a YAML dict"/>
+  <arg name="rviz" default="false" doc="rviz with the scene in the world frame (launch/rviz.launch)"/>
   <arg name="output" default="screen"/>
   <include file="$(find uav_sim_bridge)/launch/mavros_posix_sitl_CUSTOM.launch">
     <arg name="vehicles" value="$(arg n)"/>
@@ -30,6 +31,7 @@
     <arg name="mavlink" value="$(arg mavlink)"/>
     <arg name="paused" value="$(arg paused)"/>
     <arg name="fcu_params" value="$(arg fcu_params)"/>
+    <arg name="rviz" value="$(arg rviz)"/>
     <arg name="output" value="$(arg output)"/>
   </include>
 </launch>
