@@ -21,7 +21,7 @@ APPEARANCE ?= default
 
 .DEFAULT_GOAL := help
 .PHONY: help setup setup-ray build test unit-test rostest demo flight-demo clean mission benchmark-missions benchmark dataset \
-	train-segmentation train-segmentation-thesis eval-segmentation train-rl eval-rl bench-rl fit-travel-model plots rviz goldens ablation install-check
+	train-segmentation train-segmentation-thesis eval-segmentation train-rl eval-rl bench-rl fit-travel-model plots rviz goldens ablation install-check docker-test
 
 help: ## list the targets
 	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-16s %s\n", $$1, $$2}'
@@ -107,6 +107,9 @@ benchmark: setup ## every speed/quality figure measured in one run -> runs/bench
 
 install-check: setup ## build an install space in a temp folder, source only it, run one rostest from it (PKG= TEST=)
 	@bash tools/install_check.sh $(if $(TEST),$(or $(PKG),uav_sim_bridge) $(TEST))
+
+docker-test: ## build the Docker image (docker/Dockerfile) and run make test in it; skipped, with a message, without a Docker engine
+	@bash docker/test.sh
 
 goldens: setup ## fly the golden missions and record them anew (only when behaviour is meant to change; CASES= some)
 	@$(ROS_ENV) && $(VENV_PY) tools/goldens.py record $(CASES)

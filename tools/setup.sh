@@ -1,7 +1,17 @@
 #!/usr/bin/env bash
 # Idempotent workspace setup: Debian packages -> project venv -> catkin build.
 # Each step is skipped when already done, so a second run takes a few seconds.
+#   tools/setup.sh          all three steps (make setup)
+#   tools/setup.sh --deps   the Debian packages and the venv only: they read tools/debian-packages.txt and
+#                           requirements.txt and nothing else, so docker/Dockerfile installs them before it copies the
+#                           source (editing a source file then reuses those layers, torch included)
 set -euo pipefail
+deps_only=0
+case "${1:-}" in
+  "") ;;
+  --deps) deps_only=1 ;;
+  *) echo "usage: tools/setup.sh [--deps]   (--deps: Debian packages and venv only, no catkin build)" >&2; exit 2 ;;
+esac
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 venv="$root/.venv"
@@ -38,6 +48,10 @@ if [ ! -x "$venv/bin/python3" ] || [ ! -f "$stamp" ]; then
   touch "$stamp"
 else
   log "venv up to date"
+fi
+if [ "$deps_only" -eq 1 ]; then
+  log "done: Debian packages and venv (--deps: no catkin build)"
+  exit 0
 fi
 
 # 3. catkin build. PYTHON_EXECUTABLE is the venv's python (a /usr/bin/python3 venv): catkin writes it into
