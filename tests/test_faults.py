@@ -4,23 +4,31 @@ summary that says why and keeps the targets reached before the fault.
 Each case flies a real mission (tools/mission.py) until the first target is reached (OUT/progress.json appears),
 then hurts one node by PID: SIGKILL (roslaunch sees a required node die) or SIGSTOP (a hung control node: the
 simulator's lockstep gate gives up, the policy node notices that no frame is answered any more).
+
+Bad input files cost no flight: a mission whose U-Net weights, agent or parameter catalogue is unusable is refused
+before anything starts, with the file and what is wrong in its summary; a file that only a node finds unusable
+ends the mission at start-up with that node's own words.
 """
 from __future__ import annotations
 
 import importlib.util
 import json
 import os
+import shutil
 import signal
 import threading
 import time
 import xmlrpc.client
 from pathlib import Path
-from typing import Dict
+from typing import Dict, List
 
 import pytest
 import rosgraph
 
-from drone_ml_main import thesis_mode
+from drone_ml_main import params, thesis_mode
+from drone_ml_main.launcher import RosLaunch
+from drone_ml_main.rl import policies
+from drone_ml_main.segmentation import unet
 
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -30,6 +38,7 @@ _spec.loader.exec_module(mission_tool)
 
 FIRST_REACH_WAIT_S = 240.0  # wall s: start-up, take-off, scan and the first target on a loaded 2-core machine
 CLEAN_END_S = 60.0  # wall s from the fault to the summary
+REFUSAL_S = 30.0  # wall s for a mission refused before its start (the files loaded once, nothing launched)
 
 
 def _node_pid(out: Path, node: str) -> int:
@@ -74,6 +83,7 @@ def test_a_killed_node_ends_the_mission_with_its_record(tmp_path: Path, node: st
     s = got["summary"]
     shown = json.dumps({k: s.get(k) for k in ("success", "done_reason", "targets_reached")})
     assert s["success"] is False and s["done_reason"] == f"node_died:{node}", shown
+    assert s["fault"] == f"{node} was killed by SIGKILL", s.get("fault")
     assert s["targets_reached"] >= 1 and s["per_target"], shown
     assert got["to_summary_s"] < CLEAN_END_S, got["to_summary_s"]
     assert json.loads((tmp_path / "mission" / "summary.json").read_text())["done_reason"] == s["done_reason"]
@@ -87,3 +97,130 @@ def test_a_frozen_control_node_ends_the_mission_as_a_lockstep_stall(tmp_path: Pa
     assert s["success"] is False and s["done_reason"] == "lockstep_stall", shown
     assert s["targets_reached"] >= 1 and s["fallbacks"]["lockstep_gate"] >= 1, shown
     assert got["to_summary_s"] < CLEAN_END_S, got["to_summary_s"]
+
+
+# --- bad input files -------------------------------------------------------------------------------------------
+
+def _refused(tmp_path: Path, capsys: pytest.CaptureFixture, *extra: str) -> Dict:
+    """`make mission` with a damaged package file in place: exit 3 at once, nothing started, the summary says why
+    in the one line the tool printed."""
+    out = tmp_path / "mission"
+    started = time.monotonic()
+    rc = mission_tool.main(["--scenario", "vineyard_row", "--seed", "10000", "--out", str(out), "--no-plots", *extra])
+    took = time.monotonic() - started
+    s = json.loads((out / "summary.json").read_text())
+    err = capsys.readouterr().err
+    assert rc == 3 and s["success"] is False and took < REFUSAL_S, (rc, s, took)
+    assert f"mission: refused before the start: {s['fault']}" in err and "Traceback" not in err, err
+    assert "\n" not in s["fault"]
+    assert not (out / "launch.log").exists() and not (out / "ros_master_uri").exists()  # no roslaunch, no node
+    return s
+
+
+@pytest.mark.parametrize("damage,what", [
+    ("truncated", "corrupt or truncated U-Net weights file, torch cannot read it"),
+    ("garbage", "corrupt or truncated U-Net weights file, torch cannot read it"),
+    ("missing", "no U-Net weights at"),
+    ("folder", "is a folder, not a U-Net weights file"),
+])
+def test_unusable_unet_weights_refuse_the_mission(tmp_path: Path, capsys, monkeypatch, damage: str,
+                                                  what: str) -> None:
+    bad = tmp_path / "unet_weights.pt"
+    if damage == "truncated":
+        bad.write_bytes(unet.DEFAULT_MODEL_PATH.read_bytes()[:1000])
+    elif damage == "garbage":
+        bad.write_bytes(bytes(range(256)) * 16)
+    elif damage == "folder":
+        bad.mkdir()
+    monkeypatch.setattr(unet, "DEFAULT_MODEL_PATH", bad)  # as if the package's segmentation_model/model file
+    s = _refused(tmp_path, capsys)
+    assert s["done_reason"] == "bad_input:unet_weights" and str(bad) in s["fault"] and what in s["fault"], s
+
+
+def _agents_copy(tmp_path: Path, name: str) -> Path:
+    folder = tmp_path / "agents"
+    folder.mkdir()
+    for suffix in (".zip", ".zip.sha256", ".json"):
+        shutil.copy(policies.agent_path(name).with_name(name + suffix), folder / (name + suffix))
+    return folder / f"{name}.zip"
+
+
+@pytest.mark.parametrize("name,rehash,what", [
+    ("dqn_thesis", False, "has SHA-256 "),  # a damaged download: refused unread, before it is unpickled
+    ("rl", True, "wasn't a zip-file"),  # damaged, then its hash recorded anew: the load itself fails
+])
+def test_a_corrupt_agent_refuses_the_mission(tmp_path: Path, capsys, monkeypatch, name: str, rehash: bool,
+                                             what: str) -> None:
+    zip_path = _agents_copy(tmp_path, name)
+    zip_path.write_bytes(zip_path.read_bytes()[:4096])
+    if rehash:
+        policies.record_agent_hash(zip_path)
+    monkeypatch.setattr(policies, "DEFAULT_AGENTS_DIR", zip_path.parent)  # as if the package's config/agents
+    s = _refused(tmp_path, capsys, "--policy", name)
+    assert s["done_reason"] == "bad_input:agent" and str(zip_path) in s["fault"] and what in s["fault"], s
+    assert s["policy"] == name
+
+
+@pytest.mark.parametrize("edit,what", [
+    (lambda text: text.replace("\ncct: 7.0 ", "\n# cct deleted "), "missing 'cct' (every key of"),
+    (lambda text: text.replace("yaw_lim: 15.0", "yaw_lim: fifteen"), ": 'yaw_lim' is 'fifteen', expected a number > 0"),
+    (lambda text: text.replace("nst_eval: 10 ", "nst_eval: 0 "), ": 'nst_eval' is 0, expected an integer >= 1"),
+], ids=["missing_key", "not_a_number", "no_steps"])
+def test_a_broken_parameter_catalogue_refuses_the_mission(tmp_path: Path, capsys, monkeypatch, edit, what) -> None:
+    shipped = params.DEFAULT_PARAM_PATH.read_text(encoding="utf-8")
+    bad = tmp_path / "Iris_param.yaml"
+    bad.write_text(edit(shipped), encoding="utf-8")
+    assert bad.read_text(encoding="utf-8") != shipped
+    monkeypatch.setattr(params, "DEFAULT_PARAM_PATH", bad)  # as if the package's config/Iris_param.yaml
+    s = _refused(tmp_path, capsys, "--policy", "waypoint")  # the catalogue is checked for every mission
+    assert s["done_reason"] == "bad_input:params" and s["fault"].startswith(f"parameter file {bad}: "), s
+    assert what in s["fault"], s["fault"]
+
+
+class _Launches(RosLaunch):
+    """RosLaunch that adds a launch file after the mission's and remembers each roslaunch it started."""
+
+    extra: List[str] = []
+    started: List[int] = []
+
+    def __init__(self, args, **kwargs) -> None:
+        super().__init__(list(args[:2]) + self.extra + list(args[2:]), **kwargs)
+
+    def __enter__(self) -> "_Launches":
+        super().__enter__()
+        self.started.append(self.process.pid)
+        return self
+
+
+def _run_with(tmp_path: Path, monkeypatch, launch_args: List[str]) -> Dict:
+    monkeypatch.setattr(_Launches, "extra", launch_args)
+    monkeypatch.setattr(_Launches, "started", [])
+    monkeypatch.setattr(mission_tool, "RosLaunch", _Launches)
+    args = mission_tool.parse(["--scenario", "vineyard_row", "--seed", "10000", "--out", str(tmp_path / "mission"),
+                               "--no-plots", "--timeout", "120"])
+    started = time.monotonic()
+    s = mission_tool.run_mission(args)
+    assert time.monotonic() - started < CLEAN_END_S, s
+    (pgid,) = _Launches.started
+    with pytest.raises(ProcessLookupError):  # roslaunch and everything it started are gone
+        os.killpg(pgid, 0)
+    return s
+
+
+def test_weights_a_node_refuses_end_the_mission_with_its_words(tmp_path: Path, monkeypatch) -> None:
+    """The checks passed (the package's weights are fine) but the control node is handed a damaged file, as its
+    ~model parameter: it stops at start-up, and the summary carries its exit code and its one line."""
+    bad = tmp_path / "damaged.pt"
+    bad.write_bytes(unet.DEFAULT_MODEL_PATH.read_bytes()[:1000])
+    override = tmp_path / "model.launch"
+    override.write_text(f'<launch><param name="/actuate_RL_choice/model" value="{bad}"/></launch>\n')
+    s = _run_with(tmp_path, monkeypatch, [str(override)])
+    assert s["success"] is False and s["done_reason"] == "node_died:actuate_RL_choice", s
+    assert s["fault"].startswith(f"actuate_RL_choice exited with code 2: {bad}: corrupt or truncated U-Net "), s
+    assert s["targets_reached"] == 0
+
+
+def test_a_launch_roslaunch_cannot_read_ends_with_its_error(tmp_path: Path, monkeypatch) -> None:
+    s = _run_with(tmp_path, monkeypatch, ["no_such_file.launch"])
+    assert s["success"] is False and s["done_reason"] == "ended_without_summary", s
+    assert s["fault"].startswith("roslaunch: ") and "no_such_file.launch" in s["fault"], s

@@ -5,8 +5,15 @@
 
 A mission always ends with OUT/summary.json: when a node dies, the simulator stalls or the wall-clock timeout
 passes before the policy node wrote it, the summary is made from its last progress (OUT/progress.json: the targets
-reached so far) with success false and done_reason ``node_died:<node>`` or ``timeout``. The exit code is 0 only
-for a successful mission (3 otherwise, 2 for bad arguments).
+reached so far) with success false, done_reason ``node_died:<node>`` or ``timeout``, and ``fault``: what the log
+says (the node's exit code or signal and its last fatal message). The exit code is 0 only for a successful mission
+(3 otherwise, 2 for bad arguments).
+
+Before anything starts, the files the mission's nodes load are loaded here once (:func:`preflight`): the parameter
+catalogue (config/Iris_param.yaml: every key, every value of the right kind), the U-Net weights and, for the rl and
+dqn_thesis policies, the agent. An unusable one ends the mission at once, no node started, with done_reason
+``bad_input:params``, ``bad_input:unet_weights`` or ``bad_input:agent`` and ``fault`` naming the file and what is
+wrong with it.
 
 Arguments are checked before anything starts. SEED is a world seed: 10000 and up are the evaluation worlds, which
 no data set has used (uav_common.seeds); a seed of a segmentation scene the shipped U-Net was trained or validated
@@ -19,11 +26,12 @@ from __future__ import annotations
 import argparse
 import json
 import re
+import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import List, Optional
+from typing import List, Optional, Tuple
 
 from drone_ml_main import protocol
 from drone_ml_main.atomic_io import atomic_write_json
@@ -34,6 +42,8 @@ from uav_sim_bridge.world.appearance import APPEARANCES
 
 SCENARIOS = ("vineyard_row", "scattered")
 POLICIES = ("nearest", "optimal", "rl", "dqn_thesis", "waypoint")
+NODE_DIED = "node_died"  # done_reason node_died:<node>: roslaunch saw a required node die
+BAD_INPUT = "bad_input"  # done_reason bad_input:<file>: a file the nodes would load is unusable (nothing started)
 
 
 def parse(argv: Optional[List[str]] = None) -> argparse.Namespace:
@@ -98,9 +108,65 @@ def parse_switches(text: str) -> dict:
 def run_mission(args: argparse.Namespace) -> Optional[dict]:
     out = Path(args.out).resolve()
     out.mkdir(parents=True, exist_ok=True)
-    timed_out = False
     for stale in ("summary.json", "mission.bag", "progress.json"):
         (out / stale).unlink(missing_ok=True)
+    started = time.monotonic()
+    refused = preflight(args)
+    if refused:
+        for _, message in refused:
+            print(f"mission: refused before the start: {message}", file=sys.stderr)
+        write_fault_summary(out, args, refused[0][0], "; ".join(message for _, message in refused))
+    else:
+        started = time.monotonic()  # the mission's wall time, without the checks
+        timed_out = fly(args, out)
+        if not (out / "summary.json").exists():
+            fault = fault_reason(out / "launch.log", timed_out)
+            detail = fault_detail(out / "launch.log", fault)
+            print(f"mission: the mission ended without its summary ({fault}{': ' + detail if detail else ''}); "
+                  f"see {out / 'launch.log'}", file=sys.stderr)
+            write_fault_summary(out, args, fault, detail)
+    wall = time.monotonic() - started
+    summary = json.loads((out / "summary.json").read_text())
+    summary["wall_time_total_s"] = round(wall, 1)
+    return summary
+
+
+def preflight(args: argparse.Namespace) -> List[Tuple[str, str]]:
+    """(done_reason, one-line message) for each file the mission's nodes would load that is unusable: the parameter
+    catalogue the launch file loads (drone_ml_main.params.check_catalogue), the U-Net weights of the control node
+    and the agent of an rl / dqn_thesis policy, each loaded as the node loads it. [] when all of them load."""
+    from drone_ml_main import params
+
+    problems = []
+    try:
+        params.check_catalogue(params.load_params())
+    except (ValueError, OSError) as exc:
+        problems.append((f"{BAD_INPUT}:params", str(exc)))
+    if args.policy == "waypoint":  # the GPS-only baseline runs no camera, no U-Net and no agent
+        return problems
+    from drone_ml_main.segmentation import unet
+
+    try:
+        unet.load_checkpoint()
+    except (ValueError, OSError) as exc:
+        problems.append((f"{BAD_INPUT}:unet_weights", str(exc)))
+    if args.policy in ("rl", "dqn_thesis"):  # drone_ml_main.rl.policies.AGENT_POLICIES
+        from drone_ml_main.rl import policies
+
+        try:
+            policies.load_agent(args.policy)
+        except Exception as exc:  # an agent zip is unpickled: whatever it raises, the policy node would die of it
+            text = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+            where = str(policies.agent_path(args.policy))
+            problems.append((f"{BAD_INPUT}:agent", text if where in text else f"agent {where}: "
+                             f"{type(exc).__name__}: {text}"))
+    return problems
+
+
+def fly(args: argparse.Namespace, out: Path) -> bool:
+    """Run the mission's roslaunch until it ends (the policy node wrote the summary, or a required node died);
+    True when it was stopped at the wall-clock timeout."""
+    timed_out = False
     launch_file = "waypoint_mission.launch" if args.policy == "waypoint" else "mission.launch"
     launch_args = ["drone_ml_main", launch_file, f"scenario:={args.scenario}", f"seed:={args.seed}",
                    f"sigma:={args.sigma}", f"gps_noise:={args.gps_noise}", f"out:={out}",
@@ -110,7 +176,6 @@ def run_mission(args: argparse.Namespace) -> Optional[dict]:
                         f"switches:={json.dumps(args.switch_values)}"]
     if args.isolated:
         launch_args.append("mavlink:=false")
-    started = time.monotonic()
     launch = RosLaunch(launch_args, log_path=out / "launch.log")
     if args.isolated:  # each run its own ROS_HOME (logs, roslaunch's run id files); the master port is its own anyway
         launch.env.update(ROS_HOME=str(out / "ros_home"), ROS_LOG_DIR=str(out / "ros_home" / "log"))
@@ -138,31 +203,67 @@ def run_mission(args: argparse.Namespace) -> Optional[dict]:
                 best = capture.best_shot()
                 if best is not None:
                     print(f"mission: rviz screenshot with the camera and the mask: {best}")
-    wall = time.monotonic() - started
-    if not (out / "summary.json").exists():
-        fault = fault_reason(out / "launch.log", timed_out)
-        print(f"mission: the mission ended without its summary ({fault}); see {out / 'launch.log'}", file=sys.stderr)
-        write_fault_summary(out, args, fault)
-    summary = json.loads((out / "summary.json").read_text())
-    summary["wall_time_total_s"] = round(wall, 1)
-    return summary
+    return timed_out
 
 
 _DIED = re.compile(r"REQUIRED process \[([A-Za-z0-9_]+)-\d+\] has died")
+_EXIT_CODE = re.compile(r"process has died \[pid \d+, exit code (-?\d+)")
+_ESCAPES = re.compile(r"\x1b\[[0-9;]*[A-Za-z]|\x1b\][^\x07]*\x07")  # the colours and window title roslaunch writes
+_FATAL = re.compile(r"^\[FATAL\] \[[^\]]*\]: (.+)$")  # rospy.logfatal as it reaches the screen
+_RAISED = re.compile(r"^[A-Za-z_][\w.]*(?:Error|Exception): .+$")  # the last line of a traceback
+_TRACEBACK_LINES = 60  # a dying node's traceback is printed just before roslaunch reports its death
+_LAUNCH_ERROR = re.compile(r"(?:RLException|^roslaunch: error): (.+)$")  # a launch roslaunch could not start
 
 
 def fault_reason(launch_log: Path, timed_out: bool) -> str:
     """Why a mission ended without its summary: the required node roslaunch saw die, else timeout / unknown."""
     text = launch_log.read_text(errors="replace") if launch_log.exists() else ""
-    died = _DIED.search(text)
+    died = _DIED.search(_ESCAPES.sub("", text))
     if died:
-        return f"node_died:{died.group(1)}"
+        return f"{NODE_DIED}:{died.group(1)}"
     return "timeout" if timed_out else "ended_without_summary"
 
 
-def write_fault_summary(out: Path, args: argparse.Namespace, reason: str) -> None:
+def fault_detail(launch_log: Path, reason: str) -> Optional[str]:
+    """What launch.log says about a fault, in one line: for ``node_died:<node>`` the node's exit code (or signal)
+    and its last fatal message (else the last exception printed before it died); roslaunch's own error when it
+    could not start the mission; None when the log says nothing more."""
+    text = launch_log.read_text(errors="replace") if launch_log.exists() else ""
+    lines = [_ESCAPES.sub("", line).strip() for line in text.splitlines()]
+    if reason.startswith(NODE_DIED + ":"):
+        return _death(lines, reason.partition(":")[2])
+    for i, line in enumerate(lines):
+        refused = _LAUNCH_ERROR.search(line)
+        if refused:
+            said = refused.group(1)
+            follow = lines[i + 1] if said.endswith(":") and i + 1 < len(lines) else ""
+            return f"roslaunch: {said} {follow}".strip()
+    return None
+
+
+def _death(lines: List[str], node: str) -> Optional[str]:
+    """'<node> exited with code N: <its last words>' from the lines of launch.log."""
+    at = next((i for i, line in enumerate(lines) if (m := _DIED.search(line)) and m.group(1) == node), None)
+    if at is None:
+        return None
+    code = next((int(m.group(1)) for line in lines[at:at + 3] if (m := _EXIT_CODE.search(line))), None)
+    if code is None:
+        how = "died"
+    elif code < 0 and -code in signal.valid_signals():
+        how = f"was killed by {signal.Signals(-code).name}"
+    else:
+        how = f"exited with code {code}"
+    fatal = [m.group(1) for line in lines[:at] if (m := _FATAL.match(line)) and m.group(1).startswith(f"{node}:")]
+    # a Python traceback ends in exit code 1; a node killed by a signal said nothing, whatever others printed
+    raised = [line for line in lines[max(0, at - _TRACEBACK_LINES):at] if _RAISED.match(line)] if code == 1 else []
+    said = fatal[-1][len(node) + 1:].strip() if fatal else (raised[-1] if raised else "")
+    return f"{node} {how}: {said}" if said else f"{node} {how}"
+
+
+def write_fault_summary(out: Path, args: argparse.Namespace, reason: str, fault: Optional[str] = None) -> None:
     """OUT/summary.json after a fault: the policy node's last progress (targets reached so far) or the bare run,
-    success false, ``done_reason`` the fault; written atomically."""
+    success false, ``done_reason`` the fault, ``fault`` what is known about it (when anything is); written
+    atomically."""
     progress = out / "progress.json"
     summary = json.loads(progress.read_text()) if progress.exists() else {
         "scenario": args.scenario, "policy": args.policy, "seed": args.seed, "appearance": args.appearance,
@@ -170,6 +271,8 @@ def write_fault_summary(out: Path, args: argparse.Namespace, reason: str) -> Non
         "mission_time_s": None, "localization_error_m": {"mean": None, "max": None}, "real_time_factor": None,
         "revisits": 0, "fallbacks": {}}
     summary.update(success=False, done_reason=reason)
+    if fault:
+        summary["fault"] = fault
     atomic_write_json(out / "summary.json", summary, indent=1)
 
 

@@ -1,7 +1,8 @@
 """Bad input files get one clear error naming the file and what is wrong: U-Net weights (truncated, garbage,
-damaged, non-finite), the parameter catalogue (yaml syntax, duplicate or unknown keys), VIA exports (regions off
-the image, absurd coordinates, undecodable files)."""
+damaged, non-finite, unreadable, a folder), the parameter catalogue (yaml syntax, duplicate, unknown or missing
+keys, values of the wrong kind), VIA exports (regions off the image, absurd coordinates, undecodable files)."""
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -78,6 +79,26 @@ def test_non_finite_weights_refused(tmp_path: Path, weights: Path) -> None:
     assert load_model(weights).base_channels == 2  # the good file still loads
 
 
+def test_unreadable_weights_are_named_as_unreadable_not_corrupt(tmp_path: Path, weights: Path) -> None:
+    weights.chmod(0)
+    # root reads any file: the load runs as nobody then (who cannot even enter pytest's tmp folder: also unreadable)
+    as_nobody = (lambda: os.setuid(65534)) if os.geteuid() == 0 else None
+    code = ("import sys\nfrom drone_ml_main.segmentation.unet import load_model\ntry:\n    load_model(sys.argv[1])\n"
+            "except ValueError as exc:\n    print(type(exc).__name__, exc)\n")
+    out = subprocess.run([sys.executable, "-c", code, str(weights)], capture_output=True, text=True, timeout=120,
+                         preexec_fn=as_nobody, env=dict(os.environ, HOME=str(tmp_path)))
+    assert out.returncode == 0 and "Traceback" not in out.stderr, out.stderr
+    assert out.stdout.strip() == f"CheckpointError {weights}: cannot read the U-Net weights file (Permission denied)"
+
+
+def test_a_folder_is_no_weights_file(tmp_path: Path) -> None:
+    with pytest.raises(CheckpointError) as info:
+        load_model(tmp_path)
+    assert _one_line(info.value) == f"{tmp_path} is a folder, not a U-Net weights file"
+    with pytest.raises(FileNotFoundError, match=f"no U-Net weights at {tmp_path}/none.pt: train the segmentation"):
+        load_model(tmp_path / "none.pt")
+
+
 # --- parameter catalogue ----------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("text,where,what", [
@@ -127,6 +148,65 @@ def test_unknown_key_names_the_catalogue_file(tmp_path: Path) -> None:
 def test_shipped_catalogue_has_no_duplicate_key() -> None:
     catalogue = params.load_params()  # the duplicate check runs on the real file too
     assert catalogue.source == params.DEFAULT_PARAM_PATH and catalogue["cct"] == 7.0
+
+
+def _line(f: Path, key: str) -> int:
+    return next(n for n, line in enumerate(f.read_text().splitlines(), 1) if line.startswith(f"{key}:"))
+
+
+def _catalogue(tmp_path: Path, edit) -> Path:
+    f = tmp_path / "Iris_param.yaml"
+    f.write_text(edit(params.DEFAULT_PARAM_PATH.read_text(encoding="utf-8")), encoding="utf-8")
+    return f
+
+
+@pytest.mark.parametrize("old,new,what", [
+    ("\ncct: 7.0 ", "\n#cct: 7.0 ", "missing 'cct' (every key of Iris_param.yaml is required)"),
+    ("yaw_lim: 15.0", "yaw_lim: true", "'yaw_lim' is True, expected a number > 0"),
+    ("p_alt: 3.0", "p_alt: -3.0", "'p_alt' is -3.0, expected a number >= 0"),
+    ("nst_eval: 10 ", "nst_eval: 2.5 ", "'nst_eval' is 2.5, expected an integer >= 1"),
+    ("start_point: [0.0, 0.0, 2.5]", "start_point: [0.0, 2.5]", "'start_point' is [0.0, 2.5], expected a list of 3"),
+    ("frontal_camera_size: [112, 168]", "frontal_camera_size: [112, -1]", "expected [width, height], integers >= 1"),
+    ("unet_from_logits: false", "unet_from_logits: 0", "'unet_from_logits' is 0, expected true or false"),
+    ("agent: dqn ", "agent: '' ", "'agent' is '', expected a non-empty string"),
+    ("  constant: 250.0", "  constant: many", "'reward_all_target_reached' is {'constant': 'many'"),
+    ("x_min: -2.0 ", "x_min: 30.0 ", "'x_min' (30.0) is not below 'x_max' (22.0)"),
+])
+def test_catalogue_with_a_missing_key_or_a_bad_value(tmp_path: Path, old: str, new: str, what: str) -> None:
+    f = _catalogue(tmp_path, lambda text: text.replace(old, new))
+    with pytest.raises(params.ParamFileError) as info:
+        params.check_catalogue(params.load_params(f))
+    message = _one_line(info.value)
+    assert message.startswith(f"parameter file {f}: ") and what in message, message
+
+
+def test_every_problem_of_a_catalogue_in_one_line(tmp_path: Path) -> None:
+    f = _catalogue(tmp_path, lambda text: text.replace("\ncct: 7.0 ", "\n#").replace("h_avg_des: 3.5", "h_avg_des: x"))
+    with pytest.raises(params.ParamFileError) as info:
+        params.check_catalogue(params.load_params(f))
+    assert _one_line(info.value) == (f"parameter file {f}: missing 'cct' (every key of Iris_param.yaml is required); "
+                                     f"line {_line(f, 'h_avg_des')}: 'h_avg_des' is 'x', expected a number > 0")
+
+
+@pytest.fixture
+def fresh_catalogue():
+    params._default_catalogue.cache_clear()
+    yield
+    params._default_catalogue.cache_clear()  # monkeypatch has put the package path back by now
+
+
+def test_a_broken_package_catalogue_stops_its_first_reader(tmp_path: Path, monkeypatch, fresh_catalogue) -> None:
+    """The nodes read it through get_param at start-up: a ValueError there is their one-line exit 2."""
+    f = _catalogue(tmp_path, lambda text: text.replace("cct: 7.0", "cct: seven"))
+    monkeypatch.setattr(params, "DEFAULT_PARAM_PATH", f)
+    with pytest.raises(params.ParamFileError, match=f"^parameter file {f}: line {_line(f, 'cct')}: 'cct' is 'seven', "):
+        params.get_param("yaw_lim")  # any key: the whole catalogue is checked on its first read
+
+
+def test_the_schema_is_the_shipped_catalogue() -> None:
+    catalogue = params.load_params()
+    assert set(params.SCHEMA) == set(catalogue)
+    params.check_catalogue(catalogue)
 
 
 # --- VIA exports ------------------------------------------------------------------------------------------------

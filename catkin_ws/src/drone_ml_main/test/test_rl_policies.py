@@ -226,6 +226,7 @@ def test_a_shipped_agent_with_one_byte_changed_is_refused_naming_the_file(tmp_pa
     with pytest.raises(AgentIntegrityError, match=re.escape(str(zip_path))) as err:
         load_agent("rl", agents_dir=tmp_path)
     assert "sha256sum rl.zip > rl.zip.sha256" in str(err.value)  # how to record a deliberate retraining
+    assert isinstance(err.value, ValueError)  # what the policy node stops on with one line (exit 2)
 
 
 def test_a_shipped_agent_without_a_recorded_hash_is_refused(tmp_path, monkeypatch):

@@ -135,10 +135,101 @@ def _yaml_problem(exc: yaml.YAMLError) -> str:
     return text or str(exc).splitlines()[0]
 
 
+# --- What a catalogue must hold ----------------------------------------------------------------------------------
+# Every key the package reads, with the kind of value it must have. check_catalogue refuses a catalogue that misses
+# one or holds a value of the wrong kind, naming the file, the line and the key: tools/mission.py runs it before a
+# mission starts, and the package catalogue is checked on its first read, so a node stops at start-up with that one
+# line rather than on a KeyError or TypeError inside a callback in flight.
+_KIND_NAMES: Dict[str, str] = {
+    "number": "camera_x_targ start_yaw x_max x_min y_max y_min z_max z_min reward_target_reached "
+              "reward_out_of_bounds reward_upside_down reward_action_out_of_bounds",
+    "non_negative": "p_alt d_alt p_tx p_ty_far p_ty_near x_min_lim x_max_lim y_max_lim y_min_lim position_noise_sigma",
+    "positive": "frontal_camera_rate frontal_camera_hfov downward_camera_rate downward_camera_hfov linvel_const "
+                "angvel_const linvel_const_s angvel_const_s pos_toll vel_toll publishkey_rate buff_toll targ_LOC_toll "
+                "cct yaw_lim pos_toll_outer vel_toll_outer h_avg_des actuatecomm_rate cubes_toll pos_toll_RL "
+                "yaw_rate_search time_limit max_roll max_pitch service_timeout",
+    "count": "unet_buffer_size unet_epochs unet_batch_size buffer_matrix_length n_actions nepisodes nsteps nep_eval "
+             "nst_eval memory batch_size",
+    "seed": "noise_seed",
+    "vec3": "frontal_camera_rpy frontal_camera_xyz downward_camera_rpy downward_camera_xyz start_point",
+    "size": "frontal_camera_size downward_camera_size",
+    "text": "unet_optimizer unet_loss agent",
+    "flag": "unet_from_logits",
+    "formula": "reward_all_target_reached",
+}
+#: yaml key -> kind of value (a key of _KINDS)
+SCHEMA: Dict[str, str] = {name: kind for kind, names in _KIND_NAMES.items() for name in names.split()}
+#: (low, high): the workspace limits must leave a workspace
+ORDERED: Tuple[Tuple[str, str], ...] = (("x_min", "x_max"), ("y_min", "y_max"), ("z_min", "z_max"))
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _is_integer(value: Any) -> bool:  # as get_int reads it: 15 or 15.0
+    return _is_number(value) and float(value).is_integer()
+
+
+_KINDS: Dict[str, Tuple[Any, str]] = {
+    "number": (_is_number, "a finite number"),
+    "non_negative": (lambda v: _is_number(v) and v >= 0, "a number >= 0"),
+    "positive": (lambda v: _is_number(v) and v > 0, "a number > 0"),
+    "count": (lambda v: _is_integer(v) and v >= 1, "an integer >= 1"),
+    "seed": (lambda v: _is_integer(v) and v >= 0, "an integer >= 0"),
+    "vec3": (lambda v: isinstance(v, list) and len(v) == 3 and all(map(_is_number, v)), "a list of 3 numbers"),
+    "size": (lambda v: isinstance(v, list) and len(v) == 2 and all(_is_integer(x) and x >= 1 for x in v),
+             "[width, height], integers >= 1"),
+    "text": (lambda v: isinstance(v, str) and v.strip() != "", "a non-empty string"),
+    "flag": (lambda v: isinstance(v, bool), "true or false"),
+    "formula": (lambda v: isinstance(v, dict) and set(v) == {"constant", "time_sq_coeff"}
+                and all(map(_is_number, v.values())), "{constant: number, time_sq_coeff: number}"),
+}
+
+
+def check_catalogue(catalogue: Dict[str, Any]) -> None:
+    """Refuse a catalogue that misses a key of :data:`SCHEMA`, holds a value of the wrong kind there, or whose
+    workspace limits leave no workspace (:data:`ORDERED`): ParamFileError naming the file and every problem, with
+    the line of each bad value. Keys beyond SCHEMA are not checked (load_params also reads partial test files)."""
+    source = getattr(catalogue, "source", None)
+    problems = []
+    missing = [key for key in SCHEMA if key not in catalogue]
+    if missing:
+        problems.append(f"missing {', '.join(repr(k) for k in missing)} (every key of {DEFAULT_PARAM_PATH.name} "
+                        f"is required)")
+    for key, kind in SCHEMA.items():
+        accepts, expected = _KINDS[kind]
+        if key in catalogue and not accepts(catalogue[key]):
+            problems.append(f"{_line_of(source, key)}'{key}' is {catalogue[key]!r}, expected {expected}")
+    for low, high in ORDERED:
+        if all(_is_number(catalogue.get(k)) for k in (low, high)) and catalogue[low] >= catalogue[high]:
+            problems.append(f"{_line_of(source, low)}'{low}' ({catalogue[low]}) is not below '{high}' "
+                            f"({catalogue[high]})")
+    if problems:
+        where = f"parameter file {source}" if source is not None else "parameter dict"
+        raise ParamFileError(f"{where}: " + "; ".join(problems))
+
+
+def _line_of(source: Optional[Path], key: str) -> str:
+    """'line N: ' of a top-level key in the yaml file, or '' when it cannot be told."""
+    if source is None:
+        return ""
+    try:
+        lines = Path(source).read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError):
+        return ""
+    for number, line in enumerate(lines, 1):
+        if line.split(":", 1)[0] == key:
+            return f"line {number}: "
+    return ""
+
+
 @functools.lru_cache(maxsize=1)
 def _default_catalogue() -> Dict[str, Any]:
     # Read once per process: get_param runs inside callbacks. Callers only ever get deep copies of values.
-    return _read_yaml(DEFAULT_PARAM_PATH)
+    catalogue = _read_yaml(DEFAULT_PARAM_PATH)
+    check_catalogue(catalogue)
+    return catalogue
 
 
 def canonical_name(name: str) -> str:

@@ -72,8 +72,9 @@ def agent_metadata_path(name: str, agents_dir: Optional[Union[str, Path]] = None
     return Path(agents_dir if agents_dir is not None else DEFAULT_AGENTS_DIR) / f"{name}.json"
 
 
-class AgentIntegrityError(RuntimeError):
-    """A shipped agent zip differs from its recorded SHA-256 (or has none): it is not unpickled."""
+class AgentIntegrityError(ValueError):
+    """A shipped agent zip differs from its recorded SHA-256 (or has none): it is not unpickled. A ValueError, as
+    every unusable input file of the package is (CheckpointError, ParamFileError): a node stops on it with one line."""
 
 
 def agent_hash_path(zip_path: Union[str, Path]) -> Path:

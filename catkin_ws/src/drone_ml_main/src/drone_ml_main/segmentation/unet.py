@@ -205,13 +205,11 @@ def load_checkpoint(path: Optional[PathLike] = None) -> Tuple[UNet, Dict[str, An
 
     :param path: checkpoint file (default: segmentation_model/model/unet_weights.pt of this package).
     Raises FileNotFoundError, naming the training command, when the file is missing, and CheckpointError (a
-    ValueError) naming the file when it is truncated, corrupt, not a checkpoint of this package, or its weights
-    do not fit the network or are not finite.
+    ValueError) naming the file when it cannot be read (a folder, no permission), is truncated, corrupt, not a
+    checkpoint of this package, or its weights do not fit the network or are not finite.
     """
     target = DEFAULT_MODEL_PATH if path is None else Path(path)
-    if not target.is_file():
-        raise FileNotFoundError(f"no U-Net weights at {target}: train the segmentation model first "
-                                f"(`{TRAIN_COMMAND}`, or segmentation_model/model/train_model.py --out {target})")
+    _check_readable(target)
     payload = _read_payload(target)
     try:
         model = UNet(**payload["config"])
@@ -227,6 +225,21 @@ def load_checkpoint(path: Optional[PathLike] = None) -> Tuple[UNet, Dict[str, An
 
 
 _REMEDY = f"restore the shipped file from git or retrain with `{TRAIN_COMMAND}`"
+
+
+def _check_readable(target: Path) -> None:
+    """FileNotFoundError (naming the training command) or CheckpointError when ``target`` cannot be opened, so a
+    folder or a file without read permission is named as such, not reported as corrupt (nor as a traceback)."""
+    try:
+        with open(target, "rb") as f:
+            f.read(1)
+    except (FileNotFoundError, NotADirectoryError):
+        train = f"`{TRAIN_COMMAND}`, or segmentation_model/model/train_model.py --out {target}"
+        raise FileNotFoundError(f"no U-Net weights at {target}: train the segmentation model first ({train})") from None
+    except IsADirectoryError:
+        raise CheckpointError(f"{target} is a folder, not a U-Net weights file") from None
+    except OSError as exc:
+        raise CheckpointError(f"{target}: cannot read the U-Net weights file ({exc.strerror or exc})") from None
 
 
 def _first_line(exc: BaseException, limit: int = 160) -> str:
