@@ -20,6 +20,7 @@ import tempfile
 from pathlib import Path
 from typing import Dict, List, Optional
 
+from drone_ml_main.names import resolve
 from drone_ml_main.protocol import DEBUG_TOPIC, STATUS_TOPIC
 from drone_ml_main.protocol_messages import debug_record
 
@@ -55,9 +56,9 @@ def debug_stream(bag_path: Path) -> Dict[str, object]:
     digest = hashlib.sha256()
     count = 0
     with rosbag.Bag(str(bag_path)) as bag:
-        statuses = [m for _, m, _ in bag.read_messages(topics=["/" + STATUS_TOPIC.lstrip("/")])]
+        statuses = [m for _, m, _ in bag.read_messages(topics=[resolve(STATUS_TOPIC)])]
         t_end = max((float(s.t) for s in statuses), default=float("inf"))
-        for _, msg, _ in bag.read_messages(topics=[DEBUG_TOPIC]):
+        for _, msg, _ in bag.read_messages(topics=[resolve(DEBUG_TOPIC)]):
             if msg.t >= t_end - 1e-6:
                 continue
             digest.update(json.dumps(debug_record(msg)).encode())

@@ -36,6 +36,7 @@ from typing import List, Optional, Tuple
 from drone_ml_main import protocol
 from drone_ml_main.atomic_io import atomic_write_json
 from drone_ml_main.launcher import RosLaunch, wait_for_master_topic
+from drone_ml_main.names import resolve
 from uav_common import seeds
 from uav_sim_bridge.world.appearance import APPEARANCES
 
@@ -184,7 +185,7 @@ def fly(args: argparse.Namespace, out: Path) -> bool:
         capture = None
         try:
             if args.rviz and args.policy != "waypoint" and wait_for_master_topic(
-                    launch.env, protocol.DEBUG_TOPIC, 120.0):
+                    launch.env, resolve(protocol.DEBUG_TOPIC), 120.0):
                 from drone_ml_main.results.rviz_capture import RvizCapture
 
                 try:

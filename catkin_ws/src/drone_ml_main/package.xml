@@ -36,6 +36,7 @@
        also uses Xvfb, xdotool and ImageMagick's import for headless screenshots). -->
   <exec_depend>roslaunch</exec_depend>
   <exec_depend>rostopic</exec_depend>
+  <exec_depend>rosgraph</exec_depend>
   <exec_depend>rviz</exec_depend>
   <exec_depend>xvfb</exec_depend>
   <exec_depend>xdotool</exec_depend>

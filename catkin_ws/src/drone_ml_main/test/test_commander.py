@@ -15,6 +15,7 @@ from mavros_msgs.srv import CommandBoolResponse, CommandLongResponse, SetModeRes
 from std_msgs.msg import Float64, String
 
 from drone_ml_main.control import commander as cm
+from drone_ml_main.names import VehicleNames
 from drone_ml_main.nodes.publish_key_controls import KeyControlNode
 
 
@@ -228,3 +229,21 @@ def test_key_node(env):
         assert [x[1] for x in calls if x[0] == "call"] == ["mavros/set_mode", "/gazebo/set_model_state"]
     finally:
         kn.rospy.logwarn = orig
+
+
+def test_a_vehicle_of_its_own_names(env):
+    """In a multi-vehicle world (PX4's uav1 namespace, model iris_1, tf_prefix uav1) the Commander's mavros names,
+    setpoint frames and Gazebo model are the node's ~mavros_ns, ~map_frame / ~base_frame and ~model_name;
+    Gazebo's services stay global."""
+    _, calls, _, _ = env
+    c = cm.Commander(VehicleNames(mavros_ns="fcu", model_name="iris_1", map_frame="uav1/map",
+                                  base_frame="uav1/base_link"), service_timeout=0.3)
+    assert c.topic("state") == "fcu/state"
+    assert c.setHoldMode() and calls[-1][1] == "fcu/set_mode"
+    assert c.setModelStateDrone() and calls[-1][1] == "/gazebo/set_model_state"
+    assert calls[-1][2].model_state.model_name == "iris_1"
+    c.setVelocityCommand(1.0, 0.0, 0.0, 0.0)
+    assert c._setpoint_pub.msgs[-1].header.frame_id == "uav1/base_link"
+    c.setPositionTarget(cm.position_setpoint(1.0, 2.0, 3.0, frame_id=c.names.map_frame))
+    assert c._setpoint_pub.msgs[-1].header.frame_id == "uav1/map"
+    c.stopSetpointStream()

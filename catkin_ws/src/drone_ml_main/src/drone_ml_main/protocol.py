@@ -42,14 +42,23 @@ ALL_TARGET_REACHED = "all_target_reached"
 DONE_REASONS: Tuple[str, ...] = (IS_OUT_OF_BONDS, IS_UPSIDE_DOWN, IS_DISARMED, TIME_IS_UP, ALL_TARGET_REACHED)
 
 # --- topics and parameters ---------------------------------------------------------------------------------------
+# Every topic name is relative: it resolves in the node's namespace (/RL_choice in the root namespace, /uav1/RL_choice
+# in <group ns="uav1">), so a namespace isolates a mission (drone_ml_main.names).
 ACTION_TOPIC = "RL_choice"                  # std_msgs/Int32
 STATUS_TOPIC = "RL_episode_status"          # drone_ml_main/EpisodeStatus, latched
 STATE_TOPIC = "BGRcam_state_env_topic"      # std_msgs/Float32MultiArray, state_cam flattened (12 floats)
-DEBUG_TOPIC = "/actuate_RL_choice/debug"    # drone_ml_main/ControlDebug per frontal frame (the control node's ~debug)
+DEBUG_TOPIC = "actuate_RL_choice/debug"     # drone_ml_main/ControlDebug per frontal frame (the control node's ~debug)
 PREDICTION_TOPIC = "prediction_img"         # sensor_msgs/Image mono8, the U-Net mask
 CONTOUR_TOPIC = "contour_img"               # sensor_msgs/Image bgr8, thesis 4.1.3
 SCENARIO_SEED_PARAM = "RL_scenario_seed"    # int: the target layout of the next reset (set by an RL environment)
-FRONTAL_IMAGE_TOPIC = "/depth_camera_frontal/rgb/image_raw"
-FRONTAL_CLOUD_TOPIC = "/depth_camera_frontal/depth/points"
-DOWNWARD_CLOUD_TOPIC = "/depth_camera_downward/depth/points"
-MAP_FRAME = "map"                           # the local ENU frame of every position the nodes exchange (REP-105)
+FRONTAL_IMAGE_TOPIC = "depth_camera_frontal/rgb/image_raw"
+FRONTAL_CLOUD_TOPIC = "depth_camera_frontal/depth/points"
+DOWNWARD_CLOUD_TOPIC = "depth_camera_downward/depth/points"
+SIMULATOR_NODE = "uav_sim_bridge"           # the simulator beside the nodes (its parameters: lockstep_timeouts)
+GROUND_TRUTH_TOPIC = SIMULATOR_NODE + "/ground_truth/odom"  # nav_msgs/Odometry, the simulator's true pose
+
+# --- defaults of the name parameters every node reads (drone_ml_main.names) -----------------------------------
+MAVROS_NS = "mavros"        # ~mavros_ns: mavros's namespace inside the node's
+MODEL_NAME = "iris"         # ~model_name: the vehicle's model in Gazebo's (global) services
+MAP_FRAME = "map"           # ~map_frame: the local ENU frame of every position the nodes exchange (REP-105)
+BASE_FRAME = "base_link"    # ~base_frame: the vehicle's body frame (FLU, REP-103)

@@ -11,8 +11,11 @@ Parameters (drone_ml_main.params: private ~name, then global name, then config/I
     ~start_yaw (float, deg, default 0): yaw used by setModelStateDrone.
     ~position_noise_sigma (float, m, default 0.0): sigma of the noise on the local x, y position (thesis 6.2.1).
     ~noise_seed (int, default 0): seed of that noise.
+Names (drone_ml_main.names, private, read when the node built the Commander): ~mavros_ns (default mavros,
+relative: /mavros/... in the root namespace, /uav1/mavros/... in uav1), ~model_name (default iris: the vehicle in
+Gazebo's services), ~map_frame and ~base_frame (default map, base_link: the setpoints' frame_id).
 
-Subscribed topics (relative to ``namespace``, default ``mavros``), by updateStateAct():
+Subscribed topics (under ``~mavros_ns``), by updateStateAct():
     mavros/state (mavros_msgs/State): FCU connection, armed flag, mode -> ``self.state``.
     mavros/local_position/pose (geometry_msgs/PoseStamped, map ENU, m): position, attitude.
     mavros/local_position/velocity_local (geometry_msgs/TwistStamped, map ENU, m/s): linear velocity.
@@ -32,7 +35,7 @@ and logs why on failure):
     mavros/cmd/command (mavros_msgs/CommandLong): setForceDisarm (MAV_CMD_COMPONENT_ARM_DISARM, 21196).
     mavros/set_mode (mavros_msgs/SetMode): setHoldMode (AUTO.LOITER), setOffboardMode (OFFBOARD),
         setAutoLandMode (AUTO.LAND), setAutoRTLMode (AUTO.RTL).
-    /gazebo/set_model_state (gazebo_msgs/SetModelState): setModelStateDrone (model "iris", frame "map").
+    /gazebo/set_model_state (gazebo_msgs/SetModelState): setModelStateDrone (model ~model_name, frame "map").
     /gazebo/pause_physics, /gazebo/unpause_physics (std_srvs/Empty): pausePhysics, unpausePhysics.
 """
 from __future__ import annotations
@@ -53,10 +56,11 @@ from sensor_msgs.msg import Imu, NavSatFix
 from std_msgs.msg import Float64, Header
 from std_srvs.srv import Empty, EmptyRequest
 
-from drone_ml_main import params
+from drone_ml_main import params, protocol
 from drone_ml_main.control.drone_state import PositionNoise, compose_drone_state
 from drone_ml_main.control.stamped_buffer import StampedBuffer
 from drone_ml_main.msg import DroneState
+from drone_ml_main.names import VehicleNames
 from uav_common import frames
 
 
@@ -70,8 +74,7 @@ MODE_RTL = "AUTO.RTL"
 MAV_CMD_COMPONENT_ARM_DISARM = 400
 FORCE_DISARM_MAGIC = 21196.0  # param2 that makes PX4 disarm even in flight
 
-MODEL_NAME = "iris"
-MODEL_REFERENCE_FRAME = "map"
+MODEL_REFERENCE_FRAME = "map"  # the reference frame of model poses in Gazebo's services (the world), not ~map_frame
 GAZEBO_SET_MODEL_STATE = "/gazebo/set_model_state"
 GAZEBO_GET_MODEL_STATE = "/gazebo/get_model_state"
 GAZEBO_PAUSE_PHYSICS = "/gazebo/pause_physics"
@@ -92,10 +95,12 @@ HOLD_XY_VZ_TYPE_MASK = (PositionTarget.IGNORE_PZ | PositionTarget.IGNORE_VX | Po
 OFFBOARD_PRESTREAM_MSGS = 10
 
 
-def velocity_setpoint(vx: float, vy: float, vz: float, yaw_rate: float) -> PositionTarget:
-    """Velocity + yaw-rate setpoint in the yaw-rotated command frame (FRAME_BODY_NED, FLU axes), m/s, rad/s."""
+def velocity_setpoint(vx: float, vy: float, vz: float, yaw_rate: float,
+                      frame_id: str = protocol.BASE_FRAME) -> PositionTarget:
+    """Velocity + yaw-rate setpoint in the yaw-rotated command frame (FRAME_BODY_NED, FLU axes), m/s, rad/s;
+    ``frame_id``: the vehicle's body frame."""
     target = PositionTarget()
-    target.header.frame_id = "base_link"
+    target.header.frame_id = frame_id
     target.coordinate_frame = PositionTarget.FRAME_BODY_NED
     target.type_mask = VELOCITY_TYPE_MASK
     target.velocity.x, target.velocity.y, target.velocity.z = float(vx), float(vy), float(vz)
@@ -103,11 +108,12 @@ def velocity_setpoint(vx: float, vy: float, vz: float, yaw_rate: float) -> Posit
     return target
 
 
-def position_setpoint(x: float, y: float, z: float, yaw: Optional[float] = None) -> PositionTarget:
+def position_setpoint(x: float, y: float, z: float, yaw: Optional[float] = None,
+                      frame_id: str = protocol.MAP_FRAME) -> PositionTarget:
     """Position setpoint in the local frame (FRAME_LOCAL_NED, ENU values as mavros expects), m; optional ENU
-    yaw, rad."""
+    yaw, rad; ``frame_id``: the vehicle's local frame."""
     target = PositionTarget()
-    target.header.frame_id = "map"
+    target.header.frame_id = frame_id
     target.coordinate_frame = PositionTarget.FRAME_LOCAL_NED
     target.type_mask = POSITION_TYPE_MASK if yaw is None else POSITION_YAW_TYPE_MASK
     target.position.x, target.position.y, target.position.z = float(x), float(y), float(z)
@@ -117,7 +123,7 @@ def position_setpoint(x: float, y: float, z: float, yaw: Optional[float] = None)
 
 
 def start_model_state(start_point: Sequence[float], start_yaw_rad: float,
-                      model_name: str = MODEL_NAME) -> ModelState:
+                      model_name: str = protocol.MODEL_NAME) -> ModelState:
     """Gazebo ModelState putting the UAV at rest at start_point (m, map ENU) with heading start_yaw_rad."""
     state = ModelState()
     state.model_name = model_name
@@ -183,11 +189,12 @@ def model_position(name: str, timeout: float) -> Optional[Tuple[float, float, fl
 class Commander:
     """mavros / Gazebo client of the thesis: state reading, flight modes, setpoints (see the module doc)."""
 
-    def __init__(self, namespace: str = "mavros", service_timeout: Optional[float] = None,
+    def __init__(self, names: Optional[VehicleNames] = None, service_timeout: Optional[float] = None,
                  history: bool = False) -> None:
-        """:param history: also keep the last poses and velocities by stamp (:meth:`state_at`), for a node that
-            answers each camera frame with the state of the frame's own time."""
-        self._ns = namespace.rstrip("/")
+        """:param names: mavros's namespace, the model and the frames (default: the node's ~mavros_ns,
+            ~model_name, ~map_frame, ~base_frame). :param history: also keep the last poses and velocities by
+            stamp (:meth:`state_at`), for a node that answers each camera frame with the state of its own time."""
+        self.names = names if names is not None else VehicleNames.from_ros()
         self._timeout = float(service_timeout) if service_timeout is not None else params.get_float(
             "service_timeout")
         if not self._timeout > 0.0:
@@ -222,8 +229,8 @@ class Commander:
     # --- names ------------------------------------------------------------------------------------------
 
     def topic(self, name: str) -> str:
-        """Name of a mavros topic / service under this Commander's namespace."""
-        return f"{self._ns}/{name}" if self._ns else name
+        """Name of a mavros topic / service under this Commander's mavros namespace (relative)."""
+        return self.names.mavros(name)
 
     @property
     def service_timeout(self) -> float:
@@ -395,7 +402,7 @@ class Commander:
             return self._set_mode(MODE_OFFBOARD)
         with self._lock:
             if self._target is None:
-                self._target = velocity_setpoint(0.0, 0.0, 0.0, 0.0)
+                self._target = velocity_setpoint(0.0, 0.0, 0.0, 0.0, self.names.base_frame)
         self._ensure_stream()
         deadline = time.monotonic() + self._timeout
         while self._stream_count < OFFBOARD_PRESTREAM_MSGS and time.monotonic() < deadline:
@@ -434,17 +441,17 @@ class Commander:
     def setVelocityCommand(self, vx: float, vy: float, vz: float, yaw_rate: float) -> None:
         """Stream a velocity setpoint in the yaw-rotated FLU command frame (m/s) with yaw rate (rad/s, CCW > 0).
         Does not change the flight mode."""
-        self.setPositionTarget(velocity_setpoint(vx, vy, vz, yaw_rate))
+        self.setPositionTarget(velocity_setpoint(vx, vy, vz, yaw_rate, self.names.base_frame))
 
     def setControlPosMode(self, x: float, y: float, z: float, arm_if_needed: bool = True) -> bool:
         """Fly to the local ENU point (m): stream the position setpoint, switch to OFFBOARD if not in it, then
         arm if disarmed (unless arm_if_needed is False). True when every needed step succeeded."""
-        self.setPositionTarget(position_setpoint(x, y, z))
+        self.setPositionTarget(position_setpoint(x, y, z, frame_id=self.names.map_frame))
         return self._engage_offboard(arm_if_needed)
 
     def setControlPosYawMode(self, x: float, y: float, z: float, yaw: float, arm_if_needed: bool = True) -> bool:
         """As setControlPosMode, also holding the ENU yaw ``yaw`` (rad, CCW from east)."""
-        self.setPositionTarget(position_setpoint(x, y, z, yaw))
+        self.setPositionTarget(position_setpoint(x, y, z, yaw, self.names.map_frame))
         return self._engage_offboard(arm_if_needed)
 
     def _engage_offboard(self, arm_if_needed: bool) -> bool:
@@ -488,9 +495,10 @@ class Commander:
     # --- Gazebo ----------------------------------------------------------------------------------------------
 
     def setModelStateDrone(self) -> bool:
-        """Put model "iris" at rest at start_point with start_yaw (map frame). Sensors need a moment to settle
-        before the next take-off."""
-        request = SetModelStateRequest(model_state=start_model_state(self._start_point, self._start_yaw))
+        """Put the vehicle's model (~model_name) at rest at start_point with start_yaw (map frame). Sensors need a
+        moment to settle before the next take-off."""
+        request = SetModelStateRequest(model_state=start_model_state(self._start_point, self._start_yaw,
+                                                                     self.names.model_name))
         return self._call("reset model state", GAZEBO_SET_MODEL_STATE, SetModelState, request, "success")
 
     def setModelPosition(self, name: str, x: float, y: float) -> bool:
@@ -501,9 +509,10 @@ class Commander:
         return self._call(f"move {name}", GAZEBO_SET_MODEL_STATE, SetModelState,
                           SetModelStateRequest(model_state=state), "success")
 
-    def modelPosition(self, name: str = MODEL_NAME) -> Optional[Tuple[float, float, float]]:
-        """The true map position (m) of model ``name`` (see :func:`model_position`), within service_timeout."""
-        return model_position(name, self._timeout)
+    def modelPosition(self, name: Optional[str] = None) -> Optional[Tuple[float, float, float]]:
+        """The true map position (m) of model ``name`` (default: the vehicle's, ~model_name; see
+        :func:`model_position`), within service_timeout."""
+        return model_position(self.names.model_name if name is None else name, self._timeout)
 
     def pausePhysics(self) -> bool:
         """Stop the simulation clock and the integration of the dynamics."""

@@ -8,9 +8,12 @@ updates h_avg and the z PID and answers with a setpoint too. Answering every fra
 simulator's lockstep waits for, so a mission is reproducible on an idle or a loaded machine. The vehicle is read and
 commanded through the thesis's Commander (its DroneState pose, with the thesis 6.2.1 noise of PositionNoise).
 
+Every topic is relative, resolved in the node's namespace (drone_ml_main.names): the names below are the root
+namespace's; in ``<group ns="uav1">`` they are /uav1/RL_choice, /uav1/mavros/state, ...
 Subscribed: ``RL_choice`` (std_msgs/Int32, actions of table 5.1: 0-4 a targ_LOC row, 100 reset, 101 scan);
-    /depth_camera_frontal/rgb/image_raw + /depth_camera_frontal/depth/points (synchronised),
-    /depth_camera_downward/depth/points; mavros state, extended_state, local_position/pose and velocity_local.
+    depth_camera_frontal/rgb/image_raw + depth_camera_frontal/depth/points (synchronised),
+    depth_camera_downward/depth/points; mavros (~mavros_ns) state, extended_state, local_position/pose and
+    velocity_local.
 Published: ``RL_episode_status`` (drone_ml_main/EpisodeStatus, latched, stamped with the frame's sim time): seq,
     action, result (reached | already_reached | unknown_target | episode_done | reset_done | scan_done), t (sim s),
     t_episode (s since the end of the scan), targets_reached, episode, target, uav_xy, uav_true_xy, target_xy (m),
@@ -19,17 +22,19 @@ Published: ``RL_episode_status`` (drone_ml_main/EpisodeStatus, latched, stamped 
     frames), thesis_mode and switches (after a reset);
     ``BGRcam_state_env_topic`` (std_msgs/Float32MultiArray, state_cam flattened, 12 floats);
     ``prediction_img`` (mono8 U-Net mask) and ``contour_img`` (bgr8, thesis 4.1.3), when someone listens;
-    ``~debug`` (drone_ml_main/ControlDebug per frontal frame, stamped with its sim time, frame ``map``: targ_LOC,
+    ``~debug`` (drone_ml_main/ControlDebug per frontal frame, stamped with its sim time, frame ~map_frame: targ_LOC,
     pixel_coord, commands (m/s, rad/s), guidance mode, h_avg (m): what the figures of chapter 6 plot);
     mavros/setpoint_raw/local.
 Services called: mavros set_mode and cmd/arming (OFFBOARD + arm after a reset), /gazebo/set_model_state (the
-    cubes), /gazebo/get_model_state (the true UAV position for the summary), /gazebo/unpause_physics (~unpause).
+    cubes), /gazebo/get_model_state (the true position of model ~model_name for the summary),
+    /gazebo/unpause_physics (~unpause): Gazebo's are global.
 
 ROS params: every thesis table value from config/Iris_param.yaml (global names, loaded by the launch file), and
-private: ~scenario (vineyard_row), ~seed (0: the layout of episode n is seed + n - 1 unless the global
+private: ~mavros_ns (mavros), ~model_name (iris), ~map_frame (map), ~base_frame (base_link) (drone_ml_main.names),
+~scenario (vineyard_row), ~seed (0: the layout of episode n is seed + n - 1 unless the global
 RL_scenario_seed names it, as an RL environment does), ~preinit_targets (false; true = targ_LOC pre-initialised
 with the cube positions after a reset, thesis 6.3.1), ~model (U-Net weights; default the shipped ones), ~threads
-(1, torch threads), ~camera_mount (tf: the frontal camera's pose in base_link from /tf_static, frame
+(1, torch threads), ~camera_mount (tf: the frontal camera's pose in ~base_frame from /tf_static, frame
 ~camera_frame, depth_camera_frontal_optical_frame, waiting up to ~tf_timeout 10 s; table_2_1: the thesis's
 (0.1, 0, 0) m, 55 deg down), ~scan_amplitude_deg (60, deg each side), ~pose_wait (1.0 s wall to wait for the pose of a
 frame's stamp), ~legs_log ("": a JSONL file to append one travel leg per target reached, for make
@@ -62,13 +67,14 @@ from std_msgs.msg import Float32MultiArray, Int32
 
 from drone_ml_main import protocol, thesis_mode
 from drone_ml_main.control.altitude_control import AltitudePID, h_avg_from_cloud
-from drone_ml_main.control.commander import (HOLD_XY_VZ_TYPE_MASK, MODE_OFFBOARD, POSITION_YAW_TYPE_MASK,
-                                             VELOCITY_TYPE_MASK, Commander)
+from drone_ml_main.control.commander import (GAZEBO_SET_MODEL_STATE, HOLD_XY_VZ_TYPE_MASK, MODE_OFFBOARD,
+                                             POSITION_YAW_TYPE_MASK, VELOCITY_TYPE_MASK, Commander)
 from drone_ml_main.control.episode import Episode, EpisodeConfig, FrameInput, SetpointCommand, SetpointKind
 from drone_ml_main.control.guidance import GuidanceParams, TargetGuidance
 from drone_ml_main.memory.allocation import TargetAllocator
 from drone_ml_main.memory.target_memory import TargetMemory
 from drone_ml_main.msg import ControlDebug, EpisodeStatus
+from drone_ml_main.names import VehicleNames
 from drone_ml_main.perception.mask_analysis import contour_image, pixel_coord_from_mask
 from drone_ml_main.perception.projection import (TABLE_2_1_MOUNT, CameraMount, cube_centres_xy, pid_state_from_points,
                                                  store_index, targets_local_from_cloud)
@@ -100,9 +106,10 @@ def position_target(stamp: rospy.Time, command: SetpointCommand) -> PositionTarg
 FRONTAL_OPTICAL_FRAME = "depth_camera_frontal_optical_frame"  # the simulator's; Gazebo's is its plugin's frameName
 
 
-def camera_mount(source: str, frame: str, timeout_s: float) -> CameraMount:
-    """The frontal camera's mount: from tf2 (base_link <- ``frame`` on /tf_static, waiting up to ``timeout_s``
-    wall s; a clear error when it is not there) or the thesis's table 2.1 values (``source`` = table_2_1)."""
+def camera_mount(source: str, frame: str, timeout_s: float, base_frame: str = protocol.BASE_FRAME) -> CameraMount:
+    """The frontal camera's mount: from tf2 (``base_frame`` <- ``frame`` on /tf_static, waiting up to
+    ``timeout_s`` wall s; a clear error when it is not there) or the thesis's table 2.1 values (``source`` =
+    table_2_1)."""
     if source == "table_2_1":
         return TABLE_2_1_MOUNT
     if source != "tf":
@@ -114,11 +121,11 @@ def camera_mount(source: str, frame: str, timeout_s: float) -> CameraMount:
     deadline = time.monotonic() + timeout_s
     while True:
         try:
-            stamped = buffer.lookup_transform("base_link", frame, rospy.Time(0))
+            stamped = buffer.lookup_transform(base_frame, frame, rospy.Time(0))
             break
         except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException) as exc:
             if time.monotonic() >= deadline or rospy.is_shutdown():
-                raise ValueError(f"no transform base_link <- {frame} on /tf_static within {timeout_s:.0f} s "
+                raise ValueError(f"no transform {base_frame} <- {frame} on /tf_static within {timeout_s:.0f} s "
                                  f"({exc}); set ~camera_frame to the frontal camera's optical frame, or "
                                  f"~camera_mount:=table_2_1") from exc
             time.sleep(0.05)
@@ -241,12 +248,13 @@ class ActuateRLChoice:
         self.thesis_mode, sw = self._switches()
         # beyond the thesis: locate the cube centre behind the seen face (projection.cube_centres_xy)
         self.cube_centres = sw["cube_centres"]
+        self.names = VehicleNames.from_params(gp)
         self.mount = camera_mount(str(gp("~camera_mount", "tf")), str(gp("~camera_frame", FRONTAL_OPTICAL_FRAME)),
-                                  float(gp("~tf_timeout", 10.0)))
+                                  float(gp("~tf_timeout", 10.0)), self.names.base_frame)
         torch.set_num_threads(int(gp("~threads", 1)))
         # channels-last weights: the same masks, faster CPU kernels (see unet.prepare_for_inference)
         self.model = load_model(gp("~model", "") or None).to(memory_format=torch.channels_last)
-        self.commander = Commander(history=True)
+        self.commander = Commander(self.names, history=True)
         self.commander.updateStateAct()
         # beyond the thesis: merged noise-split rows, gap-tolerant rows (memory/allocation.py)
         allocator = TargetAllocator.from_params(merge_duplicates=sw["merge_duplicates"], max_gaps=sw["row_max_gaps"])
@@ -284,8 +292,7 @@ class ActuateRLChoice:
         self.pub_pred = rospy.Publisher(protocol.PREDICTION_TOPIC, Image, queue_size=2)
         self.pub_contour = rospy.Publisher(protocol.CONTOUR_TOPIC, Image, queue_size=2)
         self.pub_debug = rospy.Publisher("~debug", ControlDebug, queue_size=50)
-        for service in (self.commander.topic("set_mode"), self.commander.topic("cmd/arming"),
-                        "/gazebo/set_model_state"):
+        for service in (self.commander.topic("set_mode"), self.commander.topic("cmd/arming"), GAZEBO_SET_MODEL_STATE):
             rospy.wait_for_service(service, timeout=60.0)
 
     def _subscribe(self) -> None:
@@ -427,7 +434,7 @@ class ActuateRLChoice:
             body.update(thesis_mode=self.thesis_mode, switches=self.switches)
         self.gate.status_sent()
         self.pub_state.publish(Float32MultiArray(data=state_cam.astype(np.float32).ravel().tolist()))
-        self.pub_status.publish(episode_status(body, stamp, protocol.MAP_FRAME))
+        self.pub_status.publish(episode_status(body, stamp, self.names.map_frame))
         rospy.loginfo(f"actuate_RL_choice: {body['result']} (action {body['action']}) t={body['t']:.2f} "
                       f"reached={body['targets_reached']} {body.get('done_reason') or ''}")
 
@@ -454,7 +461,7 @@ class ActuateRLChoice:
                  "uav": [round(c, 4) for c in frame.position], "yaw": round(frame.yaw, 4),
                  "noise": [round(c, 4) for c in frame.noise_xy],
                  "pid_state": np.round(frame.pid_state[seen_row], 4).tolist() if seen_row >= 0 else None}
-        self.pub_debug.publish(control_debug(debug, stamp, protocol.MAP_FRAME))
+        self.pub_debug.publish(control_debug(debug, stamp, self.names.map_frame))
 
 
 def main() -> None:

@@ -14,10 +14,11 @@ ROS params (private): ~policy (nearest), ~episodes (1), ~max_steps (nst_eval, 10
 ~max_rescans (3; 0 in thesis mode: drone_ml_main.thesis_mode), ~out (folder, "" = no file), ~scenario, ~seed,
 ~noise_sigma (for the summary only),
 ~gps_noise_sigma (likewise), ~appearance (likewise), ~status_timeout (s wall per action, 600), ~simulator_node
-(/uav_sim_bridge: whose ~lockstep_timeouts the summary's fallbacks report).
-Topics: RL_choice (out, Int32), RL_episode_status (in, drone_ml_main/EpisodeStatus) and BGRcam_state_env_topic
-(in), actuate_RL_choice/debug (in, drone_ml_main/ControlDebug: the final targ_LOC). Service:
-/gazebo/get_model_state (true cube positions, for the summary).
+(uav_sim_bridge, relative: whose ~lockstep_timeouts the summary's fallbacks report).
+Topics (relative, resolved in the node's namespace): RL_choice (out, Int32), RL_episode_status (in,
+drone_ml_main/EpisodeStatus) and BGRcam_state_env_topic (in), actuate_RL_choice/debug (in,
+drone_ml_main/ControlDebug: the final targ_LOC). Service: /gazebo/get_model_state (global; true cube positions, for
+the summary).
 """
 from __future__ import annotations
 
@@ -71,7 +72,7 @@ class FollowTargets:
         self.max_rescans = int(gp("~max_rescans", switches["max_rescans"]))  # thesis mode: 0, no rescans
         self.out = str(gp("~out", ""))
         self.status_timeout = float(gp("~status_timeout", 600.0))
-        self.simulator_node = str(gp("~simulator_node", "/uav_sim_bridge"))
+        self.simulator_node = str(gp("~simulator_node", protocol.SIMULATOR_NODE))
         seed = int(gp("~seed", 0))
         self.meta = {"scenario": str(gp("~scenario", "vineyard_row")), "policy": self.policy_name,
                      "seed": seed, "seed_range": seeds.range_of(seed), "appearance": str(gp("~appearance", "default")),

@@ -1,18 +1,20 @@
 """Node ``mission_markers`` (scripts/mission_markers.py): rviz markers of the remembered targets beside the true
 cubes, and the flown path (built by :mod:`drone_ml_main.results.markers`).
 
+Topics are relative, resolved in the node's namespace (drone_ml_main.names; the root namespace's names below), but
+/gazebo/model_states, which is global.
 Subscribed:
-    /actuate_RL_choice/debug            drone_ml_main/ControlDebug, the control node's frames: targ_LOC (5 x 2, map
+    actuate_RL_choice/debug             drone_ml_main/ControlDebug, the control node's frames: targ_LOC (5 x 2, map
                                         ENU, [0, 0] = empty row), target (the chosen row, -1 none), uav [x, y, z]
                                         (the position the control node used: FCU pose + the thesis 6.2.1 noise)
     /gazebo/model_states                gazebo_msgs/ModelStates: true cube poses target_0..4
-    /uav_sim_bridge/ground_truth/odom   nav_msgs/Odometry: the true UAV pose (the flown path)
+    uav_sim_bridge/ground_truth/odom    nav_msgs/Odometry: the true UAV pose (the flown path)
 Published:
-    /mission_markers   visualization_msgs/MarkerArray, frame ``map`` (namespaces: see results.markers)
-    /mission_path      nav_msgs/Path, frame ``map``: the true trajectory, decimated (a pose every ~min_dist m or
+    mission_markers    visualization_msgs/MarkerArray, frame ~map_frame (namespaces: see results.markers)
+    mission_path       nav_msgs/Path, frame ~map_frame: the true trajectory, decimated (a pose every ~min_dist m or
                        max_dt s, at most max_poses poses).
 Private ROS params: ~rate (2.0 Hz, most marker arrays per second of ROS time), ~path_min_dist (0.1 m),
-~path_max_dt (1.0 s), ~path_max_poses (5000), ~frame_id (map).
+~path_max_dt (1.0 s), ~path_max_poses (5000), ~map_frame (map).
 """
 from __future__ import annotations
 
@@ -26,6 +28,7 @@ from visualization_msgs.msg import MarkerArray
 
 from drone_ml_main import protocol
 from drone_ml_main.msg import ControlDebug
+from drone_ml_main.names import VehicleNames
 from drone_ml_main.protocol_messages import debug_record
 from drone_ml_main.results.markers import PathDecimator, build_markers, build_path, true_targets_from_model_states
 
@@ -34,7 +37,7 @@ class MissionMarkers:
     """The node: keeps the latest debug / cube poses, publishes markers at ~rate and the path as it grows."""
 
     def __init__(self) -> None:
-        self.frame_id = rospy.get_param("~frame_id", "map")
+        self.frame_id = VehicleNames.from_params(rospy.get_param).map_frame
         self.period = 1.0 / max(0.1, float(rospy.get_param("~rate", 2.0)))
         self.decimator = PathDecimator(float(rospy.get_param("~path_min_dist", 0.1)),
                                        float(rospy.get_param("~path_max_dt", 1.0)),
@@ -43,11 +46,11 @@ class MissionMarkers:
         self.truth: Dict[int, Tuple[float, float, float]] = {}
         self._last_markers = -math.inf
         self._last_path = -math.inf
-        self.pub_markers = rospy.Publisher("/mission_markers", MarkerArray, queue_size=2, latch=True)
-        self.pub_path = rospy.Publisher("/mission_path", Path, queue_size=2, latch=True)
+        self.pub_markers = rospy.Publisher("mission_markers", MarkerArray, queue_size=2, latch=True)
+        self.pub_path = rospy.Publisher("mission_path", Path, queue_size=2, latch=True)
         rospy.Subscriber(protocol.DEBUG_TOPIC, ControlDebug, self._on_debug, queue_size=5)
         rospy.Subscriber("/gazebo/model_states", ModelStates, self._on_models, queue_size=2)
-        rospy.Subscriber("/uav_sim_bridge/ground_truth/odom", Odometry, self._on_odom, queue_size=20)
+        rospy.Subscriber(protocol.GROUND_TRUTH_TOPIC, Odometry, self._on_odom, queue_size=20)
 
     def _now(self) -> float:
         return rospy.get_time()

@@ -8,9 +8,11 @@ vision-guided `nearest` policy. Writes the same OUT/summary.json as iris_follow_
 
 ROS params (private): ~scenario, ~seed (the cubes are moved to scenario_positions(scenario, seed), the layout the
 vision missions fly), ~altitude (3.5 m, h_avg_des), ~hold_time (1.0 s over each cube), ~acceptance_radius
-(0.3 m), ~out, ~gps_noise_sigma (for the summary), ~timeout (s wall, 600).
-Uses: mavros/mission/push, mavros/set_mode, mavros/cmd/arming, mavros/mission/reached, /gazebo/set_model_state,
-/gazebo/get_model_state, /uav_sim_bridge/ground_truth/odom.
+(0.3 m), ~out, ~gps_noise_sigma (for the summary), ~timeout (s wall, 600), ~mavros_ns (mavros,
+drone_ml_main.names).
+Uses (relative, resolved in the node's namespace): mavros/mission/push, mavros/set_mode, mavros/cmd/arming,
+mavros/mission/reached, mavros/state (under ~mavros_ns), uav_sim_bridge/ground_truth/odom; and Gazebo's global
+/gazebo/set_model_state, /gazebo/get_model_state.
 """
 from __future__ import annotations
 
@@ -26,7 +28,9 @@ from mavros_msgs.msg import CommandCode, State, Waypoint, WaypointReached
 from mavros_msgs.srv import CommandBool, SetMode, WaypointPush
 from nav_msgs.msg import Odometry
 
-from drone_ml_main.control.commander import model_position
+from drone_ml_main import protocol
+from drone_ml_main.control.commander import GAZEBO_SET_MODEL_STATE, MODEL_REFERENCE_FRAME, model_position
+from drone_ml_main.names import VehicleNames
 from drone_ml_main.results.summary import write_summary
 from uav_common.scenarios import scenario_positions
 
@@ -55,19 +59,20 @@ class WaypointMission:
         self.out = str(gp("~out", ""))
         self.gps_noise = float(gp("~gps_noise_sigma", 0.0))
         self.timeout = float(gp("~timeout", 600.0))
-        for srv in ("/mavros/mission/push", "/mavros/set_mode", "/mavros/cmd/arming", "/gazebo/set_model_state"):
+        mavros = VehicleNames.from_params(gp).mavros
+        for srv in (mavros("mission/push"), mavros("set_mode"), mavros("cmd/arming"), GAZEBO_SET_MODEL_STATE):
             rospy.wait_for_service(srv, timeout=60.0)
-        self.push = rospy.ServiceProxy("/mavros/mission/push", WaypointPush)
-        self.set_mode = rospy.ServiceProxy("/mavros/set_mode", SetMode)
-        self.arm = rospy.ServiceProxy("/mavros/cmd/arming", CommandBool)
-        self.set_model = rospy.ServiceProxy("/gazebo/set_model_state", SetModelState)
+        self.push = rospy.ServiceProxy(mavros("mission/push"), WaypointPush)
+        self.set_mode = rospy.ServiceProxy(mavros("set_mode"), SetMode)
+        self.arm = rospy.ServiceProxy(mavros("cmd/arming"), CommandBool)
+        self.set_model = rospy.ServiceProxy(GAZEBO_SET_MODEL_STATE, SetModelState)
         self.lock = threading.Lock()
         self.reached: Dict[int, float] = {}  # mission seq -> sim time reported reached
         self.truth: List[Tuple[float, float, float]] = []  # (t, x, y) of the true pose
         self.state = State()
-        rospy.Subscriber("/uav_sim_bridge/ground_truth/odom", Odometry, self._on_truth, queue_size=50)
-        rospy.Subscriber("/mavros/mission/reached", WaypointReached, self._on_reached, queue_size=50)
-        rospy.Subscriber("/mavros/state", State, lambda m: setattr(self, "state", m), queue_size=10)
+        rospy.Subscriber(protocol.GROUND_TRUTH_TOPIC, Odometry, self._on_truth, queue_size=50)
+        rospy.Subscriber(mavros("mission/reached"), WaypointReached, self._on_reached, queue_size=50)
+        rospy.Subscriber(mavros("state"), State, lambda m: setattr(self, "state", m), queue_size=10)
 
     def _on_truth(self, msg: Odometry) -> None:
         with self.lock:
@@ -80,7 +85,7 @@ class WaypointMission:
     def run(self) -> dict:
         cubes = scenario_positions(self.scenario, self.seed)
         for i, (x, y) in enumerate(cubes):
-            ms = ModelState(model_name=f"target_{i}", reference_frame="map")
+            ms = ModelState(model_name=f"target_{i}", reference_frame=MODEL_REFERENCE_FRAME)
             ms.pose.position.x, ms.pose.position.y = x, y
             ms.pose.orientation.w = 1.0
             self.set_model(model_state=ms)

@@ -53,7 +53,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.patches import Ellipse, Rectangle  # noqa: E402
 
-from drone_ml_main.protocol import DEBUG_TOPIC, N_TARGETS, RESULT_REACHED, RESULT_RESET_DONE  # noqa: E402
+from drone_ml_main.names import VehicleNames, resolve  # noqa: E402
+from drone_ml_main.protocol import (DEBUG_TOPIC, GROUND_TRUTH_TOPIC, N_TARGETS, RESULT_REACHED,  # noqa: E402
+                                    RESULT_RESET_DONE, STATUS_TOPIC)
 from drone_ml_main.protocol_messages import debug_record, status_record  # noqa: E402
 from drone_ml_main.results.matching import match_rows, position_rows  # noqa: E402
 
@@ -65,11 +67,13 @@ DPI = 100
 IMAGE_SIZE = (int(FIGSIZE[0] * DPI), int(FIGSIZE[1] * DPI))
 """(width, height) in pixels of every figure."""
 
+# the names in a bag of a mission in the root namespace (tools/mission.py, mission.launch)
+TOPIC_DEBUG = resolve(DEBUG_TOPIC)
 TOPIC_MODELS = "/gazebo/model_states"
-TOPIC_STATUS = "/RL_episode_status"
-TOPIC_POSE = "/mavros/local_position/pose"
-TOPIC_ODOM = "/uav_sim_bridge/ground_truth/odom"
-TOPICS = (DEBUG_TOPIC, TOPIC_MODELS, TOPIC_STATUS, TOPIC_POSE, TOPIC_ODOM)
+TOPIC_STATUS = resolve(STATUS_TOPIC)
+TOPIC_POSE = resolve(VehicleNames().mavros("local_position/pose"))
+TOPIC_ODOM = resolve(GROUND_TRUTH_TOPIC)
+TOPICS = (TOPIC_DEBUG, TOPIC_MODELS, TOPIC_STATUS, TOPIC_POSE, TOPIC_ODOM)
 
 FIGURES: Tuple[Tuple[str, str, str], ...] = (
     ("6.1", "fig6_1_targets_xy.png", "Predicted vs true target position (x, y)"),
@@ -154,7 +158,7 @@ def load_bag(path: Any, summary_path: Optional[Any] = None) -> MissionData:
         raise ValueError(f"cannot read {bag_path} as a rosbag: {exc}") from exc
     with bag:
         for topic, msg, stamp in bag.read_messages(topics=list(TOPICS)):
-            if topic == DEBUG_TOPIC:
+            if topic == TOPIC_DEBUG:
                 debug.append(debug_record(msg))
             elif topic == TOPIC_STATUS:
                 s = status_record(msg)
@@ -181,7 +185,7 @@ def load_bag(path: Any, summary_path: Optional[Any] = None) -> MissionData:
                 truth_t.append(msg.header.stamp.to_sec() or stamp.to_sec())
                 truth_xyz.append((p.x, p.y, p.z))
     if not debug:
-        raise ValueError(f"mission bag {bag_path} has no {DEBUG_TOPIC} messages: nothing to plot "
+        raise ValueError(f"mission bag {bag_path} has no {TOPIC_DEBUG} messages: nothing to plot "
                          f"(was the control node running while it recorded?)")
     debug.sort(key=lambda d: float(d["t"]))
     status.sort(key=lambda s: float(s.get("t", 0.0)))
