@@ -3,7 +3,8 @@ summary that says why and keeps the targets reached before the fault.
 
 Each case flies a real mission (tools/mission.py) until the first target is reached (OUT/progress.json appears),
 then hurts one node by PID: SIGKILL (roslaunch sees a required node die) or SIGSTOP (a hung control node: the
-simulator's lockstep gate gives up, the policy node notices that no frame is answered any more).
+simulator's lockstep gate gives up, the policy node notices that no frame is answered any more), or floods the
+simulator's MAVLink ports (which must change nothing).
 
 Bad input files cost no flight: a mission whose U-Net weights, agent or parameter catalogue is unusable is refused
 before anything starts, with the file and what is wrong in its summary; a file that only a node finds unusable
@@ -14,13 +15,14 @@ from __future__ import annotations
 import importlib.util
 import json
 import os
+import random
 import shutil
 import signal
 import threading
 import time
 import xmlrpc.client
 from pathlib import Path
-from typing import Dict, List
+from typing import Dict, List, Tuple
 
 import pytest
 import rosgraph
@@ -35,6 +37,7 @@ ROOT = Path(__file__).resolve().parents[1]
 _spec = importlib.util.spec_from_file_location("mission_tool", ROOT / "tools" / "mission.py")
 mission_tool = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(mission_tool)
+_golden_spec = importlib.util.spec_from_file_location("goldens_tool", ROOT / "tools" / "goldens.py")
 
 FIRST_REACH_WAIT_S = 240.0  # wall s: start-up, take-off, scan and the first target on a loaded 2-core machine
 CLEAN_END_S = 60.0  # wall s from the fault to the summary
@@ -49,7 +52,9 @@ def _node_pid(out: Path, node: str) -> int:
     return int(pid)
 
 
-def _fly_and_hurt(tmp_path: Path, node: str, sig: int, *extra: str) -> Dict:
+def _fly_to_first_target(tmp_path: Path, *extra: str) -> Tuple[Path, threading.Thread, Dict]:
+    """Start the golden vineyard_row-10000 mission in a thread and return once its first target is reached:
+    (its folder, the thread, the dict the thread puts the summary in)."""
     out = tmp_path / "mission"
     args = mission_tool.parse(["--scenario", "vineyard_row", "--seed", "10000", "--out", str(out), "--no-plots",
                                "--timeout", "600", *extra])
@@ -60,6 +65,11 @@ def _fly_and_hurt(tmp_path: Path, node: str, sig: int, *extra: str) -> Dict:
     while not (out / "progress.json").exists() and flight.is_alive() and time.monotonic() < deadline:
         time.sleep(0.5)
     assert (out / "progress.json").exists(), "no target reached before the fault could be injected"
+    return out, flight, result
+
+
+def _fly_and_hurt(tmp_path: Path, node: str, sig: int, *extra: str) -> Dict:
+    out, flight, result = _fly_to_first_target(tmp_path, *extra)
     pid = _node_pid(out, node)
     hurt = time.monotonic()
     os.kill(pid, sig)
@@ -97,6 +107,54 @@ def test_a_frozen_control_node_ends_the_mission_as_a_lockstep_stall(tmp_path: Pa
     assert s["success"] is False and s["done_reason"] == "lockstep_stall", shown
     assert s["targets_reached"] >= 1 and s["fallbacks"]["lockstep_gate"] >= 1, shown
     assert got["to_summary_s"] < CLEAN_END_S, got["to_summary_s"]
+
+
+def _flood(ports: Tuple[int, ...], seconds: float, stop: threading.Event, acks: List[int]) -> int:
+    """A hostile MAVLink peer on each port: MISSION_COUNT 65535 and datagrams of random bytes, as fast as it can
+    for ``seconds`` wall; the MISSION_ACK types it is answered with go into ``acks``. Returns the datagrams sent."""
+    from pymavlink import mavutil
+
+    conns = [mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=250, source_component=190)
+             for port in ports]
+    rng = random.Random(16)
+    sent = 0
+    end = time.monotonic() + seconds
+    try:
+        while time.monotonic() < end and not stop.is_set():
+            for conn in conns:
+                conn.mav.mission_count_send(1, 1, 65535, 0)
+                conn.write(bytes(rng.randrange(256) for _ in range(rng.randrange(1, 280))))
+                sent += 2
+                while (msg := conn.recv_match(type="MISSION_ACK", blocking=False)) is not None:
+                    acks.append(int(msg.type))
+            time.sleep(0.002)
+    finally:
+        for conn in conns:
+            conn.close()
+    return sent
+
+
+def test_a_mavlink_flood_changes_nothing_in_the_mission(tmp_path: Path) -> None:
+    """MISSION_COUNT 65535 and random bytes on both MAVLink links (PX4 SITL's GCS and API ports) during the
+    offboard flight: every upload is refused with MAV_MISSION_NO_SPACE (PX4's answer), the junk is dropped, and
+    the mission flies, to the last digit, as its golden record."""
+    goldens = importlib.util.module_from_spec(_golden_spec)
+    _golden_spec.loader.exec_module(goldens)
+    out, flight, result = _fly_to_first_target(tmp_path)
+    stop, acks = threading.Event(), []
+    try:
+        sent = _flood((18570, 14580), 15.0, stop, acks)
+    finally:
+        stop.set()
+        flight.join(timeout=600.0)
+    assert not flight.is_alive(), "the mission did not end"
+    log = (out / "launch.log").read_text(errors="replace")
+    assert "MAVLink link" not in log or "cannot bind" not in log, "the ports were taken: the flood hit another sim"
+    from pymavlink.dialects.v20 import common as M
+
+    assert sent > 1000 and acks and set(acks) == {M.MAV_MISSION_NO_SPACE}, (sent, sorted(set(acks)))
+    got = goldens.record("vineyard_row-10000", result["summary"], out)
+    assert goldens.differences(goldens.load("vineyard_row-10000"), got) == []
 
 
 # --- bad input files -------------------------------------------------------------------------------------------

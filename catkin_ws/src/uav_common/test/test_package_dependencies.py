@@ -29,7 +29,7 @@ MODULE_KEYS: Dict[str, str] = {
     **{name: name for name in (
         "rospy", "rosbag", "rosgraph", "roslaunch", "rostest", "message_filters", "tf2_ros",
         "std_msgs", "std_srvs", "sensor_msgs", "geometry_msgs", "nav_msgs", "visualization_msgs", "rosgraph_msgs",
-        "geographic_msgs", "mavros_msgs", "gazebo_msgs", "diagnostic_msgs",
+        "geographic_msgs", "mavros_msgs", "gazebo_msgs", "diagnostic_msgs", "tf2_msgs",
         "uav_common", "uav_sim_bridge", "drone_ml_main")},
     "catkin_pkg": "python3-catkin-pkg",
     "rospkg": "python3-rospkg",
