@@ -278,6 +278,17 @@ def test_weights_a_node_refuses_end_the_mission_with_its_words(tmp_path: Path, m
     assert s["targets_reached"] == 0
 
 
+def test_a_recorder_that_never_subscribes_stops_the_start(tmp_path: Path, monkeypatch) -> None:
+    """The physics starts only once the recorder is connected (so a bag holds the run from its first frame); one
+    that never comes ends the mission at start-up with its name, rather than a bag that silently misses frames."""
+    override = tmp_path / "recorder.launch"
+    override.write_text('<launch><param name="/actuate_RL_choice/wait_for_subscribers" value="no_such_recorder"/>'
+                        '<param name="/actuate_RL_choice/subscriber_wait" value="3.0"/></launch>\n')
+    s = _run_with(tmp_path, monkeypatch, [str(override)])
+    assert s["success"] is False and s["done_reason"] == "node_died:actuate_RL_choice", s
+    assert s["fault"].startswith("actuate_RL_choice exited with code 2: /no_such_recorder not subscribed to "), s
+
+
 def test_a_launch_roslaunch_cannot_read_ends_with_its_error(tmp_path: Path, monkeypatch) -> None:
     s = _run_with(tmp_path, monkeypatch, ["no_such_file.launch"])
     assert s["success"] is False and s["done_reason"] == "ended_without_summary", s

@@ -54,6 +54,8 @@
     <param name="scenario" value="$(arg scenario)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="legs_log" value="$(arg out)/legs.jsonl"/>
+    <!-- the bag holds the run from its first frame (the physics starts once the recorder is connected) -->
+    <param if="$(arg record)" name="wait_for_subscribers" value="mission_bag"/>
   </node>
   <node pkg="drone_ml_main" type="iris_follow_targets.py" name="iris_follow_targets" output="screen"
         required="true">

@@ -45,7 +45,10 @@ memory/allocation.py), ~lost_after_frames (30), ~action_wait (30.0 s wall; 0 =
 never: after each status the next camera frame waits up to this long for the policy's action, so with the
 simulator's lockstep an action always takes effect at the same sim time; a policy that does not answer costs this
 wait once per status), ~unpause (false; true: the simulator was started paused, and this node unpauses it once it
-streams setpoints, so the run starts at the same sim time whatever the start-up order of the nodes).
+streams setpoints, so the run starts at the same sim time whatever the start-up order of the nodes),
+~wait_for_subscribers ("": comma-separated node names, e.g. the mission's rosbag recorder, that must be connected to
+~debug and RL_episode_status before the physics starts, so a recording holds the run from its first frame; up to
+~subscriber_wait 60 s wall, then the node stops with the names that never came).
 """
 from __future__ import annotations
 
@@ -272,6 +275,7 @@ class ActuateRLChoice:
         self._advertise()
         self._subscribe()
         if bool(gp("~unpause", False)):
+            self._wait_for_subscribers(str(gp("~wait_for_subscribers", "")), float(gp("~subscriber_wait", 60.0)))
             self._start_physics()
         rospy.loginfo("actuate_RL_choice: ready (scenario %s, seed %d, noise sigma %.2f m)", world.scenario,
                       world.seed, self.commander.noise.sigma)
@@ -305,6 +309,24 @@ class ActuateRLChoice:
         rospy.Subscriber(protocol.DOWNWARD_CLOUD_TOPIC, PointCloud2, self.depth_points_downward_callback,
                          queue_size=10, tcp_nodelay=True)
         rospy.Subscriber(protocol.ACTION_TOPIC, Int32, self.callback_action_choice, queue_size=10)
+
+    def _wait_for_subscribers(self, names: str, timeout_s: float) -> None:
+        """Hold the start until every node named (comma-separated) is connected to ~debug and RL_episode_status:
+        under a loaded machine a recorder may subscribe after the first frames, and the recording would miss them.
+        ValueError with the missing names after ``timeout_s`` wall (sim time is paused meanwhile)."""
+        wanted = {rospy.resolve_name(n.strip()) for n in names.split(",") if n.strip()}
+        publishers = (self.pub_debug, self.pub_status)
+
+        def missing() -> set:
+            connected = [{stat[1] for stat in pub.impl.get_stats_info()} for pub in publishers]
+            return {name for name in wanted if not all(name in c for c in connected)}
+
+        deadline = time.monotonic() + timeout_s
+        while missing() and time.monotonic() < deadline and not rospy.is_shutdown():
+            time.sleep(0.05)
+        if missing():
+            raise ValueError(f"{', '.join(sorted(missing()))} not subscribed to {self.pub_debug.resolved_name} and "
+                             f"{self.pub_status.resolved_name} within {timeout_s:.0f} s (~wait_for_subscribers)")
 
     def _start_physics(self) -> None:
         """Stream from sim time 0 (a hold setpoint), then unpause: the lockstep gate holds from the first frame."""
@@ -469,7 +491,8 @@ def main() -> None:
     rospy.init_node("actuate_RL_choice")
     try:
         ActuateRLChoice()
-    except (ValueError, FileNotFoundError, rospy.ROSException) as exc:
+    except (ValueError, TypeError, KeyError, FileNotFoundError, rospy.ROSException) as exc:
+        # TypeError / KeyError: a parameter set on the server with the wrong type, or missing (rosparam set ...)
         rospy.logfatal(f"actuate_RL_choice: {exc}")
         raise SystemExit(2)
     rospy.spin()

@@ -249,6 +249,9 @@ def main() -> None:
     except (ValueError, FileNotFoundError) as exc:
         rospy.logfatal(f"iris_follow_targets: {exc}")
         raise SystemExit(2)
-    results = node.run()
+    try:
+        results = node.run()
+    except rospy.ROSInterruptException:
+        return  # shut down mid-mission (a required node died): tools/mission.py writes the summary with the reason
     write_summary(node.out, results)
     rospy.signal_shutdown("episodes finished")
