@@ -50,10 +50,11 @@ demo: setup ## the vineyard-row mission, seed 10000, headless: runs/demo/ gets s
 flight-demo: setup ## the basic flight only (takeoff, hover, land through Commander) and what it did
 	@$(ROS_ENV) && $(VENV_PY) tools/demo.py --out runs/flight-demo
 
-mission: setup ## one mission: SCENARIO=vineyard_row|scattered POLICY=nearest|optimal|rl|dqn_thesis|waypoint SEED SIGMA GPS_NOISE APPEARANCE THESIS_MODE=1 SWITCHES=a=b,.. OUT
+mission: setup ## one mission: SCENARIO=vineyard_row|scattered POLICY=nearest|optimal|rl|dqn_thesis|waypoint SEED SIGMA GPS_NOISE APPEARANCE THESIS_MODE=1 SWITCHES=a=b,.. RECORD_IMAGES=1 OUT
 	@$(ROS_ENV) && $(VENV_PY) tools/mission.py --scenario $(SCENARIO) --policy $(POLICY) --seed $(SEED) \
 		--sigma $(SIGMA) --gps-noise $(GPS_NOISE) --appearance $(APPEARANCE) --out $(OUT) \
-		$(if $(filter 1 true,$(THESIS_MODE)),--thesis-mode) $(if $(SWITCHES),--switches $(SWITCHES))
+		$(if $(filter 1 true,$(THESIS_MODE)),--thesis-mode) $(if $(SWITCHES),--switches $(SWITCHES)) \
+		$(if $(filter 1 true,$(RECORD_IMAGES)),--record-images)
 
 benchmark-missions: setup ## N evaluation seeds per case (SIGMAS= POLICIES= GPS_NOISES= SCENARIOS= APPEARANCES= BENCH_OUT= WORKERS= RAY_ADDRESS=)
 	@$(ROS_ENV) && $(VENV_PY) tools/benchmark_missions.py --n $(N) $(if $(SIGMAS),--sigmas $(SIGMAS)) \
@@ -91,8 +92,8 @@ fit-travel-model: setup ## fit config/travel_model.json to the legs of a benchma
 	if [ -z "$$legs" ]; then echo "fit-travel-model: no legs: BENCH=<a benchmark-missions folder> or LEGS=<file.jsonl>" >&2; exit 2; fi; \
 	$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.rl.travel_model fit --legs $$legs
 
-plots: setup ## thesis chapter-6 figures from a recorded mission (BAG=OUT/mission.bag) into its plots/ folder
-	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.results.plots $(BAG)
+plots: setup ## thesis chapter-6 figures from a recorded mission (BAG=OUT/mission.bag) into its plots/ folder; WINDOW=T0,T1 adds 6.28
+	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.results.plots $(BAG) $(if $(WINDOW),--window $(WINDOW))
 
 rviz: setup ## open rviz with the mission view on your display (MASTER=uri of a running mission, see OUT/ros_master_uri)
 	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.results.rviz_capture open $(if $(MASTER),--master $(MASTER))

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -51,3 +52,33 @@ def test_bad_arguments_stop_before_anything_starts(capsys: pytest.CaptureFixture
         assert exc.value.code == 2
     err = capsys.readouterr().err
     assert "unknown SCENARIO 'moon'" in err and "unknown POLICY 'random'" in err and "SIGMA must be >= 0" in err
+
+
+IMAGE_TOPICS = ("/depth_camera_frontal/rgb/image_raw", "/prediction_img", "/contour_img")
+
+
+class _Launched(Exception):
+    """Raised by the stand-in RosLaunch with the arguments tools/mission.py gave it."""
+
+
+def test_record_images_reaches_the_bag_topic_list(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                  capsys: pytest.CaptureFixture) -> None:
+    """`--record-images` (make mission RECORD_IMAGES=1) sets mission.launch's record_images, which adds the frontal
+    image, the U-Net mask and the contour image to the recorder's topics; off, the recorder is as it was."""
+    def launch(args, log_path):
+        raise _Launched(args)
+
+    monkeypatch.setattr(mission_tool, "RosLaunch", launch)
+    for flags, value in (([], "false"), (["--record-images"], "true")):
+        with pytest.raises(_Launched) as launched:
+            mission_tool.fly(mission_tool.parse(["--out", str(tmp_path)] + flags), tmp_path)
+        assert f"record_images:={value}" in launched.value.args[0]
+    launch_file = ROOT / "catkin_ws" / "src" / "drone_ml_main" / "launch" / "mission.launch"
+    for value in ("false", "true"):
+        cmd = subprocess.run(["roslaunch", "--args", "mission_bag", str(launch_file), f"record_images:={value}"],
+                             capture_output=True, text=True, timeout=60, check=True).stdout.split()
+        assert "/actuate_RL_choice/debug" in cmd and "/gazebo/model_states" in cmd
+        assert all((topic in cmd) == (value == "true") for topic in IMAGE_TOPICS), cmd
+    with pytest.raises(SystemExit) as exc:  # the waypoint mission has no control node, so no U-Net images
+        mission_tool.parse(["--policy", "waypoint", "--record-images"])
+    assert exc.value.code == 2 and "--record-images needs the control node" in capsys.readouterr().err

@@ -59,6 +59,8 @@ def parse(argv: Optional[List[str]] = None) -> argparse.Namespace:
     parser.add_argument("--out", default="runs/mission")
     parser.add_argument("--no-plots", action="store_true")
     parser.add_argument("--rviz", action="store_true", help="rviz on a virtual display, screenshots in OUT/rviz")
+    parser.add_argument("--record-images", action="store_true",
+                        help="the bag also holds the frontal image, the U-Net mask and the contour image")
     parser.add_argument("--timeout", type=float, default=1500.0, help="s wall for the whole mission")
     parser.add_argument("--thesis-mode", action="store_true",
                         help="the thesis's algorithms exactly (every switch of drone_ml_main.thesis_mode off)")
@@ -72,6 +74,8 @@ def parse(argv: Optional[List[str]] = None) -> argparse.Namespace:
         errors.append(f"unknown SCENARIO '{args.scenario}' (use one of: {', '.join(SCENARIOS)})")
     if args.policy not in POLICIES:
         errors.append(f"unknown POLICY '{args.policy}' (use one of: {', '.join(POLICIES)})")
+    if args.record_images and args.policy == "waypoint":
+        errors.append("--record-images needs the control node (its U-Net images): not with POLICY=waypoint")
     if args.sigma < 0:
         errors.append(f"SIGMA must be >= 0 m, got {args.sigma}")
     if args.gps_noise < 0:
@@ -174,7 +178,8 @@ def fly(args: argparse.Namespace, out: Path) -> bool:
                    f"appearance:={args.appearance}"]
     if args.policy != "waypoint":
         launch_args += [f"policy:={args.policy}", f"thesis_mode:={str(args.thesis_mode).lower()}",
-                        f"switches:={json.dumps(args.switch_values)}"]
+                        f"switches:={json.dumps(args.switch_values)}",
+                        f"record_images:={str(args.record_images).lower()}"]
     if args.isolated:
         launch_args.append("mavlink:=false")
     launch = RosLaunch(launch_args, log_path=out / "launch.log")

@@ -17,6 +17,8 @@
   <arg name="episodes" default="1"/>
   <arg name="out" default="/tmp/mission"/>
   <arg name="record" default="true" doc="record OUT/mission.bag"/>
+  <arg name="record_images" default="false"
+       doc="the bag also holds the frontal rgb image, the U-Net mask (prediction_img) and contour_img"/>
   <arg name="rtf" default="0"/>
   <arg name="lockstep" default="true"/>
 
@@ -68,8 +70,11 @@
     <param name="appearance" value="$(arg appearance)"/>
     <param name="gps_noise_sigma" value="$(arg gps_noise)"/>
   </node>
+  <!-- the control node publishes prediction_img and contour_img only while someone listens: this recorder -->
+  <arg name="image_topics" value="$(eval '/depth_camera_frontal/rgb/image_raw /prediction_img /contour_img'
+                                   if arg('record_images') else '')"/>
   <node if="$(arg record)" pkg="rosbag" type="record" name="mission_bag" output="log"
         args="-O $(arg out)/mission.bag /mavros/local_position/pose /mavros/setpoint_raw/local /mavros/state
               /uav_sim_bridge/ground_truth/odom /gazebo/model_states /actuate_RL_choice/debug
-              /RL_episode_status /RL_choice /BGRcam_state_env_topic"/>
+              /RL_episode_status /RL_choice /BGRcam_state_env_topic $(arg image_topics)"/>
 </launch>

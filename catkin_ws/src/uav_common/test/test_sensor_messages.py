@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 from sensor_msgs.msg import Image
 
-from uav_common.sensor_messages import bgr_image, cloud_to_array, image_to_bgr, mono8_image, organised_cloud
+from uav_common.sensor_messages import (bgr_image, cloud_to_array, image_to_bgr, image_to_mono8, mono8_image,
+                                        organised_cloud)
 
 
 def _frame(h=4, w=5, seed=0):
@@ -50,6 +51,16 @@ def test_wrong_size_error(height, width, step, size, reason):
         image_to_bgr(msg)
 
 
+def test_mono8_with_row_padding_and_its_errors():
+    mask = np.array([[1, 2, 3], [4, 5, 6]], dtype=np.uint8)
+    padded = Image(height=2, width=3, encoding="mono8", step=4, data=list(b"\x01\x02\x03\x00\x04\x05\x06\x00"))
+    np.testing.assert_array_equal(image_to_mono8(padded), mask)
+    with pytest.raises(ValueError, match="expected mono8"):
+        image_to_mono8(bgr_image(np.zeros((2, 2, 3), dtype=np.uint8), 0.0, "cam"))
+    with pytest.raises(ValueError, match="needs 8"):
+        image_to_mono8(Image(height=2, width=3, encoding="mono8", step=4, data=bytes(7)))
+
+
 def test_bgr_image_rejects_bad_arrays():
     with pytest.raises(ValueError):
         bgr_image(np.zeros((2, 2), dtype=np.uint8), 0.0, "cam")
@@ -61,6 +72,7 @@ def test_mono8_and_cloud_round_trip():
     mask = np.arange(6, dtype=np.uint8).reshape(2, 3)
     msg = mono8_image(mask, 2.5, "cam")
     assert (msg.encoding, msg.step, msg.header.stamp.to_sec()) == ("mono8", 3, 2.5)
+    np.testing.assert_array_equal(image_to_mono8(msg), mask)
     pts = np.random.default_rng(1).normal(size=(2, 3, 3)).astype(np.float32)
     pts[0, 1] = np.nan
     back = cloud_to_array(organised_cloud(pts, 1.0, "cam"))

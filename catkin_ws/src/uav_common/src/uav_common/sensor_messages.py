@@ -38,20 +38,33 @@ def image_to_bgr(msg: Image) -> np.ndarray:
     or as a list of ints); ValueError for other encodings or inconsistent sizes."""
     if msg.encoding not in ("bgr8", "rgb8"):
         raise ValueError(f"unsupported image encoding {msg.encoding!r} (expected bgr8 or rgb8)")
+    pixels = _pixels(msg, 3).reshape(int(msg.height), int(msg.width), 3)
+    if msg.encoding == "rgb8":
+        pixels = pixels[:, :, ::-1]
+    return np.ascontiguousarray(pixels)
+
+
+def image_to_mono8(msg: Image) -> np.ndarray:
+    """A mono8 Image (e.g. the U-Net mask) as a new H x W uint8 array; ValueError for other encodings or
+    inconsistent sizes (the rules of :func:`image_to_bgr`)."""
+    if msg.encoding != "mono8":
+        raise ValueError(f"unsupported image encoding {msg.encoding!r} (expected mono8)")
+    return np.ascontiguousarray(_pixels(msg, 1))
+
+
+def _pixels(msg: Image, channels: int) -> np.ndarray:
+    """(H, W * channels) uint8 bytes of the image's rows, row padding dropped."""
     h, w, step = int(msg.height), int(msg.width), int(msg.step)
     if h <= 0 or w <= 0:
         raise ValueError(f"empty image {w} x {h}")
-    if step < 3 * w:
-        raise ValueError(f"image step {step} B is shorter than a {w}-pixel {msg.encoding} row ({3 * w} B)")
+    if step < channels * w:
+        raise ValueError(f"image step {step} B is shorter than a {w}-pixel {msg.encoding} row ({channels * w} B)")
     data = msg.data
     buf = (np.frombuffer(data, dtype=np.uint8) if isinstance(data, (bytes, bytearray))
            else np.asarray(data, dtype=np.uint8))
     if buf.size < step * h:
         raise ValueError(f"image data has {buf.size} B, {w} x {h} {msg.encoding} with step {step} needs {step * h}")
-    pixels = buf[:step * h].reshape(h, step)[:, :3 * w].reshape(h, w, 3)
-    if msg.encoding == "rgb8":
-        pixels = pixels[:, :, ::-1]
-    return np.ascontiguousarray(pixels)
+    return buf[:step * h].reshape(h, step)[:, :channels * w]
 
 
 def mono8_image(mask: np.ndarray, stamp_s: float, frame_id: str) -> Image:
