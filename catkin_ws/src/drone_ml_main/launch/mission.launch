@@ -21,6 +21,9 @@
        doc="the bag also holds the frontal rgb image, the U-Net mask (prediction_img) and contour_img"/>
   <arg name="rtf" default="0"/>
   <arg name="lockstep" default="true"/>
+  <!-- Hz (sim) of /clock: the mission's nodes stamp with frame times and time nothing finer than 0.1 s, and each
+       /clock costs the simulator one write per subscriber (README, "Where the time goes") -->
+  <arg name="clock_rate" default="20"/>
 
   <rosparam command="load" file="$(find drone_ml_main)/config/Iris_param.yaml"/>
   <param name="thesis_mode" value="$(arg thesis_mode)"/>
@@ -39,6 +42,7 @@
     <arg name="lockstep_timeout" value="20.0"/>  <!-- > actuate_RL_choice ~action_wait (15 s) -->
     <arg name="start_paused" value="true"/>  <!-- actuate_RL_choice unpauses: a reproducible start -->
     <arg name="gps_noise_sigma" value="$(arg gps_noise)"/>
+    <arg name="clock_rate" value="$(arg clock_rate)"/>
     <arg name="output" value="log"/>
   </include>
   <!-- rviz's scene: robot_description (the Iris) and the terrain and trees (/scene_markers/scene); the cubes are

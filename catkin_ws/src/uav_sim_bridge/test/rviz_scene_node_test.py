@@ -124,6 +124,40 @@ class RvizSceneTest(unittest.TestCase):
         self.check_cube_on_model(self.markers(moved, "targets")[2], "target_2", origin, terrain_pts)
 
 
+    def test_4_nodes_that_need_no_clock_do_not_receive_it(self):
+        """The simulator sets its own ROS time and the scene carries none: neither subscribes to /clock
+        (uav_sim_bridge.ros_clock), while the simulator's ROS time still follows the sim time it publishes."""
+        import rosgraph
+
+        deadline = time.monotonic() + 30.0
+        while True:
+            _, subscribed, _ = rosgraph.Master(rospy.get_name()).getSystemState()
+            clock = dict(subscribed).get("/clock", [])
+            if rospy.get_name() in clock or time.monotonic() > deadline:
+                break
+            time.sleep(0.2)
+        self.assertIn(rospy.get_name(), clock)  # an ordinary node under /use_sim_time does subscribe
+        self.assertNotIn("/uav_sim_bridge", clock)
+        self.assertNotIn("/scene_markers", clock)
+        # the simulator's own log lines are stamped with its ROS time: the sim time it reports in them
+        from rosgraph_msgs.msg import Log
+        from std_srvs.srv import Empty
+
+        logs = []
+        sub = rospy.Subscriber("/rosout", Log, lambda m: logs.append(m) if m.name == "/uav_sim_bridge" else None)
+        time.sleep(1.0)
+        for service in ("/gazebo/pause_physics", "/gazebo/unpause_physics"):
+            rospy.ServiceProxy(service, Empty)()
+        deadline = time.monotonic() + 20.0
+        while not any("unpaused at" in m.msg for m in logs) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        sub.unregister()
+        line = next((m for m in logs if "unpaused at" in m.msg), None)
+        self.assertIsNotNone(line, [m.msg for m in logs])
+        t_reported = float(line.msg.rsplit("t=", 1)[1])
+        self.assertGreater(t_reported, 0.0)
+        self.assertAlmostEqual(line.header.stamp.to_sec(), t_reported, delta=0.05, msg=line)
+
 if __name__ == "__main__":
     rospy.init_node("rviz_scene_test")
     rostest.rosrun("uav_sim_bridge", "rviz_scene", RvizSceneTest)

@@ -115,6 +115,7 @@ from uav_sim_bridge.lockstep import LockstepGate, Outcome
 from uav_sim_bridge.mavlink import MavlinkConfig, MavlinkEndpoint
 from uav_sim_bridge.mavros_param import MavrosParamPlugin
 from uav_sim_bridge.render_worker import RenderWorkerFailed
+from uav_sim_bridge.ros_clock import OwnClock
 from uav_sim_bridge.sim_core import ModelPose, SimConfig, Simulator
 
 
@@ -269,6 +270,7 @@ class SimNode:
     def _advertise(self) -> None:
         P = rospy.Publisher
         if self.is_primary:
+            self.own_clock = OwnClock()
             self.pub_clock = P("/clock", Clock, queue_size=10)
             self.pub_models = P("/gazebo/model_states", ModelStates, queue_size=10)
             self.pub_rtf = P("~real_time_factor", Float64, queue_size=1, latch=True)
@@ -675,7 +677,9 @@ class SimNode:
     # --- publishing ---------------------------------------------------------------------------------------
 
     def _publish_clock(self, t: float) -> None:
-        self.pub_clock.publish(Clock(clock=rospy.Time.from_sec(t)))
+        stamp = rospy.Time.from_sec(t)
+        self.own_clock.set(stamp)
+        self.pub_clock.publish(Clock(clock=stamp))
 
     def _publish_state(self, t: float, force: bool = False) -> None:
         fc = self.sim.fc

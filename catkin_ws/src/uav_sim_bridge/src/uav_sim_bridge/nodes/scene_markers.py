@@ -31,6 +31,7 @@ from gazebo_msgs.msg import ModelStates
 from visualization_msgs.msg import MarkerArray
 
 from uav_sim_bridge import rviz_markers as rmk
+from uav_sim_bridge.ros_clock import drop_clock_subscription
 from uav_sim_bridge.world import WorldConfig
 from uav_sim_bridge.world.scene_mesh import scene_meshes
 
@@ -74,6 +75,7 @@ class SceneMarkers:
 def main() -> None:
     """Entry point of scripts/scene_markers.py."""
     rospy.init_node("scene_markers")
+    drop_clock_subscription()  # the markers carry no time: the simulator need not send this node its /clock
     SceneMarkers()
     rospy.spin()
 
