@@ -397,3 +397,19 @@ def test_max_gaps_is_checked():
         TargetAllocator(max_gaps=15)
     with pytest.raises(ValueError, match="max_gaps"):
         TargetAllocator(max_gaps=-1)
+
+
+def test_row_medians_is_nanmedian_bit_for_bit() -> None:
+    """The fast median of the buffer rows (every frame) gives np.nanmedian's values, digit for digit."""
+    from drone_ml_main.memory.allocation import row_medians
+
+    rng = np.random.default_rng(3)
+    for trial in range(500):
+        k, length = int(rng.integers(1, 6)), int(rng.integers(1, 12))
+        rows = rng.normal(size=(k, length, 2)) * rng.choice([0.001, 1.0, 100.0])
+        if trial % 3 == 0:
+            rows = np.round(rows, 1)  # ties
+        rows[rng.random((k, length)) < rng.random()] = np.nan
+        held = ~np.all(np.isnan(rows[:, :, 0]), axis=1)
+        if held.any():
+            assert np.array_equal(row_medians(rows[held]), np.nanmedian(rows[held], axis=1), equal_nan=True)

@@ -98,3 +98,16 @@ def test_bad_quaternion_is_refused() -> None:
         frames.quat_normalize((0.0, 0.0, 0.0, 0.0))
     with pytest.raises(ValueError):
         frames.quat_normalize((math.nan, 0.0, 0.0, 1.0))
+
+
+def test_transform_points_is_transform_point_bit_for_bit() -> None:
+    """The vectorised form (perception transforms hundreds of cloud points per frame) changes no digit."""
+    import numpy as np
+
+    rng = np.random.default_rng(7)
+    for trial in range(50):
+        q = frames.quat_normalize(tuple(rng.normal(size=4)))
+        t = tuple(rng.normal(size=3) * 10.0)
+        pts = (rng.normal(size=(int(rng.integers(0, 40)), 3)) * 5.0).astype(np.float32 if trial % 2 else np.float64)
+        expected = np.array([frames.transform_point(t, q, (float(p[0]), float(p[1]), float(p[2]))) for p in pts])
+        assert np.array_equal(frames.transform_points(t, q, pts), expected.reshape(-1, 3))

@@ -188,6 +188,24 @@ def transform_point(translation: Sequence[float], q: Sequence[float], p: Sequenc
     return (r[0] + translation[0], r[1] + translation[1], r[2] + translation[2])
 
 
+def transform_points(translation: Sequence[float], q: Sequence[float], points: "np.ndarray") -> "np.ndarray":
+    """:func:`transform_point` for (k, 3) points at once, float64: the same operations in the same order on
+    each coordinate, so every result is bit-for-bit what :func:`transform_point` gives for that point."""
+    import numpy as np
+
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    x, y, z, w = (float(c) for c in q)
+    vx, vy, vz = pts[:, 0], pts[:, 1], pts[:, 2]
+    tx = 2.0 * (y * vz - z * vy)
+    ty = 2.0 * (z * vx - x * vz)
+    tz = 2.0 * (x * vy - y * vx)
+    out = np.empty_like(pts)
+    out[:, 0] = vx + w * tx + (y * tz - z * ty) + float(translation[0])
+    out[:, 1] = vy + w * ty + (z * tx - x * tz) + float(translation[1])
+    out[:, 2] = vz + w * tz + (x * ty - y * tx) + float(translation[2])
+    return out
+
+
 def geodetic_from_enu(enu: Sequence[float], lat0_deg: float, lon0_deg: float, alt0_m: float) -> Vec3:
     """Local ENU offset (m) -> (latitude deg, longitude deg, altitude m) with a local tangent-plane approximation.
 

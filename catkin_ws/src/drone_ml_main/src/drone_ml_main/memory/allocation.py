@@ -63,6 +63,17 @@ def xy_difference_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.max(np.abs(a2[:, None, :] - b2[None, :, :]), axis=2)
 
 
+def row_medians(slices: np.ndarray) -> np.ndarray:
+    """(k, 2) median over axis 1 of (k, length, 2) entries, NaN entries left out (each row holds at least one):
+    np.nanmedian's result bit for bit (the middle entry, or the two middle ones' mean), several times faster on
+    these small arrays (it runs at every frame)."""
+    ordered = np.sort(slices, axis=1)  # NaN last
+    n = np.sum(~np.isnan(slices), axis=1)
+    low = np.take_along_axis(ordered, ((n - 1) // 2)[:, None, :], axis=1)[:, 0, :]
+    high = np.take_along_axis(ordered, (n // 2)[:, None, :], axis=1)[:, 0, :]
+    return (low + high) / 2.0
+
+
 def is_under(difference: float, tolerance: float) -> bool:
     """True when ``difference`` is strictly under ``tolerance`` (beyond float rounding), see the module notes."""
     return difference < tolerance - _TOL_EPS
@@ -206,7 +217,7 @@ class TargetAllocator:
         slices[free_mask(slices, BUFFER_FREE)] = np.nan
         centres = np.full((self.n_targets, 2), np.nan)
         held = ~np.all(np.isnan(slices[:, :, 0]), axis=1)
-        centres[held] = np.nanmedian(slices[held], axis=1)
+        centres[held] = row_medians(slices[held])
         return centres
 
     def _inliers(self) -> np.ndarray:

@@ -92,11 +92,9 @@ def optical_to_map(points_optical: np.ndarray, uav_position: Sequence[float], ua
     mount = mount if mount is not None else TABLE_2_1_MOUNT
     q_mount = mount.rotation
     q_uav = frames.quat_normalize(tuple(float(c) for c in uav_orientation))
-    out = np.zeros((len(points_optical), 3))
-    for i, p in enumerate(points_optical):
-        p_base = frames.transform_point(mount.translation, q_mount, (float(p[0]), float(p[1]), float(p[2])))
-        out[i] = frames.transform_point(uav_position, q_uav, p_base)
-    return out
+    # vectorised, bit for bit the per-point transform_point (a blob has hundreds of points, every frame)
+    p_base = frames.transform_points(mount.translation, q_mount, np.asarray(points_optical).reshape(-1, 3))
+    return frames.transform_points(uav_position, q_uav, p_base)
 
 
 def targets_local_from_cloud(pixel_coord: Any, cloud: np.ndarray, uav_position: Sequence[float],
