@@ -15,7 +15,7 @@ Plain-float math on purpose: these run inside the 240 Hz sim loop where numpy's 
 from __future__ import annotations
 
 import math
-from typing import Callable, Optional, Sequence, Tuple
+from typing import Any, Callable, Optional, Sequence, Tuple
 
 Vec3 = Tuple[float, float, float]
 Quat = Tuple[float, float, float, float]
@@ -188,8 +188,8 @@ def transform_point(translation: Sequence[float], q: Sequence[float], p: Sequenc
     return (r[0] + translation[0], r[1] + translation[1], r[2] + translation[2])
 
 
-def transform_points(translation: Sequence[float], q: Sequence[float], points: "np.ndarray") -> "np.ndarray":
-    """:func:`transform_point` for (k, 3) points at once, float64: the same operations in the same order on
+def transform_points(translation: Sequence[float], q: Sequence[float], points: Any) -> Any:
+    """:func:`transform_point` for (k, 3) points (an array) at once, float64 (k, 3): the same operations in the same order on
     each coordinate, so every result is bit-for-bit what :func:`transform_point` gives for that point."""
     import numpy as np
 
