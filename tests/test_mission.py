@@ -82,3 +82,25 @@ def test_record_images_reaches_the_bag_topic_list(tmp_path: Path, monkeypatch: p
     with pytest.raises(SystemExit) as exc:  # the waypoint mission has no control node, so no U-Net images
         mission_tool.parse(["--policy", "waypoint", "--record-images"])
     assert exc.value.code == 2 and "--record-images needs the control node" in capsys.readouterr().err
+
+
+def test_launch_args_reach_the_launch_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                           capsys: pytest.CaptureFixture) -> None:
+    """`--launch-arg NAME:=VALUE` (repeatable) goes to mission.launch as is, e.g. a profiler in front of the
+    simulator (sim_prefix) or of the control node (control_prefix); text without := is refused."""
+    def launch(args, log_path):
+        raise _Launched(args)
+
+    monkeypatch.setattr(mission_tool, "RosLaunch", launch)
+    prefix = "python3 -m cProfile -o /tmp/sim.prof"
+    with pytest.raises(_Launched) as launched:
+        mission_tool.fly(mission_tool.parse(["--out", str(tmp_path), "--launch-arg", f"sim_prefix:={prefix}",
+                                             "--launch-arg", "clock_rate:=50"]), tmp_path)
+    assert f"sim_prefix:={prefix}" in launched.value.args[0] and "clock_rate:=50" in launched.value.args[0]
+    launch_file = ROOT / "catkin_ws" / "src" / "drone_ml_main" / "launch" / "mission.launch"
+    nodes = subprocess.run(["roslaunch", "--dump-params", str(launch_file), "clock_rate:=50"],
+                           capture_output=True, text=True, timeout=60, check=True).stdout
+    assert "/uav_sim_bridge/clock_rate: 50" in nodes, nodes
+    with pytest.raises(SystemExit) as exc:
+        mission_tool.parse(["--launch-arg", "sim_prefix"])
+    assert exc.value.code == 2 and "is not NAME:=VALUE" in capsys.readouterr().err

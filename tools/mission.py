@@ -66,6 +66,8 @@ def parse(argv: Optional[List[str]] = None) -> argparse.Namespace:
                         help="the thesis's algorithms exactly (every switch of drone_ml_main.thesis_mode off)")
     parser.add_argument("--switches", default="",
                         help="single switches on top, name=value,... e.g. row_max_gaps=0,far_yaw=pid_state")
+    parser.add_argument("--launch-arg", action="append", default=[], metavar="NAME:=VALUE",
+                        help="one more argument for the mission's launch file (repeatable), e.g. sim_prefix:=...")
     parser.add_argument("--isolated", action="store_true",
                         help="for missions run side by side: ROS_HOME under OUT, no MAVLink links (no shared ports)")
     args = parser.parse_args(argv)
@@ -89,6 +91,7 @@ def parse(argv: Optional[List[str]] = None) -> argparse.Namespace:
         args.switch_values = parse_switches(args.switches)
     except ValueError as exc:
         errors.append(f"SWITCHES: {exc}")
+    errors += [f"--launch-arg {a!r} is not NAME:=VALUE" for a in args.launch_arg if ":=" not in a[1:]]
     if args.appearance not in APPEARANCES:
         errors.append(f"unknown APPEARANCE '{args.appearance}' (use one of: {', '.join(APPEARANCES)})")
     if errors:
@@ -180,6 +183,7 @@ def fly(args: argparse.Namespace, out: Path) -> bool:
         launch_args += [f"policy:={args.policy}", f"thesis_mode:={str(args.thesis_mode).lower()}",
                         f"switches:={json.dumps(args.switch_values)}",
                         f"record_images:={str(args.record_images).lower()}"]
+    launch_args += args.launch_arg
     if args.isolated:
         launch_args.append("mavlink:=false")
     launch = RosLaunch(launch_args, log_path=out / "launch.log")

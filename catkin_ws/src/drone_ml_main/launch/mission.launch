@@ -24,6 +24,8 @@
   <!-- Hz (sim) of /clock: the mission's nodes stamp with frame times and time nothing finer than 0.1 s, and each
        /clock costs the simulator one write per subscriber (README, "Where the time goes") -->
   <arg name="clock_rate" default="20"/>
+  <arg name="sim_prefix" default="" doc="a command in front of the simulator node, e.g. a profiler (benchmark/profile_mission.py)"/>
+  <arg name="control_prefix" default="" doc="a command in front of the control node, e.g. a profiler"/>
 
   <rosparam command="load" file="$(find drone_ml_main)/config/Iris_param.yaml"/>
   <param name="thesis_mode" value="$(arg thesis_mode)"/>
@@ -43,6 +45,7 @@
     <arg name="start_paused" value="true"/>  <!-- actuate_RL_choice unpauses: a reproducible start -->
     <arg name="gps_noise_sigma" value="$(arg gps_noise)"/>
     <arg name="clock_rate" value="$(arg clock_rate)"/>
+    <arg name="launch_prefix" value="$(arg sim_prefix)"/>
     <arg name="output" value="log"/>
   </include>
   <!-- rviz's scene: robot_description (the Iris) and the terrain and trees (/scene_markers/scene); the cubes are
@@ -54,7 +57,8 @@
     <arg name="rviz" value="false"/>
   </include>
 
-  <node pkg="drone_ml_main" type="actuate_RL_choice.py" name="actuate_RL_choice" output="log" required="true">
+  <node pkg="drone_ml_main" type="actuate_RL_choice.py" name="actuate_RL_choice" output="log" required="true"
+        launch-prefix="$(arg control_prefix)">
     <param name="unpause" value="true"/>
     <param name="action_wait" value="15.0"/>  <!-- s wall: a policy answers in ms; a hung one costs this once -->
     <param name="scenario" value="$(arg scenario)"/>
