@@ -189,8 +189,8 @@ def transform_point(translation: Sequence[float], q: Sequence[float], p: Sequenc
 
 
 def transform_points(translation: Sequence[float], q: Sequence[float], points: Any) -> Any:
-    """:func:`transform_point` for (k, 3) points (an array) at once, float64 (k, 3): the same operations in the same order on
-    each coordinate, so every result is bit-for-bit what :func:`transform_point` gives for that point."""
+    """:func:`transform_point` for (k, 3) points (an array) at once, float64 (k, 3): the same operations in the
+    same order on each coordinate, so every result is bit-for-bit what :func:`transform_point` gives for it."""
     import numpy as np
 
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)

@@ -9,12 +9,12 @@ markers node uses no time at all (:func:`drop_clock_subscription`).
 from __future__ import annotations
 
 import rospy
+from rospy.impl import simtime
+from rospy.rostime import _set_rostime
 
 
 def drop_clock_subscription() -> bool:
     """Unsubscribe this node from /clock (after ``rospy.init_node``); True if it was subscribed (sim time on)."""
-    from rospy.impl import simtime
-
     sub = getattr(simtime, "_clock_sub", None)
     if sub is None:
         return False
@@ -32,6 +32,4 @@ class OwnClock:
     def set(self, stamp: rospy.Time) -> None:
         """What rospy's /clock subscriber would have done with the clock message of ``stamp``."""
         if self.sim_time:
-            from rospy.rostime import _set_rostime
-
             _set_rostime(stamp)

@@ -83,7 +83,7 @@ class Simulator:
             self._world_config = config.world or WorldConfig(seed=config.seed, shadows=config.shadows,
                                                              appearance=config.appearance)
             self.world = World(self.client, self._world_config)
-            self.scenario_draws = 0
+            self._scenario_draws = 0
             self.world.move_targets(scenario_positions(config.scenario, config.seed))
             self.fleet: List[Simulator] = [self]
         else:
@@ -129,12 +129,8 @@ class Simulator:
 
     @property
     def scenario_draws(self) -> int:
-        """Scenario draws since the start (the world's, common to its vehicles)."""
+        """Scenario draws since the start (the world's, common to its vehicles: its owner counts them)."""
         return self.fleet[0]._scenario_draws
-
-    @scenario_draws.setter
-    def scenario_draws(self, value: int) -> None:
-        self._scenario_draws = value
 
     # --- state ----------------------------------------------------------------------------------------------
 
@@ -309,9 +305,8 @@ class Simulator:
 
     def new_scenario(self, scenario: Optional[str] = None) -> List[Tuple[float, float]]:
         """Move the five cubes to a fresh draw of the scenario (seed + number of earlier draws)."""
-        owner = self.fleet[0]
-        owner.scenario_draws += 1
-        positions = scenario_positions(scenario or self.config.scenario, self.config.seed + owner.scenario_draws)
+        self.fleet[0]._scenario_draws += 1
+        positions = scenario_positions(scenario or self.config.scenario, self.config.seed + self.scenario_draws)
         self.world.move_targets(positions)
         for worker in self._render_workers():
             for name, (x, y) in zip(self.world.target_names, positions):

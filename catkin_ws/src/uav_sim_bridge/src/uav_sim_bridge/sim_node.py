@@ -2,8 +2,8 @@
 
 Every mavros client talks to it as it would to PX4 through mavros. Names below are relative to ``~mavros_ns``
 (default ``mavros``), itself inside ``~ns`` and the node's namespace: ``/mavros/...`` in the root namespace,
-``/uav1/mavros/...`` with ``~ns`` uav1 or when launched in ``<group ns="uav1">``. /clock and /gazebo/* are global, as Gazebo's. Stamps
-are simulated time; /clock is published, so clients run with ``/use_sim_time: true``.
+``/uav1/mavros/...`` with ``~ns`` uav1 or when launched in ``<group ns="uav1">``. /clock and /gazebo/* are global,
+as Gazebo's. Stamps are simulated time; /clock is published, so clients run with ``/use_sim_time: true``.
 
 Several vehicles in one world (PX4's multi-vehicle SITL, ``~vehicles`` > 1): vehicle i lives under ``uav<i>/``
 (``/uav1/mavros/state``, ``/uav1/depth_camera_frontal/...``, ``~uav1/ground_truth/odom``), is the Gazebo model
@@ -192,7 +192,8 @@ class SimNode:
         self.lock = primary.lock if primary is not None else threading.RLock()
         self.nodes: List[SimNode] = primary.nodes if primary is not None else []  # every vehicle's, primary first
         self.nodes.append(self)
-        self._static_tfs: List[TransformStamped] = []  # the primary's broadcaster latches them all at once
+        # every vehicle's static transforms: the one /tf_static broadcaster latches them all at once
+        self._static_tfs: List[TransformStamped] = primary._static_tfs if primary is not None else []
         self.paused = bool(gp("~start_paused", False))
         self._gate = threading.Condition(self.lock)
         # lockstep: a setpoint may lead sim time by one frame period of the gated cameras, no more
@@ -381,9 +382,8 @@ class SimNode:
                                            frames.OPTICAL_IN_CAMERA_LINK))
         if self.vehicles > 1:  # the FCU's local frame has its origin on the ground below the vehicle's spawn point
             transforms.append(rm.transform(self.world_frame, self.map_frame, self.sim.origin, frames.IDENTITY_QUAT))
-        static = self.primary._static_tfs
-        static.extend(transforms)
-        self.tf_static.sendTransform(list(static))
+        self._static_tfs.extend(transforms)
+        self.tf_static.sendTransform(list(self._static_tfs))
 
     # --- setpoints ---------------------------------------------------------------------------------------
 
@@ -651,7 +651,8 @@ class SimNode:
             except KeyError as exc:
                 return GetModelStateResponse(success=False, status_message=str(exc).strip("'\""))
             stamp = self.sim.time
-        return GetModelStateResponse(header=sm.header(stamp, self.world_frame), pose=rm.pose(m.position, m.orientation),
+        return GetModelStateResponse(header=sm.header(stamp, self.world_frame),
+                                     pose=rm.pose(m.position, m.orientation),
                                      twist=rm.twist(m.linear, m.angular), success=True, status_message="ok")
 
     def _srv_pause(self, req) -> EmptyResponse:
@@ -712,7 +713,8 @@ class SimNode:
             self.pub_vel.publish(TwistStamped(header=sm.header(t, self.map_frame), twist=twist))
         v_body = frames.rotate_inverse(q, vel)
         if self.pub_vel_body.get_num_connections():
-            self.pub_vel_body.publish(TwistStamped(header=sm.header(t, self.base_frame), twist=rm.twist(v_body, w_body)))
+            self.pub_vel_body.publish(TwistStamped(header=sm.header(t, self.base_frame),
+                                                   twist=rm.twist(v_body, w_body)))
         sigma = self.sim.config.gps_noise_sigma
         if self.pub_odom.get_num_connections():
             self.pub_odom.publish(rm.odometry(t, pos, q, v_body, w_body, sigma, self.map_frame, self.base_frame))
@@ -738,8 +740,8 @@ class SimNode:
             terrain = self.sim.terrain_height_local(pos[0], pos[1])
             true_z -= self.sim.origin[2]
             amsl = self.sim.origin_geodetic[2] + pos[2]
-            self.pub_alt.publish(Altitude(header=sm.header(t, self.map_frame), monotonic=pos[2], amsl=amsl, local=pos[2],
-                                          relative=pos[2] - home[2],
+            self.pub_alt.publish(Altitude(header=sm.header(t, self.map_frame), monotonic=pos[2], amsl=amsl,
+                                          local=pos[2], relative=pos[2] - home[2],
                                           terrain=self.sim.origin_geodetic[2] + terrain,
                                           bottom_clearance=true_z - terrain))
         if self.tf.pub_tf.get_num_connections():
@@ -806,7 +808,8 @@ class SimNode:
         self.pub_raw_sats.publish(UInt32(data=12))
         if self.sim.fc.armed:
             self._battery = max(0.0, self._battery - 1.0 / 1800.0)  # ~30 min endurance at hover
-        self.pub_battery.publish(BatteryState(header=sm.header(t, self.base_frame), voltage=10.5 + 2.1 * self._battery,
+        self.pub_battery.publish(BatteryState(header=sm.header(t, self.base_frame),
+                                              voltage=10.5 + 2.1 * self._battery,
                                               percentage=self._battery, present=True,
                                               power_supply_technology=BatteryState.POWER_SUPPLY_TECHNOLOGY_LIPO))
 
@@ -891,7 +894,8 @@ class SimNode:
             image = images.popleft()
             lat, lon, alt = self.sim.geodetic(image.position)
             home = self.sim.fc.home or (0.0, 0.0, 0.0)
-            msg = CameraImageCaptured(header=sm.header(image.t, self.map_frame), orientation=rm.quaternion(image.orientation),
+            msg = CameraImageCaptured(header=sm.header(image.t, self.map_frame),
+                                      orientation=rm.quaternion(image.orientation),
                                       relative_alt=image.position[2] - home[2], image_index=image.index,
                                       capture_result=1, file_url="")
             msg.geo.latitude, msg.geo.longitude, msg.geo.altitude = lat, lon, alt

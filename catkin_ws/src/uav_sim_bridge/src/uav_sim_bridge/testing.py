@@ -74,7 +74,8 @@ class MavrosVehicle:
     def describe(self) -> str:
         """The vehicle state, for assertion messages."""
         p, v = self.pose.pose.position, self.velocity.twist.linear
-        return (f"{self.ns}: mode={self.state.mode} armed={self.state.armed} landed_state={self.extended_state.landed_state} "
+        return (f"{self.ns}: mode={self.state.mode} armed={self.state.armed} "
+                f"landed_state={self.extended_state.landed_state} "
                 f"pos=({p.x:.3f}, {p.y:.3f}, {p.z:.3f}) vel=({v.x:.3f}, {v.y:.3f}, {v.z:.3f}) "
                 f"t_sim={self.pose.header.stamp.to_sec():.2f}")
 
@@ -147,7 +148,8 @@ class MavrosVehicle:
             self.case.assertTrue(res.mode_sent, f"set_mode {mode} refused; {self.describe()}")
             self.wait_for(lambda: self.state.mode == mode, timeout, f"mode {mode}")
         else:
-            self.case.assertFalse(res.mode_sent, f"set_mode {mode} was accepted but should be refused; {self.describe()}")
+            self.case.assertFalse(res.mode_sent,
+                                  f"set_mode {mode} was accepted but should be refused; {self.describe()}")
 
     def arm(self, value: bool = True, expect: bool = True, timeout: float = 20.0) -> None:
         res = self.arming_srv(value=value)
