@@ -298,11 +298,19 @@ class Px4ClientExtendedTest(Px4ClientTest):
             frame=6, command=CommandCode.DO_REPOSITION, param1=-1, param2=1, param4=math.nan,
             x=int(lat * 1e7), y=int(lon * 1e7), z=5.0)
         self.assertTrue(res.success, self.describe())
-        self.wait_for(lambda: self.state.mode == "AUTO.LOITER"
+        # settled, not just passing: the approach overshoots, and a home set on the way in would be elsewhere
+        self.wait_for(lambda: self.state.mode == "AUTO.LOITER" and self.speed() < 0.1
                       and self.position_error((0.0, 10.0, home.position.z + 5.0)) < 0.3, 60.0, "reposition")
+        here = self.pose.pose.position
         res = rospy.ServiceProxy("/mavros/home_position/set", CommandHome)(current_gps=True)
         self.assertTrue(res.success, res)
-        self.wait_for(lambda: abs(self.home().position.y - 10.0) < 0.3, 10.0, "home moved here")
+        seen = [None]
+
+        def home_is_here() -> bool:
+            seen[0] = self.home().position
+            return abs(seen[0].x - here.x) < 0.3 and abs(seen[0].y - here.y) < 0.3
+
+        self.wait_for(home_is_here, 10.0, lambda: f"home moved to ({here.x:.2f}, {here.y:.2f}), last seen {seen[0]}")
         res = rospy.ServiceProxy("/mavros/cmd/trigger_control", CommandTriggerControl)(trigger_enable=True)
         self.assertTrue(res.success, res)
         # mission/set_current

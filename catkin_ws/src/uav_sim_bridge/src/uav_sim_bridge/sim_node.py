@@ -914,6 +914,7 @@ class SimNode:
             with self.lock:
                 self._publish_telemetry(t)
                 self._publish_state(t)
+                self._publish_home(t)  # a tuple comparison unless home moved (arming, DO_SET_HOME)
                 self._reached_cursor, reached = self.sim.fc.reached_since(self._reached_cursor)
                 for seq in reached:
                     self.pub_reached.publish(WaypointReached(header=sm.header(t, ""), wp_seq=seq))

@@ -9,7 +9,7 @@ from __future__ import annotations
 import threading
 import time
 import unittest
-from typing import Callable, Dict, Optional, Sequence
+from typing import Callable, Dict, Optional, Sequence, Union
 
 import rospy
 from geometry_msgs.msg import PoseStamped, TwistStamped
@@ -79,13 +79,16 @@ class MavrosVehicle:
                 f"pos=({p.x:.3f}, {p.y:.3f}, {p.z:.3f}) vel=({v.x:.3f}, {v.y:.3f}, {v.z:.3f}) "
                 f"t_sim={self.pose.header.stamp.to_sec():.2f}")
 
-    def wait_for(self, predicate: Callable[[], bool], timeout: float, what: str, period: float = 0.02) -> None:
-        """Poll predicate (wall-clock bounded); fail with the state seen when it never holds."""
+    def wait_for(self, predicate: Callable[[], bool], timeout: float, what: Union[str, Callable[[], str]],
+                 period: float = 0.02) -> None:
+        """Poll predicate (wall-clock bounded); fail with the state seen when it never holds. `what` may be a
+        callable, read at the failure, for a message that carries what the predicate saw last."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline and not rospy.is_shutdown():
             if predicate():
                 return
             time.sleep(period)
+        what = what() if callable(what) else what
         self.case.fail(f"timed out after {timeout:.0f} s waiting for {what}; {self.describe()}")
 
     def sim_sleep(self, seconds: float, timeout: float = WALL_TIMEOUT) -> None:
