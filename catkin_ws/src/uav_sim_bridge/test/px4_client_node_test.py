@@ -10,19 +10,20 @@ import math
 
 import rospy
 import rostest
-from geometry_msgs.msg import PoseStamped, Quaternion, TwistStamped
-from sensor_msgs.msg import BatteryState, NavSatFix, TimeReference
-from std_msgs.msg import Float64
 from geographic_msgs.msg import GeoPoseStamped
+from geometry_msgs.msg import PoseStamped, Quaternion, TwistStamped
 from mavros_msgs.msg import (VFR_HUD, Altitude, AttitudeTarget, CameraImageCaptured, CommandCode, EstimatorStatus,
                              GlobalPositionTarget, HomePosition, Param, ParamValue, RCIn, State, StatusText, Thrust,
                              Waypoint, WaypointList, WaypointReached)
 from mavros_msgs.srv import (CommandHome, CommandInt, CommandTriggerControl, ParamPull, ParamPush, WaypointClear,
                              WaypointPush, WaypointSetCurrent)
 from pymavlink import mavutil
+from sensor_msgs.msg import BatteryState, NavSatFix, TimeReference
+from std_msgs.msg import Float64
 
 from uav_common.frames import quat_from_euler
 from uav_sim_bridge.testing import MavrosTestBase
+
 
 MISSION_FRAME, REL_ALT = Waypoint.FRAME_MISSION, Waypoint.FRAME_GLOBAL_REL_ALT
 ON_GROUND = 1
