@@ -202,6 +202,25 @@ def test_a_row_not_found_at_its_stored_position_is_forgotten() -> None:
     assert world.logs and world.logs[-1][0] == "warn"
 
 
+def test_a_followed_row_that_turns_into_a_reached_target_is_not_reached_twice() -> None:
+    ep, world, guidance = make_episode()
+    t = reset_and_scan(ep)
+    ep.on_frame(frame(t + 0.1), 1)
+    guidance.reached = True
+    assert results(ep.on_frame(frame(t + 1.0, position=(8.0, 0.0, 2.5)))) == [protocol.RESULT_REACHED]
+    guidance.reached = False
+    ep.on_frame(frame(t + 1.1), 2)
+    assert ep.phase is Phase.CHASE and ep.target == 2
+    # the allocation moves row 2's estimate onto the reached target (row 1 emptied): a merge under noise
+    ep.allocator.preinitialise(np.array([LAYOUT[0], LAYOUT[1], (8.3, 0.2), LAYOUT[3], LAYOUT[4]]))
+    ep.allocator.forget(1)
+    guidance.reached = True  # the guidance would descend on the cube reached before
+    body, _ = ep.on_frame(frame(t + 1.2, position=(8.0, 0.0, 2.5))).statuses[0]
+    assert body["result"] == protocol.RESULT_UNKNOWN_TARGET and body["lost"] is True and body["target"] == 2
+    assert body["targets_reached"] == 1 and ep.phase is Phase.HOVER
+    assert world.logs[-1][0] == "warn"
+
+
 @pytest.mark.parametrize("kwargs, reason", [
     (dict(position=(30.0, 0.0, 2.5)), protocol.IS_OUT_OF_BONDS),
     (dict(roll=math.radians(100.0)), protocol.IS_UPSIDE_DOWN),

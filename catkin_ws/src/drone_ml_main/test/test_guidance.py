@@ -159,6 +159,23 @@ def test_held_command_never_reports_reached():
     assert not held.reached and held.mode.is_visual
 
 
+def test_a_reach_needs_the_target_seen_on_reach_confirm_frames_calls():
+    g = TargetGuidance(GuidanceParams(reach_confirm_frames=3))
+    on_top = [1.6, 0.0, 2.8]
+    first = g.command(1, TARG_LOC, (10.0, 0.5), 0.0, on_top, STILL)
+    assert not first.reached and first.mode.is_visual and (first.vx, first.vy) == (0.0, 0.0)  # hovers, waits
+    assert not g.command(1, TARG_LOC, (10.0, 0.5), 0.0, on_top, STILL).reached
+    assert g.command(1, TARG_LOC, (10.0, 0.5), 0.0, on_top, STILL).reached
+    # one frame of a (noise-associated) detection, then nothing: back to memory guidance, the count starts over
+    g.command(2, TARG_LOC, (10.0, 0.5), 0.0, on_top, STILL)
+    for _ in range(5):
+        g.command(2, TARG_LOC, (10.0, 0.5), 0.0, None, STILL)
+    assert not g.in_visual_mode
+    assert not g.command(2, TARG_LOC, (10.0, 0.5), 0.0, on_top, STILL).reached
+    with pytest.raises(ValueError):
+        GuidanceParams(reach_confirm_frames=0)
+
+
 # --- closed loop sanity ------------------------------------------------------------------------------------------
 
 def fly(target_xy, yaw0: float, steps: int = 600):

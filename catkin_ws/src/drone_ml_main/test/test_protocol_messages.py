@@ -113,7 +113,7 @@ def test_switch_values_parse_as_the_switch_type():
     assert thesis_mode.parse_value("lost_after_frames", "0") == 0
     assert thesis_mode.parse_value("episode_clock", "reset") == "reset"
     for value in thesis_mode.effective(True).values():
-        assert thesis_mode.value_text(value) in ("false", "0", "row", "pid_state", "reset")
+        assert thesis_mode.value_text(value) in ("false", "0", "1", "row", "pid_state", "reset")
     with pytest.raises(ValueError, match="must be a int"):
         thesis_mode.parse_value("row_max_gaps", "many")
     with pytest.raises(ValueError, match="unknown switch"):

@@ -39,6 +39,9 @@ SWITCHES: Tuple[Switch, ...] = (
            "reached flags follow where the target was reached, not its targ_LOC row (the 6.1.4 swap)"),
     Switch("far_yaw", "bearing", "pid_state", "5.1.2",
            "far yaw loop on the bearing (rad) instead of PID_state(y) (m): a gain that does not grow with distance"),
+    Switch("reach_confirm_frames", 3, 1, "5.1.2, 6.2.1",
+           "a reach counts after the target was seen on this many frames (1: at once; a noise-shifted detection of "
+           "the cube just reached could pass for the next one)"),
     Switch("max_rescans", 3, 0, "5.3",
            "scan again when no known target is left, instead of ending the episode"),
     Switch("episode_clock", "scan_end", "reset", "5.2.2, table 5.3",

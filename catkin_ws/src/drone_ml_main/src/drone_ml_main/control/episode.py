@@ -334,6 +334,9 @@ class Episode:
     def _chase(self, frame: FrameInput, out: FrameResult) -> None:
         """One guidance step toward the chosen row; forget it when it is not where memory says, end at reach."""
         targ_LOC = self.allocator.targ_LOC
+        if self.memory.is_reached(self.target, targ_LOC):
+            self._followed_row_reached(frame, out)
+            return
         row = store_index(targ_LOC, frame.seen_xy)[self.target]
         cmd = self.guidance.command(self.target, targ_LOC, frame.position[:2], frame.yaw,
                                     frame.pid_state[row] if row >= 0 else None, frame.velocity[:2])
@@ -346,6 +349,16 @@ class Episode:
             self._forget_target(frame, stored, out)
         if cmd.reached:
             self._target_reached(frame, out)
+
+    def _followed_row_reached(self, frame: FrameInput, out: FrameResult) -> None:
+        """The followed row now holds a target reached before: its row was merged into that target's, or its
+        estimate drifted onto it (position noise, 6.2). Flying on would count that target a second time and end
+        the episode with a cube never visited; hover and let the policy choose again, as for a phantom row."""
+        self.world.log("warn", f"target row {self.target} now holds a target already reached; choose again")
+        self._hover_here(frame)
+        self.last_cmd = (0.0, 0.0, 0.0)
+        out.statuses.append(self.status(frame.t, self.target, protocol.RESULT_UNKNOWN_TARGET, target=self.target,
+                                        lost=True))
 
     def _forget_target(self, frame: FrameInput, stored: np.ndarray, out: FrameResult) -> None:
         """Over the stored position and still nothing in view: a phantom row (noise), forget it."""

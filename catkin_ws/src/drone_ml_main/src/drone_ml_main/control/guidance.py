@@ -24,7 +24,10 @@ Visual guidance (target seen, PID_state row = [y_cam, x_cam, dist], see :mod:`dr
     ~33 m), with the bearing it is 0.61 1/s at any distance, so the bearing is used (``far_yaw_bearing``; False,
     thesis mode: the metres).
     Reached: |PID_state(y)| < pos_toll_outer and |PID_state(x) - camera_x_targ| < pos_toll_outer and both
-    horizontal speed components (command frame) < vel_toll_outer; the command is then zero (hover).
+    horizontal speed components (command frame) < vel_toll_outer; the command is then zero (hover). A reach
+    counts only once the target was seen on ``reach_confirm_frames`` calls since visual guidance began (1, the
+    thesis: at once): under the 6.2.1 position noise one frame's detection of the cube just reached can be
+    associated with the next chosen row, and the UAV, already centred over it, would report that row reached.
 
 PID_buffer (6.2.1): a switch visual -> memory happens only at the pid_buffer_length-th (5th) consecutive call
 without the target seen; on the calls before it the last visual command is repeated (never reporting reached).
@@ -92,6 +95,7 @@ class GuidanceParams:
     vxy_limit: float = 3.0                              # m/s per axis
     yaw_rate_limit: float = math.radians(90.0)          # rad/s
     far_yaw_bearing: bool = True                        # False: the thesis's -p_ty_far * PID_state(y) (m)
+    reach_confirm_frames: int = 1                       # calls with the target seen before a reach counts
 
     def __post_init__(self) -> None:
         for name in ("cct", "pos_toll_outer", "vel_toll_outer", "vxy_limit", "yaw_rate_limit"):
@@ -99,6 +103,8 @@ class GuidanceParams:
                 raise ValueError(f"GuidanceParams.{name} must be positive, got {getattr(self, name)}")
         if self.pid_buffer_length < 1:
             raise ValueError(f"pid_buffer_length must be >= 1, got {self.pid_buffer_length}")
+        if self.reach_confirm_frames < 1:
+            raise ValueError(f"reach_confirm_frames must be >= 1, got {self.reach_confirm_frames}")
 
     @classmethod
     def from_params(cls, params: Optional[Dict[str, Any]] = None, **overrides: Any) -> "GuidanceParams":
@@ -131,12 +137,14 @@ class TargetGuidance:
         self._target_row: Optional[int] = None
         self._last_visual: Optional[GuidanceCommand] = None
         self._pid_buffer = 0
+        self._seen_calls = 0  # calls with the target seen since visual guidance began
 
     def reset(self) -> None:
         """Forget the mode and empty PID_buffer (new target, new episode)."""
         self._target_row = None
         self._last_visual = None
         self._pid_buffer = 0
+        self._seen_calls = 0
 
     @property
     def PID_buffer(self) -> int:
@@ -165,9 +173,12 @@ class TargetGuidance:
             self._target_row = row
         if pid_state_row is not None:
             self._pid_buffer = 0
+            self._seen_calls += 1
             speed = frames.enu_to_heading_frame((float(uav_speed_xy[0]), float(uav_speed_xy[1]), 0.0), uav_yaw)
             cmd = self._visual(pid_state_row, speed[0], speed[1])
             self._last_visual = dataclasses.replace(cmd, reached=False)
+            if cmd.reached and self._seen_calls < self.params.reach_confirm_frames:
+                return self._last_visual  # centred, but not seen long enough to be sure it is this target
             return cmd
         if self._last_visual is not None:
             self._pid_buffer += 1
@@ -175,6 +186,7 @@ class TargetGuidance:
                 return self._last_visual
             self._last_visual = None
             self._pid_buffer = 0
+            self._seen_calls = 0
         return self._memory(loc[row], uav_xy, uav_yaw)
 
     def _memory(self, target_xy: np.ndarray, uav_xy: Sequence[float], uav_yaw: float) -> GuidanceCommand:
