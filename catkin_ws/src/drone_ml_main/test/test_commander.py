@@ -69,11 +69,13 @@ def env(monkeypatch):
                 HUNG_CALLS_RELEASE.wait(60.0)
                 calls.append(("answered", self.name, req))
             if b == "refuse":
-                return {"SetMode": SetModeResponse(mode_sent=False)}.get(self.t.__name__, CommandBoolResponse(success=False))
+                refused = {"SetMode": SetModeResponse(mode_sent=False)}
+                return refused.get(self.t.__name__, CommandBoolResponse(success=False))
             if self.t.__name__ == "SetMode": return SetModeResponse(mode_sent=True)
             if self.t.__name__ == "CommandBool": return CommandBoolResponse(success=True)
             if self.t.__name__ == "CommandLong": return CommandLongResponse(success=True)
-            if self.t.__name__ == "SetModelState": return SetModelStateResponse(success=b != "gz_refuse", status_message="nope")
+            if self.t.__name__ == "SetModelState":
+                return SetModelStateResponse(success=b != "gz_refuse", status_message="nope")
             return self.t._response_class()
     monkeypatch.setattr(cm.rospy, "wait_for_service", wait_for_service)
     monkeypatch.setattr(cm.rospy, "ServiceProxy", Proxy)

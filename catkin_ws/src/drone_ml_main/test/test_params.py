@@ -127,3 +127,19 @@ def test_unit_helpers():
     assert params.get_rad("start_yaw") == 0.0
     with pytest.raises(ValueError, match="not given in deg"):
         params.get_rad("cct")
+
+
+def test_an_unreachable_parameter_server_gives_the_yaml_value_warns_once_and_counts(monkeypatch) -> None:
+    import rospy
+
+    def down(key):
+        raise OSError("connection refused")
+
+    warnings = []
+    monkeypatch.setattr(rospy.core, "is_initialized", lambda: True)
+    monkeypatch.setattr(rospy, "has_param", down)
+    monkeypatch.setattr(rospy, "logwarn", lambda *args: warnings.append(args))
+    monkeypatch.setattr(params, "_UNREACHABLE", {})
+    assert params.get_float("cct") == 7.0 and params.get_float("cct") == 7.0 and params.get_float("p_tx") == 2.2
+    assert len(warnings) == 1 and "unreachable" in warnings[0][0]
+    assert params.unreachable_reads() == {"cct": 2, "p_tx": 1}

@@ -7,9 +7,11 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Dict, List, Tuple
 
+import numpy as np
 import pytest
 
 from uav_sim_bridge.vehicle import IRIS
+from uav_sim_bridge.world import iris as iris_body
 from uav_sim_bridge.world.iris import (IRIS_ROTOR_DISC_RADIUS_M, IRIS_ROTOR_DISC_Z_M, IRIS_VISUAL_BODY_CENTRE_M,
                                        IRIS_VISUAL_BODY_HALF_M)
 
@@ -89,3 +91,12 @@ def test_front_rotors_are_coloured_apart_from_the_rear_ones(robot: ET.Element) -
     rear = {used[f"rotor_{i}"] for i, (x, _) in enumerate(IRIS.rotor_positions) if x < 0.0}
     assert len(front) == len(rear) == 1 and colours[front.pop()] != colours[rear.pop()]
     assert set(used.values()) <= set(colours)  # every material a visual names is defined
+
+
+def test_pybullet_rotor_discs_sit_on_the_rotor_hubs() -> None:
+    triangles = iris_body._iris_visual_triangles()
+    discs = np.split(triangles[12:], 4)  # after the body box's 12 triangles, one octagon per rotor
+    for disc, (hx, hy) in zip(discs, IRIS.rotor_positions):
+        points = disc.reshape(-1, 3)
+        assert points[:, :2].mean(axis=0) == pytest.approx([hx, hy], abs=1e-9)
+        assert np.ptp(points[:, 0]) == pytest.approx(2.0 * IRIS_ROTOR_DISC_RADIUS_M, abs=0.02)

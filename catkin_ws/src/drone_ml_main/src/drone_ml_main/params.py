@@ -250,8 +250,20 @@ def _rospy_value(name: str) -> Any:
             if rospy.has_param(key):
                 return rospy.get_param(key)
     except (OSError, KeyError) as exc:  # master gone: the yaml value is still a sane answer
-        rospy.logwarn("parameter %s: parameter server unreachable (%s), using %s", name, exc, DEFAULT_PARAM_PATH)
+        _UNREACHABLE[name] = _UNREACHABLE.get(name, 0) + 1
+        if sum(_UNREACHABLE.values()) == 1:  # once per process: a tool reads hundreds of values this way
+            rospy.logwarn("parameter %s: parameter server unreachable (%s), using %s; the next such reads are "
+                          "counted in drone_ml_main.params.unreachable_reads(), not logged", name, exc,
+                          DEFAULT_PARAM_PATH)
     return _MISSING
+
+
+_UNREACHABLE: Dict[str, int] = {}
+
+
+def unreachable_reads() -> Dict[str, int]:
+    """Per parameter name, how often this process read the yaml because the parameter server did not answer."""
+    return dict(_UNREACHABLE)
 
 
 def get_param(name: str, params: Optional[Dict[str, Any]] = None) -> Any:

@@ -50,6 +50,7 @@ STATE_TOPIC = "BGRcam_state_env_topic"      # std_msgs/Float32MultiArray, state_
 DEBUG_TOPIC = "actuate_RL_choice/debug"     # drone_ml_main/ControlDebug per frontal frame (the control node's ~debug)
 PREDICTION_TOPIC = "prediction_img"         # sensor_msgs/Image mono8, the U-Net mask
 CONTOUR_TOPIC = "contour_img"               # sensor_msgs/Image bgr8, thesis 4.1.3
+KEY_TOPIC = "key_control"                   # std_msgs/String: a key name or "g x y z" (the key-control panel's)
 SCENARIO_SEED_PARAM = "RL_scenario_seed"    # int: the target layout of the next reset (set by an RL environment)
 FRONTAL_IMAGE_TOPIC = "depth_camera_frontal/rgb/image_raw"
 FRONTAL_CLOUD_TOPIC = "depth_camera_frontal/depth/points"

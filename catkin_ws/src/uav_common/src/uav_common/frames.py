@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from typing import Any, Callable, Optional, Sequence, Tuple
 
+
 Vec3 = Tuple[float, float, float]
 Quat = Tuple[float, float, float, float]
 

@@ -13,7 +13,7 @@ Parameters (drone_ml_main.params: ~name, then name, then config/Iris_param.yaml)
     plus the Commander parameters (service_timeout, start_point, start_yaw, position_noise_sigma, noise_seed).
 
 Subscribed topics:
-    /key_control (std_msgs/String): a key name or "g x y z" (m, local ENU).
+    key_control (std_msgs/String): a key name or "g x y z" (m, local ENU).
     mavros/state, mavros/local_position/pose, ... (see drone_ml_main.control.commander).
 
 Published topics:
@@ -31,13 +31,10 @@ from typing import Callable, Dict, Optional
 import rospy
 from std_msgs.msg import String
 
-from drone_ml_main import params
+from drone_ml_main import params, protocol
 from drone_ml_main.control.commander import MODE_OFFBOARD, Commander
 from drone_ml_main.control.key_controls import (CommanderAction, KeyCommandError, KeyControlState, KeyResult,
                                                 parse_key_command, point_reached)
-
-
-KEY_TOPIC = "/key_control"
 
 
 class KeyControlNode:
@@ -68,8 +65,8 @@ class KeyControlNode:
         return self._keys
 
     def start(self) -> None:
-        """Subscribe to /key_control and start the point-follow check at publishkey_rate."""
-        self._subscriber = rospy.Subscriber(KEY_TOPIC, String, self._on_key, queue_size=10)
+        """Subscribe to key_control and start the point-follow check at publishkey_rate."""
+        self._subscriber = rospy.Subscriber(protocol.KEY_TOPIC, String, self._on_key, queue_size=10)
         self._timer = rospy.Timer(rospy.Duration(1.0 / self._rate), self._check_goto)
 
     def handle_text(self, text: str) -> bool:
@@ -127,5 +124,5 @@ def main() -> None:
     commander.updateStateAct()
     node = KeyControlNode(commander)
     node.start()
-    rospy.loginfo("key controls ready on %s", KEY_TOPIC)
+    rospy.loginfo("key controls ready on %s", protocol.KEY_TOPIC)
     rospy.spin()

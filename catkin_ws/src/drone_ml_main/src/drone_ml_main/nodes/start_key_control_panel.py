@@ -1,11 +1,11 @@
 """Node ``start_key_control_panel`` (scripts/start_key_control_panel.py): the tkinter key panel of thesis 2.5.
 
-Every key of table 2.2 pressed in the window is published on /key_control (std_msgs/String): the letter, or
+Every key of table 2.2 pressed in the window is published on key_control (std_msgs/String): the letter, or
 "Up", "Down", "Left", "Right" for the arrows. 'g' opens an entry box: type "x y z" (local frame, m) and press
 Return to publish "g x y z"; invalid input shows an error and publishes nothing; Escape closes the box.
 
 Parameters: none.
-Published topics: /key_control (std_msgs/String).
+Published topics: key_control (std_msgs/String).
 Needs an X display ($DISPLAY).
 """
 from __future__ import annotations
@@ -16,17 +16,17 @@ from typing import Callable, Optional, Tuple
 import rospy
 from std_msgs.msg import String
 
+from drone_ml_main import protocol
 from drone_ml_main.control.key_controls import GOTO_KEY, KEY_DESCRIPTIONS, KeyCommandError, parse_key_command
 
 
 WINDOW_TITLE = "drone_ml_main key control panel"
-KEY_TOPIC = "/key_control"
 # Table 2.2 keys are published under their Tk keysym names, arrows included.
 PANEL_KEYS: Tuple[str, ...] = tuple(KEY_DESCRIPTIONS)
 
 
 class KeyPanel:
-    """The key panel inside a Tk root; ``publish`` receives each /key_control text (no ROS needed)."""
+    """The key panel inside a Tk root; ``publish`` receives each key_control text (no ROS needed)."""
 
     def __init__(self, root: tk.Tk, publish: Callable[[str], None]) -> None:
         self._root = root
@@ -148,7 +148,7 @@ class KeyPanel:
 def main() -> None:
     """Start the ``start_key_control_panel`` node and its window."""
     rospy.init_node("start_key_control_panel")
-    publisher = rospy.Publisher(KEY_TOPIC, String, queue_size=10)
+    publisher = rospy.Publisher(protocol.KEY_TOPIC, String, queue_size=10)
     root = tk.Tk()
     KeyPanel(root, lambda text: publisher.publish(String(data=text)))
 

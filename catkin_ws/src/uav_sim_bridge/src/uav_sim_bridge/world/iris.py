@@ -1,4 +1,5 @@
-"""The Iris quadrotor's pybullet body: mass and inertia of PX4 SITL's iris model, a light visual mesh.
+"""The Iris quadrotor's pybullet body: mass, inertia and rotor hubs of PX4 SITL's iris model (from
+:data:`uav_sim_bridge.vehicle.IRIS`, their one home), a light visual mesh.
 """
 from __future__ import annotations
 
@@ -9,11 +10,12 @@ import pybullet as p
 
 from uav_common.frames import IDENTITY_QUAT, Quat
 
+from ..vehicle import IRIS
 from .meshes import box_triangles, cone, flat_mesh
 
 
-IRIS_MASS_KG = 1.5
-IRIS_INERTIA_DIAG = (0.029125, 0.029125, 0.055225)  # kg m^2, PX4 SITL iris model
+IRIS_MASS_KG = IRIS.mass
+IRIS_INERTIA_DIAG = IRIS.inertia  # kg m^2, PX4 SITL iris model
 IRIS_COLLISION_SIZE_M = (0.47, 0.47, 0.11)
 # The light visual's body box and rotor discs, base_link FLU, m (urdf/iris.urdf shows the same in rviz).
 IRIS_VISUAL_BODY_HALF_M = (0.08, 0.06, 0.035)
@@ -30,11 +32,11 @@ def _iris_visual_triangles() -> np.ndarray:
     """
     body = box_triangles(IRIS_VISUAL_BODY_HALF_M, IRIS_VISUAL_BODY_CENTRE_M)
     parts = [body]
-    for sx, sy in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+    for hx, hy in IRIS.rotor_positions:
         # a flat octagon: a cone of no height, closed below
         disc = cone(IRIS_ROTOR_DISC_Z_M, 0.0001, IRIS_ROTOR_DISC_RADIUS_M, 8, 0.0)
-        disc[:, :, 0] += 0.13 * sx
-        disc[:, :, 1] += 0.22 * sy
+        disc[:, :, 0] += hx
+        disc[:, :, 1] += hy
         parts.append(disc)
     return np.concatenate(parts)
 
