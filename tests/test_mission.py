@@ -45,6 +45,17 @@ def test_golden_mission_flies_as_recorded(tmp_path: Path, name: str) -> None:
     assert not diff, f"{name} no longer flies as recorded (make goldens if that is meant):\n" + "\n".join(diff)
 
 
+def test_a_mission_in_a_namespace_flies_as_its_golden(tmp_path: Path) -> None:
+    """mission.launch ns:=m1 (nodes, topics and the parameter catalogue under /m1): the same mission, to the last
+    digit, as the golden one flown in the root namespace. Nothing of it depends on living at the root."""
+    got = goldens.fly("vineyard_row-10000", tmp_path / "mission", ns="m1")
+    log = tmp_path / "mission" / "launch.log"
+    assert got is not None, f"no summary; launch log tail:\n{log.read_text()[-3000:] if log.exists() else ''}"
+    assert got["debug_stream"]["messages"] > 100, got["debug_stream"]  # the bag's topics are under /m1
+    diff = goldens.differences(goldens.load("vineyard_row-10000"), got)
+    assert not diff, "the mission in /m1 differs from the root one:\n" + "\n".join(diff)
+
+
 def test_bad_arguments_stop_before_anything_starts(capsys: pytest.CaptureFixture) -> None:
     for argv in (["--scenario", "moon"], ["--policy", "random"], ["--sigma", "-1"]):
         with pytest.raises(SystemExit) as exc:
@@ -82,6 +93,25 @@ def test_record_images_reaches_the_bag_topic_list(tmp_path: Path, monkeypatch: p
     with pytest.raises(SystemExit) as exc:  # the waypoint mission has no control node, so no U-Net images
         mission_tool.parse(["--policy", "waypoint", "--record-images"])
     assert exc.value.code == 2 and "--record-images needs the control node" in capsys.readouterr().err
+
+
+def test_ns_puts_the_whole_mission_in_a_namespace() -> None:
+    """mission.launch ns:=m1: every node and every parameter (the catalogue, thesis_mode, switches, the noise)
+    under /m1, except the global /use_sim_time; the recorder's topics resolve there too (relative names)."""
+    launch_file = ROOT / "catkin_ws" / "src" / "drone_ml_main" / "launch" / "mission.launch"
+
+    def roslaunch(*args: str) -> str:
+        return subprocess.run(["roslaunch", *args], capture_output=True, text=True, timeout=60, check=True).stdout
+
+    nodes = roslaunch("--nodes", str(launch_file), "ns:=m1").split()
+    assert nodes and all(n.startswith("/m1/") for n in nodes), nodes
+    keys = [line.split(":")[0] for line in roslaunch("--dump-params", str(launch_file), "ns:=m1").splitlines()
+            if line.startswith("/")]
+    assert "/m1/cct" in keys and "/m1/thesis_mode" in keys and "/m1/actuate_RL_choice/unpause" in keys
+    assert [k for k in keys if not k.startswith("/m1/")] == ["/use_sim_time"]
+    recorder = roslaunch("--args", "/m1/mission_bag", str(launch_file), "ns:=m1")
+    assert 'ROS_NAMESPACE="/m1"' in recorder and " /m1/RL_episode_status " in recorder, recorder  # bags keep names
+    assert [k for k in roslaunch("--dump-params", str(launch_file)).splitlines() if k.startswith("/m1")] == []
 
 
 def test_launch_args_reach_the_launch_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,

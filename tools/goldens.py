@@ -46,19 +46,22 @@ def _mission_tool():
     return module
 
 
-def debug_stream(bag_path: Path) -> Dict[str, object]:
+def debug_stream(bag_path: Path, ns: str = "") -> Dict[str, object]:
     """Count and SHA-256 of the debug stream's messages, in order, up to and without the frame of the episode's
     last status: the messages after it race the launch's shutdown (rosbag may or may not have written the last
     one), the ones before it are all in the bag. Each message counts as the JSON text of the record it carries
-    (protocol_messages.debug_record), the text the node once published, so the digests stay comparable."""
+    (protocol_messages.debug_record), the text the node once published, so the digests stay comparable. ``ns``:
+    the namespace the mission ran in (mission.launch ns), "" for the root."""
     import rosbag
+
+    node = f"/{ns.strip('/')}/reader" if ns.strip("/") else "/"
 
     digest = hashlib.sha256()
     count = 0
     with rosbag.Bag(str(bag_path)) as bag:
-        statuses = [m for _, m, _ in bag.read_messages(topics=[resolve(STATUS_TOPIC)])]
+        statuses = [m for _, m, _ in bag.read_messages(topics=[resolve(STATUS_TOPIC, node)])]
         t_end = max((float(s.t) for s in statuses), default=float("inf"))
-        for _, msg, _ in bag.read_messages(topics=[resolve(DEBUG_TOPIC)]):
+        for _, msg, _ in bag.read_messages(topics=[resolve(DEBUG_TOPIC, node)]):
             if msg.t >= t_end - 1e-6:
                 continue
             digest.update(json.dumps(debug_record(msg)).encode())
@@ -67,20 +70,22 @@ def debug_stream(bag_path: Path) -> Dict[str, object]:
     return {"messages": count, "sha256": digest.hexdigest(), "until_t": t_end}
 
 
-def fly(name: str, out: Path) -> Optional[dict]:
-    """Fly one case; the golden record (summary without wall-clock fields, debug stream), None if it failed."""
+def fly(name: str, out: Path, ns: str = "") -> Optional[dict]:
+    """Fly one case (in namespace ``ns``, mission.launch's, "" the root); the golden record (summary without
+    wall-clock fields, debug stream), None if it failed."""
     tool = _mission_tool()
-    args = tool.parse(CASES[name] + ["--out", str(out), "--no-plots", "--timeout", "900"])
+    extra = ["--launch-arg", f"ns:={ns}"] if ns else []
+    args = tool.parse(CASES[name] + extra + ["--out", str(out), "--no-plots", "--timeout", "900"])
     summary = tool.run_mission(args)
-    return None if summary is None else record(name, summary, out)
+    return None if summary is None else record(name, summary, out, ns)
 
 
-def record(name: str, summary: dict, out: Path) -> dict:
+def record(name: str, summary: dict, out: Path, ns: str = "") -> dict:
     """The golden record of case ``name`` flown into ``out``: its summary without wall-clock fields and its
     debug stream."""
     return {"case": name, "args": CASES[name],
             "summary": {k: v for k, v in summary.items() if k not in WALL_CLOCK_KEYS},
-            "debug_stream": debug_stream(out / "mission.bag")}
+            "debug_stream": debug_stream(out / "mission.bag", ns)}
 
 
 def golden_path(name: str) -> Path:

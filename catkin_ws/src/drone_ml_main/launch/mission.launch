@@ -26,7 +26,11 @@
   <arg name="clock_rate" default="20"/>
   <arg name="sim_prefix" default="" doc="a command in front of the simulator node, e.g. a profiler (benchmark/profile_mission.py)"/>
   <arg name="control_prefix" default="" doc="a command in front of the control node, e.g. a profiler"/>
+  <arg name="ns" default=""
+       doc="a namespace for the whole mission (nodes, topics, the parameter catalogue): ns:=m1 gives /m1/mavros/...;
+            /clock and /gazebo/* stay global, as with Gazebo, so one master holds one mission"/>
 
+  <group ns="$(eval arg('ns') or '/')">
   <rosparam command="load" file="$(find drone_ml_main)/config/Iris_param.yaml"/>
   <param name="thesis_mode" value="$(arg thesis_mode)"/>
   <rosparam param="switches" subst_value="true">$(arg switches)</rosparam>
@@ -79,10 +83,16 @@
     <param name="gps_noise_sigma" value="$(arg gps_noise)"/>
   </node>
   <!-- the control node publishes prediction_img and contour_img only while someone listens: this recorder -->
-  <arg name="image_topics" value="$(eval '/depth_camera_frontal/rgb/image_raw /prediction_img /contour_img'
-                                   if arg('record_images') else '')"/>
+  <!-- full names: rosbag would subscribe to a relative name in its namespace but store it relative in the bag -->
+  <arg name="topic_ns" value="$(eval '/' + arg('ns').strip('/') + '/' if arg('ns').strip('/') else '/')"/>
+  <arg name="image_topics" value="$(eval (arg('topic_ns') + 'depth_camera_frontal/rgb/image_raw ' + arg('topic_ns')
+                                   + 'prediction_img ' + arg('topic_ns') + 'contour_img') if arg('record_images')
+                                   else '')"/>
   <node if="$(arg record)" pkg="rosbag" type="record" name="mission_bag" output="log"
-        args="-O $(arg out)/mission.bag /mavros/local_position/pose /mavros/setpoint_raw/local /mavros/state
-              /uav_sim_bridge/ground_truth/odom /gazebo/model_states /actuate_RL_choice/debug
-              /RL_episode_status /RL_choice /BGRcam_state_env_topic $(arg image_topics)"/>
+        args="-O $(arg out)/mission.bag $(arg topic_ns)mavros/local_position/pose
+              $(arg topic_ns)mavros/setpoint_raw/local $(arg topic_ns)mavros/state
+              $(arg topic_ns)uav_sim_bridge/ground_truth/odom /gazebo/model_states
+              $(arg topic_ns)actuate_RL_choice/debug $(arg topic_ns)RL_episode_status $(arg topic_ns)RL_choice
+              $(arg topic_ns)BGRcam_state_env_topic $(arg image_topics)"/>
+  </group>
 </launch>
