@@ -1,0 +1,134 @@
+#!/usr/bin/env python3
+"""Which recorded missions do the reach rules of control/episode.py and control/guidance.py change?
+
+Replays each mission's recorded debug stream and statuses (``OUT/<run>/mission.bag`` of ``make
+benchmark-missions``) against the two rules, without flying:
+
+- a chase frame whose followed targ_LOC row holds a target already reached (memory.target_memory, position
+  flags): the control node now gives the row up (``unknown_target``, lost) instead of reaching that cube again;
+- a reach with the target seen on fewer than ``--confirm`` calls since visual guidance began (PID_buffer of
+  6.2.1 included): the guidance now waits for ``reach_confirm_frames`` sightings.
+
+A run where neither happens flies the same under the rules, to the last digit (missions are deterministic under
+lockstep; the goldens show it). ``--refly DIR`` flies the runs that do change again on the current code and
+writes each case's figures (benchmark_missions.aggregate) with those runs replaced, to ``DIR.json``::
+
+    tools/reach_rules_replay.py runs/eval_n20 runs/eval_n20_s07 --refly runs/eval_rules
+"""
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Tuple
+
+import numpy as np
+import rosbag
+
+from drone_ml_main import protocol, thesis_mode
+from drone_ml_main.atomic_io import atomic_write_json
+from drone_ml_main.memory.target_memory import TargetMemory
+from drone_ml_main.names import resolve
+
+
+ROOT = Path(__file__).resolve().parents[1]
+_spec = importlib.util.spec_from_file_location("benchmark_missions", ROOT / "tools" / "benchmark_missions.py")
+benchmark_missions = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(benchmark_missions)
+
+
+def _seen(msg) -> bool:
+    """The debug message carries the followed target's PID_state row, NaN when it is not seen."""
+    return not all(np.isnan(v) for v in msg.pid_state)
+
+
+def replay(bag_path: Path, confirm: int, pid_buffer_length: int = 5) -> List[Tuple[str, float, int]]:
+    """(rule, sim time s, target row) for every frame of the mission where a rule would act."""
+    with rosbag.Bag(str(bag_path)) as bag:
+        msgs = [(float(m.t), top == resolve(protocol.STATUS_TOPIC), m) for top, m, _ in
+                bag.read_messages(topics=[resolve(protocol.DEBUG_TOPIC), resolve(protocol.STATUS_TOPIC)])]
+    msgs.sort(key=lambda x: (x[0], not x[1]))  # a frame's statuses go out before its debug message
+    memory = TargetMemory.from_params()
+    hits: List[Tuple[str, float, int]] = []
+    reaches: Dict[float, Any] = {}
+    followed, seen_calls, held = None, 0, 0
+    for t, is_status, m in msgs:
+        if is_status:
+            if m.result == protocol.RESULT_RESET_DONE:
+                memory.reset()
+            elif m.result == protocol.RESULT_REACHED:
+                reaches[round(t, 4)] = m
+            continue
+        reach = reaches.pop(round(t, 4), None)
+        if m.phase != "chase" and reach is None:
+            followed = None
+            continue
+        if int(m.target) != followed:  # a new choice: the guidance starts over
+            followed, seen_calls, held = int(m.target), 0, 0
+        if m.phase == "chase" and memory.is_reached(followed, np.asarray(m.targ_LOC, dtype=float).reshape(-1, 2)):
+            hits.append(("followed_row_reached", t, followed))
+        if _seen(m):
+            seen_calls, held = seen_calls + 1, 0
+        elif seen_calls:
+            held += 1
+            if held >= pid_buffer_length:  # back to memory guidance
+                seen_calls, held = 0, 0
+        if reach is not None:
+            if seen_calls < confirm:
+                hits.append((f"reach_seen_{seen_calls}", t, followed))
+            memory.mark_reached(int(reach.target), tuple(reach.target_xy))
+            followed = None
+    return hits
+
+
+def refly(summary: Dict[str, Any], out: Path) -> Dict[str, Any]:
+    """Fly one recorded mission again on the current code; its new summary."""
+    cmd = [sys.executable, str(ROOT / "tools" / "mission.py"), "--scenario", summary["scenario"],
+           "--policy", summary["policy"], "--seed", str(summary["seed"]), "--sigma", str(summary["noise_sigma"]),
+           "--gps-noise", str(summary["gps_noise_sigma"]), "--appearance", summary["appearance"], "--out", str(out)]
+    subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, check=False)
+    path = out / "summary.json"
+    return json.loads(path.read_text()) if path.exists() else {**summary, "success": False,
+                                                                "failed_run": "refly wrote no summary"}
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("folders", nargs="+", type=Path, help="make benchmark-missions BENCH_OUT folders")
+    parser.add_argument("--confirm", type=int, default=thesis_mode.BY_NAME["reach_confirm_frames"].ours,
+                        help="reach_confirm_frames (default: the switch's)")
+    parser.add_argument("--refly", type=Path, help="fly the changed runs again under DIR/, figures to DIR.json")
+    args = parser.parse_args(argv)
+    cases: Dict[Tuple, List[Dict[str, Any]]] = {}
+    changed = total = 0
+    for folder in args.folders:
+        for bag in sorted(folder.glob("*/mission.bag")):
+            total += 1
+            summary = json.loads((bag.parent / "summary.json").read_text())
+            key = (summary["scenario"], summary["policy"], summary["noise_sigma"], summary["gps_noise_sigma"],
+                   summary["appearance"])
+            hits = replay(bag, args.confirm)
+            if hits:
+                changed += 1
+                print(f"{bag.parent.name}: {'success' if summary['success'] else 'FAILED'} before; "
+                      f"{len(hits)} frames, first {hits[0]}")
+                if args.refly:
+                    summary = refly(summary, args.refly / bag.parent.name)
+                    print(f"  now: success={summary['success']} targets_reached={summary.get('targets_reached')} "
+                          f"episode_time_s={summary.get('episode_time_s')}")
+            cases.setdefault(key, []).append(summary)
+    print(f"{changed} of {total} runs change under the rules")
+    if args.refly:
+        rows = [dict(zip(("scenario", "policy", "sigma", "gps_noise", "appearance"), key),
+                     seeds=[min(s["seed"] for s in runs), max(s["seed"] for s in runs)],
+                     **benchmark_missions.aggregate(runs)) for key, runs in sorted(cases.items())]
+        atomic_write_json(args.refly.with_suffix(".json"), {"changed_runs": changed, "runs": total, "cases": rows})
+        benchmark_missions.print_table(rows)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
