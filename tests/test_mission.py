@@ -97,7 +97,8 @@ def test_record_images_reaches_the_bag_topic_list(tmp_path: Path, monkeypatch: p
 
 def test_ns_puts_the_whole_mission_in_a_namespace() -> None:
     """mission.launch ns:=m1: every node and every parameter (the catalogue, thesis_mode, switches, the noise)
-    under /m1, except the global /use_sim_time; the recorder's topics resolve there too (relative names)."""
+    under /m1, except the global /use_sim_time; the recorder gets the full names under /m1 (a bag stores names as
+    given). Without ns everything is at the root, as before."""
     launch_file = ROOT / "catkin_ws" / "src" / "drone_ml_main" / "launch" / "mission.launch"
 
     def roslaunch(*args: str) -> str:
@@ -111,7 +112,10 @@ def test_ns_puts_the_whole_mission_in_a_namespace() -> None:
     assert [k for k in keys if not k.startswith("/m1/")] == ["/use_sim_time"]
     recorder = roslaunch("--args", "/m1/mission_bag", str(launch_file), "ns:=m1")
     assert 'ROS_NAMESPACE="/m1"' in recorder and " /m1/RL_episode_status " in recorder, recorder  # bags keep names
-    assert [k for k in roslaunch("--dump-params", str(launch_file)).splitlines() if k.startswith("/m1")] == []
+    root = [line.split(":")[0] for line in roslaunch("--dump-params", str(launch_file)).splitlines()
+            if line.startswith("/")]
+    assert "/cct" in root and "/actuate_RL_choice/unpause" in root and not any(k.startswith("/m1") for k in root)
+    assert " /RL_episode_status " in roslaunch("--args", "/mission_bag", str(launch_file))
 
 
 def test_launch_args_reach_the_launch_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,

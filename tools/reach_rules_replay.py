@@ -1,17 +1,21 @@
 #!/usr/bin/env python3
-"""Which recorded missions do the reach rules of control/episode.py and control/guidance.py change?
+"""Which recorded missions do the memory and reach rules of control/episode.py and control/guidance.py change?
 
 Replays each mission's recorded debug stream and statuses (``OUT/<run>/mission.bag`` of ``make
-benchmark-missions``) against the two rules, without flying:
+benchmark-missions``) against the three rules (switches drop_reached_row, reach_confirm_frames,
+workspace_detections), without flying:
 
 - a chase frame whose followed targ_LOC row holds a target already reached (memory.target_memory, position
   flags): the control node now gives the row up (``unknown_target``, lost) instead of reaching that cube again;
 - a reach with the target seen on fewer than ``--confirm`` calls since visual guidance began (PID_buffer of
-  6.2.1 included): the guidance now waits for ``reach_confirm_frames`` sightings.
+  6.2.1 included): the guidance now waits for ``reach_confirm_frames`` sightings;
+- a frame with a detection outside the table 5.4 workspace: it no longer goes to memory.
 
 A run where neither happens flies the same under the rules, to the last digit (missions are deterministic under
-lockstep; the goldens show it). ``--refly DIR`` flies the runs that do change again on the current code and
-writes each case's figures (benchmark_missions.aggregate) with those runs replaced, to ``DIR.json``::
+lockstep; the goldens show it). Only runs flown with this port's default switches in the root namespace are judged
+(a thesis-mode or ablation run is skipped, and counted). ``--refly DIR`` flies the runs that do change again on the
+current code and writes each case's figures (benchmark_missions.aggregate) with those runs replaced, to
+``DIR.json``::
 
     tools/reach_rules_replay.py runs/eval_n20 runs/eval_n20_s07 --refly runs/eval_rules
 """
@@ -20,6 +24,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -30,8 +35,10 @@ import rosbag
 
 from drone_ml_main import protocol, thesis_mode
 from drone_ml_main.atomic_io import atomic_write_json
+from drone_ml_main.control.guidance import GuidanceParams
 from drone_ml_main.memory.target_memory import TargetMemory
 from drone_ml_main.names import resolve
+from drone_ml_main.rl.rewards import EpisodeRules, inside_workspace_xy
 
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -45,13 +52,15 @@ def _seen(msg) -> bool:
     return not all(np.isnan(v) for v in msg.pid_state)
 
 
-def replay(bag_path: Path, confirm: int, pid_buffer_length: int = 5) -> List[Tuple[str, float, int]]:
+def replay(bag_path: Path, confirm: int,
+           pid_buffer_length: int = GuidanceParams().pid_buffer_length) -> List[Tuple[str, float, int]]:
     """(rule, sim time s, target row) for every frame of the mission where a rule would act."""
     with rosbag.Bag(str(bag_path)) as bag:
         msgs = [(float(m.t), top == resolve(protocol.STATUS_TOPIC), m) for top, m, _ in
                 bag.read_messages(topics=[resolve(protocol.DEBUG_TOPIC), resolve(protocol.STATUS_TOPIC)])]
     msgs.sort(key=lambda x: (x[0], not x[1]))  # a frame's statuses go out before its debug message
     memory = TargetMemory.from_params()
+    workspace = EpisodeRules.from_params()
     hits: List[Tuple[str, float, int]] = []
     reaches: Dict[float, Any] = {}
     followed, seen_calls, held = None, 0, 0
@@ -63,12 +72,15 @@ def replay(bag_path: Path, confirm: int, pid_buffer_length: int = 5) -> List[Tup
                 reaches[round(t, 4)] = m
             continue
         reach = reaches.pop(round(t, 4), None)
+        if m.phase != "reset" and m.seen_xy and not inside_workspace_xy(m.seen_xy, workspace).all():
+            hits.append(("detection_outside_workspace", t, int(m.target)))
         if m.phase != "chase" and reach is None:
             followed = None
             continue
         if int(m.target) != followed:  # a new choice: the guidance starts over
             followed, seen_calls, held = int(m.target), 0, 0
-        if m.phase == "chase" and memory.is_reached(followed, np.asarray(m.targ_LOC, dtype=float).reshape(-1, 2)):
+        # the check runs first in every chase frame, the one that ends in a reach included (marked after it)
+        if memory.is_reached(followed, np.asarray(m.targ_LOC, dtype=float).reshape(-1, 2)):
             hits.append(("followed_row_reached", t, followed))
         if _seen(m):
             seen_calls, held = seen_calls + 1, 0
@@ -85,7 +97,8 @@ def replay(bag_path: Path, confirm: int, pid_buffer_length: int = 5) -> List[Tup
 
 
 def refly(summary: Dict[str, Any], out: Path) -> Dict[str, Any]:
-    """Fly one recorded mission again on the current code; its new summary."""
+    """Fly one recorded mission again on the current code, into a fresh ``out``; its new summary."""
+    shutil.rmtree(out, ignore_errors=True)
     cmd = [sys.executable, str(ROOT / "tools" / "mission.py"), "--scenario", summary["scenario"],
            "--policy", summary["policy"], "--seed", str(summary["seed"]), "--sigma", str(summary["noise_sigma"]),
            "--gps-noise", str(summary["gps_noise_sigma"]), "--appearance", summary["appearance"], "--out", str(out)]
@@ -103,11 +116,17 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument("--refly", type=Path, help="fly the changed runs again under DIR/, figures to DIR.json")
     args = parser.parse_args(argv)
     cases: Dict[Tuple, List[Dict[str, Any]]] = {}
-    changed = total = 0
+    changed = total = skipped = 0
+    defaults = thesis_mode.effective()
     for folder in args.folders:
         for bag in sorted(folder.glob("*/mission.bag")):
             total += 1
             summary = json.loads((bag.parent / "summary.json").read_text())
+            ran = summary.get("switches") or {}
+            if summary.get("thesis_mode") or any(defaults[k] != v for k, v in ran.items() if k in defaults):
+                skipped += 1
+                print(f"{bag.parent.name}: skipped (not the default switches)")
+                continue
             key = (summary["scenario"], summary["policy"], summary["noise_sigma"], summary["gps_noise_sigma"],
                    summary["appearance"])
             hits = replay(bag, args.confirm)
@@ -120,7 +139,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                     print(f"  now: success={summary['success']} targets_reached={summary.get('targets_reached')} "
                           f"episode_time_s={summary.get('episode_time_s')}")
             cases.setdefault(key, []).append(summary)
-    print(f"{changed} of {total} runs change under the rules")
+    print(f"{changed} of {total - skipped} runs change under the rules ({skipped} skipped)")
     if args.refly:
         rows = [dict(zip(("scenario", "policy", "sigma", "gps_noise", "appearance"), key),
                      seeds=[min(s["seed"] for s in runs), max(s["seed"] for s in runs)],

@@ -2,6 +2,7 @@
 scan, target choice, lost rows, reaching, done reasons, setpoints."""
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any, Dict, List, Optional, Tuple
 
@@ -65,10 +66,12 @@ def frame(t: float, position=START, velocity=(0.0, 0.0, 0.0), yaw: float = 0.0, 
                       seen_xy=np.zeros((0, 2)), pid_state=np.zeros((0, 3)))
 
 
-def make_episode(preinit: bool = True, lost_after: int = 3) -> Tuple[Episode, FakeWorld, ScriptedGuidance]:
+def make_episode(preinit: bool = True, lost_after: int = 3, drop_reached_row: bool = True,
+                 workspace_detections: bool = True) -> Tuple[Episode, FakeWorld, ScriptedGuidance]:
     world, guidance = FakeWorld(), ScriptedGuidance()
     config = EpisodeConfig(start_point=START, start_yaw=0.0, yaw_rate_search=math.radians(30.0),
                            scan_amplitude=math.radians(60.0), pos_toll_RL=0.5, lost_after=lost_after,
+                           drop_reached_row=drop_reached_row, workspace_detections=workspace_detections,
                            rules=EpisodeRules(time_limit_s=100.0))
     ep = Episode(config, TargetAllocator(), TargetMemory(), guidance, world, preinit_targets=preinit)
     return ep, world, guidance
@@ -202,8 +205,9 @@ def test_a_row_not_found_at_its_stored_position_is_forgotten() -> None:
     assert world.logs and world.logs[-1][0] == "warn"
 
 
-def test_a_followed_row_that_turns_into_a_reached_target_is_not_reached_twice() -> None:
-    ep, world, guidance = make_episode()
+@pytest.mark.parametrize("drop", [True, False])
+def test_a_followed_row_that_turns_into_a_reached_target_is_not_reached_twice(drop: bool) -> None:
+    ep, world, guidance = make_episode(drop_reached_row=drop)
     t = reset_and_scan(ep)
     ep.on_frame(frame(t + 0.1), 1)
     guidance.reached = True
@@ -216,9 +220,23 @@ def test_a_followed_row_that_turns_into_a_reached_target_is_not_reached_twice() 
     ep.allocator.forget(1)
     guidance.reached = True  # the guidance would descend on the cube reached before
     body, _ = ep.on_frame(frame(t + 1.2, position=(8.0, 0.0, 2.5))).statuses[0]
+    if not drop:  # the thesis: that cube counts a second time
+        assert body["result"] == protocol.RESULT_REACHED and body["targets_reached"] == 1
+        return
     assert body["result"] == protocol.RESULT_UNKNOWN_TARGET and body["lost"] is True and body["target"] == 2
     assert body["targets_reached"] == 1 and ep.phase is Phase.HOVER
     assert world.logs[-1][0] == "warn"
+
+
+@pytest.mark.parametrize("inside_only", [True, False])
+def test_detections_outside_the_workspace_stay_out_of_memory(inside_only: bool) -> None:
+    ep, _, _ = make_episode(preinit=False, workspace_detections=inside_only)
+    t = reset_and_scan(ep)
+    seen = np.array([[5.0, -4.0], [23.5, 0.9]])  # the second beyond x_max = 22 m (a phantom)
+    for k in range(40):
+        ep.on_frame(dataclasses.replace(frame(t + 0.1 * (k + 1)), seen_xy=seen))
+    filled = ep.allocator.targ_LOC[ep.allocator.targ_LOC_filled()]
+    assert np.allclose(sorted(filled.tolist()), [[5.0, -4.0]] if inside_only else [[5.0, -4.0], [23.5, 0.9]])
 
 
 @pytest.mark.parametrize("kwargs, reason", [

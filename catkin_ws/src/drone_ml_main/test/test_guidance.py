@@ -166,12 +166,18 @@ def test_a_reach_needs_the_target_seen_on_reach_confirm_frames_calls():
     assert not first.reached and first.mode.is_visual and (first.vx, first.vy) == (0.0, 0.0)  # hovers, waits
     assert not g.command(1, TARG_LOC, (10.0, 0.5), 0.0, on_top, STILL).reached
     assert g.command(1, TARG_LOC, (10.0, 0.5), 0.0, on_top, STILL).reached
-    # one frame of a (noise-associated) detection, then nothing: back to memory guidance, the count starts over
-    g.command(2, TARG_LOC, (10.0, 0.5), 0.0, on_top, STILL)
+    # two sightings, then nothing: back to memory guidance at the 5th unseen call, and the count starts over
+    for _ in range(2):
+        g.command(2, TARG_LOC, (10.0, 0.5), 0.0, on_top, STILL)
     for _ in range(5):
         g.command(2, TARG_LOC, (10.0, 0.5), 0.0, None, STILL)
     assert not g.in_visual_mode
     assert not g.command(2, TARG_LOC, (10.0, 0.5), 0.0, on_top, STILL).reached
+    # sightings held over by PID_buffer (fewer than 5 unseen calls) keep counting
+    for _ in range(4):
+        g.command(2, TARG_LOC, (10.0, 0.5), 0.0, None, STILL)
+    assert g.command(2, TARG_LOC, (10.0, 0.5), 0.0, on_top, STILL).reached is False  # the 2nd sighting
+    assert g.command(2, TARG_LOC, (10.0, 0.5), 0.0, on_top, STILL).reached
     with pytest.raises(ValueError):
         GuidanceParams(reach_confirm_frames=0)
 

@@ -39,6 +39,12 @@ SWITCHES: Tuple[Switch, ...] = (
            "reached flags follow where the target was reached, not its targ_LOC row (the 6.1.4 swap)"),
     Switch("far_yaw", "bearing", "pid_state", "5.1.2",
            "far yaw loop on the bearing (rad) instead of PID_state(y) (m): a gain that does not grow with distance"),
+    Switch("drop_reached_row", True, False, "5.1.3, 6.2",
+           "give up a followed row that now holds a target already reached (merged or drifted onto it) instead of "
+           "reaching that cube again"),
+    Switch("workspace_detections", True, False, "4.2.1, table 5.4",
+           "only detections inside the workspace go to memory: no target lies outside it, and a phantom there would "
+           "take over a full memory's row"),
     Switch("reach_confirm_frames", 3, 1, "5.1.2, 6.2.1",
            "a reach counts after the target was seen on this many frames (1: at once; a noise-shifted detection of "
            "the cube just reached could pass for the next one)"),

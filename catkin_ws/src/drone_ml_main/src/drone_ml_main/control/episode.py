@@ -32,7 +32,7 @@ from drone_ml_main.control.guidance import TargetGuidance
 from drone_ml_main.memory.allocation import TargetAllocator, filled_rows
 from drone_ml_main.memory.target_memory import TargetMemory
 from drone_ml_main.perception.projection import store_index
-from drone_ml_main.rl.rewards import EpisodeRules, done_reason
+from drone_ml_main.rl.rewards import EpisodeRules, done_reason, inside_workspace_xy
 from uav_common import frames
 
 
@@ -89,6 +89,8 @@ class EpisodeConfig:
     lost_after: int = 30  # frames of memory guidance near a stored row without seeing it, then it is forgotten
     # (0: never, the thesis); the episode clock starts at the first scan's end, or at the reset (the thesis's)
     clock_from_reset: bool = False
+    drop_reached_row: bool = True  # give up a followed row that now holds a reached target (False: the thesis)
+    workspace_detections: bool = True  # only detections inside the table 5.4 workspace go to memory (False: all)
     rules: EpisodeRules = field(default_factory=EpisodeRules)
 
     def __post_init__(self) -> None:
@@ -99,13 +101,15 @@ class EpisodeConfig:
 
     @classmethod
     def from_params(cls, scan_amplitude: float, lost_after: int, params: Optional[Dict[str, Any]] = None,
-                    clock_from_reset: bool = False) -> "EpisodeConfig":
-        """Values from Iris_param.yaml / the parameter server; scan amplitude (rad), lost_after and the clock from
-        the node."""
+                    clock_from_reset: bool = False, drop_reached_row: bool = True,
+                    workspace_detections: bool = True) -> "EpisodeConfig":
+        """Values from Iris_param.yaml / the parameter server; scan amplitude (rad), lost_after, the clock and
+        drop_reached_row and workspace_detections from the node (its switches)."""
         return cls(start_point=P.get_vec3("start_point", params), start_yaw=P.get_rad("start_yaw", params),
                    yaw_rate_search=P.get_rad("yaw_rate_search", params), scan_amplitude=scan_amplitude,
                    pos_toll_RL=P.get_float("pos_toll_RL", params), lost_after=lost_after,
-                   clock_from_reset=clock_from_reset, rules=EpisodeRules.from_params(params))
+                   clock_from_reset=clock_from_reset, drop_reached_row=drop_reached_row,
+                   workspace_detections=workspace_detections, rules=EpisodeRules.from_params(params))
 
 
 @dataclass(frozen=True)
@@ -253,6 +257,10 @@ class Episode:
         self._engage_at = None
 
     def _update_memory(self, seen_xy: np.ndarray) -> None:
+        if self.config.workspace_detections and len(seen_xy):
+            # no target lies outside the workspace, and chasing one there would end the episode (table 5.3):
+            # such a detection is a phantom (a lit crown, a far edge), and would take over a full memory's row
+            seen_xy = np.asarray(seen_xy)[inside_workspace_xy(seen_xy, self.config.rules)]
         self.allocator.update(seen_xy)
         for kept, freed in self.allocator.last_merges:
             if freed == self.target:
@@ -334,7 +342,7 @@ class Episode:
     def _chase(self, frame: FrameInput, out: FrameResult) -> None:
         """One guidance step toward the chosen row; forget it when it is not where memory says, end at reach."""
         targ_LOC = self.allocator.targ_LOC
-        if self.memory.is_reached(self.target, targ_LOC):
+        if self.config.drop_reached_row and self.memory.is_reached(self.target, targ_LOC):
             self._followed_row_reached(frame, out)
             return
         row = store_index(targ_LOC, frame.seen_xy)[self.target]
@@ -351,9 +359,11 @@ class Episode:
             self._target_reached(frame, out)
 
     def _followed_row_reached(self, frame: FrameInput, out: FrameResult) -> None:
-        """The followed row now holds a target reached before: its row was merged into that target's, or its
-        estimate drifted onto it (position noise, 6.2). Flying on would count that target a second time and end
-        the episode with a cube never visited; hover and let the policy choose again, as for a phantom row."""
+        """The followed row now holds a target reached before (state_cam shows it reached): its row was merged
+        into that target's, or its estimate drifted onto it (position noise, 6.2). Flying on would count that
+        target a second time and end the episode with a cube never visited; hover and let the policy choose
+        again, as for a phantom row. The flag is TargetMemory's, nearest first within targ_LOC_toll: the same one
+        the policy sees, so a row given up here is one it would not choose."""
         self.world.log("warn", f"target row {self.target} now holds a target already reached; choose again")
         self._hover_here(frame)
         self.last_cmd = (0.0, 0.0, 0.0)

@@ -41,11 +41,12 @@ frame's stamp), ~legs_log ("": a JSONL file to append one travel leg per target 
 fit-travel-model), ~cube_centres (true: correct the centroid's surface point to the cube centre; false: the
 thesis's centroid point as is), ~merge_duplicates (true), ~row_max_gaps (5: buffer rows tolerate this many free or
 stray slices, robust to the thesis 6.2.1 noise; 0 = the thesis's full line of similar values, see
-memory/allocation.py), ~lost_after_frames (30), ~reach_confirm_frames (3), ~action_wait (30.0 s wall; 0 =
-never: after each status the next camera frame waits up to this long for the policy's action, so with the
-simulator's lockstep an action always takes effect at the same sim time; a policy that does not answer costs this
-wait once per status), ~unpause (false; true: the simulator was started paused, and this node unpauses it once it
-streams setpoints, so the run starts at the same sim time whatever the start-up order of the nodes),
+memory/allocation.py), ~lost_after_frames (30), ~drop_reached_row (true), ~workspace_detections (true),
+~reach_confirm_frames (3) (the switches of drone_ml_main.thesis_mode), ~action_wait (30.0 s wall; 0 = never: after
+each status the next camera frame waits up to this long for the policy's action, so with the simulator's lockstep
+an action always takes effect at the same sim time; a policy that does not answer costs this wait once per status),
+~unpause (false; true: the simulator was started paused, and this node unpauses it
+once it streams setpoints, so the run starts at the same sim time whatever the start-up order of the nodes),
 ~wait_for_subscribers ("": comma-separated node names, e.g. the mission's rosbag recorder, that must be connected to
 ~debug and RL_episode_status before the physics starts, so a recording holds the run from its first frame; up to
 ~subscriber_wait 60 s wall, then the node stops with the names that never came).
@@ -269,7 +270,9 @@ class ActuateRLChoice:
         world = RosEpisodeWorld(self.commander, str(gp("~scenario", "vineyard_row")), int(gp("~seed", 0)),
                                 str(gp("~legs_log", "")))
         config = EpisodeConfig.from_params(math.radians(float(gp("~scan_amplitude_deg", 60.0))),
-                                           sw["lost_after_frames"], clock_from_reset=sw["episode_clock"] == "reset")
+                                           sw["lost_after_frames"], clock_from_reset=sw["episode_clock"] == "reset",
+                                           drop_reached_row=sw["drop_reached_row"],
+                                           workspace_detections=sw["workspace_detections"])
         guidance = TargetGuidance(GuidanceParams.from_params(far_yaw_bearing=sw["far_yaw"] == "bearing",
                                                              reach_confirm_frames=sw["reach_confirm_frames"]))
         memory = TargetMemory.from_params(by_row=sw["reached_flags"] == "row")

@@ -93,6 +93,13 @@ class EpisodeRules:
 
 # --- episode checks (table 5.3) --------------------------------------------------------------------------------
 
+def inside_workspace_xy(points_xy: Any, rules: EpisodeRules) -> np.ndarray:
+    """(k,) bool: which of the (k, 2) map x, y points (m) lie within the workspace's x/y limits (limits inside)."""
+    pts = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+    return ((pts[:, 0] >= rules.x_min) & (pts[:, 0] <= rules.x_max)
+            & (pts[:, 1] >= rules.y_min) & (pts[:, 1] <= rules.y_max))
+
+
 def is_out_of_bonds(position_xyz: Sequence[float], rules: EpisodeRules) -> bool:
     """True when the UAV position (m, map ENU) is outside the workspace x/y/z limits (limits themselves inside)."""
     x, y, z = (float(v) for v in position_xyz)
