@@ -119,7 +119,11 @@ class BridgeCamerasTest(MavrosTestBase):
         centre = get(model_name="target_0", relative_entity_name="map").pose.position
         self.sim_sleep(0.5)
         with self.lock:
-            stamp = self.frames["front_cloud"][-1].header.stamp
+            # the latest frame both topics delivered: the image of the newest cloud may still be on its way
+            both = ({m.header.stamp for m in self.frames["front_img"]}
+                    & {m.header.stamp for m in self.frames["front_cloud"]})
+            self.assertTrue(both, "no frontal frame with both its image and its cloud")
+            stamp = max(both)
             img = next(m for m in reversed(self.frames["front_img"]) if m.header.stamp == stamp)
             cloud = next(m for m in reversed(self.frames["front_cloud"]) if m.header.stamp == stamp)
         tf = buffer.lookup_transform("map", cloud.header.frame_id, stamp, rospy.Duration(10.0))
