@@ -109,18 +109,20 @@ def parse(argv: Optional[List[str]] = None) -> argparse.Namespace:
     return args
 
 
+def mission_run(case: tuple, seed: int, out: Path) -> Any:
+    """One mission of ``case`` (scenario, sigma, policy, gps, look) on world ``seed``, in its own folder under
+    ``out``, as a run_pool.Run."""
+    scenario, sigma, policy, gps, look = case
+    name = f"{scenario}_{policy}_s{sigma}_g{gps}_{look}_seed{seed}"
+    argv = ["--scenario", scenario, "--policy", policy, "--seed", str(seed), "--sigma", str(sigma),
+            "--gps-noise", str(gps), "--appearance", look, "--out", str(Path(out).resolve() / name), "--no-plots"]
+    mission_tool.parse(argv)  # bad arguments stop here, before anything starts
+    return run_pool.Run(name, mission_tool.run_isolated, (argv,))
+
+
 def mission_runs(args: argparse.Namespace, case: tuple) -> List[Any]:
     """The runs of one case: one mission per seed, each in its own folder under OUT."""
-    scenario, sigma, policy, gps, look = case
-    runs = []
-    for seed in args.seeds:
-        name = f"{scenario}_{policy}_s{sigma}_g{gps}_{look}_seed{seed}"
-        argv = ["--scenario", scenario, "--policy", policy, "--seed", str(seed), "--sigma", str(sigma),
-                "--gps-noise", str(gps), "--appearance", look, "--out", str(Path(args.out).resolve() / name),
-                "--no-plots"]
-        mission_tool.parse(argv)  # bad arguments stop here, before anything starts
-        runs.append(run_pool.Run(name, mission_tool.run_isolated, (argv,)))
-    return runs
+    return [mission_run(case, seed, args.out) for seed in args.seeds]
 
 
 def case_row(args: argparse.Namespace, case: tuple, summaries: List[Dict[str, Any]]) -> Dict[str, Any]:

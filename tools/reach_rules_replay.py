@@ -25,7 +25,6 @@ import argparse
 import importlib.util
 import json
 import shutil
-import subprocess
 import sys
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Tuple
@@ -96,16 +95,16 @@ def replay(bag_path: Path, confirm: int,
     return hits
 
 
-def refly(summary: Dict[str, Any], out: Path) -> Dict[str, Any]:
-    """Fly one recorded mission again on the current code, into a fresh ``out``; its new summary."""
-    shutil.rmtree(out, ignore_errors=True)
-    cmd = [sys.executable, str(ROOT / "tools" / "mission.py"), "--scenario", summary["scenario"],
-           "--policy", summary["policy"], "--seed", str(summary["seed"]), "--sigma", str(summary["noise_sigma"]),
-           "--gps-noise", str(summary["gps_noise_sigma"]), "--appearance", summary["appearance"], "--out", str(out)]
-    subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, check=False)
-    path = out / "summary.json"
-    return json.loads(path.read_text()) if path.exists() else {**summary, "success": False,
-                                                                "failed_run": "refly wrote no summary"}
+def refly(changed: List[Tuple[Tuple, Dict[str, Any]]], out: Path, workers: Optional[int]) -> List[Dict[str, Any]]:
+    """Fly the (case, summary) runs again on the current code, each into a fresh folder under ``out``, as make
+    benchmark-missions flies them; their new summaries (a failure record where a run wrote none)."""
+    runs = [benchmark_missions.mission_run(case, s["seed"], out) for case, s in changed]
+    for run in runs:
+        shutil.rmtree(out / run.name, ignore_errors=True)
+    results, _, _ = benchmark_missions.run_pool.run_all(runs, workers, None, desc="refly")
+    for (_, old), new in zip(changed, results):
+        new.setdefault("seed", old["seed"])
+    return results
 
 
 def main(argv: Optional[List[str]] = None) -> int:
@@ -114,9 +113,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument("--confirm", type=int, default=thesis_mode.BY_NAME["reach_confirm_frames"].ours,
                         help="reach_confirm_frames (default: the switch's)")
     parser.add_argument("--refly", type=Path, help="fly the changed runs again under DIR/, figures to DIR.json")
+    parser.add_argument("--workers", type=int, help="re-flown missions side by side (default: the CPUs)")
     args = parser.parse_args(argv)
-    cases: Dict[Tuple, List[Dict[str, Any]]] = {}
-    changed = total = skipped = 0
+    cases: Dict[Tuple, List[Dict[str, Any]]] = {}  # benchmark_missions' case -> its summaries
+    changed: List[Tuple[Tuple, Dict[str, Any]]] = []
+    total = skipped = 0
     defaults = thesis_mode.effective()
     for folder in args.folders:
         for bag in sorted(folder.glob("*/mission.bag")):
@@ -127,24 +128,25 @@ def main(argv: Optional[List[str]] = None) -> int:
                 skipped += 1
                 print(f"{bag.parent.name}: skipped (not the default switches)")
                 continue
-            key = (summary["scenario"], summary["policy"], summary["noise_sigma"], summary["gps_noise_sigma"],
-                   summary["appearance"])
+            case = (summary["scenario"], summary["noise_sigma"], summary["policy"], summary["gps_noise_sigma"],
+                    summary["appearance"])
             hits = replay(bag, args.confirm)
             if hits:
-                changed += 1
+                changed.append((case, summary))
                 print(f"{bag.parent.name}: {'success' if summary['success'] else 'FAILED'} before; "
                       f"{len(hits)} frames, first {hits[0]}")
-                if args.refly:
-                    summary = refly(summary, args.refly / bag.parent.name)
-                    print(f"  now: success={summary['success']} targets_reached={summary.get('targets_reached')} "
-                          f"episode_time_s={summary.get('episode_time_s')}")
-            cases.setdefault(key, []).append(summary)
-    print(f"{changed} of {total - skipped} runs change under the rules ({skipped} skipped)")
+            cases.setdefault(case, []).append(summary)
+    print(f"{len(changed)} of {total - skipped} runs change under the rules ({skipped} skipped)")
     if args.refly:
-        rows = [dict(zip(("scenario", "policy", "sigma", "gps_noise", "appearance"), key),
+        for (case, old), new in zip(changed, refly(changed, args.refly, args.workers)):
+            print(f"{case} seed {old['seed']} now: success={new['success']} "
+                  f"targets_reached={new.get('targets_reached')} episode_time_s={new.get('episode_time_s')}")
+            cases[case][cases[case].index(old)] = new
+        rows = [dict(zip(("scenario", "sigma", "policy", "gps_noise", "appearance"), case),
                      seeds=[min(s["seed"] for s in runs), max(s["seed"] for s in runs)],
-                     **benchmark_missions.aggregate(runs)) for key, runs in sorted(cases.items())]
-        atomic_write_json(args.refly.with_suffix(".json"), {"changed_runs": changed, "runs": total, "cases": rows})
+                     **benchmark_missions.aggregate(runs)) for case, runs in sorted(cases.items())]
+        atomic_write_json(args.refly.with_suffix(".json"),
+                          {"changed_runs": len(changed), "runs": total, "cases": rows})
         benchmark_missions.print_table(rows)
     return 0
 

@@ -30,7 +30,10 @@
        doc="a namespace for the whole mission (nodes, topics, the parameter catalogue): ns:=m1 gives /m1/mavros/...;
             /clock and /gazebo/* stay global, as with Gazebo, so one master holds one mission"/>
 
-  <group ns="$(eval arg('ns') or '/')">
+  <!-- the namespace as a full name: the group's, and the prefix of the recorder's topics (rosbag would subscribe to
+       a relative name in its namespace but store it relative in the bag) -->
+  <arg name="topic_ns" value="$(eval '/' + arg('ns').strip('/') + '/' if arg('ns').strip('/') else '/')"/>
+  <group ns="$(arg topic_ns)">
   <rosparam command="load" file="$(find drone_ml_main)/config/Iris_param.yaml"/>
   <param name="thesis_mode" value="$(arg thesis_mode)"/>
   <rosparam param="switches" subst_value="true">$(arg switches)</rosparam>
@@ -83,8 +86,6 @@
     <param name="gps_noise_sigma" value="$(arg gps_noise)"/>
   </node>
   <!-- the control node publishes prediction_img and contour_img only while someone listens: this recorder -->
-  <!-- full names: rosbag would subscribe to a relative name in its namespace but store it relative in the bag -->
-  <arg name="topic_ns" value="$(eval '/' + arg('ns').strip('/') + '/' if arg('ns').strip('/') else '/')"/>
   <arg name="image_topics" value="$(eval (arg('topic_ns') + 'depth_camera_frontal/rgb/image_raw ' + arg('topic_ns')
                                    + 'prediction_img ' + arg('topic_ns') + 'contour_img') if arg('record_images')
                                    else '')"/>

@@ -237,6 +237,9 @@ def canonical_name(name: str) -> str:
     return ALIASES.get(name, name)
 
 
+_UNREACHABLE: Dict[str, int] = {}  # parameter name -> reads answered from the yaml, the server not answering
+
+
 def _rospy_value(name: str) -> Any:
     """Value of ~name or name on the parameter server, or _MISSING (also when rospy is not initialised)."""
     try:
@@ -256,9 +259,6 @@ def _rospy_value(name: str) -> Any:
                           "counted in drone_ml_main.params.unreachable_reads(), not logged", name, exc,
                           DEFAULT_PARAM_PATH)
     return _MISSING
-
-
-_UNREACHABLE: Dict[str, int] = {}
 
 
 def unreachable_reads() -> Dict[str, int]:

@@ -364,17 +364,18 @@ class Episode:
         target a second time and end the episode with a cube never visited; hover and let the policy choose
         again, as for a phantom row. The flag is TargetMemory's, nearest first within targ_LOC_toll: the same one
         the policy sees, so a row given up here is one it would not choose."""
-        self.world.log("warn", f"target row {self.target} now holds a target already reached; choose again")
-        self._hover_here(frame)
-        self.last_cmd = (0.0, 0.0, 0.0)
-        out.statuses.append(self.status(frame.t, self.target, protocol.RESULT_UNKNOWN_TARGET, target=self.target,
-                                        lost=True))
+        self._give_up_target(frame, out, f"target row {self.target} now holds a target already reached; "
+                                         "choose again")
 
     def _forget_target(self, frame: FrameInput, stored: np.ndarray, out: FrameResult) -> None:
         """Over the stored position and still nothing in view: a phantom row (noise), forget it."""
-        self.world.log("warn", f"target row {self.target} not found at its stored position "
-                               f"({stored[0]:.1f}, {stored[1]:.1f}); forgetting it")
         self.allocator.forget(self.target)
+        self._give_up_target(frame, out, f"target row {self.target} not found at its stored position "
+                                         f"({stored[0]:.1f}, {stored[1]:.1f}); forgetting it")
+
+    def _give_up_target(self, frame: FrameInput, out: FrameResult, why: str) -> None:
+        """Stop chasing the followed row: warn ``why``, hover, answer the policy ``unknown_target`` (lost)."""
+        self.world.log("warn", why)
         self._hover_here(frame)
         self.last_cmd = (0.0, 0.0, 0.0)
         out.statuses.append(self.status(frame.t, self.target, protocol.RESULT_UNKNOWN_TARGET, target=self.target,

@@ -103,8 +103,7 @@ def inside_workspace_xy(points_xy: Any, rules: EpisodeRules) -> np.ndarray:
 def is_out_of_bonds(position_xyz: Sequence[float], rules: EpisodeRules) -> bool:
     """True when the UAV position (m, map ENU) is outside the workspace x/y/z limits (limits themselves inside)."""
     x, y, z = (float(v) for v in position_xyz)
-    return not (rules.x_min <= x <= rules.x_max and rules.y_min <= y <= rules.y_max
-                and rules.z_min <= z <= rules.z_max)
+    return not (inside_workspace_xy((x, y), rules)[0] and rules.z_min <= z <= rules.z_max)
 
 
 def is_upside_down(roll_rad: float, pitch_rad: float, rules: EpisodeRules) -> bool:
