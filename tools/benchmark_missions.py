@@ -71,6 +71,11 @@ def aggregate(summaries: List[Dict[str, Any]]) -> Dict[str, Any]:
         "mean_reach_error_m": _mean(reach),
         "max_reach_error_m": round(max(reach), 3) if reach else None,
         "mean_real_time_factor": _mean([s.get("real_time_factor") for s in summaries]),
+        # where a lockstep frame's wall time went (results.summary.lockstep_share), mean over the runs
+        "mean_controller_ms_per_frame": _mean([(s.get("lockstep_wall") or {}).get("controller_ms_per_frame")
+                                               for s in summaries]),
+        "mean_simulator_ms_per_frame": _mean([(s.get("lockstep_wall") or {}).get("simulator_ms_per_frame")
+                                              for s in summaries]),
         "fallbacks": fallbacks,
     }
 

@@ -279,7 +279,7 @@ def write_fault_summary(out: Path, args: argparse.Namespace, reason: str, fault:
         "scenario": args.scenario, "policy": args.policy, "seed": args.seed, "appearance": args.appearance,
         "noise_sigma": args.sigma, "gps_noise_sigma": args.gps_noise, "targets_reached": 0, "per_target": [],
         "mission_time_s": None, "localization_error_m": {"mean": None, "max": None}, "real_time_factor": None,
-        "revisits": 0, "fallbacks": {}}
+        "lockstep_wall": None, "revisits": 0, "fallbacks": {}}
     summary.update(success=False, done_reason=reason)
     if fault:
         summary["fault"] = fault

@@ -3,28 +3,119 @@
 then `python -m drone_ml_main.<module> ARGS` in that master's environment, and stops everything after.
 
     tools/rl_ros.py rl.evaluate --env ros --episodes 20
+    tools/rl_ros.py rl.evaluate --env ros --episodes 100 --workers 2     (`make eval-rl ENV=ros WORKERS=2`)
+
+``--workers N`` (rl.evaluate only) plays the episodes on N simulators side by side (tools/run_pool.py: local
+threads, or Ray with ``--ray-address``): each simulator gets a contiguous share of the seeds
+(rl.evaluate.shard_episodes), its own master, ROS_HOME and no MAVLink ports, and writes its part under
+runs/rl_ros/shard_<first seed>/; the parts are merged into the one document one simulator would write
+(rl.evaluate.merge_reports; ``workers`` and ``shards`` added). An episode starts where the previous one's reset
+flight left the UAV, so a share's first episode starts from the take-off instead: results agree with one worker's
+statistically, not to the digit, and are reproducible for the same N. A share that fails is reported with its
+reason; nothing is merged then, the finished parts stay on disk, and the exit code is 1.
 """
 from __future__ import annotations
 
+import argparse
+import importlib.util
+import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any, Dict, List, Optional, Sequence
 
 from drone_ml_main import protocol
+from drone_ml_main.atomic_io import atomic_write_json
 from drone_ml_main.launcher import RosLaunch, wait_for_master_topic
+from drone_ml_main.names import resolve
 
 
-def main() -> int:
-    if len(sys.argv) < 2:
-        print(__doc__, file=sys.stderr)
-        return 2
-    module, args = sys.argv[1], sys.argv[2:]
-    log = Path("runs/rl_ros/launch.log")
-    with RosLaunch(["drone_ml_main", "rl_ros_env.launch"], log_path=log) as launch:
-        if not wait_for_master_topic(launch.env, protocol.DEBUG_TOPIC, 180.0):
+ROOT = Path(__file__).resolve().parents[1]
+_pspec = importlib.util.spec_from_file_location("run_pool", ROOT / "tools" / "run_pool.py")
+run_pool = importlib.util.module_from_spec(_pspec)
+_pspec.loader.exec_module(run_pool)
+
+LAUNCH = ["drone_ml_main", "rl_ros_env.launch"]
+SHARDS_DIR = Path("runs/rl_ros")
+UP_TIMEOUT_S = 180.0
+
+
+def run_module(module: str, args: Sequence[str], log: Path, launch_args: Sequence[str] = (),
+               ros_home: Optional[Path] = None) -> int:
+    """`python -m drone_ml_main.<module> ARGS` against a fresh rl_ros_env.launch; the module's exit code (1 when
+    the control node does not come up)."""
+    launch = RosLaunch(LAUNCH + list(launch_args), log_path=log)
+    if ros_home is not None:  # side by side: each its own logs and roslaunch run id files
+        launch.env.update(ROS_HOME=str(ros_home), ROS_LOG_DIR=str(ros_home / "log"))
+    with launch:
+        if not wait_for_master_topic(launch.env, resolve(protocol.DEBUG_TOPIC), UP_TIMEOUT_S):
             print(f"rl_ros: the control node did not come up; see {log}", file=sys.stderr)
             return 1
         return subprocess.run([sys.executable, "-m", f"drone_ml_main.{module}", *args], env=launch.env).returncode
+
+
+def evaluate_shard(first: int, count: int, policies: str, folder: str) -> Optional[Dict[str, Any]]:
+    """Episodes ``first .. first + count - 1`` on a simulator of their own; the part's evaluation document."""
+    out = Path(folder)
+    part = out / "rl_eval_ros.json"
+    args = ["--env", "ros", "--seed", str(first), "--episodes", str(count), "--policies", policies,
+            "--out", str(part), "--figures", "", "--no-progress"]
+    code = run_module("rl.evaluate", args, out / "launch.log", ["mavlink:=false"], out / "ros_home")
+    if code != 0:
+        raise RuntimeError(f"rl.evaluate exited {code} (see {out / 'launch.log'})")
+    return json.loads(part.read_text())
+
+
+def evaluate_sharded(args: Sequence[str], workers: int, ray_address: Optional[str]) -> int:
+    """`rl.evaluate ARGS` over ``workers`` simulators (module docstring); its exit code."""
+    from drone_ml_main.rl import evaluate
+
+    opts = evaluate.parser().parse_args(list(args))
+    episodes = opts.episodes if opts.episodes is not None else evaluate.DEFAULT_EPISODES["ros"]
+    shards = evaluate.shard_episodes(opts.seed, episodes, workers)
+    runs = [run_pool.Run(f"seeds {first}-{first + n - 1}", evaluate_shard,
+                         (first, n, opts.policies, str(SHARDS_DIR / f"shard_{first}"))) for first, n in shards]
+    parts, engine, wall = run_pool.run_all(runs, workers, ray_address, desc="shards")
+    failed = [(run.name, part) for run, part in zip(runs, parts) if "failed_run" in part]
+    for name, part in failed:
+        print(f"rl_ros: shard {name} failed: {part['failed_run']}", file=sys.stderr)
+    if failed:
+        print(f"rl_ros: {len(failed)} of {len(runs)} shards failed; nothing merged (parts in {SHARDS_DIR})",
+              file=sys.stderr)
+        return 1
+    doc = evaluate.merge_reports(parts)
+    doc.update(workers=workers, engine=engine, shards=[list(s) for s in shards], wall_s=round(wall, 1))
+    target = Path(opts.out) if opts.out else evaluate.RUNS_DIR / "rl_eval_ros.json"
+    atomic_write_json(target, doc)
+    if opts.figures:
+        doc["figures"] = [str(p) for p in evaluate.draw_figures(doc, opts.figures)]
+        atomic_write_json(target, doc)
+    print(evaluate.format_table(doc))
+    print(f"{len(runs)} simulators ({engine}), {wall / 60.0:.1f} min wall; {target}")
+    return 0
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv:
+        print(__doc__, file=sys.stderr)
+        return 2
+    module, rest = argv[0], argv[1:]
+    p = argparse.ArgumentParser(add_help=False)
+    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--ray-address", default=None)
+    pool, args = p.parse_known_args(rest)
+    if pool.workers is None and pool.ray_address is None:
+        return run_module(module, args, SHARDS_DIR / "launch.log")
+    if module != "rl.evaluate":
+        print(f"rl_ros: --workers / --ray-address work with rl.evaluate only, not {module}", file=sys.stderr)
+        return 2
+    try:
+        workers = run_pool.check_workers(pool.workers)
+        return evaluate_sharded(args, workers, pool.ray_address)
+    except (run_pool.PoolError, ValueError) as exc:  # bad WORKERS, Ray address or episodes: before anything runs
+        print(f"rl_ros: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

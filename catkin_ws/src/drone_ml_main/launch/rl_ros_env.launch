@@ -10,6 +10,7 @@
   <arg name="appearance" default="default" doc="default | low_sun | overcast | dry_season | camera"/>
   <arg name="thesis_mode" default="false" doc="the thesis's algorithms exactly: every switch of drone_ml_main.thesis_mode off"/>
   <arg name="switches" default="{}" doc="single switches on top, e.g. {row_max_gaps: 0} (drone_ml_main.thesis_mode)"/>
+  <arg name="mavlink" default="true" doc="the simulator's MAVLink links (false: none, e.g. simulators side by side)"/>
   <rosparam command="load" file="$(find drone_ml_main)/config/Iris_param.yaml"/>
   <param name="thesis_mode" value="$(arg thesis_mode)"/>
   <rosparam param="switches" subst_value="true">$(arg switches)</rosparam>
@@ -23,6 +24,7 @@
     <arg name="lockstep_timeout" value="40.0"/>  <!-- > actuate_RL_choice ~action_wait (30 s) -->
     <arg name="start_paused" value="true"/>  <!-- actuate_RL_choice unpauses: a reproducible start -->
     <arg name="output" value="log"/>
+    <arg name="mavlink" value="$(arg mavlink)"/>
   </include>
   <node pkg="drone_ml_main" type="actuate_RL_choice.py" name="actuate_RL_choice" output="log" required="true">
     <param name="unpause" value="true"/>

@@ -61,6 +61,7 @@ class FakeControlNode:
         self.end_action = end_action
         self.sim = FastTargetEnv(nsteps=10 ** 6, travel_model=travel_model)
         self.seq = 0
+        self.t_reset = 0.0
         self.scenario_seed: Optional[int] = None
         self.seeds_used: List[int] = []
         self.episodes = 0
@@ -74,9 +75,11 @@ class FakeControlNode:
         else:
             self._handle(int(action))
 
-    def _status(self, action: int, result: str, t: float, reached: int, reason: Optional[str]) -> Any:
+    def _status(self, action: int, result: str, t: float, reached: int, reason: Optional[str],
+                since_reset: float = 0.0) -> Any:
+        """``t``: the episode clock (from the end of the scan); ``since_reset``: sim s since the reset_done."""
         self.seq += 1
-        return EpisodeStatus(self.seq, action, result, t, reached, reason).to_msg()
+        return EpisodeStatus(self.seq, action, result, t, reached, reason, t=self.t_reset + since_reset).to_msg()
 
     def _handle(self, action: int) -> None:
         if action == ACTION_RESET:
@@ -84,11 +87,12 @@ class FakeControlNode:
             self.seeds_used.append(seed)
             self.sim.reset(seed=seed)
             self.episodes += 1
+            self.t_reset = 1000.0 * seed  # the sim clock runs on across episodes (by the seed: shards merge exactly)
             state = np.zeros(rw.OBS_SIZE, dtype=np.float32)  # messages reset with [0, 0] rows (thesis 6.3.1)
             status = self._status(action, "reset_done", 0.0, 0, None)
         elif action == ACTION_SCAN:
             state = rw.build_observation(self.sim.targets, np.zeros(5, bool), self.sim.start_xy)
-            status = self._status(action, "scan_done", 0.0, 0, None)
+            status = self._status(action, "scan_done", 0.0, 0, None, self.sim.travel_model.scan_time_s)
         else:
             state, _, terminated, _, info = self.sim.step(action)
             result, answered = info["result"], action
@@ -97,7 +101,7 @@ class FakeControlNode:
             elif terminated and self.end_action is not None:
                 answered = self.end_action
             status = self._status(answered, result, info["episode_time_s"], info["targets_reached"],
-                                  info["done_reason"])
+                                  info["done_reason"], info["episode_time_thesis_clock_s"])
         if self.delay_s > 0.0:
             self.emit_status(status)
             time.sleep(self.delay_s)
@@ -505,3 +509,38 @@ def test_ros_evaluation_gives_every_policy_the_same_scenarios(tmp_path):
                          figures_dir=None, env=RosTargetEnv(link=link, nsteps=10), progress=False)
     assert link.node.seeds_used == [7, 8, 7, 8]  # type: ignore[attr-defined]
     assert doc["env"] == "ros" and doc["nsteps"] == 10 and doc["policies"]["nearest"]["success_rate"] == 1.0
+
+
+def test_both_envs_score_the_thesis_clock_from_the_reset_so_the_scan_counts():
+    ros = RosTargetEnv(link=fake_link(), nsteps=10)
+    fast = FastTargetEnv(nsteps=10, travel_model=SIMPLE_MODEL)
+    for env in (ros, fast):
+        env.reset(seed=3)
+        total, total_thesis = 0.0, 0.0
+        for a in range(5):
+            _, reward, terminated, _, info = env.step(a)
+            total += reward
+            total_thesis += info["reward_thesis_clock"]
+        assert terminated and info["done_reason"] == protocol.ALL_TARGET_REACHED
+        t, scan = info["episode_time_s"], SIMPLE_MODEL.scan_time_s
+        assert info["episode_time_thesis_clock_s"] == pytest.approx(t + scan) and scan > 0.0
+        assert total - total_thesis == pytest.approx(0.03 * ((t + scan) ** 2 - t ** 2))
+
+
+def test_evaluation_reports_the_thesis_clock_and_shards_merge_into_the_whole(tmp_path):
+    from drone_ml_main.rl.evaluate import merge_reports, run_evaluation, shard_episodes
+
+    kwargs = dict(policy_names=["nearest", "optimal"], figures_dir=None, progress=False)
+    whole = run_evaluation("ros", episodes=5, seed=7, out=tmp_path / "whole.json",
+                           env=RosTargetEnv(link=fake_link(), nsteps=10), **kwargs)
+    assert shard_episodes(7, 5, 3) == [(7, 2), (9, 2), (11, 1)] and shard_episodes(7, 2, 4) == [(7, 1), (8, 1)]
+    parts = [run_evaluation("ros", episodes=n, seed=first, out=tmp_path / f"part{first}.json",
+                            env=RosTargetEnv(link=fake_link(), nsteps=10), **kwargs)
+             for first, n in reversed(shard_episodes(7, 5, 3))]
+    merged = merge_reports(parts)
+    for key in ("policies", "per_episode", "episode_results", "seed", "episodes", "nsteps", "goals"):
+        assert merged[key] == whole[key], key
+    nearest = whole["policies"]["nearest"]
+    assert nearest["mean_reward_thesis_clock"] < nearest["mean_reward"]  # the scan's seconds cost reward
+    with pytest.raises(ValueError, match="do not join"):
+        merge_reports([parts[0], parts[2]])

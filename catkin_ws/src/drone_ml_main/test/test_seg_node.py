@@ -1,4 +1,5 @@
 """Live segmentation node (nodes.test_segmentation_model) without a ROS master: latest-frame-wins buffer, messages."""
+import copy
 import threading
 import time
 from typing import List
@@ -10,7 +11,8 @@ import torch
 from sensor_msgs.msg import Image
 
 from drone_ml_main.nodes.test_segmentation_model import LatestFrameBuffer, segment_message
-from drone_ml_main.segmentation.unet import INPUT_HEIGHT, INPUT_WIDTH, UNet, predict_mask, prepare_for_inference
+from drone_ml_main.segmentation.unet import (INPUT_HEIGHT, INPUT_WIDTH, UNet, predict_mask, prepare_for_inference,
+                                             preprocess)
 from uav_common.sensor_messages import bgr_image, image_to_bgr
 
 
@@ -102,10 +104,24 @@ def test_segment_message_keeps_the_header(model: UNet) -> None:
 def test_channels_last_gives_the_same_mask() -> None:
     torch.manual_seed(1)
     plain = UNet(base_channels=2).eval()
-    fast = prepare_for_inference(UNet(base_channels=2))
-    fast.load_state_dict(plain.state_dict())
+    fast = prepare_for_inference(copy.deepcopy(plain))
     bgr = np.random.default_rng(1).integers(0, 256, (INPUT_HEIGHT, INPUT_WIDTH, 3), dtype=np.uint8)
     assert np.abs(predict_mask(plain, bgr).astype(int) - predict_mask(fast, bgr).astype(int)).max() <= 1
+
+
+def test_frozen_graph_gives_the_eager_networks_probabilities_bit_for_bit() -> None:
+    torch.manual_seed(2)
+    eager = UNet(base_channels=3).eval().to(memory_format=torch.channels_last)
+    frozen = prepare_for_inference(copy.deepcopy(eager))
+    rng = np.random.default_rng(2)
+    for height, width in ((INPUT_HEIGHT, INPUT_WIDTH), (64, 48), (INPUT_HEIGHT, INPUT_WIDTH)):
+        x = preprocess(rng.integers(0, 256, (height, width, 3), dtype=np.uint8))
+        with torch.inference_mode():
+            assert torch.equal(frozen(x), eager(x)), (height, width)
+    assert sorted(frozen._graphs) == [(1, 3, 64, 48), (1, 3, INPUT_HEIGHT, INPUT_WIDTH)]  # one trace per shape
+    assert (frozen.base_channels, frozen.max_channels) == (3, 24)
+    with pytest.raises(ValueError, match="multiples of 8"):
+        frozen(torch.zeros(1, 3, 60, 48))
 
 
 def test_segment_message_rejects_other_encodings(model: UNet) -> None:

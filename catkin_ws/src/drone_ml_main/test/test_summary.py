@@ -89,3 +89,13 @@ def test_the_summary_carries_its_schema_the_episode_time_and_the_fallbacks() -> 
     assert s["schema_version"] == 2 and s["mission_time_s"] == 8.0 and s["episode_time_s"] == 25.0, s
     assert s["fallbacks"] == {"pose_wait": 0, "action_wait": 2, "lockstep_gate": 0}
     assert s["real_time_factor"] == 3.0  # (30 - 0) sim s over the 10 wall s of the same interval
+
+
+def test_lockstep_share_splits_the_interval_between_two_readings() -> None:
+    from drone_ml_main.results.summary import lockstep_share
+
+    before = {"frames": 100, "held_s": 1.0, "wall_s": 5.0}
+    after = {"frames": 600, "held_s": 5.5, "wall_s": 20.0}
+    share = lockstep_share(before, after)
+    assert share == {"frames": 500, "controller_ms_per_frame": 9.0, "simulator_ms_per_frame": 21.0}
+    assert lockstep_share(None, after) is None and lockstep_share(after, after) is None  # no lockstep / no frame

@@ -158,3 +158,21 @@ def test_one_pending_setpoint_however_many_arrive_while_physics_waits() -> None:
 def test_max_lead_must_be_positive() -> None:
     with pytest.raises(ValueError):
         LockstepGate(max_lead_s=0.0)
+
+
+def test_held_frames_and_their_wall_time_are_counted_for_waits_only() -> None:
+    """A wait the controller answers and one that runs out both count, with the wall time they took; a gate
+    without a stream and frames running free after the timeout do not (they hold nothing)."""
+    gate, cond = LockstepGate(max_lead_s=FRAME), threading.Condition()
+    clock = iter([10.0, 10.004, 20.0, 20.5, 20.5]).__next__  # a fake wall clock (s): each call its reading
+    gate.frame_published()
+    gate.offer(object(), 0.1, 0.1)
+    with cond:
+        assert gate.hold(cond, 0.1, True, 1.0, clock=clock)[0] is Outcome.ANSWERED
+    assert (gate.held_frames, gate.held_wall_s) == (1, pytest.approx(0.004))
+    gate.frame_published()
+    with cond:
+        assert gate.hold(cond, 0.2, True, 0.5, clock=clock)[0] is Outcome.TIMED_OUT
+        assert gate.hold(cond, 0.3, True, 0.5, clock=clock)[0] is Outcome.FREE
+        assert gate.hold(cond, 0.4, False, 0.5, clock=clock)[0] is Outcome.IDLE
+    assert (gate.held_frames, gate.held_wall_s) == (2, pytest.approx(0.504))

@@ -61,6 +61,8 @@ class LockstepGate:
         self.timeouts = 0  # waits that ran out
         self.free_frames = 0  # frames that went on without a wait after a timeout
         self.rejected_ahead = 0  # setpoints refused for a stamp ahead of sim time
+        self.held_frames = 0  # frames the gate held physics for an answer
+        self.held_wall_s = 0.0  # s wall, their waits together: the controller's share of a lockstep run
         self._newest: Optional[Pending] = None
         self._answer_stamp = -math.inf  # newest stamp received since the current frame went out
         self._stalled_at: Optional[float] = None  # s sim: the frame whose wait ran out, until a fresh setpoint
@@ -129,14 +131,21 @@ class LockstepGate:
         if self._stalled_at is not None:
             self.free_frames += 1
             return Outcome.FREE, self.take()
-        deadline = clock() + timeout_s
+        start = clock()
+        outcome = self._wait(cond, frame_time, start + timeout_s, is_shutdown, clock)
+        self.held_frames += 1
+        self.held_wall_s += clock() - start
+        return outcome, self.take()
+
+    def _wait(self, cond: threading.Condition, frame_time: float, deadline: float, is_shutdown: Callable[[], bool],
+              clock: Callable[[], float]) -> Outcome:
         while not self.answered(frame_time):
             if is_shutdown():
-                return Outcome.SHUTDOWN, self.take()
+                return Outcome.SHUTDOWN
             remaining = deadline - clock()
             if remaining <= 0.0:
                 self.timeouts += 1
                 self._stalled_at = frame_time
-                return Outcome.TIMED_OUT, self.take()
+                return Outcome.TIMED_OUT
             cond.wait(remaining)
-        return Outcome.ANSWERED, self.take()
+        return Outcome.ANSWERED

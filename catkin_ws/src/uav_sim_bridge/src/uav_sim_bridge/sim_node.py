@@ -23,7 +23,10 @@ ROS parameters (private):
     ~lockstep_cameras (str, depth_camera_frontal) comma-separated cameras whose frames the controller answers
     ~lockstep_timeout (float, 0.5) s of wall clock to wait at one frame for the controller; once a wait runs out,
                                  frames run free (no wait) until a fresh setpoint arrives (uav_sim_bridge.lockstep);
-                                 the node sets ~lockstep_timeouts (int) to the number of waits that ran out
+                                 the node sets ~lockstep_timeouts (int) to the number of waits that ran out,
+                                 and once a second of sim time ~lockstep_wall ({frames, held_s, wall_s}: frames
+                                 held for an answer, wall s of those waits, wall s since the node started) from
+                                 which two readings give the controller's and the simulator's share of a run
     ~gui (bool, false)           PyBullet GUI window
     ~cameras (bool, true)        render the two depth cameras
     ~shadows (bool, true)        shadows in the camera images (painted by the world)
@@ -165,6 +168,7 @@ class SimNode:
         self.lockstep = bool(gp("~lockstep", False))
         self.lockstep_timeout = float(gp("~lockstep_timeout", 0.5))
         rospy.set_param(self._private("lockstep_timeouts"), 0)
+        self._wall_start = time.monotonic()
         self.lockstep_cameras = {c.strip() for c in str(gp("~lockstep_cameras", "depth_camera_frontal")).split(",")
                                  if c.strip()}
         self.telemetry_period = 1.0 / float(gp("~telemetry_rate", 50.0))
@@ -465,6 +469,12 @@ class SimNode:
             return True
         last = self.sim.fc.last_setpoint_time
         return last is not None and self.sim.time - last <= float(self.sim.fc.get_param("COM_OF_LOSS_T"))
+
+    def _report_lockstep_wall(self) -> None:
+        """~lockstep_wall: the gate's counters and the wall time since start (module docstring)."""
+        gate = self._lockstep
+        rospy.set_param(self._private("lockstep_wall"), {"frames": gate.held_frames, "held_s": gate.held_wall_s,
+                                                         "wall_s": time.monotonic() - self._wall_start})
 
     def _lockstep_gate(self, frame_time: float) -> None:
         """Hold the sim at a camera frame until the controller answers it (bounded wall-clock wait), then apply
@@ -929,6 +939,8 @@ class SimNode:
                 self._publish_slow(t)
                 if self.is_primary:
                     self._publish_models(t)
+            if self.lockstep:
+                self._report_lockstep_wall()
             self._next_slow += 1.0
         if self.cameras_on:
             for spec in self.sim.config.cameras:

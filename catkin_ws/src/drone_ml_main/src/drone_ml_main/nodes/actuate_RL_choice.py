@@ -83,7 +83,7 @@ from drone_ml_main.perception.mask_analysis import contour_image, pixel_coord_fr
 from drone_ml_main.perception.projection import (TABLE_2_1_MOUNT, CameraMount, cube_centres_xy, pid_state_from_points,
                                                  store_index, targets_local_from_cloud)
 from drone_ml_main.protocol_messages import control_debug, episode_status
-from drone_ml_main.segmentation.unet import load_model, predict_mask
+from drone_ml_main.segmentation.unet import load_inference_model, predict_mask
 from uav_common import frames
 from uav_common.scenarios import scenario_positions
 from uav_common.sensor_messages import bgr_image, cloud_to_array, image_to_bgr, mono8_image
@@ -261,8 +261,8 @@ class ActuateRLChoice:
         self.mount = camera_mount(str(gp("~camera_mount", "tf")), str(gp("~camera_frame", FRONTAL_OPTICAL_FRAME)),
                                   float(gp("~tf_timeout", 10.0)), self.names.base_frame)
         torch.set_num_threads(int(gp("~threads", 1)))
-        # channels-last weights: the same masks, faster CPU kernels (see unet.prepare_for_inference)
-        self.model = load_model(gp("~model", "") or None).to(memory_format=torch.channels_last)
+        # channels-last weights and a frozen graph: the same masks, faster (see unet.InferenceUNet)
+        self.model = load_inference_model(gp("~model", "") or None)[0]
         self.commander = Commander(self.names, history=True)
         self.commander.updateStateAct()
         # beyond the thesis: merged noise-split rows, gap-tolerant rows (memory/allocation.py)

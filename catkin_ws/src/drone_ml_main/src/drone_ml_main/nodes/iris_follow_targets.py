@@ -37,7 +37,7 @@ from drone_ml_main.atomic_io import atomic_write_json
 from drone_ml_main.control.commander import GAZEBO_GET_MODEL_STATE, model_position
 from drone_ml_main.msg import ControlDebug, EpisodeStatus
 from drone_ml_main.protocol_messages import debug_record, status_record
-from drone_ml_main.results.summary import EpisodeRecord, episode_summary, write_summary
+from drone_ml_main.results.summary import EpisodeRecord, episode_summary, lockstep_share, write_summary
 from drone_ml_main.rl.policies import make_policy
 from drone_ml_main.rl.rewards import known_open_targets
 from uav_common import seeds
@@ -139,6 +139,10 @@ class FollowTargets:
         """Frames the simulator's lockstep gate went on without an answer so far (its ~lockstep_timeouts)."""
         return int(rospy.get_param(f"{self.simulator_node}/lockstep_timeouts", 0))
 
+    def lockstep_wall(self) -> Optional[Dict[str, Any]]:
+        """The simulator's ~lockstep_wall reading (None without lockstep): see results.summary.lockstep_share."""
+        return rospy.get_param(f"{self.simulator_node}/lockstep_wall", None)
+
     def run_episode(self) -> Dict[str, Any]:
         """Reset, scan, then the policy's choices until the episode ends (or max_steps); its summary, also when
         the episode is aborted (done_reason: the abort's reason)."""
@@ -146,6 +150,7 @@ class FollowTargets:
         self.meta.update(thesis_mode=bool(record.reset.get("thesis_mode", self.thesis_mode)),
                          switches=dict(record.reset.get("switches", {}), max_rescans=self.max_rescans))
         wall0 = time.monotonic()  # the real-time factor's interval starts where its sim time does: reset_done
+        gate0 = self.lockstep_wall()
         aborted = False
         try:
             self.fly_episode(record)
@@ -153,6 +158,7 @@ class FollowTargets:
             rospy.logerr(f"iris_follow_targets: episode aborted: {exc}")
             record.done_reason, aborted = exc.reason, True
         record.wall_s = time.monotonic() - wall0
+        record.lockstep_wall = lockstep_share(gate0, self.lockstep_wall())
         truth = self.true_cubes(record.reset)
         # after an abort no debug message of the last status's frame is coming: take the latest one
         targ_LOC = self.latest_targ_LOC() if aborted else self.final_targ_LOC(record.last.get("t", 0.0))

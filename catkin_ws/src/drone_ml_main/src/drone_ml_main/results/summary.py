@@ -9,7 +9,10 @@ clock (from the end of the first scan): ``mission_time_s`` is the last reach (No
 ``episode_time_s`` the end of the episode whatever its outcome. ``real_time_factor`` is sim time over wall time of
 the same interval, reset_done to the last status. ``fallbacks`` counts every bounded wait that ran out (the control
 node's pose_wait and action_wait, the simulator's lockstep gate, this summary's wait for the last debug message):
-a reproducible mission has none.
+a reproducible mission has none. ``lockstep_wall`` says where the wall time of that interval went under lockstep:
+per frame the gate held, the wall ms the simulator waited for the controller's answer (the control node's
+share: U-Net, perception, memory, guidance, the transfers) and the wall ms of everything else (the simulator's
+share: physics, rendering, publishing, plus whatever else ran meanwhile); None without lockstep.
 """
 from __future__ import annotations
 
@@ -47,6 +50,22 @@ class EpisodeRecord:
     steps: int = 0
     wall_s: float = 0.0
     fallbacks: Dict[str, int] = field(default_factory=dict)
+    lockstep_wall: Optional[Dict[str, Any]] = None
+
+
+def lockstep_share(before: Optional[Dict[str, Any]], after: Optional[Dict[str, Any]]) -> Optional[Dict[str, Any]]:
+    """The summary's ``lockstep_wall`` from two readings of the simulator's ~lockstep_wall ({frames, held_s,
+    wall_s}, cumulative): frames held between them, and per frame the controller's and the simulator's wall ms;
+    None when a reading is missing or no frame was held."""
+    if not before or not after:
+        return None
+    frames = int(after["frames"]) - int(before["frames"])
+    if frames <= 0:
+        return None
+    held = float(after["held_s"]) - float(before["held_s"])
+    wall = float(after["wall_s"]) - float(before["wall_s"])
+    return {"frames": frames, "controller_ms_per_frame": round(1000.0 * held / frames, 2),
+            "simulator_ms_per_frame": round(1000.0 * (wall - held) / frames, 2)}
 
 
 def _event_xy(r: Dict[str, Any]) -> Tuple[float, float]:
@@ -102,7 +121,8 @@ def episode_summary(meta: Dict[str, Any], record: EpisodeRecord, truth: Sequence
                                  "max": round(float(np.max(errors)), 3) if errors else None},
         "per_target": targets, "revisits": record.revisits, "rescans": record.rescans, "steps": record.steps,
         "real_time_factor": round((t_end - t_reset) / record.wall_s, 2) if record.wall_s > 0 else None,
-        "wall_time_s": round(record.wall_s, 1), "fallbacks": dict(record.fallbacks)})
+        "wall_time_s": round(record.wall_s, 1), "fallbacks": dict(record.fallbacks),
+        "lockstep_wall": record.lockstep_wall})
     return summary
 
 

@@ -6,10 +6,13 @@
   ``env.reset(seed=seed + i)`` (the fast env draws its scenario from that seed; the ROS env passes it to the control
   node as the ``RL_scenario_seed`` parameter), nst_eval = 10 steps per episode;
 - prints a table and writes runs/rl_eval_<env>.json: ``{"env", "episodes", "seed", "policies": {name:
-  {mean_reward, std_reward, success_rate, mean_mission_time_s, revisits, ...}}, "per_episode": {name: [reward,
-  ...]}, "thesis_reference": {...}, "goals": {...}}``. mean_mission_time_s is the mean episode time (sim s after
-  the scan) of the successful episodes (null when none); revisits the mean number of already-reached choices per
-  episode. The thesis's own numbers (Gazebo, 100 episodes: DQN 77.41, nearest-first 141.29) stand beside them;
+  {mean_reward, std_reward, mean_reward_thesis_clock, success_rate, mean_mission_time_s, revisits, ...}},
+  "per_episode": {name: [reward, ...]}, "episode_results": {name: [one EpisodeResult as a dict, ...]},
+  "thesis_reference": {...}, "goals": {...}}``. mean_mission_time_s is the mean episode time (sim s after the scan)
+  of the successful episodes (null when none); revisits the mean number of already-reached choices per episode.
+  mean_reward_thesis_clock scores the same episodes with the thesis's clock, which starts at the reset, so the scan
+  counts in 250 - 0.03 t^2 (the time limit stays the environment's). The thesis's own numbers (Gazebo, 100
+  episodes: DQN 77.41, nearest-first 141.29) stand beside them;
 - draws into runs/rl_figures/: the cumulative (per-episode) reward over the training episodes of each trained
   agent (figure 6.29), the per-step reward colour map of the training (figure 6.30) and the evaluation reward per
   episode of every policy (figures 6.31 / 6.32). Training curves come from runs/rl_training/<agent>_episodes.jsonl
@@ -24,9 +27,9 @@ import json
 import math
 import os
 import sys
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Dict, Iterable, List, Optional, Sequence, Union
+from typing import Any, Dict, Iterable, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 from tqdm import tqdm
@@ -64,6 +67,9 @@ class EpisodeResult:
     revisits: int
     steps: int
     done_reason: Optional[str]
+    #: the same episode scored on the thesis's clock (reward 250 - 0.03 t^2 with t from the reset, so the scan
+    #: counts); None when the environment does not report it
+    reward_thesis_clock: Optional[float] = None
     actions: List[int] = field(default_factory=list)
     step_rewards: List[float] = field(default_factory=list)
 
@@ -74,6 +80,7 @@ def run_episode(env: Any, policy: Policy, seed: int) -> EpisodeResult:
     policy.reset()
     actions: List[int] = []
     rewards: List[float] = []
+    thesis_clock: List[Optional[float]] = []
     info: Dict[str, Any] = {}
     done = False
     while not done:
@@ -81,10 +88,12 @@ def run_episode(env: Any, policy: Policy, seed: int) -> EpisodeResult:
         obs, reward, terminated, truncated, info = env.step(action)
         actions.append(action)
         rewards.append(float(reward))
+        thesis_clock.append(info.get("reward_thesis_clock"))
         done = terminated or truncated
     return EpisodeResult(seed=seed, reward=float(sum(rewards)), success=bool(info.get("is_success", False)),
                          mission_time_s=float(info.get("episode_time_s", math.nan)),
                          revisits=int(info.get("revisits", 0)), steps=len(actions), done_reason=info.get("done_reason"),
+                         reward_thesis_clock=None if None in thesis_clock else float(sum(thesis_clock)),
                          actions=actions, step_rewards=rewards)
 
 
@@ -105,10 +114,13 @@ def evaluate(env: Any, policies: Dict[str, Policy], episodes: int, seed: int = 0
 
 
 def summarize(episodes: Sequence[EpisodeResult]) -> Dict[str, Any]:
-    """mean/std reward, success rate, mean mission time of successful episodes (s), mean revisits per episode."""
+    """mean/std reward (ours and, when every episode has it, the thesis clock's), success rate, mean mission time
+    of successful episodes (s), mean revisits per episode."""
     rewards = np.array([e.reward for e in episodes], dtype=np.float64)
     times = [e.mission_time_s for e in episodes if e.success]
+    thesis = [e.reward_thesis_clock for e in episodes]
     return {"mean_reward": float(rewards.mean()), "std_reward": float(rewards.std()),
+            "mean_reward_thesis_clock": None if None in thesis else float(np.mean(thesis)),
             "success_rate": float(np.mean([e.success for e in episodes])),
             "mean_mission_time_s": float(np.mean(times)) if times else None,
             "revisits": float(np.mean([e.revisits for e in episodes])),
@@ -147,20 +159,54 @@ def report(env_name: str, results: Dict[str, List[EpisodeResult]], seed: int) ->
     episodes = len(next(iter(results.values()))) if results else 0
     return {"env": env_name, "episodes": episodes, "seed": seed, "nsteps": None, "policies": summary,
             "per_episode": {name: [e.reward for e in eps] for name, eps in results.items()},
+            "episode_results": {name: [asdict(e) for e in eps] for name, eps in results.items()},
             "thesis_reference": THESIS_REFERENCE, "goals": goals(summary)}
+
+
+def shard_episodes(seed: int, episodes: int, shards: int) -> List[Tuple[int, int]]:
+    """Episodes ``seed .. seed + episodes - 1`` cut into at most ``shards`` contiguous (first seed, count) parts
+    of sizes differing by at most one (for simulators run side by side: tools/rl_ros.py --workers)."""
+    if episodes < 1 or shards < 1:
+        raise ValueError(f"need episodes >= 1 and shards >= 1, got {episodes}, {shards}")
+    n = min(shards, episodes)
+    sizes = [episodes // n + (1 if i < episodes % n else 0) for i in range(n)]
+    starts = [seed + sum(sizes[:i]) for i in range(n)]
+    return list(zip(starts, sizes))
+
+
+def merge_reports(docs: Sequence[Dict[str, Any]]) -> Dict[str, Any]:
+    """One evaluation document from the documents of contiguous seed ranges (:func:`shard_episodes`), as if one
+    environment had played them all: ValueError when they do not tile one range or differ in env or policies."""
+    if not docs:
+        raise ValueError("no evaluation documents to merge")
+    docs = sorted(docs, key=lambda d: d["seed"])
+    names = list(docs[0]["episode_results"])
+    for before, after in zip(docs, docs[1:]):
+        if after["seed"] != before["seed"] + before["episodes"]:
+            raise ValueError(f"seed ranges do not join: {before['seed']}+{before['episodes']} then {after['seed']}")
+    for doc in docs:
+        if doc["env"] != docs[0]["env"] or list(doc["episode_results"]) != names:
+            raise ValueError("documents of different environments or policies")
+    results = {name: [EpisodeResult(**e) for doc in docs for e in doc["episode_results"][name]] for name in names}
+    merged = report(docs[0]["env"], results, docs[0]["seed"])
+    merged.update(nsteps=docs[0].get("nsteps"), scenario=docs[0].get("scenario"))
+    return merged
 
 
 def format_table(doc: Dict[str, Any]) -> str:
     """Plain-text table of an evaluation document, with the thesis reference column."""
     ref = doc["thesis_reference"]["mean_reward"]
     lines = [f"RL evaluation, env={doc['env']}, {doc['episodes']} episodes (seeds {doc['seed']}..."
-             f"{doc['seed'] + doc['episodes'] - 1})",
-             f"{'policy':<12}{'mean':>9}{'std':>8}{'success':>9}{'time_s':>8}{'revisits':>9}{'thesis':>9}"]
+             f"{doc['seed'] + doc['episodes'] - 1}); thesis clk: mean reward with the clock from the reset",
+             f"{'policy':<12}{'mean':>9}{'std':>8}{'thesis clk':>11}{'success':>9}{'time_s':>8}{'revisits':>9}"
+             f"{'thesis':>9}"]
     for name, s in doc["policies"].items():
         t = f"{s['mean_mission_time_s']:.1f}" if s["mean_mission_time_s"] is not None else "-"
+        clock = s.get("mean_reward_thesis_clock")
+        clock_text = f"{clock:.2f}" if clock is not None else "-"
         thesis = f"{ref[name]:.2f}" if name in ref else "-"
-        lines.append(f"{name:<12}{s['mean_reward']:>9.2f}{s['std_reward']:>8.2f}{s['success_rate']:>9.2f}{t:>8}"
-                     f"{s['revisits']:>9.2f}{thesis:>9}")
+        lines.append(f"{name:<12}{s['mean_reward']:>9.2f}{s['std_reward']:>8.2f}{clock_text:>11}"
+                     f"{s['success_rate']:>9.2f}{t:>8}{s['revisits']:>9.2f}{thesis:>9}")
     for key, value in doc.get("goals", {}).items():
         lines.append(f"  {key}: {value:.4f}" if isinstance(value, float) and not isinstance(value, bool)
                      else f"  {key}: {value}")
@@ -359,8 +405,8 @@ def evaluate_trained_agent(model_path: PathLike, name: str, env: str = "ros", ep
     return doc
 
 
-def main(argv: Optional[Iterable[str]] = None) -> int:
-    """``python -m drone_ml_main.rl.evaluate --env fast|ros [--episodes N] [--seed S] [--policies a,b]``."""
+def parser() -> argparse.ArgumentParser:
+    """The command line of :func:`main` (tools/rl_ros.py reads it too, to cut a run into shards)."""
     p = argparse.ArgumentParser(prog="python -m drone_ml_main.rl.evaluate", description=__doc__.split("\n")[0])
     p.add_argument("--env", choices=("fast", "ros"), default="fast")
     p.add_argument("--episodes", type=int, default=None, help="episodes per policy (fast: 100, ros: 20)")
@@ -371,7 +417,12 @@ def main(argv: Optional[Iterable[str]] = None) -> int:
     p.add_argument("--out", default=None, help="JSON to write (default runs/rl_eval_<env>.json)")
     p.add_argument("--figures", default=str(DEFAULT_FIGURES_DIR), help="figure folder ('' for none)")
     p.add_argument("--no-progress", action="store_true")
-    args = p.parse_args(list(argv) if argv is not None else None)
+    return p
+
+
+def main(argv: Optional[Iterable[str]] = None) -> int:
+    """``python -m drone_ml_main.rl.evaluate --env fast|ros [--episodes N] [--seed S] [--policies a,b]``."""
+    args = parser().parse_args(list(argv) if argv is not None else None)
     if args.env == "ros":
         import rospy
 

@@ -16,7 +16,8 @@ Same spaces, rewards and episode rules as :class:`drone_ml_main.rl.ros_env.RosTa
 - truncation after ``nsteps`` steps (30 in training, nst_eval = 10 in evaluation).
 
 ``info`` of every step: result ("reached" | "already_reached" | "episode_done"), episode_time_s, leg_time_s,
-targets_reached, done_reason, revisit, is_success. :meth:`action_masks` (True = target not reached) serves
+targets_reached, done_reason, revisit, is_success, and the step on the thesis's clock (from the reset: the scan's
+modelled time counts): episode_time_thesis_clock_s, reward_thesis_clock. :meth:`action_masks` (True = target not reached) serves
 sb3-contrib's MaskablePPO.
 """
 from __future__ import annotations
@@ -173,11 +174,14 @@ class FastTargetEnv(gym.Env):
         terminated = rw.episode_done(reason)
         truncated = (not terminated) and self._steps >= self.nsteps
         reward = rw.step_reward(self.rules, newly_reached, revisit, reason, self._t)
+        t_thesis = self._t + self.travel_model.scan_time_s  # the thesis's clock starts at the reset: the scan counts
         result = protocol.RESULT_EPISODE_DONE if terminated else (protocol.RESULT_ALREADY_REACHED if revisit
                                                            else protocol.RESULT_REACHED)
         info = {"result": result, "episode_time_s": self._t, "leg_time_s": leg_time,
                 "targets_reached": int(self._reached.sum()), "done_reason": reason, "revisit": revisit,
-                "revisits": self._revisits, "is_success": reason == protocol.ALL_TARGET_REACHED}
+                "revisits": self._revisits, "is_success": reason == protocol.ALL_TARGET_REACHED,
+                "episode_time_thesis_clock_s": t_thesis,
+                "reward_thesis_clock": float(rw.step_reward(self.rules, newly_reached, revisit, reason, t_thesis))}
         return self._observation(), float(reward), terminated, truncated, info
 
     def _observation(self) -> np.ndarray:

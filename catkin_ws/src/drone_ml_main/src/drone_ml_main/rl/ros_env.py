@@ -12,7 +12,9 @@ Message interface of the control node (thesis 5.2.3, figure 4.1):
   action -1: that answers the pending step, or the next one at once.
 
 reset = publish 100 and wait for ``reset_done``, then 101 and wait for ``scan_done``; step = publish the action and
-wait for the status with a new seq; an ``unknown_target`` answer (empty targ_LOC row) scores 0. Every wait is
+wait for the status with a new seq; an ``unknown_target`` answer (empty targ_LOC row) scores 0. Every step's
+``info`` also scores it on the thesis's clock, from the reset_done status's ``t`` (``episode_time_thesis_clock_s``,
+``reward_thesis_clock``: the scan counts), whatever clock the control node runs its episode on. Every wait is
 bounded by a wall-clock timeout and fails with :class:`ControlNodeTimeout` naming the topic and action. The reward
 comes from the status through the same
 :mod:`drone_ml_main.rl.rewards` functions as the fast environment; the observation is the latest state_cam that
@@ -62,6 +64,7 @@ class EpisodeStatus:
     t_episode: float
     targets_reached: int
     done_reason: Optional[str]
+    t: float = 0.0  # s sim, when the status was sent
 
     @classmethod
     def from_msg(cls, msg: Any) -> "EpisodeStatus":
@@ -69,7 +72,7 @@ class EpisodeStatus:
         done_reason the protocol does not know."""
         status = cls(seq=int(msg.seq), action=int(msg.action), result=str(msg.result),
                      t_episode=float(msg.t_episode), targets_reached=int(msg.targets_reached),
-                     done_reason=str(msg.done_reason) or None)
+                     done_reason=str(msg.done_reason) or None, t=float(msg.t))
         if status.result not in protocol.RESULTS:
             raise ValueError(f"{protocol.STATUS_TOPIC}: unknown result {status.result!r}; valid: "
                              f"{', '.join(protocol.RESULTS)}")
@@ -82,8 +85,9 @@ class EpisodeStatus:
         """This status as a drone_ml_main/EpisodeStatus message (the fields it has; the others their defaults)."""
         from drone_ml_main.msg import EpisodeStatus as EpisodeStatusMsg
 
-        return EpisodeStatusMsg(seq=self.seq, action=self.action, result=self.result, t_episode=self.t_episode,
-                                targets_reached=self.targets_reached, done_reason=self.done_reason or "")
+        return EpisodeStatusMsg(seq=self.seq, action=self.action, result=self.result, t=self.t,
+                                t_episode=self.t_episode, targets_reached=self.targets_reached,
+                                done_reason=self.done_reason or "")
 
 
 class ControlNodeLink:
@@ -311,6 +315,7 @@ class RosTargetEnv(gym.Env):
         self._steps = 0
         self._revisits = 0
         self._reset_once = False
+        self._t_reset = 0.0  # s sim of the reset_done status: where the thesis's clock starts
 
     def action_masks(self) -> np.ndarray:
         """(5,) bool: True for the targets not yet reached in the latest observation (MaskablePPO)."""
@@ -333,6 +338,7 @@ class RosTargetEnv(gym.Env):
         self._steps = 0
         self._revisits = 0
         self._reset_once = True
+        self._t_reset = reset_status.t
         return self._obs.copy(), {"reset_seq": reset_status.seq, "scan_seq": scan_status.seq,
                                   "t_episode": scan_status.t_episode}
 
@@ -355,12 +361,15 @@ class RosTargetEnv(gym.Env):
         terminated = rw.episode_done(reason)
         truncated = (not terminated) and self._steps >= self.nsteps
         reward = rw.step_reward(self.rules, newly_reached, revisit, reason, status.t_episode)
+        t_thesis = status.t - self._t_reset
+        reward_thesis = rw.step_reward(self.rules, newly_reached, revisit, reason, t_thesis)
         expected_flags = status.targets_reached
         self._obs = self.link.wait_state(
             lambda obs: int(rw.reached_from_observation(obs).sum()) == expected_flags, self.state_timeout_s)
         info = {"result": status.result, "episode_time_s": status.t_episode, "targets_reached": status.targets_reached,
                 "done_reason": reason, "revisit": revisit, "revisits": self._revisits,
-                "is_success": reason == protocol.ALL_TARGET_REACHED, "seq": status.seq}
+                "is_success": reason == protocol.ALL_TARGET_REACHED, "seq": status.seq,
+                "episode_time_thesis_clock_s": t_thesis, "reward_thesis_clock": float(reward_thesis)}
         return self._obs.copy(), float(reward), terminated, truncated, info
 
     def close(self) -> None:

@@ -19,8 +19,8 @@ Figures (a pixel is target when the thesis mask, probability x 255, is >= 200; g
 - ``ms_per_frame`` / ``p50_ms`` / ``p95_ms``: wall time of segmentation.predict_mask (preprocess, forward, mask) per
   168 x 112 frame on one CPU thread (torch.set_num_threads(1)), after a warm-up, over >= 200 calls cycling through
   the test frames. The model runs as the live node runs it (unet.prepare_for_inference: eval mode, channels-last memory
-  format, which the CPU convolution and pooling kernels process markedly faster); ``ms_per_frame_nchw`` is the same
-  figure for the model exactly as segmentation.load_model returns it.
+  format, which the CPU convolution and pooling kernels process markedly faster, and a frozen TorchScript graph);
+  ``ms_per_frame_nchw`` is the same figure for the model exactly as segmentation.load_model returns it.
 
 Per appearance (``presets``): the same test scenes (test scene seeds of ``--seed``) rendered under every preset of
 uav_sim_bridge.world.appearance, with ``iou``, ``target_recall``, ``object_precision`` and ``ms_per_frame`` for each;
@@ -221,7 +221,7 @@ def evaluate_model(model_path: Optional[PathLike] = None, data_dir: PathLike = D
         disjoint = not (set(test_seeds) & (set(train_seeds) | set(val_seeds or [])))
     report.update({
         "model": str(model_file), "parameters": count_parameters(model), "base_channels": model.base_channels,
-        "max_feature_maps": model.max_channels, "memory_format": "channels_last",
+        "max_feature_maps": model.max_channels, "memory_format": "channels_last", "frozen_graph": True,
         "checkpoint_epoch": meta.get("epoch"), "checkpoint_val_iou": meta.get("val_iou"),
         "test_source": source, "test_scene_seeds": test_seeds, "scene_seeds_disjoint_from_training": disjoint,
         "threshold": TARGET_THRESHOLD, "object_min_pixels": OBJECT_MIN_PIXELS,

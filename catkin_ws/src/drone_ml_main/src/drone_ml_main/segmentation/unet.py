@@ -12,6 +12,7 @@ import io
 import json
 import os
 import pickle
+import warnings
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Tuple, Union
 
@@ -111,14 +112,18 @@ class UNet(nn.Module):
         """Largest number of feature maps of any layer (the bottleneck's)."""
         return self.base_channels * 2 ** DEPTH
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """Per-pixel target probabilities, N x 1 x H x W, for an N x C x H x W input in [0, 1]."""
+    def check_input(self, x: torch.Tensor) -> None:
+        """ValueError naming the shape unless ``x`` is N x in_channels x H x W with H, W multiples of 8."""
         if x.ndim != 4 or x.shape[1] != self.in_channels:
             raise ValueError(f"expected an N x {self.in_channels} x H x W tensor, got {tuple(x.shape)}")
         factor = 2 ** DEPTH
         if x.shape[2] % factor or x.shape[3] % factor:
             raise ValueError(f"H and W must be multiples of {factor} (thesis frames: {INPUT_HEIGHT} x "
                              f"{INPUT_WIDTH}), got {x.shape[2]} x {x.shape[3]}")
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Per-pixel target probabilities, N x 1 x H x W, for an N x C x H x W input in [0, 1]."""
+        self.check_input(x)
         skips: List[torch.Tensor] = []
         for encoder in self.encoders:
             x = encoder(x)
@@ -352,14 +357,57 @@ def object_recall(pred_bool: np.ndarray, true_mask: np.ndarray, min_pixels: int 
     return float("nan") if total == 0 else found / total
 
 
-def prepare_for_inference(model: nn.Module) -> nn.Module:
-    """The model in eval mode with channels-last weights (same results, faster CPU kernels); returns it."""
-    model.eval()
-    return model.to(memory_format=torch.channels_last)
+class InferenceUNet(nn.Module):
+    """A trained UNet as the live node runs it: eval mode, channels-last weights, and the network traced and frozen
+    by TorchScript for each input size it meets (once, on the first frame of that size).
+
+    The frozen graph runs the very same convolutions without Python between the layers: bit for bit the UNet's
+    probabilities (tests/test_segmentation.py), about a fifth less time per thesis frame on one CPU thread
+    (`make eval-segmentation`). Input checks are the UNet's, on every call. ``unet`` is the wrapped network
+    (its parameters are this module's; the frozen graphs hold copies of them as constants).
+    """
+
+    def __init__(self, unet: UNet) -> None:
+        super().__init__()
+        self.unet = unet.eval().to(memory_format=torch.channels_last)
+        self._graphs: Dict[Tuple[int, ...], torch.jit.ScriptModule] = {}
+
+    @property
+    def base_channels(self) -> int:
+        return self.unet.base_channels
+
+    @property
+    def in_channels(self) -> int:
+        return self.unet.in_channels
+
+    @property
+    def max_channels(self) -> int:
+        return self.unet.max_channels
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """As UNet.forward; the first input of a shape traces and freezes the graph for it."""
+        self.unet.check_input(x)
+        key = tuple(x.shape)
+        graph = self._graphs.get(key)
+        if graph is None:
+            with torch.no_grad(), warnings.catch_warnings():
+                # the shape checks inside UNet.forward become constants of the trace; check_input above runs
+                # them on every call instead
+                warnings.simplefilter("ignore", torch.jit.TracerWarning)
+                # torch (pinned, setup.sh) marks TorchScript deprecated for torch.compile, which would need a C++
+                # toolchain on every machine and generates other kernels (not the same probabilities)
+                warnings.simplefilter("ignore", DeprecationWarning)
+                graph = torch.jit.freeze(torch.jit.trace(self.unet, torch.zeros(key)))
+            self._graphs[key] = graph
+        return graph(x)
 
 
-def load_inference_model(path: Optional[PathLike] = None) -> Tuple[UNet, Dict[str, object]]:
+def prepare_for_inference(model: UNet) -> InferenceUNet:
+    """``model`` for CPU inference (:class:`InferenceUNet`: eval mode, channels-last, frozen graphs)."""
+    return InferenceUNet(model)
+
+
+def load_inference_model(path: Optional[PathLike] = None) -> Tuple[InferenceUNet, Dict[str, object]]:
     """load_checkpoint(path) prepared for CPU inference, and the checkpoint meta."""
     model, meta = load_checkpoint(path)
-    prepare_for_inference(model)
-    return model, meta
+    return prepare_for_inference(model), meta
