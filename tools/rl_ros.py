@@ -4,6 +4,7 @@ then `python -m drone_ml_main.<module> ARGS` in that master's environment, and s
 
     tools/rl_ros.py rl.evaluate --env ros --episodes 20
     tools/rl_ros.py rl.evaluate --env ros --episodes 100 --workers 2     (`make eval-rl ENV=ros WORKERS=2`)
+    tools/rl_ros.py rl.train --env ros --agent dqn_thesis --workers 2     (`make train-rl AGENT=... ENV=ros WORKERS=2`)
 
 ``--workers N`` (rl.evaluate only) plays the episodes on N simulators side by side (tools/run_pool.py: local
 threads, or Ray with ``--ray-address``): each simulator gets a contiguous share of the seeds
@@ -13,10 +14,15 @@ runs/rl_ros/shard_<first seed>/; the parts are merged into the one document one 
 flight left the UAV, so a share's first episode starts from the take-off instead: results agree with one worker's
 statistically, not to the digit, and are reproducible for the same N. A share that fails is reported with its
 reason; nothing is merged then, the finished parts stay on disk, and the exit code is 1.
+
+With rl.train or nodes.start_RL_learning, ``--workers N`` starts N simulators (each its own master, ROS_HOME, no
+MAVLink) and trains on all of them at once: the module gets ``--ros-masters`` and runs one RosTargetEnv per
+simulator in SubprocVecEnv worker processes (rl.train).
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib.util
 import json
 import subprocess
@@ -38,6 +44,7 @@ _pspec.loader.exec_module(run_pool)
 LAUNCH = ["drone_ml_main", "rl_ros_env.launch"]
 SHARDS_DIR = Path("runs/rl_ros")
 UP_TIMEOUT_S = 180.0
+TRAINERS = ("rl.train", "nodes.start_RL_learning")  # the modules that train on simulators side by side
 
 
 def run_module(module: str, args: Sequence[str], log: Path, launch_args: Sequence[str] = (),
@@ -52,6 +59,25 @@ def run_module(module: str, args: Sequence[str], log: Path, launch_args: Sequenc
             print(f"rl_ros: the control node did not come up; see {log}", file=sys.stderr)
             return 1
         return subprocess.run([sys.executable, "-m", f"drone_ml_main.{module}", *args], env=launch.env).returncode
+
+
+def run_with_simulators(module: str, args: Sequence[str], workers: int) -> int:
+    """`python -m drone_ml_main.<module> ARGS --ros-masters URI,...` with ``workers`` simulators up; its exit
+    code (1 when a control node does not come up)."""
+    with contextlib.ExitStack() as stack:
+        launches = []
+        for i in range(workers):
+            folder = SHARDS_DIR / f"train_sim_{i}"
+            launch = RosLaunch(LAUNCH + ["mavlink:=false"], log_path=folder / "launch.log")
+            launch.env.update(ROS_HOME=str(folder / "ros_home"), ROS_LOG_DIR=str(folder / "ros_home" / "log"))
+            launches.append(stack.enter_context(launch))
+        for i, launch in enumerate(launches):
+            if not wait_for_master_topic(launch.env, resolve(protocol.DEBUG_TOPIC), UP_TIMEOUT_S):
+                print(f"rl_ros: simulator {i}'s control node did not come up; see {launch.log_path}", file=sys.stderr)
+                return 1
+        masters = ",".join(launch.env["ROS_MASTER_URI"] for launch in launches)
+        command = [sys.executable, "-m", f"drone_ml_main.{module}", *args, "--ros-masters", masters]
+        return subprocess.run(command, env=launches[0].env).returncode
 
 
 def evaluate_shard(first: int, count: int, policies: str, folder: str) -> Optional[Dict[str, Any]]:
@@ -107,11 +133,14 @@ def main(argv: Optional[List[str]] = None) -> int:
     pool, args = p.parse_known_args(rest)
     if pool.workers is None and pool.ray_address is None:
         return run_module(module, args, SHARDS_DIR / "launch.log")
-    if module != "rl.evaluate":
-        print(f"rl_ros: --workers / --ray-address work with rl.evaluate only, not {module}", file=sys.stderr)
+    if module not in ("rl.evaluate", *TRAINERS) or (module in TRAINERS and pool.ray_address is not None):
+        print(f"rl_ros: --workers works with rl.evaluate, {' and '.join(TRAINERS)}, --ray-address with rl.evaluate "
+              f"only; not with {module}", file=sys.stderr)
         return 2
     try:
         workers = run_pool.check_workers(pool.workers)
+        if module in TRAINERS:
+            return run_with_simulators(module, args, workers)
         return evaluate_sharded(args, workers, pool.ray_address)
     except (run_pool.PoolError, ValueError) as exc:  # bad WORKERS, Ray address or episodes: before anything runs
         print(f"rl_ros: {exc}", file=sys.stderr)

@@ -24,7 +24,7 @@
   <!-- Hz (sim) of /clock: the mission's nodes stamp with frame times and time nothing finer than 0.1 s, and each
        /clock costs the simulator one write per subscriber (README, "Where the time goes") -->
   <arg name="clock_rate" default="20"/>
-  <arg name="sim_prefix" default="" doc="a command in front of the simulator node, e.g. a profiler (benchmark/profile_mission.py)"/>
+  <arg name="sim_prefix" default="" doc="a command in front of the simulator node, e.g. a sampling profiler (README: Where a mission's time goes)"/>
   <arg name="control_prefix" default="" doc="a command in front of the control node, e.g. a profiler"/>
   <arg name="ns" default=""
        doc="a namespace for the whole mission (nodes, topics, the parameter catalogue): ns:=m1 gives /m1/mavros/...;

@@ -5,6 +5,7 @@ in a FastTargetEnv and answers on the interface of rl.ros_env (state_cam + JSON 
 directly or over fake rospy publishers / subscribers with the real std_msgs types. No ROS master is needed.
 """
 import math
+import json
 import threading
 import time
 import warnings
@@ -544,3 +545,20 @@ def test_evaluation_reports_the_thesis_clock_and_shards_merge_into_the_whole(tmp
     assert nearest["mean_reward_thesis_clock"] < nearest["mean_reward"]  # the scan's seconds cost reward
     with pytest.raises(ValueError, match="do not join"):
         merge_reports([parts[0], parts[2]])
+
+
+def test_training_runs_on_several_simulators_at_once(tmp_path):
+    """Two environments (each its own fake control node, as each simulator has its own) in one training run: the
+    episodes of both are logged; without masters or a factory, n_envs > 1 is refused with what is missing."""
+    from drone_ml_main.rl.train import train
+
+    result = train("dqn_thesis", env="ros", episodes=6, n_envs=2, out=tmp_path / "dqn_ros.zip", tensorboard_dir=None,
+                   log_dir=tmp_path, progress=False, env_factory=lambda: RosTargetEnv(link=fake_link(), nsteps=10))
+    meta = json.loads(result.metadata_path.read_text())
+    assert meta["n_envs"] == 2 and result.episodes >= 6
+    with pytest.raises(ValueError, match="that many masters"):
+        train("dqn_thesis", env="ros", episodes=1, n_envs=2, out=tmp_path / "x.zip", tensorboard_dir=None,
+              log_dir=None, progress=False)
+    with pytest.raises(ValueError, match="one environment per simulator"):
+        train("dqn_thesis", env="ros", episodes=1, n_envs=3, out=tmp_path / "x.zip", tensorboard_dir=None,
+              log_dir=None, progress=False, ros_masters=["http://127.0.0.1:1", "http://127.0.0.1:2"])

@@ -33,3 +33,7 @@ def main(argv: Optional[Iterable[str]] = None) -> int:
         rl_eval.evaluate_trained_agent(result.model_path, args.agent, env=args.env, episodes=args.eval_episodes,
                                        seed=args.seed)
     return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

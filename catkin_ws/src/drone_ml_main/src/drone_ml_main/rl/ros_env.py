@@ -274,6 +274,23 @@ def connect_rospy(action_topic: str = protocol.ACTION_TOPIC, state_topic: str = 
     return link
 
 
+def env_in_master(master_uri: str, nsteps: Optional[int] = None) -> "RosTargetEnv":
+    """A RosTargetEnv on the simulator whose ROS master is ``master_uri``, for a process of its own (one
+    SubprocVecEnv worker per simulator: rospy holds one master per process, read at init_node)."""
+    import os
+
+    import rospy
+
+    if rospy.core.is_initialized():
+        if os.environ.get("ROS_MASTER_URI") != master_uri:
+            raise RuntimeError(f"this process's rospy node is on {os.environ.get('ROS_MASTER_URI')}, not "
+                               f"{master_uri}: build each simulator's environment in a process of its own")
+    else:
+        os.environ["ROS_MASTER_URI"] = master_uri
+        rospy.init_node("start_RL_learning", anonymous=True, disable_signals=True)
+    return RosTargetEnv(nsteps=nsteps)
+
+
 def _is_scanned_state(obs: np.ndarray) -> bool:
     """A state_cam after the scan: every targ_LOC row filled (not [0, 0]) and none flagged reached."""
     rows = obs.reshape(protocol.N_TARGETS + 1, 2)[: protocol.N_TARGETS]

@@ -26,6 +26,7 @@ one seed (policy initialisation, exploration and the environments' scenario draw
 from __future__ import annotations
 
 import argparse
+import functools
 import io
 import json
 import os
@@ -38,7 +39,8 @@ from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, Text
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 from tqdm import tqdm
 
 from drone_ml_main import params as _params
@@ -231,22 +233,41 @@ def default_model_path(agent: str, env: str, agents_dir: Optional[PathLike] = No
 
 
 def _make_env(env: str, n_envs: int, seed: int, nsteps: int, scenario: str,
-              env_factory: Optional[Callable[[], Any]]) -> VecEnv:
+              env_factory: Optional[Callable[[], Any]], ros_masters: Sequence[str] = ()) -> VecEnv:
     if env == "fast":
         from drone_ml_main.rl.fast_env import FastTargetEnv
 
         return make_vec_env(FastTargetEnv, n_envs=n_envs, seed=seed, vec_env_cls=DummyVecEnv,
                             env_kwargs={"nsteps": nsteps, "scenario": scenario})
     if env == "ros":
-        if n_envs != 1:
-            raise ValueError("the ROS environment runs one simulation: n_envs must be 1")
+        if ros_masters:  # one simulator per master, each driven from a process of its own
+            from drone_ml_main.rl.ros_env import env_in_master
+
+            if n_envs != len(ros_masters):
+                raise ValueError(f"n_envs {n_envs} != {len(ros_masters)} ROS masters: one environment per simulator")
+            return _subproc_envs([functools.partial(env_in_master, uri, nsteps) for uri in ros_masters], seed)
         if env_factory is None:
+            if n_envs != 1:
+                raise ValueError("one ROS master runs one simulation: n_envs > 1 needs that many masters "
+                                 "(tools/rl_ros.py --workers N starts them)")
             from drone_ml_main.rl.ros_env import RosTargetEnv
 
             def env_factory() -> Any:
                 return RosTargetEnv(nsteps=nsteps)
-        return make_vec_env(env_factory, n_envs=1, seed=seed, vec_env_cls=DummyVecEnv)
+        return make_vec_env(env_factory, n_envs=n_envs, seed=seed, vec_env_cls=DummyVecEnv)
     raise ValueError(f"unknown env {env!r}; valid: {', '.join(ENVS)}")
+
+
+def _monitored(factory: Callable[[], Any]) -> Any:
+    return Monitor(factory())
+
+
+def _subproc_envs(factories: Sequence[Callable[[], Any]], seed: int) -> VecEnv:
+    """Monitor-wrapped environments, each in a SubprocVecEnv worker process; env i seeded seed + i (as
+    make_vec_env seeds them)."""
+    vec = SubprocVecEnv([functools.partial(_monitored, factory) for factory in factories])
+    vec.seed(seed)
+    return vec
 
 
 def _downsample(records: Sequence[EpisodeRecord], limit: int) -> List[EpisodeRecord]:
@@ -271,12 +292,15 @@ def train(agent: str, env: str = "fast", seed: int = 0, episodes: Optional[int] 
           scenario: str = "scattered", out: Optional[PathLike] = None,
           tensorboard_dir: Optional[PathLike] = DEFAULT_TENSORBOARD_DIR, log_dir: Optional[PathLike] = DEFAULT_LOG_DIR,
           progress: bool = True, params: Optional[Dict[str, Any]] = None,
-          env_factory: Optional[Callable[[], Any]] = None, torch_threads: Optional[int] = 1) -> TrainResult:
+          env_factory: Optional[Callable[[], Any]] = None, torch_threads: Optional[int] = 1,
+          ros_masters: Sequence[str] = ()) -> TrainResult:
     """Train ``agent`` (``dqn_thesis`` | ``rl``) in ``env`` (``fast`` | ``ros``) and save it (see module docstring).
 
     ``episodes``: stop after this many episodes (dqn_thesis default: nepisodes = 600). ``timesteps``: timestep
     budget (rl default: :data:`RL_TIMESTEPS`; dqn_thesis: episodes * nsteps, an upper bound). ``nsteps``: steps
     per training episode (table 5.5: 30). ``env_factory``: builds the ROS env (tests inject a fake node).
+    ``ros_masters``: ROS master URIs of simulators running side by side (tools/rl_ros.py --workers): one ROS
+    environment on each, in SubprocVecEnv worker processes (n_envs defaults to their number).
     ``torch_threads``: torch intra-op threads (1: the small networks run fastest single-threaded).
     """
     import torch
@@ -291,15 +315,15 @@ def train(agent: str, env: str = "fast", seed: int = 0, episodes: Optional[int] 
     if agent == "dqn_thesis":
         episodes = int(episodes) if episodes is not None else _params.get_int("nepisodes", params)
         timesteps = int(timesteps) if timesteps is not None else episodes * nsteps
-        n_envs = 1 if n_envs is None else int(n_envs)
+        n_envs = (len(ros_masters) or 1) if n_envs is None else int(n_envs)
         hyper = dqn_thesis_hyperparameters(params)
         algorithm = "DQN"
     else:
         timesteps = int(timesteps) if timesteps is not None else RL_TIMESTEPS
-        n_envs = (RL_N_ENVS if env == "fast" else 1) if n_envs is None else int(n_envs)
+        n_envs = (RL_N_ENVS if env == "fast" else len(ros_masters) or 1) if n_envs is None else int(n_envs)
         hyper = rl_hyperparameters()
         algorithm = "MaskablePPO"
-    vec_env = _make_env(env, n_envs, seed, nsteps, scenario, env_factory)
+    vec_env = _make_env(env, n_envs, seed, nsteps, scenario, env_factory, ros_masters)
     tb = str(tensorboard_dir) if tensorboard_dir is not None else None
     if agent == "dqn_thesis":
         model: Any = DQN("MlpPolicy", vec_env, seed=seed, tensorboard_log=tb, verbose=0, device="cpu", **hyper)
@@ -326,7 +350,8 @@ def train(agent: str, env: str = "fast", seed: int = 0, episodes: Optional[int] 
 
     meta = {
         "agent": agent, "algorithm": algorithm, "env": env, "scenario": scenario, "seed": seed,
-        "nsteps": nsteps, "n_envs": n_envs, "episodes": len(records), "timesteps": int(model.num_timesteps),
+        "nsteps": nsteps, "n_envs": n_envs, "simulators": len(ros_masters) or (1 if env == "ros" else 0),
+        "episodes": len(records), "timesteps": int(model.num_timesteps),
         "train_wall_s": wall, "hyperparameters": _jsonable(hyper), "versions": _versions(),
         "travel_model_source": load_travel_model().source if env == "fast" else None,
         "mean_reward_last_100": float(np.mean([r.reward for r in records[-100:]])) if records else None,
@@ -358,6 +383,8 @@ def build_parser(prog: str, default_env: str, default_agent: Optional[str]) -> a
     p.add_argument("--tensorboard", default=str(DEFAULT_TENSORBOARD_DIR))
     p.add_argument("--log-dir", default=str(DEFAULT_LOG_DIR))
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--ros-masters", default="", help="comma-separated ROS master URIs, one simulator each (set by "
+                   "tools/rl_ros.py --workers N)")
     return p
 
 
@@ -374,7 +401,8 @@ def run(args: argparse.Namespace) -> TrainResult:
     """:func:`train` with the parsed command line."""
     return train(args.agent, env=args.env, seed=args.seed, episodes=args.episodes, timesteps=args.timesteps,
                  n_envs=args.n_envs, nsteps=args.nsteps, scenario=args.scenario, out=args.out,
-                 tensorboard_dir=args.tensorboard, log_dir=args.log_dir, progress=not args.no_progress)
+                 tensorboard_dir=args.tensorboard, log_dir=args.log_dir, progress=not args.no_progress,
+                 ros_masters=[m for m in args.ros_masters.split(",") if m])
 
 
 def main(argv: Optional[Iterable[str]] = None) -> int:
