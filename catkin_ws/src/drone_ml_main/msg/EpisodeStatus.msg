@@ -21,5 +21,6 @@ float64[12] state_cam                # thesis 5.2.1: 5 targ_LOC rows ([100, 100]
 uint32 fallback_pose_wait            # frames so far that read an older pose: ~pose_wait ran out
 uint32 fallback_action_wait          # statuses so far the policy did not answer within ~action_wait
 uint32 fallback_callback_error       # frames so far whose handling failed (answered with a hold setpoint)
+uint32 fallback_param_server         # parameter reads so far answered from Iris_param.yaml: no parameter server
 bool thesis_mode                     # reset_done: the thesis's algorithms exactly (drone_ml_main.thesis_mode)
 diagnostic_msgs/KeyValue[] switches  # reset_done: every switch the episode runs with (drone_ml_main.thesis_mode)

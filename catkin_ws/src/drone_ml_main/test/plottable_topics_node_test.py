@@ -52,7 +52,7 @@ class PlottableTopicsTest(unittest.TestCase):
         self.assertGreaterEqual(int(row["field.seq"]), 1)
         self.assertGreaterEqual(int(row["field.episode"]), 1)
         for col in ("field.action", "field.targets_reached", "field.target", "field.fallback_pose_wait",
-                    "field.fallback_action_wait", "field.fallback_callback_error"):
+                    "field.fallback_action_wait", "field.fallback_callback_error", "field.fallback_param_server"):
             int(row[col])
         for col in ("field.t", "field.t_episode", "field.state_cam0", "field.state_cam11"):
             self.assertTrue(math.isfinite(float(row[col])), f"{col}: {row[col]!r}")

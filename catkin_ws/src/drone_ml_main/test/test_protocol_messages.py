@@ -67,7 +67,7 @@ def status_base(**extra):
     state_cam[5] = (3.21, -0.5)
     body = {"seq": 3, "action": 0, "result": protocol.RESULT_REACHED, "t": 20.1, "t_episode": 7.0,
             "targets_reached": 1, "episode": 1, "done_reason": None, "state_cam": np.round(state_cam, 4).tolist(),
-            "fallbacks": {"pose_wait": 2, "action_wait": 0, "callback_error": 1}}
+            "fallbacks": {"pose_wait": 2, "action_wait": 0, "callback_error": 1, "param_server": 3}}
     body.update(extra)
     return body
 
@@ -86,6 +86,7 @@ def test_a_status_record_comes_back_as_it_was(body):
     assert isinstance(msg, EpisodeStatus) and msg.header.stamp == rospy.Time(20, 100000000)
     assert status_record(msg) == body
     assert msg.fallback_pose_wait == 2 and msg.fallback_callback_error == 1 and msg.state_cam[0] == 100.0
+    assert msg.fallback_param_server == 3
 
 
 def test_a_reached_status_without_ground_truth_reads_as_none():

@@ -21,7 +21,7 @@ import numpy as np
 from drone_ml_main import protocol, thesis_mode
 
 
-FALLBACKS = ("pose_wait", "action_wait", "callback_error")
+FALLBACKS = ("pose_wait", "action_wait", "callback_error", "param_server")
 """The control node's bounded waits counted in a status (EpisodeStatus fallback_<name>)."""
 
 

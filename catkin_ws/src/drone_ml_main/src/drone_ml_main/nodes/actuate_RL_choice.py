@@ -18,8 +18,8 @@ Published: ``RL_episode_status`` (drone_ml_main/EpisodeStatus, latched, stamped 
     action, result (reached | already_reached | unknown_target | episode_done | reset_done | scan_done), t (sim s),
     t_episode (s since the end of the scan), targets_reached, episode, target, uav_xy, uav_true_xy, target_xy (m),
     done_reason (a table 5.3 check or ""), true_targets (m, after a reset), state_cam, fallback_pose_wait,
-    fallback_action_wait, fallback_callback_error (how often a bounded wait of this node ran out so far, and failed
-    frames), thesis_mode and switches (after a reset);
+    fallback_action_wait, fallback_callback_error, fallback_param_server (how often a bounded wait of this node ran
+    out so far, failed frames, parameter reads the server did not answer), thesis_mode and switches (after a reset);
     ``BGRcam_state_env_topic`` (std_msgs/Float32MultiArray, state_cam flattened, 12 floats);
     ``prediction_img`` (mono8 U-Net mask) and ``contour_img`` (bgr8, thesis 4.1.3), when someone listens;
     ``~debug`` (drone_ml_main/ControlDebug per frontal frame, stamped with its sim time, frame ~map_frame: targ_LOC,
@@ -69,7 +69,7 @@ from message_filters import TimeSynchronizer
 from sensor_msgs.msg import Image, PointCloud2
 from std_msgs.msg import Float32MultiArray, Int32
 
-from drone_ml_main import protocol, thesis_mode
+from drone_ml_main import params, protocol, thesis_mode
 from drone_ml_main.control.altitude_control import AltitudePID, h_avg_from_cloud
 from drone_ml_main.control.commander import (GAZEBO_SET_MODEL_STATE, HOLD_XY_VZ_TYPE_MASK, MODE_OFFBOARD,
                                              POSITION_YAW_TYPE_MASK, VELOCITY_TYPE_MASK, Commander)
@@ -455,9 +455,10 @@ class ActuateRLChoice:
     def fallbacks(self) -> Dict[str, int]:
         """Every bounded wait of this node that ran out so far: a frame read an older pose (pose_wait) or went on
         without the policy's answer (action_wait); and the frames whose handling failed and were answered with a
-        hold (callback_error). A reproducible mission has none."""
+        hold (callback_error); parameter reads the parameter server did not answer, answered from Iris_param.yaml
+        (param_server, drone_ml_main.params.unreachable_reads). A reproducible mission has none."""
         return {"pose_wait": self.commander.state_wait_timeouts, "action_wait": self.gate.timeouts,
-                "callback_error": self.callback_errors}
+                "callback_error": self.callback_errors, "param_server": sum(params.unreachable_reads().values())}
 
     def _publish_status(self, stamp: rospy.Time, body: Dict[str, Any], state_cam: np.ndarray) -> None:
         body = dict(body, fallbacks=self.fallbacks())

@@ -32,7 +32,7 @@ import numpy as np
 import rospy
 from std_msgs.msg import Float32MultiArray, Int32
 
-from drone_ml_main import protocol, thesis_mode
+from drone_ml_main import params, protocol, thesis_mode
 from drone_ml_main.atomic_io import atomic_write_json
 from drone_ml_main.control.commander import GAZEBO_GET_MODEL_STATE, model_position
 from drone_ml_main.msg import ControlDebug, EpisodeStatus
@@ -201,6 +201,8 @@ class FollowTargets:
         lockstep gate (its ~lockstep_timeouts parameter) and this node's wait for the last debug message."""
         counts = {"pose_wait": 0, "action_wait": 0}
         counts.update({k: int(v) for k, v in (last.get("fallbacks") or {}).items()})
+        # the control node's parameter reads answered from the yaml, and this node's own
+        counts["param_server"] = counts.get("param_server", 0) + sum(params.unreachable_reads().values())
         counts["lockstep_gate"] = self.lockstep_timeouts()
         counts["debug_wait"] = self.debug_timeouts
         return counts
