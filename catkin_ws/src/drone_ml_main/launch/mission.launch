@@ -24,6 +24,10 @@
   <!-- Hz (sim) of /clock: the mission's nodes stamp with frame times and time nothing finer than 0.1 s, and each
        /clock costs the simulator one write per subscriber (README, "Where the time goes") -->
   <arg name="clock_rate" default="20"/>
+  <!-- Hz (sim) of pose, velocity, imu, odometry, which also go out at every camera frame: the mission's nodes read
+       the pose of each frame only, and every telemetry round costs the simulator one write per topic and subscriber
+       (README, "Where a mission's time goes"); 10 sends them at the frames alone -->
+  <arg name="telemetry_rate" default="10"/>
   <arg name="sim_prefix" default="" doc="a command in front of the simulator node, e.g. a sampling profiler (README: Where a mission's time goes)"/>
   <arg name="control_prefix" default="" doc="a command in front of the control node, e.g. a profiler"/>
   <arg name="ns" default=""
@@ -52,6 +56,7 @@
     <arg name="start_paused" value="true"/>  <!-- actuate_RL_choice unpauses: a reproducible start -->
     <arg name="gps_noise_sigma" value="$(arg gps_noise)"/>
     <arg name="clock_rate" value="$(arg clock_rate)"/>
+    <arg name="telemetry_rate" value="$(arg telemetry_rate)"/>
     <arg name="launch_prefix" value="$(arg sim_prefix)"/>
     <arg name="output" value="log"/>
   </include>
