@@ -83,8 +83,8 @@ train-rl: setup ## train an RL target-order agent (AGENT=dqn_thesis|rl; ENV=ros:
 
 eval-rl: setup ## nearest/optimal/rl/dqn_thesis, same episodes (ENV=fast|ros EPISODES=N; ros: WORKERS= RAY_ADDRESS=)
 	@$(ROS_ENV) && $(if $(filter ros,$(ENV)),$(VENV_PY) tools/rl_ros.py rl.evaluate \
-		$(if $(WORKERS),--workers $(WORKERS)) $(if $(RAY_ADDRESS),--ray-address $(RAY_ADDRESS)),$(VENV_PY) -m drone_ml_main.rl.evaluate) \
-		--env $(ENV) $(if $(EPISODES),--episodes $(EPISODES)) $(if $(POLICIES),--policies $(POLICIES))
+		$(if $(WORKERS),--workers $(WORKERS)) $(if $(RAY_ADDRESS),--ray-address $(RAY_ADDRESS)), \
+		$(VENV_PY) -m drone_ml_main.rl.evaluate) --env $(ENV) $(if $(EPISODES),--episodes $(EPISODES)) $(if $(POLICIES),--policies $(POLICIES))
 
 bench-rl: setup ## fast-env episodes/s and dqn_thesis training time (JSON)
 	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.rl.bench

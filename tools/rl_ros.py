@@ -6,14 +6,17 @@ then `python -m drone_ml_main.<module> ARGS` in that master's environment, and s
     tools/rl_ros.py rl.evaluate --env ros --episodes 100 --workers 2     (`make eval-rl ENV=ros WORKERS=2`)
     tools/rl_ros.py rl.train --env ros --agent dqn_thesis --workers 2     (`make train-rl AGENT=... ENV=ros WORKERS=2`)
 
-``--workers N`` (rl.evaluate only) plays the episodes on N simulators side by side (tools/run_pool.py: local
-threads, or Ray with ``--ray-address``): each simulator gets a contiguous share of the seeds
+With rl.evaluate, ``--workers N`` plays the episodes on N simulators side by side (tools/run_pool.py: local
+threads, or Ray tasks with ``--ray-address``; N defaults to the number of CPUs): each simulator gets a contiguous
+share of the seeds
 (rl.evaluate.shard_episodes), its own master, ROS_HOME and no MAVLink ports, and writes its part under
-runs/rl_ros/shard_<first seed>/; the parts are merged into the one document one simulator would write
+runs/rl_ros/shard_<first seed>/ (an absolute path: on a Ray cluster every node has the workspace at the same path);
+the parts are merged into the one document one simulator would write
 (rl.evaluate.merge_reports; ``workers`` and ``shards`` added). An episode starts where the previous one's reset
 flight left the UAV, so a share's first episode starts from the take-off instead: results agree with one worker's
 statistically, not to the digit, and are reproducible for the same N. A share that fails is reported with its
-reason; nothing is merged then, the finished parts stay on disk, and the exit code is 1.
+reason; nothing is merged then, the finished parts stay on disk, and the exit code is 1. Policies and agents are
+checked before any simulator starts, and only ``--env ros`` can be sharded.
 
 With rl.train or nodes.start_RL_learning, ``--workers N`` starts N simulators (each its own master, ROS_HOME, no
 MAVLink) and trains on all of them at once: the module gets ``--ros-masters`` and runs one RosTargetEnv per
@@ -34,6 +37,7 @@ from drone_ml_main import protocol
 from drone_ml_main.atomic_io import atomic_write_json
 from drone_ml_main.launcher import RosLaunch, wait_for_master_topic
 from drone_ml_main.names import resolve
+from drone_ml_main.rl.policies import make_policy
 
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -42,7 +46,7 @@ run_pool = importlib.util.module_from_spec(_pspec)
 _pspec.loader.exec_module(run_pool)
 
 LAUNCH = ["drone_ml_main", "rl_ros_env.launch"]
-SHARDS_DIR = Path("runs/rl_ros")
+SHARDS_DIR = Path("runs/rl_ros").resolve()  # absolute: roslaunch starts each node in its ROS_HOME
 UP_TIMEOUT_S = 180.0
 TRAINERS = ("rl.train", "nodes.start_RL_learning")  # the modules that train on simulators side by side
 
@@ -80,16 +84,19 @@ def run_with_simulators(module: str, args: Sequence[str], workers: int) -> int:
         return subprocess.run(command, env=launches[0].env).returncode
 
 
-def evaluate_shard(first: int, count: int, policies: str, folder: str) -> Optional[Dict[str, Any]]:
-    """Episodes ``first .. first + count - 1`` on a simulator of their own; the part's evaluation document."""
+def evaluate_shard(first: int, count: int, policies: str, folder: str) -> Dict[str, Any]:
+    """Episodes ``first .. first + count - 1`` on a simulator of their own; the part's evaluation document (with
+    ``success``, which the run pool's progress bar counts)."""
     out = Path(folder)
-    part = out / "rl_eval_ros.json"
+    from drone_ml_main.rl import evaluate
+
+    part = out / evaluate.default_out("ros").name
     args = ["--env", "ros", "--seed", str(first), "--episodes", str(count), "--policies", policies,
             "--out", str(part), "--figures", "", "--no-progress"]
     code = run_module("rl.evaluate", args, out / "launch.log", ["mavlink:=false"], out / "ros_home")
     if code != 0:
         raise RuntimeError(f"rl.evaluate exited {code} (see {out / 'launch.log'})")
-    return json.loads(part.read_text())
+    return dict(json.loads(part.read_text()), success=True)
 
 
 def evaluate_sharded(args: Sequence[str], workers: int, ray_address: Optional[str]) -> int:
@@ -97,10 +104,16 @@ def evaluate_sharded(args: Sequence[str], workers: int, ray_address: Optional[st
     from drone_ml_main.rl import evaluate
 
     opts = evaluate.parser().parse_args(list(args))
+    if opts.env != "ros":
+        raise ValueError(f"only the ROS environment runs on simulators side by side, not --env {opts.env}")
+    names = [n.strip() for n in opts.policies.split(",") if n.strip()]
+    evaluate.check_policy_names(names)
+    for name in names:  # an agent file that does not load fails here, before N simulators start
+        make_policy(name)
     episodes = opts.episodes if opts.episodes is not None else evaluate.DEFAULT_EPISODES["ros"]
     shards = evaluate.shard_episodes(opts.seed, episodes, workers)
     runs = [run_pool.Run(f"seeds {first}-{first + n - 1}", evaluate_shard,
-                         (first, n, opts.policies, str(SHARDS_DIR / f"shard_{first}"))) for first, n in shards]
+                         (first, n, ",".join(names), str(SHARDS_DIR / f"shard_{first}"))) for first, n in shards]
     parts, engine, wall = run_pool.run_all(runs, workers, ray_address, desc="shards")
     failed = [(run.name, part) for run, part in zip(runs, parts) if "failed_run" in part]
     for name, part in failed:
@@ -109,9 +122,9 @@ def evaluate_sharded(args: Sequence[str], workers: int, ray_address: Optional[st
         print(f"rl_ros: {len(failed)} of {len(runs)} shards failed; nothing merged (parts in {SHARDS_DIR})",
               file=sys.stderr)
         return 1
-    doc = evaluate.merge_reports(parts)
+    doc = evaluate.merge_reports([{k: v for k, v in part.items() if k != "success"} for part in parts])
     doc.update(workers=workers, engine=engine, shards=[list(s) for s in shards], wall_s=round(wall, 1))
-    target = Path(opts.out) if opts.out else evaluate.RUNS_DIR / "rl_eval_ros.json"
+    target = Path(opts.out) if opts.out else evaluate.default_out("ros")
     atomic_write_json(target, doc)
     if opts.figures:
         doc["figures"] = [str(p) for p in evaluate.draw_figures(doc, opts.figures)]
@@ -122,6 +135,7 @@ def evaluate_sharded(args: Sequence[str], workers: int, ray_address: Optional[st
 
 
 def main(argv: Optional[List[str]] = None) -> int:
+    """tools/rl_ros.py MODULE ARGS [--workers N] [--ray-address A] (module docstring); the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv:
         print(__doc__, file=sys.stderr)
@@ -142,7 +156,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         if module in TRAINERS:
             return run_with_simulators(module, args, workers)
         return evaluate_sharded(args, workers, pool.ray_address)
-    except (run_pool.PoolError, ValueError) as exc:  # bad WORKERS, Ray address or episodes: before anything runs
+    except (run_pool.PoolError, ValueError, FileNotFoundError) as exc:  # bad settings: before anything runs
         print(f"rl_ros: {exc}", file=sys.stderr)
         return 2
 

@@ -28,7 +28,8 @@
        the pose of each frame only, and every telemetry round costs the simulator one write per topic and subscriber
        (README, "Where a mission's time goes"); 10 sends them at the frames alone -->
   <arg name="telemetry_rate" default="10"/>
-  <arg name="sim_prefix" default="" doc="a command in front of the simulator node, e.g. a sampling profiler (README: Where a mission's time goes)"/>
+  <!-- e.g. a sampling profiler: README, "Where a mission's time goes" -->
+  <arg name="sim_prefix" default="" doc="a command in front of the simulator node"/>
   <arg name="control_prefix" default="" doc="a command in front of the control node, e.g. a profiler"/>
   <arg name="ns" default=""
        doc="a namespace for the whole mission (nodes, topics, the parameter catalogue): ns:=m1 gives /m1/mavros/...;

@@ -119,3 +119,18 @@ def test_switch_values_parse_as_the_switch_type():
         thesis_mode.parse_value("row_max_gaps", "many")
     with pytest.raises(ValueError, match="unknown switch"):
         thesis_mode.parse_value("warp_drive", "true")
+
+
+def test_a_status_from_a_bag_recorded_before_a_fallback_counter_existed_reads_it_as_0():
+    """rosbag reads a message with the class of the bag's own definition: one without fallback_param_server."""
+    import genpy.dynamic
+
+    full = EpisodeStatus._full_text
+    old_text = "\n".join(line for line in full.splitlines() if "fallback_param_server" not in line)
+    assert old_text != full
+    OldStatus = genpy.dynamic.generate_dynamic("drone_ml_main/EpisodeStatus", old_text)["drone_ml_main/EpisodeStatus"]
+    new = episode_status(status_base(target=0, uav_xy=[4.1, -5.9], uav_true_xy=[4.0, -6.0], target_xy=[4.1, -5.9]),
+                         rospy.Time(20), "map")
+    old = OldStatus(**{name: getattr(new, name) for name in OldStatus.__slots__})
+    assert status_record(over_the_wire(old))["fallbacks"] == {"pose_wait": 2, "action_wait": 0, "callback_error": 1,
+                                                              "param_server": 0}

@@ -4,8 +4,8 @@ RosTargetEnv runs against FakeControlNode, an in-process stand-in for actuate_RL
 in a FastTargetEnv and answers on the interface of rl.ros_env (state_cam + JSON status), either by calling the link
 directly or over fake rospy publishers / subscribers with the real std_msgs types. No ROS master is needed.
 """
-import math
 import json
+import math
 import threading
 import time
 import warnings
@@ -562,3 +562,34 @@ def test_training_runs_on_several_simulators_at_once(tmp_path):
     with pytest.raises(ValueError, match="one environment per simulator"):
         train("dqn_thesis", env="ros", episodes=1, n_envs=3, out=tmp_path / "x.zip", tensorboard_dir=None,
               log_dir=None, progress=False, ros_masters=["http://127.0.0.1:1", "http://127.0.0.1:2"])
+
+
+def _generated_message_md5(queue: Any) -> None:
+    from drone_ml_main.msg import EpisodeStatus as Generated
+
+    queue.put(Generated._md5sum)
+
+
+def test_worker_processes_find_the_generated_messages_and_run_environments():
+    """A forkserver child inherits catkin's sys.path (the source package first) and must still import
+    drone_ml_main.msg; SubprocVecEnv workers (the several-simulator training) build, seed and step environments."""
+    import functools
+    import multiprocessing
+
+    from drone_ml_main.msg import EpisodeStatus as Generated
+    from drone_ml_main.rl.train import _subproc_envs
+
+    ctx = multiprocessing.get_context("forkserver")
+    queue = ctx.Queue()
+    child = ctx.Process(target=_generated_message_md5, args=(queue,))
+    child.start()
+    assert queue.get(timeout=60) == Generated._md5sum
+    child.join(timeout=30)
+    vec = _subproc_envs([functools.partial(FastTargetEnv, nsteps=10)] * 2, seed=4)
+    try:
+        obs = vec.reset()
+        assert obs.shape == (2, rw.OBS_SIZE) and not np.array_equal(obs[0], obs[1])  # seeds 4 and 5
+        _, rewards, _, _ = vec.step(np.array([0, 1]))
+        assert rewards.shape == (2,)
+    finally:
+        vec.close()

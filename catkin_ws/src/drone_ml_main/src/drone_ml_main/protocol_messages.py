@@ -22,7 +22,8 @@ from drone_ml_main import protocol, thesis_mode
 
 
 FALLBACKS = ("pose_wait", "action_wait", "callback_error", "param_server")
-"""The control node's bounded waits counted in a status (EpisodeStatus fallback_<name>)."""
+"""The control node's fallbacks counted in a status (EpisodeStatus fallback_<name>): bounded waits that ran out,
+frames answered with a hold after an error, parameter reads the parameter server did not answer."""
 
 
 def _flat(rows: Any) -> List[float]:
@@ -130,7 +131,8 @@ def status_record(msg: Any) -> Dict[str, Any]:
     if msg.true_targets:
         body["true_targets"] = _rows(msg.true_targets)
     body["state_cam"] = _rows(msg.state_cam)
-    body["fallbacks"] = {name: getattr(msg, f"fallback_{name}") for name in FALLBACKS}
+    # a bag recorded before a counter existed reads it as 0 (rosbag builds the class from the bag's definition)
+    body["fallbacks"] = {name: getattr(msg, f"fallback_{name}", 0) for name in FALLBACKS}
     if msg.result == protocol.RESULT_RESET_DONE:
         body["thesis_mode"] = msg.thesis_mode
         body["switches"] = {kv.key: thesis_mode.parse_value(kv.key, kv.value) for kv in msg.switches}

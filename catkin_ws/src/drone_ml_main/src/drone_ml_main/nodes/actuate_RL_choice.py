@@ -83,7 +83,7 @@ from drone_ml_main.perception.mask_analysis import contour_image, pixel_coord_fr
 from drone_ml_main.perception.projection import (TABLE_2_1_MOUNT, CameraMount, cube_centres_xy, pid_state_from_points,
                                                  store_index, targets_local_from_cloud)
 from drone_ml_main.protocol_messages import control_debug, episode_status
-from drone_ml_main.segmentation.unet import load_inference_model, predict_mask
+from drone_ml_main.segmentation.unet import INPUT_HEIGHT, INPUT_WIDTH, load_inference_model, predict_mask
 from uav_common import frames
 from uav_common.scenarios import scenario_positions
 from uav_common.sensor_messages import bgr_image, cloud_to_array, image_to_bgr, mono8_image
@@ -263,6 +263,8 @@ class ActuateRLChoice:
         torch.set_num_threads(int(gp("~threads", 1)))
         # channels-last weights and a frozen graph: the same masks, faster (see unet.InferenceUNet)
         self.model = load_inference_model(gp("~model", "") or None)[0]
+        # the frame size's graph is traced now, not inside the first frame's answer
+        predict_mask(self.model, np.zeros((INPUT_HEIGHT, INPUT_WIDTH, 3), dtype=np.uint8))
         self.commander = Commander(self.names, history=True)
         self.commander.updateStateAct()
         # beyond the thesis: merged noise-split rows, gap-tolerant rows (memory/allocation.py)

@@ -197,8 +197,9 @@ class FollowTargets:
                           episode_summary(self.meta, partial, truth, self.latest_targ_LOC()))
 
     def fallbacks(self, last: Dict[str, Any]) -> Dict[str, int]:
-        """Every bounded wait that ran out so far: the control node's (in its last status), the simulator's
-        lockstep gate (its ~lockstep_timeouts parameter) and this node's wait for the last debug message."""
+        """Every fallback so far: the control node's (in its last status: bounded waits, failed frames, parameter
+        reads the server did not answer), the simulator's lockstep gate (its ~lockstep_timeouts parameter), this
+        node's wait for the last debug message and its own parameter reads the server did not answer."""
         counts = {"pose_wait": 0, "action_wait": 0}
         counts.update({k: int(v) for k, v in (last.get("fallbacks") or {}).items()})
         # the control node's parameter reads answered from the yaml, and this node's own

@@ -163,6 +163,18 @@ def report(env_name: str, results: Dict[str, List[EpisodeResult]], seed: int) ->
             "thesis_reference": THESIS_REFERENCE, "goals": goals(summary)}
 
 
+def default_out(env_name: str) -> Path:
+    """runs/rl_eval_<env>.json: where an evaluation's document goes unless told otherwise."""
+    return RUNS_DIR / f"rl_eval_{env_name}.json"
+
+
+def check_policy_names(names: Sequence[str]) -> None:
+    """ValueError naming the valid policies unless every name is one (and there is at least one)."""
+    unknown = [n for n in names if n not in POLICY_NAMES]
+    if unknown or not names:
+        raise ValueError(f"unknown policies {unknown or names}; valid policies: {', '.join(POLICY_NAMES)}")
+
+
 def shard_episodes(seed: int, episodes: int, shards: int) -> List[Tuple[int, int]]:
     """Episodes ``seed .. seed + episodes - 1`` cut into at most ``shards`` contiguous (first seed, count) parts
     of sizes differing by at most one (for simulators run side by side: tools/rl_ros.py --workers)."""
@@ -370,9 +382,7 @@ def run_evaluation(env_name: str = "fast", episodes: Optional[int] = None, seed:
     ``env`` replaces the environment built by :func:`make_env` (tests). ``training_log_dir``: where the training
     episode logs of the figures are looked for first. Returns the JSON document.
     """
-    unknown = [n for n in policy_names if n not in POLICY_NAMES]
-    if unknown:
-        raise ValueError(f"unknown policies {unknown}; valid policies: {', '.join(POLICY_NAMES)}")
+    check_policy_names(policy_names)
     n = int(episodes) if episodes is not None else DEFAULT_EPISODES.get(env_name, 100)
     environment = env if env is not None else make_env(env_name, scenario=scenario)
     policies = {name: make_policy(name, agents_dir=agents_dir) for name in policy_names}
@@ -382,7 +392,7 @@ def run_evaluation(env_name: str = "fast", episodes: Optional[int] = None, seed:
     doc["scenario"] = scenario if env_name == "fast" else None
     from drone_ml_main.atomic_io import atomic_write_json
 
-    target = Path(out) if out is not None else RUNS_DIR / f"rl_eval_{env_name}.json"
+    target = Path(out) if out is not None else default_out(env_name)
     atomic_write_json(target, doc)
     if figures_dir is not None:
         doc["figures"] = [str(p) for p in draw_figures(doc, figures_dir, training_log_dir, agents_dir)]
@@ -429,8 +439,12 @@ def main(argv: Optional[Iterable[str]] = None) -> int:
         if not rospy.core.is_initialized():
             rospy.init_node("rl_eval", anonymous=True)
     names = [n.strip() for n in args.policies.split(",") if n.strip()]
-    doc = run_evaluation(args.env, args.episodes, args.seed, names, args.out, args.figures or None, args.scenario,
-                         progress=not args.no_progress)
+    try:
+        doc = run_evaluation(args.env, args.episodes, args.seed, names, args.out, args.figures or None,
+                             args.scenario, progress=not args.no_progress)
+    except (ValueError, FileNotFoundError) as exc:  # bad policies, episodes or agent file: a message, no traceback
+        print(f"rl.evaluate: {exc}", file=sys.stderr)
+        return 2
     print(format_table(doc))
     return 0
 

@@ -17,8 +17,8 @@ Same spaces, rewards and episode rules as :class:`drone_ml_main.rl.ros_env.RosTa
 
 ``info`` of every step: result ("reached" | "already_reached" | "episode_done"), episode_time_s, leg_time_s,
 targets_reached, done_reason, revisit, is_success, and the step on the thesis's clock (from the reset: the scan's
-modelled time counts): episode_time_thesis_clock_s, reward_thesis_clock. :meth:`action_masks` (True = target not reached) serves
-sb3-contrib's MaskablePPO.
+modelled time counts): episode_time_thesis_clock_s, reward_thesis_clock. :meth:`action_masks` (True = target not
+reached) serves sb3-contrib's MaskablePPO.
 """
 from __future__ import annotations
 

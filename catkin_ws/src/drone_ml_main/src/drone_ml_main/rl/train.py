@@ -237,6 +237,8 @@ def _make_env(env: str, n_envs: int, seed: int, nsteps: int, scenario: str,
     if env == "fast":
         from drone_ml_main.rl.fast_env import FastTargetEnv
 
+        if ros_masters:
+            raise ValueError("ROS masters were given for the fast environment: train with --env ros on them")
         return make_vec_env(FastTargetEnv, n_envs=n_envs, seed=seed, vec_env_cls=DummyVecEnv,
                             env_kwargs={"nsteps": nsteps, "scenario": scenario})
     if env == "ros":
@@ -259,6 +261,7 @@ def _make_env(env: str, n_envs: int, seed: int, nsteps: int, scenario: str,
 
 
 def _monitored(factory: Callable[[], Any]) -> Any:
+    """``factory()`` in a Monitor wrapper (episode returns and lengths for SB3's logs)."""
     return Monitor(factory())
 
 
@@ -409,7 +412,12 @@ def main(argv: Optional[Iterable[str]] = None) -> int:
     """``python -m drone_ml_main.rl.train --agent dqn_thesis|rl [--env fast|ros] ...``; prints a JSON summary."""
     args = build_parser("python -m drone_ml_main.rl.train", "fast", None).parse_args(
         list(argv) if argv is not None else None)
-    report(run(args))
+    try:
+        result = run(args)
+    except ValueError as exc:  # bad settings (n_envs and masters, episodes): a message, no traceback
+        print(f"rl.train: {exc}", file=sys.stderr)
+        return 2
+    report(result)
     return 0
 
 

@@ -361,10 +361,11 @@ class InferenceUNet(nn.Module):
     """A trained UNet as the live node runs it: eval mode, channels-last weights, and the network traced and frozen
     by TorchScript for each input size it meets (once, on the first frame of that size).
 
-    The frozen graph runs the very same convolutions without Python between the layers: bit for bit the UNet's
-    probabilities (tests/test_segmentation.py), about a fifth less time per thesis frame on one CPU thread
-    (`make eval-segmentation`). Input checks are the UNet's, on every call. ``unet`` is the wrapped network
-    (its parameters are this module's; the frozen graphs hold copies of them as constants).
+    The frozen graph runs the very same convolutions without Python between the layers: bit for bit the
+    probabilities of the channels-last UNet (test_seg_node.py), about a fifth less time per thesis frame on one CPU
+    thread (`make eval-segmentation`). Input checks are the UNet's, on every call; inputs are float32 CPU tensors
+    (:func:`preprocess`). ``unet`` is the wrapped network: its parameters are this module's, and the frozen graphs
+    hold copies of them as constants, so load weights before the first call (or make a new InferenceUNet).
     """
 
     def __init__(self, unet: UNet) -> None:
@@ -374,14 +375,17 @@ class InferenceUNet(nn.Module):
 
     @property
     def base_channels(self) -> int:
+        """The wrapped UNet's base_channels."""
         return self.unet.base_channels
 
     @property
     def in_channels(self) -> int:
+        """The wrapped UNet's in_channels."""
         return self.unet.in_channels
 
     @property
     def max_channels(self) -> int:
+        """The wrapped UNet's max_channels."""
         return self.unet.max_channels
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
