@@ -55,5 +55,6 @@
   <exec_depend>python3-stable-baselines3-pip</exec_depend>
   <exec_depend>python3-sb3-contrib-pip</exec_depend>
   <test_depend>rostest</test_depend>
+  <test_depend>genpy</test_depend>
   <test_depend>python3-pytest</test_depend>
 </package>

@@ -27,7 +27,7 @@ TOOLS = SRC.parents[1] / "tools"  # the repository's tools/: a test puts it on s
 MODULE_KEYS: Dict[str, str] = {
     # ROS packages (import name = package name)
     **{name: name for name in (
-        "rospy", "rosbag", "rosgraph", "roslaunch", "rostest", "message_filters", "tf2_ros",
+        "rospy", "rosbag", "rosgraph", "roslaunch", "rostest", "message_filters", "tf2_ros", "genpy",
         "std_msgs", "std_srvs", "sensor_msgs", "geometry_msgs", "nav_msgs", "visualization_msgs", "rosgraph_msgs",
         "geographic_msgs", "mavros_msgs", "gazebo_msgs", "diagnostic_msgs", "tf2_msgs",
         "uav_common", "uav_sim_bridge", "drone_ml_main")},
