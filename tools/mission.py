@@ -186,9 +186,8 @@ def fly(args: argparse.Namespace, out: Path) -> bool:
     launch_args += args.launch_arg
     if args.isolated:
         launch_args.append("mavlink:=false")
-    launch = RosLaunch(launch_args, log_path=out / "launch.log")
-    if args.isolated:  # each run its own ROS_HOME (logs, roslaunch's run id files); the master port is its own anyway
-        launch.env.update(ROS_HOME=str(out / "ros_home"), ROS_LOG_DIR=str(out / "ros_home" / "log"))
+    # isolated: each run its own ROS_HOME (logs, roslaunch's run id files); the master port is its own anyway
+    launch = RosLaunch(launch_args, log_path=out / "launch.log", ros_home=out / "ros_home" if args.isolated else None)
     with launch:
         (out / "ros_master_uri").write_text(launch.env["ROS_MASTER_URI"] + "\n")  # for `make rviz MASTER=...`
         capture = None

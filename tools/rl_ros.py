@@ -55,10 +55,7 @@ def run_module(module: str, args: Sequence[str], log: Path, launch_args: Sequenc
                ros_home: Optional[Path] = None) -> int:
     """`python -m drone_ml_main.<module> ARGS` against a fresh rl_ros_env.launch; the module's exit code (1 when
     the control node does not come up)."""
-    launch = RosLaunch(LAUNCH + list(launch_args), log_path=log)
-    if ros_home is not None:  # side by side: each its own logs and roslaunch run id files
-        launch.env.update(ROS_HOME=str(ros_home), ROS_LOG_DIR=str(ros_home / "log"))
-    with launch:
+    with RosLaunch(LAUNCH + list(launch_args), log_path=log, ros_home=ros_home) as launch:
         if not wait_for_master_topic(launch.env, resolve(protocol.DEBUG_TOPIC), UP_TIMEOUT_S):
             print(f"rl_ros: the control node did not come up; see {log}", file=sys.stderr)
             return 1
@@ -72,9 +69,8 @@ def run_with_simulators(module: str, args: Sequence[str], workers: int) -> int:
         launches = []
         for i in range(workers):
             folder = SHARDS_DIR / f"train_sim_{i}"
-            launch = RosLaunch(LAUNCH + ["mavlink:=false"], log_path=folder / "launch.log")
-            launch.env.update(ROS_HOME=str(folder / "ros_home"), ROS_LOG_DIR=str(folder / "ros_home" / "log"))
-            launches.append(stack.enter_context(launch))
+            launches.append(stack.enter_context(RosLaunch(LAUNCH + ["mavlink:=false"], log_path=folder / "launch.log",
+                                                          ros_home=folder / "ros_home")))
         for i, launch in enumerate(launches):
             if not wait_for_master_topic(launch.env, resolve(protocol.DEBUG_TOPIC), UP_TIMEOUT_S):
                 print(f"rl_ros: simulator {i}'s control node did not come up; see {launch.log_path}", file=sys.stderr)
@@ -122,7 +118,7 @@ def evaluate_sharded(args: Sequence[str], workers: int, ray_address: Optional[st
         print(f"rl_ros: {len(failed)} of {len(runs)} shards failed; nothing merged (parts in {SHARDS_DIR})",
               file=sys.stderr)
         return 1
-    doc = evaluate.merge_reports([{k: v for k, v in part.items() if k != "success"} for part in parts])
+    doc = evaluate.merge_reports(parts)  # reads the parts' episode results only (their "success" is the pool's)
     doc.update(workers=workers, engine=engine, shards=[list(s) for s in shards], wall_s=round(wall, 1))
     target = Path(opts.out) if opts.out else evaluate.default_out("ros")
     atomic_write_json(target, doc)

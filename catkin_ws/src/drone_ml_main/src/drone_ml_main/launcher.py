@@ -42,15 +42,23 @@ def free_port() -> int:
 
 
 class RosLaunch:
-    """``with RosLaunch(["uav_sim_bridge", "x.launch", "rtf:=0"], log_path=...) as launch:`` then use launch.env."""
+    """``with RosLaunch(["uav_sim_bridge", "x.launch", "rtf:=0"], log_path=...) as launch:`` then use launch.env.
 
-    def __init__(self, args: Sequence[str], log_path: Optional[Path] = None, port: Optional[int] = None) -> None:
+    ``ros_home``: a ROS_HOME (logs under ros_home/log, roslaunch's run id files) of this launch's own, for launches
+    side by side; made absolute, since roslaunch starts every node in it.
+    """
+
+    def __init__(self, args: Sequence[str], log_path: Optional[Path] = None, port: Optional[int] = None,
+                 ros_home: Optional[Path] = None) -> None:
         self.args = list(args)
         self.port = port or free_port()
         self.log_path = log_path
         self.env: Dict[str, str] = dict(os.environ)
         self.env["ROS_MASTER_URI"] = f"http://127.0.0.1:{self.port}"
         self.env.setdefault("ROS_HOSTNAME", "127.0.0.1")
+        if ros_home is not None:
+            home = Path(ros_home).resolve()
+            self.env.update(ROS_HOME=str(home), ROS_LOG_DIR=str(home / "log"))
         self.process: Optional[subprocess.Popen] = None
         self._log_file = None
 

@@ -10,10 +10,11 @@ clock (from the end of the first scan): ``mission_time_s`` is the last reach (No
 the same interval, reset_done to the last status. ``fallbacks`` counts every bounded wait that ran out (the control
 node's pose_wait and action_wait, the simulator's lockstep gate, this summary's wait for the last debug message),
 every frame the control node answered with a hold after an error (callback_error) and every parameter read the
-parameter server did not answer (param_server): a reproducible mission has none. ``lockstep_wall`` says where the wall time of that interval went under lockstep:
-per frame the gate held, the wall ms the simulator waited for the controller's answer (the control node's
-share: U-Net, perception, memory, guidance, the transfers) and the wall ms of everything else (the simulator's
-share: physics, rendering, publishing, plus whatever else ran meanwhile); None without lockstep.
+parameter server did not answer (param_server): a reproducible mission has none. ``lockstep_wall`` says where the
+wall time of that interval went under lockstep: per frame the gate held, the wall ms the simulator waited for the
+controller's answer (the control node's share: U-Net, perception, memory, guidance, the transfers) and the wall ms
+of everything else (the simulator's share: physics, rendering, publishing, plus whatever else ran meanwhile); None
+without lockstep.
 """
 from __future__ import annotations
 
