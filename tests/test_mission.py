@@ -76,7 +76,7 @@ def test_record_images_reaches_the_bag_topic_list(tmp_path: Path, monkeypatch: p
                                                   capsys: pytest.CaptureFixture) -> None:
     """`--record-images` (make mission RECORD_IMAGES=1) sets mission.launch's record_images, which adds the frontal
     image, the U-Net mask and the contour image to the recorder's topics; off, the recorder is as it was."""
-    def launch(args, log_path):
+    def launch(args, log_path, ros_home=None):
         raise _Launched(args)
 
     monkeypatch.setattr(mission_tool, "RosLaunch", launch)
@@ -122,7 +122,7 @@ def test_launch_args_reach_the_launch_file(tmp_path: Path, monkeypatch: pytest.M
                                            capsys: pytest.CaptureFixture) -> None:
     """`--launch-arg NAME:=VALUE` (repeatable) goes to mission.launch as is, e.g. a profiler in front of the
     simulator (sim_prefix) or of the control node (control_prefix); text without := is refused."""
-    def launch(args, log_path):
+    def launch(args, log_path, ros_home=None):
         raise _Launched(args)
 
     monkeypatch.setattr(mission_tool, "RosLaunch", launch)
