@@ -18,6 +18,7 @@ BAG ?= $(OUT)/mission.bag
 SEG_DATA := catkin_ws/src/drone_ml_main/segmentation_model/dataset
 GEN_DATASET := catkin_ws/src/drone_ml_main/segmentation_model/gen_sim_dataset.py
 APPEARANCE ?= default
+UNET ?= small
 
 .DEFAULT_GOAL := help
 .PHONY: help setup setup-ray build test unit-test rostest demo flight-demo clean mission benchmark-missions benchmark dataset \
@@ -50,9 +51,9 @@ demo: setup ## the vineyard-row mission, seed 10000, headless: runs/demo/ gets s
 flight-demo: setup ## the basic flight only (takeoff, hover, land through Commander) and what it did
 	@$(ROS_ENV) && $(VENV_PY) tools/demo.py --out runs/flight-demo
 
-mission: setup ## one mission: SCENARIO=vineyard_row|scattered POLICY=nearest|optimal|rl|dqn_thesis|waypoint SEED SIGMA GPS_NOISE APPEARANCE THESIS_MODE=1 SWITCHES=a=b,.. RECORD_IMAGES=1 OUT
+mission: setup ## one mission: SCENARIO=vineyard_row|scattered POLICY=nearest|optimal|rl|dqn_thesis|waypoint SEED SIGMA GPS_NOISE APPEARANCE UNET=small|thesis64 THESIS_MODE=1 SWITCHES=a=b,.. RECORD_IMAGES=1 OUT
 	@$(ROS_ENV) && $(VENV_PY) tools/mission.py --scenario $(SCENARIO) --policy $(POLICY) --seed $(SEED) \
-		--sigma $(SIGMA) --gps-noise $(GPS_NOISE) --appearance $(APPEARANCE) --out $(OUT) \
+		--sigma $(SIGMA) --gps-noise $(GPS_NOISE) --appearance $(APPEARANCE) --unet $(UNET) --out $(OUT) \
 		$(if $(filter 1 true,$(THESIS_MODE)),--thesis-mode) $(if $(SWITCHES),--switches $(SWITCHES)) \
 		$(if $(filter 1 true,$(RECORD_IMAGES)),--record-images)
 
@@ -66,16 +67,16 @@ benchmark-missions: setup ## N evaluation seeds per case (SIGMAS= POLICIES= GPS_
 dataset: setup ## generate the sim-labelled segmentation data set (disjoint scene seeds; every look but the left-out one)
 	@$(ROS_ENV) && $(VENV_PY) $(GEN_DATASET) --out $(SEG_DATA) --seed 0 --appearances training --force
 
-train-segmentation: setup ## train the shipped U-Net (table 3.1 + appearance randomisation); writes weights + manifest
+train-segmentation: setup ## train a shipped U-Net, UNET=small|thesis64 (table 3.1 + appearance randomisation); weights + manifest
 	@$(ROS_ENV) && [ -d $(SEG_DATA)/train ] || $(VENV_PY) $(GEN_DATASET) --out $(SEG_DATA) --seed 0 --appearances training
-	@$(ROS_ENV) && $(VENV_PY) catkin_ws/src/drone_ml_main/segmentation_model/model/train_model.py --data $(SEG_DATA) --base-channels 4 --threads 1
+	@$(ROS_ENV) && $(VENV_PY) catkin_ws/src/drone_ml_main/segmentation_model/model/train_model.py --data $(SEG_DATA) --unet $(UNET)
 
 train-segmentation-thesis: setup ## the thesis's settings (table 3.1, one look, no randomisation) -> runs/segmentation_thesis/
 	@$(ROS_ENV) && [ -d runs/segmentation_thesis/dataset/train ] || $(VENV_PY) $(GEN_DATASET) --out runs/segmentation_thesis/dataset --seed 0 --appearances default
 	@$(ROS_ENV) && $(VENV_PY) catkin_ws/src/drone_ml_main/segmentation_model/model/train_model.py --data runs/segmentation_thesis/dataset --base-channels 4 --threads 1 --out runs/segmentation_thesis/unet_weights.pt
 
-eval-segmentation: setup ## IoU, dice, pixel accuracy, object recall, ms/frame on held-out scenes -> runs/segmentation_eval.json
-	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.segmentation.evaluate
+eval-segmentation: setup ## IoU, dice, pixel accuracy, object recall, ms/frame on held-out scenes (UNET= BESIDE=) -> runs/segmentation_eval*.json
+	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.segmentation.evaluate --model $(UNET) $(if $(BESIDE),--beside $(BESIDE))
 
 train-rl: setup ## train an RL target-order agent (AGENT=dqn_thesis|rl; ENV=ros: in the simulator, WORKERS= of them)
 	@$(ROS_ENV) && $(if $(filter ros,$(ENV)),$(VENV_PY) tools/rl_ros.py rl.train $(if $(WORKERS),--workers $(WORKERS)) \

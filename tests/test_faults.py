@@ -190,9 +190,16 @@ def test_unusable_unet_weights_refuse_the_mission(tmp_path: Path, capsys, monkey
         bad.write_bytes(bytes(range(256)) * 16)
     elif damage == "folder":
         bad.mkdir()
-    monkeypatch.setattr(unet, "DEFAULT_MODEL_PATH", bad)  # as if the package's segmentation_model/model file
+    # as if the package's segmentation_model/model file were damaged
+    monkeypatch.setitem(unet.SHIPPED_MODELS, unet.DEFAULT_MODEL_NAME, unet.ShippedUNet(bad, 4, 1))
     s = _refused(tmp_path, capsys)
     assert s["done_reason"] == "bad_input:unet_weights" and str(bad) in s["fault"] and what in s["fault"], s
+
+
+def test_an_unknown_unet_refuses_the_mission_naming_the_shipped_ones(tmp_path: Path, capsys) -> None:
+    s = _refused(tmp_path, capsys, "--unet", "thesis65")
+    assert s["done_reason"] == "bad_input:unet_weights" and s["unet"] == "thesis65", s
+    assert "no U-Net weights at thesis65" in s["fault"], s
 
 
 def _agents_copy(tmp_path: Path, name: str) -> Path:

@@ -118,6 +118,25 @@ def test_ns_puts_the_whole_mission_in_a_namespace() -> None:
     assert " /RL_episode_status " in roslaunch("--args", "/mission_bag", str(launch_file))
 
 
+def test_unet_names_the_control_nodes_model_and_the_summarys(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """`make mission UNET=thesis64`: the tool passes unet:=thesis64, which mission.launch hands to the control node
+    as ~model (a shipped name or a file, segmentation.unet.checkpoint_path) and to the policy node for the
+    summary; the default is the small shipped U-Net."""
+    def launch(args, log_path, ros_home=None):
+        raise _Launched(args)
+
+    monkeypatch.setattr(mission_tool, "RosLaunch", launch)
+    for argv, name in (([], "small"), (["--unet", "thesis64"], "thesis64")):
+        with pytest.raises(_Launched) as launched:
+            mission_tool.fly(mission_tool.parse(["--out", str(tmp_path), *argv]), tmp_path)
+        assert f"unet:={name}" in launched.value.args[0], launched.value.args[0]
+    launch_file = ROOT / "catkin_ws" / "src" / "drone_ml_main" / "launch" / "mission.launch"
+    for extra, name in (([], "small"), (["unet:=thesis64"], "thesis64")):
+        params = subprocess.run(["roslaunch", "--dump-params", str(launch_file), *extra],
+                                capture_output=True, text=True, timeout=60, check=True).stdout
+        assert f"/actuate_RL_choice/model: {name}" in params and f"/iris_follow_targets/unet: {name}" in params, params
+
+
 def test_launch_args_reach_the_launch_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                            capsys: pytest.CaptureFixture) -> None:
     """`--launch-arg NAME:=VALUE` (repeatable) goes to mission.launch as is, e.g. a profiler in front of the

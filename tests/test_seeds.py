@@ -8,7 +8,7 @@ from tool_loader import load_tool as _tool
 
 from drone_ml_main.rl import evaluate as rl_evaluate
 from drone_ml_main.segmentation import dataset
-from drone_ml_main.segmentation.unet import DEFAULT_MODEL_PATH
+from drone_ml_main.segmentation.unet import SHIPPED_MODELS
 from uav_common import seeds
 
 
@@ -23,9 +23,10 @@ def test_the_ranges_do_not_overlap_and_the_splits_lie_in_the_segmentation_range(
         assert seeds.range_of(first) == seeds.range_of(last) == "segmentation"
 
 
-def test_the_shipped_weights_were_trained_on_no_evaluation_world() -> None:
-    manifest = dataset.read_weights_manifest(DEFAULT_MODEL_PATH)
-    assert manifest is not None, f"no manifest next to {DEFAULT_MODEL_PATH}"
+@pytest.mark.parametrize("name", SHIPPED_MODELS)
+def test_the_shipped_weights_were_trained_on_no_evaluation_world(name: str) -> None:
+    manifest = dataset.read_weights_manifest(SHIPPED_MODELS[name].path)
+    assert manifest is not None, f"no manifest next to {SHIPPED_MODELS[name].path}"
     scenes = [s for split in ("train", "val") for s in manifest["scene_seeds"][split]]
     assert len(scenes) >= 10, manifest["scene_seeds"]
     assert all(s in seeds.SEGMENTATION for s in scenes), scenes

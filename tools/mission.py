@@ -2,6 +2,7 @@
 """`make mission`: one headless mission (simulator + control node + policy + rosbag), then its summary.
 
     make mission SCENARIO=vineyard_row|scattered POLICY=nearest SEED=N SIGMA=s OUT=dir [GPS_NOISE=m] [APPEARANCE=p]
+                 [UNET=small|thesis64|file]
 
 A mission always ends with OUT/summary.json: when a node dies, the simulator stalls or the wall-clock timeout
 passes before the policy node wrote it, the summary is made from its last progress (OUT/progress.json: the targets
@@ -10,8 +11,8 @@ says (the node's exit code or signal and its last fatal message). The exit code 
 (3 otherwise, 2 for bad arguments).
 
 Before anything starts, the files the mission's nodes load are loaded here once (:func:`preflight`): the parameter
-catalogue (config/Iris_param.yaml: every key, every value of the right kind), the U-Net weights and, for the rl and
-dqn_thesis policies, the agent. An unusable one ends the mission at once, no node started, with done_reason
+catalogue (config/Iris_param.yaml: every key, every value of the right kind), the U-Net weights (UNET) and, for the
+rl and dqn_thesis policies, the agent. An unusable one ends the mission at once, no node started, with done_reason
 ``bad_input:params``, ``bad_input:unet_weights`` or ``bad_input:agent`` and ``fault`` naming the file and what is
 wrong with it.
 
@@ -54,6 +55,9 @@ def parse(argv: Optional[List[str]] = None) -> argparse.Namespace:
     parser.add_argument("--seed", type=int, default=seeds.EVALUATION.start,
                         help="world seed (default %(default)s: the first evaluation world)")
     parser.add_argument("--appearance", default="default", help=f"one of: {', '.join(APPEARANCES)}")
+    parser.add_argument("--unet", default="small",
+                        help="the control node's U-Net: small (default), thesis64 (the thesis's 64 feature maps) or a "
+                             "checkpoint file")
     parser.add_argument("--sigma", type=float, default=0.0, help="m, position noise (thesis 6.2.1)")
     parser.add_argument("--gps-noise", type=float, default=0.0, help="m, GPS noise the FCU believes")
     parser.add_argument("--out", default="runs/mission")
@@ -155,7 +159,7 @@ def preflight(args: argparse.Namespace) -> List[Tuple[str, str]]:
     from drone_ml_main.segmentation import unet
 
     try:
-        unet.load_checkpoint()
+        unet.load_checkpoint(args.unet)
     except (ValueError, OSError) as exc:
         problems.append((f"{BAD_INPUT}:unet_weights", str(exc)))
     if args.policy in ("rl", "dqn_thesis"):  # drone_ml_main.rl.policies.AGENT_POLICIES
@@ -182,7 +186,7 @@ def fly(args: argparse.Namespace, out: Path) -> bool:
     if args.policy != "waypoint":
         launch_args += [f"policy:={args.policy}", f"thesis_mode:={str(args.thesis_mode).lower()}",
                         f"switches:={json.dumps(args.switch_values)}",
-                        f"record_images:={str(args.record_images).lower()}"]
+                        f"record_images:={str(args.record_images).lower()}", f"unet:={args.unet}"]
     launch_args += args.launch_arg
     if args.isolated:
         launch_args.append("mavlink:=false")
@@ -276,7 +280,8 @@ def write_fault_summary(out: Path, args: argparse.Namespace, reason: str, fault:
     progress = out / "progress.json"
     summary = json.loads(progress.read_text()) if progress.exists() else {
         "scenario": args.scenario, "policy": args.policy, "seed": args.seed, "appearance": args.appearance,
-        "noise_sigma": args.sigma, "gps_noise_sigma": args.gps_noise, "targets_reached": 0, "per_target": [],
+        "noise_sigma": args.sigma, "gps_noise_sigma": args.gps_noise, "unet": args.unet, "targets_reached": 0,
+        "per_target": [],
         "mission_time_s": None, "localization_error_m": {"mean": None, "max": None}, "real_time_factor": None,
         "lockstep_wall": None, "revisits": 0, "fallbacks": {}}
     summary.update(success=False, done_reason=reason)

@@ -12,6 +12,8 @@
   <arg name="switches" default="{}" doc="single switches on top, e.g. {row_max_gaps: 0} (drone_ml_main.thesis_mode)"/>
   <arg name="mavlink" default="true" doc="the simulator's MAVLink links (false: none, e.g. missions run side by side)"/>
   <arg name="policy" default="nearest" doc="nearest | optimal | rl | dqn_thesis"/>
+  <arg name="unet" default="small"
+       doc="the control node's U-Net: small (default, at most 32 feature maps) | thesis64 (the thesis's 64) | a file"/>
   <arg name="sigma" default="0.0" doc="m, position noise on the DroneState x, y (thesis 6.2.1)"/>
   <arg name="gps_noise" default="0.0" doc="m, GPS noise the FCU itself believes"/>
   <arg name="episodes" default="1"/>
@@ -77,6 +79,7 @@
     <param name="scenario" value="$(arg scenario)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="legs_log" value="$(arg out)/legs.jsonl"/>
+    <param name="model" value="$(arg unet)"/>
     <!-- the bag holds the run from its first frame (the physics starts once the recorder is connected) -->
     <param if="$(arg record)" name="wait_for_subscribers" value="mission_bag"/>
   </node>
@@ -90,6 +93,7 @@
     <param name="noise_sigma" value="$(arg sigma)"/>
     <param name="appearance" value="$(arg appearance)"/>
     <param name="gps_noise_sigma" value="$(arg gps_noise)"/>
+    <param name="unet" value="$(arg unet)"/>
   </node>
   <!-- the control node publishes prediction_img and contour_img only while someone listens: this recorder -->
   <arg name="image_topics" value="$(eval (arg('topic_ns') + 'depth_camera_frontal/rgb/image_raw ' + arg('topic_ns')

@@ -11,6 +11,7 @@
   <arg name="thesis_mode" default="false" doc="the thesis's algorithms exactly: every switch of drone_ml_main.thesis_mode off"/>
   <arg name="switches" default="{}" doc="single switches on top, e.g. {row_max_gaps: 0} (drone_ml_main.thesis_mode)"/>
   <arg name="mavlink" default="true" doc="the simulator's MAVLink links (false: none, e.g. simulators side by side)"/>
+  <arg name="unet" default="small" doc="the control node's U-Net: small | thesis64 | a file (mission.launch)"/>
   <rosparam command="load" file="$(find drone_ml_main)/config/Iris_param.yaml"/>
   <param name="thesis_mode" value="$(arg thesis_mode)"/>
   <rosparam param="switches" subst_value="true">$(arg switches)</rosparam>
@@ -31,5 +32,6 @@
     <param name="scenario" value="$(arg scenario)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="preinit_targets" value="true"/>
+    <param name="model" value="$(arg unet)"/>
   </node>
 </launch>

@@ -142,4 +142,4 @@ def test_an_unreachable_parameter_server_gives_the_yaml_value_warns_once_and_cou
     monkeypatch.setattr(params, "_UNREACHABLE", {})
     assert params.get_float("cct") == 7.0 and params.get_float("cct") == 7.0 and params.get_float("p_tx") == 2.2
     assert len(warnings) == 1 and "unreachable" in warnings[0][0]
-    assert params.unreachable_reads() == {"cct": 2, "p_tx": 1}
+    assert params.unreachable_reads() == {"cct": 2, "p_tx": 1} and params.unreachable_read_count() == 3

@@ -286,7 +286,8 @@ def test_training_smoke(dataset_dir: Path, tmp_path: Path) -> None:
 
 def test_training_reproducible_from_seed_via_cli(dataset_dir: Path, tmp_path: Path) -> None:
     first = train(dataset_dir, tmp_path / "a.pt", epochs=1, seed=5, progress=False)
-    main(["--data", str(dataset_dir), "--out", str(tmp_path / "b.pt"), "--epochs", "1", "--seed", "5"])
+    main(["--data", str(dataset_dir), "--out", str(tmp_path / "b.pt"), "--epochs", "1", "--seed", "5",
+          "--base-channels", "8", "--threads", str(torch.get_num_threads())])
     second = json.loads((tmp_path / "b_history.json").read_text())
     assert second["train_loss"] == first.train_loss and second["val_iou"] == first.val_iou
     x = preprocess(_frame(6))

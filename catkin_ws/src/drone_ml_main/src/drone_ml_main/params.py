@@ -254,7 +254,7 @@ def _rospy_value(name: str) -> Any:
                 return rospy.get_param(key)
     except (OSError, KeyError) as exc:  # master gone: the yaml value is still a sane answer
         _UNREACHABLE[name] = _UNREACHABLE.get(name, 0) + 1
-        if sum(_UNREACHABLE.values()) == 1:  # once per process: a tool reads hundreds of values this way
+        if unreachable_read_count() == 1:  # once per process: a tool reads hundreds of values this way
             rospy.logwarn("parameter %s: parameter server unreachable (%s), using %s; the next such reads are "
                           "counted in drone_ml_main.params.unreachable_reads(), not logged", name, exc,
                           DEFAULT_PARAM_PATH)
@@ -264,6 +264,11 @@ def _rospy_value(name: str) -> Any:
 def unreachable_reads() -> Dict[str, int]:
     """Per parameter name, how often this process read the yaml because the parameter server did not answer."""
     return dict(_UNREACHABLE)
+
+
+def unreachable_read_count() -> int:
+    """All of this process's :func:`unreachable_reads`: the summary's ``fallbacks.param_server`` share."""
+    return sum(_UNREACHABLE.values())
 
 
 def get_param(name: str, params: Optional[Dict[str, Any]] = None) -> Any:

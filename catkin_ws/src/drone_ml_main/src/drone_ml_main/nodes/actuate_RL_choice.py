@@ -33,11 +33,11 @@ ROS params: every thesis table value from config/Iris_param.yaml (global names, 
 private: ~mavros_ns (mavros), ~model_name (iris), ~map_frame (map), ~base_frame (base_link) (drone_ml_main.names),
 ~scenario (vineyard_row), ~seed (0: the layout of episode n is seed + n - 1 unless the global
 RL_scenario_seed names it, as an RL environment does), ~preinit_targets (false; true = targ_LOC pre-initialised
-with the cube positions after a reset, thesis 6.3.1), ~model (U-Net weights; default the shipped ones), ~threads
-(1, torch threads), ~camera_mount (tf: the frontal camera's pose in ~base_frame from /tf_static, frame
-~camera_frame, depth_camera_frontal_optical_frame, waiting up to ~tf_timeout 10 s; table_2_1: the thesis's
-(0.1, 0, 0) m, 55 deg down), ~scan_amplitude_deg (60, deg each side), ~pose_wait (1.0 s wall to wait for the pose of a
-frame's stamp), ~legs_log ("": a JSONL file to append one travel leg per target reached, for make
+with the cube positions after a reset, thesis 6.3.1), ~model (U-Net weights: a file or a shipped name, small (default) |
+thesis64: segmentation.unet.SHIPPED_MODELS), ~threads (1, torch threads), ~camera_mount (tf: the frontal camera's pose
+in ~base_frame from /tf_static, frame ~camera_frame, depth_camera_frontal_optical_frame, waiting up to ~tf_timeout 10 s;
+table_2_1: the thesis's (0.1, 0, 0) m, 55 deg down), ~scan_amplitude_deg (60, deg each side), ~pose_wait (1.0 s wall to
+wait for the pose of a frame's stamp), ~legs_log ("": a JSONL file to append one travel leg per target reached, for make
 fit-travel-model), ~cube_centres (true: correct the centroid's surface point to the cube centre; false: the
 thesis's centroid point as is), ~merge_duplicates (true), ~row_max_gaps (5: buffer rows tolerate this many free or
 stray slices, robust to the thesis 6.2.1 noise; 0 = the thesis's full line of similar values, see
@@ -460,7 +460,7 @@ class ActuateRLChoice:
         hold (callback_error); parameter reads the parameter server did not answer, answered from Iris_param.yaml
         (param_server, drone_ml_main.params.unreachable_reads). A reproducible mission has none."""
         return {"pose_wait": self.commander.state_wait_timeouts, "action_wait": self.gate.timeouts,
-                "callback_error": self.callback_errors, "param_server": sum(params.unreachable_reads().values())}
+                "callback_error": self.callback_errors, "param_server": params.unreachable_read_count()}
 
     def _publish_status(self, stamp: rospy.Time, body: Dict[str, Any], state_cam: np.ndarray) -> None:
         body = dict(body, fallbacks=self.fallbacks())

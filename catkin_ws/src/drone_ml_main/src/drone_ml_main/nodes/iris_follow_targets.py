@@ -12,9 +12,9 @@ dies.
 
 ROS params (private): ~policy (nearest), ~episodes (1), ~max_steps (nst_eval, 10: thesis table 5.5 evaluation),
 ~max_rescans (3; 0 in thesis mode: drone_ml_main.thesis_mode), ~out (folder, "" = no file), ~scenario, ~seed,
-~noise_sigma (for the summary only),
-~gps_noise_sigma (likewise), ~appearance (likewise), ~status_timeout (s wall per action, 600), ~simulator_node
-(uav_sim_bridge, relative: whose ~lockstep_timeouts the summary's fallbacks report).
+~noise_sigma (for the summary only), ~gps_noise_sigma (likewise), ~appearance (likewise), ~unet (the control node's
+U-Net, likewise; small), ~status_timeout (s wall per action, 600), ~simulator_node (uav_sim_bridge, relative:
+whose ~lockstep_timeouts the summary's fallbacks report).
 Topics (relative, resolved in the node's namespace): RL_choice (out, Int32), RL_episode_status (in,
 drone_ml_main/EpisodeStatus) and BGRcam_state_env_topic (in), actuate_RL_choice/debug (in,
 drone_ml_main/ControlDebug: the final targ_LOC). Service: /gazebo/get_model_state (global; true cube positions, for
@@ -77,7 +77,7 @@ class FollowTargets:
         self.meta = {"scenario": str(gp("~scenario", "vineyard_row")), "policy": self.policy_name,
                      "seed": seed, "seed_range": seeds.range_of(seed), "appearance": str(gp("~appearance", "default")),
                      "noise_sigma": float(gp("~noise_sigma", 0.0)),
-                     "gps_noise_sigma": float(gp("~gps_noise_sigma", 0.0))}
+                     "gps_noise_sigma": float(gp("~gps_noise_sigma", 0.0)), "unet": str(gp("~unet", "small"))}
         self.cond = threading.Condition()
         self.statuses: List[Dict[str, Any]] = []
         self.state_cam = np.zeros((6, 2))
@@ -203,7 +203,7 @@ class FollowTargets:
         counts = {"pose_wait": 0, "action_wait": 0}
         counts.update({k: int(v) for k, v in (last.get("fallbacks") or {}).items()})
         # the control node's parameter reads answered from the yaml, and this node's own
-        counts["param_server"] = counts.get("param_server", 0) + sum(params.unreachable_reads().values())
+        counts["param_server"] = counts.get("param_server", 0) + params.unreachable_read_count()
         counts["lockstep_gate"] = self.lockstep_timeouts()
         counts["debug_wait"] = self.debug_timeouts
         return counts

@@ -7,8 +7,8 @@ whenever it is free, so a frame that a newer one replaces before the worker take
 are counted, published and logged.
 
 Parameters:
-    ~model (str, default <drone_ml_main>/segmentation_model/model/unet_weights.pt): U-Net checkpoint (the shipped
-        weights; see segmentation.train for retraining).
+    ~model (str, default small): U-Net checkpoint file, or a shipped one's name: small (segmentation_model/model/
+        unet_weights.pt) or thesis64 (segmentation.unet.SHIPPED_MODELS; see segmentation.train for retraining).
     ~threads (int, default 1): torch CPU threads for inference (torch.set_num_threads).
     ~threshold (int, 0..255, default 200): mask value from which a pixel is target, for the contoured image.
     ~stats_period (float, s, default 10.0): period of the log line with processed / dropped frames and latency.
@@ -40,7 +40,7 @@ from torch import nn
 
 from drone_ml_main import protocol
 from drone_ml_main.perception.mask_analysis import contour_image
-from drone_ml_main.segmentation.unet import (DEFAULT_MODEL_PATH, INPUT_HEIGHT, INPUT_WIDTH, TARGET_THRESHOLD,
+from drone_ml_main.segmentation.unet import (DEFAULT_MODEL_NAME, INPUT_HEIGHT, INPUT_WIDTH, TARGET_THRESHOLD,
                                              load_inference_model, predict_mask)
 from uav_common.sensor_messages import bgr_image, image_to_bgr, mono8_image
 
@@ -177,7 +177,7 @@ class TestSegm:
 def main() -> None:
     """Start the ``test_segmentation_model`` node."""
     rospy.init_node("test_segmentation_model")
-    model_path = str(rospy.get_param("~model", str(DEFAULT_MODEL_PATH)))
+    model_path = str(rospy.get_param("~model", DEFAULT_MODEL_NAME))
     threads = int(rospy.get_param("~threads", 1))
     threshold = int(rospy.get_param("~threshold", TARGET_THRESHOLD))
     stats_period = float(rospy.get_param("~stats_period", 10.0))

@@ -21,6 +21,8 @@ Figures (a pixel is target when the thesis mask, probability x 255, is >= 200; g
   the test frames. The model runs as the live node runs it (unet.prepare_for_inference: eval mode, channels-last memory
   format, which the CPU convolution and pooling kernels process markedly faster, and a frozen TorchScript graph);
   ``ms_per_frame_nchw`` is the same figure for the model exactly as segmentation.load_model returns it.
+- ``latency_beside`` (with ``--beside``): ms per frame of this model and the others named, measured in turns
+  (``small`` vs ``thesis64``: a ratio from one run, as this shared machine's load varies from minute to minute).
 
 Per appearance (``presets``): the same test scenes (test scene seeds of ``--seed``) rendered under every preset of
 uav_sim_bridge.world.appearance, with ``iou``, ``target_recall``, ``object_precision`` and ``ms_per_frame`` for each;
@@ -49,8 +51,9 @@ from tqdm import tqdm
 from drone_ml_main.atomic_io import atomic_write_json
 from drone_ml_main.segmentation.dataset import generate_dataset, read_manifest, read_weights_manifest
 from drone_ml_main.segmentation.train import DEFAULT_DATA_DIR, MASK_PNG_THRESHOLD, find_pairs
-from drone_ml_main.segmentation.unet import (DEFAULT_MODEL_PATH, TARGET_THRESHOLD, binary_mask, count_found_objects,
-                                             count_parameters, load_checkpoint, load_inference_model, predict_mask)
+from drone_ml_main.segmentation.unet import (DEFAULT_MODEL_NAME, SHIPPED_MODELS, TARGET_THRESHOLD, binary_mask,
+                                             checkpoint_name, checkpoint_path, count_found_objects, count_parameters,
+                                             load_checkpoint, load_inference_model, predict_mask)
 from uav_sim_bridge.world.appearance import APPEARANCES
 
 
@@ -68,6 +71,16 @@ BARS: Tuple[Tuple[str, float, bool], ...] = (
     ("target_recall", 0.98, True),
     ("ms_per_frame", 5.0, False),
 )
+
+
+def default_report_path(model: PathLike) -> Path:
+    """runs/segmentation_eval.json for the default U-Net, runs/segmentation_eval_NAME.json for another shipped one,
+    runs/segmentation_eval_STEM.json for any other checkpoint file."""
+    name = checkpoint_name(model)
+    if name == DEFAULT_MODEL_NAME:
+        return DEFAULT_REPORT_PATH
+    tag = name if name in SHIPPED_MODELS else Path(name).stem
+    return DEFAULT_REPORT_PATH.with_name(f"{DEFAULT_REPORT_PATH.stem}_{tag}.json")
 
 
 def load_split(split_dir: PathLike) -> Tuple[List[np.ndarray], List[np.ndarray]]:
@@ -161,6 +174,18 @@ def measure_latency(model: nn.Module, frames: Sequence[np.ndarray], calls: int =
             "threads": threads}
 
 
+def latency_beside(models: Sequence[PathLike], frames: Sequence[np.ndarray], rounds: int = 2,
+                   calls: int = MIN_LATENCY_FRAMES, threads: int = 1) -> Dict[str, List[float]]:
+    """Mean predict_mask ms per frame of each model (file or shipped name), the models taking turns for ``rounds``
+    rounds of ``calls`` calls each, so that their figures share the machine's load and compare as ratios."""
+    loaded = {checkpoint_name(m): load_inference_model(m)[0] for m in models}
+    figures: Dict[str, List[float]] = {name: [] for name in loaded}
+    for _round in range(rounds):
+        for name, model in loaded.items():
+            figures[name].append(measure_latency(model, frames, calls, threads=threads)["ms_per_frame"])
+    return figures
+
+
 def _cpu_name() -> str:
     try:
         with open("/proc/cpuinfo", encoding="utf-8") as f:
@@ -180,9 +205,11 @@ def _scene_seeds(manifest: Optional[Dict[str, object]], split: str) -> Optional[
 
 def evaluate_model(model_path: Optional[PathLike] = None, data_dir: PathLike = DEFAULT_DATA_DIR, seed: int = 0,
                    test_frames: int = DEFAULT_TEST_FRAMES, latency_calls: int = MIN_LATENCY_FRAMES,
-                   threads: int = 1, progress: bool = True) -> Dict[str, object]:
-    """The evaluation report (see the module doc) of the checkpoint at ``model_path`` (default: shipped weights)."""
-    model_file = Path(model_path) if model_path is not None else DEFAULT_MODEL_PATH
+                   threads: int = 1, progress: bool = True, beside: Sequence[PathLike] = ()) -> Dict[str, object]:
+    """The evaluation report (see the module doc) of the checkpoint at ``model_path``, a file or a shipped model's
+    name (default: ``small``, the shipped weights); with ``beside`` (files or names) also ``latency_beside``: the
+    ms per frame of this model and those, measured in turns on the test frames (:func:`latency_beside`)."""
+    model_file = checkpoint_path(model_path)
     model, meta = load_inference_model(model_file)
     data = Path(data_dir)
     test_dir = data / "test"
@@ -210,6 +237,8 @@ def evaluate_model(model_path: Optional[PathLike] = None, data_dir: PathLike = D
     plain = measure_latency(load_checkpoint(model_file)[0], images, max(latency_calls, MIN_LATENCY_FRAMES),
                             threads=threads)
     report["ms_per_frame_nchw"] = plain["ms_per_frame"]
+    if beside:
+        report["latency_beside"] = latency_beside([model_file, *beside], images, threads=threads)
 
     test_seeds = _scene_seeds(test_manifest, "test")
     train_data = meta.get("data_dir")
@@ -220,7 +249,8 @@ def evaluate_model(model_path: Optional[PathLike] = None, data_dir: PathLike = D
     if test_seeds is not None and train_seeds is not None:
         disjoint = not (set(test_seeds) & (set(train_seeds) | set(val_seeds or [])))
     report.update({
-        "model": str(model_file), "parameters": count_parameters(model), "base_channels": model.base_channels,
+        "model": str(model_file), "model_name": checkpoint_name(model_file), "parameters": count_parameters(model),
+        "base_channels": model.base_channels,
         "max_feature_maps": model.max_channels, "memory_format": "channels_last", "frozen_graph": True,
         "checkpoint_epoch": meta.get("epoch"), "checkpoint_val_iou": meta.get("val_iou"),
         "test_source": source, "test_scene_seeds": test_seeds, "scene_seeds_disjoint_from_training": disjoint,
@@ -242,7 +272,7 @@ def evaluate_presets(model_path: Optional[PathLike] = None, seed: int = 0, test_
                      presets: Sequence[str] = tuple(APPEARANCES), threads: int = 1,
                      progress: bool = True) -> Dict[str, object]:
     """Figures per appearance preset on the same freshly rendered test scenes (see the module doc)."""
-    model_file = Path(model_path) if model_path is not None else DEFAULT_MODEL_PATH
+    model_file = checkpoint_path(model_path)
     model, _meta = load_inference_model(model_file)
     manifest = read_weights_manifest(model_file)
     rows: Dict[str, Dict[str, object]] = {}
@@ -313,6 +343,10 @@ def format_table(report: Dict[str, object]) -> str:
             lines.append(f"{label:<42} {text:>9}  {sign}{limit:>6}  {'PASS' if bar['pass'] else 'FAIL'}")
     lines.append(f"latency: {report['latency_calls']} predict_mask calls on {report['threads']} thread(s), "
                  f"{report['cpu']}")
+    beside: Dict[str, List[float]] = report.get("latency_beside") or {}  # type: ignore[assignment]
+    if beside:
+        turns = "; ".join(f"{name} " + " / ".join(f"{v:.2f}" for v in values) for name, values in beside.items())
+        lines.append(f"ms per frame measured in turns ({len(next(iter(beside.values())))} rounds): {turns}")
     if report["scene_seeds_disjoint_from_training"] is False:
         lines.append("WARNING: test scenes overlap the training / validation scenes")
     presets: Dict[str, Dict[str, object]] = report.get("presets") or {}  # type: ignore[assignment]
@@ -349,10 +383,16 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
         prog="eval_segmentation",
         description="Evaluate the segmentation U-Net on held-out simulator scenes: IoU, Dice, pixel accuracy, "
                     "object recall, one-thread latency; prints PASS / FAIL per quality bar.")
-    parser.add_argument("--model", type=Path, default=DEFAULT_MODEL_PATH, help="checkpoint (default: %(default)s)")
+    parser.add_argument("--model", default=DEFAULT_MODEL_NAME,
+                        help=f"checkpoint file or shipped U-Net ({', '.join(SHIPPED_MODELS)}; default: %(default)s)")
+    parser.add_argument("--beside", default="",
+                        help="comma-separated checkpoints or shipped names whose latency is measured in turns with "
+                             "--model's (e.g. small)")
     parser.add_argument("--data", type=Path, default=DEFAULT_DATA_DIR,
                         help="data set whose test/ split is used (default: %(default)s)")
-    parser.add_argument("--out", type=Path, default=DEFAULT_REPORT_PATH, help="JSON report (default: %(default)s)")
+    parser.add_argument("--out", type=Path, default=None,
+                        help=f"JSON report (default: {DEFAULT_REPORT_PATH}, runs/segmentation_eval_NAME.json for "
+                             f"another shipped U-Net)")
     parser.add_argument("--seed", type=int, default=0,
                         help="segmentation.dataset seed of a freshly rendered test split (default: %(default)s)")
     parser.add_argument("--test-frames", type=int, default=DEFAULT_TEST_FRAMES,
@@ -368,7 +408,7 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
         parser.error("--threads and --test-frames must be >= 1")
     try:
         report = evaluate_model(args.model, args.data, args.seed, args.test_frames, args.latency_calls,
-                                args.threads, progress=not args.quiet)
+                                args.threads, progress=not args.quiet, beside=[b for b in args.beside.split(",") if b])
         presets = [p for p in args.presets.split(",") if p]
         if presets:
             report.update(evaluate_presets(args.model, args.seed, args.test_frames, presets, args.threads,
@@ -376,7 +416,7 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
     except (FileNotFoundError, ValueError) as exc:
         raise SystemExit(f"eval_segmentation: error: {exc}") from exc
     print(format_table(report))
-    print(f"report: {write_report(report, args.out)}")
+    print(f"report: {write_report(report, args.out or default_report_path(args.model))}")
 
 
 if __name__ == "__main__":  # python -m drone_ml_main.segmentation.evaluate (make eval-segmentation)

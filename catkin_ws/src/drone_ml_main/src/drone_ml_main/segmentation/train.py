@@ -42,8 +42,8 @@ from tqdm import tqdm
 
 from drone_ml_main.atomic_io import atomic_write_bytes, atomic_write_json
 from drone_ml_main.params import PACKAGE_DIR
-from drone_ml_main.segmentation.unet import (DEFAULT_MODEL_PATH, TARGET_THRESHOLD, UNet, binary_mask,
-                                             count_found_objects, count_parameters, load_checkpoint,
+from drone_ml_main.segmentation.unet import (DEFAULT_MODEL_NAME, DEFAULT_MODEL_PATH, SHIPPED_MODELS, TARGET_THRESHOLD,
+                                             UNet, binary_mask, count_found_objects, count_parameters, load_checkpoint,
                                              probability_to_mask, save_checkpoint)
 
 
@@ -493,8 +493,11 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
     parser.add_argument("--data", type=Path, default=DEFAULT_DATA_DIR,
                         help="data set root with train/ and val/ (test/ optional), each images/imageN.png + "
                              "masks/maskN.png (default: %(default)s)")
-    parser.add_argument("--out", type=Path, default=DEFAULT_MODEL_PATH,
-                        help="checkpoint of the best validation IoU (default: %(default)s)")
+    parser.add_argument("--unet", choices=tuple(SHIPPED_MODELS), default=DEFAULT_MODEL_NAME,
+                        help="the shipped U-Net to train: its file, width and thread count are the defaults of "
+                             "--out, --base-channels and --threads (default: %(default)s)")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="checkpoint of the best validation IoU (default: the --unet's shipped file)")
     table_3_1 = thesis_table_3_1()
     parser.add_argument("--epochs", type=int, default=table_3_1["unet_epochs"],
                         help="default: %(default)s (thesis table 3.1, Iris_param.yaml)")
@@ -502,9 +505,10 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
                         help="default: %(default)s (thesis table 3.1, Iris_param.yaml)")
     parser.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate (default: %(default)s)")
     parser.add_argument("--seed", type=int, default=0, help="seed of weights, shuffle, augmentation (default: 0)")
-    parser.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's choice)")
-    parser.add_argument("--base-channels", type=int, default=8,
-                        help="first-stage feature maps; x2 per stage, 8 -> max 64 (default: %(default)s)")
+    parser.add_argument("--threads", type=int, default=None,
+                        help="torch CPU threads (default: the --unet's, with which the shipped file was trained)")
+    parser.add_argument("--base-channels", type=int, default=None,
+                        help="first-stage feature maps; x2 per stage, 4 -> max 32, 8 -> max 64 (default: the --unet's)")
     parser.add_argument("--no-augment", action="store_true", help="train on the original images only")
     parser.add_argument("--history", type=Path, default=None, help="JSON history (default: <out stem>_history.json)")
     parser.add_argument("--figure", type=Path, default=None, help="curves PNG (default: <out stem>_curves.png)")
@@ -516,10 +520,13 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
     parser.add_argument("--test-fraction", type=float, default=0.0,
                         help="with --split-from: share of pairs for test (default: %(default)s)")
     args = parser.parse_args(argv)
-    if args.threads is not None:
-        if args.threads < 1:
-            parser.error("--threads must be >= 1")
-        torch.set_num_threads(args.threads)
+    shipped = SHIPPED_MODELS[args.unet]
+    args.out = args.out if args.out is not None else shipped.path
+    args.base_channels = args.base_channels if args.base_channels is not None else shipped.base_channels
+    args.threads = args.threads if args.threads is not None else shipped.train_threads
+    if args.threads < 1:
+        parser.error("--threads must be >= 1")
+    torch.set_num_threads(args.threads)
     try:
         if args.split_from is not None:
             counts = split_dataset(args.split_from, args.data, args.val_fraction, args.test_fraction, args.seed)

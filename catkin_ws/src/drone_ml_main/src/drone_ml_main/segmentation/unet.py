@@ -14,7 +14,7 @@ import os
 import pickle
 import warnings
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Tuple, Union
+from typing import Any, Dict, List, NamedTuple, Optional, Tuple, Union
 
 import cv2
 import numpy as np
@@ -35,8 +35,25 @@ TARGET_THRESHOLD: int = 200
 #: Number of 2 x 2 max-poolings; H and W must be multiples of 2 ** DEPTH (168 x 112 -> 21 x 14).
 DEPTH: int = 3
 
-DEFAULT_MODEL_PATH: Path = (PACKAGE_DIR
-                            / "segmentation_model" / "model" / "unet_weights.pt")
+MODEL_DIR: Path = PACKAGE_DIR / "segmentation_model" / "model"
+DEFAULT_MODEL_PATH: Path = MODEL_DIR / "unet_weights.pt"
+
+
+class ShippedUNet(NamedTuple):
+    """A U-Net that ships with the package: its weights file, its width and the torch threads it was trained on
+    (training is reproducible for the same thread count; ``make train-segmentation UNET=name``)."""
+
+    path: Path
+    base_channels: int
+    train_threads: int
+
+
+#: The shipped U-Nets by the names ``~model`` and the launch files' ``unet`` argument take (README, "Segmentation"):
+#: ``small``, base 4 channels (at most 32 feature maps), is the default; ``thesis64``, base 8 (at most 64, the
+#: thesis's network, 3.1.2), is trained on the same data set the same way.
+SHIPPED_MODELS: Dict[str, ShippedUNet] = {"small": ShippedUNet(DEFAULT_MODEL_PATH, 4, 1),
+                                          "thesis64": ShippedUNet(MODEL_DIR / "unet64_weights.pt", 8, 2)}
+DEFAULT_MODEL_NAME: str = "small"
 TRAIN_COMMAND: str = "make train-segmentation"
 _CHECKPOINT_FORMAT: str = "drone_ml_main.unet/1"
 # What torch.load raises for a file that is not a whole checkpoint: a truncated zip (OSError EINVAL, RuntimeError
@@ -205,15 +222,32 @@ def save_checkpoint(model: UNet, path: PathLike, meta: Optional[Dict[str, Any]] 
     return target
 
 
+def checkpoint_path(name_or_path: Optional[PathLike] = None) -> Path:
+    """The checkpoint file of a shipped model's name (:data:`SHIPPED_MODELS`), else ``name_or_path`` as a file path;
+    None or '' give the default, ``small``. A name wins over a file of that name in the current folder."""
+    if name_or_path is None or str(name_or_path) == "":
+        return SHIPPED_MODELS[DEFAULT_MODEL_NAME].path
+    shipped = SHIPPED_MODELS.get(str(name_or_path))
+    return shipped.path if shipped is not None else Path(name_or_path)
+
+
+def checkpoint_name(name_or_path: Optional[PathLike] = None) -> str:
+    """The shipped model's name that ``name_or_path`` designates, or the path as given for any other file."""
+    target = checkpoint_path(name_or_path).resolve()
+    names = [name for name, shipped in SHIPPED_MODELS.items() if shipped.path.resolve() == target]
+    return names[0] if names else str(name_or_path)
+
+
 def load_checkpoint(path: Optional[PathLike] = None) -> Tuple[UNet, Dict[str, Any]]:
     """The UNet (eval mode, CPU) and the meta dict stored by save_checkpoint.
 
-    :param path: checkpoint file (default: segmentation_model/model/unet_weights.pt of this package).
+    :param path: checkpoint file or the name of a shipped one (:func:`checkpoint_path`; default: ``small``,
+        segmentation_model/model/unet_weights.pt of this package).
     Raises FileNotFoundError, naming the training command, when the file is missing, and CheckpointError (a
     ValueError) naming the file when it cannot be read (a folder, no permission), is truncated, corrupt, not a
     checkpoint of this package, or its weights do not fit the network or are not finite.
     """
-    target = DEFAULT_MODEL_PATH if path is None else Path(path)
+    target = checkpoint_path(path)
     _check_readable(target)
     payload = _read_payload(target)
     try:
@@ -221,15 +255,22 @@ def load_checkpoint(path: Optional[PathLike] = None) -> Tuple[UNet, Dict[str, An
         model.load_state_dict(payload["state_dict"])
         meta = dict(payload.get("meta", {}))
     except (KeyError, TypeError, ValueError, RuntimeError) as exc:
-        raise CheckpointError(f"{target}: damaged U-Net checkpoint ({_first_line(exc)}); {_REMEDY}") from None
+        raise CheckpointError(f"{target}: damaged U-Net checkpoint ({_first_line(exc)}); {_remedy(target)}") from None
     if not all(torch.isfinite(t).all() for t in model.state_dict().values() if t.is_floating_point()):
         raise CheckpointError(f"{target}: the U-Net weights hold NaN or infinite values (a diverged training run "
-                              f"or a damaged file); {_REMEDY}")
+                              f"or a damaged file); {_remedy(target)}")
     model.eval()
     return model, meta
 
 
-_REMEDY = f"restore the shipped file from git or retrain with `{TRAIN_COMMAND}`"
+def train_command(target: Path) -> str:
+    """The make command that trains the checkpoint at ``target`` (a shipped one's, with its UNET= name)."""
+    name = checkpoint_name(target)
+    return TRAIN_COMMAND if name in (DEFAULT_MODEL_NAME, str(target)) else f"{TRAIN_COMMAND} UNET={name}"
+
+
+def _remedy(target: Path) -> str:
+    return f"restore the shipped file from git or retrain with `{train_command(target)}`"
 
 
 def _check_readable(target: Path) -> None:
@@ -239,7 +280,7 @@ def _check_readable(target: Path) -> None:
         with open(target, "rb") as f:
             f.read(1)
     except (FileNotFoundError, NotADirectoryError):
-        train = f"`{TRAIN_COMMAND}`, or segmentation_model/model/train_model.py --out {target}"
+        train = f"`{train_command(target)}`, or segmentation_model/model/train_model.py --out {target}"
         raise FileNotFoundError(f"no U-Net weights at {target}: train the segmentation model first ({train})") from None
     except IsADirectoryError:
         raise CheckpointError(f"{target} is a folder, not a U-Net weights file") from None
@@ -268,7 +309,7 @@ def _read_payload(target: Path) -> Dict[str, Any]:
         payload = torch.load(target, map_location="cpu", weights_only=True)
     except _UNREADABLE as exc:
         raise CheckpointError(f"{target}: corrupt or truncated U-Net weights file, torch cannot read it "
-                              f"({_first_line(exc)}); {_REMEDY}") from None
+                              f"({_first_line(exc)}); {_remedy(target)}") from None
     if not isinstance(payload, dict) or payload.get("format") != _CHECKPOINT_FORMAT:
         raise CheckpointError(f"{target} is not a drone_ml_main U-Net checkpoint (written by save_checkpoint)")
     return payload
