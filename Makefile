@@ -57,8 +57,8 @@ mission: setup ## one mission: SCENARIO=vineyard_row|scattered POLICY=nearest|op
 		$(if $(filter 1 true,$(THESIS_MODE)),--thesis-mode) $(if $(SWITCHES),--switches $(SWITCHES)) \
 		$(if $(filter 1 true,$(RECORD_IMAGES)),--record-images)
 
-benchmark-missions: setup ## N evaluation seeds per case (SIGMAS= POLICIES= GPS_NOISES= SCENARIOS= APPEARANCES= BENCH_OUT= WORKERS= RAY_ADDRESS=)
-	@$(ROS_ENV) && $(VENV_PY) tools/benchmark_missions.py --n $(N) $(if $(SIGMAS),--sigmas $(SIGMAS)) \
+benchmark-missions: setup ## N evaluation seeds per case (SIGMAS= POLICIES= GPS_NOISES= SCENARIOS= APPEARANCES= UNET= BENCH_OUT= WORKERS= RAY_ADDRESS=)
+	@$(ROS_ENV) && $(VENV_PY) tools/benchmark_missions.py --n $(N) --unet $(UNET) $(if $(SIGMAS),--sigmas $(SIGMAS)) \
 		$(if $(POLICIES),--policies $(POLICIES)) $(if $(GPS_NOISES),--gps-noises $(GPS_NOISES)) \
 		$(if $(SCENARIOS),--scenarios $(SCENARIOS)) $(if $(APPEARANCES),--appearances $(APPEARANCES)) \
 		$(if $(BENCH_OUT),--out $(BENCH_OUT)) $(if $(WORKERS),--workers $(WORKERS)) \

@@ -49,6 +49,14 @@ def test_bad_settings_are_refused_before_anything_starts(capsys: pytest.CaptureF
     assert "WORKERS must be a positive integer" in capsys.readouterr().err
 
 
+def test_every_mission_of_a_benchmark_flies_the_chosen_unet() -> None:
+    bench = _tool("benchmark_missions")
+    for argv, name in (([], "small"), (["--unet", "thesis64"], "thesis64")):
+        args = bench.parse(["--n", "2", "--scenarios", "scattered", *argv])
+        runs = bench.mission_runs(args, ("scattered", 0.0, "nearest", 0.0, "default"))
+        assert len(runs) == 2 and all(r.args[0][r.args[0].index("--unet") + 1] == name for r in runs), runs
+
+
 def test_ray_local_instance_gives_the_same_results_and_an_unreachable_cluster_is_refused() -> None:
     pytest.importorskip("ray")  # optional engine: make setup-ray (CI installs it, see tests/skip_allowlist.txt)
     with pytest.raises(run_pool.PoolError, match="cannot reach the Ray cluster"):

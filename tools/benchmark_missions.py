@@ -15,6 +15,7 @@ Writes OUT.json (default runs/benchmark_missions.json) and each mission's folder
     make benchmark-missions N=10 SIGMAS=0.7,0.8 BENCH_OUT=runs/benchmark_noise
     make benchmark-missions N=5 SCENARIOS=scattered APPEARANCES=low_sun,camera BENCH_OUT=runs/benchmark_looks
     make benchmark-missions N=8 WORKERS=2 RAY_ADDRESS=local BENCH_OUT=runs/benchmark_ray
+    make benchmark-missions N=5 UNET=thesis64 BENCH_OUT=runs/benchmark_thesis64   # the thesis's 64-map U-Net
 """
 from __future__ import annotations
 
@@ -90,6 +91,8 @@ def parse(argv: Optional[List[str]] = None) -> argparse.Namespace:
     parser.add_argument("--policies", default="nearest")
     parser.add_argument("--gps-noises", default="0.0", help="comma-separated GPS noise levels (m)")
     parser.add_argument("--appearances", default="default", help=f"comma-separated: {', '.join(APPEARANCES)}")
+    parser.add_argument("--unet", default="small", help="the control node's U-Net for every mission: small (default), "
+                        "thesis64 or a checkpoint file (tools/mission.py --unet)")
     parser.add_argument("--out", default="runs/benchmark_missions",
                         help="folder of the missions; the table goes to OUT.json")
     parser.add_argument("--workers", type=int, default=None, help="missions side by side (default: the CPUs)")
@@ -114,20 +117,21 @@ def parse(argv: Optional[List[str]] = None) -> argparse.Namespace:
     return args
 
 
-def mission_run(case: tuple, seed: int, out: Path) -> Any:
-    """One mission of ``case`` (scenario, sigma, policy, gps, look) on world ``seed``, in its own folder under
-    ``out``, as a run_pool.Run."""
+def mission_run(case: tuple, seed: int, out: Path, unet: str = "small") -> Any:
+    """One mission of ``case`` (scenario, sigma, policy, gps, look) on world ``seed`` with the U-Net ``unet``, in
+    its own folder under ``out``, as a run_pool.Run."""
     scenario, sigma, policy, gps, look = case
     name = f"{scenario}_{policy}_s{sigma}_g{gps}_{look}_seed{seed}"
     argv = ["--scenario", scenario, "--policy", policy, "--seed", str(seed), "--sigma", str(sigma),
-            "--gps-noise", str(gps), "--appearance", look, "--out", str(Path(out).resolve() / name), "--no-plots"]
+            "--gps-noise", str(gps), "--appearance", look, "--out", str(Path(out).resolve() / name), "--no-plots",
+            "--unet", unet]
     mission_tool.parse(argv)  # bad arguments stop here, before anything starts
     return run_pool.Run(name, mission_tool.run_isolated, (argv,))
 
 
 def mission_runs(args: argparse.Namespace, case: tuple) -> List[Any]:
     """The runs of one case: one mission per seed, each in its own folder under OUT."""
-    return [mission_run(case, seed, args.out) for seed in args.seeds]
+    return [mission_run(case, seed, args.out, args.unet) for seed in args.seeds]
 
 
 def case_row(args: argparse.Namespace, case: tuple, summaries: List[Dict[str, Any]]) -> Dict[str, Any]:
@@ -163,7 +167,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     results = [case_row(args, case, summaries[i * args.n:(i + 1) * args.n]) for i, case in enumerate(cases)]
     print_table(results)
     report = Path(f"{args.out}.json")  # runs/benchmark_missions -> runs/benchmark_missions.json
-    doc = {"schema_version": SCHEMA_VERSION, "n": args.n, "workers": args.workers, "engine": engine,
+    doc = {"schema_version": SCHEMA_VERSION, "n": args.n, "unet": args.unet, "workers": args.workers, "engine": engine,
            "wall_time_s": round(wall, 1), "missions_per_hour": round(len(runs) / wall * 3600.0, 1),
            "cases": results}
     atomic_write_json(report, doc)
