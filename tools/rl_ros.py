@@ -20,7 +20,8 @@ checked before any simulator starts, and only ``--env ros`` can be sharded.
 
 With rl.train or nodes.start_RL_learning, ``--workers N`` starts N simulators (each its own master, ROS_HOME, no
 MAVLink) and trains on all of them at once: the module gets ``--ros-masters`` and runs one RosTargetEnv per
-simulator in SubprocVecEnv worker processes (rl.train).
+simulator in SubprocVecEnv worker processes (rl.train). Stopped with Ctrl-C, the module gets the time to write its
+checkpoint before the simulators stop: ``--resume`` continues the run (``make train-rl ... RESUME=1``).
 """
 from __future__ import annotations
 
@@ -48,6 +49,7 @@ _pspec.loader.exec_module(run_pool)
 LAUNCH = ["drone_ml_main", "rl_ros_env.launch"]
 SHARDS_DIR = Path("runs/rl_ros").resolve()  # absolute: roslaunch starts each node in its ROS_HOME
 UP_TIMEOUT_S = 180.0
+CHILD_STOP_S = 120.0  # s wall a stopped module may take to finish (a checkpoint: the agent and its replay buffer)
 TRAINERS = ("rl.train", "nodes.start_RL_learning")  # the modules that train on simulators side by side
 
 
@@ -59,7 +61,7 @@ def run_module(module: str, args: Sequence[str], log: Path, launch_args: Sequenc
         if not wait_for_master_topic(launch.env, resolve(protocol.DEBUG_TOPIC), UP_TIMEOUT_S):
             print(f"rl_ros: the control node did not come up; see {log}", file=sys.stderr)
             return 1
-        return subprocess.run([sys.executable, "-m", f"drone_ml_main.{module}", *args], env=launch.env).returncode
+        return run_child([sys.executable, "-m", f"drone_ml_main.{module}", *args], launch.env)
 
 
 def run_with_simulators(module: str, args: Sequence[str], workers: int) -> int:
@@ -77,7 +79,21 @@ def run_with_simulators(module: str, args: Sequence[str], workers: int) -> int:
                 return 1
         masters = ",".join(launch.env["ROS_MASTER_URI"] for launch in launches)
         command = [sys.executable, "-m", f"drone_ml_main.{module}", *args, "--ros-masters", masters]
-        return subprocess.run(command, env=launches[0].env).returncode
+        return run_child(command, launches[0].env)
+
+
+def run_child(command: Sequence[str], env: Dict[str, str]) -> int:
+    """``command``'s exit code. On Ctrl-C (which the module gets too) it is given CHILD_STOP_S to end on its own,
+    e.g. rl.train writing its checkpoint, before the simulators stop; then it is killed."""
+    child = subprocess.Popen(list(command), env=env)
+    try:
+        return child.wait()
+    except KeyboardInterrupt:
+        try:
+            return child.wait(timeout=CHILD_STOP_S)
+        except subprocess.TimeoutExpired:
+            child.kill()
+            return child.wait()
 
 
 def evaluate_shard(first: int, count: int, policies: str, folder: str) -> Dict[str, Any]:

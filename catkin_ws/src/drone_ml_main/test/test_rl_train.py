@@ -81,3 +81,81 @@ def test_evaluation_writes_json_table_and_figures(trained, tmp_path):
     assert "141.29" in table and "77.41" in table and "optimal" in table
     with pytest.raises(ValueError, match="valid policies"):
         run_evaluation("fast", episodes=1, policy_names=["random"], out=tmp_path / "x.json", figures_dir=None)
+
+
+# --- checkpoints: a long run survives a stop -------------------------------------------------------------------
+
+class _StopAt:
+    """Fast environments whose n-th reset (over all of them) raises ``error``: a run stopped from outside."""
+
+    def __init__(self, monkeypatch, n: int, error: BaseException) -> None:
+        from stable_baselines3.common.env_util import make_vec_env
+        from stable_baselines3.common.vec_env import DummyVecEnv
+
+        from drone_ml_main.rl import train as train_module
+
+        resets = [0]
+
+        class Stopping(FastTargetEnv):
+            def reset(self, **kwargs):
+                resets[0] += 1
+                if resets[0] == n:
+                    raise error
+                return super().reset(**kwargs)
+
+        def make(env, n_envs, seed, nsteps, scenario, factory, masters):
+            return make_vec_env(Stopping, n_envs=n_envs, seed=seed, vec_env_cls=DummyVecEnv,
+                                env_kwargs={"nsteps": nsteps, "scenario": scenario})
+
+        monkeypatch.setattr(train_module, "_make_env", make)
+
+
+def _dqn(tmp_path, **kwargs):
+    return train("dqn_thesis", episodes=12, timesteps=400, out=tmp_path / "dqn.zip", tensorboard_dir=None,
+                 log_dir=tmp_path / "logs", progress=False, seed=1, checkpoint_every=4, **kwargs)
+
+
+def test_a_stopped_run_leaves_a_checkpoint_and_resume_finishes_it(tmp_path, monkeypatch):
+    from drone_ml_main.rl.train import TrainingStopped
+
+    with monkeypatch.context() as patched:
+        _StopAt(patched, 8, KeyboardInterrupt())  # the 8th reset: after 7 episodes, inside the 7th's last step
+        with pytest.raises(TrainingStopped, match="after 6 episodes .KeyboardInterrupt.; checkpoint .*ep000006"):
+            _dqn(tmp_path)
+    state = json.loads((tmp_path / "dqn_checkpoint" / "ep000006" / "state.json").read_text())
+    assert state["episodes_done"] == 6 and len(state["records"]) == 6 and state["train_wall_s"] > 0, state
+    assert (tmp_path / "dqn_checkpoint" / "ep000006" / "replay_buffer.pkl").is_file()
+    assert not (tmp_path / "dqn_checkpoint" / "ep000004").exists()  # the periodic one, superseded
+    assert not (tmp_path / "dqn.zip").exists()                       # no agent until the run is finished
+    logged = [json.loads(line) for line in (tmp_path / "logs" / "dqn_thesis_episodes.jsonl").read_text().splitlines()]
+    assert [r["episode"] for r in logged] == list(range(6))          # the log was kept, to the stop
+    result = _dqn(tmp_path, resume=True)
+    assert result.episodes == 12 and (tmp_path / "dqn.zip").is_file() and not (tmp_path / "dqn_checkpoint").exists()
+    logged = [json.loads(line) for line in (tmp_path / "logs" / "dqn_thesis_episodes.jsonl").read_text().splitlines()]
+    assert [r["episode"] for r in logged] == list(range(12)) and logged[:6] == state["records"]
+    meta = json.loads((tmp_path / "dqn.json").read_text())
+    assert meta["episodes"] == 12 and meta["train_wall_s"] > state["train_wall_s"]
+
+
+def test_a_crash_keeps_the_last_periodic_checkpoint_and_resume_checks_the_settings(tmp_path, monkeypatch):
+    from drone_ml_main.rl.checkpoint import CheckpointError
+
+    with monkeypatch.context() as patched:
+        _StopAt(patched, 11, RuntimeError("simulated crash"))  # not a stop: no checkpoint of its own
+        with pytest.raises(RuntimeError, match="simulated crash"):
+            _dqn(tmp_path)
+    latest = json.loads((tmp_path / "dqn_checkpoint" / "latest.json").read_text())
+    assert latest == {"checkpoint": "ep000008"}, latest
+    with pytest.raises(CheckpointError, match=r"other settings: seed 1 \(now 2\)"):
+        train("dqn_thesis", episodes=12, timesteps=400, out=tmp_path / "dqn.zip", tensorboard_dir=None,
+              log_dir=tmp_path / "logs", progress=False, seed=2, resume=True)
+    assert _dqn(tmp_path, resume=True).episodes == 12
+
+
+def test_resume_without_a_checkpoint_is_one_line_and_exit_2(tmp_path, capsys):
+    from drone_ml_main.rl.train import main
+
+    code = main(["--agent", "dqn_thesis", "--episodes", "4", "--out", str(tmp_path / "dqn.zip"), "--resume",
+                 "--no-progress", "--log-dir", str(tmp_path), "--tensorboard", str(tmp_path / "tb")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith("rl.train: no checkpoint to resume from in ") and "Traceback" not in err, err

@@ -2,7 +2,9 @@
 
 Talks to actuate_RL_choice.py through :class:`drone_ml_main.rl.ros_env.RosTargetEnv` (topics RL_choice,
 RL_episode_status, BGRcam_state_env_topic; parameter RL_scenario_seed); command line as
-``python -m drone_ml_main.rl.train`` (``--agent``, ``--episodes``, ``--seed``, ...) plus ``--eval-episodes``.
+``python -m drone_ml_main.rl.train`` (``--agent``, ``--episodes``, ``--seed``, ``--checkpoint-every``, ``--resume``,
+...) plus ``--eval-episodes``. A stopped run (Ctrl-C, a simulator gone) leaves a checkpoint and exits 130; the same
+command with ``--resume`` continues it.
 """
 from __future__ import annotations
 
@@ -12,7 +14,7 @@ from typing import Iterable, Optional
 import rospy
 
 from drone_ml_main import params as _params
-from drone_ml_main.rl.train import build_parser, report, run
+from drone_ml_main.rl.train import build_parser, report, run_checked
 
 
 def main(argv: Optional[Iterable[str]] = None) -> int:
@@ -25,7 +27,9 @@ def main(argv: Optional[Iterable[str]] = None) -> int:
     parser.add_argument("--eval-episodes", type=int, default=_params.get_int("nep_eval"),
                         help="evaluation episodes after training (0: none)")
     args = parser.parse_args(rospy.myargv(list(argv) if argv is not None else sys.argv)[1:])
-    result = run(args)
+    result, code = run_checked(args, "start_RL_learning")
+    if result is None:
+        return code
     report(result)
     if args.eval_episodes > 0:
         from drone_ml_main.rl import evaluate as rl_eval

@@ -239,7 +239,8 @@ def connect_rospy(action_topic: str = protocol.ACTION_TOPIC, state_topic: str = 
     from drone_ml_main.msg import EpisodeStatus as EpisodeStatusMsg
 
     if publisher_factory is None and subscriber_factory is None and not rospy.core.is_initialized():
-        rospy.init_node(node_name, anonymous=False)
+        # Ctrl-C stays a KeyboardInterrupt (not rospy's shutdown): rl.train checkpoints the run on it
+        rospy.init_node(node_name, anonymous=False, disable_signals=True)
     make_pub = publisher_factory if publisher_factory is not None else rospy.Publisher
     make_sub = subscriber_factory if subscriber_factory is not None else rospy.Subscriber
     publisher = make_pub(action_topic, Int32, queue_size=10)

@@ -34,7 +34,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, TextIO, Union
+from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, TextIO, Tuple, Union
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
@@ -45,6 +45,7 @@ from tqdm import tqdm
 
 from drone_ml_main import params as _params
 from drone_ml_main.atomic_io import atomic_write_bytes, atomic_write_json
+from drone_ml_main.rl.checkpoint import TrainingCheckpoint, check_settings, episodes_done
 from drone_ml_main.rl.policies import DEFAULT_AGENTS_DIR, TargetFeatures
 
 
@@ -59,6 +60,9 @@ RL_TIMESTEPS = 400_000
 """Default training length of the ``rl`` agent (timesteps = 80 000 five-step episodes; the evaluation reward
 plateaus after about 200 000)."""
 RL_N_ENVS = 8
+CHECKPOINT_EVERY: Dict[str, int] = {"fast": 0, "ros": 25}
+"""Default checkpoint period in finished episodes per environment: the simulator's episodes take about half a
+minute each; the fast environment's run in seconds, a checkpoint would cost more than a rerun."""
 MAX_SHIPPED_EPISODES = 600
 """Episodes kept in the metadata JSON's learning curve and step-reward map (evenly sampled beyond that)."""
 
@@ -147,10 +151,13 @@ class EpisodeLogCallback(BaseCallback):
 
     ``max_episodes``: training ends once that many episodes finished (None: run the timestep budget).
     ``total``/``unit``: the progress bar's length in "episodes" or "timesteps".
+    ``records``: the episodes of the run before a resume (they open the log and count towards ``max_episodes``).
+    ``checkpoint``: called with the records after every ``checkpoint_every``-th finished episode (0: never).
     """
 
     def __init__(self, log_path: Optional[PathLike], max_episodes: Optional[int], total: int, unit: str,
-                 progress: bool = True) -> None:
+                 progress: bool = True, records: Sequence[EpisodeRecord] = (),
+                 checkpoint: Optional[Callable[[List[EpisodeRecord]], Any]] = None, checkpoint_every: int = 0) -> None:
         super().__init__()
         if unit not in ("episodes", "timesteps"):
             raise ValueError(f"unit must be 'episodes' or 'timesteps', got {unit!r}")
@@ -159,7 +166,9 @@ class EpisodeLogCallback(BaseCallback):
         self.total = int(total)
         self.unit = unit
         self.progress = progress
-        self.records: List[EpisodeRecord] = []
+        self.records: List[EpisodeRecord] = list(records)
+        self.checkpoint = checkpoint
+        self.checkpoint_every = int(checkpoint_every)
         self._current: List[List[float]] = []
         self._file: Optional[TextIO] = None
         self._bar: Optional[tqdm] = None
@@ -169,8 +178,11 @@ class EpisodeLogCallback(BaseCallback):
         if self.log_path is not None:
             self.log_path.parent.mkdir(parents=True, exist_ok=True)
             self._file = open(self.log_path, "w", encoding="utf-8")
-        self._bar = tqdm(total=self.total, unit=self.unit[:-1], desc="training", disable=not self.progress,
-                         dynamic_ncols=True)
+            for record in self.records:  # a resumed run's log holds the whole run (to its checkpoint)
+                self._file.write(json.dumps(record.to_json()) + "\n")
+        done = len(self.records) if self.unit == "episodes" else self.model.num_timesteps
+        self._bar = tqdm(total=self.total, initial=done, unit=self.unit[:-1], desc="training",
+                         disable=not self.progress, dynamic_ncols=True)
 
     def _on_step(self) -> bool:
         rewards = np.asarray(self.locals["rewards"], dtype=np.float64).reshape(-1)
@@ -193,6 +205,11 @@ class EpisodeLogCallback(BaseCallback):
                 self.logger.record_mean("episode/success", float(record.success))
                 self._current[i] = []
                 finished += 1
+                if self.checkpoint is not None and self.checkpoint_every and \
+                        len(self.records) % self.checkpoint_every == 0:
+                    if self._file is not None:
+                        self._file.flush()
+                    self.checkpoint(self.records)
         if self._bar is not None:
             self._bar.update(finished if self.unit == "episodes" else len(dones))
             if finished and self.records:
@@ -296,7 +313,8 @@ def train(agent: str, env: str = "fast", seed: int = 0, episodes: Optional[int] 
           tensorboard_dir: Optional[PathLike] = DEFAULT_TENSORBOARD_DIR, log_dir: Optional[PathLike] = DEFAULT_LOG_DIR,
           progress: bool = True, params: Optional[Dict[str, Any]] = None,
           env_factory: Optional[Callable[[], Any]] = None, torch_threads: Optional[int] = 1,
-          ros_masters: Sequence[str] = ()) -> TrainResult:
+          ros_masters: Sequence[str] = (), checkpoint_every: Optional[int] = None,
+          resume: bool = False) -> TrainResult:
     """Train ``agent`` (``dqn_thesis`` | ``rl``) in ``env`` (``fast`` | ``ros``) and save it (see module docstring).
 
     ``episodes``: stop after this many episodes (dqn_thesis default: nepisodes = 600). ``timesteps``: timestep
@@ -305,6 +323,10 @@ def train(agent: str, env: str = "fast", seed: int = 0, episodes: Optional[int] 
     ``ros_masters``: ROS master URIs of simulators running side by side (tools/rl_ros.py --workers): one ROS
     environment on each, in SubprocVecEnv worker processes (n_envs defaults to their number).
     ``torch_threads``: torch intra-op threads (1: the small networks run fastest single-threaded).
+    ``checkpoint_every``: write a checkpoint (rl.checkpoint) every this many finished episodes, and whenever the
+    run is stopped (Ctrl-C, a simulator gone); 0 for none (default: :data:`CHECKPOINT_EVERY` of the env).
+    ``resume``: continue the run of the newest checkpoint to its budget (the settings must be the same).
+    Raises TrainingStopped, naming the checkpoint, when the run is stopped before its end.
     """
     import torch
     from sb3_contrib import MaskablePPO
@@ -320,18 +342,28 @@ def train(agent: str, env: str = "fast", seed: int = 0, episodes: Optional[int] 
         timesteps = int(timesteps) if timesteps is not None else episodes * nsteps
         n_envs = (len(ros_masters) or 1) if n_envs is None else int(n_envs)
         hyper = dqn_thesis_hyperparameters(params)
-        algorithm = "DQN"
+        algorithm_cls: Any = DQN
     else:
         timesteps = int(timesteps) if timesteps is not None else RL_TIMESTEPS
         n_envs = (RL_N_ENVS if env == "fast" else len(ros_masters) or 1) if n_envs is None else int(n_envs)
         hyper = rl_hyperparameters()
-        algorithm = "MaskablePPO"
-    vec_env = _make_env(env, n_envs, seed, nsteps, scenario, env_factory, ros_masters)
+        algorithm_cls = MaskablePPO
+    every = CHECKPOINT_EVERY.get(env, 0) if checkpoint_every is None else int(checkpoint_every)
+    if every < 0:
+        raise ValueError(f"checkpoint_every must be >= 0 episodes, got {every}")
+    model_path = Path(out) if out is not None else default_model_path(agent, env)
+    checkpoints = TrainingCheckpoint(model_path)
+    settings = {"agent": agent, "env": env, "seed": seed, "episodes": episodes, "timesteps": timesteps,
+                "n_envs": n_envs, "nsteps": nsteps, "scenario": scenario}
+    state = _resume_state(checkpoints, settings) if resume else None
+    done = episodes_done(state)
+    # a resumed run's environments draw new layouts: seeded past the episodes already played (rl.checkpoint)
+    vec_env = _make_env(env, n_envs, seed + done, nsteps, scenario, env_factory, ros_masters)
     tb = str(tensorboard_dir) if tensorboard_dir is not None else None
-    if agent == "dqn_thesis":
-        model: Any = DQN("MlpPolicy", vec_env, seed=seed, tensorboard_log=tb, verbose=0, device="cpu", **hyper)
+    if state is not None:
+        model: Any = checkpoints.load_model(algorithm_cls, vec_env, tensorboard_log=tb)
     else:
-        model = MaskablePPO("MlpPolicy", vec_env, seed=seed, tensorboard_log=tb, verbose=0, device="cpu", **hyper)
+        model = algorithm_cls("MlpPolicy", vec_env, seed=seed, tensorboard_log=tb, verbose=0, device="cpu", **hyper)
     log_path = Path(log_dir) / f"{agent}{'' if env == 'fast' else '_ros'}_episodes.jsonl" if log_dir is not None \
         else None
     if episodes:
@@ -339,21 +371,79 @@ def train(agent: str, env: str = "fast", seed: int = 0, episodes: Optional[int] 
     else:  # PPO collects whole rollouts: the run ends at the next multiple of n_steps * n_envs
         rollout = hyper["n_steps"] * n_envs
         bar_total, unit = -(-timesteps // rollout) * rollout, "timesteps"
-    callback = EpisodeLogCallback(log_path, max_episodes=episodes, total=bar_total, unit=unit, progress=progress)
+    wall_before = float(state["train_wall_s"]) if state is not None else 0.0
     start = time.perf_counter()
-    model.learn(total_timesteps=timesteps, callback=callback, tb_log_name=agent, progress_bar=False)
-    wall = time.perf_counter() - start
+
+    def save_checkpoint(records: List[EpisodeRecord]) -> Path:
+        return checkpoints.save(model, dict(settings, episodes_done=len(records),
+                                            train_wall_s=wall_before + time.perf_counter() - start,
+                                            records=[r.to_json() for r in records]))
+
+    records0 = [EpisodeRecord(**r) for r in state["records"]] if state is not None else []
+    callback = EpisodeLogCallback(log_path, max_episodes=episodes, total=bar_total, unit=unit, progress=progress,
+                                  records=records0, checkpoint=save_checkpoint, checkpoint_every=every)
+    try:
+        model.learn(total_timesteps=max(timesteps - model.num_timesteps, 0), callback=callback, tb_log_name=agent,
+                    progress_bar=False, reset_num_timesteps=state is None)
+    except _STOPS as exc:
+        raise _stopped(exc, callback, save_checkpoint, vec_env) from None
+    wall = wall_before + time.perf_counter() - start
     vec_env.close()
 
-    model_path = Path(out) if out is not None else default_model_path(agent, env)
     save_model_atomic(model, model_path)
+    meta_path = _write_metadata(model, model_path, callback.records, settings, algorithm_cls.__name__, hyper,
+                                ros_masters, wall)
+    checkpoints.remove()  # the finished agent replaces them
     records = callback.records
-    shipped = _downsample(records, MAX_SHIPPED_EPISODES)
+    return TrainResult(agent=agent, env=env, model_path=model_path, metadata_path=meta_path, log_path=log_path,
+                       episodes=len(records), timesteps=int(model.num_timesteps), train_wall_s=wall,
+                       mean_reward_last_100=float(np.mean([r.reward for r in records[-100:]])) if records
+                       else float("nan"))
+
+
+class TrainingStopped(RuntimeError):
+    """A training run stopped before its end (Ctrl-C, a simulator or an environment worker gone); the message says
+    after how many episodes, why, and which checkpoint ``--resume`` continues from."""
+
+
+# What stops a run from outside: Ctrl-C, the environment workers or simulators it talks to going away (EOFError,
+# BrokenPipeError, ConnectionError from a SubprocVecEnv pipe), a control node that stopped answering (rl.ros_env's
+# ControlNodeTimeout is a TimeoutError).
+_STOPS = (KeyboardInterrupt, EOFError, BrokenPipeError, ConnectionError, TimeoutError)
+
+
+def _stopped(exc: BaseException, callback: EpisodeLogCallback, save: Callable[[List[EpisodeRecord]], Path],
+             vec_env: VecEnv) -> TrainingStopped:
+    """Checkpoint the run at its last finished episode and say so (the episode under way is lost, its
+    transitions stay in the replay buffer)."""
+    folder = save(callback.records)
+    callback._on_training_end()  # close the log and the bar: SB3 skips it when learn() raises
+    try:
+        vec_env.close()
+    except (OSError, EOFError, AttributeError):  # workers already gone with the same Ctrl-C
+        pass
+    reason = type(exc).__name__ + (f": {exc}" if str(exc) else "")
+    return TrainingStopped(f"training stopped after {len(callback.records)} episodes ({reason}); checkpoint "
+                           f"{folder}: the same command with --resume continues it")
+
+
+def _resume_state(checkpoints: TrainingCheckpoint, settings: Dict[str, Any]) -> Dict[str, Any]:
+    state = checkpoints.load_state()
+    check_settings(state, settings, checkpoints.latest())
+    return state
+
+
+def _write_metadata(model: Any, model_path: Path, records: Sequence[EpisodeRecord], settings: Dict[str, Any],
+                    algorithm: str, hyper: Dict[str, Any], ros_masters: Sequence[str], wall: float) -> Path:
+    """config/agents/<agent>.json beside the zip (module docstring)."""
     from drone_ml_main.rl.travel_model import load as load_travel_model
 
+    shipped = _downsample(records, MAX_SHIPPED_EPISODES)
+    env = settings["env"]
     meta = {
-        "agent": agent, "algorithm": algorithm, "env": env, "scenario": scenario, "seed": seed,
-        "nsteps": nsteps, "n_envs": n_envs, "simulators": len(ros_masters) or (1 if env == "ros" else 0),
+        "agent": settings["agent"], "algorithm": algorithm, "env": env, "scenario": settings["scenario"],
+        "seed": settings["seed"], "nsteps": settings["nsteps"], "n_envs": settings["n_envs"],
+        "simulators": len(ros_masters) or (1 if env == "ros" else 0),
         "episodes": len(records), "timesteps": int(model.num_timesteps),
         "train_wall_s": wall, "hyperparameters": _jsonable(hyper), "versions": _versions(),
         "travel_model_source": load_travel_model().source if env == "fast" else None,
@@ -362,11 +452,7 @@ def train(agent: str, env: str = "fast", seed: int = 0, episodes: Optional[int] 
         "learning_curve": {"episode": [r.episode for r in shipped], "reward": [r.reward for r in shipped]},
         "step_reward_map": {"episode": [r.episode for r in shipped], "step_rewards": [r.step_rewards for r in shipped]},
     }
-    meta_path = model_path.with_suffix(".json")
-    atomic_write_json(meta_path, meta)
-    return TrainResult(agent=agent, env=env, model_path=model_path, metadata_path=meta_path, log_path=log_path,
-                       episodes=len(records), timesteps=int(model.num_timesteps), train_wall_s=wall,
-                       mean_reward_last_100=meta["mean_reward_last_100"] if records else float("nan"))
+    return atomic_write_json(model_path.with_suffix(".json"), meta)
 
 
 # --- command lines --------------------------------------------------------------------------------------------------
@@ -388,6 +474,11 @@ def build_parser(prog: str, default_env: str, default_agent: Optional[str]) -> a
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--ros-masters", default="", help="comma-separated ROS master URIs, one simulator each (set by "
                    "tools/rl_ros.py --workers N)")
+    p.add_argument("--checkpoint-every", type=int, default=None, metavar="EPISODES",
+                   help=f"checkpoint every N finished episodes and when stopped, 0: never (default: "
+                        f"{', '.join(f'{k} {v}' for k, v in CHECKPOINT_EVERY.items())})")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the stopped run from its newest checkpoint (same settings) to its budget")
     return p
 
 
@@ -405,20 +496,31 @@ def run(args: argparse.Namespace) -> TrainResult:
     return train(args.agent, env=args.env, seed=args.seed, episodes=args.episodes, timesteps=args.timesteps,
                  n_envs=args.n_envs, nsteps=args.nsteps, scenario=args.scenario, out=args.out,
                  tensorboard_dir=args.tensorboard, log_dir=args.log_dir, progress=not args.no_progress,
-                 ros_masters=[m for m in args.ros_masters.split(",") if m])
+                 ros_masters=[m for m in args.ros_masters.split(",") if m], checkpoint_every=args.checkpoint_every,
+                 resume=args.resume)
+
+
+def run_checked(args: argparse.Namespace, prog: str) -> Tuple[Optional[TrainResult], int]:
+    """:func:`run`, and its exit code: 0; 2 for bad settings (n_envs and masters, episodes, a checkpoint that
+    cannot be resumed), 130 for a stopped run (then the checkpoint is named), each as one line on stderr."""
+    try:
+        return run(args), 0
+    except ValueError as exc:
+        print(f"{prog}: {exc}", file=sys.stderr)
+        return None, 2
+    except TrainingStopped as exc:
+        print(f"{prog}: {exc}", file=sys.stderr)
+        return None, 130
 
 
 def main(argv: Optional[Iterable[str]] = None) -> int:
     """``python -m drone_ml_main.rl.train --agent dqn_thesis|rl [--env fast|ros] ...``; prints a JSON summary."""
     args = build_parser("python -m drone_ml_main.rl.train", "fast", None).parse_args(
         list(argv) if argv is not None else None)
-    try:
-        result = run(args)
-    except ValueError as exc:  # bad settings (n_envs and masters, episodes): a message, no traceback
-        print(f"rl.train: {exc}", file=sys.stderr)
-        return 2
-    report(result)
-    return 0
+    result, code = run_checked(args, "rl.train")
+    if result is not None:
+        report(result)
+    return code
 
 
 if __name__ == "__main__":

@@ -1,0 +1,119 @@
+"""Checkpoints of a training run, so that a long one survives a stop (600 dqn_thesis episodes in the simulator
+take hours here: README, "Reinforcement learning").
+
+A checkpoint is the agent, its replay buffer (off-policy agents: DQN) and the run's state: the settings it was
+started with, the finished episodes' records and the training wall time so far. ``rl.train --resume`` continues
+the run from it to the episode (or timestep) budget the run was started with. The agent and its buffer are exactly
+those of the stop; the environments start a new episode, seeded ``seed + episodes done`` so that the resumed part
+draws new layouts instead of repeating the first ones: a resumed run is a valid run of the same length, not the
+uninterrupted one to the digit.
+
+Layout, next to the agent's zip ``<dir>/<stem>.zip``::
+
+    <dir>/<stem>_checkpoint/latest.json        names the newest complete checkpoint (written last, atomically)
+    <dir>/<stem>_checkpoint/ep000150/model.zip, replay_buffer.pkl, state.json
+
+A checkpoint folder is complete before ``latest.json`` names it, so a stop while one is written leaves the
+previous one in use; older folders are removed once the new one is named.
+"""
+from __future__ import annotations
+
+import io
+import json
+import os
+import shutil
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Union
+
+from drone_ml_main.atomic_io import atomic_write_bytes, atomic_write_json
+
+
+PathLike = Union[str, os.PathLike]
+
+CHECKPOINT_FORMAT = "drone_ml_main.rl_checkpoint/1"
+LATEST = "latest.json"
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that is missing, damaged or from another run's settings; the message names the folder."""
+
+
+class TrainingCheckpoint:
+    """The checkpoints of the agent trained into ``model_path`` (see the module doc).
+
+    :param model_path: the agent's zip, e.g. config/agents/dqn_thesis_ros.zip.
+    """
+
+    def __init__(self, model_path: PathLike) -> None:
+        path = Path(model_path)
+        self.folder = path.with_name(f"{path.stem}_checkpoint")
+
+    def save(self, model: Any, state: Dict[str, Any]) -> Path:
+        """Write ``model`` (and its replay buffer, when it has one) and ``state`` as the newest checkpoint; its
+        folder. ``state`` must hold ``episodes_done``; it is stored with the format tag."""
+        from drone_ml_main.rl.train import save_model_atomic
+
+        folder = self.folder / f"ep{int(state['episodes_done']):06d}"
+        save_model_atomic(model, folder / "model.zip")
+        if hasattr(model, "save_replay_buffer") and getattr(model, "replay_buffer", None) is not None:
+            buffer = io.BytesIO()
+            model.save_replay_buffer(buffer)
+            atomic_write_bytes(folder / "replay_buffer.pkl", buffer.getvalue())
+        atomic_write_json(folder / "state.json", dict(state, format=CHECKPOINT_FORMAT))
+        atomic_write_json(self.folder / LATEST, {"checkpoint": folder.name})
+        for old in self.folder.glob("ep*"):
+            if old.is_dir() and old.name != folder.name:
+                shutil.rmtree(old, ignore_errors=True)
+        return folder
+
+    def latest(self) -> Path:
+        """The newest complete checkpoint's folder; CheckpointError when there is none or it is damaged."""
+        pointer = self.folder / LATEST
+        try:
+            name = json.loads(pointer.read_text())["checkpoint"]
+        except FileNotFoundError:
+            raise CheckpointError(f"no checkpoint to resume from in {self.folder} (a run writes one every "
+                                  f"--checkpoint-every episodes and when it is stopped)") from None
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise CheckpointError(f"{pointer}: unreadable checkpoint pointer ({exc})") from None
+        folder = self.folder / str(name)
+        if not (folder / "model.zip").is_file() or not (folder / "state.json").is_file():
+            raise CheckpointError(f"{folder}: incomplete checkpoint (model.zip or state.json missing)")
+        return folder
+
+    def load_state(self) -> Dict[str, Any]:
+        """The newest checkpoint's state (see :meth:`save`); CheckpointError when it cannot be used."""
+        path = self.latest() / "state.json"
+        try:
+            state = json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            raise CheckpointError(f"{path}: unreadable checkpoint state ({exc})") from None
+        if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
+            raise CheckpointError(f"{path} is not a drone_ml_main training checkpoint ({CHECKPOINT_FORMAT})")
+        return state
+
+    def load_model(self, algorithm: Any, env: Any, **kwargs: Any) -> Any:
+        """``algorithm.load`` of the newest checkpoint's agent on ``env``, with its replay buffer when saved."""
+        folder = self.latest()
+        model = algorithm.load(str(folder / "model.zip"), env=env, device="cpu", **kwargs)
+        if (folder / "replay_buffer.pkl").is_file():
+            model.load_replay_buffer(str(folder / "replay_buffer.pkl"))
+        return model
+
+    def remove(self) -> None:
+        """Delete every checkpoint of this agent (after the finished agent is saved)."""
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+
+def check_settings(saved: Dict[str, Any], now: Dict[str, Any], folder: Path) -> None:
+    """CheckpointError naming each setting in which the resumed run differs from the checkpointed one."""
+    differ: List[str] = [f"{key} {saved.get(key)!r} (now {value!r})" for key, value in now.items()
+                         if saved.get(key) != value]
+    if differ:
+        raise CheckpointError(f"{folder} was written by a run with other settings: {', '.join(differ)}; resume "
+                              f"with the same ones, or start anew without --resume")
+
+
+def episodes_done(state: Optional[Dict[str, Any]]) -> int:
+    """Finished episodes of a checkpoint state (0 for None: a fresh run)."""
+    return 0 if state is None else int(state["episodes_done"])

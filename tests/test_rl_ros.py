@@ -1,0 +1,64 @@
+"""tools/rl_ros.py (`make eval-rl ENV=ros`, `make train-rl ENV=ros`): settings refused before any simulator starts,
+and a Ctrl-C that gives the module the time to end on its own (rl.train's checkpoint) before the simulators stop."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+from tool_loader import ROOT
+from tool_loader import load_tool as _tool
+
+
+rl_ros = _tool("rl_ros")
+
+
+@pytest.mark.parametrize("argv, what", [
+    (["rl.train", "--workers", "2", "--ray-address", "local"], "--ray-address with rl.evaluate only"),
+    (["nodes.take_snapshots", "--workers", "2"], "not with nodes.take_snapshots"),
+    (["rl.evaluate", "--workers", "0"], "WORKERS must be a positive integer"),
+])
+def test_settings_it_cannot_run_are_refused_before_anything_starts(argv, what, capsys) -> None:
+    assert rl_ros.main(argv) == 2
+    err = capsys.readouterr().err
+    assert what in err and "Traceback" not in err, err
+
+
+def test_ctrl_c_lets_the_module_finish_before_the_tool_returns(tmp_path: Path) -> None:
+    """The terminal's SIGINT reaches the tool and its module alike: the tool waits for the module, which here takes
+    a second to write its file (as rl.train writes its checkpoint), and returns the module's exit code."""
+    ready, saved = tmp_path / "ready", tmp_path / "saved"
+    module = textwrap.dedent(f"""
+        import sys, time
+        open({str(ready)!r}, "w").close()
+        try:
+            time.sleep(60)
+        except KeyboardInterrupt:
+            time.sleep(1.0)
+            open({str(saved)!r}, "w").write("checkpoint")
+            sys.exit(130)
+    """)
+    tool = textwrap.dedent(f"""
+        import sys
+        sys.path.insert(0, {str(ROOT / 'tests')!r})
+        from tool_loader import load_tool
+        sys.exit(load_tool("rl_ros").run_child([sys.executable, "-c", {module!r}], None))
+    """)
+    proc = subprocess.Popen([sys.executable, "-c", tool], start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60.0
+        while not ready.exists() and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.05)
+        assert ready.exists(), f"the module did not start (tool exit code {proc.poll()})"
+        os.killpg(proc.pid, signal.SIGINT)  # as Ctrl-C: the whole foreground process group
+        assert proc.wait(timeout=60) == 130
+        assert saved.read_text() == "checkpoint"
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
