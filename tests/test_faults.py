@@ -199,7 +199,7 @@ def test_unusable_unet_weights_refuse_the_mission(tmp_path: Path, capsys, monkey
 def test_an_unknown_unet_refuses_the_mission_naming_the_shipped_ones(tmp_path: Path, capsys) -> None:
     s = _refused(tmp_path, capsys, "--unet", "thesis65")
     assert s["done_reason"] == "bad_input:unet_weights" and s["unet"] == "thesis65", s
-    assert "no U-Net weights at thesis65" in s["fault"], s
+    assert "no U-Net weights at thesis65: no such shipped U-Net (shipped: small, thesis64)" in s["fault"], s
 
 
 def _agents_copy(tmp_path: Path, name: str) -> Path:

@@ -130,6 +130,10 @@ def test_unet_names_the_control_nodes_model_and_the_summarys(tmp_path: Path, mon
         with pytest.raises(_Launched) as launched:
             mission_tool.fly(mission_tool.parse(["--out", str(tmp_path), *argv]), tmp_path)
         assert f"unet:={name}" in launched.value.args[0], launched.value.args[0]
+    # a file is handed on as an absolute path: the nodes start in ROS_HOME, not in the caller's folder
+    monkeypatch.chdir(tmp_path)
+    assert mission_tool.parse(["--unet", "mine/u.pt"]).unet == str(tmp_path / "mine" / "u.pt")
+    assert mission_tool.parse(["--unet", "thesis64"]).unet == "thesis64"
     launch_file = ROOT / "catkin_ws" / "src" / "drone_ml_main" / "launch" / "mission.launch"
     for extra, name in (([], "small"), (["unet:=thesis64"], "thesis64")):
         params = subprocess.run(["roslaunch", "--dump-params", str(launch_file), *extra],

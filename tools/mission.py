@@ -75,6 +75,8 @@ def parse(argv: Optional[List[str]] = None) -> argparse.Namespace:
     parser.add_argument("--isolated", action="store_true",
                         help="for missions run side by side: ROS_HOME under OUT, no MAVLink links (no shared ports)")
     args = parser.parse_args(argv)
+    if Path(args.unet).suffix or "/" in args.unet:  # a file, not a shipped name: the nodes start in ROS_HOME
+        args.unet = str(Path(args.unet).resolve())
     errors = []
     if args.scenario not in SCENARIOS:
         errors.append(f"unknown SCENARIO '{args.scenario}' (use one of: {', '.join(SCENARIOS)})")

@@ -273,6 +273,18 @@ def test_ros_reset_sends_100_then_101_and_returns_the_scanned_state():
     assert info["scan_seq"] == info["reset_seq"] + 1
 
 
+def test_ros_resets_without_a_seed_name_a_new_layout_each_as_the_fast_env_draws_one():
+    """A training run seeds its environments once (SB3's first reset); every later reset must still get a new
+    layout, not the last seed left in RL_scenario_seed (the control node keeps using a parameter once set)."""
+    link = rospy_fake_link()
+    env = RosTargetEnv(link=link)
+    named = [env.reset(seed=5)[1]["scenario_seed"]] + [env.reset()[1]["scenario_seed"] for _ in range(3)]
+    assert named[0] == 5 and len(set(named)) == 4, named
+    assert link.bus.params["RL_scenario_seed"] == named[-1]  # type: ignore[attr-defined]
+    again = RosTargetEnv(link=rospy_fake_link())
+    assert [again.reset(seed=5)[1]["scenario_seed"]] + [again.reset()[1]["scenario_seed"] for _ in range(3)] == named
+
+
 # --- rewards and episode rules (tables 5.3 / 5.4) -------------------------------------------------------------------
 
 def test_rules_from_the_yaml_are_table_5_4():

@@ -85,26 +85,29 @@ def test_evaluation_writes_json_table_and_figures(trained, tmp_path):
 
 # --- checkpoints: a long run survives a stop -------------------------------------------------------------------
 
-class _StopAt:
-    """Fast environments whose n-th reset (over all of them) raises ``error``: a run stopped from outside."""
+class _Envs:
+    """Fast environments that record every reset's layout seed and whose ``stop_at``-th reset (over all of them,
+    None: never) raises ``error``: a run stopped from outside."""
 
-    def __init__(self, monkeypatch, n: int, error: BaseException) -> None:
+    def __init__(self, monkeypatch, stop_at=None, error: BaseException = KeyboardInterrupt()) -> None:
         from stable_baselines3.common.env_util import make_vec_env
         from stable_baselines3.common.vec_env import DummyVecEnv
 
         from drone_ml_main.rl import train as train_module
 
-        resets = [0]
+        self.layouts = []
+        envs = self
 
-        class Stopping(FastTargetEnv):
+        class Recording(FastTargetEnv):
             def reset(self, **kwargs):
-                resets[0] += 1
-                if resets[0] == n:
+                if stop_at is not None and len(envs.layouts) + 1 == stop_at:
                     raise error
-                return super().reset(**kwargs)
+                obs, info = super().reset(**kwargs)
+                envs.layouts.append(info["scenario_seed"])
+                return obs, info
 
         def make(env, n_envs, seed, nsteps, scenario, factory, masters):
-            return make_vec_env(Stopping, n_envs=n_envs, seed=seed, vec_env_cls=DummyVecEnv,
+            return make_vec_env(Recording, n_envs=n_envs, seed=seed, vec_env_cls=DummyVecEnv,
                                 env_kwargs={"nsteps": nsteps, "scenario": scenario})
 
         monkeypatch.setattr(train_module, "_make_env", make)
@@ -115,37 +118,53 @@ def _dqn(tmp_path, **kwargs):
                  log_dir=tmp_path / "logs", progress=False, seed=1, checkpoint_every=4, **kwargs)
 
 
-def test_a_stopped_run_leaves_a_checkpoint_and_resume_finishes_it(tmp_path, monkeypatch):
+def _latest(tmp_path):
+    return tmp_path / "dqn_checkpoint" / json.loads((tmp_path / "dqn_checkpoint" / "latest.json").read_text())[
+        "checkpoint"]
+
+
+def _log(tmp_path):
+    return [json.loads(line) for line in (tmp_path / "logs" / "dqn_thesis_episodes.jsonl").read_text().splitlines()]
+
+
+def test_a_stopped_run_leaves_a_checkpoint_and_resume_finishes_it_on_new_layouts(tmp_path, monkeypatch):
     from drone_ml_main.rl.train import TrainingStopped
 
     with monkeypatch.context() as patched:
-        _StopAt(patched, 8, KeyboardInterrupt())  # the 8th reset: after 7 episodes, inside the 7th's last step
-        with pytest.raises(TrainingStopped, match="after 6 episodes .KeyboardInterrupt.; checkpoint .*ep000006"):
+        first = _Envs(patched, stop_at=8)  # the 8th reset: after 7 episodes, inside the 7th's last step
+        with pytest.raises(TrainingStopped, match="after 6 episodes .KeyboardInterrupt.; checkpoint .*ep000006_002"):
             _dqn(tmp_path)
-    state = json.loads((tmp_path / "dqn_checkpoint" / "ep000006" / "state.json").read_text())
-    assert state["episodes_done"] == 6 and len(state["records"]) == 6 and state["train_wall_s"] > 0, state
-    assert (tmp_path / "dqn_checkpoint" / "ep000006" / "replay_buffer.pkl").is_file()
-    assert not (tmp_path / "dqn_checkpoint" / "ep000004").exists()  # the periodic one, superseded
+    folder = _latest(tmp_path)
+    state = json.loads((folder / "state.json").read_text())
+    assert folder.name == "ep000006_002" and state["episodes_done"] == 6 and len(state["records"]) == 6, state
+    assert (folder / "replay_buffer.pkl").is_file() and state["train_wall_s"] > 0
+    assert [p.name for p in (tmp_path / "dqn_checkpoint").glob("ep*")] == [folder.name]  # ep000004_001 superseded
     assert not (tmp_path / "dqn.zip").exists()                       # no agent until the run is finished
-    logged = [json.loads(line) for line in (tmp_path / "logs" / "dqn_thesis_episodes.jsonl").read_text().splitlines()]
-    assert [r["episode"] for r in logged] == list(range(6))          # the log was kept, to the stop
-    result = _dqn(tmp_path, resume=True)
+    assert [r["episode"] for r in _log(tmp_path)] == list(range(6))  # the log was kept, to the stop
+    with monkeypatch.context() as patched:
+        second = _Envs(patched)
+        result = _dqn(tmp_path, resume=True)
     assert result.episodes == 12 and (tmp_path / "dqn.zip").is_file() and not (tmp_path / "dqn_checkpoint").exists()
-    logged = [json.loads(line) for line in (tmp_path / "logs" / "dqn_thesis_episodes.jsonl").read_text().splitlines()]
+    assert not set(second.layouts) & set(first.layouts), (first.layouts, second.layouts)  # new layouts, not again
+    logged = _log(tmp_path)
     assert [r["episode"] for r in logged] == list(range(12)) and logged[:6] == state["records"]
     meta = json.loads((tmp_path / "dqn.json").read_text())
-    assert meta["episodes"] == 12 and meta["train_wall_s"] > state["train_wall_s"]
+    assert meta["episodes"] == 12 and meta["train_wall_s"] > state["train_wall_s"] and meta["resumed_at_episodes"] == [6]
 
 
-def test_a_crash_keeps_the_last_periodic_checkpoint_and_resume_checks_the_settings(tmp_path, monkeypatch):
+def test_a_crash_keeps_the_run_and_a_fresh_start_over_it_is_refused(tmp_path, monkeypatch):
     from drone_ml_main.rl.checkpoint import CheckpointError
+    from drone_ml_main.rl.train import TrainingCrashed
 
     with monkeypatch.context() as patched:
-        _StopAt(patched, 11, RuntimeError("simulated crash"))  # not a stop: no checkpoint of its own
-        with pytest.raises(RuntimeError, match="simulated crash"):
+        _Envs(patched, stop_at=11, error=RuntimeError("simulated crash"))
+        with pytest.raises(TrainingCrashed, match="after 9 episodes .RuntimeError: simulated crash.") as crashed:
             _dqn(tmp_path)
-    latest = json.loads((tmp_path / "dqn_checkpoint" / "latest.json").read_text())
-    assert latest == {"checkpoint": "ep000008"}, latest
+    assert isinstance(crashed.value.__cause__, RuntimeError)
+    assert _latest(tmp_path).name == "ep000009_003"  # periodic saves 4 and 8, then the crash's
+    with pytest.raises(CheckpointError, match="a stopped run's checkpoint is in .*: continue it with --resume"):
+        _dqn(tmp_path)
+    assert len(_log(tmp_path)) == 9  # the refused fresh start touched nothing
     with pytest.raises(CheckpointError, match=r"other settings: seed 1 \(now 2\)"):
         train("dqn_thesis", episodes=12, timesteps=400, out=tmp_path / "dqn.zip", tensorboard_dir=None,
               log_dir=tmp_path / "logs", progress=False, seed=2, resume=True)

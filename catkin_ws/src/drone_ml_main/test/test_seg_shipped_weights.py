@@ -69,6 +69,7 @@ def test_names_files_and_the_default() -> None:
     assert train_command(SHIPPED_MODELS["thesis64"].path) == "make train-segmentation UNET=thesis64"
     assert str(default_report_path("small")) == "runs/segmentation_eval.json"
     assert str(default_report_path("thesis64")) == "runs/segmentation_eval_thesis64.json"
+    assert str(default_report_path("/tmp/thesis64.pt")) == "runs/segmentation_eval_file_thesis64.json"
 
 
 def test_fresh_frames_are_from_unseen_scenes(fresh: Tuple[List[np.ndarray], List[np.ndarray], dict]) -> None:

@@ -11,7 +11,7 @@ uninterrupted one to the digit.
 Layout, next to the agent's zip ``<dir>/<stem>.zip``::
 
     <dir>/<stem>_checkpoint/latest.json        names the newest complete checkpoint (written last, atomically)
-    <dir>/<stem>_checkpoint/ep000150/model.zip, replay_buffer.pkl, state.json
+    <dir>/<stem>_checkpoint/ep000150_002/model.zip, replay_buffer.pkl, state.json   (episodes done, save number)
 
 A checkpoint folder is complete before ``latest.json`` names it, so a stop while one is written leaves the
 previous one in use; older folders are removed once the new one is named.
@@ -53,18 +53,32 @@ class TrainingCheckpoint:
         folder. ``state`` must hold ``episodes_done``; it is stored with the format tag."""
         from drone_ml_main.rl.train import save_model_atomic
 
-        folder = self.folder / f"ep{int(state['episodes_done']):06d}"
+        # a folder of its own, even for the same episode count (a stop right after a periodic save): the one
+        # latest.json names is never written into
+        number = self._last_save_number() + 1
+        folder = self.folder / f"ep{int(state['episodes_done']):06d}_{number:03d}"
+        shutil.rmtree(folder, ignore_errors=True)  # a save cut short under this very name (never the named one)
         save_model_atomic(model, folder / "model.zip")
         if hasattr(model, "save_replay_buffer") and getattr(model, "replay_buffer", None) is not None:
             buffer = io.BytesIO()
             model.save_replay_buffer(buffer)
             atomic_write_bytes(folder / "replay_buffer.pkl", buffer.getvalue())
         atomic_write_json(folder / "state.json", dict(state, format=CHECKPOINT_FORMAT))
-        atomic_write_json(self.folder / LATEST, {"checkpoint": folder.name})
+        atomic_write_json(self.folder / LATEST, {"checkpoint": folder.name, "save": number})
         for old in self.folder.glob("ep*"):
             if old.is_dir() and old.name != folder.name:
                 shutil.rmtree(old, ignore_errors=True)
         return folder
+
+    def _last_save_number(self) -> int:
+        try:
+            return int(json.loads((self.folder / LATEST).read_text())["save"])
+        except (OSError, ValueError, KeyError, TypeError):
+            return 0
+
+    def exists(self) -> bool:
+        """Whether a checkpoint (complete or not) is there."""
+        return (self.folder / LATEST).exists() or any(self.folder.glob("ep*"))
 
     def latest(self) -> Path:
         """The newest complete checkpoint's folder; CheckpointError when there is none or it is damaged."""

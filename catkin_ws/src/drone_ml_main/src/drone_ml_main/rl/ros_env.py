@@ -22,10 +22,11 @@ agrees with the status (as many reached rows as ``targets_reached``).
 
 The node is reached through a :class:`ControlNodeLink` (thread-safe mailbox). :func:`connect_rospy` wires one to
 rospy publishers and subscribers; tests inject fake publisher / subscriber factories or drive the link directly,
-so no ROS master is needed. The scenario seed belongs to the control node: ``reset(seed=...)`` only seeds this
-environment's ``np_random``; when a seed is given and the link has a scenario-seed setter (:func:`connect_rospy`:
-the ROS parameter ``RL_scenario_seed``), it is set before action 100 so a control node that reads it on reset
-draws the same scenario for the same seed (how rl.evaluate gives every policy the same episodes).
+so no ROS master is needed. The layout belongs to the control node; every reset names it through the link's
+scenario-seed setter (:func:`connect_rospy`: the ROS parameter ``RL_scenario_seed``) before action 100: the seed
+given to ``reset(seed=...)`` (how rl.evaluate gives every policy the same episodes), else one drawn from the
+environment's ``np_random`` (training: a new layout every episode, as the fast environment draws one). The reset's
+info carries it as ``scenario_seed``.
 """
 from __future__ import annotations
 
@@ -347,8 +348,12 @@ class RosTargetEnv(gym.Env):
         logged warning, when none arrives within state_timeout_s).
         """
         super().reset(seed=seed)
-        if seed is not None and self.link.set_scenario_seed is not None:
-            self.link.set_scenario_seed(int(seed))
+        # Every reset names its layout: the given seed (rl.evaluate: the same episodes for every policy), else one
+        # drawn from np_random as the fast environment draws its own (a training run's layouts all differ; left
+        # unset, the control node would keep the last one named: the whole run on one layout)
+        scenario_seed = int(seed) if seed is not None else int(self.np_random.integers(0, 2 ** 31 - 1))
+        if self.link.set_scenario_seed is not None:
+            self.link.set_scenario_seed(scenario_seed)
         reset_status = self.link.request(protocol.ACTION_RESET, {protocol.RESULT_RESET_DONE}, self.reset_timeout_s)
         scan_status = self.link.request(protocol.ACTION_SCAN, {protocol.RESULT_SCAN_DONE}, self.reset_timeout_s)
         self._obs = self.link.wait_state(_is_scanned_state, self.state_timeout_s)
@@ -358,7 +363,7 @@ class RosTargetEnv(gym.Env):
         self._reset_once = True
         self._t_reset = reset_status.t
         return self._obs.copy(), {"reset_seq": reset_status.seq, "scan_seq": scan_status.seq,
-                                  "t_episode": scan_status.t_episode}
+                                  "t_episode": scan_status.t_episode, "scenario_seed": scenario_seed}
 
     def step(self, action: Any) -> Tuple[np.ndarray, float, bool, bool, Dict[str, Any]]:
         """Publish ``action`` (0..4), wait for its status, score it with rl.rewards (table 5.4)."""

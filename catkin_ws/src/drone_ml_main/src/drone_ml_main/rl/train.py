@@ -45,7 +45,7 @@ from tqdm import tqdm
 
 from drone_ml_main import params as _params
 from drone_ml_main.atomic_io import atomic_write_bytes, atomic_write_json
-from drone_ml_main.rl.checkpoint import TrainingCheckpoint, check_settings, episodes_done
+from drone_ml_main.rl.checkpoint import CheckpointError, TrainingCheckpoint, check_settings, episodes_done
 from drone_ml_main.rl.policies import DEFAULT_AGENTS_DIR, TargetFeatures
 
 
@@ -169,6 +169,7 @@ class EpisodeLogCallback(BaseCallback):
         self.records: List[EpisodeRecord] = list(records)
         self.checkpoint = checkpoint
         self.checkpoint_every = int(checkpoint_every)
+        self._checkpoint_due = False
         self._current: List[List[float]] = []
         self._file: Optional[TextIO] = None
         self._bar: Optional[tqdm] = None
@@ -185,10 +186,13 @@ class EpisodeLogCallback(BaseCallback):
                          disable=not self.progress, dynamic_ncols=True)
 
     def _on_step(self) -> bool:
+        if self._checkpoint_due:  # SB3 stores a step's transitions after this callback: now the buffer holds them
+            self._save_checkpoint()
         rewards = np.asarray(self.locals["rewards"], dtype=np.float64).reshape(-1)
         dones = np.asarray(self.locals["dones"], dtype=bool).reshape(-1)
         infos: Sequence[Dict[str, Any]] = self.locals["infos"]
         finished = 0
+        before = len(self.records)
         for i, (reward, done) in enumerate(zip(rewards, dones)):
             self._current[i].append(float(reward))
             if done:
@@ -205,11 +209,9 @@ class EpisodeLogCallback(BaseCallback):
                 self.logger.record_mean("episode/success", float(record.success))
                 self._current[i] = []
                 finished += 1
-                if self.checkpoint is not None and self.checkpoint_every and \
-                        len(self.records) % self.checkpoint_every == 0:
-                    if self._file is not None:
-                        self._file.flush()
-                    self.checkpoint(self.records)
+        if self.checkpoint is not None and self.checkpoint_every and \
+                before // self.checkpoint_every != len(self.records) // self.checkpoint_every:
+            self._checkpoint_due = True
         if self._bar is not None:
             self._bar.update(finished if self.unit == "episodes" else len(dones))
             if finished and self.records:
@@ -217,6 +219,12 @@ class EpisodeLogCallback(BaseCallback):
                 self._bar.set_postfix(reward=f"{np.mean([r.reward for r in recent]):.1f}",
                                       success=f"{np.mean([r.success for r in recent]):.2f}", refresh=False)
         return self.max_episodes is None or len(self.records) < self.max_episodes
+
+    def _save_checkpoint(self) -> None:
+        self._checkpoint_due = False
+        if self._file is not None:
+            self._file.flush()
+        self.checkpoint(self.records)  # type: ignore[misc]
 
     def _on_training_end(self) -> None:
         if self._bar is not None:
@@ -355,6 +363,9 @@ def train(agent: str, env: str = "fast", seed: int = 0, episodes: Optional[int] 
     checkpoints = TrainingCheckpoint(model_path)
     settings = {"agent": agent, "env": env, "seed": seed, "episodes": episodes, "timesteps": timesteps,
                 "n_envs": n_envs, "nsteps": nsteps, "scenario": scenario}
+    if not resume and checkpoints.exists():
+        raise CheckpointError(f"a stopped run's checkpoint is in {checkpoints.folder}: continue it with --resume "
+                              f"(make train-rl ... RESUME=1), or remove that folder to start anew")
     state = _resume_state(checkpoints, settings) if resume else None
     done = episodes_done(state)
     # a resumed run's environments draw new layouts: seeded past the episodes already played (rl.checkpoint)
@@ -362,6 +373,7 @@ def train(agent: str, env: str = "fast", seed: int = 0, episodes: Optional[int] 
     tb = str(tensorboard_dir) if tensorboard_dir is not None else None
     if state is not None:
         model: Any = checkpoints.load_model(algorithm_cls, vec_env, tensorboard_log=tb)
+        model.set_random_seed(seed + done)  # load() seeded the envs with the stored seed again
     else:
         model = algorithm_cls("MlpPolicy", vec_env, seed=seed, tensorboard_log=tb, verbose=0, device="cpu", **hyper)
     log_path = Path(log_dir) / f"{agent}{'' if env == 'fast' else '_ros'}_episodes.jsonl" if log_dir is not None \
@@ -374,25 +386,34 @@ def train(agent: str, env: str = "fast", seed: int = 0, episodes: Optional[int] 
     wall_before = float(state["train_wall_s"]) if state is not None else 0.0
     start = time.perf_counter()
 
+    resumed_at = list(state.get("resumed_at", [])) + [done] if state is not None else []
+
     def save_checkpoint(records: List[EpisodeRecord]) -> Path:
-        return checkpoints.save(model, dict(settings, episodes_done=len(records),
+        return checkpoints.save(model, dict(settings, episodes_done=len(records), resumed_at=resumed_at,
                                             train_wall_s=wall_before + time.perf_counter() - start,
                                             records=[r.to_json() for r in records]))
 
     records0 = [EpisodeRecord(**r) for r in state["records"]] if state is not None else []
     callback = EpisodeLogCallback(log_path, max_episodes=episodes, total=bar_total, unit=unit, progress=progress,
                                   records=records0, checkpoint=save_checkpoint, checkpoint_every=every)
+    remaining = max(timesteps - model.num_timesteps, 0)
+    if episodes and state is not None:  # the steps of the episodes cut short by the stop do not count
+        remaining = max(remaining, (episodes - done) * nsteps)
     try:
-        model.learn(total_timesteps=max(timesteps - model.num_timesteps, 0), callback=callback, tb_log_name=agent,
-                    progress_bar=False, reset_num_timesteps=state is None)
+        model.learn(total_timesteps=remaining, callback=callback, tb_log_name=agent, progress_bar=False,
+                    reset_num_timesteps=state is None)
     except _STOPS as exc:
         raise _stopped(exc, callback, save_checkpoint, vec_env) from None
+    except Exception as exc:  # a bug or a protocol error: the run so far is kept all the same
+        folder = save_checkpoint(callback.records)
+        callback._on_training_end()
+        raise TrainingCrashed(f"training crashed after {len(callback.records)} episodes ({type(exc).__name__}: "
+                              f"{exc}); checkpoint {folder}: --resume continues it once the cause is fixed") from exc
     wall = wall_before + time.perf_counter() - start
-    vec_env.close()
-
-    save_model_atomic(model, model_path)
-    meta_path = _write_metadata(model, model_path, callback.records, settings, algorithm_cls.__name__, hyper,
-                                ros_masters, wall)
+    save_model_atomic(model, model_path)  # first: a worker that fails to close must not cost the agent
+    _close_quietly(vec_env)
+    meta_path = _write_metadata(model, model_path, callback.records, dict(settings, resumed_at=resumed_at),
+                                algorithm_cls.__name__, hyper, ros_masters, wall)
     checkpoints.remove()  # the finished agent replaces them
     records = callback.records
     return TrainResult(agent=agent, env=env, model_path=model_path, metadata_path=meta_path, log_path=log_path,
@@ -404,6 +425,17 @@ def train(agent: str, env: str = "fast", seed: int = 0, episodes: Optional[int] 
 class TrainingStopped(RuntimeError):
     """A training run stopped before its end (Ctrl-C, a simulator or an environment worker gone); the message says
     after how many episodes, why, and which checkpoint ``--resume`` continues from."""
+
+
+class TrainingCrashed(RuntimeError):
+    """A training run that raised something else (chained as the cause); its checkpoint is named, as for a stop."""
+
+
+def _close_quietly(vec_env: VecEnv) -> None:
+    try:
+        vec_env.close()
+    except (OSError, EOFError, AttributeError):  # workers already gone (the same Ctrl-C, a dead simulator)
+        pass
 
 
 # What stops a run from outside: Ctrl-C, the environment workers or simulators it talks to going away (EOFError,
@@ -418,10 +450,7 @@ def _stopped(exc: BaseException, callback: EpisodeLogCallback, save: Callable[[L
     transitions stay in the replay buffer)."""
     folder = save(callback.records)
     callback._on_training_end()  # close the log and the bar: SB3 skips it when learn() raises
-    try:
-        vec_env.close()
-    except (OSError, EOFError, AttributeError):  # workers already gone with the same Ctrl-C
-        pass
+    _close_quietly(vec_env)
     reason = type(exc).__name__ + (f": {exc}" if str(exc) else "")
     return TrainingStopped(f"training stopped after {len(callback.records)} episodes ({reason}); checkpoint "
                            f"{folder}: the same command with --resume continues it")
@@ -444,7 +473,7 @@ def _write_metadata(model: Any, model_path: Path, records: Sequence[EpisodeRecor
         "agent": settings["agent"], "algorithm": algorithm, "env": env, "scenario": settings["scenario"],
         "seed": settings["seed"], "nsteps": settings["nsteps"], "n_envs": settings["n_envs"],
         "simulators": len(ros_masters) or (1 if env == "ros" else 0),
-        "episodes": len(records), "timesteps": int(model.num_timesteps),
+        "episodes": len(records), "timesteps": int(model.num_timesteps), "resumed_at_episodes": settings["resumed_at"],
         "train_wall_s": wall, "hyperparameters": _jsonable(hyper), "versions": _versions(),
         "travel_model_source": load_travel_model().source if env == "fast" else None,
         "mean_reward_last_100": float(np.mean([r.reward for r in records[-100:]])) if records else None,

@@ -75,11 +75,11 @@ BARS: Tuple[Tuple[str, float, bool], ...] = (
 
 def default_report_path(model: PathLike) -> Path:
     """runs/segmentation_eval.json for the default U-Net, runs/segmentation_eval_NAME.json for another shipped one,
-    runs/segmentation_eval_STEM.json for any other checkpoint file."""
+    runs/segmentation_eval_file_STEM.json for any other checkpoint file."""
     name = checkpoint_name(model)
     if name == DEFAULT_MODEL_NAME:
         return DEFAULT_REPORT_PATH
-    tag = name if name in SHIPPED_MODELS else Path(name).stem
+    tag = name if name in SHIPPED_MODELS else f"file_{Path(name).stem}"  # never a shipped one's report
     return DEFAULT_REPORT_PATH.with_name(f"{DEFAULT_REPORT_PATH.stem}_{tag}.json")
 
 
@@ -238,7 +238,8 @@ def evaluate_model(model_path: Optional[PathLike] = None, data_dir: PathLike = D
                             threads=threads)
     report["ms_per_frame_nchw"] = plain["ms_per_frame"]
     if beside:
-        report["latency_beside"] = latency_beside([model_file, *beside], images, threads=threads)
+        report["latency_beside"] = latency_beside([model_file, *beside], images,
+                                                  calls=max(latency_calls, MIN_LATENCY_FRAMES), threads=threads)
 
     test_seeds = _scene_seeds(test_manifest, "test")
     train_data = meta.get("data_dir")

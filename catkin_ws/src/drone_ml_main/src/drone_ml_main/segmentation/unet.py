@@ -280,7 +280,12 @@ def _check_readable(target: Path) -> None:
         with open(target, "rb") as f:
             f.read(1)
     except (FileNotFoundError, NotADirectoryError):
-        train = f"`{train_command(target)}`, or segmentation_model/model/train_model.py --out {target}"
+        if not target.suffix and str(target) == target.name:  # a bare word: a mistyped shipped name
+            raise FileNotFoundError(f"no U-Net weights at {target}: no such shipped U-Net (shipped: "
+                                    f"{', '.join(SHIPPED_MODELS)}) and no such file") from None
+        name = checkpoint_name(target)
+        train = f"`{train_command(target)}`" if name in SHIPPED_MODELS else \
+            f"segmentation_model/model/train_model.py --out {target}"
         raise FileNotFoundError(f"no U-Net weights at {target}: train the segmentation model first ({train})") from None
     except IsADirectoryError:
         raise CheckpointError(f"{target} is a folder, not a U-Net weights file") from None
