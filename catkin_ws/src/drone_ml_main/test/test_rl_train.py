@@ -149,7 +149,8 @@ def test_a_stopped_run_leaves_a_checkpoint_and_resume_finishes_it_on_new_layouts
     logged = _log(tmp_path)
     assert [r["episode"] for r in logged] == list(range(12)) and logged[:6] == state["records"]
     meta = json.loads((tmp_path / "dqn.json").read_text())
-    assert meta["episodes"] == 12 and meta["train_wall_s"] > state["train_wall_s"] and meta["resumed_at_episodes"] == [6]
+    assert meta["episodes"] == 12 and meta["train_wall_s"] > state["train_wall_s"], meta
+    assert meta["resumed_at_episodes"] == [6], meta
 
 
 def test_a_crash_keeps_the_run_and_a_fresh_start_over_it_is_refused(tmp_path, monkeypatch):
