@@ -127,6 +127,9 @@ def test_mission_rviz_config():
                                                                  "/depth_camera_downward/depth/points"}
     assert all(not d["Unreliable"] for d in by_class["rviz/PointCloud2"])  # rospy publishers are TCP only
     assert by_class["rviz/MarkerArray"][0]["Marker Topic"] == "/mission_markers"
+    # the demo's view shows the drone (the Iris URDF the simulator launch loads) and the terrain and trees
+    assert [d["Robot Description"] for d in by_class["rviz/RobotModel"]] == ["robot_description"]
+    assert "/scene_markers/scene" in [d["Marker Topic"] for d in by_class["rviz/MarkerArray"]]
     assert by_class["rviz/Path"][0]["Topic"] == "/mission_path"
     assert by_class["rviz/TF"][0]["Frames"]["All Enabled"] is True
     assert all(d["Enabled"] for d in displays.values())
