@@ -78,13 +78,13 @@ train-segmentation-thesis: setup ## the thesis's settings (table 3.1, one look, 
 eval-segmentation: setup ## IoU, dice, pixel accuracy, object recall, ms/frame on held-out scenes (UNET= BESIDE=) -> runs/segmentation_eval*.json
 	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.segmentation.evaluate --model $(UNET) $(if $(BESIDE),--beside $(BESIDE))
 
-train-rl: setup ## train an RL target-order agent (AGENT=dqn_thesis|rl; ENV=ros: in the simulator, WORKERS= of them; RESUME=1 continues a stopped run)
-	@$(ROS_ENV) && $(if $(filter ros,$(ENV)),$(VENV_PY) tools/rl_ros.py rl.train $(if $(WORKERS),--workers $(WORKERS)) \
+train-rl: setup ## train an RL target-order agent (AGENT=dqn_thesis|rl; ENV=ros: in the simulator, WORKERS= of them, UNET=; RESUME=1 continues a stopped run)
+	@$(ROS_ENV) && $(if $(filter ros,$(ENV)),$(VENV_PY) tools/rl_ros.py rl.train --unet $(UNET) $(if $(WORKERS),--workers $(WORKERS)) \
 		--env ros,$(VENV_PY) -m drone_ml_main.rl.train) --agent $(AGENT) $(if $(EPISODES),--episodes $(EPISODES)) \
 		$(if $(filter 1 true,$(RESUME)),--resume)
 
-eval-rl: setup ## nearest/optimal/rl/dqn_thesis, same episodes (ENV=fast|ros EPISODES=N; ros: WORKERS= RAY_ADDRESS=)
-	@$(ROS_ENV) && $(if $(filter ros,$(ENV)),$(VENV_PY) tools/rl_ros.py rl.evaluate \
+eval-rl: setup ## nearest/optimal/rl/dqn_thesis, same episodes (ENV=fast|ros EPISODES=N; ros: WORKERS= RAY_ADDRESS= UNET=)
+	@$(ROS_ENV) && $(if $(filter ros,$(ENV)),$(VENV_PY) tools/rl_ros.py rl.evaluate --unet $(UNET) \
 		$(if $(WORKERS),--workers $(WORKERS)) $(if $(RAY_ADDRESS),--ray-address $(RAY_ADDRESS)), \
 		$(VENV_PY) -m drone_ml_main.rl.evaluate) --env $(ENV) $(if $(EPISODES),--episodes $(EPISODES)) $(if $(POLICIES),--policies $(POLICIES))
 

@@ -62,3 +62,18 @@ def test_ctrl_c_lets_the_module_finish_before_the_tool_returns(tmp_path: Path) -
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
+
+
+def test_unet_reaches_every_simulators_launch(monkeypatch, tmp_path: Path) -> None:
+    """--unet (make eval-rl / train-rl ENV=ros UNET=) goes to rl_ros_env.launch as unet:=, a file as an absolute
+    path (the control node starts in its ROS_HOME)."""
+    seen = []
+    monkeypatch.setattr(rl_ros, "run_module", lambda module, args, log, launch_args=(), ros_home=None:
+                        seen.append(list(launch_args)) or 0)
+    monkeypatch.setattr(rl_ros, "run_with_simulators", lambda module, args, workers, launch_args=():
+                        seen.append(list(launch_args)) or 0)
+    monkeypatch.chdir(tmp_path)
+    assert rl_ros.main(["rl.evaluate", "--env", "ros", "--unet", "thesis64"]) == 0
+    assert rl_ros.main(["rl.train", "--env", "ros", "--workers", "2", "--unet", "mine/u.pt"]) == 0
+    assert rl_ros.main(["rl.evaluate", "--env", "ros"]) == 0
+    assert seen == [["unet:=thesis64"], [f"unet:={tmp_path / 'mine' / 'u.pt'}"], []], seen

@@ -22,6 +22,9 @@ With rl.train or nodes.start_RL_learning, ``--workers N`` starts N simulators (e
 MAVLink) and trains on all of them at once: the module gets ``--ros-masters`` and runs one RosTargetEnv per
 simulator in SubprocVecEnv worker processes (rl.train). Stopped with Ctrl-C, the module gets the time to write its
 checkpoint before the simulators stop: ``--resume`` continues the run (``make train-rl ... RESUME=1``).
+
+``--unet NAME|FILE`` (``make eval-rl|train-rl ENV=ros UNET=``) gives every simulator's control node that U-Net
+(rl_ros_env.launch ``unet:=``; default: the shipped ``small``).
 """
 from __future__ import annotations
 
@@ -64,15 +67,16 @@ def run_module(module: str, args: Sequence[str], log: Path, launch_args: Sequenc
         return run_child([sys.executable, "-m", f"drone_ml_main.{module}", *args], launch.env)
 
 
-def run_with_simulators(module: str, args: Sequence[str], workers: int) -> int:
-    """`python -m drone_ml_main.<module> ARGS --ros-masters URI,...` with ``workers`` simulators up; its exit
-    code (1 when a control node does not come up)."""
+def run_with_simulators(module: str, args: Sequence[str], workers: int, launch_args: Sequence[str] = ()) -> int:
+    """`python -m drone_ml_main.<module> ARGS --ros-masters URI,...` with ``workers`` simulators up (rl_ros_env.launch
+    with ``launch_args``); its exit code (1 when a control node does not come up)."""
     with contextlib.ExitStack() as stack:
         launches = []
         for i in range(workers):
             folder = SHARDS_DIR / f"train_sim_{i}"
-            launches.append(stack.enter_context(RosLaunch(LAUNCH + ["mavlink:=false"], log_path=folder / "launch.log",
-                                                          ros_home=folder / "ros_home")))
+            launch = RosLaunch(LAUNCH + ["mavlink:=false", *launch_args], log_path=folder / "launch.log",
+                               ros_home=folder / "ros_home")
+            launches.append(stack.enter_context(launch))
         for i, launch in enumerate(launches):
             if not wait_for_master_topic(launch.env, resolve(protocol.DEBUG_TOPIC), UP_TIMEOUT_S):
                 print(f"rl_ros: simulator {i}'s control node did not come up; see {launch.log_path}", file=sys.stderr)
@@ -80,6 +84,12 @@ def run_with_simulators(module: str, args: Sequence[str], workers: int) -> int:
         masters = ",".join(launch.env["ROS_MASTER_URI"] for launch in launches)
         command = [sys.executable, "-m", f"drone_ml_main.{module}", *args, "--ros-masters", masters]
         return run_child(command, launches[0].env)
+
+
+def unet_arg(unet: str) -> str:
+    """The control nodes' U-Net for rl_ros_env.launch: a shipped name as it is, a file as an absolute path (the
+    nodes start in their ROS_HOME)."""
+    return str(Path(unet).resolve()) if Path(unet).suffix or "/" in unet else unet
 
 
 def run_child(command: Sequence[str], env: Dict[str, str]) -> int:
@@ -96,7 +106,8 @@ def run_child(command: Sequence[str], env: Dict[str, str]) -> int:
             return child.wait()
 
 
-def evaluate_shard(first: int, count: int, policies: str, folder: str) -> Dict[str, Any]:
+def evaluate_shard(first: int, count: int, policies: str, folder: str,
+                   launch_args: Sequence[str] = ()) -> Dict[str, Any]:
     """Episodes ``first .. first + count - 1`` on a simulator of their own; the part's evaluation document (with
     ``success``, which the run pool's progress bar counts)."""
     out = Path(folder)
@@ -105,13 +116,14 @@ def evaluate_shard(first: int, count: int, policies: str, folder: str) -> Dict[s
     part = out / evaluate.default_out("ros").name
     args = ["--env", "ros", "--seed", str(first), "--episodes", str(count), "--policies", policies,
             "--out", str(part), "--figures", "", "--no-progress"]
-    code = run_module("rl.evaluate", args, out / "launch.log", ["mavlink:=false"], out / "ros_home")
+    code = run_module("rl.evaluate", args, out / "launch.log", ["mavlink:=false", *launch_args], out / "ros_home")
     if code != 0:
         raise RuntimeError(f"rl.evaluate exited {code} (see {out / 'launch.log'})")
     return dict(json.loads(part.read_text()), success=True)
 
 
-def evaluate_sharded(args: Sequence[str], workers: int, ray_address: Optional[str]) -> int:
+def evaluate_sharded(args: Sequence[str], workers: int, ray_address: Optional[str],
+                     launch_args: Sequence[str] = ()) -> int:
     """`rl.evaluate ARGS` over ``workers`` simulators (module docstring); its exit code."""
     from drone_ml_main.rl import evaluate
 
@@ -125,7 +137,8 @@ def evaluate_sharded(args: Sequence[str], workers: int, ray_address: Optional[st
     episodes = opts.episodes if opts.episodes is not None else evaluate.DEFAULT_EPISODES["ros"]
     shards = evaluate.shard_episodes(opts.seed, episodes, workers)
     runs = [run_pool.Run(f"seeds {first}-{first + n - 1}", evaluate_shard,
-                         (first, n, ",".join(names), str(SHARDS_DIR / f"shard_{first}"))) for first, n in shards]
+                         (first, n, ",".join(names), str(SHARDS_DIR / f"shard_{first}"), list(launch_args)))
+            for first, n in shards]
     parts, engine, wall = run_pool.run_all(runs, workers, ray_address, desc="shards")
     failed = [(run.name, part) for run, part in zip(runs, parts) if "failed_run" in part]
     for name, part in failed:
@@ -156,9 +169,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     p = argparse.ArgumentParser(add_help=False)
     p.add_argument("--workers", type=int, default=None)
     p.add_argument("--ray-address", default=None)
+    p.add_argument("--unet", default=None)
     pool, args = p.parse_known_args(rest)
+    launch_args = [f"unet:={unet_arg(pool.unet)}"] if pool.unet else []
     if pool.workers is None and pool.ray_address is None:
-        return run_module(module, args, SHARDS_DIR / "launch.log")
+        return run_module(module, args, SHARDS_DIR / "launch.log", launch_args)
     if module not in ("rl.evaluate", *TRAINERS) or (module in TRAINERS and pool.ray_address is not None):
         print(f"rl_ros: --workers works with rl.evaluate, {' and '.join(TRAINERS)}, --ray-address with rl.evaluate "
               f"only; not with {module}", file=sys.stderr)
@@ -166,8 +181,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     try:
         workers = run_pool.check_workers(pool.workers)
         if module in TRAINERS:
-            return run_with_simulators(module, args, workers)
-        return evaluate_sharded(args, workers, pool.ray_address)
+            return run_with_simulators(module, args, workers, launch_args)
+        return evaluate_sharded(args, workers, pool.ray_address, launch_args)
     except (run_pool.PoolError, ValueError, FileNotFoundError) as exc:  # bad settings: before anything runs
         print(f"rl_ros: {exc}", file=sys.stderr)
         return 2
