@@ -59,12 +59,15 @@ class BridgeFlightTest(MavrosTestBase):
         and its offboard-loss failsafe follows after COM_OF_LOSS_T (the refusal as mavros shows it), while the
         vehicle holds where it was instead of flying toward 1e9."""
         values = itertools.cycle((float("nan"), float("inf"), 1e9))
+        sent = [0]
+        dropped_before = rospy.get_param("/uav_sim_bridge/setpoints_dropped", 0)
 
         def send_bad():
             bad = PositionTarget(coordinate_frame=PositionTarget.FRAME_LOCAL_NED, type_mask=MASK_POSITION_YAW)
             bad.position.x, bad.position.y, bad.position.z = next(values), 0.0, 3.0
             bad.header.stamp = rospy.Time.now()
             self.setpoint_pub.publish(bad)
+            sent[0] += 1
 
         worst = [0.0]  # m, the largest distance from hold seen in any pose message
 
@@ -84,6 +87,9 @@ class BridgeFlightTest(MavrosTestBase):
             watch.unregister()
         self.assertTrue(self.state.armed, self.describe())
         self.assertLessEqual(worst[0], 0.1, f"moved {worst[0]:.3f} m: a bad setpoint obeyed; {self.describe()}")
+        # every one of them was refused, and counted: ~setpoints_dropped follows once a second of sim time
+        self.wait_for(lambda: rospy.get_param("/uav_sim_bridge/setpoints_dropped", 0) - dropped_before >= sent[0],
+                      10.0, f"~setpoints_dropped to count all {sent[0]} bad setpoints")
 
     def test_2_arming_refusals_and_force_disarm(self):
         # Not armable: OFFBOARD without a stream is refused, AUTO.LAND is not an armable mode.

@@ -35,6 +35,8 @@ ROS parameters (private):
                                  published a few ms of wall clock after its stamp); a child that dies or hangs is
                                  started again once, then the node renders in its own process (logged)
     ~start_paused (bool, false)  start with physics paused (/gazebo/unpause_physics starts it)
+    ~setpoints_dropped (int, set by the node) setpoints refused (NaN / inf, beyond the position limit, a frame
+                                 or type mask PX4 would not take), updated once a second of sim time when it changed
     ~gps_noise_sigma (float, 0)  m, horizontal GPS/estimator noise the FCU itself believes
     ~telemetry_rate (float, 50)  Hz (sim time) for pose, velocity, odom, imu, tf
     ~clock_rate (float, 100)     Hz (sim time) for /clock
@@ -205,6 +207,7 @@ class SimNode:
                                                       if spec.name in self.lockstep_cameras), default=math.inf))
         self._next_ahead_report = 0.0  # time.monotonic() of the next report of setpoints stamped ahead
         self._bad_setpoints = 0
+        self._bad_setpoints_reported = 0
         self._last_state_key: Optional[tuple] = None
         self._last_landed: Optional[int] = None
         self._last_mission_seq: Optional[Tuple[int, int]] = None
@@ -941,6 +944,9 @@ class SimNode:
                     self._publish_models(t)
             if self.lockstep:
                 self._report_lockstep_wall()
+            if self._bad_setpoints != self._bad_setpoints_reported:  # a master call only when it changed
+                self._bad_setpoints_reported = self._bad_setpoints
+                rospy.set_param(self._private("setpoints_dropped"), self._bad_setpoints_reported)
             self._next_slow += 1.0
         if self.cameras_on:
             for spec in self.sim.config.cameras:
