@@ -2,6 +2,9 @@
 <!-- Workspace-level entry point: `roslaunch launch/simulation.launch` from the repository root.
      The simulator with the commander node logging the DroneState; extra args pass through to the bridge. -->
 <launch>
+  <!-- The nodes listen on loopback only unless the shell sets ROS_IP (or ROS_HOSTNAME, which wins over it):
+       README, "Running on a network". -->
+  <env name="ROS_IP" value="$(optenv ROS_IP 127.0.0.1)"/>
   <arg name="rtf" default="1.0"/>
   <arg name="seed" default="0"/>
   <arg name="scenario" default="vineyard_row"/>

@@ -4,6 +4,9 @@
      uav<i>/base_link under world, and MAVLink instance i (ports offset by i as PX4 SITL's -i, system id i+1).
      README, "Two vehicles". -->
 <launch>
+  <!-- The nodes listen on loopback only unless the shell sets ROS_IP (or ROS_HOSTNAME, which wins over it):
+       README, "Running on a network". -->
+  <env name="ROS_IP" value="$(optenv ROS_IP 127.0.0.1)"/>
   <arg name="n" default="2" doc="number of vehicles"/>
   <arg name="x" default="0" doc="uav0's spawn x, m (uav i spawns spacing * i further along y)"/>
   <arg name="y" default="0" doc="uav0's spawn y, m"/>

@@ -5,6 +5,9 @@
      x and y, or include it from a parent launch file (drone_ml_main's mission.launch does, rviz:=false). README,
      "rviz: the drone and the scene"; the markers are in map, the FCU's local frame. -->
 <launch>
+  <!-- The nodes listen on loopback only unless the shell sets ROS_IP (or ROS_HOSTNAME, which wins over it):
+       README, "Running on a network". -->
+  <env name="ROS_IP" value="$(optenv ROS_IP 127.0.0.1)"/>
   <arg name="seed" default="0" doc="the simulator's world seed (terrain and trees)"/>
   <arg name="appearance" default="default" doc="the simulator's appearance preset (the terrain's colours)"/>
   <arg name="shadows" default="true" doc="the simulator's shadows (tree shadows in the terrain's colours)"/>
