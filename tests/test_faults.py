@@ -82,7 +82,19 @@ def _fly_and_hurt(tmp_path: Path, node: str, sig: int, *extra: str) -> Dict:
             os.kill(pid, signal.SIGCONT)  # let it be shut down like the others
         flight.join(timeout=120.0)
     assert not flight.is_alive(), "the mission did not end after its summary"
+    _assert_bag_readable(out / "mission.bag")
     return result
+
+
+def _assert_bag_readable(bag_path: Path) -> None:
+    """The recorder was stopped cleanly: the bag opens (indexed, not a .bag.active) and holds the flight so far."""
+    import rosbag
+
+    assert bag_path.exists() and not bag_path.with_name(bag_path.name + ".active").exists(), \
+        sorted(p.name for p in bag_path.parent.iterdir())
+    with rosbag.Bag(str(bag_path)) as bag:
+        poses = bag.get_message_count(topic_filters=["/mavros/local_position/pose"])
+    assert poses > 10, f"{bag_path}: {poses} pose messages"
 
 
 @pytest.mark.parametrize("node", ["actuate_RL_choice", "iris_follow_targets", "uav_sim_bridge"])
