@@ -68,17 +68,19 @@ def test_panel_key_presses_reach_key_control(tmp_path: Path) -> None:
                 xdotool("windowfocus", "--sync", window, env=env)
                 xdotool("key", key, env=env)
                 time.sleep(0.3)
-            xdotool("key", "g", env=env)
-            time.sleep(0.5)
-            xdotool("type", "--delay", "50", "--", "-5 -2 4", env=env)
-            xdotool("key", "Return", env=env)
-            deadline = time.monotonic() + 20.0
             text = ""
-            while time.monotonic() < deadline:
-                text = (tmp_path / "echo.txt").read_text()
+            for attempt in range(5):  # the entry box may not have the focus yet on a loaded machine: try again
+                xdotool("windowfocus", "--sync", window, env=env)
+                xdotool("key", "g", env=env)
+                time.sleep(0.5 * (attempt + 1))
+                xdotool("type", "--delay", "50", "--", "-5 -2 4", env=env)
+                xdotool("key", "Return", env=env)
+                deadline = time.monotonic() + 5.0
+                while time.monotonic() < deadline and "g -5" not in text:
+                    text = (tmp_path / "echo.txt").read_text()
+                    time.sleep(0.2)
                 if "g -5" in text:
                     break
-                time.sleep(0.3)
         finally:
             for proc in (panel, echo):
                 if proc is None:

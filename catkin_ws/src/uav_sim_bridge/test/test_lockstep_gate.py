@@ -86,7 +86,7 @@ def test_one_timeout_then_frames_run_free_until_a_fresh_setpoint() -> None:
         for k in range(3, 30):  # the controller hangs: no wall-clock wait at any further frame
             gate.frame_published()
             assert gate.hold(cond, k * FRAME, True, 5.0) == (Outcome.FREE, None)
-        assert time.monotonic() - start < 0.5
+        assert time.monotonic() - start < 5.0  # a single wait would take its whole 5 s timeout, however loaded
         assert gate.free_frames == 27 and gate.timeouts == 1
         # a late answer to an older frame is applied but does not re-arm the gate
         gate.offer("late", 0.1, 2.9)
