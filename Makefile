@@ -110,7 +110,7 @@ ablation: setup ## thesis mode, the default, and the default minus one switch ea
 benchmark: setup ## every speed/quality figure measured in one run -> runs/benchmark.json and a table
 	@$(ROS_ENV) && $(VENV_PY) tools/benchmark.py
 
-install-check: setup ## build an install space in a temp folder, source only it, run one rostest from it (PKG= TEST=)
+install-check: setup ## build an install space in a temp folder, source only it, run one rostest and a mission from it (PKG= TEST=)
 	@bash tools/install_check.sh $(if $(TEST),$(or $(PKG),uav_sim_bridge) $(TEST))
 
 docker-test: ## build the Docker image (docker/Dockerfile) and run make test in it; skipped, with a message, without a Docker engine

@@ -2,8 +2,9 @@
 # The workspace's packages work from an install space, as in someone else's workspace: builds a copy of
 # catkin_ws/src into a throwaway workspace with `catkin config --install`, then, in a clean environment that sources
 # only that install/setup.bash (and puts the project venv's bin/ first on PATH, as activating it would: an installed
-# node starts with `#!/usr/bin/env python3`), imports every node module and runs one rostest against the installed
-# launch files, nodes, modules and data. Nothing of the source tree or its devel space is on any path.
+# node starts with `#!/usr/bin/env python3`), imports every node module, runs one rostest against the installed
+# launch files, nodes, modules and data, and flies one mission (mission.launch, vineyard_row seed 10000) from it.
+# Nothing of the source tree or its devel space is on any path.
 #
 # Usage: tools/install_check.sh [PKG TEST]   (default: uav_sim_bridge bridge_cameras)
 #   KEEP=1 keeps the temporary folder (it is always kept, and named, when the check fails).
@@ -50,7 +51,8 @@ install="$ws/install"
 stray="$(find "$install/lib" -name '*_node_test.py' | head -n 3)"
 [ -z "$stray" ] || fail "test nodes installed as programs: $stray"
 for f in share/uav_sim_bridge/config/px4_parameters.json share/drone_ml_main/config/Iris_param.yaml \
-         share/drone_ml_main/segmentation_model/model/unet_weights.pt share/uav_sim_bridge/launch \
+         share/drone_ml_main/segmentation_model/model/unet_weights.pt \
+         share/drone_ml_main/segmentation_model/model/unet64_weights.pt share/uav_sim_bridge/launch \
          share/uav_sim_bridge/urdf/iris.urdf share/uav_sim_bridge/config/scene.rviz; do
   [ -e "$install/$f" ] || fail "not installed: $f"
 done
@@ -96,9 +98,23 @@ log "rostest install_check $test_name.test (the $pkg test, against the install s
 if clean_shell "$run_path" "$env_setup && rostest --text install_check '$test_name.test'" >"$tmp/rostest.log" 2>&1 \
    && grep -q "SUMMARY" "$tmp/rostest.log" && grep -q "RESULT: SUCCESS" "$tmp/rostest.log"; then
   grep -E "\* (RESULT|TESTS|ERRORS|FAILURES)" "$tmp/rostest.log" | sed "s/\x1b\[[0-9;]*m//g" || true
-  log "PASS: $pkg $test_name from an install space ($((SECONDS - start)) s)"
-  [ "${KEEP:-0}" = 1 ] && log "kept $tmp" || rm -rf "$tmp"
 else
   tail -n 40 "$tmp/rostest.log"
   fail "rostest $test_name from the install space"
 fi
+
+# 5. A short mission from the install space: mission.launch (simulator, control node with the installed U-Net,
+#    policy node, recorder) on its own master port, ending by itself once the policy node wrote the summary.
+port="$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')"
+mission="$tmp/mission"
+mkdir -p "$mission"  # roslaunch creates no folder: the recorder needs OUT to exist (make mission creates it)
+log "a mission from the install space: mission.launch vineyard_row seed 10000 (master port $port)"
+clean_shell "$run_path" "$env_setup && export ROS_MASTER_URI=http://127.0.0.1:$port ROS_HOSTNAME=127.0.0.1 \
+  && timeout -s INT -k 30 600 roslaunch -p $port drone_ml_main mission.launch scenario:=vineyard_row seed:=10000 \
+  out:='$mission' mavlink:=false" >"$tmp/mission.log" 2>&1 || true
+[ -f "$mission/summary.json" ] || { tail -n 30 "$tmp/mission.log"; fail "the mission wrote no summary"; }
+"$venv/bin/python3" "$root/tools/install_check_summary.py" "$mission/summary.json" \
+  || { tail -n 30 "$tmp/mission.log"; fail "the installed mission did not succeed"; }
+[ -f "$mission/mission.bag" ] || fail "the mission's bag is missing"
+log "PASS: $pkg $test_name and a mission from an install space ($((SECONDS - start)) s)"
+[ "${KEEP:-0}" = 1 ] && log "kept $tmp" || rm -rf "$tmp"

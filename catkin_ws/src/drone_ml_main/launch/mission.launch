@@ -99,7 +99,8 @@
   <arg name="image_topics" value="$(eval (arg('topic_ns') + 'depth_camera_frontal/rgb/image_raw ' + arg('topic_ns')
                                    + 'prediction_img ' + arg('topic_ns') + 'contour_img') if arg('record_images')
                                    else '')"/>
-  <node if="$(arg record)" pkg="rosbag" type="record" name="mission_bag" output="log"
+  <!-- required: a mission without its bag would lose its record (OUT must exist: make mission creates it) -->
+  <node if="$(arg record)" pkg="rosbag" type="record" name="mission_bag" output="log" required="true"
         args="-O $(arg out)/mission.bag $(arg topic_ns)mavros/local_position/pose
               $(arg topic_ns)mavros/setpoint_raw/local $(arg topic_ns)mavros/state
               $(arg topic_ns)uav_sim_bridge/ground_truth/odom /gazebo/model_states

@@ -30,7 +30,8 @@
     <param name="out" value="$(arg out)"/>
     <param name="gps_noise_sigma" value="$(arg gps_noise)"/>
   </node>
-  <node if="$(arg record)" pkg="rosbag" type="record" name="mission_bag" output="log"
+  <!-- required: a mission without its bag would lose its record (OUT must exist: make mission creates it) -->
+  <node if="$(arg record)" pkg="rosbag" type="record" name="mission_bag" output="log" required="true"
         args="-O $(arg out)/mission.bag /mavros/local_position/pose /mavros/setpoint_raw/local /mavros/state
               /uav_sim_bridge/ground_truth/odom /gazebo/model_states /mavros/mission/reached"/>
 </launch>
