@@ -29,9 +29,11 @@ def test_settings_it_cannot_run_are_refused_before_anything_starts(argv, what, c
     assert what in err and "Traceback" not in err, err
 
 
-def test_ctrl_c_lets_the_module_finish_before_the_tool_returns(tmp_path: Path) -> None:
-    """The terminal's SIGINT reaches the tool and its module alike: the tool waits for the module, which here takes
-    a second to write its file (as rl.train writes its checkpoint), and returns the module's exit code."""
+@pytest.mark.parametrize("stop", ["ctrl_c", "sigterm"])
+def test_a_stop_lets_the_module_finish_before_the_tool_returns(tmp_path: Path, stop: str) -> None:
+    """The terminal's SIGINT reaches the tool and its module alike; a SIGTERM sent to the tool alone reaches the
+    module as a SIGINT. Either way the tool waits for the module, which here takes a second to write its file (as
+    rl.train writes its checkpoint), and returns the module's exit code."""
     ready, saved = tmp_path / "ready", tmp_path / "saved"
     module = textwrap.dedent(f"""
         import sys, time
@@ -55,7 +57,10 @@ def test_ctrl_c_lets_the_module_finish_before_the_tool_returns(tmp_path: Path) -
         while not ready.exists() and time.monotonic() < deadline and proc.poll() is None:
             time.sleep(0.05)
         assert ready.exists(), f"the module did not start (tool exit code {proc.poll()})"
-        os.killpg(proc.pid, signal.SIGINT)  # as Ctrl-C: the whole foreground process group
+        if stop == "ctrl_c":
+            os.killpg(proc.pid, signal.SIGINT)  # the whole foreground process group
+        else:
+            proc.send_signal(signal.SIGTERM)  # the tool's process only
         assert proc.wait(timeout=60) == 130
         assert saved.read_text() == "checkpoint"
     finally:

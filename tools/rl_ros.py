@@ -32,6 +32,7 @@ import argparse
 import contextlib
 import importlib.util
 import json
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -92,10 +93,12 @@ def unet_arg(unet: str) -> str:
     return str(Path(unet).resolve()) if Path(unet).suffix or "/" in unet else unet
 
 
-def run_child(command: Sequence[str], env: Dict[str, str]) -> int:
+def run_child(command: Sequence[str], env: Optional[Dict[str, str]]) -> int:
     """``command``'s exit code. On Ctrl-C (which the module gets too) it is given CHILD_STOP_S to end on its own,
-    e.g. rl.train writing its checkpoint, before the simulators stop; then it is killed."""
+    e.g. rl.train writing its checkpoint, before the simulators stop; then it is killed. A SIGTERM sent to this
+    tool alone (a job scheduler, ``kill PID``) reaches the module as the SIGINT of a Ctrl-C."""
     child = subprocess.Popen(list(command), env=env)
+    previous = signal.signal(signal.SIGTERM, lambda signum, frame: child.send_signal(signal.SIGINT))
     try:
         return child.wait()
     except KeyboardInterrupt:
@@ -104,6 +107,8 @@ def run_child(command: Sequence[str], env: Dict[str, str]) -> int:
         except subprocess.TimeoutExpired:
             child.kill()
             return child.wait()
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def evaluate_shard(first: int, count: int, policies: str, folder: str,
