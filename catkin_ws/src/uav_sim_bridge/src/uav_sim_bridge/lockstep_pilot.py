@@ -5,8 +5,9 @@ arrives, so everything this pilot does in a frame callback (service calls includ
 time. Run twice with the same seed it must produce the same trajectory, however loaded the machine is.
 
 ROS params (private): ~out (str, required: JSON file for the trajectory), ~duration (s sim, 12.0),
-~record_from (s sim, 0.5). Uses /depth_camera_frontal/rgb/image_raw, mavros/setpoint_raw/local,
-mavros/set_mode, mavros/cmd/arming, /gazebo/get_model_state, /gazebo/unpause_physics.
+~record_from (s sim, 0.5). Uses (relative, resolved in the node's namespace) depth_camera_frontal/rgb/image_raw,
+mavros/setpoint_raw/local, mavros/set_mode, mavros/cmd/arming; and Gazebo's global /gazebo/get_model_state,
+/gazebo/unpause_physics.
 """
 from __future__ import annotations
 
@@ -45,16 +46,16 @@ class LockstepPilot:
         self.out = str(rospy.get_param("~out"))
         self.duration = float(rospy.get_param("~duration", 12.0))
         self.record_from = float(rospy.get_param("~record_from", 0.5))
-        for srv in ("/mavros/set_mode", "/mavros/cmd/arming", "/gazebo/get_model_state", "/gazebo/unpause_physics"):
+        for srv in ("mavros/set_mode", "mavros/cmd/arming", "/gazebo/get_model_state", "/gazebo/unpause_physics"):
             rospy.wait_for_service(srv, timeout=60.0)
-        self.set_mode = rospy.ServiceProxy("/mavros/set_mode", SetMode, persistent=True)
-        self.arming = rospy.ServiceProxy("/mavros/cmd/arming", CommandBool, persistent=True)
+        self.set_mode = rospy.ServiceProxy("mavros/set_mode", SetMode, persistent=True)
+        self.arming = rospy.ServiceProxy("mavros/cmd/arming", CommandBool, persistent=True)
         self.get_state = rospy.ServiceProxy("/gazebo/get_model_state", GetModelState, persistent=True)
-        self.pub = rospy.Publisher("/mavros/setpoint_raw/local", PositionTarget, queue_size=20, tcp_nodelay=True)
+        self.pub = rospy.Publisher("mavros/setpoint_raw/local", PositionTarget, queue_size=20, tcp_nodelay=True)
         self.trajectory: List[List[float]] = []
         self.engaged = False
         self.done = False
-        self.sub = rospy.Subscriber("/depth_camera_frontal/rgb/image_raw", Image, self.on_frame, queue_size=50,
+        self.sub = rospy.Subscriber("depth_camera_frontal/rgb/image_raw", Image, self.on_frame, queue_size=50,
                                     tcp_nodelay=True)
 
     def start(self) -> None:
