@@ -179,3 +179,25 @@ def test_resume_without_a_checkpoint_is_one_line_and_exit_2(tmp_path, capsys):
                  "--no-progress", "--log-dir", str(tmp_path), "--tensorboard", str(tmp_path / "tb")])
     err = capsys.readouterr().err
     assert code == 2 and err.startswith("rl.train: no checkpoint to resume from in ") and "Traceback" not in err, err
+
+
+def test_sigterm_and_an_ignored_sigint_stop_a_run_as_ctrl_c_does():
+    """A run started in the background inherits SIGINT ignored; a scheduler stops with SIGTERM: both must reach
+    the run as the KeyboardInterrupt that writes its checkpoint."""
+    import os
+    import signal
+    import time
+
+    from drone_ml_main.rl.train import stop_on_signals
+
+    before = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        stop_on_signals()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            with pytest.raises(KeyboardInterrupt, match=signal.Signals(sig).name):
+                os.kill(os.getpid(), sig)
+                time.sleep(1.0)  # the handler runs as soon as the signal is delivered: this sleep is cut short
+    finally:
+        for sig, handler in before.items():
+            signal.signal(sig, handler)

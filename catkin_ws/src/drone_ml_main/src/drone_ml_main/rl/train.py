@@ -30,6 +30,7 @@ import functools
 import io
 import json
 import os
+import signal
 import sys
 import time
 from dataclasses import dataclass, field
@@ -529,9 +530,21 @@ def run(args: argparse.Namespace) -> TrainResult:
                  resume=args.resume)
 
 
+def stop_on_signals() -> None:
+    """Ctrl-C (SIGINT) and SIGTERM stop a training run as a KeyboardInterrupt, so it writes its checkpoint; also
+    when the process started with SIGINT ignored, as a job started in the background inherits it."""
+    def stop(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, stop)
+
+
 def run_checked(args: argparse.Namespace, prog: str) -> Tuple[Optional[TrainResult], int]:
     """:func:`run`, and its exit code: 0; 2 for bad settings (n_envs and masters, episodes, a checkpoint that
-    cannot be resumed), 130 for a stopped run (then the checkpoint is named), each as one line on stderr."""
+    cannot be resumed), 130 for a stopped run (then the checkpoint is named), each as one line on stderr. SIGINT
+    and SIGTERM stop the run (:func:`stop_on_signals`)."""
+    stop_on_signals()
     try:
         return run(args), 0
     except ValueError as exc:
