@@ -285,7 +285,7 @@ def _check_readable(target: Path) -> None:
                                     f"{', '.join(SHIPPED_MODELS)}) and no such file") from None
         name = checkpoint_name(target)
         train = f"`{train_command(target)}`" if name in SHIPPED_MODELS else \
-            f"segmentation_model/model/train_model.py --out {target}"
+            f"segmentation_model/model/train_model.py --out {target}, as `{TRAIN_COMMAND}` does for the shipped one"
         raise FileNotFoundError(f"no U-Net weights at {target}: train the segmentation model first ({train})") from None
     except IsADirectoryError:
         raise CheckpointError(f"{target} is a folder, not a U-Net weights file") from None
