@@ -75,8 +75,7 @@ def parse(argv: Optional[List[str]] = None) -> argparse.Namespace:
     parser.add_argument("--isolated", action="store_true",
                         help="for missions run side by side: ROS_HOME under OUT, no MAVLink links (no shared ports)")
     args = parser.parse_args(argv)
-    if Path(args.unet).suffix or "/" in args.unet:  # a file, not a shipped name: the nodes start in ROS_HOME
-        args.unet = str(Path(args.unet).resolve())
+    args.unet = unet_arg(args.unet)
     errors = []
     if args.scenario not in SCENARIOS:
         errors.append(f"unknown SCENARIO '{args.scenario}' (use one of: {', '.join(SCENARIOS)})")
@@ -103,6 +102,12 @@ def parse(argv: Optional[List[str]] = None) -> argparse.Namespace:
     if errors:
         parser.exit(2, "mission: " + "\n mission: ".join(errors) + "\n")
     return args
+
+
+def unet_arg(unet: str) -> str:
+    """A launch file's ``unet:=`` value: a shipped name as it is, a file as an absolute path (the nodes start in
+    their ROS_HOME, not in the caller's folder)."""
+    return str(Path(unet).resolve()) if Path(unet).suffix or "/" in unet else unet
 
 
 def parse_switches(text: str) -> dict:

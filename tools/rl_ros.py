@@ -49,6 +49,9 @@ ROOT = Path(__file__).resolve().parents[1]
 _pspec = importlib.util.spec_from_file_location("run_pool", ROOT / "tools" / "run_pool.py")
 run_pool = importlib.util.module_from_spec(_pspec)
 _pspec.loader.exec_module(run_pool)
+_mspec = importlib.util.spec_from_file_location("mission", ROOT / "tools" / "mission.py")
+mission_tool = importlib.util.module_from_spec(_mspec)
+_mspec.loader.exec_module(mission_tool)
 
 LAUNCH = ["drone_ml_main", "rl_ros_env.launch"]
 SHARDS_DIR = Path("runs/rl_ros").resolve()  # absolute: roslaunch starts each node in its ROS_HOME
@@ -85,12 +88,6 @@ def run_with_simulators(module: str, args: Sequence[str], workers: int, launch_a
         masters = ",".join(launch.env["ROS_MASTER_URI"] for launch in launches)
         command = [sys.executable, "-m", f"drone_ml_main.{module}", *args, "--ros-masters", masters]
         return run_child(command, launches[0].env)
-
-
-def unet_arg(unet: str) -> str:
-    """The control nodes' U-Net for rl_ros_env.launch: a shipped name as it is, a file as an absolute path (the
-    nodes start in their ROS_HOME)."""
-    return str(Path(unet).resolve()) if Path(unet).suffix or "/" in unet else unet
 
 
 def run_child(command: Sequence[str], env: Optional[Dict[str, str]]) -> int:
@@ -176,7 +173,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     p.add_argument("--ray-address", default=None)
     p.add_argument("--unet", default=None)
     pool, args = p.parse_known_args(rest)
-    launch_args = [f"unet:={unet_arg(pool.unet)}"] if pool.unet else []
+    launch_args = [f"unet:={mission_tool.unet_arg(pool.unet)}"] if pool.unet else []
     if pool.workers is None and pool.ray_address is None:
         return run_module(module, args, SHARDS_DIR / "launch.log", launch_args)
     if module not in ("rl.evaluate", *TRAINERS) or (module in TRAINERS and pool.ray_address is not None):
