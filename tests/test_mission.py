@@ -65,6 +65,14 @@ def test_bad_arguments_stop_before_anything_starts(capsys: pytest.CaptureFixture
     assert "unknown SCENARIO 'moon'" in err and "unknown POLICY 'random'" in err and "SIGMA must be >= 0" in err
 
 
+def test_the_mission_takes_every_shipped_agent_as_a_policy() -> None:
+    from drone_ml_main.rl import policies
+
+    assert mission_tool.AGENT_POLICIES == policies.AGENT_POLICIES  # a copy: the tool checks before torch loads
+    assert set(policies.KNOWN_POLICIES) | {"waypoint"} == set(mission_tool.POLICIES)
+    assert mission_tool.parse(["--policy", "dqn_thesis_ros"]).policy == "dqn_thesis_ros"
+
+
 IMAGE_TOPICS = ("/depth_camera_frontal/rgb/image_raw", "/prediction_img", "/contour_img")
 
 

@@ -43,7 +43,8 @@ from uav_sim_bridge.world.appearance import APPEARANCES
 
 
 SCENARIOS = ("vineyard_row", "scattered")
-POLICIES = ("nearest", "optimal", "rl", "dqn_thesis", "waypoint")
+AGENT_POLICIES = ("rl", "dqn_thesis", "dqn_thesis_ros")  # drone_ml_main.rl.policies.AGENT_POLICIES (test_mission)
+POLICIES = ("nearest", "optimal") + AGENT_POLICIES + ("waypoint",)
 NODE_DIED = "node_died"  # done_reason node_died:<node>: roslaunch saw a required node die
 BAD_INPUT = "bad_input"  # done_reason bad_input:<file>: a file the nodes would load is unusable (nothing started)
 
@@ -169,7 +170,7 @@ def preflight(args: argparse.Namespace) -> List[Tuple[str, str]]:
         unet.load_checkpoint(args.unet)
     except (ValueError, OSError) as exc:
         problems.append((f"{BAD_INPUT}:unet_weights", str(exc)))
-    if args.policy in ("rl", "dqn_thesis"):  # drone_ml_main.rl.policies.AGENT_POLICIES
+    if args.policy in AGENT_POLICIES:
         from drone_ml_main.rl import policies
 
         try:

@@ -156,6 +156,24 @@ def test_unknown_policy_names_list_the_valid_ones():
         make_policy("rl", agents_dir="/nonexistent")
 
 
+def test_the_simulator_trained_dqn_is_taken_by_name_but_not_evaluated_by_default():
+    from drone_ml_main.rl.evaluate import THESIS_REFERENCE, check_policy_names, parser, thesis_reference
+    from drone_ml_main.rl.policies import KNOWN_POLICIES
+
+    assert "dqn_thesis_ros" in KNOWN_POLICIES and "dqn_thesis_ros" not in POLICY_NAMES
+    assert parser().parse_args([]).policies.split(",") == list(POLICY_NAMES)
+    check_policy_names(["nearest", "dqn_thesis_ros"])
+    with pytest.raises(ValueError) as err:
+        make_policy("greedy")
+    assert "dqn_thesis_ros" in str(err.value)
+    with pytest.raises(FileNotFoundError, match="make train-rl AGENT=dqn_thesis ENV=ros"):
+        make_policy("dqn_thesis_ros", agents_dir="/nonexistent")
+    # the thesis's DQN was trained in its simulator: its 77.41 stands beside both of ours
+    reference = THESIS_REFERENCE["mean_reward"]
+    assert thesis_reference(reference, "dqn_thesis_ros") == thesis_reference(reference, "dqn_thesis") == 77.41
+    assert thesis_reference(reference, "optimal") is None
+
+
 def test_target_features_scale_and_mask_reached_rows():
     obs = rw.build_observation([[20, 0], [0, 20], [10, 10], [5, 5], [15, 0]], [False, True, False, False, False],
                                (0, 0))
@@ -170,7 +188,7 @@ def test_target_features_scale_and_mask_reached_rows():
     assert pair[1].item() == pytest.approx(math.hypot(10, -10) / 20)  # pair (0, 2)
 
 
-@pytest.mark.parametrize("name", ["rl", "dqn_thesis"])
+@pytest.mark.parametrize("name", ["rl", "dqn_thesis", "dqn_thesis_ros"])
 def test_shipped_agents_load_and_act(name):
     if not agent_path(name).exists():
         pytest.skip(f"{agent_path(name)} not trained yet (make train-rl AGENT={name})")
@@ -202,7 +220,7 @@ def _copy_agent(root, name="rl", suffixes=(".zip", ".json", ".zip.sha256")):
     return root / f"{name}.zip"
 
 
-@pytest.mark.parametrize("name", ["rl", "dqn_thesis"])
+@pytest.mark.parametrize("name", ["rl", "dqn_thesis", "dqn_thesis_ros"])
 def test_shipped_agents_match_their_recorded_sha256(name):
     from drone_ml_main.rl.policies import agent_hash_path, file_sha256, verify_agent
 
@@ -236,6 +254,16 @@ def test_a_shipped_agent_without_a_recorded_hash_is_refused(tmp_path, monkeypatc
     monkeypatch.setattr(policies, "DEFAULT_AGENTS_DIR", tmp_path)  # as if the package's config/agents
     with pytest.raises(policies.AgentIntegrityError, match="no recorded SHA-256"):
         make_policy("rl")
+
+
+def test_a_simulator_trained_agent_in_the_package_is_a_shipped_one(tmp_path, monkeypatch):
+    from drone_ml_main.rl import policies
+
+    zip_path = _copy_agent(tmp_path, suffixes=(".zip", ".json"))
+    zip_path.rename(tmp_path / "dqn_thesis_ros.zip")
+    monkeypatch.setattr(policies, "DEFAULT_AGENTS_DIR", tmp_path)
+    with pytest.raises(policies.AgentIntegrityError, match="no recorded SHA-256"):
+        make_policy("dqn_thesis_ros")
 
 
 def test_a_user_given_agent_loads_with_a_note_that_it_is_trusted_code(tmp_path, caplog):

@@ -2,9 +2,9 @@
 
 ``python -m drone_ml_main.rl.evaluate --env fast|ros [--episodes N]`` (``make eval-rl ENV=... EPISODES=...``):
 
-- runs every policy (default: nearest, optimal, rl, dqn_thesis) on the same episodes: episode i is
-  ``env.reset(seed=seed + i)`` (the fast env draws its scenario from that seed; the ROS env passes it to the control
-  node as the ``RL_scenario_seed`` parameter), nst_eval = 10 steps per episode;
+- runs every policy (default: nearest, optimal, rl, dqn_thesis; dqn_thesis_ros when named) on the same episodes:
+  episode i is ``env.reset(seed=seed + i)`` (the fast env draws its scenario from that seed; the ROS env passes it to
+  the control node as the ``RL_scenario_seed`` parameter), nst_eval = 10 steps per episode;
 - prints a table and writes runs/rl_eval_<env>.json: ``{"env", "episodes", "seed", "policies": {name:
   {mean_reward, std_reward, mean_reward_thesis_clock, success_rate, mean_mission_time_s, revisits, ...}},
   "per_episode": {name: [reward, ...]}, "episode_results": {name: [one EpisodeResult as a dict, ...]},
@@ -13,8 +13,8 @@
   mean_reward_thesis_clock scores the same episodes with the thesis's clock, which starts at the reset, so the scan
   counts in 250 - 0.03 t^2 (the time limit stays the environment's). The thesis's own numbers (Gazebo, 100
   episodes: DQN 77.41, nearest-first 141.29) stand beside them;
-- draws into runs/rl_figures/: the cumulative (per-episode) reward over the training episodes of each trained
-  agent (figure 6.29), the per-step reward colour map of the training (figure 6.30) and the evaluation reward per
+- draws into runs/rl_figures/: the cumulative (per-episode) reward over the training episodes of each agent
+  evaluated (figure 6.29), the per-step reward colour map of the training (figure 6.30) and the evaluation reward per
   episode of every policy (figures 6.31 / 6.32). Training curves come from runs/rl_training/<agent>_episodes.jsonl
   when present, else from the shipped config/agents/<agent>.json.
 
@@ -35,8 +35,8 @@ import numpy as np
 from tqdm import tqdm
 
 from drone_ml_main import params as _params
-from drone_ml_main.rl.policies import (AGENT_POLICIES, POLICY_NAMES, AgentPolicy, Policy, agent_metadata_path,
-                                       load_agent, make_policy)
+from drone_ml_main.rl.policies import (AGENT_POLICIES, KNOWN_POLICIES, POLICY_NAMES, AgentPolicy, Policy,
+                                       agent_metadata_path, load_agent, make_policy)
 from uav_common import seeds
 
 
@@ -170,9 +170,9 @@ def default_out(env_name: str) -> Path:
 
 def check_policy_names(names: Sequence[str]) -> None:
     """ValueError naming the valid policies unless every name is one (and there is at least one)."""
-    unknown = [n for n in names if n not in POLICY_NAMES]
+    unknown = [n for n in names if n not in KNOWN_POLICIES]
     if unknown or not names:
-        raise ValueError(f"unknown policies {unknown or names}; valid policies: {', '.join(POLICY_NAMES)}")
+        raise ValueError(f"unknown policies {unknown or names}; valid policies: {', '.join(KNOWN_POLICIES)}")
 
 
 def shard_episodes(seed: int, episodes: int, shards: int) -> List[Tuple[int, int]]:
@@ -205,19 +205,27 @@ def merge_reports(docs: Sequence[Dict[str, Any]]) -> Dict[str, Any]:
     return merged
 
 
+def thesis_reference(reference: Dict[str, float], name: str) -> Optional[float]:
+    """The thesis's mean reward to set beside policy ``name``: its own, or that of the agent it is a training of
+    (``dqn_thesis_ros`` is the thesis's DQN trained in the simulator, as the thesis trained it); None if none."""
+    base = name[:-len("_ros")] if name.endswith("_ros") else name
+    return reference.get(name, reference.get(base))
+
+
 def format_table(doc: Dict[str, Any]) -> str:
     """Plain-text table of an evaluation document, with the thesis reference column."""
     ref = doc["thesis_reference"]["mean_reward"]
     lines = [f"RL evaluation, env={doc['env']}, {doc['episodes']} episodes (seeds {doc['seed']}..."
              f"{doc['seed'] + doc['episodes'] - 1}); thesis clk: mean reward with the clock from the reset",
-             f"{'policy':<12}{'mean':>9}{'std':>8}{'thesis clk':>11}{'success':>9}{'time_s':>8}{'revisits':>9}"
+             f"{'policy':<15}{'mean':>9}{'std':>8}{'thesis clk':>11}{'success':>9}{'time_s':>8}{'revisits':>9}"
              f"{'thesis':>9}"]
     for name, s in doc["policies"].items():
         t = f"{s['mean_mission_time_s']:.1f}" if s["mean_mission_time_s"] is not None else "-"
         clock = s.get("mean_reward_thesis_clock")
         clock_text = f"{clock:.2f}" if clock is not None else "-"
-        thesis = f"{ref[name]:.2f}" if name in ref else "-"
-        lines.append(f"{name:<12}{s['mean_reward']:>9.2f}{s['std_reward']:>8.2f}{clock_text:>11}"
+        thesis_value = thesis_reference(ref, name)
+        thesis = f"{thesis_value:.2f}" if thesis_value is not None else "-"
+        lines.append(f"{name:<15}{s['mean_reward']:>9.2f}{s['std_reward']:>8.2f}{clock_text:>11}"
                      f"{s['success_rate']:>9.2f}{t:>8}{s['revisits']:>9.2f}{thesis:>9}")
     for key, value in doc.get("goals", {}).items():
         lines.append(f"  {key}: {value:.4f}" if isinstance(value, float) and not isinstance(value, bool)
@@ -326,7 +334,8 @@ def plot_eval_rewards(doc: Dict[str, Any], path: PathLike) -> Path:
     """Figures 6.31 / 6.32: evaluation reward of every episode per policy, thesis means as dashed lines."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(9, 4.5))
-    colors = {"nearest": "tab:blue", "optimal": "tab:green", "rl": "tab:red", "dqn_thesis": "tab:purple"}
+    colors = {"nearest": "tab:blue", "optimal": "tab:green", "rl": "tab:red", "dqn_thesis": "tab:purple",
+              "dqn_thesis_ros": "tab:orange"}
     for name, rewards in doc["per_episode"].items():
         mean = doc["policies"][name]["mean_reward"]
         ax.plot(np.arange(1, len(rewards) + 1), rewards, "o-", ms=3, lw=0.8, color=colors.get(name),
@@ -361,7 +370,7 @@ def draw_figures(doc: Dict[str, Any], figures_dir: PathLike = DEFAULT_FIGURES_DI
     """All figures (see the module docstring) into ``figures_dir``; returns the PNG paths."""
     out = Path(figures_dir)
     paths = [plot_eval_rewards(doc, out / f"eval_reward_per_episode_{doc['env']}.png")]
-    for agent in AGENT_POLICIES:
+    for agent in (a for a in AGENT_POLICIES if a in doc["policies"]):  # the training of each agent evaluated
         log = load_training_log(agent, log_dir, agents_dir)
         if log is None:
             continue
@@ -422,7 +431,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=None, help="episodes per policy (fast: 100, ros: 20)")
     p.add_argument("--seed", type=int, default=DEFAULT_SEED,
                    help="seed of the first episode (default %(default)s: the evaluation seeds, disjoint from training)")
-    p.add_argument("--policies", default=",".join(POLICY_NAMES), help="comma-separated policy names")
+    p.add_argument("--policies", default=",".join(POLICY_NAMES),
+                   help=f"comma-separated policy names (default %(default)s; any of {', '.join(KNOWN_POLICIES)})")
     p.add_argument("--scenario", default="scattered", choices=("scattered", "vineyard_row"))
     p.add_argument("--out", default=None, help="JSON to write (default runs/rl_eval_<env>.json)")
     p.add_argument("--figures", default=str(DEFAULT_FIGURES_DIR), help="figure folder ('' for none)")

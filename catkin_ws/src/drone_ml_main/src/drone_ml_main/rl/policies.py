@@ -1,4 +1,4 @@
-"""Target-order policies selectable by name: ``nearest``, ``optimal``, ``rl``, ``dqn_thesis``.
+"""Target-order policies selectable by name: ``nearest``, ``optimal``, ``rl``, ``dqn_thesis``, ``dqn_thesis_ros``.
 
 Every policy maps an observation (the flattened state_cam of :mod:`drone_ml_main.rl.rewards`: targ_LOC rows in m with
 reached rows [100, 100], then the UAV x, y in m) to the targ_LOC row to reach next::
@@ -13,7 +13,10 @@ reached rows [100, 100], then the UAV x, y in m) to the targ_LOC row to reach ne
   from the plan. The heading (not in the observation) is tracked: start_yaw at the episode start, then the bearing
   of the last move of the UAV.
 - ``rl``: the shipped better agent (config/agents/rl.zip, MaskablePPO, reached targets masked).
-- ``dqn_thesis``: the shipped DQN of the thesis setting (config/agents/dqn_thesis.zip).
+- ``dqn_thesis``: the shipped DQN of the thesis setting (config/agents/dqn_thesis.zip), trained in the fast env.
+- ``dqn_thesis_ros``: the same DQN trained as the thesis trained it, 600 episodes in the full simulator
+  (config/agents/dqn_thesis_ros.zip, ``make train-rl AGENT=dqn_thesis ENV=ros``); selectable by name, not among the
+  default policies of an evaluation (:data:`POLICY_NAMES`).
 
 An agent zip is code: loading it unpickles what is inside. A shipped agent is checked against the SHA-256 recorded
 next to it (``<agent>.zip.sha256``, ``sha256sum`` format) and refused when it differs or none is recorded; any
@@ -51,7 +54,11 @@ from drone_ml_main.rl.travel_model import load as load_travel_model
 
 
 POLICY_NAMES: Tuple[str, ...] = ("nearest", "optimal", "rl", "dqn_thesis")
-AGENT_POLICIES: Tuple[str, ...] = ("rl", "dqn_thesis")
+"""The policies an evaluation runs unless told otherwise."""
+AGENT_POLICIES: Tuple[str, ...] = ("rl", "dqn_thesis", "dqn_thesis_ros")
+"""The shipped agents (config/agents/<name>.zip with its SHA-256 beside it)."""
+KNOWN_POLICIES: Tuple[str, ...] = POLICY_NAMES + tuple(a for a in AGENT_POLICIES if a not in POLICY_NAMES)
+"""Every name :func:`make_policy` takes."""
 DEFAULT_AGENTS_DIR: Path = PACKAGE_DIR / "config" / "agents"
 FEATURE_SCALE_M = 20.0
 """m, length scale of :class:`TargetFeatures` (about the size of the target area)."""
@@ -283,6 +290,13 @@ def _algorithm_class(algorithm: str) -> Any:
 DEFAULT_ALGORITHMS: Dict[str, str] = {"rl": "MaskablePPO", "dqn_thesis": "DQN"}
 
 
+def train_command(name: str) -> str:
+    """The make command that trains agent ``name`` (``<agent>_ros`` is ``<agent>`` trained in the simulator)."""
+    if name.endswith("_ros"):
+        return f"make train-rl AGENT={name[:-len('_ros')]} ENV=ros WORKERS=2"
+    return f"make train-rl AGENT={name}"
+
+
 def load_agent(name: str, agents_dir: Optional[Union[str, Path]] = None, path: Optional[Union[str, Path]] = None,
                device: str = "cpu") -> Any:
     """The stable-baselines3 model of a shipped agent (``name`` = rl | dqn_thesis, or any trained name).
@@ -293,7 +307,7 @@ def load_agent(name: str, agents_dir: Optional[Union[str, Path]] = None, path: O
     """
     zip_path = Path(path) if path is not None else agent_path(name, agents_dir)
     if not zip_path.exists():
-        raise FileNotFoundError(f"agent {name!r} not found at {zip_path}; train it with `make train-rl AGENT={name}`")
+        raise FileNotFoundError(f"agent {name!r} not found at {zip_path}; train it with `{train_command(name)}`")
     verify_agent(zip_path)
     meta_path = zip_path.with_suffix(".json")
     meta: Dict[str, Any] = {}
@@ -341,10 +355,10 @@ class AgentPolicy(Policy):
 def make_policy(name: str, travel_model: Optional[TravelModel] = None,
                 agents_dir: Optional[Union[str, Path]] = None, params: Optional[Dict[str, Any]] = None,
                 device: str = "cpu") -> Policy:
-    """The policy called ``name`` (one of :data:`POLICY_NAMES`); ValueError listing the valid names otherwise.
+    """The policy called ``name`` (one of :data:`KNOWN_POLICIES`); ValueError listing the valid names otherwise.
 
     ``travel_model`` (default config/travel_model.json) is used by ``optimal``; ``agents_dir`` (default
-    config/agents) holds the ``rl`` and ``dqn_thesis`` zips.
+    config/agents) holds the agents' zips (:data:`AGENT_POLICIES`).
     """
     if name == "nearest":
         return NearestPolicy()
@@ -352,4 +366,4 @@ def make_policy(name: str, travel_model: Optional[TravelModel] = None,
         return OptimalPolicy(travel_model=travel_model, params=params)
     if name in AGENT_POLICIES:
         return AgentPolicy(load_agent(name, agents_dir, device=device), name)
-    raise ValueError(f"unknown policy {name!r}; valid policies: {', '.join(POLICY_NAMES)}")
+    raise ValueError(f"unknown policy {name!r}; valid policies: {', '.join(KNOWN_POLICIES)}")
