@@ -11,10 +11,10 @@ from torch import nn
 
 from drone_ml_main.segmentation.train import (AUGMENTATIONS, DatasetError, SegmentationDataset, augment_pair, evaluate,
                                               main, split_dataset, train)
-from drone_ml_main.segmentation.unet import (INPUT_HEIGHT, INPUT_WIDTH, UNet, binary_mask, count_found_objects,
-                                             count_parameters, dice, iou, load_checkpoint, load_model, object_recall,
-                                             pixel_accuracy, predict_mask, preprocess, probability_to_mask,
-                                             save_checkpoint)
+from drone_ml_main.segmentation.unet import (DEFAULT_MODEL_NAME, INPUT_HEIGHT, INPUT_WIDTH, SHIPPED_MODELS, UNet,
+                                             binary_mask, count_found_objects, count_parameters, dice, iou,
+                                             load_checkpoint, load_model, object_recall, pixel_accuracy, predict_mask,
+                                             preprocess, probability_to_mask, save_checkpoint)
 
 
 H, W = INPUT_HEIGHT, INPUT_WIDTH
@@ -274,6 +274,7 @@ def test_training_smoke(dataset_dir: Path, tmp_path: Path) -> None:
     # The kept checkpoint is the best epoch's model: it reproduces that epoch's validation figures.
     model, meta = load_checkpoint(out)
     assert meta["epoch"] == history.best_epoch and meta["batch_size"] == 5
+    assert model.base_channels == SHIPPED_MODELS[DEFAULT_MODEL_NAME].base_channels  # the default file's width
     again = evaluate(model, SegmentationDataset(dataset_dir / "val"))
     assert again["iou"] == pytest.approx(history.val_iou[history.best_epoch - 1], abs=1e-9)
     assert again["loss"] == pytest.approx(history.val_loss[history.best_epoch - 1], rel=1e-5)
@@ -285,7 +286,7 @@ def test_training_smoke(dataset_dir: Path, tmp_path: Path) -> None:
 
 
 def test_training_reproducible_from_seed_via_cli(dataset_dir: Path, tmp_path: Path) -> None:
-    first = train(dataset_dir, tmp_path / "a.pt", epochs=1, seed=5, progress=False)
+    first = train(dataset_dir, tmp_path / "a.pt", epochs=1, seed=5, base_channels=8, progress=False)
     main(["--data", str(dataset_dir), "--out", str(tmp_path / "b.pt"), "--epochs", "1", "--seed", "5",
           "--base-channels", "8", "--threads", str(torch.get_num_threads())])
     second = json.loads((tmp_path / "b_history.json").read_text())

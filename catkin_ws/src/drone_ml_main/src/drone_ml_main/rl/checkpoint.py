@@ -18,14 +18,13 @@ previous one in use; older folders are removed once the new one is named.
 """
 from __future__ import annotations
 
-import io
 import json
 import os
 import shutil
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Union
 
-from drone_ml_main.atomic_io import atomic_write_bytes, atomic_write_json
+from drone_ml_main.atomic_io import atomic_save, atomic_write_json
 
 
 PathLike = Union[str, os.PathLike]
@@ -51,18 +50,14 @@ class TrainingCheckpoint:
     def save(self, model: Any, state: Dict[str, Any]) -> Path:
         """Write ``model`` (and its replay buffer, when it has one) and ``state`` as the newest checkpoint; its
         folder. ``state`` must hold ``episodes_done``; it is stored with the format tag."""
-        from drone_ml_main.rl.train import save_model_atomic
-
         # a folder of its own, even for the same episode count (a stop right after a periodic save): the one
         # latest.json names is never written into
         number = self._last_save_number() + 1
         folder = self.folder / f"ep{int(state['episodes_done']):06d}_{number:03d}"
         shutil.rmtree(folder, ignore_errors=True)  # a save cut short under this very name (never the named one)
-        save_model_atomic(model, folder / "model.zip")
+        atomic_save(model.save, folder / "model.zip")
         if hasattr(model, "save_replay_buffer") and getattr(model, "replay_buffer", None) is not None:
-            buffer = io.BytesIO()
-            model.save_replay_buffer(buffer)
-            atomic_write_bytes(folder / "replay_buffer.pkl", buffer.getvalue())
+            atomic_save(model.save_replay_buffer, folder / "replay_buffer.pkl")
         atomic_write_json(folder / "state.json", dict(state, format=CHECKPOINT_FORMAT))
         atomic_write_json(self.folder / LATEST, {"checkpoint": folder.name, "save": number})
         for old in self.folder.glob("ep*"):

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import functools
-import io
 import json
 import os
 import signal
@@ -45,7 +44,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 from tqdm import tqdm
 
 from drone_ml_main import params as _params
-from drone_ml_main.atomic_io import atomic_write_bytes, atomic_write_json
+from drone_ml_main.atomic_io import atomic_save, atomic_write_json
 from drone_ml_main.rl.checkpoint import CheckpointError, TrainingCheckpoint, check_settings, episodes_done
 from drone_ml_main.rl.policies import DEFAULT_AGENTS_DIR, TargetFeatures
 
@@ -66,15 +65,6 @@ CHECKPOINT_EVERY: Dict[str, int] = {"fast": 0, "ros": 25}
 minute each; the fast environment's run in seconds, a checkpoint would cost more than a rerun."""
 MAX_SHIPPED_EPISODES = 600
 """Episodes kept in the metadata JSON's learning curve and step-reward map (evenly sampled beyond that)."""
-
-
-# --- atomic files ------------------------------------------------------------------------------------------------
-
-def save_model_atomic(model: Any, path: PathLike) -> Path:
-    """Save a stable-baselines3 model zip atomically (serialised in memory, then :func:`atomic_write_bytes`)."""
-    buffer = io.BytesIO()
-    model.save(buffer)
-    return atomic_write_bytes(path, buffer.getvalue())
 
 
 # --- agent settings ----------------------------------------------------------------------------------------------
@@ -411,7 +401,7 @@ def train(agent: str, env: str = "fast", seed: int = 0, episodes: Optional[int] 
         raise TrainingCrashed(f"training crashed after {len(callback.records)} episodes ({type(exc).__name__}: "
                               f"{exc}); checkpoint {folder}: --resume continues it once the cause is fixed") from exc
     wall = wall_before + time.perf_counter() - start
-    save_model_atomic(model, model_path)  # first: a worker that fails to close must not cost the agent
+    atomic_save(model.save, model_path)  # first: a worker that fails to close must not cost the agent
     _close_quietly(vec_env)
     meta_path = _write_metadata(model, model_path, callback.records, dict(settings, resumed_at=resumed_at),
                                 algorithm_cls.__name__, hyper, ros_masters, wall)

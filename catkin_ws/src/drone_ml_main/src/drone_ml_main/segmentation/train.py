@@ -370,7 +370,8 @@ def default_side_paths(out_path: PathLike) -> Tuple[Path, Path]:
 
 
 def train(data_dir: PathLike = DEFAULT_DATA_DIR, out_path: PathLike = DEFAULT_MODEL_PATH, epochs: int = 30,
-          batch_size: int = 5, lr: float = 1e-3, seed: int = 0, base_channels: int = 8, augment: bool = True,
+          batch_size: int = 5, lr: float = 1e-3, seed: int = 0,
+          base_channels: int = SHIPPED_MODELS[DEFAULT_MODEL_NAME].base_channels, augment: bool = True,
           history_path: Optional[PathLike] = None, figure_path: Optional[PathLike] = None,
           progress: bool = True) -> TrainingHistory:
     """Train a UNet on ``data_dir``/train, keep the best validation-IoU checkpoint at ``out_path``.
@@ -383,7 +384,8 @@ def train(data_dir: PathLike = DEFAULT_DATA_DIR, out_path: PathLike = DEFAULT_MO
     :param batch_size: samples per Adam step (thesis: 5).
     :param lr: Adam learning rate (Keras default, the thesis's "adam": 1e-3).
     :param seed: seeds weights, shuffling and augmentation; the same seed and data give the same run.
-    :param base_channels: UNet first-stage width (8 -> 8-16-32-64 feature maps).
+    :param base_channels: UNet first-stage width (8 -> 8-16-32-64 feature maps, the thesis's); the default is the
+        shipped default U-Net's, whose file is ``out_path``'s default.
     :param augment: serve the thesis's augmented versions of the training set (5 x its size).
     :param history_path, figure_path: JSON history and curves PNG (default: next to out_path, see
         default_side_paths); both rewritten atomically after every epoch.
