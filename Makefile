@@ -99,8 +99,8 @@ fit-travel-model: setup ## fit config/travel_model.json to the legs of a benchma
 plots: setup ## thesis chapter-6 figures from a recorded mission (BAG=OUT/mission.bag) into its plots/ folder; WINDOW=T0,T1 adds 6.28
 	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.results.plots $(BAG) $(if $(WINDOW),--window $(WINDOW))
 
-rviz: setup ## open rviz with the mission view on your display (MASTER=uri of a running mission, see OUT/ros_master_uri)
-	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.results.rviz_capture open $(if $(MASTER),--master $(MASTER))
+rviz: setup ## open rviz with the mission view on your display (MASTER=uri of a running mission, see OUT/ros_master_uri; NS= its namespace)
+	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.results.rviz_capture open $(if $(MASTER),--master $(MASTER)) $(if $(NS),--ns $(NS))
 
 ablation: setup ## thesis mode, the default, and the default minus one switch each, same seeds (N= SIGMAS= SCENARIOS= WORKERS=)
 	@$(ROS_ENV) && $(VENV_PY) tools/ablation.py $(if $(filter command line,$(origin N)),--n $(N)) $(if $(SIGMAS),--sigmas $(SIGMAS)) \

@@ -54,6 +54,10 @@ def test_a_mission_in_a_namespace_flies_as_its_golden(tmp_path: Path) -> None:
     assert got["debug_stream"]["messages"] > 100, got["debug_stream"]  # the bag's topics are under /m1
     diff = goldens.differences(goldens.load("vineyard_row-10000"), got)
     assert not diff, "the mission in /m1 differs from the root one:\n" + "\n".join(diff)
+    from drone_ml_main.results import plots  # the figures find /m1 in the bag
+
+    data = plots.load_bag(tmp_path / "mission" / "mission.bag")
+    assert len(data.debug) >= got["debug_stream"]["messages"] and len(data.pose_t) > 100 and data.status
 
 
 def test_bad_arguments_stop_before_anything_starts(capsys: pytest.CaptureFixture) -> None:
@@ -71,6 +75,13 @@ def test_the_mission_takes_every_shipped_agent_as_a_policy() -> None:
     assert mission_tool.AGENT_POLICIES == policies.AGENT_POLICIES  # a copy: the tool checks before torch loads
     assert set(policies.KNOWN_POLICIES) | {"waypoint"} == set(mission_tool.POLICIES)
     assert mission_tool.parse(["--policy", "dqn_thesis_ros"]).policy == "dqn_thesis_ros"
+
+
+def test_the_missions_namespace_is_its_launch_files_ns_argument() -> None:
+    """--rviz waits for the debug stream and starts rviz in that namespace (mission.rviz's topics are relative)."""
+    assert mission_tool.launch_ns([]) == "" and mission_tool.launch_ns(["sim_prefix:=x"]) == ""
+    assert mission_tool.launch_ns(["ns:=/m1/", "seed:=3"]) == "m1"
+    assert mission_tool.launch_ns(["ns:=m1", "ns:=m2"]) == "m2"  # roslaunch takes the last one too
 
 
 IMAGE_TOPICS = ("/depth_camera_frontal/rgb/image_raw", "/prediction_img", "/contour_img")

@@ -20,7 +20,7 @@ import tempfile
 from pathlib import Path
 from typing import Dict, List, Optional
 
-from drone_ml_main.names import resolve
+from drone_ml_main.names import resolve_in
 from drone_ml_main.protocol import DEBUG_TOPIC, STATUS_TOPIC
 from drone_ml_main.protocol_messages import debug_record
 
@@ -55,14 +55,12 @@ def debug_stream(bag_path: Path, ns: str = "") -> Dict[str, object]:
     the namespace the mission ran in (mission.launch ns), "" for the root."""
     import rosbag
 
-    node = f"/{ns.strip('/')}/reader" if ns.strip("/") else "/"
-
     digest = hashlib.sha256()
     count = 0
     with rosbag.Bag(str(bag_path)) as bag:
-        statuses = [m for _, m, _ in bag.read_messages(topics=[resolve(STATUS_TOPIC, node)])]
+        statuses = [m for _, m, _ in bag.read_messages(topics=[resolve_in(STATUS_TOPIC, ns)])]
         t_end = max((float(s.t) for s in statuses), default=float("inf"))
-        for _, msg, _ in bag.read_messages(topics=[resolve(DEBUG_TOPIC, node)]):
+        for _, msg, _ in bag.read_messages(topics=[resolve_in(DEBUG_TOPIC, ns)]):
             if msg.t >= t_end - 1e-6:
                 continue
             digest.update(json.dumps(debug_record(msg)).encode())

@@ -32,12 +32,12 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import List, Optional, Tuple
+from typing import List, Optional, Sequence, Tuple
 
 from drone_ml_main import protocol
 from drone_ml_main.atomic_io import atomic_write_json
 from drone_ml_main.launcher import RosLaunch, wait_for_master_topic
-from drone_ml_main.names import resolve
+from drone_ml_main.names import resolve_in
 from uav_common import seeds
 from uav_sim_bridge.world.appearance import APPEARANCES
 
@@ -183,6 +183,12 @@ def preflight(args: argparse.Namespace) -> List[Tuple[str, str]]:
     return problems
 
 
+def launch_ns(launch_args: Sequence[str]) -> str:
+    """The namespace mission.launch puts the mission in: its ``ns`` argument (the last one given), "" the root."""
+    values = [a.split(":=", 1)[1] for a in launch_args if a.startswith("ns:=")]
+    return values[-1].strip("/") if values else ""
+
+
 def fly(args: argparse.Namespace, out: Path) -> bool:
     """Run the mission's roslaunch until it ends (the policy node wrote the summary, or a required node died);
     True when it was stopped at the wall-clock timeout."""
@@ -204,12 +210,13 @@ def fly(args: argparse.Namespace, out: Path) -> bool:
         (out / "ros_master_uri").write_text(launch.env["ROS_MASTER_URI"] + "\n")  # for `make rviz MASTER=...`
         capture = None
         try:
+            ns = launch_ns(args.launch_arg)
             if args.rviz and args.policy != "waypoint" and wait_for_master_topic(
-                    launch.env, resolve(protocol.DEBUG_TOPIC), 120.0):
+                    launch.env, resolve_in(protocol.DEBUG_TOPIC, ns), 120.0):
                 from drone_ml_main.results.rviz_capture import RvizCapture
 
-                try:
-                    capture = RvizCapture(out / "rviz", launch.env).start()  # its own Xvfb without DISPLAY
+                try:  # its own Xvfb without DISPLAY; rviz in the mission's namespace
+                    capture = RvizCapture(out / "rviz", launch.env, ns=ns).start()
                     capture.start_periodic(interval=4.0, max_shots=30)
                 except (RuntimeError, FileNotFoundError) as exc:
                     print(f"mission: no rviz screenshots ({exc})", file=sys.stderr)

@@ -123,14 +123,14 @@ def test_mission_rviz_config():
         by_class.setdefault(d["Class"], []).append(d)
     images = [(d["Name"], d["Image Topic"]) for d in by_class["rviz/Image"]]
     assert images == list(rc.IMAGE_DISPLAYS)
-    assert {d["Topic"] for d in by_class["rviz/PointCloud2"]} == {"/depth_camera_frontal/depth/points",
-                                                                 "/depth_camera_downward/depth/points"}
+    assert {d["Topic"] for d in by_class["rviz/PointCloud2"]} == {"depth_camera_frontal/depth/points",
+                                                                 "depth_camera_downward/depth/points"}
     assert all(not d["Unreliable"] for d in by_class["rviz/PointCloud2"])  # rospy publishers are TCP only
-    assert by_class["rviz/MarkerArray"][0]["Marker Topic"] == "/mission_markers"
+    assert by_class["rviz/MarkerArray"][0]["Marker Topic"] == "mission_markers"
     # the demo's view shows the drone (the Iris URDF the simulator launch loads) and the terrain and trees
     assert [d["Robot Description"] for d in by_class["rviz/RobotModel"]] == ["robot_description"]
-    assert "/scene_markers/scene" in [d["Marker Topic"] for d in by_class["rviz/MarkerArray"]]
-    assert by_class["rviz/Path"][0]["Topic"] == "/mission_path"
+    assert "scene_markers/scene" in [d["Marker Topic"] for d in by_class["rviz/MarkerArray"]]
+    assert by_class["rviz/Path"][0]["Topic"] == "mission_path"
     assert by_class["rviz/TF"][0]["Frames"]["All Enabled"] is True
     assert all(d["Enabled"] for d in displays.values())
     assert cfg["Preferences"]["PromptSaveOnExit"] is False
@@ -141,6 +141,19 @@ def test_mission_rviz_config():
     state = bytes.fromhex(geom["QMainWindow State"])
     for name, _ in rc.IMAGE_DISPLAYS:
         assert name.encode("utf-16-be") in state
+
+
+@pytest.mark.parametrize("config", [rc.CONFIG_PATH, rc.PACKAGE_DIR.parent / "uav_sim_bridge" / "config" /
+                                    "scene.rviz"])
+def test_rviz_configs_name_every_topic_relative_so_rviz_in_a_namespace_shows_that_mission(config):
+    topics = [(d["Name"], d[key]) for d in yaml.safe_load(config.read_text())["Visualization Manager"]["Displays"]
+              for key in ("Topic", "Marker Topic", "Image Topic") if key in d]
+    assert topics and all(not t.startswith("/") for _, t in topics), topics
+
+
+def test_rviz_starts_in_the_missions_namespace(tmp_path):
+    assert rc.RvizCapture(tmp_path, env={}, ns="/m1/")._child_env()["ROS_NAMESPACE"] == "/m1"
+    assert "ROS_NAMESPACE" not in rc.RvizCapture(tmp_path, env={})._child_env()
 
 
 def test_window_state_layout_bytes():

@@ -68,9 +68,17 @@ def _images(k, t):
             "/contour_img": bgr_image(255 - rgb, t, "cam")}
 
 
-def write_bag(path, sigma=0.5, duration=6.0, seed=0, images=False):
+def write_bag(path, sigma=0.5, duration=6.0, seed=0, images=False, ns=""):
+    """A mission bag; ``ns``: the namespace it was flown in (mission.launch ns), all but Gazebo's topic under it."""
     rng = np.random.default_rng(seed)
-    with rosbag.Bag(str(path), "w") as bag:
+    with rosbag.Bag(str(path), "w") as plain:
+        class _Bag:
+            @staticmethod
+            def write(topic, msg, t):
+                plain.write(topic if not ns or topic.startswith("/gazebo/") else f"/{ns}{topic}", msg, t)
+
+        bag = _Bag()
+
         def stamp(t):
             return rospy.Time.from_sec(10.0 + t)
 
@@ -207,6 +215,25 @@ def test_missing_and_empty_bags_are_clear_errors(tmp_path, capsys):
     with pytest.raises(ValueError, match="no /actuate_RL_choice/debug"):
         plots.make_plots(tmp_path / "nodebug.bag")
     assert plots.main([]) == 2
+
+
+def test_a_bag_of_a_mission_in_a_namespace_reads_as_the_root_ones(tmp_path):
+    """mission.launch ns:=m1 records /m1/actuate_RL_choice/debug, ...: the plots find the mission's namespace in
+    the bag and read the same data, images included; a bag of two missions is refused, naming both."""
+    root = plots.load_bag(write_bag(tmp_path / "root.bag", sigma=0.3, duration=3.0, images=True))
+    inside = write_bag(tmp_path / "m1.bag", sigma=0.3, duration=3.0, images=True, ns="m1")
+    data = plots.load_bag(inside)
+    assert data.debug == root.debug and data.status == root.status and len(data.debug) == 30
+    assert np.array_equal(data.pose_xyz, root.pose_xyz) and np.array_equal(data.truth_xyz, root.truth_xyz)
+    with rosbag.Bag(str(inside)) as bag:
+        assert camera_frames.image_topics_in(bag) == camera_frames.image_topics("m1")
+    assert camera_frames.image_topics("m1")["mask"] == "/m1/prediction_img"
+    assert len(camera_frames.save_frames(inside, [11.0], ["a"], tmp_path / "frames")) == 3
+    with rosbag.Bag(str(tmp_path / "two.bag"), "w") as bag:
+        for ns in ("m1", "m2"):
+            bag.write(f"/{ns}/actuate_RL_choice/debug", control_debug(_debug(0.0, 0.0, None), rospy.Time(1), "map"))
+    with pytest.raises(ValueError, match="more than one namespace: /m1, /m2"):
+        plots.load_bag(tmp_path / "two.bag")
 
 
 def test_memory_yaw_error_and_normal_curve():
@@ -350,7 +377,7 @@ def test_bag_with_images_gives_the_snapshot_frames(tmp_path):
     plots.make_plots(bag, out)
     index = json.loads((out / "index.json").read_text())
     frames = sorted(p.name for p in (out / plots.FRAMES_DIR).iterdir())
-    assert frames == sorted(f"{panel}_{kind}.png" for panel in "ab" for kind in camera_frames.IMAGE_TOPICS)
+    assert frames == sorted(f"{panel}_{kind}.png" for panel in "ab" for kind in camera_frames.IMAGE_KINDS)
     assert sorted(index["snapshot_frames"]) == sorted(f"{plots.FRAMES_DIR}/{name}" for name in frames)
     # each is the last frame stamped at or before its snapshot: the first frame (k = 0) and the reach at 15.5 s
     stamps = [rospy.Time.from_sec(10.0 + k / 10.0).to_sec() for k in range(60)]

@@ -13,7 +13,7 @@ and :func:`resolve` is ROS's own name resolution (rosgraph), without a master.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any, Callable, Iterable
 
 from drone_ml_main import protocol
 
@@ -68,3 +68,29 @@ def resolve(name: str, node: str = "/") -> str:
     from rosgraph import names as ros_names  # here: the bag readers' --help runs without ROS
 
     return ros_names.resolve_name(name, node, {})
+
+
+def node_in(ns: str, name: str = "reader") -> str:
+    """The full name of a node ``name`` in namespace ``ns`` (mission.launch's ns; "" or "/" is the root)."""
+    ns = ns.strip("/")
+    return f"/{ns}/{name}" if ns else f"/{name}"
+
+
+def resolve_in(name: str, ns: str) -> str:
+    """``name`` as a node in namespace ``ns`` resolves it ("" = the root): the name a mission flown with
+    mission.launch ns:=``ns`` publishes it under, e.g. ``resolve_in(protocol.DEBUG_TOPIC, "m1")`` is
+    /m1/actuate_RL_choice/debug."""
+    return resolve(name, node_in(ns))
+
+
+def mission_namespace(topics: Iterable[str]) -> str:
+    """The namespace a mission was flown in, from the topic names of its bag (or a master's topic list): where the
+    control node's debug stream is ("" for the root). ValueError when there is none, or streams of several
+    namespaces (a bag of several missions: say which one)."""
+    suffix = "/" + protocol.DEBUG_TOPIC
+    found = sorted({t[:-len(suffix)].strip("/") for t in topics if t.endswith(suffix)})
+    if not found:
+        raise ValueError(f"no {suffix} in any namespace (the control node's debug stream)")
+    if len(found) > 1:
+        raise ValueError(f"{suffix} in more than one namespace: {', '.join('/' + n for n in found)}")
+    return found[0]

@@ -13,23 +13,26 @@ from typing import Any, Dict, List, Optional, Sequence
 import cv2
 import numpy as np
 
-from drone_ml_main.names import resolve
+from drone_ml_main.names import mission_namespace, resolve_in
 from drone_ml_main.protocol import CONTOUR_TOPIC, FRONTAL_IMAGE_TOPIC, PREDICTION_TOPIC
 from uav_common.sensor_messages import image_to_bgr, image_to_mono8
 
 
-IMAGE_TOPICS: Dict[str, str] = {
-    "rgb": resolve(FRONTAL_IMAGE_TOPIC),
-    "mask": resolve(PREDICTION_TOPIC),
-    "contour": resolve(CONTOUR_TOPIC),
-}
-"""kind -> the topic of a mission in the root namespace, as mission.launch records it."""
+IMAGE_KINDS: Dict[str, str] = {"rgb": FRONTAL_IMAGE_TOPIC, "mask": PREDICTION_TOPIC, "contour": CONTOUR_TOPIC}
+"""kind -> its topic, relative to the mission's namespace."""
+
+
+def image_topics(ns: str = "") -> Dict[str, str]:
+    """kind -> the topic of a mission flown in namespace ``ns`` ("" the root), as mission.launch records it."""
+    return {kind: resolve_in(topic, ns) for kind, topic in IMAGE_KINDS.items()}
 
 
 def image_topics_in(bag: Any) -> Dict[str, str]:
-    """The kinds of :data:`IMAGE_TOPICS` the open ``bag`` (rosbag.Bag) holds messages of."""
+    """The kinds of :data:`IMAGE_KINDS` the open ``bag`` (rosbag.Bag) holds messages of, in the namespace of the
+    mission it recorded (:func:`drone_ml_main.names.mission_namespace`; ValueError for a bag of none or several)."""
     held = bag.get_type_and_topic_info().topics
-    return {kind: topic for kind, topic in IMAGE_TOPICS.items() if topic in held and held[topic].message_count}
+    return {kind: topic for kind, topic in image_topics(mission_namespace(held)).items()
+            if topic in held and held[topic].message_count}
 
 
 def frames_at(bag: Any, times: Sequence[float]) -> Dict[str, List[Optional[Any]]]:
@@ -72,7 +75,7 @@ def save_frames(bag_path: Any, times: Sequence[float], names: Sequence[str], out
     if len(names) != len(times):
         raise ValueError(f"{len(names)} names for {len(times)} moments")
     out = Path(out_dir)
-    for kind in IMAGE_TOPICS:
+    for kind in IMAGE_KINDS:
         for old in out.glob(f"*_{kind}.png"):
             old.unlink()
     with rosbag.Bag(str(bag_path)) as bag:

@@ -73,7 +73,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Ellipse, Patch, Rectangle  # noqa: E402
 
-from drone_ml_main.names import VehicleNames, resolve  # noqa: E402
+from drone_ml_main.names import VehicleNames, mission_namespace, resolve_in  # noqa: E402
 from drone_ml_main.protocol import (DEBUG_TOPIC, GROUND_TRUTH_TOPIC, N_TARGETS, RESULT_REACHED,  # noqa: E402
                                     RESULT_RESET_DONE, RESULT_SCAN_DONE, STATUS_TOPIC)
 from drone_ml_main.protocol_messages import debug_record, status_record  # noqa: E402
@@ -88,13 +88,14 @@ DPI = 100
 IMAGE_SIZE = (int(FIGSIZE[0] * DPI), int(FIGSIZE[1] * DPI))
 """(width, height) in pixels of every figure."""
 
-# the names in a bag of a mission in the root namespace (tools/mission.py, mission.launch)
-TOPIC_DEBUG = resolve(DEBUG_TOPIC)
-TOPIC_MODELS = "/gazebo/model_states"
-TOPIC_STATUS = resolve(STATUS_TOPIC)
-TOPIC_POSE = resolve(VehicleNames().mavros("local_position/pose"))
-TOPIC_ODOM = resolve(GROUND_TRUTH_TOPIC)
-TOPICS = (TOPIC_DEBUG, TOPIC_MODELS, TOPIC_STATUS, TOPIC_POSE, TOPIC_ODOM)
+
+def mission_topics(ns: str = "") -> Dict[str, str]:
+    """kind (debug, models, status, pose, odom) -> the topic a bag of a mission flown in namespace ``ns`` holds it
+    under (tools/mission.py, mission.launch ns; "" the root); Gazebo's model states stay global."""
+    return {"debug": resolve_in(DEBUG_TOPIC, ns), "models": "/gazebo/model_states",
+            "status": resolve_in(STATUS_TOPIC, ns), "odom": resolve_in(GROUND_TRUTH_TOPIC, ns),
+            "pose": resolve_in(VehicleNames().mavros("local_position/pose"), ns)}
+
 
 FIGURES: Tuple[Tuple[str, str, str], ...] = (
     ("6.1", "fig6_1_targets_xy.png", "Predicted vs true target position (x, y)"),
@@ -182,10 +183,15 @@ def load_bag(path: Any, summary_path: Optional[Any] = None) -> MissionData:
     except Exception as exc:  # rosbag.ROSBagException, ROSBagUnindexedException, ...
         raise ValueError(f"cannot read {bag_path} as a rosbag: {exc}") from exc
     with bag:
-        for topic, msg, stamp in bag.read_messages(topics=list(TOPICS)):
-            if topic == TOPIC_DEBUG:
+        try:  # the mission's namespace: where its control node's debug stream is
+            topics = mission_topics(mission_namespace(bag.get_type_and_topic_info().topics))
+        except ValueError as exc:
+            raise ValueError(f"mission bag {bag_path}: {exc}: nothing to plot (was the control node running while "
+                             f"it recorded?)") from exc
+        for topic, msg, stamp in bag.read_messages(topics=list(topics.values())):
+            if topic == topics["debug"]:
                 debug.append(debug_record(msg))
-            elif topic == TOPIC_STATUS:
+            elif topic == topics["status"]:
                 s = status_record(msg)
                 status.append(s)
                 if s["result"] == RESULT_RESET_DONE and s.get("true_targets"):
@@ -193,7 +199,7 @@ def load_bag(path: Any, summary_path: Optional[Any] = None) -> MissionData:
                     for i, p in enumerate(s["true_targets"][:N_TARGETS]):
                         xy[i] = p[:2]
                     targ_events.append((float(s["t"]), xy))
-            elif topic == TOPIC_MODELS:
+            elif topic == topics["models"]:
                 xy = np.full((N_TARGETS, 2), np.nan)
                 for name, pose in zip(msg.name, msg.pose):
                     i = _target_index(name)
@@ -201,16 +207,16 @@ def load_bag(path: Any, summary_path: Optional[Any] = None) -> MissionData:
                         xy[i] = (pose.position.x, pose.position.y)
                 if np.any(np.isfinite(xy)):
                     targ_events.append((stamp.to_sec(), xy))
-            elif topic == TOPIC_POSE:
+            elif topic == topics["pose"]:
                 p = msg.pose.position
                 pose_t.append(msg.header.stamp.to_sec() or stamp.to_sec())
                 pose_xyz.append((p.x, p.y, p.z))
-            elif topic == TOPIC_ODOM:
+            elif topic == topics["odom"]:
                 p = msg.pose.pose.position
                 truth_t.append(msg.header.stamp.to_sec() or stamp.to_sec())
                 truth_xyz.append((p.x, p.y, p.z))
     if not debug:
-        raise ValueError(f"mission bag {bag_path} has no {TOPIC_DEBUG} messages: nothing to plot "
+        raise ValueError(f"mission bag {bag_path} has no {topics['debug']} messages: nothing to plot "
                          f"(was the control node running while it recorded?)")
     debug.sort(key=lambda d: float(d["t"]))
     status.sort(key=lambda s: float(s.get("t", 0.0)))

@@ -20,8 +20,9 @@ Readiness: the rviz window is mapped (``xdotool search --sync --onlyvisible --cl
 (``import -window root``, else ``xwd -root | convert``).
 
 Command line (`make rviz`; `python -m drone_ml_main.results.rviz_capture --help`):
-    python -m drone_ml_main.results.rviz_capture open [--master URI]          rviz + markers on $DISPLAY until closed
-    python -m drone_ml_main.results.rviz_capture shot OUT [--master URI] [--times 5 20 ...|--interval S --count N]
+    python -m drone_ml_main.results.rviz_capture open [--master URI] [--ns NS]  rviz + markers on $DISPLAY until closed
+    python -m drone_ml_main.results.rviz_capture shot OUT [--master URI] [--ns NS] [--times 5 20 ...|--interval S
+        --count N]
     python -m drone_ml_main.results.rviz_capture check PNG                    exit 0 when the camera panels show content
 
 The layout of mission.rviz (a 1600 x 1000 window): the Displays panel on the left, the 3D view (grid, TF, both
@@ -47,16 +48,18 @@ from pathlib import Path
 from typing import Dict, Iterable, List, Optional, Sequence, Tuple
 
 from drone_ml_main.params import PACKAGE_DIR
+from drone_ml_main.protocol import CONTOUR_TOPIC, FRONTAL_IMAGE_TOPIC, PREDICTION_TOPIC
 
 
 CONFIG_PATH: Path = PACKAGE_DIR / "config" / "mission.rviz"
 WINDOW_SIZE: Tuple[int, int] = (1600, 1000)
 IMAGE_DISPLAYS: Tuple[Tuple[str, str], ...] = (
-    ("Frontal camera", "/depth_camera_frontal/rgb/image_raw"),
-    ("U-Net prediction_img", "/prediction_img"),
-    ("Contoured image", "/contour_img"),
+    ("Frontal camera", FRONTAL_IMAGE_TOPIC),
+    ("U-Net prediction_img", PREDICTION_TOPIC),
+    ("Contoured image", CONTOUR_TOPIC),
 )
-"""(display name = dock objectName, topic) of the three image panels, left to right."""
+"""(display name = dock objectName, topic relative to the mission's namespace) of the three image panels, left to
+right."""
 LEFT_PANEL_W = 250
 BOTTOM_DOCK_H = 430
 
@@ -293,15 +296,19 @@ class RvizCapture:
     ``env``: the ROS environment of the running mission (ROS_MASTER_URI...; default os.environ). ``markers``:
     also run a mission_markers node (publishes /mission_markers and /mission_path; its name is unique, so it never
     replaces a mission_markers node a launch file started; pass markers=False then). ``log_dir``: where rviz.log /
-    markers.log go (default out_dir). ``settle_s``: wall seconds to wait after the window is mapped.
+    markers.log go (default out_dir). ``settle_s``: wall seconds to wait after the window is mapped. ``ns``: the
+    mission's namespace (mission.launch ns; "" the root): rviz and the markers node start in it (ROS_NAMESPACE), so
+    mission.rviz's relative topics are that mission's (/m1/prediction_img, ...); tf stays global, as the mission's.
     """
 
     def __init__(self, out_dir: Path, env: Optional[Dict[str, str]] = None, display: Optional[str] = None,
                  config: Optional[Path] = None, headless: Optional[bool] = None, markers: bool = True,
                  size: Tuple[int, int] = WINDOW_SIZE, settle_s: float = 3.0, log_dir: Optional[Path] = None,
-                 python: Optional[str] = None) -> None:
+                 python: Optional[str] = None, ns: str = "") -> None:
         self.out_dir = Path(out_dir)
         self.env: Dict[str, str] = dict(env if env is not None else os.environ)
+        if ns.strip("/"):
+            self.env["ROS_NAMESPACE"] = "/" + ns.strip("/")
         self.config = Path(config) if config is not None else CONFIG_PATH
         self.size = size
         self.settle_s = settle_s
@@ -528,6 +535,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     p_open = sub.add_parser("open", help="rviz with mission.rviz (and the markers node) on $DISPLAY until closed")
     p_open.add_argument("--master", help="ROS_MASTER_URI of the running mission (default: $ROS_MASTER_URI)")
     p_open.add_argument("--no-markers", action="store_true")
+    p_open.add_argument("--ns", default="", help="the mission's namespace (mission.launch ns), default the root")
     p_shot = sub.add_parser("shot", help="headless screenshots of a running mission")
     p_shot.add_argument("out")
     p_shot.add_argument("--master")
@@ -535,6 +543,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     p_shot.add_argument("--interval", type=float, default=10.0)
     p_shot.add_argument("--count", type=int, default=3)
     p_shot.add_argument("--display", help="X display to use (default: a private Xvfb)")
+    p_shot.add_argument("--ns", default="", help="the mission's namespace (mission.launch ns), default the root")
     p_check = sub.add_parser("check", help="exit 0 when the camera and mask panels of a screenshot show content")
     p_check.add_argument("png")
     p_state = sub.add_parser("state", help="print the QMainWindow State hex for mission.rviz")
@@ -555,7 +564,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             print("rviz_capture open: no $DISPLAY (use `shot` for headless screenshots)", file=sys.stderr)
             return 2
         cap = RvizCapture(Path(os.environ.get("ROS_LOG_DIR", "/tmp")) / "rviz_open", env=env,
-                          markers=not args.no_markers, headless=False, settle_s=0.0)
+                          markers=not args.no_markers, headless=False, settle_s=0.0, ns=args.ns)
 
         def interrupt(signum, frame):  # SIGINT (also when started ignored) and SIGTERM: stop rviz and the node
             raise KeyboardInterrupt
@@ -580,7 +589,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         env.pop("DISPLAY", None)  # a private Xvfb
     try:
         shots = capture(Path(args.out), display=args.display, times=args.times, interval=args.interval,
-                        count=args.count, env=env, headless=args.display is None)
+                        count=args.count, env=env, headless=args.display is None, ns=args.ns)
     except RuntimeError as exc:
         print(f"rviz_capture: {exc}", file=sys.stderr)
         return 1
