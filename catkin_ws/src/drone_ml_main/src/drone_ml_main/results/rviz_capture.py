@@ -266,6 +266,34 @@ def panel_metrics(path: Path) -> Dict[str, Dict[str, float]]:
     return out
 
 
+VIEW_REGION: Tuple[float, float, float, float] = (0.24, 0.07, 0.98, 0.52)
+"""Fractions (x0, y0, x1, y1) of a mission.rviz screenshot inside its 3D view (measured on a 1600 x 1000 one: the
+view spans x 366-1585, y 62-533); mission.rviz's orbit view has its focal point, map (10, 1, 1), at the centre."""
+
+
+def scene_view_metrics(path: Path, window_px: int = 60) -> Dict[str, float]:
+    """What the 3D view of a mission.rviz screenshot shows: ``terrain``, the fraction of its pixels in the scene
+    markers' terrain and tree colours (saturated yellow to green; rviz's background and grid are grey), and
+    ``dark_at_centre``, the number of dark grey pixels (the Iris's body and arms, 0.12-0.27 grey) within
+    ``window_px`` of the view's centre. {} for an unreadable file."""
+    import cv2
+    import numpy as np
+
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if img is None:
+        return {}
+    h, w = img.shape[:2]
+    x0, y0, x1, y1 = VIEW_REGION
+    view = img[int(y0 * h):int(y1 * h), int(x0 * w):int(x1 * w)]
+    hsv = cv2.cvtColor(view, cv2.COLOR_BGR2HSV)
+    terrain = (hsv[..., 1] > 50) & (hsv[..., 0] >= 10) & (hsv[..., 0] <= 90)
+    cy, cx = view.shape[0] // 2, view.shape[1] // 2
+    centre = view[max(cy - window_px, 0):cy + window_px, max(cx - window_px, 0):cx + window_px].astype(np.int16)
+    spread = centre.max(axis=2) - centre.min(axis=2)
+    dark = (centre.max(axis=2) < 90) & (spread < 14)
+    return {"terrain": float(terrain.mean()), "dark_at_centre": float(dark.sum())}
+
+
 def camera_panels_have_content(path: Path, names: Iterable[str] = ("Frontal camera", "U-Net prediction_img"),
                                need_cubes: bool = True) -> Dict[str, bool]:
     """{display name: the panel shows a real image} for image panels of a mission.rviz screenshot.
