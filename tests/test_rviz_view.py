@@ -16,7 +16,7 @@ from typing import Dict, Tuple
 
 import yaml
 
-from drone_ml_main.launcher import RosLaunch, wait_for_master_topic
+from drone_ml_main.launcher import RosLaunch, stop_process, wait_for_master_topic
 from drone_ml_main.results import rviz_capture as rc
 
 
@@ -51,15 +51,6 @@ def _pose(env: Dict[str, str], xyz: Tuple[float, float, float]) -> subprocess.Po
                             stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, start_new_session=True)
 
 
-def _stop(proc: subprocess.Popen) -> None:
-    proc.terminate()
-    try:
-        proc.wait(timeout=10)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait()
-
-
 def _shot_until(cap: rc.RvizCapture, name: str, done, timeout: float = 60.0) -> Tuple[Path, Dict[str, float]]:
     """Screenshots until ``done(metrics)`` holds (bounded); the last one and its scene_view_metrics."""
     deadline = time.monotonic() + timeout
@@ -82,12 +73,12 @@ def test_the_mission_view_shows_the_terrain_and_the_iris(tmp_path: Path) -> None
             with rc.RvizCapture(tmp_path / "rviz", launch.env, markers=False, settle_s=2.0) as cap:
                 shot, seen = _shot_until(cap, "iris", lambda m: m.get("terrain", 0) > 0.5
                                          and m.get("dark_at_centre", 0) > 60)
-                _stop(pose)
+                stop_process(pose)
                 pose = _pose(launch.env, OUT_OF_SIGHT)
                 away, gone = _shot_until(cap, "away", lambda m: m.get("dark_at_centre", 1e9) < seen["dark_at_centre"]
                                          / 4)
         finally:
-            _stop(pose)
+            stop_process(pose)
     log = (tmp_path / "rviz" / "rviz.log").read_text()[-2000:]
     assert seen.get("terrain", 0) > 0.5, f"no terrain in the 3D view of {shot}: {seen}; rviz log:\n{log}"
     assert seen["dark_at_centre"] > 60, f"no Iris at the view's centre in {shot}: {seen}; rviz log:\n{log}"

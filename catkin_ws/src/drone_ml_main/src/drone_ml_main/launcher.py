@@ -106,6 +106,25 @@ class RosLaunch:
             self._log_file = None
 
 
+def stop_process(proc: Optional[subprocess.Popen], timeout: float = 5.0, group: bool = True) -> None:
+    """SIGINT, then SIGTERM, then SIGKILL to the process (its own group when it leads one), by PID."""
+    if proc is None or proc.poll() is not None:
+        return
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+        try:
+            if group:
+                os.killpg(proc.pid, sig)
+            else:
+                proc.send_signal(sig)
+        except ProcessLookupError:
+            return
+        try:
+            proc.wait(timeout=timeout)
+            return
+        except subprocess.TimeoutExpired:
+            continue
+
+
 def wait_for_master_topic(env: Dict[str, str], topic: str, timeout: float) -> bool:
     """Poll `rostopic list` until topic appears (True) or the timeout passes (False)."""
     deadline = time.monotonic() + timeout

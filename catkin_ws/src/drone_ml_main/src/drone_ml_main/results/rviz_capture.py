@@ -47,6 +47,7 @@ import time
 from pathlib import Path
 from typing import Dict, Iterable, List, Optional, Sequence, Tuple
 
+from drone_ml_main.launcher import stop_process
 from drone_ml_main.params import PACKAGE_DIR
 from drone_ml_main.protocol import CONTOUR_TOPIC, FRONTAL_IMAGE_TOPIC, PREDICTION_TOPIC
 
@@ -115,25 +116,6 @@ def free_display(start: int = 90, stop: int = 300) -> int:
     raise RuntimeError(f"no free X display number in {start}..{stop - 1}")
 
 
-def _stop_process(proc: Optional[subprocess.Popen], timeout: float = 5.0, group: bool = True) -> None:
-    """SIGINT, then SIGTERM, then SIGKILL to the process (its own group when it leads one), by PID."""
-    if proc is None or proc.poll() is not None:
-        return
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-        try:
-            if group:
-                os.killpg(proc.pid, sig)
-            else:
-                proc.send_signal(sig)
-        except ProcessLookupError:
-            return
-        try:
-            proc.wait(timeout=timeout)
-            return
-        except subprocess.TimeoutExpired:
-            continue
-
-
 class Xvfb:
     """A private virtual display: ``Xvfb :N -screen 0 WxHx24`` (N free), stopped by its PID."""
 
@@ -168,12 +150,12 @@ class Xvfb:
                     if ok:
                         return self
                 time.sleep(0.1)
-            _stop_process(self.process)
+            stop_process(self.process)
             self.process, self.number = None, None  # taken meanwhile, or too slow: try another number
         raise RuntimeError("could not start Xvfb")
 
     def stop(self) -> None:
-        _stop_process(self.process)
+        stop_process(self.process)
         self.process = None
 
 
@@ -501,9 +483,9 @@ class RvizCapture:
         if self._periodic is not None:
             self._periodic.join(timeout=90.0)
             self._periodic = None
-        _stop_process(self.rviz)
+        stop_process(self.rviz)
         self.rviz = None
-        _stop_process(self.marker_node)
+        stop_process(self.marker_node)
         self.marker_node = None
         if self.xvfb is not None:
             self.xvfb.stop()
