@@ -51,7 +51,7 @@ demo: setup ## the vineyard-row mission, seed 10000, headless: runs/demo/ gets s
 flight-demo: setup ## the basic flight only (takeoff, hover, land through Commander) and what it did
 	@$(ROS_ENV) && $(VENV_PY) tools/demo.py --out runs/flight-demo
 
-mission: setup ## one mission: SCENARIO=vineyard_row|scattered POLICY=nearest|optimal|rl|dqn_thesis|waypoint SEED SIGMA GPS_NOISE APPEARANCE UNET=small|thesis64 THESIS_MODE=1 SWITCHES=a=b,.. RECORD_IMAGES=1 OUT
+mission: setup ## one mission: SCENARIO=vineyard_row|scattered POLICY=nearest|optimal|rl|dqn_thesis|dqn_thesis_ros|waypoint SEED SIGMA GPS_NOISE APPEARANCE UNET=small|thesis64 THESIS_MODE=1 SWITCHES=a=b,.. RECORD_IMAGES=1 OUT
 	@$(ROS_ENV) && $(VENV_PY) tools/mission.py --scenario $(SCENARIO) --policy $(POLICY) --seed $(SEED) \
 		--sigma $(SIGMA) --gps-noise $(GPS_NOISE) --appearance $(APPEARANCE) --unet $(UNET) --out $(OUT) \
 		$(if $(filter 1 true,$(THESIS_MODE)),--thesis-mode) $(if $(SWITCHES),--switches $(SWITCHES)) \
@@ -83,7 +83,7 @@ train-rl: setup ## train an RL target-order agent (AGENT=dqn_thesis|rl; ENV=ros:
 		--env ros,$(VENV_PY) -m drone_ml_main.rl.train) --agent $(AGENT) $(if $(EPISODES),--episodes $(EPISODES)) \
 		$(if $(filter 1 true,$(RESUME)),--resume)
 
-eval-rl: setup ## nearest/optimal/rl/dqn_thesis, same episodes (ENV=fast|ros EPISODES=N; ros: WORKERS= RAY_ADDRESS= UNET=)
+eval-rl: setup ## nearest/optimal/rl/dqn_thesis, same episodes (ENV=fast|ros EPISODES=N POLICIES=a,b incl. dqn_thesis_ros; ros: WORKERS= RAY_ADDRESS= UNET=)
 	@$(ROS_ENV) && $(if $(filter ros,$(ENV)),$(VENV_PY) tools/rl_ros.py rl.evaluate --unet $(UNET) \
 		$(if $(WORKERS),--workers $(WORKERS)) $(if $(RAY_ADDRESS),--ray-address $(RAY_ADDRESS)), \
 		$(VENV_PY) -m drone_ml_main.rl.evaluate) --env $(ENV) $(if $(EPISODES),--episodes $(EPISODES)) $(if $(POLICIES),--policies $(POLICIES))

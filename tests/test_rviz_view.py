@@ -14,9 +14,11 @@ import time
 from pathlib import Path
 from typing import Dict, Tuple
 
+import pytest
 import yaml
 
 from drone_ml_main.launcher import RosLaunch, stop_process, wait_for_master_topic
+from drone_ml_main.names import resolve_in
 from drone_ml_main.results import rviz_capture as rc
 
 
@@ -62,15 +64,29 @@ def _shot_until(cap: rc.RvizCapture, name: str, done, timeout: float = 60.0) -> 
         time.sleep(1.0)
 
 
-def test_the_mission_view_shows_the_terrain_and_the_iris(tmp_path: Path) -> None:
-    launch = RosLaunch(["uav_sim_bridge", "rviz.launch", "rviz:=false", "seed:=10000", "cubes:=false"],
-                       log_path=tmp_path / "launch.log")
-    with launch:
-        assert wait_for_master_topic(launch.env, "/scene_markers/scene", 60.0), \
+def _scene_launch(tmp_path: Path, ns: str) -> RosLaunch:
+    """uav_sim_bridge's rviz.launch without rviz, at the root or inside ``<group ns>`` (as a mission.launch ns:=
+    puts it), seed 10000."""
+    args = ["rviz:=false", "seed:=10000", "cubes:=false"]
+    if not ns:
+        return RosLaunch(["uav_sim_bridge", "rviz.launch", *args], log_path=tmp_path / "launch.log")
+    wrapper = tmp_path / "scene_in_ns.launch"
+    includes = "".join(f'<arg name="{a.split(":=")[0]}" value="{a.split(":=")[1]}"/>' for a in args)
+    wrapper.write_text(f'<launch><group ns="{ns}"><include file="$(find uav_sim_bridge)/launch/rviz.launch">'
+                       f"{includes}</include></group></launch>\n")
+    return RosLaunch([str(wrapper)], log_path=tmp_path / "launch.log")
+
+
+@pytest.mark.parametrize("ns", ["", "m1"])
+def test_the_mission_view_shows_the_terrain_and_the_iris(tmp_path: Path, ns: str) -> None:
+    """In the root namespace (make demo) and in a mission's (rviz started in it finds its scene and description)."""
+    with _scene_launch(tmp_path, ns) as launch:
+        assert wait_for_master_topic(launch.env, resolve_in("scene_markers/scene", ns), 60.0), \
             (tmp_path / "launch.log").read_text()[-2000:]
         pose = _pose(launch.env, on_line_of_sight(0.6))  # 9.6 m from the eye
-        try:
-            with rc.RvizCapture(tmp_path / "rviz", launch.env, markers=False, settle_s=2.0) as cap:
+        try:  # headless: the regions measured are those of a 1600 x 1000 screen
+            with rc.RvizCapture(tmp_path / "rviz", launch.env, markers=False, settle_s=2.0, headless=True,
+                                ns=ns) as cap:
                 shot, seen = _shot_until(cap, "iris", lambda m: m.get("terrain", 0) > 0.5
                                          and m.get("dark_at_centre", 0) > 60)
                 stop_process(pose)

@@ -12,9 +12,9 @@ says (the node's exit code or signal and its last fatal message). The exit code 
 
 Before anything starts, the files the mission's nodes load are loaded here once (:func:`preflight`): the parameter
 catalogue (config/Iris_param.yaml: every key, every value of the right kind), the U-Net weights (UNET) and, for the
-rl and dqn_thesis policies, the agent. An unusable one ends the mission at once, no node started, with done_reason
-``bad_input:params``, ``bad_input:unet_weights`` or ``bad_input:agent`` and ``fault`` naming the file and what is
-wrong with it.
+agent policies (rl, dqn_thesis, dqn_thesis_ros), the agent. An unusable one ends the mission at once, no node
+started, with done_reason ``bad_input:params``, ``bad_input:unet_weights`` or ``bad_input:agent`` and ``fault``
+naming the file and what is wrong with it.
 
 Arguments are checked before anything starts. SEED is a world seed: 10000 and up are the evaluation worlds, which
 no data set has used (uav_common.seeds); a seed of a segmentation scene the shipped U-Net was trained or validated
@@ -154,7 +154,8 @@ def run_mission(args: argparse.Namespace) -> Optional[dict]:
 def preflight(args: argparse.Namespace) -> List[Tuple[str, str]]:
     """(done_reason, one-line message) for each file the mission's nodes would load that is unusable: the parameter
     catalogue the launch file loads (drone_ml_main.params.check_catalogue), the U-Net weights of the control node
-    and the agent of an rl / dqn_thesis policy, each loaded as the node loads it. [] when all of them load."""
+    and the agent of an agent policy (rl, dqn_thesis, dqn_thesis_ros), each loaded as the node loads it. [] when
+    all of them load."""
     from drone_ml_main import params
 
     problems = []

@@ -36,7 +36,7 @@ from drone_ml_main import protocol, thesis_mode
 from drone_ml_main.atomic_io import atomic_write_json
 from drone_ml_main.control.guidance import GuidanceParams
 from drone_ml_main.memory.target_memory import TargetMemory
-from drone_ml_main.names import resolve
+from drone_ml_main.names import mission_namespace, resolve_in
 from drone_ml_main.rl.rewards import EpisodeRules, inside_workspace_xy
 
 
@@ -55,8 +55,9 @@ def replay(bag_path: Path, confirm: int,
            pid_buffer_length: int = GuidanceParams().pid_buffer_length) -> List[Tuple[str, float, int]]:
     """(rule, sim time s, target row) for every frame of the mission where a rule would act."""
     with rosbag.Bag(str(bag_path)) as bag:
-        msgs = [(float(m.t), top == resolve(protocol.STATUS_TOPIC), m) for top, m, _ in
-                bag.read_messages(topics=[resolve(protocol.DEBUG_TOPIC), resolve(protocol.STATUS_TOPIC)])]
+        ns = mission_namespace(bag.get_type_and_topic_info().topics)  # ValueError: no mission in the bag
+        status, debug = resolve_in(protocol.STATUS_TOPIC, ns), resolve_in(protocol.DEBUG_TOPIC, ns)
+        msgs = [(float(m.t), top == status, m) for top, m, _ in bag.read_messages(topics=[debug, status])]
     msgs.sort(key=lambda x: (x[0], not x[1]))  # a frame's statuses go out before its debug message
     memory = TargetMemory.from_params()
     workspace = EpisodeRules.from_params()
@@ -130,7 +131,12 @@ def main(argv: Optional[List[str]] = None) -> int:
                 continue
             case = (summary["scenario"], summary["noise_sigma"], summary["policy"], summary["gps_noise_sigma"],
                     summary["appearance"])
-            hits = replay(bag, args.confirm)
+            try:
+                hits = replay(bag, args.confirm)
+            except ValueError as exc:  # no control node's stream in the bag (e.g. a GPS-only mission)
+                skipped += 1
+                print(f"{bag.parent.name}: skipped ({exc})")
+                continue
             if hits:
                 changed.append((case, summary))
                 print(f"{bag.parent.name}: {'success' if summary['success'] else 'FAILED'} before; "

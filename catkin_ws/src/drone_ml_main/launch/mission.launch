@@ -11,7 +11,7 @@
   <arg name="thesis_mode" default="false" doc="the thesis's algorithms exactly: every switch of drone_ml_main.thesis_mode off"/>
   <arg name="switches" default="{}" doc="single switches on top, e.g. {row_max_gaps: 0} (drone_ml_main.thesis_mode)"/>
   <arg name="mavlink" default="true" doc="the simulator's MAVLink links (false: none, e.g. missions run side by side)"/>
-  <arg name="policy" default="nearest" doc="nearest | optimal | rl | dqn_thesis"/>
+  <arg name="policy" default="nearest" doc="nearest | optimal | rl | dqn_thesis | dqn_thesis_ros"/>
   <arg name="unet" default="small"
        doc="the control node's U-Net: small (default, at most 32 feature maps) | thesis64 (the thesis's 64) | a file"/>
   <arg name="sigma" default="0.0" doc="m, position noise on the DroneState x, y (thesis 6.2.1)"/>

@@ -152,8 +152,10 @@ def test_rviz_configs_name_every_topic_relative_so_rviz_in_a_namespace_shows_tha
 
 
 def test_rviz_starts_in_the_missions_namespace(tmp_path):
-    assert rc.RvizCapture(tmp_path, env={}, ns="/m1/")._child_env()["ROS_NAMESPACE"] == "/m1"
-    assert "ROS_NAMESPACE" not in rc.RvizCapture(tmp_path, env={})._child_env()
+    shell = {"ROS_NAMESPACE": "/x"}
+    assert rc.RvizCapture(tmp_path, env=shell, ns="/m1/")._child_env()["ROS_NAMESPACE"] == "/m1"
+    assert "ROS_NAMESPACE" not in rc.RvizCapture(tmp_path, env=shell, ns="")._child_env()  # "": the root
+    assert rc.RvizCapture(tmp_path, env=shell)._child_env()["ROS_NAMESPACE"] == "/x"  # None: as the shell says
 
 
 def test_window_state_layout_bytes():

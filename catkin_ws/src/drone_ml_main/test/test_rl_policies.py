@@ -9,7 +9,7 @@ import torch as th
 from drone_ml_main.rl import rewards as rw
 from drone_ml_main.rl.fast_env import FastTargetEnv
 from drone_ml_main.rl.policies import (POLICY_NAMES, NearestPolicy, OptimalPolicy, TargetFeatures, agent_path,
-                                       best_order, make_policy)
+                                       best_order, make_policy, train_command)
 from drone_ml_main.rl.travel_model import TravelModel
 
 
@@ -191,7 +191,7 @@ def test_target_features_scale_and_mask_reached_rows():
 @pytest.mark.parametrize("name", ["rl", "dqn_thesis", "dqn_thesis_ros"])
 def test_shipped_agents_load_and_act(name):
     if not agent_path(name).exists():
-        pytest.skip(f"{agent_path(name)} not trained yet (make train-rl AGENT={name})")
+        pytest.skip(f"{agent_path(name)} not trained yet ({train_command(name)})")
     policy = make_policy(name)
     env = FastTargetEnv(nsteps=10)
     for seed in range(3):
@@ -214,7 +214,7 @@ def _copy_agent(root, name="rl", suffixes=(".zip", ".json", ".zip.sha256")):
     import shutil
 
     if not agent_path(name).exists():
-        pytest.skip(f"{agent_path(name)} not trained yet (make train-rl AGENT={name})")
+        pytest.skip(f"{agent_path(name)} not trained yet ({train_command(name)})")
     for suffix in suffixes:
         shutil.copy(agent_path(name).with_name(name + suffix), root / (name + suffix))
     return root / f"{name}.zip"
@@ -226,7 +226,7 @@ def test_shipped_agents_match_their_recorded_sha256(name):
 
     zip_path = agent_path(name)
     if not zip_path.exists():
-        pytest.skip(f"{zip_path} not trained yet (make train-rl AGENT={name})")
+        pytest.skip(f"{zip_path} not trained yet ({train_command(name)})")
     assert agent_hash_path(zip_path).read_text().split() == [file_sha256(zip_path), zip_path.name]  # sha256sum -c
     verify_agent(zip_path)
 

@@ -6,7 +6,7 @@ import pytest
 
 from drone_ml_main.rl.evaluate import THESIS_REFERENCE, format_table, run_evaluation
 from drone_ml_main.rl.fast_env import FastTargetEnv
-from drone_ml_main.rl.policies import load_agent, make_policy
+from drone_ml_main.rl.policies import agent_hash_path, file_sha256, load_agent, make_policy, verify_agent
 from drone_ml_main.rl.train import dqn_thesis_hyperparameters, train
 
 
@@ -40,6 +40,10 @@ def test_training_writes_loadable_agents_logs_and_metadata(trained):
     assert rl.timesteps >= 256 and json.loads((root / "rl.json").read_text())["algorithm"] == "MaskablePPO"
     assert any((root / "tb").iterdir())                         # TensorBoard event files
     assert not [p for p in root.iterdir() if p.name.endswith(".tmp")]  # atomic saves leave no temp files
+    for result in (dqn, rl):  # the hash of what the run wrote, as sha256sum writes it: the agent loads as shipped
+        assert agent_hash_path(result.model_path).read_text().split() == [file_sha256(result.model_path),
+                                                                          result.model_path.name]
+        verify_agent(result.model_path)
     env = FastTargetEnv(nsteps=10)
     for name in ("dqn_thesis", "rl"):
         model = load_agent(name, agents_dir=root)
@@ -81,6 +85,11 @@ def test_evaluation_writes_json_table_and_figures(trained, tmp_path):
     assert "141.29" in table and "77.41" in table and "optimal" in table
     with pytest.raises(ValueError, match="valid policies"):
         run_evaluation("fast", episodes=1, policy_names=["random"], out=tmp_path / "x.json", figures_dir=None)
+    # the training figures are those of the agents evaluated
+    run_evaluation("fast", episodes=1, policy_names=["nearest", "rl"], out=tmp_path / "y.json",
+                   figures_dir=tmp_path / "fig2", agents_dir=trained[0], training_log_dir=trained[0] / "logs")
+    assert sorted(p.name for p in (tmp_path / "fig2").iterdir()) == [
+        "eval_reward_per_episode_fast.png", "training_cumulative_reward_rl.png", "training_step_reward_map_rl.png"]
 
 
 # --- checkpoints: a long run survives a stop -------------------------------------------------------------------

@@ -1,7 +1,7 @@
 """Node ``iris_follow_targets`` (scripts/iris_follow_targets.py): a policy flies episodes through the control node.
 
 Runs episodes against actuate_RL_choice: reset (100), scan (101), then one action per step chosen by the policy
-(default ``nearest``, the deterministic policy of thesis 5.3; also optimal, rl, dqn_thesis of
+(default ``nearest``, the deterministic policy of thesis 5.3; also optimal, rl, dqn_thesis, dqn_thesis_ros of
 :mod:`drone_ml_main.rl.policies`) until the episode ends. When no target not yet reached is known (targ_LOC), the
 UAV scans again instead (at most ~max_rescans times). After the last episode it writes OUT/summary.json
 (:mod:`drone_ml_main.results.summary`) and exits, which ends a ``roslaunch`` whose node is ``required``. An episode

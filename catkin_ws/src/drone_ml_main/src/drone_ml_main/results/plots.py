@@ -8,7 +8,9 @@ Reads (``rosbag``, no ROS master): /actuate_RL_choice/debug (drone_ml_main/Contr
 frames: targ_LOC, commands, PID_state, h_avg, the position it used and its noise), /gazebo/model_states (true cube
 poses), /RL_episode_status (drone_ml_main/EpisodeStatus: reset_done true_targets, reached events),
 /mavros/local_position/pose (FCU estimate), /uav_sim_bridge/ground_truth/odom (true pose) and, when the mission
-recorded them, the camera images (results/camera_frames.py). Time axis: simulated (ROS) time of the run, s.
+recorded them, the camera images (results/camera_frames.py); the names of a mission in the root namespace, or in
+the one its debug stream is found in (mission.launch ns:=m1: /m1/actuate_RL_choice/debug, ...; Gazebo's stay
+global). Time axis: simulated (ROS) time of the run, s.
 
 Figures written into OUT/plots (default: the bag's folder / plots), each a fixed-size PNG:
     fig6_1_targets_xy.png      predicted targ_LOC x and y of each target vs the true cube positions (dotted), with the

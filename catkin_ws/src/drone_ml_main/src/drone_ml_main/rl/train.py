@@ -15,7 +15,8 @@
 Both train in the fast environment by default (``--env ros`` trains in the ROS simulation through RosTargetEnv) from
 one seed (policy initialisation, exploration and the environments' scenario draws). Outputs:
 
-- the agent, saved atomically to config/agents/<agent>.zip (``<agent>_ros.zip`` when trained in ROS), and
+- the agent, saved atomically to config/agents/<agent>.zip (``<agent>_ros.zip`` when trained in ROS), its SHA-256
+  beside it (``<agent>.zip.sha256``: what this run made is what a shipped agent is checked against), and
   config/agents/<agent>.json: algorithm, hyperparameters, seed, episodes, timesteps, training wall time, library
   versions, a learning curve and a per-step reward map of up to 600 episodes (for the figures without the runs/
   logs);
@@ -46,7 +47,7 @@ from tqdm import tqdm
 from drone_ml_main import params as _params
 from drone_ml_main.atomic_io import atomic_save, atomic_write_json
 from drone_ml_main.rl.checkpoint import CheckpointError, TrainingCheckpoint, check_settings, episodes_done
-from drone_ml_main.rl.policies import DEFAULT_AGENTS_DIR, TargetFeatures
+from drone_ml_main.rl.policies import DEFAULT_AGENTS_DIR, TargetFeatures, record_agent_hash
 
 
 PathLike = Union[str, os.PathLike]
@@ -402,6 +403,7 @@ def train(agent: str, env: str = "fast", seed: int = 0, episodes: Optional[int] 
                               f"{exc}); checkpoint {folder}: --resume continues it once the cause is fixed") from exc
     wall = wall_before + time.perf_counter() - start
     atomic_save(model.save, model_path)  # first: a worker that fails to close must not cost the agent
+    record_agent_hash(model_path)  # what this run wrote is the agent: a shipped one is checked against it
     _close_quietly(vec_env)
     meta_path = _write_metadata(model, model_path, callback.records, dict(settings, resumed_at=resumed_at),
                                 algorithm_cls.__name__, hyper, ros_masters, wall)
