@@ -57,6 +57,50 @@ def test_every_mission_of_a_benchmark_flies_the_chosen_unet() -> None:
         assert len(runs) == 2 and all(r.args[0][r.args[0].index("--unet") + 1] == name for r in runs), runs
 
 
+def _writes_files(folder: str) -> dict:
+    (Path(folder) / "plots").mkdir(parents=True)
+    (Path(folder) / "summary.json").write_text('{"success": true}')
+    (Path(folder) / "plots" / "fig.png").write_bytes(bytes(range(256)) * 40)
+    return {"success": True, "value": 1}
+
+
+def test_a_run_on_another_node_sends_its_folder_back_to_the_same_path(tmp_path: Path,
+                                                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    """What a Ray task on another machine does (here both ends in one process): it packs the run's folder into its
+    result; the caller unpacks it at the run's path. On the caller's own node nothing is packed."""
+    node, caller = tmp_path / "node" / "run1", tmp_path / "caller" / "run1"
+    run = run_pool.Run("r", _writes_files, (str(node),), str(node))
+    result = run_pool._remote(run, caller_host="another-host")
+    assert result["value"] == 1 and run_pool.FILES_KEY in result
+    got = run_pool._arrived(run._replace(out=str(caller)), result)
+    assert got == {"success": True, "value": 1}  # the files travel beside the result, not in it
+    assert sorted(str(p.relative_to(caller)) for p in caller.rglob("*") if p.is_file()) == ["plots/fig.png",
+                                                                                          "summary.json"]
+    assert (caller / "plots" / "fig.png").read_bytes() == (node / "plots" / "fig.png").read_bytes()
+    import socket
+
+    here = run_pool._remote(run._replace(fn=_square, args=(2,)), caller_host=socket.gethostname())
+    assert run_pool.FILES_KEY not in here  # same node: the folder is already where the caller looks
+
+
+def test_a_packed_folder_whose_names_leave_it_is_refused_before_anything_is_written(tmp_path: Path) -> None:
+    import io
+    import tarfile
+
+    buffer = io.BytesIO()
+    with tarfile.open(fileobj=buffer, mode="w:gz") as tar:
+        for name in ("ok.txt", "../escaped.txt"):
+            info = tarfile.TarInfo(name)
+            info.size = 2
+            tar.addfile(info, io.BytesIO(b"hi"))
+    with pytest.raises(ValueError, match="escaped.txt"):
+        run_pool.unpack_folder(buffer.getvalue(), tmp_path / "out")
+    assert not (tmp_path / "escaped.txt").exists() and not (tmp_path / "out" / "ok.txt").exists()
+    result = run_pool._arrived(run_pool.Run("r", _square, (1,), str(tmp_path / "out")),
+                               {"success": True, run_pool.FILES_KEY: buffer.getvalue()})
+    assert "escaped.txt" in result["files_not_unpacked"] and result["success"]  # reported, the summary kept
+
+
 def test_ray_local_instance_gives_the_same_results_and_an_unreachable_cluster_is_refused() -> None:
     pytest.importorskip("ray")  # optional engine: make setup-ray (CI installs it, see tests/skip_allowlist.txt)
     with pytest.raises(run_pool.PoolError, match="cannot reach the Ray cluster"):

@@ -99,10 +99,12 @@ def main(argv: Optional[List[str]] = None) -> int:
     runs = []
     for (config, extra), scenario, sigma in cases:
         for seed in args.seeds:
+            folder = str(Path(args.out).resolve() / f"{config}_{scenario}_s{sigma}_seed{seed}")
             argv_m = ["--scenario", scenario, "--seed", str(seed), "--sigma", str(sigma), "--no-plots",
-                      "--out", str(Path(args.out).resolve() / f"{config}_{scenario}_s{sigma}_seed{seed}")] + extra
+                      "--out", folder] + extra
             mission_tool.parse(argv_m)  # bad arguments stop here
-            runs.append(run_pool.Run(f"{config} {scenario} {sigma} {seed}", mission_tool.run_isolated, (argv_m,)))
+            runs.append(run_pool.Run(f"{config} {scenario} {sigma} {seed}", mission_tool.run_isolated, (argv_m,),
+                                     folder))
     try:
         summaries, engine, wall = run_pool.run_all(runs, args.workers, args.ray_address, desc="ablation")
     except run_pool.PoolError as exc:

@@ -122,11 +122,11 @@ def mission_run(case: tuple, seed: int, out: Path, unet: str = "small") -> Any:
     its own folder under ``out``, as a run_pool.Run."""
     scenario, sigma, policy, gps, look = case
     name = f"{scenario}_{policy}_s{sigma}_g{gps}_{look}_seed{seed}"
+    folder = str(Path(out).resolve() / name)
     argv = ["--scenario", scenario, "--policy", policy, "--seed", str(seed), "--sigma", str(sigma),
-            "--gps-noise", str(gps), "--appearance", look, "--out", str(Path(out).resolve() / name), "--no-plots",
-            "--unet", unet]
+            "--gps-noise", str(gps), "--appearance", look, "--out", folder, "--no-plots", "--unet", unet]
     mission_tool.parse(argv)  # bad arguments stop here, before anything starts
-    return run_pool.Run(name, mission_tool.run_isolated, (argv,))
+    return run_pool.Run(name, mission_tool.run_isolated, (argv,), folder)
 
 
 def mission_runs(args: argparse.Namespace, case: tuple) -> List[Any]:

@@ -8,14 +8,19 @@ Engines: ``local`` (default): ``workers`` threads on this machine. ``ray``: ever
 cluster (``ray_address``: "auto", "ray://host:10001" or "host:6379") or on a local instance (``ray_address``
 "local"); each node needs this workspace at the same path, set up (`make setup setup-ray`), and its Ray started from
 a shell that sourced catkin_ws/devel/setup.bash. A run that fails or raises is reported with its reason and never
-stops the others; results come back in the order the runs were given.
+stops the others; results come back in the order the runs were given. A run that names its output folder
+(``Run.out``) and ran on another node than the caller's sends that folder back with its result (bag, logs,
+summary: a gzip'd tar in Ray's object store), unpacked at the same path here; on the caller's own node the folder
+is already in place.
 """
 from __future__ import annotations
 
 import concurrent.futures as cf
+import io
 import os
 import socket
 import sys
+import tarfile
 import threading
 import time
 import traceback
@@ -29,11 +34,13 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 class Run(NamedTuple):
-    """One run: ``fn(*args)`` returns a dict (its summary), or None when it produced none."""
+    """One run: ``fn(*args)`` returns a dict (its summary), or None when it produced none; ``out``: the folder it
+    writes its files into (sent back from another node), None for a run whose result is all it makes."""
 
     name: str
     fn: Callable[..., Optional[Dict[str, Any]]]
     args: Sequence[Any]
+    out: Optional[str] = None
 
 
 class PoolError(ValueError):
@@ -71,6 +78,63 @@ def _check_reachable(address: str, timeout_s: float = 3.0) -> None:
         socket.create_connection((host, int(port)), timeout=timeout_s).close()
     except OSError as exc:
         raise PoolError(f"cannot reach the Ray cluster at RAY_ADDRESS={address!r}: {exc}") from exc
+
+
+FILES_KEY = "_run_files"
+"""Key of the packed output folder in a result while it travels back from a Ray node (popped on arrival)."""
+
+
+def pack_folder(folder: Path) -> bytes:
+    """The files under ``folder`` as a gzip'd tar, names relative to it."""
+    buffer = io.BytesIO()
+    with tarfile.open(fileobj=buffer, mode="w:gz", compresslevel=1) as tar:
+        for path in sorted(Path(folder).rglob("*")):
+            if path.is_file() and not path.is_symlink():
+                tar.add(str(path), arcname=str(path.relative_to(folder)), recursive=False)
+    return buffer.getvalue()
+
+
+def unpack_folder(data: bytes, folder: Path) -> List[Path]:
+    """Write the files of :func:`pack_folder`'s tar under ``folder``; the paths written. ValueError, before writing
+    anything, for a member that is not a plain file or whose name leaves the folder."""
+    folder = Path(folder).resolve()
+    with tarfile.open(fileobj=io.BytesIO(data), mode="r:gz") as tar:
+        members = tar.getmembers()
+        for m in members:
+            target = (folder / m.name).resolve()
+            if not m.isfile() or Path(m.name).is_absolute() or folder not in target.parents:
+                raise ValueError(f"refused a run's file {m.name!r}: not a plain file inside {folder}")
+        written = []
+        for m in members:
+            target = folder / m.name
+            target.parent.mkdir(parents=True, exist_ok=True)
+            source = tar.extractfile(m)
+            assert source is not None  # a plain file, checked above
+            target.write_bytes(source.read())
+            written.append(target)
+    return written
+
+
+def _remote(run: Run, caller_host: str) -> Dict[str, Any]:
+    """:func:`_safe` on a Ray node, with the run's output folder packed in when that node is not the caller's."""
+    result = _safe(run)
+    if run.out is not None and socket.gethostname() != caller_host and Path(run.out).is_dir():
+        try:
+            result = dict(result, **{FILES_KEY: pack_folder(Path(run.out))})
+        except OSError as exc:  # the summary still comes back; the files stay on that node, and the result says so
+            result = dict(result, files_left_on_node=f"{socket.gethostname()}: {exc}")
+    return result
+
+
+def _arrived(run: Run, result: Dict[str, Any]) -> Dict[str, Any]:
+    """A Ray result as the caller keeps it: its packed folder, if any, unpacked at ``run.out``."""
+    data = result.pop(FILES_KEY, None)
+    if data is not None and run.out is not None:
+        try:
+            unpack_folder(data, Path(run.out))
+        except (OSError, ValueError, tarfile.TarError) as exc:
+            result["files_not_unpacked"] = f"{type(exc).__name__}: {exc}"
+    return result
 
 
 class RunPool:
@@ -132,8 +196,9 @@ class RunPool:
             module = sys.modules.get(getattr(run.fn, "__module__", ""))
             if module is not None and str(getattr(module, "__file__", "")).startswith(str(ROOT / "tests")):
                 ray.cloudpickle.register_pickle_by_value(module)
-        remote = ray.remote(num_cpus=1)(_safe)
-        refs = [remote.remote(run) for run in runs]
+        remote = ray.remote(num_cpus=1)(_remote)
+        host = socket.gethostname()
+        refs = [remote.remote(run, host) for run in runs]
         counts["running"] = len(refs)
         index = {ref: i for i, ref in enumerate(refs)}
         results: List[Optional[Dict[str, Any]]] = [None] * len(refs)
@@ -142,7 +207,7 @@ class RunPool:
             done, pending = ray.wait(pending, num_returns=1)
             for ref in done:
                 try:
-                    result = ray.get(ref)
+                    result = _arrived(runs[index[ref]], ray.get(ref))
                 except Exception as exc:  # the task's worker died: the run failed, the others go on
                     result = {"success": False, "failed_run": f"ray task lost: {exc}"}
                 results[index[ref]] = result
