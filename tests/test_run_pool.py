@@ -70,20 +70,19 @@ def test_a_run_on_another_node_sends_its_folder_back_to_the_same_path(tmp_path: 
     result; the caller unpacks it at the run's path. On the caller's own node nothing is packed."""
     node, caller = tmp_path / "node" / "run1", tmp_path / "caller" / "run1"
     run = run_pool.Run("r", _writes_files, (str(node),), str(node))
-    result = run_pool._remote(run, caller_host="another-host")
+    result = run_pool._remote(run, caller="another-host/0123")
     assert result["value"] == 1 and run_pool.FILES_KEY in result
     got = run_pool._arrived(run._replace(out=str(caller)), result)
     assert got == {"success": True, "value": 1}  # the files travel beside the result, not in it
     assert sorted(str(p.relative_to(caller)) for p in caller.rglob("*") if p.is_file()) == ["plots/fig.png",
                                                                                           "summary.json"]
     assert (caller / "plots" / "fig.png").read_bytes() == (node / "plots" / "fig.png").read_bytes()
-    import socket
-
-    here = run_pool._remote(run._replace(fn=_square, args=(2,)), caller_host=socket.gethostname())
+    here = run_pool._remote(run._replace(fn=_square, args=(2,)), caller=run_pool.node_id())
     assert run_pool.FILES_KEY not in here  # same node: the folder is already where the caller looks
 
 
-def test_a_packed_folder_whose_names_leave_it_is_refused_before_anything_is_written(tmp_path: Path) -> None:
+def test_a_packed_folder_whose_names_leave_it_is_refused_before_anything_is_written(
+        tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     import io
     import tarfile
 
@@ -98,7 +97,14 @@ def test_a_packed_folder_whose_names_leave_it_is_refused_before_anything_is_writ
     assert not (tmp_path / "escaped.txt").exists() and not (tmp_path / "out" / "ok.txt").exists()
     result = run_pool._arrived(run_pool.Run("r", _square, (1,), str(tmp_path / "out")),
                                {"success": True, run_pool.FILES_KEY: buffer.getvalue()})
-    assert "escaped.txt" in result["files_not_unpacked"] and result["success"]  # reported, the summary kept
+    assert "escaped.txt" in result["files_not_back"] and result["success"]  # reported, the summary kept
+    assert "escaped.txt" in capsys.readouterr().err
+    truncated = run_pool._arrived(run_pool.Run("r", _square, (1,), str(tmp_path / "out")),
+                                  {"success": True, run_pool.FILES_KEY: buffer.getvalue()[:20]})
+    assert truncated["success"] and "not unpacked" in truncated["files_not_back"]
+    bench = _tool("benchmark_missions")
+    row = bench.aggregate([dict(result, seed=7)])
+    assert row["files_not_back"] == [{"seed": 7, "reason": result["files_not_back"]}]
 
 
 def test_ray_local_instance_gives_the_same_results_and_an_unreachable_cluster_is_refused() -> None:

@@ -72,6 +72,7 @@ def row(config: str, scenario: str, sigma: float, summaries: List[Dict[str, Any]
                 terminal_reward(s, "mission_time_thesis_clock_s") for s in summaries), 2),
             "mean_reward": round(statistics.fmean(terminal_reward(s, "mission_time_s") for s in summaries), 2),
             "fallbacks": stats["fallbacks"], "failed_runs": stats["failed_runs"],
+            "files_not_back": stats["files_not_back"],
             "switches": next((s["switches"] for s in summaries if s.get("switches")), None)}
 
 

@@ -65,6 +65,8 @@ def aggregate(summaries: List[Dict[str, Any]]) -> Dict[str, Any]:
         "failed_runs": [{"seed": s.get("seed"), "reason": s.get("failed_run") or s.get("done_reason")}
                         for s in summaries if not s.get("success")],
         "runs_without_summary": sum(1 for s in summaries if s.get("failed_run")),
+        "files_not_back": [{"seed": s.get("seed"), "reason": s["files_not_back"]}  # Ray runs on other machines
+                           for s in summaries if s.get("files_not_back")],
         "mean_targets_reached": _mean([s.get("targets_reached", 0) for s in summaries]),
         "mean_episode_time_s_all_runs": _mean([s.get("episode_time_s") for s in summaries]),
         "mean_mission_time_s_successes_only": _mean([s.get("mission_time_s") for s in ok]),

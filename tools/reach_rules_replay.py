@@ -133,10 +133,9 @@ def main(argv: Optional[List[str]] = None) -> int:
                     summary["appearance"])
             try:
                 hits = replay(bag, args.confirm)
-            except ValueError as exc:  # no control node's stream in the bag (e.g. a GPS-only mission)
-                skipped += 1
-                print(f"{bag.parent.name}: skipped ({exc})")
-                continue
+            except ValueError as exc:  # no control node's stream (a GPS-only mission, one that died at its start)
+                print(f"{bag.parent.name}: not replayed, kept as flown ({exc})")
+                hits = []
             if hits:
                 changed.append((case, summary))
                 print(f"{bag.parent.name}: {'success' if summary['success'] else 'FAILED'} before; "

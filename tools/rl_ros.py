@@ -139,7 +139,8 @@ def evaluate_sharded(args: Sequence[str], workers: int, ray_address: Optional[st
     episodes = opts.episodes if opts.episodes is not None else evaluate.DEFAULT_EPISODES["ros"]
     shards = evaluate.shard_episodes(opts.seed, episodes, workers)
     runs = [run_pool.Run(f"seeds {first}-{first + n - 1}", evaluate_shard,
-                         (first, n, ",".join(names), str(SHARDS_DIR / f"shard_{first}"), list(launch_args)))
+                         (first, n, ",".join(names), str(SHARDS_DIR / f"shard_{first}"), list(launch_args)),
+                         str(SHARDS_DIR / f"shard_{first}"))
             for first, n in shards]
     parts, engine, wall = run_pool.run_all(runs, workers, ray_address, desc="shards")
     failed = [(run.name, part) for run, part in zip(runs, parts) if "failed_run" in part]

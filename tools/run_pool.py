@@ -10,14 +10,15 @@ cluster (``ray_address``: "auto", "ray://host:10001" or "host:6379") or on a loc
 a shell that sourced catkin_ws/devel/setup.bash. A run that fails or raises is reported with its reason and never
 stops the others; results come back in the order the runs were given. A run that names its output folder
 (``Run.out``) and ran on another node than the caller's sends that folder back with its result (bag, logs,
-summary: a gzip'd tar in Ray's object store), unpacked at the same path here; on the caller's own node the folder
-is already in place.
+summary: a gzip'd tar in Ray's object store), unpacked at the same path here (a folder that cannot come back is
+named in the result, ``files_not_back``); on the caller's own node the folder is already in place.
 """
 from __future__ import annotations
 
 import concurrent.futures as cf
 import io
 import os
+import shutil
 import socket
 import sys
 import tarfile
@@ -110,30 +111,44 @@ def unpack_folder(data: bytes, folder: Path) -> List[Path]:
             target.parent.mkdir(parents=True, exist_ok=True)
             source = tar.extractfile(m)
             assert source is not None  # a plain file, checked above
-            target.write_bytes(source.read())
+            with open(target, "wb") as f:
+                shutil.copyfileobj(source, f)
             written.append(target)
     return written
 
 
-def _remote(run: Run, caller_host: str) -> Dict[str, Any]:
-    """:func:`_safe` on a Ray node, with the run's output folder packed in when that node is not the caller's."""
+def node_id() -> str:
+    """This machine: its host name and /etc/machine-id (two nodes cloned from one image may share a host name)."""
+    try:
+        machine = Path("/etc/machine-id").read_text(encoding="utf-8").strip()
+    except OSError:
+        machine = ""
+    return f"{socket.gethostname()}/{machine}"
+
+
+def _remote(run: Run, caller: str) -> Dict[str, Any]:
+    """:func:`_safe` on a Ray node, with the run's output folder packed in when that node is not the caller's
+    (``caller``: the caller's :func:`node_id`)."""
     result = _safe(run)
-    if run.out is not None and socket.gethostname() != caller_host and Path(run.out).is_dir():
+    if run.out is not None and node_id() != caller and Path(run.out).is_dir():
         try:
             result = dict(result, **{FILES_KEY: pack_folder(Path(run.out))})
         except OSError as exc:  # the summary still comes back; the files stay on that node, and the result says so
-            result = dict(result, files_left_on_node=f"{socket.gethostname()}: {exc}")
+            result = dict(result, files_not_back=f"left on {socket.gethostname()}: {exc}")
     return result
 
 
 def _arrived(run: Run, result: Dict[str, Any]) -> Dict[str, Any]:
-    """A Ray result as the caller keeps it: its packed folder, if any, unpacked at ``run.out``."""
+    """A Ray result as the caller keeps it: its packed folder, if any, unpacked at ``run.out``; a folder that did
+    not come back is named in the result (``files_not_back``) and on stderr."""
     data = result.pop(FILES_KEY, None)
     if data is not None and run.out is not None:
         try:
             unpack_folder(data, Path(run.out))
-        except (OSError, ValueError, tarfile.TarError) as exc:
-            result["files_not_unpacked"] = f"{type(exc).__name__}: {exc}"
+        except Exception as exc:  # a corrupt or refused tar costs the files, never the run's summary
+            result["files_not_back"] = f"not unpacked: {type(exc).__name__}: {exc}"
+    if "files_not_back" in result:
+        print(f"run_pool: {run.name}: files {result['files_not_back']}", file=sys.stderr)
     return result
 
 
@@ -197,21 +212,21 @@ class RunPool:
             if module is not None and str(getattr(module, "__file__", "")).startswith(str(ROOT / "tests")):
                 ray.cloudpickle.register_pickle_by_value(module)
         remote = ray.remote(num_cpus=1)(_remote)
-        host = socket.gethostname()
-        refs = [remote.remote(run, host) for run in runs]
-        counts["running"] = len(refs)
-        index = {ref: i for i, ref in enumerate(refs)}
-        results: List[Optional[Dict[str, Any]]] = [None] * len(refs)
-        pending = list(refs)
+        here = node_id()
+        pending = [remote.remote(run, here) for run in runs]
+        counts["running"] = len(pending)
+        index = {ref: i for i, ref in enumerate(pending)}  # a finished ref is dropped: its files leave the store
+        results: List[Optional[Dict[str, Any]]] = [None] * len(pending)
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
             for ref in done:
+                i = index.pop(ref)
                 try:
-                    result = _arrived(runs[index[ref]], ray.get(ref))
+                    result = ray.get(ref)
                 except Exception as exc:  # the task's worker died: the run failed, the others go on
                     result = {"success": False, "failed_run": f"ray task lost: {exc}"}
-                results[index[ref]] = result
-                track(result)
+                results[i] = _arrived(runs[i], result)
+                track(results[i])
         return [r or {"success": False, "failed_run": "no result"} for r in results]
 
     def close(self) -> None:

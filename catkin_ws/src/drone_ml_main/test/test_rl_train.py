@@ -181,6 +181,36 @@ def test_a_crash_keeps_the_run_and_a_fresh_start_over_it_is_refused(tmp_path, mo
     assert _dqn(tmp_path, resume=True).episodes == 12
 
 
+def test_a_checkpoint_whose_agent_changed_is_refused_and_one_without_hashes_loads_with_a_note(tmp_path, monkeypatch,
+                                                                                               caplog):
+    """A checkpoint is unpickled on resume: its files are checked against the SHA-256 state.json recorded."""
+    import logging
+    import re
+
+    from drone_ml_main.rl.checkpoint import CheckpointError
+    from drone_ml_main.rl.train import TrainingStopped
+
+    with monkeypatch.context() as patched:
+        _Envs(patched, stop_at=8)
+        with pytest.raises(TrainingStopped):
+            _dqn(tmp_path)
+    folder = _latest(tmp_path)
+    state = json.loads((folder / "state.json").read_text())
+    assert sorted(state["sha256"]) == ["model.zip", "replay_buffer.pkl"], state.get("sha256")
+    model = folder / "model.zip"
+    good = model.read_bytes()
+    model.write_bytes(good[:-1] + bytes([good[-1] ^ 1]))
+    with pytest.raises(CheckpointError, match=re.escape(str(model)) + " differs from the SHA-256"):
+        _dqn(tmp_path, resume=True)
+    model.write_bytes(good)
+    del state["sha256"]  # as an older version wrote them
+    (folder / "state.json").write_text(json.dumps(state))
+    with monkeypatch.context() as patched, caplog.at_level(logging.WARNING, logger="drone_ml_main.rl.checkpoint"):
+        _Envs(patched)
+        assert _dqn(tmp_path, resume=True).episodes == 12
+    assert "records no SHA-256" in caplog.text
+
+
 def test_resume_without_a_checkpoint_is_one_line_and_exit_2(tmp_path, capsys):
     from drone_ml_main.rl.train import main
 

@@ -14,23 +14,31 @@ Layout, next to the agent's zip ``<dir>/<stem>.zip``::
     <dir>/<stem>_checkpoint/ep000150_002/model.zip, replay_buffer.pkl, state.json   (episodes done, save number)
 
 A checkpoint folder is complete before ``latest.json`` names it, so a stop while one is written leaves the
-previous one in use; older folders are removed once the new one is named.
+previous one in use; older folders are removed once the new one is named. The agent and its buffer are unpickled
+when resumed, so they are code: state.json records their SHA-256 and a file that differs is refused before it is
+loaded (a checkpoint written before the hashes were recorded loads with a logged note that it runs as trusted code).
 """
 from __future__ import annotations
 
 import json
+import logging
 import os
 import shutil
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Union
 
 from drone_ml_main.atomic_io import atomic_save, atomic_write_json
+from drone_ml_main.rl.policies import file_sha256
 
 
 PathLike = Union[str, os.PathLike]
 
 CHECKPOINT_FORMAT = "drone_ml_main.rl_checkpoint/1"
 LATEST = "latest.json"
+PICKLED = ("model.zip", "replay_buffer.pkl")
+"""The checkpoint files that are unpickled on resume, whose SHA-256 state.json records."""
+
+_log = logging.getLogger(__name__)
 
 
 class CheckpointError(ValueError):
@@ -58,7 +66,8 @@ class TrainingCheckpoint:
         atomic_save(model.save, folder / "model.zip")
         if hasattr(model, "save_replay_buffer") and getattr(model, "replay_buffer", None) is not None:
             atomic_save(model.save_replay_buffer, folder / "replay_buffer.pkl")
-        atomic_write_json(folder / "state.json", dict(state, format=CHECKPOINT_FORMAT))
+        hashes = {name: file_sha256(folder / name) for name in PICKLED if (folder / name).is_file()}
+        atomic_write_json(folder / "state.json", dict(state, format=CHECKPOINT_FORMAT, sha256=hashes))
         atomic_write_json(self.folder / LATEST, {"checkpoint": folder.name, "save": number})
         for old in self.folder.glob("ep*"):
             if old.is_dir() and old.name != folder.name:
@@ -101,8 +110,24 @@ class TrainingCheckpoint:
             raise CheckpointError(f"{path} is not a drone_ml_main training checkpoint ({CHECKPOINT_FORMAT})")
         return state
 
+    def verify(self, state: Dict[str, Any]) -> None:
+        """CheckpointError naming the file when a pickled file of the newest checkpoint differs from the SHA-256
+        its ``state`` (:meth:`load_state`) recorded; a logged note for a checkpoint that recorded none."""
+        folder = self.latest()
+        recorded = state.get("sha256")
+        if not isinstance(recorded, dict):
+            _log.warning("checkpoint %s records no SHA-256 (written by an older version): its agent and buffer are "
+                         "unpickled, i.e. run as code; resume only checkpoints you trust", folder)
+            return
+        for name in PICKLED:
+            if (folder / name).is_file() and file_sha256(folder / name) != recorded.get(name):
+                raise CheckpointError(f"{folder / name} differs from the SHA-256 its state.json recorded "
+                                      f"({recorded.get(name) or 'none'}): refused, it would be unpickled")
+
     def load_model(self, algorithm: Any, env: Any, **kwargs: Any) -> Any:
-        """``algorithm.load`` of the newest checkpoint's agent on ``env``, with its replay buffer when saved."""
+        """``algorithm.load`` of the newest checkpoint's agent on ``env``, with its replay buffer when saved, after
+        :meth:`verify` (CheckpointError for a file that differs from its recorded SHA-256)."""
+        self.verify(self.load_state())
         folder = self.latest()
         model = algorithm.load(str(folder / "model.zip"), env=env, device="cpu", **kwargs)
         if (folder / "replay_buffer.pkl").is_file():

@@ -44,6 +44,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
 from drone_ml_main import params as _params
 from drone_ml_main import protocol
+from drone_ml_main.atomic_io import atomic_write_bytes
 from drone_ml_main.control.guidance import nearest_target
 from drone_ml_main.memory.allocation import TARG_LOC_EMPTY, free_mask
 from drone_ml_main.memory.target_memory import REACHED_FLAG
@@ -102,9 +103,7 @@ def file_sha256(path: Union[str, Path]) -> str:
 def record_agent_hash(zip_path: Union[str, Path]) -> Path:
     """Write <agent>.zip.sha256 for a zip (for an agent meant to ship); returns its path."""
     zip_path = Path(zip_path)
-    out = agent_hash_path(zip_path)
-    out.write_text(f"{file_sha256(zip_path)}  {zip_path.name}\n", encoding="utf-8")
-    return out
+    return atomic_write_bytes(agent_hash_path(zip_path), f"{file_sha256(zip_path)}  {zip_path.name}\n".encode())
 
 
 def _is_shipped(zip_path: Path) -> bool:
@@ -125,8 +124,8 @@ def verify_agent(zip_path: Union[str, Path]) -> None:
                      zip_path)
         return
     hash_path = agent_hash_path(zip_path)
-    redo = f"if you retrained it on purpose, record it: (cd {zip_path.parent} && sha256sum {zip_path.name} > " \
-           f"{hash_path.name})"
+    redo = f"training writes it ({train_command(zip_path.stem)}); for a zip you put there on purpose, record it: " \
+           f"(cd {zip_path.parent} && sha256sum {zip_path.name} > {hash_path.name})"
     if not hash_path.exists():
         raise AgentIntegrityError(f"shipped agent {zip_path} has no recorded SHA-256 ({hash_path} is missing), so "
                                   f"it is not unpickled; {redo}")
