@@ -69,6 +69,15 @@ def test_a_stop_lets_the_module_finish_before_the_tool_returns(tmp_path: Path, s
             proc.wait()
 
 
+def test_the_module_runs_from_a_run_pools_worker_thread_too() -> None:
+    """Evaluation shards call run_child in the run pool's threads, where no signal handler may be set."""
+    import concurrent.futures as cf
+
+    with cf.ThreadPoolExecutor(max_workers=1) as pool:
+        code = pool.submit(rl_ros.run_child, [sys.executable, "-c", "raise SystemExit(3)"], None).result(timeout=60)
+    assert code == 3  # before: ValueError, signal only works in the main thread, and every shard failed
+
+
 def test_unet_reaches_every_simulators_launch(monkeypatch, tmp_path: Path) -> None:
     """--unet (make eval-rl / train-rl ENV=ros UNET=) goes to rl_ros_env.launch as unet:=, a file as an absolute
     path (the control node starts in its ROS_HOME)."""

@@ -35,6 +35,7 @@ import json
 import signal
 import subprocess
 import sys
+import threading
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence
 
@@ -95,7 +96,9 @@ def run_child(command: Sequence[str], env: Optional[Dict[str, str]]) -> int:
     e.g. rl.train writing its checkpoint, before the simulators stop; then it is killed. A SIGTERM sent to this
     tool alone (a job scheduler, ``kill PID``) reaches the module as the SIGINT of a Ctrl-C."""
     child = subprocess.Popen(list(command), env=env)
-    previous = signal.signal(signal.SIGTERM, lambda signum, frame: child.send_signal(signal.SIGINT))
+    # only the main thread may set a handler: evaluation shards run this in the run pool's worker threads
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, lambda signum, frame: child.send_signal(signal.SIGINT)) if main else None
     try:
         return child.wait()
     except KeyboardInterrupt:
@@ -105,7 +108,8 @@ def run_child(command: Sequence[str], env: Optional[Dict[str, str]]) -> int:
             child.kill()
             return child.wait()
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        if main:
+            signal.signal(signal.SIGTERM, previous)
 
 
 def evaluate_shard(first: int, count: int, policies: str, folder: str,
