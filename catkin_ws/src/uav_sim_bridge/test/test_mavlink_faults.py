@@ -164,8 +164,10 @@ def upload(peer: Peer, rig: Rig, count: int, wall: float = WALL) -> int:
         time.sleep(0.005)
 
 
-def statustexts(peer: Peer) -> List[str]:
-    return [m.text for m in peer.of("STATUSTEXT")]
+def statustext(peer: Peer, part: str) -> str:
+    """The text of the first STATUSTEXT holding ``part``: a bounded wait, since it follows its MISSION_ACK in a
+    datagram of its own."""
+    return peer.wait("STATUSTEXT", lambda m: part in m.text, what=f"a STATUSTEXT with {part!r}").text
 
 
 # --- mission uploads ---------------------------------------------------------------------------------------
@@ -180,7 +182,7 @@ def test_mission_count_above_limit_is_no_space_and_buffers_nothing(clean: Rig) -
     rig.api.mav.mission_count_send(1, 1, PX4_MAX_MISSION_ITEMS + 1, 0)
     ack = rig.api.wait("MISSION_ACK")
     assert ack.type == M.MAV_MISSION_NO_SPACE and ack.target_system == 245
-    assert any("max 10000 items" in t for t in statustexts(rig.api))
+    assert statustext(rig.api, "max 10000 items")
     time.sleep(0.5)  # longer than mission_retry: a buffered upload would have asked for item 0 by now
     assert rig.api.of("MISSION_REQUEST_INT") == [] and rig.ep._upload is None
     assert rig.fc.mission_items == before
@@ -204,7 +206,7 @@ def test_second_peer_denied_while_an_upload_runs(clean: Rig) -> None:
         peer.mav.mission_count_send(1, 1, 1, 0)
         ack = peer.wait("MISSION_ACK")
         assert ack.type == M.MAV_MISSION_DENIED and ack.target_system == peer.conn.mav.srcSystem
-        assert any("busy" in t for t in statustexts(peer))
+        assert statustext(peer, "busy")
         send_item(peer, rig, 0)  # an item from the refused peer changes nothing
     assert any("busy with" in w for w in rig.warnings), rig.warnings
     assert rig.other.of("MISSION_REQUEST_INT") == [] and rig.gcs.of("MISSION_REQUEST_INT") == []
@@ -228,7 +230,7 @@ def test_vanished_uploader_times_out_and_frees_the_slot(clean: Rig) -> None:
     ack = rig.api.wait("MISSION_ACK", wall=MISSION_TIMEOUT + WALL, what="the stalled upload's cancel")
     assert ack.type == M.MAV_MISSION_OPERATION_CANCELLED
     assert len([m for m in rig.api.of("MISSION_REQUEST_INT") if m.seq == 0]) >= 2  # asked again before giving up
-    assert any("timed out" in t for t in statustexts(rig.api))
+    assert statustext(rig.api, "timed out")
     assert rig.ep.stats["mission_timeouts"] == timeouts + 1 and rig.fc.mission_items == before
     assert upload(rig.other, rig, 1) == M.MAV_MISSION_ACCEPTED
 
@@ -254,7 +256,7 @@ def test_trickling_uploader_is_cut_off_at_the_upload_deadline(clean: Rig) -> Non
         send_item(rig.api, rig, req.seq)
         sent += 1
     assert ack.type == M.MAV_MISSION_OPERATION_CANCELLED and 1 <= sent < count, sent
-    assert any("too slow" in t for t in statustexts(rig.api))
+    assert statustext(rig.api, "too slow")
     assert rig.ep.stats["mission_timeouts"] == timeouts + 1 and rig.fc.mission_items == before
     assert any("too slow at item" in w for w in rig.warnings), rig.warnings
 
