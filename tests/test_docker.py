@@ -137,8 +137,9 @@ esac
     return bin_dir
 
 
-def _docker_test(tmp_path: Path, bin_dir: Path) -> subprocess.CompletedProcess:
-    env = dict(os.environ, PATH=f"{bin_dir}{os.pathsep}{os.environ['PATH']}")
+def _docker_test(tmp_path: Path, bin_dir: Path, **extra_env: str) -> subprocess.CompletedProcess:
+    env = {name: value for name, value in os.environ.items() if name != "DOCKER_BASE"}
+    env.update(PATH=f"{bin_dir}{os.pathsep}{os.environ['PATH']}", **extra_env)
     return subprocess.run(["make", "-s", "docker-test"], cwd=ROOT, env=env, capture_output=True, text=True,
                           timeout=60)
 
@@ -161,3 +162,20 @@ def test_docker_test_builds_then_runs_make_test_where_an_engine_answers(tmp_path
     assert _calls(tmp_path) == ["info", "build -f docker/Dockerfile -t agri-uav .", "run --rm agri-uav make test"]
     assert (out.returncode == 0) == (run_rc == 0), out.stdout + out.stderr  # a failing suite fails docker-test
     assert SKIP_MESSAGE not in out.stdout
+
+
+def test_the_base_image_is_debian_bookworm_unless_docker_base_names_another(tmp_path: Path) -> None:
+    steps = _instructions()
+    assert steps[:2] == [("ARG", "BASE=debian:bookworm"), ("FROM", "${BASE}")], steps[:2]
+    out = _docker_test(tmp_path, _fake_docker(tmp_path, info_rc=0), DOCKER_BASE="agri-uav-base:bookworm")
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert _calls(tmp_path)[1] == "build --build-arg BASE=agri-uav-base:bookworm -f docker/Dockerfile -t agri-uav .", \
+        _calls(tmp_path)
+    assert "on agri-uav-base:bookworm" in out.stdout, out.stdout
+
+
+def test_the_local_base_script_refuses_to_start_without_debootstrap(tmp_path: Path) -> None:
+    out = subprocess.run(["/bin/bash", str(ROOT / "docker" / "local_base.sh")], env={"PATH": str(tmp_path)},
+                         capture_output=True, text=True, timeout=30)
+    assert out.returncode == 2, out.stdout + out.stderr
+    assert "debootstrap is missing" in out.stderr, out.stderr
