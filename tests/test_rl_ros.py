@@ -46,8 +46,9 @@ def test_a_stop_lets_the_module_finish_before_the_tool_returns(tmp_path: Path, s
             sys.exit(130)
     """)
     tool = textwrap.dedent(f"""
-        import sys
-        sys.path.insert(0, {str(ROOT / 'tests')!r})
+        import signal, sys
+        signal.signal(signal.SIGINT, signal.default_int_handler)  # a terminal's, even when make test runs in a
+        sys.path.insert(0, {str(ROOT / 'tests')!r})                # shell's background job, which ignores SIGINT
         from tool_loader import load_tool
         sys.exit(load_tool("rl_ros").run_child([sys.executable, "-c", {module!r}], None))
     """)
@@ -63,6 +64,34 @@ def test_a_stop_lets_the_module_finish_before_the_tool_returns(tmp_path: Path, s
             proc.send_signal(signal.SIGTERM)  # the tool's process only
         assert proc.wait(timeout=60) == 130
         assert saved.read_text() == "checkpoint"
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
+def test_a_module_deaf_to_sigint_is_killed_after_the_stop_bound(tmp_path: Path) -> None:
+    """A SIGTERM to the tool whose module ignores SIGINT (a module started from a background job) ends in a kill
+    after CHILD_STOP_S, not in a wait without end."""
+    ready = tmp_path / "ready"
+    module = f"import signal, time; signal.signal(signal.SIGINT, signal.SIG_IGN); open({str(ready)!r}, 'w').close(); " \
+             "time.sleep(60)"
+    tool = textwrap.dedent(f"""
+        import sys
+        sys.path.insert(0, {str(ROOT / 'tests')!r})
+        from tool_loader import load_tool
+        rl_ros = load_tool("rl_ros")
+        rl_ros.CHILD_STOP_S = 1.0
+        sys.exit(rl_ros.run_child([sys.executable, "-c", {module!r}], None))
+    """)
+    proc = subprocess.Popen([sys.executable, "-c", tool], start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60.0
+        while not ready.exists() and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.05)
+        assert ready.exists(), f"the module did not start (tool exit code {proc.poll()})"
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=30) == (-signal.SIGKILL) & 0xFF  # the tool exits with the killed module's -9
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)

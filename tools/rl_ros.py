@@ -94,11 +94,22 @@ def run_with_simulators(module: str, args: Sequence[str], workers: int, launch_a
 def run_child(command: Sequence[str], env: Optional[Dict[str, str]]) -> int:
     """``command``'s exit code. On Ctrl-C (which the module gets too) it is given CHILD_STOP_S to end on its own,
     e.g. rl.train writing its checkpoint, before the simulators stop; then it is killed. A SIGTERM sent to this
-    tool alone (a job scheduler, ``kill PID``) reaches the module as the SIGINT of a Ctrl-C."""
+    tool alone (a job scheduler, ``kill PID``) reaches the module as the SIGINT of a Ctrl-C, with the same bound:
+    a module that ignores SIGINT (started from a shell's background job, which ignores it) is killed, not waited
+    for without end."""
     child = subprocess.Popen(list(command), env=env)
+
+    stopping: List[bool] = []
+
+    def on_term(signum: int, frame: Any) -> None:
+        child.send_signal(signal.SIGINT)
+        if not stopping:  # the first one starts the bounded wait below, as a Ctrl-C does; later ones only forward
+            stopping.append(True)
+            raise KeyboardInterrupt
+
     # only the main thread may set a handler: evaluation shards run this in the run pool's worker threads
     main = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, lambda signum, frame: child.send_signal(signal.SIGINT)) if main else None
+    previous = signal.signal(signal.SIGTERM, on_term) if main else None
     try:
         return child.wait()
     except KeyboardInterrupt:

@@ -117,13 +117,19 @@ class BridgeCamerasTest(MavrosTestBase):
         move.pose.orientation.w = 1.0
         self.assertTrue(set_(model_state=move).success)
         centre = get(model_name="target_0", relative_entity_name="map").pose.position
-        self.sim_sleep(0.5)
+        after = rospy.get_rostime() + rospy.Duration(0.5)  # a frame of the cube in its new place
+
+        def both():
+            """The stamps of the frames both topics delivered: the image of the newest cloud may be on its way."""
+            with self.lock:
+                return ({m.header.stamp for m in self.frames["front_img"]}
+                        & {m.header.stamp for m in self.frames["front_cloud"]})
+
+        self.wait_for(lambda: max(both(), default=rospy.Time(0)) >= after, 60.0,
+                      lambda: f"a frontal frame with its image and cloud after t={after.to_sec():.1f} (newest both: "
+                              f"{max(both(), default=rospy.Time(0)).to_sec():.1f})")
+        stamp = max(both())
         with self.lock:
-            # the latest frame both topics delivered: the image of the newest cloud may still be on its way
-            both = ({m.header.stamp for m in self.frames["front_img"]}
-                    & {m.header.stamp for m in self.frames["front_cloud"]})
-            self.assertTrue(both, "no frontal frame with both its image and its cloud")
-            stamp = max(both)
             img = next(m for m in reversed(self.frames["front_img"]) if m.header.stamp == stamp)
             cloud = next(m for m in reversed(self.frames["front_cloud"]) if m.header.stamp == stamp)
         tf = buffer.lookup_transform("map", cloud.header.frame_id, stamp, rospy.Duration(10.0))
