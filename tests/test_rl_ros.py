@@ -2,6 +2,7 @@
 and a Ctrl-C that gives the module the time to end on its own (rl.train's checkpoint) before the simulators stop."""
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -9,6 +10,7 @@ import sys
 import textwrap
 import time
 from pathlib import Path
+from typing import Iterator
 
 import pytest
 from tool_loader import ROOT
@@ -27,6 +29,23 @@ def test_settings_it_cannot_run_are_refused_before_anything_starts(argv, what, c
     assert rl_ros.main(argv) == 2
     err = capsys.readouterr().err
     assert what in err and "Traceback" not in err, err
+
+
+@contextlib.contextmanager
+def _tool_running(tool: str, ready: Path) -> Iterator[subprocess.Popen]:
+    """The tool's Python code ``tool`` running in a session of its own, once its module wrote ``ready``; its
+    process group is killed on the way out if it is still there."""
+    proc = subprocess.Popen([sys.executable, "-c", tool], start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60.0
+        while not ready.exists() and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.05)
+        assert ready.exists(), f"the module did not start (tool exit code {proc.poll()})"
+        yield proc
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
 
 
 @pytest.mark.parametrize("stop", ["ctrl_c", "sigterm"])
@@ -52,22 +71,13 @@ def test_a_stop_lets_the_module_finish_before_the_tool_returns(tmp_path: Path, s
         from tool_loader import load_tool
         sys.exit(load_tool("rl_ros").run_child([sys.executable, "-c", {module!r}], None))
     """)
-    proc = subprocess.Popen([sys.executable, "-c", tool], start_new_session=True)
-    try:
-        deadline = time.monotonic() + 60.0
-        while not ready.exists() and time.monotonic() < deadline and proc.poll() is None:
-            time.sleep(0.05)
-        assert ready.exists(), f"the module did not start (tool exit code {proc.poll()})"
+    with _tool_running(tool, ready) as proc:
         if stop == "ctrl_c":
             os.killpg(proc.pid, signal.SIGINT)  # the whole foreground process group
         else:
             proc.send_signal(signal.SIGTERM)  # the tool's process only
         assert proc.wait(timeout=60) == 130
         assert saved.read_text() == "checkpoint"
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
 
 
 def test_a_module_deaf_to_sigint_is_killed_after_the_stop_bound(tmp_path: Path) -> None:
@@ -84,18 +94,9 @@ def test_a_module_deaf_to_sigint_is_killed_after_the_stop_bound(tmp_path: Path) 
         rl_ros.CHILD_STOP_S = 1.0
         sys.exit(rl_ros.run_child([sys.executable, "-c", {module!r}], None))
     """)
-    proc = subprocess.Popen([sys.executable, "-c", tool], start_new_session=True)
-    try:
-        deadline = time.monotonic() + 60.0
-        while not ready.exists() and time.monotonic() < deadline and proc.poll() is None:
-            time.sleep(0.05)
-        assert ready.exists(), f"the module did not start (tool exit code {proc.poll()})"
+    with _tool_running(tool, ready) as proc:
         proc.send_signal(signal.SIGTERM)
         assert proc.wait(timeout=30) == (-signal.SIGKILL) & 0xFF  # the tool exits with the killed module's -9
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
 
 
 def test_the_module_runs_from_a_run_pools_worker_thread_too() -> None:
