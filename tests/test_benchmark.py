@@ -22,8 +22,10 @@ def test_benchmark_smoke_writes_every_figure(tmp_path: Path) -> None:
     doc = json.loads(out.read_text())
     assert doc["smoke"] is True
     for key in ("sim_rtf_bridge", "unet_ms_per_frame", "allocation_us_per_update", "flight_controller_us_per_update",
-                "fast_env_episodes_per_s", "sim_rtf_mission"):
+                "fast_env_episodes_per_s", "sim_rtf_mission", "sim_rtf_mission_pipelined", "pipeline_speedup"):
         assert doc[key], (key, doc.get(key))
-    (case,) = doc["missions"]
-    assert case["missions"] == 1 and case["seed_range"] == "evaluation" and case["success_rate"] == 1.0, case
-    assert (tmp_path / "benchmark_missions.json").is_file()
+    for missions, pipelined in (("missions", False), ("missions_pipelined", True)):
+        (case,) = doc[missions]
+        assert case["missions"] == 1 and case["seed_range"] == "evaluation" and case["success_rate"] == 1.0, case
+        report = json.loads((tmp_path / f"benchmark_{missions}.json").read_text())
+        assert report["lockstep_pipeline"] is pipelined, report

@@ -2,7 +2,8 @@
 
 Runs uav_sim_bridge/launch/lockstep_pilot.launch twice (each with its own master): once as is, once with two
 busy-loop processes competing for both cores. The scripted pilot answers every frontal frame; with lockstep the
-simulator waits for it, so the recorded trajectories must agree to float noise.
+simulator waits for it, so the recorded trajectories must agree to float noise. So they must pipelined
+(~lockstep_pipeline: each answer applied at the next frame), where the pilot's service calls run at the next frame.
 """
 from __future__ import annotations
 
@@ -12,23 +13,28 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from drone_ml_main.launcher import RosLaunch
 
 
-def fly(out: Path) -> dict:
-    with RosLaunch(["uav_sim_bridge", "lockstep_pilot.launch", f"out:={out}", "duration:=12.0"],
-                   log_path=out.with_suffix(".log")) as launch:
+FRAME = 0.1  # s sim: the frontal camera's period
+
+
+def fly(out: Path, pipeline: bool) -> dict:
+    with RosLaunch(["uav_sim_bridge", "lockstep_pilot.launch", f"out:={out}", "duration:=12.0",
+                    f"lockstep_pipeline:={str(pipeline).lower()}"], log_path=out.with_suffix(".log")) as launch:
         launch.process.wait(timeout=400)
     assert out.exists(), f"the pilot wrote no trajectory; see {out.with_suffix('.log')}"
     return json.loads(out.read_text())
 
 
-def test_lockstep_same_trajectory_idle_and_loaded(tmp_path: Path) -> None:
-    idle = fly(tmp_path / "idle.json")
+@pytest.mark.parametrize("pipeline", [False, True], ids=["lockstep", "pipelined"])
+def test_lockstep_same_trajectory_idle_and_loaded(tmp_path: Path, pipeline: bool) -> None:
+    idle = fly(tmp_path / "idle.json", pipeline)
     hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
     try:
-        loaded = fly(tmp_path / "loaded.json")
+        loaded = fly(tmp_path / "loaded.json", pipeline)
     finally:
         for h in hogs:
             h.kill()
@@ -41,3 +47,6 @@ def test_lockstep_same_trajectory_idle_and_loaded(tmp_path: Path) -> None:
     assert a[:, 3].max() > 2.0 and np.ptp(a[:, 1]) > 2.0
     diff = float(np.abs(a[:, 1:] - b[:, 1:]).max())
     assert diff < 1e-6, f"trajectories differ by {diff:.3g} (position/quaternion)"
+    # the pilot's get_model_state ran at its frame's gate, or pipelined at the next frame's
+    lag = np.round(a[:, -1] - a[:, 0], 6)
+    assert set(lag) == {FRAME if pipeline else 0.0}, f"model states answered {sorted(set(lag))} s after the frame"

@@ -37,6 +37,7 @@ def test_golden_mission_flies_as_recorded(tmp_path: Path, name: str) -> None:
                                           "localization_error_m", "mission_time_s")})
     assert s["success"] and s["targets_reached"] == 5 and s["revisits"] == 0, shown
     assert s["seed_range"] == "evaluation" and s["schema_version"] == 2, shown
+    assert s["lockstep_pipeline"] is ("--lockstep-pipeline" in goldens.CASES[name]), shown
     assert s["fallbacks"] and not any(s["fallbacks"].values()), f"bounded waits ran out: {s['fallbacks']}"
     assert all(t["reach_error_m"] is not None and t["reach_error_m"] < 0.3 for t in s["per_target"]), s["per_target"]
     if "--sigma" not in goldens.CASES[name] and "--gps-noise" not in goldens.CASES[name]:
@@ -112,6 +113,29 @@ def test_record_images_reaches_the_bag_topic_list(tmp_path: Path, monkeypatch: p
     with pytest.raises(SystemExit) as exc:  # the waypoint mission has no control node, so no U-Net images
         mission_tool.parse(["--policy", "waypoint", "--record-images"])
     assert exc.value.code == 2 and "--record-images needs the control node" in capsys.readouterr().err
+
+
+def test_lockstep_pipeline_reaches_the_simulator(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                capsys: pytest.CaptureFixture) -> None:
+    """`--lockstep-pipeline` (make mission PIPELINE=1) sets mission.launch's lockstep_pipeline, which becomes the
+    simulator's ~lockstep_pipeline; without it the simulator runs plain lockstep. The waypoint mission, which has no
+    control node answering frames, refuses it before anything starts."""
+    def launch(args, log_path, ros_home=None):
+        raise _Launched(args)
+
+    monkeypatch.setattr(mission_tool, "RosLaunch", launch)
+    launch_file = ROOT / "catkin_ws" / "src" / "drone_ml_main" / "launch" / "mission.launch"
+    for flags, value in (([], "false"), (["--lockstep-pipeline"], "true")):
+        with pytest.raises(_Launched) as launched:
+            mission_tool.fly(mission_tool.parse(["--out", str(tmp_path)] + flags), tmp_path)
+        launch_args = [a for a in launched.value.args[0] if a.startswith("lockstep_pipeline:=")]
+        assert launch_args == ([f"lockstep_pipeline:={value}"] if flags else []), launched.value.args[0]
+        dump = subprocess.run(["roslaunch", "--dump-params", str(launch_file)] + launch_args,
+                              capture_output=True, text=True, timeout=60, check=True).stdout
+        assert f"/uav_sim_bridge/lockstep_pipeline: {value}" in dump, dump[-2000:]
+    with pytest.raises(SystemExit) as exc:
+        mission_tool.parse(["--policy", "waypoint", "--lockstep-pipeline"])
+    assert exc.value.code == 2 and "--lockstep-pipeline needs the lockstep camera frames" in capsys.readouterr().err
 
 
 def test_ns_puts_the_whole_mission_in_a_namespace() -> None:

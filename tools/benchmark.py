@@ -5,6 +5,8 @@ Writes OUT (default runs/benchmark.json) and prints a table; ``--smoke`` runs ev
 suite checks: the command works on a clean clone), its figures are not results. Keys:
   sim_rtf_bridge            real-time factor of the bridge alone, headless, rtf:=0, both cameras subscribed
   sim_rtf_mission           real-time factor of a whole mission (lockstep, U-Net, allocation, guidance)
+  sim_rtf_mission_pipelined the same missions under pipelined lockstep (setpoints one gated frame late), and
+                            pipeline_speedup: its ratio to sim_rtf_mission (same seeds, same run)
   unet_ms_per_frame         U-Net inference per 168 x 112 frame, one CPU thread (mean, p95)
   allocation_us_per_update  buffer_matrix / targ_LOC update with 3 detections (microseconds)
   flight_controller_us_per_update  FlightController.update() in OFFBOARD position hold (microseconds, 240 Hz loop)
@@ -23,7 +25,7 @@ import statistics
 import sys
 import time
 from pathlib import Path
-from typing import Any, Dict, List, Optional
+from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
@@ -102,6 +104,18 @@ def flight_controller_us_per_update(updates: int = 4800) -> float:
     return round(spent / updates * 1e6, 1)
 
 
+def mission_rtf(folder: Path, args: argparse.Namespace,
+                pipelined: bool = False) -> Tuple[List[dict], Optional[float]]:
+    """tools/benchmark_missions.py into ``folder`` (one worker: the real-time factor of one mission alone on the
+    machine), pipelined lockstep or not: its cases and their mean real-time factor."""
+    bm = _load_tool("benchmark_missions", ROOT / "tools" / "benchmark_missions.py")
+    bm.main(["--n", "1" if args.smoke else str(args.missions_n), "--out", str(folder), "--workers", "1"]
+            + (["--scenarios", "scattered"] if args.smoke else []) + (["--lockstep-pipeline"] if pipelined else []))
+    cases = json.loads(Path(f"{folder}.json").read_text())["cases"]
+    rtfs = [c["mean_real_time_factor"] for c in cases if c.get("mean_real_time_factor")]
+    return cases, (round(statistics.fmean(rtfs), 2) if rtfs else None)
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--missions-n", type=int, default=3, help="evaluation seeds per scenario for the missions")
@@ -130,21 +144,19 @@ def main(argv: Optional[List[str]] = None) -> int:
     result["fast_env_episodes_per_s"] = round(rl_bench.single_env_episodes_per_s(
         **({"episodes": 5} if args.smoke else {})), 1)
     result["dqn_thesis_train_s"] = (None if args.smoke else round(rl_bench.dqn_thesis_train_s()["train_s"], 2))
-    bm = _load_tool("benchmark_missions", ROOT / "tools" / "benchmark_missions.py")
-    missions_out = out.with_name(out.stem + "_missions")  # runs/benchmark.json -> runs/benchmark_missions/
-    # one worker: the mission's real-time factor is a figure of one mission alone on the machine
-    bm.main(["--n", "1" if args.smoke else str(args.missions_n), "--out", str(missions_out), "--workers", "1"]
-            + (["--scenarios", "scattered"] if args.smoke else []))
-    missions = json.loads(Path(f"{missions_out}.json").read_text())["cases"]
+    missions, result["sim_rtf_mission"] = mission_rtf(out.with_name(out.stem + "_missions"), args)
     result["missions"] = missions
-    rtfs = [c["mean_real_time_factor"] for c in missions if c.get("mean_real_time_factor")]
-    result["sim_rtf_mission"] = round(statistics.fmean(rtfs), 2) if rtfs else None
+    result["missions_pipelined"], result["sim_rtf_mission_pipelined"] = mission_rtf(
+        out.with_name(out.stem + "_missions_pipelined"), args, pipelined=True)
+    result["pipeline_speedup"] = (round(result["sim_rtf_mission_pipelined"] / result["sim_rtf_mission"], 2)
+                                  if result["sim_rtf_mission"] and result["sim_rtf_mission_pipelined"] else None)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(out.name + ".tmp")
     tmp.write_text(json.dumps(result, indent=2))
     tmp.replace(out)
     print(f"\nbenchmark (one run, this machine{', SMOKE: not a result' if args.smoke else ''}): {out}")
-    for key in ("sim_rtf_bridge", "sim_rtf_mission", "unet_ms_per_frame", "allocation_us_per_update",
+    for key in ("sim_rtf_bridge", "sim_rtf_mission", "sim_rtf_mission_pipelined", "pipeline_speedup",
+                "unet_ms_per_frame", "allocation_us_per_update",
                 "flight_controller_us_per_update", "fast_env_episodes_per_s", "dqn_thesis_train_s"):
         print(f"  {key:26s} {result[key]}")
     for c in missions:

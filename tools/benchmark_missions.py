@@ -98,6 +98,8 @@ def parse(argv: Optional[List[str]] = None) -> argparse.Namespace:
     parser.add_argument("--out", default="runs/benchmark_missions",
                         help="folder of the missions; the table goes to OUT.json")
     parser.add_argument("--workers", type=int, default=None, help="missions side by side (default: the CPUs)")
+    parser.add_argument("--lockstep-pipeline", action="store_true",
+                        help="every mission with pipelined lockstep (tools/mission.py --lockstep-pipeline)")
     parser.add_argument("--ray-address", default=None,
                         help="run the missions as Ray tasks: 'local', 'auto' or a cluster address (default: no Ray)")
     args = parser.parse_args(argv)
@@ -119,21 +121,22 @@ def parse(argv: Optional[List[str]] = None) -> argparse.Namespace:
     return args
 
 
-def mission_run(case: tuple, seed: int, out: Path, unet: str = "small") -> Any:
-    """One mission of ``case`` (scenario, sigma, policy, gps, look) on world ``seed`` with the U-Net ``unet``, in
-    its own folder under ``out``, as a run_pool.Run."""
+def mission_run(case: tuple, seed: int, out: Path, unet: str = "small", pipeline: bool = False) -> Any:
+    """One mission of ``case`` (scenario, sigma, policy, gps, look) on world ``seed`` with the U-Net ``unet`` (and
+    pipelined lockstep if ``pipeline``), in its own folder under ``out``, as a run_pool.Run."""
     scenario, sigma, policy, gps, look = case
     name = f"{scenario}_{policy}_s{sigma}_g{gps}_{look}_seed{seed}"
     folder = str(Path(out).resolve() / name)
     argv = ["--scenario", scenario, "--policy", policy, "--seed", str(seed), "--sigma", str(sigma),
             "--gps-noise", str(gps), "--appearance", look, "--out", folder, "--no-plots", "--unet", unet]
+    argv += ["--lockstep-pipeline"] if pipeline else []
     mission_tool.parse(argv)  # bad arguments stop here, before anything starts
     return run_pool.Run(name, mission_tool.run_isolated, (argv,), folder)
 
 
 def mission_runs(args: argparse.Namespace, case: tuple) -> List[Any]:
     """The runs of one case: one mission per seed, each in its own folder under OUT."""
-    return [mission_run(case, seed, args.out, args.unet) for seed in args.seeds]
+    return [mission_run(case, seed, args.out, args.unet, args.lockstep_pipeline) for seed in args.seeds]
 
 
 def case_row(args: argparse.Namespace, case: tuple, summaries: List[Dict[str, Any]]) -> Dict[str, Any]:
@@ -170,6 +173,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     print_table(results)
     report = Path(f"{args.out}.json")  # runs/benchmark_missions -> runs/benchmark_missions.json
     doc = {"schema_version": SCHEMA_VERSION, "n": args.n, "unet": args.unet, "workers": args.workers, "engine": engine,
+           "lockstep_pipeline": args.lockstep_pipeline,
            "wall_time_s": round(wall, 1), "missions_per_hour": round(len(runs) / wall * 3600.0, 1),
            "cases": results}
     atomic_write_json(report, doc)

@@ -37,6 +37,8 @@ CASES: Dict[str, List[str]] = {
     "scattered-10001-sigma0.7": ["--scenario", "scattered", "--seed", "10001", "--sigma", "0.7"],
     "scattered-10002-gps0.5": ["--scenario", "scattered", "--seed", "10002", "--gps-noise", "0.5"],
     "vineyard_row-10003-rl": ["--scenario", "vineyard_row", "--seed", "10003", "--policy", "rl"],
+    # pipelined lockstep (each setpoint one gated frame late): deterministic too, and its own flight
+    "vineyard_row-10000-pipeline": ["--scenario", "vineyard_row", "--seed", "10000", "--lockstep-pipeline"],
 }
 
 

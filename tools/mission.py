@@ -69,6 +69,9 @@ def parse(argv: Optional[List[str]] = None) -> argparse.Namespace:
     parser.add_argument("--timeout", type=float, default=1500.0, help="s wall for the whole mission")
     parser.add_argument("--thesis-mode", action="store_true",
                         help="the thesis's algorithms exactly (every switch of drone_ml_main.thesis_mode off)")
+    parser.add_argument("--lockstep-pipeline", action="store_true",
+                        help="pipelined lockstep: each frame's setpoint applies one gated frame later, for speed "
+                             "(uav_sim_bridge.lockstep; the summary's lockstep_pipeline says so)")
     parser.add_argument("--switches", default="",
                         help="single switches on top, name=value,... e.g. row_max_gaps=0,far_yaw=pid_state")
     parser.add_argument("--launch-arg", action="append", default=[], metavar="NAME:=VALUE",
@@ -84,6 +87,9 @@ def parse(argv: Optional[List[str]] = None) -> argparse.Namespace:
         errors.append(f"unknown POLICY '{args.policy}' (use one of: {', '.join(POLICIES)})")
     if args.record_images and args.policy == "waypoint":
         errors.append("--record-images needs the control node (its U-Net images): not with POLICY=waypoint")
+    if args.lockstep_pipeline and args.policy == "waypoint":
+        errors.append("--lockstep-pipeline needs the lockstep camera frames of the control node: not with "
+                      "POLICY=waypoint")
     if args.sigma < 0:
         errors.append(f"SIGMA must be >= 0 m, got {args.sigma}")
     if args.gps_noise < 0:
@@ -202,6 +208,8 @@ def fly(args: argparse.Namespace, out: Path) -> bool:
         launch_args += [f"policy:={args.policy}", f"thesis_mode:={str(args.thesis_mode).lower()}",
                         f"switches:={json.dumps(args.switch_values)}",
                         f"record_images:={str(args.record_images).lower()}", f"unet:={args.unet}"]
+    if args.lockstep_pipeline:
+        launch_args.append("lockstep_pipeline:=true")
     launch_args += args.launch_arg
     if args.isolated:
         launch_args.append("mavlink:=false")

@@ -23,6 +23,9 @@
        doc="the bag also holds the frontal rgb image, the U-Net mask (prediction_img) and contour_img"/>
   <arg name="rtf" default="0"/>
   <arg name="lockstep" default="true"/>
+  <!-- pipelined lockstep: each frame's answer applies at the next gated frame, so the simulator's step and render
+       overlap the control node's work (README, "Where a mission's time goes"); the summary says which ran -->
+  <arg name="lockstep_pipeline" default="false"/>
   <!-- Hz (sim) of /clock: the mission's nodes stamp with frame times and time nothing finer than 0.1 s, and each
        /clock costs the simulator one write per subscriber (README, "Where the time goes") -->
   <arg name="clock_rate" default="20"/>
@@ -56,6 +59,7 @@
     <arg name="lockstep" value="$(arg lockstep)"/>
     <arg name="lockstep_cameras" value="depth_camera_frontal,depth_camera_downward"/>
     <arg name="lockstep_timeout" value="20.0"/>  <!-- > actuate_RL_choice ~action_wait (15 s) -->
+    <arg name="lockstep_pipeline" value="$(arg lockstep_pipeline)"/>
     <arg name="start_paused" value="true"/>  <!-- actuate_RL_choice unpauses: a reproducible start -->
     <arg name="gps_noise_sigma" value="$(arg gps_noise)"/>
     <arg name="clock_rate" value="$(arg clock_rate)"/>

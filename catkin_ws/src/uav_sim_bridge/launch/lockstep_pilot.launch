@@ -8,11 +8,13 @@
   <arg name="out"/>
   <arg name="seed" default="0"/>
   <arg name="duration" default="12.0"/>
+  <arg name="lockstep_pipeline" default="false" doc="each answer applied at the next frontal frame"/>
   <include file="$(find uav_sim_bridge)/launch/mavros_posix_sitl_CUSTOM.launch">
     <arg name="rtf" value="0"/>
     <arg name="seed" value="$(arg seed)"/>
     <arg name="lockstep" value="true"/>
     <arg name="lockstep_timeout" value="5.0"/>
+    <arg name="lockstep_pipeline" value="$(arg lockstep_pipeline)"/>
     <arg name="start_paused" value="true"/>
     <arg name="output" value="log"/>
   </include>

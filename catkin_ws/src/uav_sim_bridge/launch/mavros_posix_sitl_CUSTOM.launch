@@ -31,6 +31,8 @@
   <arg name="lockstep" default="false" doc="hold at each frontal frame until the controller answers"/>
   <arg name="lockstep_timeout" default="0.5" doc="s (wall) to wait for the controller at one frame"/>
   <arg name="lockstep_cameras" default="depth_camera_frontal" doc="cameras whose frames the controller answers"/>
+  <arg name="lockstep_pipeline" default="false"
+       doc="lockstep with one frame of setpoint latency: an answer applies at the next gated frame (faster)"/>
   <arg name="cameras" default="true" doc="render the frontal and downward depth cameras"/>
   <arg name="shadows" default="true" doc="shadows in the camera images"/>
   <arg name="appearance" default="default" doc="default | low_sun | overcast | dry_season | camera (light, season, camera)"/>
@@ -77,6 +79,7 @@
     <param name="lockstep" value="$(arg lockstep)"/>
     <param name="lockstep_timeout" value="$(arg lockstep_timeout)"/>
     <param name="lockstep_cameras" value="$(arg lockstep_cameras)"/>
+    <param name="lockstep_pipeline" value="$(arg lockstep_pipeline)"/>
     <param name="cameras" value="$(arg cameras)"/>
     <param name="shadows" value="$(arg shadows)"/>
     <param name="appearance" value="$(arg appearance)"/>

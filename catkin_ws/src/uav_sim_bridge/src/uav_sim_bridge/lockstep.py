@@ -11,6 +11,13 @@ simulation's own pace; a stream whose stamps lag behind the frames costs one tim
 setpoint stamped further ahead of sim time than ``max_lead_s`` (a node stamping with wall time while the simulator
 publishes /clock) would answer every frame at once: it is refused. The class holds no lock of its own: the node
 calls it with the condition's lock held.
+
+Pipelined (the node's ~lockstep_pipeline): the answer to a gated frame is applied at the next gated frame, before
+that frame goes out, so the simulator steps and renders the next frame while the controller works on this one: one
+frame of setpoint latency, as a camera pipeline with processing time has on a real vehicle, and the two
+processes' work overlaps on two cores (README, "Where a mission's time goes"). It stays deterministic because
+nothing the controller reads changes while it works: the node publishes nothing between gated frames, and service
+requests wait for the gate (:class:`GateCalls`) and run there, in the order they came, at the gate's sim time.
 """
 from __future__ import annotations
 
@@ -18,8 +25,9 @@ import enum
 import math
 import threading
 import time
-from dataclasses import dataclass
-from typing import Any, Callable, Optional, Tuple
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any, Callable, Deque, Optional, Tuple
 
 
 STAMP_TOLERANCE_S = 1e-6  # s: a stamp copied from the frame's header (rospy.Time, ns) answers it despite rounding
@@ -115,7 +123,8 @@ class LockstepGate:
 
     def hold(self, cond: threading.Condition, frame_time: float, stream_active: bool, timeout_s: float,
              is_shutdown: Callable[[], bool] = lambda: False,
-             clock: Callable[[], float] = time.monotonic) -> Tuple[Outcome, Optional[Any]]:
+             clock: Callable[[], float] = time.monotonic,
+             on_wake: Callable[[], None] = lambda: None) -> Tuple[Outcome, Optional[Any]]:
         """Wait (with ``cond``'s lock held, releasing it while waiting) until the frame is answered; returns what
         happened and the setpoint to apply now.
 
@@ -125,6 +134,8 @@ class LockstepGate:
         :param timeout_s: s of wall clock to wait at most
         :param is_shutdown: stops the wait early
         :param clock: wall clock (s)
+        :param on_wake: called with the lock held before each look at the answer (runs the :class:`GateCalls`
+            that came while physics waits)
         """
         if not stream_active:
             return Outcome.IDLE, self.take()
@@ -132,14 +143,17 @@ class LockstepGate:
             self.free_frames += 1
             return Outcome.FREE, self.take()
         start = clock()
-        outcome = self._wait(cond, frame_time, start + timeout_s, is_shutdown, clock)
+        outcome = self._wait(cond, frame_time, start + timeout_s, is_shutdown, clock, on_wake)
         self.held_frames += 1
         self.held_wall_s += clock() - start
         return outcome, self.take()
 
     def _wait(self, cond: threading.Condition, frame_time: float, deadline: float, is_shutdown: Callable[[], bool],
-              clock: Callable[[], float]) -> Outcome:
-        while not self.answered(frame_time):
+              clock: Callable[[], float], on_wake: Callable[[], None]) -> Outcome:
+        while True:
+            on_wake()
+            if self.answered(frame_time):
+                break
             if is_shutdown():
                 return Outcome.SHUTDOWN
             remaining = deadline - clock()
@@ -149,3 +163,77 @@ class LockstepGate:
                 return Outcome.TIMED_OUT
             cond.wait(remaining)
         return Outcome.ANSWERED
+
+
+@dataclass(eq=False)  # compared by identity: a withdrawn call is found by who it is, not by what it holds
+class _Call:
+    """One call waiting for the gate, and what became of it."""
+
+    fn: Callable[[], Any]
+    done: threading.Event = field(default_factory=threading.Event)
+    result: Any = None
+    error: Optional[BaseException] = None
+
+
+class GateCalls:
+    """Calls (service requests) that run on the simulation thread at the gate, in the order they came.
+
+    Under pipelined lockstep the simulation steps while the controller works, so a request run at once would take
+    effect at whatever sim time the loop had reached; queued here it runs at the next gate, at that gate's sim time,
+    whatever the machine's load. The class holds no lock of its own: :meth:`run` is called with the condition's
+    lock held, :meth:`call` takes it.
+    """
+
+    def __init__(self) -> None:
+        self._queue: Deque[_Call] = deque()
+        self._closed: Optional[str] = None
+        self.ran = 0  # calls run so far
+        self.timeouts = 0  # calls that waited longer than their bound and were withdrawn, never run
+
+    def call(self, cond: threading.Condition, fn: Callable[[], Any], timeout_s: float) -> Any:
+        """Queue ``fn``, wake the gate and wait until the simulation thread ran it; its result, or its exception.
+
+        :param cond: the gate's condition (its lock guards the queue)
+        :param fn: the request's handler
+        :param timeout_s: s of wall clock to wait at most; a call not run by then is withdrawn (it never runs) and
+            TimeoutError is raised
+        """
+        item = _Call(fn)
+        with cond:
+            if self._closed is not None:
+                raise RuntimeError(self._closed)
+            self._queue.append(item)
+            cond.notify_all()
+        if not item.done.wait(timeout_s):
+            with cond:
+                if item in self._queue:  # not started: withdraw it, so it cannot take effect after the error
+                    self._queue.remove(item)
+                    self.timeouts += 1
+                    raise TimeoutError(f"the simulation did not reach a gate within {timeout_s:g} s wall")
+            item.done.wait()  # it is running now: its effect happens, so report it
+        if item.error is not None:
+            raise item.error
+        return item.result
+
+    def run(self) -> int:
+        """Run every queued call, oldest first (with the condition's lock held); how many ran."""
+        count = 0
+        while self._queue:
+            item = self._queue.popleft()
+            try:
+                item.result = item.fn()
+            except Exception as exc:  # the caller gets it, as rospy would have given it a handler's exception
+                item.error = exc
+            finally:
+                item.done.set()
+            count += 1
+        self.ran += count
+        return count
+
+    def close(self, reason: str) -> None:
+        """Refuse every queued and later call with ``reason`` (node shutdown; with the lock held)."""
+        self._closed = reason
+        while self._queue:
+            item = self._queue.popleft()
+            item.error = RuntimeError(reason)
+            item.done.set()

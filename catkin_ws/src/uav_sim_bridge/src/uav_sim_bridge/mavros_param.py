@@ -42,19 +42,21 @@ class MavrosParamPlugin:
     :param lock: the lock that guards the simulator.
     :param ns: mavros namespace, e.g. ``/mavros``.
     :param log_result: (what, ok, reason) logger of the node.
+    :param defer: wraps each service handler (the node's pipelined lockstep runs them at its gate).
     """
 
-    def __init__(self, store: ParamStore, lock, ns: str, log_result: Callable[[str, bool, str], None]) -> None:
+    def __init__(self, store: ParamStore, lock, ns: str, log_result: Callable[[str, bool, str], None],
+                 defer: Callable[[Callable], Callable] = lambda handler: handler) -> None:
         self.store = store
         self.lock = lock
         self.ns = ns.rstrip("/")
         self._log = log_result
         self.pub_value = rospy.Publisher(f"{self.ns}/param/param_value", Param, queue_size=2000)
         self.services = [
-            rospy.Service(f"{self.ns}/param/get", ParamGet, self._srv_get),
-            rospy.Service(f"{self.ns}/param/set", ParamSet, self._srv_set),
-            rospy.Service(f"{self.ns}/param/pull", ParamPull, self._srv_pull),
-            rospy.Service(f"{self.ns}/param/push", ParamPush, self._srv_push),
+            rospy.Service(f"{self.ns}/param/get", ParamGet, defer(self._srv_get)),
+            rospy.Service(f"{self.ns}/param/set", ParamSet, defer(self._srv_set)),
+            rospy.Service(f"{self.ns}/param/pull", ParamPull, defer(self._srv_pull)),
+            rospy.Service(f"{self.ns}/param/push", ParamPush, defer(self._srv_push)),
         ]
         store.add_listener(self._on_change)
 

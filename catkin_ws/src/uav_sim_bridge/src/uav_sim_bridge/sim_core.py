@@ -225,18 +225,19 @@ class Simulator:
     # --- cameras ------------------------------------------------------------------------------------------
 
     def render_camera(self, spec: CameraSpec, position: Optional[Sequence[float]] = None,
-                      orientation: Optional[Sequence[float]] = None) -> CameraFrame:
+                      orientation: Optional[Sequence[float]] = None, number: Optional[int] = None) -> CameraFrame:
         """Render one camera frame from the vehicle's true pose, or from the base_link pose given (map).
 
         :param spec: the camera
         :param position: m, base_link in map (with orientation: a frame a render worker lost, re-rendered here)
         :param orientation: quaternion (x, y, z, w) of base_link in map
+        :param number: the frame number of the camera noise (World.render): None for the next frame
         """
         if position is None or orientation is None:
             s = self.true_state()
             position, orientation = s.position, s.orientation
         # The world paints its own shadows; the TinyRenderer's shadow pass is slower and striped (see cameras.py).
-        return self.world.render(spec, position, orientation)
+        return self.world.render(spec, position, orientation, number)
 
     # --- models (the gazebo_msgs side) ----------------------------------------------------------------------
 

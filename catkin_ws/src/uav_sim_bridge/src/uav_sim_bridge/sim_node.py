@@ -27,6 +27,15 @@ ROS parameters (private):
                                  and once a second of sim time ~lockstep_wall ({frames, held_s, wall_s}: frames
                                  held for an answer, wall s of those waits, wall s since the node started) from
                                  which two readings give the controller's and the simulator's share of a run
+    ~lockstep_pipeline (bool, false) lockstep with one gated frame of setpoint latency (uav_sim_bridge.lockstep):
+                                 the answer to a gated frame is applied at the next gated frame, just before that
+                                 frame goes out, so physics and rendering overlap the controller's work. The
+                                 node then publishes only at gated frames (telemetry, /clock and ungated cameras
+                                 wait for the next one) and runs every service request of its own (mavros,
+                                 Gazebo, param) at the next gate, on its loop; a request no gate took within
+                                 ~lockstep_timeout + 5 s wall is withdrawn, answered with an error and counted in
+                                 ~gate_call_timeouts (int). Needs ~lockstep, ~cameras, a camera of
+                                 ~lockstep_cameras and one vehicle. MAVLink commands are not deferred
     ~gui (bool, false)           PyBullet GUI window
     ~cameras (bool, true)        render the two depth cameras
     ~shadows (bool, true)        shadows in the camera images (painted by the world)
@@ -116,7 +125,7 @@ from uav_sim_bridge.cameras import CameraSpec, organised_point_cloud
 from uav_sim_bridge.fcu import commands, mission, modes
 from uav_sim_bridge.fcu.mission import MissionItemError
 from uav_sim_bridge.fcu.setpoints import AttitudeSetpoint, SetpointError
-from uav_sim_bridge.lockstep import LockstepGate, Outcome
+from uav_sim_bridge.lockstep import GateCalls, LockstepGate, Outcome
 from uav_sim_bridge.mavlink import MavlinkConfig, MavlinkEndpoint
 from uav_sim_bridge.mavros_param import MavrosParamPlugin
 from uav_sim_bridge.render_worker import RenderWorkerFailed
@@ -132,6 +141,7 @@ FORCE_DISARM_MAGIC = 21196.0
 MAV_STATE_STANDBY = 3
 MAV_STATE_ACTIVE = 4
 ATTITUDE_PAIR_WINDOW = 0.1  # s between the stamps of an attitude (or rates) message and the thrust it goes with
+GATE_CALL_MARGIN_S = 5.0  # s (wall) a pipelined service request may wait beyond ~lockstep_timeout for a gate
 RENDER_WAIT_S = 5.0  # s (wall) the render worker may take for a frame before it counts as hung (restarted)
 
 
@@ -170,9 +180,11 @@ class SimNode:
         self.lockstep = bool(gp("~lockstep", False))
         self.lockstep_timeout = float(gp("~lockstep_timeout", 0.5))
         rospy.set_param(self._private("lockstep_timeouts"), 0)
+        rospy.set_param(self._private("gate_call_timeouts"), 0)
         self._wall_start = time.monotonic()
         self.lockstep_cameras = {c.strip() for c in str(gp("~lockstep_cameras", "depth_camera_frontal")).split(",")
                                  if c.strip()}
+        self.pipeline = bool(gp("~lockstep_pipeline", False))
         self.telemetry_period = 1.0 / float(gp("~telemetry_rate", 50.0))
         self.clock_period = 1.0 / float(gp("~clock_rate", 100.0))
         self.cameras_on = bool(gp("~cameras", True))
@@ -194,6 +206,7 @@ class SimNode:
             model_name=model_name if self.vehicles == 1 else f"{model_name}_{index}",
             instance=self.instance,
         )
+        self._check_pipeline(config)
         self.sim = Simulator(config, share_world_with=primary.sim if primary is not None else None)
         self.lock = primary.lock if primary is not None else threading.RLock()
         self.nodes: List[SimNode] = primary.nodes if primary is not None else []  # every vehicle's, primary first
@@ -205,6 +218,10 @@ class SimNode:
         # lockstep: a setpoint may lead sim time by one frame period of the gated cameras, no more
         self._lockstep = LockstepGate(max_lead_s=max((1.0 / spec.rate_hz for spec in config.cameras
                                                       if spec.name in self.lockstep_cameras), default=math.inf))
+        self._calls = GateCalls()  # pipelined lockstep: service requests waiting for the gate
+        self._unanswered: Optional[float] = None  # pipelined: s sim of the gated frame whose answer is still due
+        # pipelined: the gated frames rendered before the gate, by camera: (their messages, camera-noise frame number)
+        self._prerendered: Dict[str, Tuple[List[Tuple[rospy.Publisher, object]], int]] = {}
         self._next_ahead_report = 0.0  # time.monotonic() of the next report of setpoints stamped ahead
         self._bad_setpoints = 0
         self._bad_setpoints_reported = 0
@@ -232,7 +249,7 @@ class SimNode:
                        and self.vehicles == 1 else None)
         self._make_interfaces()
         self.params = MavrosParamPlugin(self.sim.fc.params, self.lock, rospy.resolve_name(self._n("")).rstrip("/"),
-                                        self._log_result)
+                                        self._log_result, defer=self._at_gate)
         self.params.pull()  # mavros pulls the FCU's parameters once connected
         # MAVLink endpoint: PX4 SITL's UDP links on the same flight controller.
         self.mavlink: Optional[MavlinkEndpoint] = None
@@ -268,6 +285,33 @@ class SimNode:
     def _private(self, name: str) -> str:
         """A private name of this vehicle (``~name``, ``~uav<i>/name`` with several vehicles)."""
         return f"~{self.prefix}{name}"
+
+    def _check_pipeline(self, config: SimConfig) -> None:
+        """~lockstep_pipeline needs lockstep, cameras, a gated camera and one vehicle: a clear error otherwise."""
+        if not self.pipeline:
+            return
+        gated = self.lockstep_cameras & {spec.name for spec in config.cameras}
+        missing = [what for what, ok in (("~lockstep true", self.lockstep), ("~cameras true", self.cameras_on),
+                                         ("a camera of ~lockstep_cameras", bool(gated)),
+                                         ("~vehicles 1", self.vehicles == 1)) if not ok]
+        if missing:
+            raise ValueError(f"~lockstep_pipeline needs {', '.join(missing)} (got lockstep={self.lockstep}, "
+                             f"cameras={self.cameras_on}, lockstep_cameras={sorted(self.lockstep_cameras)}, "
+                             f"vehicles={self.vehicles})")
+
+    def _at_gate(self, handler: Callable) -> Callable:
+        """A service handler as this node runs it: at once, or, pipelined, on the loop at the next gate."""
+        if not self.pipeline:
+            return handler
+
+        def at_next_gate(req):
+            try:
+                return self._calls.call(self._gate, lambda: handler(req), self.lockstep_timeout + GATE_CALL_MARGIN_S)
+            except TimeoutError as exc:
+                rospy.set_param(self._private("gate_call_timeouts"), self._calls.timeouts)
+                rospy.logwarn(f"uav_sim_bridge: lockstep pipeline: a service request refused: {exc}")
+                raise rospy.ServiceException(f"uav_sim_bridge: {exc}") from exc
+        return at_next_gate
 
     def _make_interfaces(self) -> None:
         """Publishers (mavros, Gazebo, cameras, tf), then the setpoint subscriptions, then the services."""
@@ -347,31 +391,31 @@ class SimNode:
     def _serve(self) -> None:
         V = rospy.Service
         self._srvs = [
-            V(self._n("cmd/arming"), CommandBool, self._srv_arming),
-            V(self._n("cmd/command"), CommandLong, self._srv_command),
-            V(self._n("cmd/takeoff"), CommandTOL, self._srv_takeoff),
-            V(self._n("cmd/land"), CommandTOL, self._srv_land),
-            V(self._n("set_mode"), SetMode, self._srv_set_mode),
-            V(self._n("mission/push"), WaypointPush, self._srv_mission_push),
-            V(self._n("mission/pull"), WaypointPull, self._srv_mission_pull),
-            V(self._n("mission/clear"), WaypointClear, self._srv_mission_clear),
-            V(self._n("mission/set_current"), WaypointSetCurrent, self._srv_mission_set_current),
-            V(self._n("cmd/command_int"), CommandInt, self._srv_command_int),
-            V(self._n("cmd/set_home"), CommandHome, self._srv_set_home),
-            V(self._n("home_position/set"), CommandHome, self._srv_set_home),
-            V(self._n("cmd/trigger_control"), CommandTriggerControl, self._srv_trigger_control),
-            V(self._n("set_message_interval"), MessageInterval, self._srv_message_interval),
-            V(self._n("set_stream_rate"), StreamRate, self._srv_stream_rate),
+            V(self._n("cmd/arming"), CommandBool, self._at_gate(self._srv_arming)),
+            V(self._n("cmd/command"), CommandLong, self._at_gate(self._srv_command)),
+            V(self._n("cmd/takeoff"), CommandTOL, self._at_gate(self._srv_takeoff)),
+            V(self._n("cmd/land"), CommandTOL, self._at_gate(self._srv_land)),
+            V(self._n("set_mode"), SetMode, self._at_gate(self._srv_set_mode)),
+            V(self._n("mission/push"), WaypointPush, self._at_gate(self._srv_mission_push)),
+            V(self._n("mission/pull"), WaypointPull, self._at_gate(self._srv_mission_pull)),
+            V(self._n("mission/clear"), WaypointClear, self._at_gate(self._srv_mission_clear)),
+            V(self._n("mission/set_current"), WaypointSetCurrent, self._at_gate(self._srv_mission_set_current)),
+            V(self._n("cmd/command_int"), CommandInt, self._at_gate(self._srv_command_int)),
+            V(self._n("cmd/set_home"), CommandHome, self._at_gate(self._srv_set_home)),
+            V(self._n("home_position/set"), CommandHome, self._at_gate(self._srv_set_home)),
+            V(self._n("cmd/trigger_control"), CommandTriggerControl, self._at_gate(self._srv_trigger_control)),
+            V(self._n("set_message_interval"), MessageInterval, self._at_gate(self._srv_message_interval)),
+            V(self._n("set_stream_rate"), StreamRate, self._at_gate(self._srv_stream_rate)),
         ]
         if not self.is_primary:
             return
         self._srvs += [
-            V("/gazebo/set_model_state", SetModelState, self._srv_set_model_state),
-            V("/gazebo/get_model_state", GetModelState, self._srv_get_model_state),
-            V("/gazebo/pause_physics", Empty, self._srv_pause),
-            V("/gazebo/unpause_physics", Empty, self._srv_unpause),
-            V("/gazebo/reset_world", Empty, self._srv_reset_world),
-            V("/gazebo/reset_simulation", Empty, self._srv_reset_world),
+            V("/gazebo/set_model_state", SetModelState, self._at_gate(self._srv_set_model_state)),
+            V("/gazebo/get_model_state", GetModelState, self._at_gate(self._srv_get_model_state)),
+            V("/gazebo/pause_physics", Empty, self._at_gate(self._srv_pause)),
+            V("/gazebo/unpause_physics", Empty, self._at_gate(self._srv_unpause)),
+            V("/gazebo/reset_world", Empty, self._at_gate(self._srv_reset_world)),
+            V("/gazebo/reset_simulation", Empty, self._at_gate(self._srv_reset_world)),
         ]
 
     def _optical_frame(self, spec: CameraSpec) -> str:
@@ -481,10 +525,12 @@ class SimNode:
 
     def _lockstep_gate(self, frame_time: float) -> None:
         """Hold the sim at a camera frame until the controller answers it (bounded wall-clock wait), then apply
-        the newest pending setpoint at the gate instant (deterministic in sim time)."""
+        the newest pending setpoint at the gate instant (deterministic in sim time); pipelined, the service
+        requests that wait for the gate run here, before and while it holds."""
         with self._gate:
+            self._calls.run()
             outcome, sp = self._lockstep.hold(self._gate, frame_time, self._stream_active(), self.lockstep_timeout,
-                                              rospy.is_shutdown)
+                                              rospy.is_shutdown, on_wake=self._calls.run)
             if sp is not None:
                 self._apply_setpoint(sp, self.sim.time)
         if outcome is Outcome.TIMED_OUT:
@@ -878,19 +924,25 @@ class SimNode:
             self._publish_frame(self._specs[name], stamp, frame)
 
     def _publish_frame(self, spec: CameraSpec, t: float, frame) -> None:
+        for pub, msg in self._frame_messages(spec, t, frame):
+            pub.publish(msg)
+
+    def _frame_messages(self, spec: CameraSpec, t: float, frame) -> List[Tuple[rospy.Publisher, object]]:
+        """The messages of one camera frame, for the topics someone listens to: (publisher, message)."""
         pubs = self.cam_pubs[spec.name]
         optical = self._optical_frame(spec)
+        out: List[Tuple[rospy.Publisher, object]] = []
         if pubs["image"].get_num_connections():
-            pubs["image"].publish(sm.bgr_image(frame.bgr, t, optical))
+            out.append((pubs["image"], sm.bgr_image(frame.bgr, t, optical)))
         info_pubs = [pubs[key] for key in ("info", "depth_info") if pubs[key].get_num_connections()]
         if info_pubs:
             info = rm.camera_info(spec, t, optical)  # depth is rendered through the rgb image's pinhole: one message
-            for pub in info_pubs:
-                pub.publish(info)
+            out.extend((pub, info) for pub in info_pubs)
         if pubs["points"].get_num_connections():
-            pubs["points"].publish(sm.organised_cloud(organised_point_cloud(frame.depth_m, spec), t, optical))
+            out.append((pubs["points"], sm.organised_cloud(organised_point_cloud(frame.depth_m, spec), t, optical)))
         if pubs["depth"].get_num_connections():
-            pubs["depth"].publish(sm.depth_image(frame.depth_m, t, optical))
+            out.append((pubs["depth"], sm.depth_image(frame.depth_m, t, optical)))
+        return out
 
     def _drain_events(self) -> None:
         """FCU events -> the log and statustext/recv (refusals and failsafes as warnings); triggered images ->
@@ -914,9 +966,61 @@ class SimNode:
             msg.geo.latitude, msg.geo.longitude, msg.geo.altitude = lat, lon, alt
             self.pub_camera.publish(msg)
 
+    def _gated_due(self, t: float) -> List[CameraSpec]:
+        """The gated cameras with a frame due at ``t`` (s sim), in the configuration's order."""
+        return [spec for spec in self.sim.config.cameras
+                if spec.name in self.lockstep_cameras and t + 1e-9 >= self._frame_due[spec.name]]
+
+    def _pipeline_gate(self, t: float, due: List[CameraSpec]) -> None:
+        """Pipelined lockstep at a gated instant: render its frames (and build their messages) while the controller
+        still works on the last one, then take that answer (the gate), before anything of this instant goes out.
+        A gate that ran service requests may have moved a model: its frames are rendered again."""
+        self._render_ahead(t, due)
+        if self._answer_due():
+            self._render_ahead(t, due, again=True)
+
+    def _render_ahead(self, t: float, specs: List[CameraSpec], again: bool = False) -> None:
+        """Render the frames of ``specs`` at ``t`` now, to send after the gate; ``again``: draw them anew with the
+        noise of the frames they replace, so a run renders the same whichever gate a read-only request reached."""
+        for spec in specs:
+            if not self._camera_wanted(spec):
+                continue
+            with self.lock:
+                number = self._prerendered[spec.name][1] if again and spec.name in self._prerendered else None
+                frame = self.sim.render_camera(spec, number=number)
+                number = self.sim.world.frames_rendered if number is None else number
+            self._prerendered[spec.name] = (self._frame_messages(spec, t, frame), number)
+
+    def _answer_due(self) -> bool:
+        """Pipelined: wait for, and apply, the answer to the last gated frame sent, if one is still due; whether
+        service requests ran at that gate."""
+        if self._unanswered is None:
+            return False
+        frame_time, self._unanswered = self._unanswered, None
+        ran = self._calls.ran
+        self._lockstep_gate(frame_time)
+        return self._calls.ran != ran
+
+    def _publish_gated(self, spec: CameraSpec, t: float) -> None:
+        """Pipelined: send a gated frame rendered before the gate (an earlier frame of the same instant answered
+        first, so one frame at a time waits for its answer)."""
+        if self._answer_due():
+            self._render_ahead(t, [spec], again=True)
+        with self.lock:
+            self._lockstep.frame_published()
+        messages, _ = self._prerendered.pop(spec.name, ([], 0))
+        for pub, msg in messages:
+            pub.publish(msg)
+        self._unanswered = t
+
     def _after_step(self, t: float) -> None:
         if self.mavlink is not None:  # MAVLink streams: a float comparison unless one is due
             self.mavlink.tick(t)
+        if self.pipeline:
+            due = self._gated_due(t)
+            if not due:
+                return  # nothing goes out between gated frames: the controller's inputs stay as they were
+            self._pipeline_gate(t, due)
         if self.is_primary and t + 1e-9 >= self._next_clock:
             self._publish_clock(t)
             self._next_clock += self.clock_period
@@ -951,8 +1055,12 @@ class SimNode:
         if self.cameras_on:
             for spec in self.sim.config.cameras:
                 if t + 1e-9 >= self._frame_due[spec.name]:
-                    self._frame_due[spec.name] += 1.0 / spec.rate_hz
+                    while self._frame_due[spec.name] <= t + 1e-9:  # pipelined, an ungated camera may lag a period
+                        self._frame_due[spec.name] += 1.0 / spec.rate_hz
                     gated = self.lockstep and spec.name in self.lockstep_cameras
+                    if gated and self.pipeline:
+                        self._publish_gated(spec, t)
+                        continue
                     if gated:
                         with self.lock:
                             self._lockstep.frame_published()  # before publishing: an answer cannot precede it
@@ -982,6 +1090,9 @@ class SimNode:
             if self.paused:
                 time.sleep(0.005)
                 self._pacing_reset = True
+                with self._gate:  # pipelined: a paused loop reaches no gate, so unpause and the rest run here
+                    for node in self.nodes:
+                        node._calls.run()
                 continue
             with self.lock:
                 self.sim.step()
@@ -1004,6 +1115,8 @@ class SimNode:
                 rtf_wall, rtf_sim = now, t
 
     def shutdown(self) -> None:
+        with self._gate:
+            self._calls.close("uav_sim_bridge is shutting down")
         self.params.close()
         if self.mavlink is not None:
             self.mavlink.close()

@@ -139,6 +139,14 @@ class FollowTargets:
         """Frames the simulator's lockstep gate went on without an answer so far (its ~lockstep_timeouts)."""
         return int(rospy.get_param(f"{self.simulator_node}/lockstep_timeouts", 0))
 
+    def lockstep_pipeline(self) -> bool:
+        """The simulator ran pipelined lockstep (its ~lockstep_pipeline): setpoints one gated frame late."""
+        return bool(rospy.get_param(f"{self.simulator_node}/lockstep_pipeline", False))
+
+    def gate_call_timeouts(self) -> int:
+        """Service requests the simulator's pipelined gate withdrew unanswered so far (its ~gate_call_timeouts)."""
+        return int(rospy.get_param(f"{self.simulator_node}/gate_call_timeouts", 0))
+
     def lockstep_wall(self) -> Optional[Dict[str, Any]]:
         """The simulator's ~lockstep_wall reading (None without lockstep): see results.summary.lockstep_share."""
         return rospy.get_param(f"{self.simulator_node}/lockstep_wall", None)
@@ -148,7 +156,8 @@ class FollowTargets:
         the episode is aborted (done_reason: the abort's reason)."""
         record = EpisodeRecord(reset=self.act(protocol.ACTION_RESET, (protocol.RESULT_RESET_DONE,)))
         self.meta.update(thesis_mode=bool(record.reset.get("thesis_mode", self.thesis_mode)),
-                         switches=dict(record.reset.get("switches", {}), max_rescans=self.max_rescans))
+                         switches=dict(record.reset.get("switches", {}), max_rescans=self.max_rescans),
+                         lockstep_pipeline=self.lockstep_pipeline())
         wall0 = time.monotonic()  # the real-time factor's interval starts where its sim time does: reset_done
         gate0 = self.lockstep_wall()
         aborted = False
@@ -198,13 +207,15 @@ class FollowTargets:
 
     def fallbacks(self, last: Dict[str, Any]) -> Dict[str, int]:
         """Every fallback so far: the control node's (in its last status: bounded waits, failed frames, parameter
-        reads the server did not answer), the simulator's lockstep gate (its ~lockstep_timeouts parameter), this
+        reads the server did not answer), the simulator's lockstep gate (its ~lockstep_timeouts and, pipelined,
+        ~gate_call_timeouts parameters), this
         node's wait for the last debug message and its own parameter reads the server did not answer."""
         counts = {"pose_wait": 0, "action_wait": 0}
         counts.update({k: int(v) for k, v in (last.get("fallbacks") or {}).items()})
         # the control node's parameter reads answered from the yaml, and this node's own
         counts["param_server"] = counts.get("param_server", 0) + params.unreachable_read_count()
         counts["lockstep_gate"] = self.lockstep_timeouts()
+        counts["gate_call"] = self.gate_call_timeouts()
         counts["debug_wait"] = self.debug_timeouts
         return counts
 

@@ -8,13 +8,15 @@ counts for two cubes standing close together. Errors are metres in map x, y; tim
 clock (from the end of the first scan): ``mission_time_s`` is the last reach (None unless a target was reached),
 ``episode_time_s`` the end of the episode whatever its outcome. ``real_time_factor`` is sim time over wall time of
 the same interval, reset_done to the last status. ``fallbacks`` counts every bounded wait that ran out (the control
-node's pose_wait and action_wait, the simulator's lockstep gate, this summary's wait for the last debug message),
+node's pose_wait and action_wait, the simulator's lockstep gate and, pipelined, its service requests withdrawn
+unanswered (gate_call), this summary's wait for the last debug message),
 every frame the control node answered with a hold after an error (callback_error) and every parameter read the
 parameter server did not answer (param_server): a reproducible mission has none. ``lockstep_wall`` says where the
 wall time of that interval went under lockstep: per frame the gate held, the wall ms the simulator waited for the
 controller's answer (the control node's share: U-Net, perception, memory, guidance, the transfers) and the wall ms
 of everything else (the simulator's share: physics, rendering, publishing, plus whatever else ran meanwhile); None
-without lockstep.
+without lockstep. Pipelined (``lockstep_pipeline`` true: each setpoint applied one gated frame late, see
+uav_sim_bridge.lockstep) the controller's share is only what the simulator's own work did not overlap.
 """
 from __future__ import annotations
 

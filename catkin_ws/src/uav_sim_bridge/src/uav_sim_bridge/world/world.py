@@ -69,16 +69,28 @@ class World:
 
     # --- cameras -------------------------------------------------------------------------------------------
 
-    def render(self, spec: CameraSpec, position: Sequence[float], orientation: Sequence[float]) -> CameraFrame:
+    @property
+    def frames_rendered(self) -> int:
+        """Frames drawn with camera effects so far: the number of the last one."""
+        return self._frames_rendered
+
+    def render(self, spec: CameraSpec, position: Sequence[float], orientation: Sequence[float],
+               number: Optional[int] = None) -> CameraFrame:
         """One camera frame of this world for the UAV base_link pose (map), under its appearance: the light, then
-        the camera's effects with noise drawn from (seed, frame number), so a lockstep run renders the same."""
+        the camera's effects with noise drawn from (seed, frame number), so a lockstep run renders the same.
+
+        :param number: the frame number of the noise: None for the next frame; a frame drawn before, to draw that
+            frame again with the same noise (a lockstep pipeline that renders a frame anew after a model moved)
+        """
         look = self.config.look
         frame = render(self.client, spec, position, orientation, light_direction=self.light_direction,
                        ambient=look.ambient, diffuse=look.diffuse, light_color=look.light_rgb)
         if not look.has_camera_effects:
             return frame
-        self._frames_rendered += 1
-        rng = np.random.default_rng([self.config.seed, STREAM_CAMERA, self._frames_rendered])
+        if number is None:
+            self._frames_rendered += 1
+            number = self._frames_rendered
+        rng = np.random.default_rng([self.config.seed, STREAM_CAMERA, number])
         return dataclasses.replace(frame, bgr=look.apply_camera(frame.bgr, rng))
 
     # --- terrain -------------------------------------------------------------------------------------------
