@@ -6,7 +6,10 @@ Renders frames from poses along a flight line from the spawn point across the ta
 - frontal: the default world (its shadows are baked into the terrain and draped under the targets);
 - frontal_no_world_shadows: the same world built with WorldConfig(shadows=False);
 - frontal_renderer_shadow_pass: the default world with the TinyRenderer's own shadow pass on (render(shadows=True));
-- downward: the default world.
+- downward: the default world;
+- frontal_quarter_pixels, frontal_one_pixel: the default world through the frontal camera at half its width and
+  height (84 x 56, the same field of view) and at 1 x 1 pixel (the same horizontal one): what the cost owes to
+  pixels, not to the scene.
 The variants are measured interleaved, pose by pose, so drifting machine load hits them alike.
 The last stdout line is a JSON dict of the figures. One example frontal image is written as PNG.
 
@@ -15,6 +18,7 @@ Usage: .venv/bin/python benchmark/render_bench.py [--frames N] [--seed S] [--exa
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -81,7 +85,11 @@ def main() -> int:
     light = default_world.light_direction
 
     samples: Dict[str, List[float]] = {"frontal": [], "frontal_no_world_shadows": [],
-                                       "frontal_renderer_shadow_pass": [], "downward": []}
+                                       "frontal_renderer_shadow_pass": [], "downward": [],
+                                       "frontal_quarter_pixels": [], "frontal_one_pixel": []}
+    quarter = dataclasses.replace(cameras.FRONTAL, width=cameras.FRONTAL.width // 2,
+                                  height=cameras.FRONTAL.height // 2)
+    one_pixel = dataclasses.replace(cameras.FRONTAL, width=1, height=1)
     poses = flight_line(args.frames)
     targets_and_trees = set(default_world.target_body_ids) | set(default_world.tree_body_ids)
     best_example = -1
@@ -89,7 +97,9 @@ def main() -> int:
         runs = (("frontal", default_client, cameras.FRONTAL, False),
                 ("frontal_no_world_shadows", clients["no_world_shadows"][0], cameras.FRONTAL, False),
                 ("frontal_renderer_shadow_pass", default_client, cameras.FRONTAL, True),
-                ("downward", default_client, cameras.DOWNWARD, False))
+                ("downward", default_client, cameras.DOWNWARD, False),
+                ("frontal_quarter_pixels", default_client, quarter, False),
+                ("frontal_one_pixel", default_client, one_pixel, False))
         for key, client, spec, renderer_shadows in runs:
             t = time.perf_counter()
             frame = cameras.render(client, spec, position, orientation, shadows=renderer_shadows,
