@@ -163,3 +163,29 @@ def test_the_node_refuses_a_pipeline_it_cannot_run_and_says_why(changes, needed)
     with pytest.raises(ValueError, match="~lockstep_pipeline needs") as err:
         SimNode._check_pipeline(_node(**changes), CAMERAS)
     assert needed in str(err.value)
+
+
+def test_a_request_that_ends_the_stream_inside_the_hold_ends_the_wait_as_before_it() -> None:
+    """A world reset forgets the setpoint stream. Run before the gate looked at the stream, the gate finds none and
+    does not wait; run inside the hold, the gate stops waiting the same way, instead of waiting for an answer that
+    a request coming first would not have waited for: the outcome does not depend on who reached the gate first."""
+    gate, calls, cond = LockstepGate(max_lead_s=FRAME), GateCalls(), threading.Condition()
+    stream = {"active": True}
+    results: List = []
+    gate.frame_published()
+    thread = _caller(calls, cond, lambda: stream.update(active=False) or "reset", results)
+    _wait_until(lambda: calls._queue)
+    with cond:
+        outcome = gate.hold(cond, 0.1, stream["active"], 10.0, on_wake=calls.run,
+                            still_active=lambda: stream["active"])
+    thread.join()
+    assert outcome == (Outcome.IDLE, None) and results == ["reset"]
+    # the requests that leave the stream as it was change nothing: the gate waits for the answer as before
+    gate.frame_published()
+    thread = _caller(calls, cond, lambda: "read", results)
+    _wait_until(lambda: calls._queue)
+    gate.offer("answer", 0.2, 0.2)
+    with cond:
+        assert gate.hold(cond, 0.2, True, 10.0, on_wake=calls.run, still_active=lambda: True) == (
+            Outcome.ANSWERED, "answer")
+    thread.join()

@@ -18,6 +18,8 @@ frame of setpoint latency, as a camera pipeline with processing time has on a re
 processes' work overlaps on two cores (README, "Where a mission's time goes"). It stays deterministic because
 nothing the controller reads changes while it works: the node publishes nothing between gated frames, and service
 requests wait for the gate (:class:`GateCalls`) and run there, in the order they came, at the gate's sim time.
+Frames due at the same instant (frontal and downward, once a second) are answered in turn: the second goes out
+once the first is answered, at that instant, with no latency for the first.
 """
 from __future__ import annotations
 
@@ -123,8 +125,8 @@ class LockstepGate:
 
     def hold(self, cond: threading.Condition, frame_time: float, stream_active: bool, timeout_s: float,
              is_shutdown: Callable[[], bool] = lambda: False,
-             clock: Callable[[], float] = time.monotonic,
-             on_wake: Callable[[], None] = lambda: None) -> Tuple[Outcome, Optional[Any]]:
+             clock: Callable[[], float] = time.monotonic, on_wake: Callable[[], int] = lambda: 0,
+             still_active: Callable[[], bool] = lambda: True) -> Tuple[Outcome, Optional[Any]]:
         """Wait (with ``cond``'s lock held, releasing it while waiting) until the frame is answered; returns what
         happened and the setpoint to apply now.
 
@@ -135,7 +137,10 @@ class LockstepGate:
         :param is_shutdown: stops the wait early
         :param clock: wall clock (s)
         :param on_wake: called with the lock held before each look at the answer (runs the :class:`GateCalls`
-            that came while physics waits)
+            that came while physics waits); returns how many requests it ran
+        :param still_active: asked after ``on_wake`` ran a request (a world reset forgets the stream): when the
+            stream ended, the gate stops waiting as if it had found no stream, so a request that reached the gate
+            while it held does what it does when it came before
         """
         if not stream_active:
             return Outcome.IDLE, self.take()
@@ -143,15 +148,16 @@ class LockstepGate:
             self.free_frames += 1
             return Outcome.FREE, self.take()
         start = clock()
-        outcome = self._wait(cond, frame_time, start + timeout_s, is_shutdown, clock, on_wake)
+        outcome = self._wait(cond, frame_time, start + timeout_s, is_shutdown, clock, on_wake, still_active)
         self.held_frames += 1
         self.held_wall_s += clock() - start
         return outcome, self.take()
 
     def _wait(self, cond: threading.Condition, frame_time: float, deadline: float, is_shutdown: Callable[[], bool],
-              clock: Callable[[], float], on_wake: Callable[[], None]) -> Outcome:
+              clock: Callable[[], float], on_wake: Callable[[], int], still_active: Callable[[], bool]) -> Outcome:
         while True:
-            on_wake()
+            if on_wake() and not still_active():
+                return Outcome.IDLE
             if self.answered(frame_time):
                 break
             if is_shutdown():

@@ -30,8 +30,9 @@ ROS parameters (private):
     ~lockstep_pipeline (bool, false) lockstep with one gated frame of setpoint latency (uav_sim_bridge.lockstep):
                                  the answer to a gated frame is applied at the next gated frame, just before that
                                  frame goes out, so physics and rendering overlap the controller's work. The
-                                 node then publishes only at gated frames (telemetry, /clock and ungated cameras
-                                 wait for the next one) and runs every service request of its own (mavros,
+                                 node then publishes only at gated frames (telemetry, /clock, FCU statustext and
+                                 ungated cameras wait for the next one; ~real_time_factor, a wall-clock figure,
+                                 keeps its wall-clock second) and runs every service request of its own (mavros,
                                  Gazebo, param) at the next gate, on its loop; a request no gate took within
                                  ~lockstep_timeout + 5 s wall is withdrawn, answered with an error and counted in
                                  ~gate_call_timeouts (int). Needs ~lockstep, ~cameras, a camera of
@@ -530,7 +531,8 @@ class SimNode:
         with self._gate:
             self._calls.run()
             outcome, sp = self._lockstep.hold(self._gate, frame_time, self._stream_active(), self.lockstep_timeout,
-                                              rospy.is_shutdown, on_wake=self._calls.run)
+                                              rospy.is_shutdown, on_wake=self._calls.run,
+                                              still_active=self._stream_active)
             if sp is not None:
                 self._apply_setpoint(sp, self.sim.time)
         if outcome is Outcome.TIMED_OUT:
@@ -1021,6 +1023,8 @@ class SimNode:
             if not due:
                 return  # nothing goes out between gated frames: the controller's inputs stay as they were
             self._pipeline_gate(t, due)
+            with self.lock:
+                self._drain_events()  # FCU events too go out after the gate, not while the controller works
         if self.is_primary and t + 1e-9 >= self._next_clock:
             self._publish_clock(t)
             self._next_clock += self.clock_period
@@ -1097,7 +1101,8 @@ class SimNode:
             with self.lock:
                 self.sim.step()
                 for node in self.nodes:
-                    node._drain_events()
+                    if not node.pipeline:  # pipelined, _after_step drains them at the gated frames
+                        node._drain_events()
                 t = self.sim.time
             for node in self.nodes:
                 node._after_step(t)
