@@ -78,13 +78,15 @@ train-segmentation-thesis: setup ## the thesis's settings (table 3.1, one look, 
 eval-segmentation: setup ## IoU, dice, pixel accuracy, object recall, ms/frame on held-out scenes (UNET= BESIDE=) -> runs/segmentation_eval*.json
 	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.segmentation.evaluate --model $(UNET) $(if $(BESIDE),--beside $(BESIDE))
 
-train-rl: setup ## train an RL target-order agent (AGENT=dqn_thesis|rl; ENV=ros: in the simulator, WORKERS= of them, UNET=; RESUME=1 continues a stopped run)
+train-rl: setup ## train an RL target-order agent (AGENT=dqn_thesis|rl; ENV=ros: in the simulator, WORKERS= of them, UNET=, PIPELINE=1; RESUME=1 continues a stopped run)
 	@$(ROS_ENV) && $(if $(filter ros,$(ENV)),$(VENV_PY) tools/rl_ros.py rl.train --unet $(UNET) $(if $(WORKERS),--workers $(WORKERS)) \
+		$(if $(filter 1 true,$(PIPELINE)),--lockstep-pipeline) \
 		--env ros,$(VENV_PY) -m drone_ml_main.rl.train) --agent $(AGENT) $(if $(EPISODES),--episodes $(EPISODES)) \
 		$(if $(filter 1 true,$(RESUME)),--resume)
 
-eval-rl: setup ## nearest/optimal/rl/dqn_thesis, same episodes (ENV=fast|ros EPISODES=N POLICIES=a,b incl. dqn_thesis_ros; ros: WORKERS= RAY_ADDRESS= UNET=)
+eval-rl: setup ## nearest/optimal/rl/dqn_thesis, same episodes (ENV=fast|ros EPISODES=N POLICIES=a,b incl. dqn_thesis_ros; ros: WORKERS= RAY_ADDRESS= UNET= PIPELINE=1)
 	@$(ROS_ENV) && $(if $(filter ros,$(ENV)),$(VENV_PY) tools/rl_ros.py rl.evaluate --unet $(UNET) \
+		$(if $(filter 1 true,$(PIPELINE)),--lockstep-pipeline) \
 		$(if $(WORKERS),--workers $(WORKERS)) $(if $(RAY_ADDRESS),--ray-address $(RAY_ADDRESS)), \
 		$(VENV_PY) -m drone_ml_main.rl.evaluate) --env $(ENV) $(if $(EPISODES),--episodes $(EPISODES)) $(if $(POLICIES),--policies $(POLICIES))
 

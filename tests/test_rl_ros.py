@@ -110,7 +110,7 @@ def test_the_module_runs_from_a_run_pools_worker_thread_too() -> None:
 
 def test_unet_reaches_every_simulators_launch(monkeypatch, tmp_path: Path) -> None:
     """--unet (make eval-rl / train-rl ENV=ros UNET=) goes to rl_ros_env.launch as unet:=, a file as an absolute
-    path (the control node starts in its ROS_HOME)."""
+    path (the control node starts in its ROS_HOME); --lockstep-pipeline (PIPELINE=1) as lockstep_pipeline:=true."""
     seen = []
     monkeypatch.setattr(rl_ros, "run_module", lambda module, args, log, launch_args=(), ros_home=None:
                         seen.append(list(launch_args)) or 0)
@@ -120,4 +120,12 @@ def test_unet_reaches_every_simulators_launch(monkeypatch, tmp_path: Path) -> No
     assert rl_ros.main(["rl.evaluate", "--env", "ros", "--unet", "thesis64"]) == 0
     assert rl_ros.main(["rl.train", "--env", "ros", "--workers", "2", "--unet", "mine/u.pt"]) == 0
     assert rl_ros.main(["rl.evaluate", "--env", "ros"]) == 0
-    assert seen == [["unet:=thesis64"], [f"unet:={tmp_path / 'mine' / 'u.pt'}"], []], seen
+    assert rl_ros.main(["rl.train", "--env", "ros", "--workers", "2", "--lockstep-pipeline"]) == 0
+    assert rl_ros.main(["rl.evaluate", "--env", "ros", "--lockstep-pipeline", "--unet", "small"]) == 0
+    assert seen == [["unet:=thesis64"], [f"unet:={tmp_path / 'mine' / 'u.pt'}"], [], ["lockstep_pipeline:=true"],
+                    ["unet:=small", "lockstep_pipeline:=true"]], seen
+    launch_file = Path(rl_ros.ROOT) / "catkin_ws" / "src" / "drone_ml_main" / "launch" / "rl_ros_env.launch"
+    for value in ("false", "true"):
+        dump = subprocess.run(["roslaunch", "--dump-params", str(launch_file), f"lockstep_pipeline:={value}"],
+                              capture_output=True, text=True, timeout=60, check=True).stdout
+        assert f"/uav_sim_bridge/lockstep_pipeline: {value}" in dump, dump[-2000:]

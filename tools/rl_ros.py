@@ -24,7 +24,9 @@ simulator in SubprocVecEnv worker processes (rl.train). Stopped with Ctrl-C, the
 checkpoint before the simulators stop: ``--resume`` continues the run (``make train-rl ... RESUME=1``).
 
 ``--unet NAME|FILE`` (``make eval-rl|train-rl ENV=ros UNET=``) gives every simulator's control node that U-Net
-(rl_ros_env.launch ``unet:=``; default: the shipped ``small``).
+(rl_ros_env.launch ``unet:=``; default: the shipped ``small``). ``--lockstep-pipeline`` (``PIPELINE=1``) runs every
+simulator in pipelined lockstep (rl_ros_env.launch ``lockstep_pipeline:=true``: each setpoint one gated frame late,
+faster; an evaluation document says ``lockstep_pipeline``).
 """
 from __future__ import annotations
 
@@ -188,8 +190,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     p.add_argument("--workers", type=int, default=None)
     p.add_argument("--ray-address", default=None)
     p.add_argument("--unet", default=None)
+    p.add_argument("--lockstep-pipeline", action="store_true")
     pool, args = p.parse_known_args(rest)
     launch_args = [f"unet:={mission_tool.unet_arg(pool.unet)}"] if pool.unet else []
+    launch_args += ["lockstep_pipeline:=true"] if pool.lockstep_pipeline else []
     if pool.workers is None and pool.ray_address is None:
         return run_module(module, args, SHARDS_DIR / "launch.log", launch_args)
     if module not in ("rl.evaluate", *TRAINERS) or (module in TRAINERS and pool.ray_address is not None):

@@ -12,6 +12,8 @@
   <arg name="switches" default="{}" doc="single switches on top, e.g. {row_max_gaps: 0} (drone_ml_main.thesis_mode)"/>
   <arg name="mavlink" default="true" doc="the simulator's MAVLink links (false: none, e.g. simulators side by side)"/>
   <arg name="unet" default="small" doc="the control node's U-Net: small | thesis64 | a file (mission.launch)"/>
+  <arg name="lockstep_pipeline" default="false"
+       doc="pipelined lockstep: each setpoint applied one gated frame late, faster (mission.launch)"/>
   <rosparam command="load" file="$(find drone_ml_main)/config/Iris_param.yaml"/>
   <param name="thesis_mode" value="$(arg thesis_mode)"/>
   <rosparam param="switches" subst_value="true">$(arg switches)</rosparam>
@@ -23,6 +25,7 @@
     <arg name="lockstep" value="true"/>
     <arg name="lockstep_cameras" value="depth_camera_frontal,depth_camera_downward"/>
     <arg name="lockstep_timeout" value="40.0"/>  <!-- > actuate_RL_choice ~action_wait (30 s) -->
+    <arg name="lockstep_pipeline" value="$(arg lockstep_pipeline)"/>
     <arg name="start_paused" value="true"/>  <!-- actuate_RL_choice unpauses: a reproducible start -->
     <arg name="output" value="log"/>
     <arg name="mavlink" value="$(arg mavlink)"/>

@@ -559,6 +559,27 @@ def test_evaluation_reports_the_thesis_clock_and_shards_merge_into_the_whole(tmp
         merge_reports([parts[0], parts[2]])
 
 
+def test_an_evaluation_says_whether_its_simulator_ran_pipelined_lockstep(tmp_path):
+    """The ROS environment's simulator in pipelined lockstep (each setpoint one frame late) labels the document;
+    the fast environment has no simulator (None); shards of different lockstep modes do not merge."""
+    from drone_ml_main.rl.evaluate import merge_reports, run_evaluation
+
+    kwargs = dict(policy_names=["nearest"], figures_dir=None, progress=False)
+    docs = []
+    for first, pipelined in ((7, True), (8, False)):
+        env = RosTargetEnv(link=fake_link(), nsteps=10)
+        env.lockstep_pipeline = pipelined
+        docs.append(run_evaluation("ros", episodes=1, seed=first, out=tmp_path / f"{first}.json", env=env, **kwargs))
+    assert [d["lockstep_pipeline"] for d in docs] == [True, False]
+    assert json.loads((tmp_path / "7.json").read_text())["lockstep_pipeline"] is True
+    with pytest.raises(ValueError, match="lockstep modes"):
+        merge_reports(docs)
+    docs[1]["lockstep_pipeline"] = True
+    assert merge_reports(docs)["lockstep_pipeline"] is True
+    fast = run_evaluation("fast", episodes=1, seed=7, out=tmp_path / "fast.json", **kwargs)
+    assert fast["lockstep_pipeline"] is None
+
+
 def test_training_runs_on_several_simulators_at_once(tmp_path):
     """Two environments (each its own fake control node, as each simulator has its own) in one training run: the
     episodes of both are logged; without masters or a factory, n_envs > 1 is refused with what is missing."""

@@ -147,9 +147,11 @@ def make_env(env: str, nsteps: Optional[int] = None, scenario: str = "scattered"
 
         return FastTargetEnv(nsteps=n, scenario=scenario)
     if env == "ros":
-        from drone_ml_main.rl.ros_env import RosTargetEnv
+        from drone_ml_main.rl.ros_env import RosTargetEnv, simulator_lockstep_pipeline
 
-        return RosTargetEnv(nsteps=n)
+        environment = RosTargetEnv(nsteps=n)
+        environment.lockstep_pipeline = simulator_lockstep_pipeline()
+        return environment
     raise ValueError(f"unknown env {env!r}; valid: fast, ros")
 
 
@@ -197,11 +199,13 @@ def merge_reports(docs: Sequence[Dict[str, Any]]) -> Dict[str, Any]:
         if after["seed"] != before["seed"] + before["episodes"]:
             raise ValueError(f"seed ranges do not join: {before['seed']}+{before['episodes']} then {after['seed']}")
     for doc in docs:
-        if doc["env"] != docs[0]["env"] or list(doc["episode_results"]) != names:
-            raise ValueError("documents of different environments or policies")
+        if (doc["env"] != docs[0]["env"] or list(doc["episode_results"]) != names
+                or doc.get("lockstep_pipeline") != docs[0].get("lockstep_pipeline")):
+            raise ValueError("documents of different environments, lockstep modes or policies")
     results = {name: [EpisodeResult(**e) for doc in docs for e in doc["episode_results"][name]] for name in names}
     merged = report(docs[0]["env"], results, docs[0]["seed"])
-    merged.update(nsteps=docs[0].get("nsteps"), scenario=docs[0].get("scenario"))
+    merged.update(nsteps=docs[0].get("nsteps"), scenario=docs[0].get("scenario"),
+                  lockstep_pipeline=docs[0].get("lockstep_pipeline"))
     return merged
 
 
@@ -399,6 +403,8 @@ def run_evaluation(env_name: str = "fast", episodes: Optional[int] = None, seed:
     doc = report(env_name, results, seed)
     doc["nsteps"] = int(getattr(environment, "nsteps", 0)) or None
     doc["scenario"] = scenario if env_name == "fast" else None
+    # the ROS environment's simulator in pipelined lockstep (each setpoint one frame late): a label of the figures
+    doc["lockstep_pipeline"] = getattr(environment, "lockstep_pipeline", None)
     from drone_ml_main.atomic_io import atomic_write_json
 
     target = Path(out) if out is not None else default_out(env_name)

@@ -293,6 +293,18 @@ def env_in_master(master_uri: str, nsteps: Optional[int] = None) -> "RosTargetEn
     return RosTargetEnv(nsteps=nsteps)
 
 
+def simulator_lockstep_pipeline() -> Optional[bool]:
+    """The simulator's ~lockstep_pipeline (each setpoint one gated frame late) on this process's master; None when
+    no simulator parameter says (another simulator, or the master does not answer)."""
+    import rospy
+
+    try:
+        value = rospy.get_param(f"/{protocol.SIMULATOR_NODE}/lockstep_pipeline", None)
+    except (ConnectionError, OSError, rospy.ROSException):
+        return None
+    return None if value is None else bool(value)
+
+
 def _is_scanned_state(obs: np.ndarray) -> bool:
     """A state_cam after the scan: every targ_LOC row filled (not [0, 0]) and none flagged reached."""
     rows = obs.reshape(protocol.N_TARGETS + 1, 2)[: protocol.N_TARGETS]
@@ -307,6 +319,8 @@ class RosTargetEnv(gym.Env):
     nsteps: maximum steps per episode (default table 5.5 nsteps = 30; nst_eval = 10 to evaluate).
     step_timeout_s / reset_timeout_s: wall s to wait for a step's / the reset's and the scan's status.
     state_timeout_s: wall s to wait for a state_cam that agrees with a status.
+    ``lockstep_pipeline``: whether the simulator behind the control node runs pipelined lockstep (None: not known;
+    :func:`simulator_lockstep_pipeline` reads it), for the documents that report what this environment played.
     """
 
     metadata: Dict[str, Any] = {"render_modes": []}
@@ -329,6 +343,7 @@ class RosTargetEnv(gym.Env):
         self.observation_space = rw.observation_space()
         self.action_space = spaces.Discrete(protocol.N_TARGETS)
         self.link = link if link is not None else connect_rospy()
+        self.lockstep_pipeline: Optional[bool] = None
         self._obs = np.zeros(rw.OBS_SIZE, dtype=np.float32)
         self._targets_reached = 0
         self._steps = 0
