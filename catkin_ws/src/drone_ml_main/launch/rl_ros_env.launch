@@ -26,6 +26,10 @@
     <arg name="lockstep_cameras" value="depth_camera_frontal,depth_camera_downward"/>
     <arg name="lockstep_timeout" value="40.0"/>  <!-- > actuate_RL_choice ~action_wait (30 s) -->
     <arg name="lockstep_pipeline" value="$(arg lockstep_pipeline)"/>
+    <!-- as mission.launch: the control node reads each frame's pose, sent with the frame, and times nothing finer
+         than a frame; fewer writes per simulated second (README, "Where a mission's time goes") -->
+    <arg name="clock_rate" value="20"/>
+    <arg name="telemetry_rate" value="10"/>
     <arg name="start_paused" value="true"/>  <!-- actuate_RL_choice unpauses: a reproducible start -->
     <arg name="output" value="log"/>
     <arg name="mavlink" value="$(arg mavlink)"/>
