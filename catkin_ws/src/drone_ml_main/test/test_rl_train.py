@@ -37,6 +37,7 @@ def test_training_writes_loadable_agents_logs_and_metadata(trained):
     meta = json.loads((root / "dqn_thesis.json").read_text())
     assert meta["algorithm"] == "DQN" and meta["episodes"] == 12 and meta["train_wall_s"] > 0
     assert meta["hyperparameters"]["buffer_size"] == 66 and len(meta["learning_curve"]["reward"]) == 12
+    assert meta["lockstep_pipeline"] is None  # the fast environment has no simulator
     assert rl.timesteps >= 256 and json.loads((root / "rl.json").read_text())["algorithm"] == "MaskablePPO"
     assert any((root / "tb").iterdir())                         # TensorBoard event files
     assert not [p for p in root.iterdir() if p.name.endswith(".tmp")]  # atomic saves leave no temp files
@@ -240,3 +241,18 @@ def test_sigterm_and_an_ignored_sigint_stop_a_run_as_ctrl_c_does():
     finally:
         for sig, handler in before.items():
             signal.signal(sig, handler)
+
+
+def test_training_metadata_says_whether_its_simulators_ran_pipelined_lockstep(monkeypatch):
+    """Every simulator's master is asked; one answer when they agree, each one's when they do not; None (not
+    known) where no master answers."""
+    from drone_ml_main.rl import ros_env, train as train_module
+
+    answers = {"http://a:1": True, "http://b:2": True, "http://c:3": False, None: False}
+    monkeypatch.setattr(ros_env, "simulator_lockstep_pipeline", lambda uri=None: answers[uri])
+    assert train_module._lockstep_pipeline("ros", ["http://a:1", "http://b:2"]) is True
+    assert train_module._lockstep_pipeline("ros", ["http://a:1", "http://c:3"]) == [True, False]
+    assert train_module._lockstep_pipeline("ros", []) is False  # one simulator, this process's master
+    assert train_module._lockstep_pipeline("fast", ["http://a:1"]) is None
+    monkeypatch.undo()
+    assert ros_env.simulator_lockstep_pipeline("http://127.0.0.1:9") is None  # nothing listens there

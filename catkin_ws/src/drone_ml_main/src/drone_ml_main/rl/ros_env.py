@@ -293,16 +293,18 @@ def env_in_master(master_uri: str, nsteps: Optional[int] = None) -> "RosTargetEn
     return RosTargetEnv(nsteps=nsteps)
 
 
-def simulator_lockstep_pipeline() -> Optional[bool]:
-    """The simulator's ~lockstep_pipeline (each setpoint one gated frame late) on this process's master; None when
-    no simulator parameter says (another simulator, or the master does not answer)."""
-    import rospy
+def simulator_lockstep_pipeline(master_uri: Optional[str] = None) -> Optional[bool]:
+    """The simulator's ~lockstep_pipeline (each setpoint one gated frame late) on the master ``master_uri`` (None:
+    this process's, ROS_MASTER_URI); None when no simulator parameter says (another simulator, no master). Needs
+    no rospy node, so a trainer can ask each of its simulators' masters."""
+    import rosgraph
 
     try:
-        value = rospy.get_param(f"/{protocol.SIMULATOR_NODE}/lockstep_pipeline", None)
-    except (ConnectionError, OSError, rospy.ROSException):
+        value = rosgraph.Master("/rl_env", master_uri=master_uri).getParam(
+            f"/{protocol.SIMULATOR_NODE}/lockstep_pipeline")
+    except (rosgraph.MasterError, OSError):  # not set, or no master answers
         return None
-    return None if value is None else bool(value)
+    return bool(value)
 
 
 def _is_scanned_state(obs: np.ndarray) -> bool:

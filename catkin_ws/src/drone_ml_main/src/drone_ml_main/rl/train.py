@@ -405,8 +405,9 @@ def train(agent: str, env: str = "fast", seed: int = 0, episodes: Optional[int] 
     atomic_save(model.save, model_path)  # first: a worker that fails to close must not cost the agent
     record_agent_hash(model_path)  # what this run wrote is the agent: a shipped one is checked against it
     _close_quietly(vec_env)
-    meta_path = _write_metadata(model, model_path, callback.records, dict(settings, resumed_at=resumed_at),
-                                algorithm_cls.__name__, hyper, ros_masters, wall)
+    run = dict(settings, resumed_at=resumed_at, lockstep_pipeline=_lockstep_pipeline(env, ros_masters))
+    meta_path = _write_metadata(model, model_path, callback.records, run, algorithm_cls.__name__, hyper, ros_masters,
+                                wall)
     checkpoints.remove()  # the finished agent replaces them
     records = callback.records
     return TrainResult(agent=agent, env=env, model_path=model_path, metadata_path=meta_path, log_path=log_path,
@@ -455,6 +456,17 @@ def _resume_state(checkpoints: TrainingCheckpoint, settings: Dict[str, Any]) -> 
     return state
 
 
+def _lockstep_pipeline(env: str, ros_masters: Sequence[str]) -> Any:
+    """Whether the simulators trained on ran pipelined lockstep (each setpoint one gated frame late): True or
+    False when they all say the same, else each one's answer (None: not known); None for the fast environment."""
+    if env != "ros":
+        return None
+    from drone_ml_main.rl.ros_env import simulator_lockstep_pipeline
+
+    answers = [simulator_lockstep_pipeline(uri) for uri in ros_masters] or [simulator_lockstep_pipeline()]
+    return answers[0] if len(set(answers)) == 1 else answers
+
+
 def _write_metadata(model: Any, model_path: Path, records: Sequence[EpisodeRecord], settings: Dict[str, Any],
                     algorithm: str, hyper: Dict[str, Any], ros_masters: Sequence[str], wall: float) -> Path:
     """config/agents/<agent>.json beside the zip (module docstring)."""
@@ -466,6 +478,7 @@ def _write_metadata(model: Any, model_path: Path, records: Sequence[EpisodeRecor
         "agent": settings["agent"], "algorithm": algorithm, "env": env, "scenario": settings["scenario"],
         "seed": settings["seed"], "nsteps": settings["nsteps"], "n_envs": settings["n_envs"],
         "simulators": len(ros_masters) or (1 if env == "ros" else 0),
+        "lockstep_pipeline": settings.get("lockstep_pipeline"),
         "episodes": len(records), "timesteps": int(model.num_timesteps), "resumed_at_episodes": settings["resumed_at"],
         "train_wall_s": wall, "hyperparameters": _jsonable(hyper), "versions": _versions(),
         "travel_model_source": load_travel_model().source if env == "fast" else None,
