@@ -11,6 +11,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from tool_loader import launch_params
 
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -130,8 +131,7 @@ def test_lockstep_pipeline_reaches_the_simulator(tmp_path: Path, monkeypatch: py
             mission_tool.fly(mission_tool.parse(["--out", str(tmp_path)] + flags), tmp_path)
         launch_args = [a for a in launched.value.args[0] if a.startswith("lockstep_pipeline:=")]
         assert launch_args == ([f"lockstep_pipeline:={value}"] if flags else []), launched.value.args[0]
-        dump = subprocess.run(["roslaunch", "--dump-params", str(launch_file)] + launch_args,
-                              capture_output=True, text=True, timeout=60, check=True).stdout
+        dump = launch_params(launch_file, *launch_args)
         assert f"/uav_sim_bridge/lockstep_pipeline: {value}" in dump, dump[-2000:]
     with pytest.raises(SystemExit) as exc:
         mission_tool.parse(["--policy", "waypoint", "--lockstep-pipeline"])
@@ -149,13 +149,13 @@ def test_ns_puts_the_whole_mission_in_a_namespace() -> None:
 
     nodes = roslaunch("--nodes", str(launch_file), "ns:=m1").split()
     assert nodes and all(n.startswith("/m1/") for n in nodes), nodes
-    keys = [line.split(":")[0] for line in roslaunch("--dump-params", str(launch_file), "ns:=m1").splitlines()
+    keys = [line.split(":")[0] for line in launch_params(launch_file, "ns:=m1").splitlines()
             if line.startswith("/")]
     assert "/m1/cct" in keys and "/m1/thesis_mode" in keys and "/m1/actuate_RL_choice/unpause" in keys
     assert [k for k in keys if not k.startswith("/m1/")] == ["/use_sim_time"]
     recorder = roslaunch("--args", "/m1/mission_bag", str(launch_file), "ns:=m1")
     assert 'ROS_NAMESPACE="/m1"' in recorder and " /m1/RL_episode_status " in recorder, recorder  # bags keep names
-    root = [line.split(":")[0] for line in roslaunch("--dump-params", str(launch_file)).splitlines()
+    root = [line.split(":")[0] for line in launch_params(launch_file).splitlines()
             if line.startswith("/")]
     assert "/cct" in root and "/actuate_RL_choice/unpause" in root and not any(k.startswith("/m1") for k in root)
     assert " /RL_episode_status " in roslaunch("--args", "/mission_bag", str(launch_file))
@@ -179,8 +179,7 @@ def test_unet_names_the_control_nodes_model_and_the_summarys(tmp_path: Path, mon
     assert mission_tool.parse(["--unet", "thesis64"]).unet == "thesis64"
     launch_file = ROOT / "catkin_ws" / "src" / "drone_ml_main" / "launch" / "mission.launch"
     for extra, name in (([], "small"), (["unet:=thesis64"], "thesis64")):
-        params = subprocess.run(["roslaunch", "--dump-params", str(launch_file), *extra],
-                                capture_output=True, text=True, timeout=60, check=True).stdout
+        params = launch_params(launch_file, *extra)
         assert f"/actuate_RL_choice/model: {name}" in params and f"/iris_follow_targets/unet: {name}" in params, params
 
 
@@ -198,9 +197,8 @@ def test_launch_args_reach_the_launch_file(tmp_path: Path, monkeypatch: pytest.M
                                              "--launch-arg", "clock_rate:=50"]), tmp_path)
     assert f"sim_prefix:={prefix}" in launched.value.args[0] and "clock_rate:=50" in launched.value.args[0]
     launch_file = ROOT / "catkin_ws" / "src" / "drone_ml_main" / "launch" / "mission.launch"
-    nodes = subprocess.run(["roslaunch", "--dump-params", str(launch_file), "clock_rate:=50"],
-                           capture_output=True, text=True, timeout=60, check=True).stdout
-    assert "/uav_sim_bridge/clock_rate: 50" in nodes, nodes
+    params = launch_params(launch_file, "clock_rate:=50")
+    assert "/uav_sim_bridge/clock_rate: 50" in params, params
     with pytest.raises(SystemExit) as exc:
         mission_tool.parse(["--launch-arg", "sim_prefix"])
     assert exc.value.code == 2 and "is not NAME:=VALUE" in capsys.readouterr().err

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Iterator
 
 import pytest
-from tool_loader import ROOT
+from tool_loader import ROOT, launch_params
 from tool_loader import load_tool as _tool
 
 
@@ -126,6 +126,5 @@ def test_unet_reaches_every_simulators_launch(monkeypatch, tmp_path: Path) -> No
                     ["unet:=small", "lockstep_pipeline:=true"]], seen
     launch_file = Path(rl_ros.ROOT) / "catkin_ws" / "src" / "drone_ml_main" / "launch" / "rl_ros_env.launch"
     for value in ("false", "true"):
-        dump = subprocess.run(["roslaunch", "--dump-params", str(launch_file), f"lockstep_pipeline:={value}"],
-                              capture_output=True, text=True, timeout=60, check=True).stdout
+        dump = launch_params(launch_file, f"lockstep_pipeline:={value}")
         assert f"/uav_sim_bridge/lockstep_pipeline: {value}" in dump, dump[-2000:]

@@ -100,13 +100,13 @@ def run_child(command: Sequence[str], env: Optional[Dict[str, str]]) -> int:
     a module that ignores SIGINT (started from a shell's background job, which ignores it) is killed, not waited
     for without end."""
     child = subprocess.Popen(list(command), env=env)
-
-    stopping: List[bool] = []
+    stopping = False
 
     def on_term(signum: int, frame: Any) -> None:
+        nonlocal stopping
         child.send_signal(signal.SIGINT)
         if not stopping:  # the first one starts the bounded wait below, as a Ctrl-C does; later ones only forward
-            stopping.append(True)
+            stopping = True
             raise KeyboardInterrupt
 
     # only the main thread may set a handler: evaluation shards run this in the run pool's worker threads
