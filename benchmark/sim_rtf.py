@@ -6,6 +6,11 @@ and point clouds, so both cameras render and publish), flies an offboard hover a
 real-time factor the node reports on /uav_sim_bridge/real_time_factor, plus an independent measure (sim
 seconds of /clock per wall second) over the same window. Prints a table; the last line is JSON.
 
+Over the same window it reads the CPU time of every process of the launch and of its own (which deserialises every
+image and cloud, as any subscriber does) from /proc (``process_cpu.py``): ``cpu_ms_per_sim_s`` by process, their
+total, and ``rtf_cpu_bound``, the real-time factor this machine's cores would allow for that much CPU even if they
+were perfectly shared (cores x 1000 / total).
+
 Usage (with catkin_ws/devel/setup.bash sourced): .venv/bin/python benchmark/sim_rtf.py [--seconds 20] [--lockstep]
 """
 from __future__ import annotations
@@ -19,6 +24,13 @@ import time
 from typing import Dict, List, Sequence
 
 from drone_ml_main.launcher import RosLaunch, wait_for_master_topic
+
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import process_cpu  # noqa: E402  (beside this script, which benchmark.py also loads by its path)
+
+
+SUBSCRIBER = "sim_rtf (subscriber)"  # this process: its subscriptions deserialise every image and cloud
 
 
 def measure(seconds: float, lockstep: bool, seed: int, launch_prefix: str = "",
@@ -75,16 +87,21 @@ def measure(seconds: float, lockstep: bool, seed: int, launch_prefix: str = "",
         rospy.ServiceProxy("/mavros/set_mode", SetMode)(base_mode=0, custom_mode="OFFBOARD")
         rospy.ServiceProxy("/mavros/cmd/arming", CommandBool)(value=True)
         time.sleep(2.0)  # climb out, then measure
+        root = launch.process.pid  # roslaunch: rosmaster, the nodes and their children descend from it
+        cpu0, own0 = process_cpu.tree_cpu(root), process_cpu.own_cpu_s()
         w0, s0, c0 = time.monotonic(), clock["t"], dict(counts)
         n0 = len(reported)
         time.sleep(seconds)
         w1, s1 = time.monotonic(), clock["t"]
+        cpu1, own1 = process_cpu.tree_cpu(root), process_cpu.own_cpu_s()
         stop.set()
         for s in subs:
             s.unregister()
         frames = {k: counts.get(k, 0) - c0.get(k, 0) for k in counts}
         rtf_clock = (s1 - s0) / (w1 - w0)
         window = reported[n0:]
+        cpu0[SUBSCRIBER], cpu1[SUBSCRIBER] = own0, own1
+        cpu_ms = process_cpu.ms_per_sim_s(cpu0, cpu1, s1 - s0)
         return {
             "rtf_clock": round(rtf_clock, 2),
             "rtf_reported_mean": round(sum(window) / len(window), 2) if window else float("nan"),
@@ -92,6 +109,9 @@ def measure(seconds: float, lockstep: bool, seed: int, launch_prefix: str = "",
             "downward_frames_per_sim_s": round(frames.get("depth_camera_downward/rgb/image_raw", 0) / (s1 - s0), 2),
             "sim_seconds": round(s1 - s0, 1),
             "wall_seconds": round(w1 - w0, 1),
+            "cpu_ms_per_sim_s": cpu_ms,
+            "cpu_ms_per_sim_s_total": round(sum(cpu_ms.values()), 1),
+            "rtf_cpu_bound": process_cpu.cpu_bound_rtf(cpu_ms.values(), os.cpu_count() or 1),
         }
 
 
@@ -108,7 +128,11 @@ def main() -> int:
     result.update({"lockstep": args.lockstep, "cpus": os.cpu_count()})
     print(f"bridge headless, rtf:=0, both cameras subscribed{' , lockstep' if args.lockstep else ''}:")
     for k, v in result.items():
-        print(f"  {k:28s} {v}")
+        if k != "cpu_ms_per_sim_s":
+            print(f"  {k:28s} {v}")
+    print("CPU ms per simulated second, by process:")
+    for name, ms in result["cpu_ms_per_sim_s"].items():
+        print(f"  {name:28s} {ms}")
     print(json.dumps(result))
     return 0
 

@@ -21,9 +21,14 @@ def test_benchmark_smoke_writes_every_figure(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
     doc = json.loads(out.read_text())
     assert doc["smoke"] is True
-    for key in ("sim_rtf_bridge", "unet_ms_per_frame", "allocation_us_per_update", "flight_controller_us_per_update",
-                "fast_env_episodes_per_s", "sim_rtf_mission", "sim_rtf_mission_pipelined", "pipeline_speedup"):
+    for key in ("sim_rtf_bridge", "sim_rtf_bridge_cpu_bound", "unet_ms_per_frame", "allocation_us_per_update",
+                "flight_controller_us_per_update", "fast_env_episodes_per_s", "sim_rtf_mission",
+                "sim_rtf_mission_pipelined", "pipeline_speedup"):
         assert doc[key], (key, doc.get(key))
+    cpu = doc["sim_rtf_bridge_detail"]["cpu_ms_per_sim_s"]
+    # the simulator node and its render child both worked, and the subscriber (this benchmark) was counted
+    for name in ("uav_sim_bridge", "uav_sim_bridge child", "sim_rtf (subscriber)"):
+        assert cpu.get(name, 0) > 0, (name, cpu)
     for missions, pipelined in (("missions", False), ("missions_pipelined", True)):
         (case,) = doc[missions]
         assert case["missions"] == 1 and case["seed_range"] == "evaluation" and case["success_rate"] == 1.0, case

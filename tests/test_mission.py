@@ -5,24 +5,17 @@ the cases and their recorded results are tools/goldens.py's and tests/goldens/.
 """
 from __future__ import annotations
 
-import importlib.util
 import json
 import subprocess
 from pathlib import Path
 
 import pytest
-from tool_loader import launch_params
+from tool_loader import launch_params, load_tool
 
 
 ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("mission_tool", ROOT / "tools" / "mission.py")
-mission_tool = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(mission_tool)
-
-
-_gspec = importlib.util.spec_from_file_location("goldens", ROOT / "tools" / "goldens.py")
-goldens = importlib.util.module_from_spec(_gspec)
-_gspec.loader.exec_module(goldens)
+mission_tool = load_tool("mission")
+goldens = load_tool("goldens")
 
 
 @pytest.mark.parametrize("name", list(goldens.CASES))

@@ -81,6 +81,29 @@ def test_a_run_on_another_node_sends_its_folder_back_to_the_same_path(tmp_path: 
     assert run_pool.FILES_KEY not in here  # same node: the folder is already where the caller looks
 
 
+def _writes_links(folder: str) -> dict:
+    out = Path(folder)
+    (out / "bags").mkdir(parents=True)
+    (out / "bags" / "run.bag").write_bytes(b"bag data")
+    (out / "latest.bag").symlink_to(out / "bags" / "run.bag")  # a link to a file: travels as the file
+    (out / "gone.txt").symlink_to(out / "missing.txt")  # dangling: cannot travel
+    (out / "bags_link").symlink_to(out / "bags", target_is_directory=True)  # a folder link: not followed
+    return {"success": True}
+
+
+def test_links_in_a_run_folder_travel_as_files_or_are_named_as_not_back(tmp_path: Path) -> None:
+    node, caller = tmp_path / "node" / "run1", tmp_path / "caller" / "run1"
+    run = run_pool.Run("r", _writes_links, (str(node),), str(node))
+    result = run_pool._remote(run, caller="another-host/0123")
+    assert "gone.txt" in result["files_not_back"] and "bags_link" in result["files_not_back"], result
+    assert "latest.bag" not in result["files_not_back"], result
+    got = run_pool._arrived(run._replace(out=str(caller)), result)
+    assert got["success"] and "gone.txt" in got["files_not_back"], got
+    files = sorted(str(p.relative_to(caller)) for p in caller.rglob("*") if p.is_file())
+    assert files == ["bags/run.bag", "latest.bag"], files
+    assert not (caller / "latest.bag").is_symlink() and (caller / "latest.bag").read_bytes() == b"bag data"
+
+
 def test_a_packed_folder_whose_names_leave_it_is_refused_before_anything_is_written(
         tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     import io

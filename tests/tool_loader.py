@@ -1,5 +1,5 @@
-"""The workspace tests' one way to load a tools/*.py script as a module (the tools are scripts, not a package), and
-to read what a launch file would set."""
+"""The workspace tests' one way to load a tools/*.py or benchmark/*.py script as a module (they are scripts, not a
+package), and to read what a launch file would set."""
 from __future__ import annotations
 
 import importlib.util
@@ -11,9 +11,9 @@ from types import ModuleType
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def load_tool(name: str) -> ModuleType:
-    """tools/<name>.py, freshly executed as a module called ``name``."""
-    spec = importlib.util.spec_from_file_location(name, ROOT / "tools" / f"{name}.py")
+def load_tool(name: str, folder: str = "tools") -> ModuleType:
+    """<folder>/<name>.py of the workspace (tools/ or benchmark/), freshly executed as a module called ``name``."""
+    spec = importlib.util.spec_from_file_location(name, ROOT / folder / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module

@@ -4,6 +4,8 @@
 Writes OUT (default runs/benchmark.json) and prints a table; ``--smoke`` runs every part briefly (what the test
 suite checks: the command works on a clean clone), its figures are not results. Keys:
   sim_rtf_bridge            real-time factor of the bridge alone, headless, rtf:=0, both cameras subscribed
+  sim_rtf_bridge_cpu_bound  the factor the machine's cores would allow for the CPU that run took per simulated
+                            second, all its processes together (their shares: sim_rtf_bridge_detail.cpu_ms_per_sim_s)
   sim_rtf_mission           real-time factor of a whole mission (lockstep, U-Net, allocation, guidance)
   sim_rtf_mission_pipelined the same missions under pipelined lockstep (setpoints one gated frame late), and
                             pipeline_speedup: its ratio to sim_rtf_mission (same seeds, same run)
@@ -25,6 +27,7 @@ import statistics
 import sys
 import time
 from pathlib import Path
+from types import ModuleType
 from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
@@ -104,11 +107,10 @@ def flight_controller_us_per_update(updates: int = 4800) -> float:
     return round(spent / updates * 1e6, 1)
 
 
-def mission_rtf(folder: Path, args: argparse.Namespace,
+def mission_rtf(bm: ModuleType, folder: Path, args: argparse.Namespace,
                 pipelined: bool = False) -> Tuple[List[dict], Optional[float]]:
-    """tools/benchmark_missions.py into ``folder`` (one worker: the real-time factor of one mission alone on the
-    machine), pipelined lockstep or not: its cases and their mean real-time factor."""
-    bm = _load_tool("benchmark_missions", ROOT / "tools" / "benchmark_missions.py")
+    """tools/benchmark_missions.py (``bm``, loaded) into ``folder`` (one worker: the real-time factor of one mission
+    alone on the machine), pipelined lockstep or not: its cases and their mean real-time factor."""
     bm.main(["--n", "1" if args.smoke else str(args.missions_n), "--out", str(folder), "--workers", "1"]
             + (["--scenarios", "scattered"] if args.smoke else []) + (["--lockstep-pipeline"] if pipelined else []))
     cases = json.loads(Path(f"{folder}.json").read_text())["cases"]
@@ -134,6 +136,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     sim_rtf = _load_tool("sim_rtf", ROOT / "benchmark" / "sim_rtf.py")
     bridge = sim_rtf.measure(2.0 if args.smoke else args.rtf_seconds, lockstep=False, seed=0)
     result["sim_rtf_bridge"] = bridge["rtf_clock"]
+    result["sim_rtf_bridge_cpu_bound"] = bridge["rtf_cpu_bound"]
     result["sim_rtf_bridge_detail"] = bridge
     result["smoke"] = args.smoke
     result["unet_ms_per_frame"] = unet_ms_per_frame(int(200 * scale))
@@ -144,10 +147,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     result["fast_env_episodes_per_s"] = round(rl_bench.single_env_episodes_per_s(
         **({"episodes": 5} if args.smoke else {})), 1)
     result["dqn_thesis_train_s"] = (None if args.smoke else round(rl_bench.dqn_thesis_train_s()["train_s"], 2))
-    missions, result["sim_rtf_mission"] = mission_rtf(out.with_name(out.stem + "_missions"), args)
+    bm = _load_tool("benchmark_missions", ROOT / "tools" / "benchmark_missions.py")
+    missions, result["sim_rtf_mission"] = mission_rtf(bm, out.with_name(out.stem + "_missions"), args)
     result["missions"] = missions
     result["missions_pipelined"], result["sim_rtf_mission_pipelined"] = mission_rtf(
-        out.with_name(out.stem + "_missions_pipelined"), args, pipelined=True)
+        bm, out.with_name(out.stem + "_missions_pipelined"), args, pipelined=True)
     result["pipeline_speedup"] = (round(result["sim_rtf_mission_pipelined"] / result["sim_rtf_mission"], 2)
                                   if result["sim_rtf_mission"] and result["sim_rtf_mission_pipelined"] else None)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -155,9 +159,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     tmp.write_text(json.dumps(result, indent=2))
     tmp.replace(out)
     print(f"\nbenchmark (one run, this machine{', SMOKE: not a result' if args.smoke else ''}): {out}")
-    for key in ("sim_rtf_bridge", "sim_rtf_mission", "sim_rtf_mission_pipelined", "pipeline_speedup",
-                "unet_ms_per_frame", "allocation_us_per_update",
-                "flight_controller_us_per_update", "fast_env_episodes_per_s", "dqn_thesis_train_s"):
+    for key in ("sim_rtf_bridge", "sim_rtf_bridge_cpu_bound", "sim_rtf_mission", "sim_rtf_mission_pipelined",
+                "pipeline_speedup", "unet_ms_per_frame", "allocation_us_per_update", "flight_controller_us_per_update",
+                "fast_env_episodes_per_s", "dqn_thesis_train_s"):
         print(f"  {key:26s} {result[key]}")
     for c in missions:
         print(f"  missions {c['scenario']:13s} n={c['missions']} success {c['success_rate']} "

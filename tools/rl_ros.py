@@ -155,10 +155,10 @@ def evaluate_sharded(args: Sequence[str], workers: int, ray_address: Optional[st
         make_policy(name)
     episodes = opts.episodes if opts.episodes is not None else evaluate.DEFAULT_EPISODES["ros"]
     shards = evaluate.shard_episodes(opts.seed, episodes, workers)
+    folders = [str(SHARDS_DIR / f"shard_{first}") for first, _ in shards]
     runs = [run_pool.Run(f"seeds {first}-{first + n - 1}", evaluate_shard,
-                         (first, n, ",".join(names), str(SHARDS_DIR / f"shard_{first}"), list(launch_args)),
-                         str(SHARDS_DIR / f"shard_{first}"))
-            for first, n in shards]
+                         (first, n, ",".join(names), folder, list(launch_args)), folder)
+            for (first, n), folder in zip(shards, folders)]
     parts, engine, wall = run_pool.run_all(runs, workers, ray_address, desc="shards")
     failed = [(run.name, part) for run, part in zip(runs, parts) if "failed_run" in part]
     for name, part in failed:

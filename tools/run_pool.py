@@ -85,14 +85,19 @@ FILES_KEY = "_run_files"
 """Key of the packed output folder in a result while it travels back from a Ray node (popped on arrival)."""
 
 
-def pack_folder(folder: Path) -> bytes:
-    """The files under ``folder`` as a gzip'd tar, names relative to it."""
-    buffer = io.BytesIO()
-    with tarfile.open(fileobj=buffer, mode="w:gz", compresslevel=1) as tar:
+def pack_folder(folder: Path) -> Tuple[bytes, List[str]]:
+    """The files under ``folder`` as a gzip'd tar, names relative to it, and the names it could not pack. A link to
+    a file travels as that file's content (the caller's side gets plain files only, see :func:`unpack_folder`); a
+    dangling link, or anything else that is neither a file nor a folder, is left out and named."""
+    buffer, left_out = io.BytesIO(), []
+    with tarfile.open(fileobj=buffer, mode="w:gz", compresslevel=1, dereference=True) as tar:
         for path in sorted(Path(folder).rglob("*")):
-            if path.is_file() and not path.is_symlink():
-                tar.add(str(path), arcname=str(path.relative_to(folder)), recursive=False)
-    return buffer.getvalue()
+            name = str(path.relative_to(folder))
+            if path.is_file():  # follows a link: its target's content under the link's name
+                tar.add(str(path), arcname=name, recursive=False)
+            elif not path.is_dir() or path.is_symlink():  # a link to a folder is not walked: named, not followed
+                left_out.append(name)
+    return buffer.getvalue(), left_out
 
 
 def unpack_folder(data: bytes, folder: Path) -> List[Path]:
@@ -132,9 +137,12 @@ def _remote(run: Run, caller: str) -> Dict[str, Any]:
     result = _safe(run)
     if run.out is not None and node_id() != caller and Path(run.out).is_dir():
         try:
-            result = dict(result, **{FILES_KEY: pack_folder(Path(run.out))})
+            data, left_out = pack_folder(Path(run.out))
         except OSError as exc:  # the summary still comes back; the files stay on that node, and the result says so
-            result = dict(result, files_not_back=f"left on {socket.gethostname()}: {exc}")
+            return dict(result, files_not_back=f"left on {socket.gethostname()}: {exc}")
+        result = dict(result, **{FILES_KEY: data})
+        if left_out:
+            result["files_not_back"] = f"left on {socket.gethostname()} (not files): {', '.join(left_out)}"
     return result
 
 
