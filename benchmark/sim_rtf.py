@@ -7,7 +7,7 @@ real-time factor the node reports on /uav_sim_bridge/real_time_factor, plus an i
 seconds of /clock per wall second) over the same window. Prints a table; the last line is JSON.
 
 Over the same window it reads the CPU time of every process of the launch and of its own (which deserialises every
-image and cloud, as any subscriber does) from /proc (``process_cpu.py``): ``cpu_ms_per_sim_s`` by process, their
+image and cloud, as any subscriber does) from /proc (``drone_ml_main.process_cpu``): ``cpu_ms_per_sim_s`` by process, their
 total, and ``rtf_cpu_bound``, the real-time factor this machine's cores would allow for that much CPU even if they
 were perfectly shared (cores x 1000 / total).
 
@@ -23,11 +23,8 @@ import threading
 import time
 from typing import Dict, List, Sequence
 
+from drone_ml_main import process_cpu
 from drone_ml_main.launcher import RosLaunch, wait_for_master_topic
-
-
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import process_cpu  # noqa: E402  (beside this script, which benchmark.py also loads by its path)
 
 
 SUBSCRIBER = "sim_rtf (subscriber)"  # this process: its subscriptions deserialise every image and cloud

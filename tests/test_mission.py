@@ -36,6 +36,11 @@ def test_golden_mission_flies_as_recorded(tmp_path: Path, name: str) -> None:
     assert all(t["reach_error_m"] is not None and t["reach_error_m"] < 0.3 for t in s["per_target"]), s["per_target"]
     if "--sigma" not in goldens.CASES[name] and "--gps-noise" not in goldens.CASES[name]:
         assert s["localization_error_m"]["mean"] <= 0.3, shown
+    # where the CPU went (a wall-clock figure, so not in the golden): every node of the launch was read
+    cpu = json.loads((tmp_path / "mission" / "summary.json").read_text())["cpu_ms_per_sim_s"]
+    for node in ("uav_sim_bridge", "actuate_RL_choice", "iris_follow_targets", "mission_bag", "rosmaster"):
+        assert node in cpu and cpu[node] >= 0, (node, cpu)
+    assert cpu["uav_sim_bridge"] > 0 and cpu["actuate_RL_choice"] > 0, cpu
     diff = goldens.differences(goldens.load(name), got)
     assert not diff, f"{name} no longer flies as recorded (make goldens if that is meant):\n" + "\n".join(diff)
 

@@ -26,7 +26,7 @@ import json
 import statistics
 import sys
 from pathlib import Path
-from typing import Any, Dict, List, Optional
+from typing import Any, Dict, List, Optional, Sequence
 
 from drone_ml_main.atomic_io import atomic_write_json
 from uav_common import seeds
@@ -79,8 +79,20 @@ def aggregate(summaries: List[Dict[str, Any]]) -> Dict[str, Any]:
                                                for s in summaries]),
         "mean_simulator_ms_per_frame": _mean([(s.get("lockstep_wall") or {}).get("simulator_ms_per_frame")
                                               for s in summaries]),
+        "mean_cpu_ms_per_sim_s": _mean_by_name([s.get("cpu_ms_per_sim_s") for s in summaries]),
         "fallbacks": fallbacks,
     }
+
+
+def _mean_by_name(tables: Sequence[Optional[Dict[str, float]]]) -> Dict[str, float]:
+    """Per process name, the mean of the runs' CPU ms per simulated second (summary cpu_ms_per_sim_s) over the runs
+    that have that process, largest first."""
+    values: Dict[str, List[float]] = {}
+    for table in tables:
+        for name, ms in (table or {}).items():
+            values.setdefault(name, []).append(float(ms))
+    means = {name: round(sum(v) / len(v), 1) for name, v in values.items()}
+    return dict(sorted(means.items(), key=lambda kv: -kv[1]))
 
 
 def parse(argv: Optional[List[str]] = None) -> argparse.Namespace:

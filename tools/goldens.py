@@ -28,7 +28,7 @@ from drone_ml_main.protocol_messages import debug_record
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN_DIR = ROOT / "tests" / "goldens"
 # the only non-deterministic fields
-WALL_CLOCK_KEYS = ("wall_time_s", "wall_time_total_s", "real_time_factor", "lockstep_wall")
+WALL_CLOCK_KEYS = ("wall_time_s", "wall_time_total_s", "real_time_factor", "lockstep_wall", "cpu_ms_per_sim_s")
 
 # name -> mission.py arguments (evaluation worlds, uav_common.seeds)
 CASES: Dict[str, List[str]] = {

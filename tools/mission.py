@@ -307,7 +307,7 @@ def write_fault_summary(out: Path, args: argparse.Namespace, reason: str, fault:
         "noise_sigma": args.sigma, "gps_noise_sigma": args.gps_noise, "unet": args.unet, "targets_reached": 0,
         "per_target": [],
         "mission_time_s": None, "localization_error_m": {"mean": None, "max": None}, "real_time_factor": None,
-        "lockstep_wall": None, "revisits": 0, "fallbacks": {}}
+        "lockstep_wall": None, "cpu_ms_per_sim_s": None, "revisits": 0, "fallbacks": {}}
     summary.update(success=False, done_reason=reason)
     if fault:
         summary["fault"] = fault
@@ -338,6 +338,9 @@ def print_summary(s: dict, out: str) -> None:
         at = "-" if t["reached_at_s"] is None else f"{t['reached_at_s']:.1f} s"
         err = "-" if t["reach_error_m"] is None else f"{t['reach_error_m']:.3f} m"
         print(f"  {i:<6d} ({tx:6.2f}, {ty:6.2f}) ({ex:6.2f}, {ey:6.2f}) {at:>10s} {err:>9s}")
+    if s.get("cpu_ms_per_sim_s"):
+        shares = ", ".join(f"{name} {ms}" for name, ms in s["cpu_ms_per_sim_s"].items())
+        print(f"  CPU ms per simulated second: {shares}")
     print(f"  files in {out}")
 
 

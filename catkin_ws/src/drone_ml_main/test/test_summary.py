@@ -89,6 +89,14 @@ def test_the_summary_carries_its_schema_the_episode_time_and_the_fallbacks() -> 
     assert s["schema_version"] == 2 and s["mission_time_s"] == 8.0 and s["episode_time_s"] == 25.0, s
     assert s["fallbacks"] == {"pose_wait": 0, "action_wait": 2, "lockstep_gate": 0}
     assert s["real_time_factor"] == 3.0  # (30 - 0) sim s over the 10 wall s of the same interval
+    assert s["cpu_ms_per_sim_s"] is None  # no launch was read
+
+
+def test_the_summary_carries_the_cpu_of_each_process_of_the_launch() -> None:
+    cpu = {"uav_sim_bridge": 120.4, "actuate_RL_choice": 132.5}
+    s = episode_summary(META, _record([{"result": "reached", "t": 5.0, "t_episode": 5.0}], "time_is_up",
+                                      cpu_ms_per_sim_s=cpu), TRUTH, np.array(TRUTH))
+    assert s["cpu_ms_per_sim_s"] == cpu, s
 
 
 def test_lockstep_share_splits_the_interval_between_two_readings() -> None:

@@ -32,7 +32,7 @@ import numpy as np
 import rospy
 from std_msgs.msg import Float32MultiArray, Int32
 
-from drone_ml_main import params, protocol, thesis_mode
+from drone_ml_main import params, process_cpu, protocol, thesis_mode
 from drone_ml_main.atomic_io import atomic_write_json
 from drone_ml_main.control.commander import GAZEBO_GET_MODEL_STATE, model_position
 from drone_ml_main.msg import ControlDebug, EpisodeStatus
@@ -73,6 +73,7 @@ class FollowTargets:
         self.out = str(gp("~out", ""))
         self.status_timeout = float(gp("~status_timeout", 600.0))
         self.simulator_node = str(gp("~simulator_node", protocol.SIMULATOR_NODE))
+        self.launch_pid = process_cpu.launch_root()  # the summary's cpu_ms_per_sim_s reads its processes
         seed = int(gp("~seed", 0))
         self.meta = {"scenario": str(gp("~scenario", "vineyard_row")), "policy": self.policy_name,
                      "seed": seed, "seed_range": seeds.range_of(seed), "appearance": str(gp("~appearance", "default")),
@@ -151,6 +152,10 @@ class FollowTargets:
         """The simulator's ~lockstep_wall reading (None without lockstep): see results.summary.lockstep_share."""
         return rospy.get_param(f"{self.simulator_node}/lockstep_wall", None)
 
+    def launch_cpu(self) -> Optional[Dict[str, float]]:
+        """CPU s so far of each process of this node's roslaunch (process_cpu.tree_cpu), None without one."""
+        return process_cpu.tree_cpu(self.launch_pid) if self.launch_pid is not None else None
+
     def run_episode(self) -> Dict[str, Any]:
         """Reset, scan, then the policy's choices until the episode ends (or max_steps); its summary, also when
         the episode is aborted (done_reason: the abort's reason)."""
@@ -159,7 +164,7 @@ class FollowTargets:
                          switches=dict(record.reset.get("switches", {}), max_rescans=self.max_rescans),
                          lockstep_pipeline=self.lockstep_pipeline())
         wall0 = time.monotonic()  # the real-time factor's interval starts where its sim time does: reset_done
-        gate0 = self.lockstep_wall()
+        gate0, cpu0 = self.lockstep_wall(), self.launch_cpu()
         aborted = False
         try:
             self.fly_episode(record)
@@ -168,6 +173,10 @@ class FollowTargets:
             record.done_reason, aborted = exc.reason, True
         record.wall_s = time.monotonic() - wall0
         record.lockstep_wall = lockstep_share(gate0, self.lockstep_wall())
+        sim_s = float(record.last.get("t", record.reset["t"])) - float(record.reset["t"])
+        cpu1 = self.launch_cpu()
+        if cpu0 is not None and cpu1 is not None and sim_s > 0:
+            record.cpu_ms_per_sim_s = process_cpu.ms_per_sim_s(cpu0, cpu1, sim_s)
         truth = self.true_cubes(record.reset)
         # after an abort no debug message of the last status's frame is coming: take the latest one
         targ_LOC = self.latest_targ_LOC() if aborted else self.final_targ_LOC(record.last.get("t", 0.0))

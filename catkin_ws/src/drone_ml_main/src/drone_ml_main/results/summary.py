@@ -17,6 +17,9 @@ controller's answer (the control node's share: U-Net, perception, memory, guidan
 of everything else (the simulator's share: physics, rendering, publishing, plus whatever else ran meanwhile); None
 without lockstep. Pipelined (``lockstep_pipeline`` true: each setpoint applied one gated frame late, see
 uav_sim_bridge.lockstep) the controller's share is only what the simulator's own work did not overlap.
+``cpu_ms_per_sim_s`` is the CPU time (ms per simulated second, same interval) of each process of the mission's
+launch, by node name (:mod:`drone_ml_main.process_cpu`; None when the policy node was not started by roslaunch).
+Both are wall-clock figures: they vary from run to run, the rest of a lockstep summary does not.
 """
 from __future__ import annotations
 
@@ -43,6 +46,8 @@ class EpisodeRecord:
     :param last: the last status. :param done_reason: why the episode ended (a table 5.3 check, or the node's own
         "no_known_target"). :param wall_s: wall-clock duration (s) from reset_done to the last status.
     :param fallbacks: counters of the waits that ran out (see the module doc).
+    :param lockstep_wall: the summary's lockstep_wall (:func:`lockstep_share`).
+    :param cpu_ms_per_sim_s: CPU ms per simulated second of each process of the launch over the same interval.
     """
 
     reset: Dict[str, Any]
@@ -55,6 +60,7 @@ class EpisodeRecord:
     wall_s: float = 0.0
     fallbacks: Dict[str, int] = field(default_factory=dict)
     lockstep_wall: Optional[Dict[str, Any]] = None
+    cpu_ms_per_sim_s: Optional[Dict[str, float]] = None
 
 
 def lockstep_share(before: Optional[Dict[str, Any]], after: Optional[Dict[str, Any]]) -> Optional[Dict[str, Any]]:
@@ -126,7 +132,7 @@ def episode_summary(meta: Dict[str, Any], record: EpisodeRecord, truth: Sequence
         "per_target": targets, "revisits": record.revisits, "rescans": record.rescans, "steps": record.steps,
         "real_time_factor": round((t_end - t_reset) / record.wall_s, 2) if record.wall_s > 0 else None,
         "wall_time_s": round(record.wall_s, 1), "fallbacks": dict(record.fallbacks),
-        "lockstep_wall": record.lockstep_wall})
+        "lockstep_wall": record.lockstep_wall, "cpu_ms_per_sim_s": record.cpu_ms_per_sim_s})
     return summary
 
 

@@ -1,12 +1,15 @@
 """CPU time of the processes of one launch, read from Linux's /proc, to say which process a run's wall time goes to.
 
+Used by ``benchmark/sim_rtf.py`` (the bridge alone) and by the mission's policy node (the summary's
+``cpu_ms_per_sim_s``, over the same interval as its real-time factor).
+
 A real-time factor on a machine with ``cores`` cores is bounded by the CPU the run needs per simulated second:
 with ``total`` ms of CPU (all processes together) per simulated second, even perfectly shared cores give at most
 ``cores * 1000 / total`` x real time (:func:`cpu_bound_rtf`). :func:`tree_cpu` reads a process and all its descendants
 (roslaunch: rosmaster, every node, and the nodes' own child processes) and names each after its ROS node
 (``__name:=``), or after its parent's when it is a child process of a node (the simulator's render child).
 
-Linux only; pure functions apart from the reads of /proc, testable on the test's own process tree.
+Linux only; pure functions apart from the reads of /proc, testable on the test's own process tree. No ROS.
 """
 from __future__ import annotations
 
@@ -97,6 +100,18 @@ def tree_cpu(root: int) -> Dict[str, float]:
             name = f"{names[stat.ppid]} child"
         cpu[name] = cpu.get(name, 0.0) + stat.cpu_s
     return cpu
+
+
+def launch_root(pid: Optional[int] = None) -> Optional[int]:
+    """The roslaunch process that started process ``pid`` (default: this one), i.e. its parent when that is
+    roslaunch; None for a process started otherwise (rosrun, a shell), whose siblings are not its launch."""
+    if pid is None:
+        parent: Optional[int] = os.getppid()
+    else:
+        own = _read(pid)
+        parent = own[0].ppid if own is not None else None
+    read = _read(parent) if parent else None
+    return parent if read is not None and process_name(read[1]) == "roslaunch" else None
 
 
 def own_cpu_s() -> float:

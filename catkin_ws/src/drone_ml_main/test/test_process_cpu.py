@@ -1,4 +1,5 @@
-"""benchmark/process_cpu.py: the per-process CPU table of `benchmark/sim_rtf.py` (which process a run's time goes to).
+"""process_cpu: the per-process CPU table of `benchmark/sim_rtf.py` and of a mission summary (which process a run's
+time goes to).
 
 Parsing is checked on recorded /proc lines; the process-tree reading on this test's own tree, with a
 multiprocessing child that burns CPU as the simulator's render child does.
@@ -10,10 +11,8 @@ import os
 import time
 
 import pytest
-from tool_loader import load_tool
 
-
-process_cpu = load_tool("process_cpu", "benchmark")
+from drone_ml_main import process_cpu
 
 
 def test_parse_stat_counts_fields_after_a_name_with_spaces_and_parentheses() -> None:
@@ -85,3 +84,9 @@ def test_ms_per_sim_s_and_the_cpu_bound() -> None:
         process_cpu.ms_per_sim_s(before, after, sim_s=0.0)
     with pytest.raises(ValueError, match="positive"):
         process_cpu.cpu_bound_rtf([], cores=2)
+
+
+def test_launch_root_is_a_roslaunch_parent_only() -> None:
+    # pytest was not started by roslaunch: no launch to read, rather than the shell's other children
+    assert process_cpu.launch_root() is None
+    assert process_cpu.launch_root(-5) is None, "a process that does not exist has no launch"
