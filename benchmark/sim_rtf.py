@@ -7,9 +7,9 @@ real-time factor the node reports on /uav_sim_bridge/real_time_factor, plus an i
 seconds of /clock per wall second) over the same window. Prints a table; the last line is JSON.
 
 Over the same window it reads the CPU time of every process of the launch and of its own (which deserialises every
-image and cloud, as any subscriber does) from /proc (``drone_ml_main.process_cpu``): ``cpu_ms_per_sim_s`` by process, their
-total, and ``rtf_cpu_bound``, the real-time factor this machine's cores would allow for that much CPU even if they
-were perfectly shared (cores x 1000 / total).
+image and cloud, as any subscriber does) from /proc (``drone_ml_main.process_cpu``): ``cpu_ms_per_sim_s`` by
+process, their total, and ``rtf_cpu_bound``, the real-time factor this machine's cores would allow for that much CPU
+even if they were perfectly shared (cores x 1000 / total).
 
 Usage (with catkin_ws/devel/setup.bash sourced): .venv/bin/python benchmark/sim_rtf.py [--seconds 20] [--lockstep]
 """

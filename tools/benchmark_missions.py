@@ -91,7 +91,7 @@ def _mean_by_name(tables: Sequence[Optional[Dict[str, float]]]) -> Dict[str, flo
     for table in tables:
         for name, ms in (table or {}).items():
             values.setdefault(name, []).append(float(ms))
-    means = {name: round(sum(v) / len(v), 1) for name, v in values.items()}
+    means = {name: _mean(v) for name, v in values.items()}
     return dict(sorted(means.items(), key=lambda kv: -kv[1]))
 
 

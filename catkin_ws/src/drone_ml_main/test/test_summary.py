@@ -93,10 +93,12 @@ def test_the_summary_carries_its_schema_the_episode_time_and_the_fallbacks() -> 
 
 
 def test_the_summary_carries_the_cpu_of_each_process_of_the_launch() -> None:
-    cpu = {"uav_sim_bridge": 120.4, "actuate_RL_choice": 132.5}
+    # two readings (CPU s) 5 sim s apart, the real-time factor's interval: ms of CPU per simulated second
+    readings = ({"uav_sim_bridge": 1.0, "actuate_RL_choice": 2.0},
+                {"uav_sim_bridge": 1.602, "actuate_RL_choice": 2.6625})
     s = episode_summary(META, _record([{"result": "reached", "t": 5.0, "t_episode": 5.0}], "time_is_up",
-                                      cpu_ms_per_sim_s=cpu), TRUTH, np.array(TRUTH))
-    assert s["cpu_ms_per_sim_s"] == cpu, s
+                                      launch_cpu=readings), TRUTH, np.array(TRUTH))
+    assert s["cpu_ms_per_sim_s"] == {"actuate_RL_choice": 132.5, "uav_sim_bridge": 120.4}, s
 
 
 def test_lockstep_share_splits_the_interval_between_two_readings() -> None:

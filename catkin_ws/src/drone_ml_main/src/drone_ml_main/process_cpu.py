@@ -19,7 +19,7 @@ from typing import Dict, Iterable, List, Mapping, NamedTuple, Optional
 
 
 PROC = Path("/proc")
-CLOCK_TICKS_PER_S = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+CLOCK_TICKS_PER_S = os.sysconf("SC_CLK_TCK")
 
 
 class ProcStat(NamedTuple):

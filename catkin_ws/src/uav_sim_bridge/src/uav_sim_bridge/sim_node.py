@@ -390,33 +390,35 @@ class SimNode:
                                         tcp_nodelay=True) for topic, msg_type, part in attitude_parts]
 
     def _serve(self) -> None:
-        V = rospy.Service
+        def V(name: str, srv_type: type, handler: Callable) -> rospy.Service:  # every handler as _at_gate runs it
+            return rospy.Service(name, srv_type, self._at_gate(handler))
+
         self._srvs = [
-            V(self._n("cmd/arming"), CommandBool, self._at_gate(self._srv_arming)),
-            V(self._n("cmd/command"), CommandLong, self._at_gate(self._srv_command)),
-            V(self._n("cmd/takeoff"), CommandTOL, self._at_gate(self._srv_takeoff)),
-            V(self._n("cmd/land"), CommandTOL, self._at_gate(self._srv_land)),
-            V(self._n("set_mode"), SetMode, self._at_gate(self._srv_set_mode)),
-            V(self._n("mission/push"), WaypointPush, self._at_gate(self._srv_mission_push)),
-            V(self._n("mission/pull"), WaypointPull, self._at_gate(self._srv_mission_pull)),
-            V(self._n("mission/clear"), WaypointClear, self._at_gate(self._srv_mission_clear)),
-            V(self._n("mission/set_current"), WaypointSetCurrent, self._at_gate(self._srv_mission_set_current)),
-            V(self._n("cmd/command_int"), CommandInt, self._at_gate(self._srv_command_int)),
-            V(self._n("cmd/set_home"), CommandHome, self._at_gate(self._srv_set_home)),
-            V(self._n("home_position/set"), CommandHome, self._at_gate(self._srv_set_home)),
-            V(self._n("cmd/trigger_control"), CommandTriggerControl, self._at_gate(self._srv_trigger_control)),
-            V(self._n("set_message_interval"), MessageInterval, self._at_gate(self._srv_message_interval)),
-            V(self._n("set_stream_rate"), StreamRate, self._at_gate(self._srv_stream_rate)),
+            V(self._n("cmd/arming"), CommandBool, self._srv_arming),
+            V(self._n("cmd/command"), CommandLong, self._srv_command),
+            V(self._n("cmd/takeoff"), CommandTOL, self._srv_takeoff),
+            V(self._n("cmd/land"), CommandTOL, self._srv_land),
+            V(self._n("set_mode"), SetMode, self._srv_set_mode),
+            V(self._n("mission/push"), WaypointPush, self._srv_mission_push),
+            V(self._n("mission/pull"), WaypointPull, self._srv_mission_pull),
+            V(self._n("mission/clear"), WaypointClear, self._srv_mission_clear),
+            V(self._n("mission/set_current"), WaypointSetCurrent, self._srv_mission_set_current),
+            V(self._n("cmd/command_int"), CommandInt, self._srv_command_int),
+            V(self._n("cmd/set_home"), CommandHome, self._srv_set_home),
+            V(self._n("home_position/set"), CommandHome, self._srv_set_home),
+            V(self._n("cmd/trigger_control"), CommandTriggerControl, self._srv_trigger_control),
+            V(self._n("set_message_interval"), MessageInterval, self._srv_message_interval),
+            V(self._n("set_stream_rate"), StreamRate, self._srv_stream_rate),
         ]
         if not self.is_primary:
             return
         self._srvs += [
-            V("/gazebo/set_model_state", SetModelState, self._at_gate(self._srv_set_model_state)),
-            V("/gazebo/get_model_state", GetModelState, self._at_gate(self._srv_get_model_state)),
-            V("/gazebo/pause_physics", Empty, self._at_gate(self._srv_pause)),
-            V("/gazebo/unpause_physics", Empty, self._at_gate(self._srv_unpause)),
-            V("/gazebo/reset_world", Empty, self._at_gate(self._srv_reset_world)),
-            V("/gazebo/reset_simulation", Empty, self._at_gate(self._srv_reset_world)),
+            V("/gazebo/set_model_state", SetModelState, self._srv_set_model_state),
+            V("/gazebo/get_model_state", GetModelState, self._srv_get_model_state),
+            V("/gazebo/pause_physics", Empty, self._srv_pause),
+            V("/gazebo/unpause_physics", Empty, self._srv_unpause),
+            V("/gazebo/reset_world", Empty, self._srv_reset_world),
+            V("/gazebo/reset_simulation", Empty, self._srv_reset_world),
         ]
 
     def _optical_frame(self, spec: CameraSpec) -> str:

@@ -173,10 +173,7 @@ class FollowTargets:
             record.done_reason, aborted = exc.reason, True
         record.wall_s = time.monotonic() - wall0
         record.lockstep_wall = lockstep_share(gate0, self.lockstep_wall())
-        sim_s = float(record.last.get("t", record.reset["t"])) - float(record.reset["t"])
-        cpu1 = self.launch_cpu()
-        if cpu0 is not None and cpu1 is not None and sim_s > 0:
-            record.cpu_ms_per_sim_s = process_cpu.ms_per_sim_s(cpu0, cpu1, sim_s)
+        record.launch_cpu = (cpu0, self.launch_cpu()) if cpu0 is not None else None
         truth = self.true_cubes(record.reset)
         # after an abort no debug message of the last status's frame is coming: take the latest one
         targ_LOC = self.latest_targ_LOC() if aborted else self.final_targ_LOC(record.last.get("t", 0.0))

@@ -30,7 +30,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from drone_ml_main import params, protocol
+from drone_ml_main import params, process_cpu, protocol
 from drone_ml_main.atomic_io import atomic_write_json
 from drone_ml_main.results.matching import match_events, match_rows
 
@@ -47,7 +47,8 @@ class EpisodeRecord:
         "no_known_target"). :param wall_s: wall-clock duration (s) from reset_done to the last status.
     :param fallbacks: counters of the waits that ran out (see the module doc).
     :param lockstep_wall: the summary's lockstep_wall (:func:`lockstep_share`).
-    :param cpu_ms_per_sim_s: CPU ms per simulated second of each process of the launch over the same interval.
+    :param launch_cpu: two readings of :func:`drone_ml_main.process_cpu.tree_cpu` (CPU s by process of the launch),
+        at reset_done and at the last status; None when the node was not started by roslaunch.
     """
 
     reset: Dict[str, Any]
@@ -60,7 +61,7 @@ class EpisodeRecord:
     wall_s: float = 0.0
     fallbacks: Dict[str, int] = field(default_factory=dict)
     lockstep_wall: Optional[Dict[str, Any]] = None
-    cpu_ms_per_sim_s: Optional[Dict[str, float]] = None
+    launch_cpu: Optional[Tuple[Dict[str, float], Dict[str, float]]] = None
 
 
 def lockstep_share(before: Optional[Dict[str, Any]], after: Optional[Dict[str, Any]]) -> Optional[Dict[str, Any]]:
@@ -132,7 +133,9 @@ def episode_summary(meta: Dict[str, Any], record: EpisodeRecord, truth: Sequence
         "per_target": targets, "revisits": record.revisits, "rescans": record.rescans, "steps": record.steps,
         "real_time_factor": round((t_end - t_reset) / record.wall_s, 2) if record.wall_s > 0 else None,
         "wall_time_s": round(record.wall_s, 1), "fallbacks": dict(record.fallbacks),
-        "lockstep_wall": record.lockstep_wall, "cpu_ms_per_sim_s": record.cpu_ms_per_sim_s})
+        "lockstep_wall": record.lockstep_wall,
+        "cpu_ms_per_sim_s": (process_cpu.ms_per_sim_s(*record.launch_cpu, t_end - t_reset)
+                             if record.launch_cpu is not None and t_end > t_reset else None)})
     return summary
 
 
