@@ -41,6 +41,14 @@ PARTIAL_GROUPS = {
 }
 DROP = re.compile(r"^(SENS_EN_|FW_|VT_|RO_|UUV_)")  # driver switches; fixed-wing, VTOL, rover, UUV ones
 
+# Where v1.16's own parameter definitions differ from the reference file (the file on the v1.16 branch was last
+# regenerated in April 2025 and lags the code): the definition in the source wins. Source lines are v1.16.0's.
+SOURCE_CORRECTIONS: Dict[str, Dict] = {
+    "COM_RCL_EXCEPT": {"max": 7},  # src/modules/commander/commander_params.c:618 (bits Mission, Hold, Offboard)
+    "COM_DLL_EXCEPT": {"name": "COM_DLL_EXCEPT", "group": "Commander", "type": "INT32", "default": 0, "min": 0,
+                       "max": 7, "unit": "", "reboot": False},  # commander_params.c:626-638, absent from the file
+}
+
 HEADING = re.compile(r"^### (\w+) \(`(\w+)`\)")
 GROUP = re.compile(r"^## (.+?)\s*$")
 TYPES = {"INT32": "INT32", "FLOAT": "FLOAT"}
@@ -138,7 +146,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     old = {}
     if args.out.is_file():
         old = {p["name"]: p.get("description", "") for p in json.loads(args.out.read_text())["params"]}
-    params = sorted((p for p in parse(args.reference.read_text()) if wanted(p)), key=lambda p: p["name"])
+    parsed = {p["name"]: p for p in parse(args.reference.read_text()) if wanted(p)}
+    for name, fix in SOURCE_CORRECTIONS.items():
+        parsed[name] = {**parsed.get(name, {}), **fix}
+    params = sorted(parsed.values(), key=lambda p: p["name"])
     for p in params:
         p["description"] = old.get(p["name"], "")
     source = ("PX4-Autopilot docs/en/advanced_config/parameter_reference.md (make parameters_metadata), "

@@ -55,6 +55,7 @@ def env(monkeypatch):
     monkeypatch.setattr(cm.rospy, "Timer", FakeTimer)
     calls = []
     behaviour = {}
+    holder = [None]  # the Commander, whose mavros/state the fake set_mode answers on
     def wait_for_service(name, timeout=None):
         calls.append(("wait", name, timeout))
         if behaviour.get(name) == "missing":
@@ -71,7 +72,10 @@ def env(monkeypatch):
             if b == "refuse":
                 refused = {"SetMode": SetModeResponse(mode_sent=False)}
                 return refused.get(self.t.__name__, CommandBoolResponse(success=False))
-            if self.t.__name__ == "SetMode": return SetModeResponse(mode_sent=True)
+            if self.t.__name__ == "SetMode":  # mavros/state follows, unless the FCU refuses the mode
+                if b != "fcu_refuse":
+                    holder[0]._on_state(State(connected=True, mode=req.custom_mode))
+                return SetModeResponse(mode_sent=True)
             if self.t.__name__ == "CommandBool": return CommandBoolResponse(success=True)
             if self.t.__name__ == "CommandLong": return CommandLongResponse(success=True)
             if self.t.__name__ == "SetModelState":
@@ -84,6 +88,7 @@ def env(monkeypatch):
     for lvl in ("loginfo", "logwarn", "logerr"):
         monkeypatch.setattr(cm.rospy, lvl, lambda fmt, *a, lvl=lvl: logs.append((lvl, fmt % a)))
     c = cm.Commander(service_timeout=0.3)
+    holder[0] = c
     HUNG_CALLS_RELEASE.clear()
     yield c, calls, behaviour, logs
     HUNG_CALLS_RELEASE.set()  # let the abandoned call threads finish
@@ -125,6 +130,8 @@ def test_failures(env):
     assert c.setHoldMode() is False and "raised ServiceException" in logs[-1][1]
     behaviour["mavros/set_mode"] = "refuse"
     assert c.setHoldMode() is False and "mode_sent false" in logs[-1][1]
+    behaviour["mavros/set_mode"] = "fcu_refuse"  # sent (mode_sent true), but mavros/state never shows it
+    assert c.setAutoRTLMode() is False and "still says ''" in logs[-1][1] and "refused by the FCU" in logs[-1][1]
     behaviour["mavros/cmd/arming"] = "refuse"
     assert c.setArm() is False and "success false" in logs[-1][1]
     behaviour["/gazebo/set_model_state"] = "gz_refuse"
@@ -241,6 +248,7 @@ def test_a_vehicle_of_its_own_names(env):
     c = cm.Commander(VehicleNames(mavros_ns="fcu", model_name="iris_1", map_frame="uav1/map",
                                   base_frame="uav1/base_link"), service_timeout=0.3)
     assert c.topic("state") == "fcu/state"
+    c._on_state(State(connected=True, mode="AUTO.LOITER"))  # what fcu/state says (this fake answers the env's)
     assert c.setHoldMode() and calls[-1][1] == "fcu/set_mode"
     assert c.setModelStateDrone() and calls[-1][1] == "/gazebo/set_model_state"
     assert calls[-1][2].model_state.model_name == "iris_1"

@@ -25,7 +25,8 @@
   <arg name="respawn_mavros" default="false" doc="accepted, no effect"/>
   <arg name="interactive" default="true" doc="accepted, no effect (there is no PX4 shell)"/>
   <arg name="gui" default="false" doc="PyBullet GUI window (needs a display); PX4's default is true"/>
-  <arg name="rtf" default="1.0" doc="real-time factor target; 0 = as fast as possible"/>
+  <arg name="rtf" default="$(optenv PX4_SIM_SPEED_FACTOR 1.0)"
+       doc="real-time factor target; 0 = as fast as possible (default: PX4_SIM_SPEED_FACTOR, as PX4 SITL takes it)"/>
   <arg name="seed" default="0" doc="terrain / trees / targets seed"/>
   <arg name="scenario" default="vineyard_row" doc="vineyard_row | scattered"/>
   <arg name="lockstep" default="false" doc="hold at each frontal frame until the controller answers"/>

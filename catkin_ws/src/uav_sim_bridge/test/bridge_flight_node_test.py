@@ -56,7 +56,7 @@ class BridgeFlightTest(MavrosTestBase):
 
     def bad_setpoints_are_refused(self, hold):
         """A stream of bad setpoints alone (NaN, inf, 1e9 m): each is refused, so the FCU sees no setpoint at all
-        and its offboard-loss failsafe follows after COM_OF_LOSS_T (the refusal as mavros shows it), while the
+        and its offboard-loss failsafe follows after COM_OF_LOSS_T (POSCTL, v1.16's COM_OBL_RC_ACT 0), while the
         vehicle holds where it was instead of flying toward 1e9."""
         values = itertools.cycle((float("nan"), float("inf"), 1e9))
         sent = [0]
@@ -79,7 +79,7 @@ class BridgeFlightTest(MavrosTestBase):
         self.stop_stream()  # the valid stream stops: only bad setpoints arrive from now on
         self.start_stream(20.0, send=send_bad)
         try:
-            self.wait_for(lambda: self.state.mode == "AUTO.LOITER", 30.0,
+            self.wait_for(lambda: self.state.mode == "POSCTL", 30.0,
                           "offboard-loss failsafe under a stream of bad setpoints only")
             self.sim_sleep(2.0)
         finally:
@@ -92,11 +92,13 @@ class BridgeFlightTest(MavrosTestBase):
                       10.0, f"~setpoints_dropped to count all {sent[0]} bad setpoints")
 
     def test_2_arming_refusals_and_force_disarm(self):
-        # Not armable: OFFBOARD without a stream is refused, AUTO.LAND is not an armable mode.
-        self.set_mode("OFFBOARD", expect=False)
+        # Disarmed, PX4 takes any mode; arming then says no: OFFBOARD without a stream, AUTO.LAND (not armable).
+        self.set_mode("OFFBOARD")
+        self.arm(True, expect=False)
         self.set_mode("AUTO.LAND")
         self.arm(True, expect=False)
-        self.set_mode("NOT_A_MODE", expect=False)
+        self.assertFalse(self.set_mode_srv(base_mode=0, custom_mode="NOT_A_MODE").mode_sent)  # mavros cannot name it
+        self.set_mode("AUTO.LOITER")
         self.takeoff_offboard((0.0, 0.0, 2.5))
         # Disarm is refused in the air; the force disarm (21196) is not.
         self.arm(False, expect=False)

@@ -26,7 +26,7 @@ from uav_sim_bridge.mavlink import decode_param  # noqa: E402
 from uav_sim_bridge.testing import MavrosTestBase  # noqa: E402
 
 ON_GROUND = ExtendedState.LANDED_STATE_ON_GROUND
-MAV_RESULT_ACCEPTED, MAV_RESULT_DENIED = 0, 2
+MAV_RESULT_ACCEPTED, MAV_RESULT_TEMPORARILY_REJECTED, MAV_RESULT_DENIED = 0, 1, 2
 SAFETY_ARMED = px4_modes.MAV_MODE_FLAG_SAFETY_ARMED
 
 
@@ -176,7 +176,7 @@ class BridgeMavlinkTest(MavrosTestBase):
         self.assertAlmostEqual(got.value.real, 0.9, places=5)
 
         # MAVLink refuses what the vehicle refuses, and the mavros side does not move
-        self.assertEqual(self.mav.command(400, 0.0), MAV_RESULT_DENIED)  # disarm in the air
+        self.assertEqual(self.mav.command(400, 0.0), MAV_RESULT_TEMPORARILY_REJECTED)  # disarm in the air
         self.assertEqual(self.mav.command(176, 1, 99, 0), MAV_RESULT_DENIED)  # unknown mode
         self.assertTrue(self.state.armed and self.state.mode == "OFFBOARD", self.describe())
 
@@ -186,10 +186,11 @@ class BridgeMavlinkTest(MavrosTestBase):
         self.wait_for(lambda: self.state.mode == "AUTO.LOITER", 10.0, "/mavros/state mode AUTO.LOITER")
         self.stop_stream()
         self.sim_sleep(2.0)
+        time.sleep(1.5)  # at rtf 4 COM_OF_LOSS_T is 4 s of sim time (PX4_SIM_SPEED_FACTOR 4): 1 s of wall
         self.assertEqual(self.mav.mode(), "AUTO.LOITER")
         self.assertLessEqual(self.position_error(target), 0.3, self.describe())
 
-        # mavros refuses OFFBOARD now that nobody streams: one mode on both sides
+        # the FCU refuses OFFBOARD now that nobody streams (mavros sends it; the mode stays): one mode on both sides
         self.set_mode("OFFBOARD", expect=False)
         self.assertEqual(self.mav.mode(), "AUTO.LOITER")
 

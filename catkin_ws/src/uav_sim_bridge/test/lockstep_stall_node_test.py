@@ -68,7 +68,7 @@ class LockstepStallTest(MavrosTestBase):
         sim = self.state.header.stamp.to_sec() - t_sim
         rospy.loginfo("lockstep_stall: %s: failsafe to %s after %.1f s wall, %.2f s sim", what, self.state.mode,
                       wall, sim)
-        self.assertEqual(self.state.mode, "AUTO.LOITER", self.describe())
+        self.assertEqual(self.state.mode, "POSCTL", self.describe())  # v1.16 COM_OBL_RC_ACT 0: Position
         self.assertLess(wall, MAX_WALL_TO_FAILSAFE, f"{what}: {wall:.1f} s wall to the failsafe; {self.describe()}")
         self.assertLessEqual(sim, COM_OF_LOSS_T + 5 * FRAME, f"{what}: {sim:.2f} s sim; {self.describe()}")
         return wall

@@ -92,7 +92,7 @@ class Px4ClientTest(MavrosTestBase):
         self.assertGreater(self.home().geo.latitude, 47.0)
         names = rospy.get_param("/mavros/param")  # mavros pulls every parameter after connecting
         self.assertGreater(len(names), 1000)
-        self.assertEqual(names["SYS_AUTOSTART"], 10016)
+        self.assertEqual(names["SYS_AUTOSTART"], 10015)  # the gazebo-classic Iris airframe
         rospy.wait_for_service("/mavros/param/pull", timeout=30.0)
         res = rospy.ServiceProxy("/mavros/param/pull", ParamPull)(force_pull=True)
         self.assertTrue(res.success and res.param_received == len(names), res)

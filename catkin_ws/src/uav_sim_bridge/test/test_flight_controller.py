@@ -123,18 +123,6 @@ def test_body_frame_velocity_moves_along_the_heading() -> None:
     assert sim.quad.velocity[1] == pytest.approx(1.0, abs=0.05)
 
 
-def test_body_frame_position_is_an_offset_in_the_heading_frame() -> None:
-    sim = Sim(yaw=math.pi / 2.0)
-    sim.offboard_takeoff()
-    fc = sim.fc
-    assert fc.set_param("COM_OF_LOSS_T", 10.0)[0]  # one message only: each new one would re-resolve
-    assert fc.set_setpoint(Setpoint(position=(2.0, 0.0, 1.0), frame=SetpointFrame.BODY), sim.t)[0]
-    start = sim.pos
-    sim.run(8.0)  # the offset was resolved when the message arrived
-    assert fc.mode == "OFFBOARD"
-    assert sim.pos == pytest.approx((start[0], start[1] + 2.0, start[2] + 1.0), abs=0.05)
-
-
 @pytest.mark.parametrize("rate", [0.5, -0.5])
 def test_yaw_rate_setpoint_turns_the_right_way(rate: float) -> None:
     sim = Sim()
@@ -150,41 +138,30 @@ def test_yaw_rate_setpoint_turns_the_right_way(rate: float) -> None:
     assert sim.quad.angular_velocity[2] == pytest.approx(rate, abs=0.02)
 
 
-def test_yaw_rate_only_setpoint_holds_position() -> None:
+def test_yaw_rate_with_zero_velocity_holds_position() -> None:
     sim = Sim()
     sim.offboard_takeoff()
     start = sim.pos
-    sim.run(3.0, Setpoint(yaw_rate=0.8))
-    assert sim.pos == pytest.approx(start, abs=0.05)
+    sim.run(3.0, Setpoint(velocity=(0.0, 0.0, 0.0), yaw_rate=0.8))
+    assert sim.pos == pytest.approx(start, abs=0.08)
     assert sim.quad.angular_velocity[2] == pytest.approx(0.8, abs=0.03)
 
 
 # --------------------------------------------------------------------------- failsafes, landing, disarm
 
-def test_offboard_loss_holds_in_auto_loiter() -> None:
+def test_offboard_loss_holds_in_position_mode() -> None:
+    """v1.16's default COM_OBL_RC_ACT 0 flies Position mode, sticks or not (failsafe.cpp checkModeFallback)."""
     sim = Sim()
     sim.offboard_takeoff()
     sim.fc.events.clear()
     t_last = sim.t
-    assert sim.run(3.0, until=lambda s: s.fc.mode == "AUTO.LOITER")
+    assert sim.run(3.0, until=lambda s: s.fc.mode == "POSCTL")
     assert sim.t - t_last == pytest.approx(1.0, abs=0.05)  # COM_OF_LOSS_T
-    assert any("offboard setpoints lost" in e and "AUTO.LOITER" in e for e in sim.fc.events)
+    assert any("offboard setpoints lost" in e and "POSCTL" in e for e in sim.fc.events)
     hold = sim.pos
     sim.run(3.0)
     assert sim.pos == pytest.approx(hold, abs=0.05)
-    assert sim.fc.armed
-
-
-def test_posctl_without_rc_holds_position_and_yaw() -> None:
-    sim = Sim()
-    sim.offboard_takeoff()
-    sim.run(3.0, Setpoint(position=(1.0, 0.5, 2.0), yaw=0.8))
-    assert sim.fc.set_mode("POSCTL", sim.t)[0]
-    hold, yaw = sim.pos, sim.yaw
-    sim.run(4.0)
-    assert sim.fc.mode == "POSCTL"  # no offboard failsafe outside OFFBOARD
-    assert sim.pos == pytest.approx(hold, abs=0.05)
-    assert sim.yaw == pytest.approx(yaw, abs=0.02)
+    assert sim.fc.armed and sim.fc.intended_mode == "OFFBOARD"
 
 
 def test_offboard_loss_lands_with_com_obl_rc_act_4_then_auto_disarms() -> None:
@@ -209,11 +186,11 @@ def test_auto_land_descends_at_land_speed_and_disarms() -> None:
     sim.run(1.0)
     z0 = sim.pos[2]
     sim.run(1.0)
-    assert sim.pos[2] - z0 == pytest.approx(-0.7, abs=0.07)  # MPC_LAND_SPEED
+    assert sim.pos[2] - z0 == pytest.approx(-0.7, abs=0.07)  # MPC_LAND_SPEED below MPC_LAND_ALT2
     assert sim.run(6.0, until=lambda s: not s.fc.armed)
     assert sim.fc.landed_state == LandedState.ON_GROUND
     assert sim.pos[:2] == pytest.approx(xy, abs=0.05)
-    assert sim.fc.mode == "AUTO.LAND"
+    assert sim.fc.mode == "OFFBOARD"  # disarmed, PX4 goes back to the last mode that allows arming
     assert sim.fc.thrust_setpoint == 0.0
 
 
@@ -248,6 +225,7 @@ def test_rtl_climbs_returns_home_and_lands() -> None:
     home = sim.fc.home
     assert home == pytest.approx((0.0, 0.0, IRIS.rest_height))
     sim.run(4.0, Setpoint(position=(6.0, -4.0, 2.0)))
+    assert sim.fc.set_param("RTL_RETURN_ALT", 5.0)[0]  # SITL's 30 m would take a long test
     assert sim.fc.return_to_launch(sim.t) == (True, "mode AUTO.RTL")
     max_z: List[float] = [0.0]
 
@@ -258,7 +236,7 @@ def test_rtl_climbs_returns_home_and_lands() -> None:
     assert max_z[0] == pytest.approx(home[2] + 5.0, abs=0.15)  # RTL_RETURN_ALT above home
     assert sim.pos[:2] == pytest.approx(home[:2], abs=0.15)
     assert sim.fc.landed_state == LandedState.ON_GROUND
-    assert any("RTL: landing at home" in e for e in sim.fc.events)
+    assert (6, "RTL: land at destination\t") in sim.fc.texts_since(0)[1]
 
 
 def test_auto_takeoff_reaches_mis_takeoff_alt_then_loiters() -> None:
@@ -271,18 +249,20 @@ def test_auto_takeoff_reaches_mis_takeoff_alt_then_loiters() -> None:
             states.append(s.fc.landed_state)
 
     assert sim.fc.takeoff(sim.t)[0]
-    assert sim.fc.armed and sim.fc.mode == "AUTO.TAKEOFF"
+    assert not sim.fc.armed and sim.fc.mode == "AUTO.TAKEOFF"  # NAV_TAKEOFF changes the mode only
+    assert sim.fc.arm(sim.t)[0]
     assert sim.run(8.0, until=lambda s: s.fc.mode == "AUTO.LOITER", each_step=record)
     sim.run(5.0, each_step=record)
-    assert sim.pos[2] == pytest.approx(2.5, abs=0.04)  # MIS_TAKEOFF_ALT above the ground
+    assert sim.pos[2] == pytest.approx(IRIS.rest_height + 2.5, abs=0.04)  # MIS_TAKEOFF_ALT above the vehicle
     assert states == [LandedState.ON_GROUND, LandedState.TAKEOFF, LandedState.IN_AIR]
 
 
-def test_takeoff_altitude_argument_and_refusal_in_bad_mode() -> None:
+def test_takeoff_altitude_argument_and_bad_values() -> None:
     sim = Sim()
     sim.run(0.1)
-    assert not sim.fc.takeoff(sim.t, altitude=float("nan"))[0]
-    assert sim.fc.takeoff(sim.t, altitude=1.2)[0]
+    assert not sim.fc.takeoff(sim.t, float("nan"))[0]
+    assert not sim.fc.takeoff(sim.t, 2e4)[0]
+    assert sim.fc.takeoff(sim.t, 1.2)[0] and sim.fc.arm(sim.t)[0]
     sim.run(8.0)
     assert sim.fc.mode == "AUTO.LOITER"
     assert sim.pos[2] == pytest.approx(1.2, abs=0.05)
@@ -322,6 +302,7 @@ def test_mission_ending_with_rtl_returns_home() -> None:
     sim = Sim()
     sim.run(0.1)
     items = [MissionItem(3.0, 0.0, 2.0), MissionItem(0.0, 0.0, 0.0, MissionCommand.NAV_RETURN_TO_LAUNCH)]
+    assert sim.fc.set_param("RTL_RETURN_ALT", 5.0)[0]
     assert sim.fc.upload_mission(items)[0]
     assert sim.fc.set_mode("AUTO.MISSION", sim.t)[0] and sim.fc.arm(sim.t)[0]
     assert sim.run(15.0, until=lambda s: s.fc.mode == "AUTO.RTL")
@@ -344,20 +325,25 @@ def test_mission_from_the_ground_inserts_takeoff_and_loiters_at_the_end() -> Non
 # --------------------------------------------------------------------------- PX4 rules
 
 def test_offboard_needs_a_setpoint_within_com_of_loss_t() -> None:
-    """PX4's offboard check: the newest setpoint is younger than COM_OF_LOSS_T; one setpoint is enough."""
+    """PX4's offboard check: the newest setpoint is younger than COM_OF_LOSS_T; one setpoint is enough. Checked at
+    arming and at a mode change in the air (a mode change while disarmed is always accepted)."""
     sim = Sim()
     sim.run(0.1)
-    ok, reason = sim.fc.set_mode("OFFBOARD", sim.t)
+    assert sim.fc.set_mode("OFFBOARD", sim.t)[0]
+    ok, reason = sim.fc.arm(sim.t)
     assert not ok and "no offboard setpoint within COM_OF_LOSS_T" in reason
     sp = Setpoint(position=(0.0, 0.0, 2.0))
     sim.fc.set_setpoint(sp, sim.t)
-    assert sim.fc.set_mode("offboard", sim.t)[0]  # one setpoint; mavros strings are case-insensitive
-    assert sim.fc.mode == FlightMode.OFFBOARD.value
+    assert sim.fc.set_mode("offboard", sim.t)[0]  # mavros strings are case-insensitive
+    assert sim.fc.arm(sim.t)[0]  # one setpoint is enough
+    sim.run(2.0, sp)
     assert sim.fc.set_mode("AUTO.LOITER", sim.t)[0]
     sim.run(1.05)  # older than COM_OF_LOSS_T = 1 s now
-    assert not sim.fc.set_mode("OFFBOARD", sim.t)[0]
+    ok, reason = sim.fc.set_mode("OFFBOARD", sim.t)
+    assert not ok and reason.temporary
     assert sim.fc.set_param("COM_OF_LOSS_T", 3.0)[0]
     assert sim.fc.set_mode("OFFBOARD", sim.t)[0]
+    assert sim.fc.mode == FlightMode.OFFBOARD.value
 
 
 def test_arm_refusals_say_why() -> None:
@@ -367,7 +353,7 @@ def test_arm_refusals_say_why() -> None:
     sim.run(0.1)
     assert sim.fc.set_mode("AUTO.LAND", sim.t)[0]
     ok, reason = sim.fc.arm(sim.t)
-    assert not ok and reason == "mode AUTO.LAND is not armable"
+    assert not ok and reason == "mode AUTO.LAND is not suitable for arming" and reason.temporary
 
     # OFFBOARD selected while streaming, then the stream stops: arming needs it live.
     sp = Setpoint(position=(0.0, 0.0, 2.0))
@@ -375,8 +361,9 @@ def test_arm_refusals_say_why() -> None:
     assert sim.fc.set_mode("OFFBOARD", sim.t)[0]
     sim.run(1.0)
     ok, reason = sim.fc.arm(sim.t)
-    assert not ok and reason == "no offboard setpoint stream"
+    assert not ok and "no offboard setpoint within COM_OF_LOSS_T" in reason
     assert any("arming refused" in e for e in sim.fc.events)
+    assert (2, "Arming denied: Resolve system health failures first\t") in sim.fc.texts_since(0)[1]
 
     # In the air (after a forced disarm) arming is refused unless forced.
     sim2 = Sim()
@@ -395,8 +382,6 @@ def test_unknown_and_unsupported_modes_are_refused_with_reasons() -> None:
     for name in ("MANUAL", "STABILIZED", "ACRO"):
         ok, reason = fc.set_mode(name, 0.0)
         assert not ok and "not supported by this simulator" in reason
-    ok, reason = fc.set_mode("AUTO.MISSION", 0.0)
-    assert not ok and reason == "no mission uploaded"
     assert fc.mode == "AUTO.LOITER"
     assert fc.landed_state == LandedState.UNDEFINED
 
@@ -427,7 +412,7 @@ def test_param_overrides_at_boot_and_reset_keep_params_and_mission() -> None:
 def test_teleport_in_the_air_recaptures_the_hold_position() -> None:
     sim = Sim()
     sim.offboard_takeoff()
-    sim.run(2.0, until=lambda s: s.fc.mode == "AUTO.LOITER")  # stream stopped: hold
+    sim.run(2.0, until=lambda s: s.fc.mode == "POSCTL")  # stream stopped: hold
     sim.quad.position = (3.0, -2.0, 4.0)
     sim.quad.velocity = (0.0, 0.0, 0.0)
     sim.fc.notify_teleport(sim.t, sim.quad.vehicle_state())
@@ -457,7 +442,8 @@ def test_setpoint_validation_rejects_bad_values() -> None:
         Setpoint(position=(2e4, 0.0, 1.0)),
         Setpoint(velocity=(60.0, 0.0, 0.0)),
         Setpoint(position=(1.0, None, 1.0)),
-        Setpoint(yaw=float("nan")),
+        Setpoint(velocity=(0.0, 0.0, 0.0), yaw=float("nan")),
+        Setpoint(yaw=1.0),
         Setpoint(),
         Setpoint(position=(0.0, 0.0, 1.0), frame=3),  # type: ignore[arg-type]
     ]
@@ -490,9 +476,9 @@ def test_setpoint_from_position_target_mask_and_frames() -> None:
     sp = setpoint_from_position_target(1 | 2 | 32 | 64 | 128 | 256 | 1024 | 2048, 1, pos, vel, acc, 0.0, 0.0)
     assert sp.position == (None, None, 3.0) and sp.velocity == (0.5, -0.5, None)
 
-    with pytest.raises(SetpointError, match="coordinate_frame"):
+    with pytest.raises(SetpointError, match="coordinate frame 5 unsupported"):
         setpoint_from_position_target(0, 5, pos, vel, acc, 0.0, 0.0)
-    with pytest.raises(SetpointError, match="ignores everything"):
+    with pytest.raises(SetpointError, match="no position, velocity or acceleration"):
         setpoint_from_position_target(0xFFF & ~512, 1, pos, vel, acc, 0.0, 0.0)
     with pytest.raises(SetpointError, match="FORCE"):
         setpoint_from_position_target(512, 1, pos, vel, acc, 0.0, 0.0)
@@ -505,8 +491,8 @@ def test_setpoint_from_position_target_mask_and_frames() -> None:
 
 def test_params_have_px4_defaults_and_checked_setters() -> None:
     fc = FlightController()
-    defaults = {"MIS_TAKEOFF_ALT": 2.5, "COM_OF_LOSS_T": 1.0, "COM_OBL_RC_ACT": 0, "RTL_RETURN_ALT": 5.0,
-                "COM_DISARM_LAND": 2.0, "COM_DISARM_PRFLT": 10.0, "MAV_TYPE": 2, "SYS_AUTOSTART": 10016}
+    defaults = {"MIS_TAKEOFF_ALT": 2.5, "COM_OF_LOSS_T": 1.0, "COM_OBL_RC_ACT": 0, "RTL_RETURN_ALT": 30.0,
+                "COM_DISARM_LAND": 2.0, "COM_DISARM_PRFLT": 10.0, "MAV_TYPE": 2, "SYS_AUTOSTART": 10015}
     for name, value in defaults.items():
         assert fc.get_param(name) == value
         assert type(fc.get_param(name)) is type(value)
@@ -617,8 +603,9 @@ def test_bad_attitude_setpoints_are_refused(mask: int, q, thrust: float, why: st
 
 # --------------------------------------------------------------------------- failsafe actions, manual control
 
-@pytest.mark.parametrize("act, mode, armed", [(0, "AUTO.LOITER", True), (3, "AUTO.RTL", True),
-                                              (4, "AUTO.LAND", True), (7, "OFFBOARD", False)])
+@pytest.mark.parametrize("act, mode, armed", [(0, "POSCTL", True), (1, "ALTCTL", True), (2, "AUTO.LOITER", True),
+                                              (3, "AUTO.RTL", True), (4, "AUTO.LAND", True), (5, "AUTO.LOITER", True),
+                                              (6, "OFFBOARD", False), (7, "OFFBOARD", False)])
 def test_offboard_loss_action_follows_com_obl_rc_act(act: int, mode: str, armed: bool) -> None:
     sim = Sim()
     assert sim.fc.set_param("COM_OBL_RC_ACT", act)[0]
@@ -638,7 +625,10 @@ def _sticks(sim: Sim, x: float, y: float, z: float, r: float, duration: float, u
 def test_posctl_sticks_fly_along_the_heading_and_release_holds() -> None:
     sim = Sim(yaw=math.pi / 2)  # facing north
     sim.run(0.1)
-    assert sim.fc.set_mode("POSCTL", sim.t)[0] and sim.fc.arm(sim.t)[0]
+    assert sim.fc.set_mode("POSCTL", sim.t)[0]
+    assert not sim.fc.arm(sim.t)[0]  # POSCTL needs manual control to arm
+    _sticks(sim, 0, 0, 0.5, 0, 0.1)
+    assert sim.fc.arm(sim.t)[0]
     assert _sticks(sim, 0, 0, 1.0, 0, 10.0, until=lambda s: s.pos[2] > 3.0)  # full throttle: climb
     _sticks(sim, 0, 0, 0.5, 0, 2.0)
     z_hold = sim.pos[2]
@@ -656,13 +646,17 @@ def test_manual_control_loss_triggers_nav_rcl_act() -> None:
     sim = Sim()
     assert sim.fc.set_param("NAV_RCL_ACT", 3)[0]  # Land
     sim.run(0.1)
-    assert sim.fc.set_mode("ALTCTL", sim.t)[0] and sim.fc.arm(sim.t)[0]
+    assert sim.fc.set_mode("ALTCTL", sim.t)[0]
+    _sticks(sim, 0, 0, 0.5, 0, 0.1)
+    assert sim.fc.arm(sim.t)[0]
     assert _sticks(sim, 0, 0, 1.0, 0, 10.0, until=lambda s: s.pos[2] > 2.0)
     _sticks(sim, 0.5, 0, 0.5, 0, 1.0)  # ALTCTL: the stick tilts, the vehicle accelerates forward
     assert sim.quad.velocity[0] > 1.0
     t_last = sim.t
-    assert sim.run(2.0, until=lambda s: s.fc.mode == "AUTO.LAND")
+    assert sim.run(2.0, until=lambda s: s.fc.mode == "AUTO.LOITER")  # Hold first ...
     assert sim.t - t_last == pytest.approx(0.5, abs=0.05)  # COM_RC_LOSS_T
+    assert sim.run(7.0, until=lambda s: s.fc.mode == "AUTO.LAND")  # ... for COM_FAIL_ACT_T, then Land
+    assert sim.t - t_last == pytest.approx(5.5, abs=0.05)
     assert any("manual control lost, NAV_RCL_ACT=3" in e for e in sim.fc.events)
 
 

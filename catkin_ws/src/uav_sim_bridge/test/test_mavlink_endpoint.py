@@ -79,9 +79,9 @@ def test_setpoint_local_ned_converts_to_enu() -> None:
     assert sp.velocity is None and sp.acceleration is None and sp.yaw_rate is None
     assert sp.yaw == pytest.approx(math.pi / 2)  # NED heading north = ENU heading pi/2
     # the x/y ignore bits follow the axes: ignoring NED x (north) ignores ENU y
-    vel = setpoint_from_local_ned(0b010111000111, M.MAV_FRAME_LOCAL_OFFSET_NED, (0, 0, 0), (1.0, 2.0, 0.5),
+    vel = setpoint_from_local_ned(0b010111000111, M.MAV_FRAME_LOCAL_NED, (0, 0, 0), (1.0, 2.0, 0.5),
                                   (0, 0, 0), 0.0, 0.3)
-    assert vel.frame is SetpointFrame.LOCAL_OFFSET
+    assert vel.frame is SetpointFrame.LOCAL
     assert vel.velocity == pytest.approx((2.0, 1.0, -0.5))
     assert vel.yaw_rate == pytest.approx(-0.3)  # clockwise (NED) -> negative about ENU up
 
@@ -91,14 +91,25 @@ def test_setpoint_body_ned_is_frd_to_flu_and_bad_ones_raise() -> None:
     sp = setpoint_from_local_ned(mask, M.MAV_FRAME_BODY_NED, (0, 0, 0), (1.0, 2.0, -0.5), (0, 0, 0), 0.0, 0.0)
     assert sp.frame is SetpointFrame.BODY
     assert sp.velocity == pytest.approx((1.0, -2.0, 0.5))  # forward, right, down -> forward, left, up
-    off = setpoint_from_local_ned(POSITION_MASK | 1024, M.MAV_FRAME_BODY_OFFSET_NED, (1.0, 1.0, -1.0),
-                                  (0, 0, 0), (0, 0, 0), 0.0, 0.0)
-    assert off.frame is SetpointFrame.BODY_OFFSET and off.position == pytest.approx((1.0, -1.0, 1.0))
+    # PX4 v1.16 (mavlink_receiver.cpp): offset frames and FRD frames are unsupported, a BODY_NED position is dropped,
+    # FORCE is ignored without an acceleration; each refusal carries PX4's STATUSTEXT
+    texts = {}
     for args in ((POSITION_MASK, 1, (NAN, 0.0, -2.0)), (POSITION_MASK, 1, (math.inf, 0.0, -2.0)),
-                 (POSITION_MASK | 512, 1, (0.0, 0.0, -2.0)), (POSITION_MASK, 12, (0.0, 0.0, -2.0)),
-                 (0xFFF, 1, (0.0, 0.0, -2.0))):
-        with pytest.raises(SetpointError):
+                 (POSITION_MASK, 12, (0.0, 0.0, -2.0)), (POSITION_MASK, M.MAV_FRAME_LOCAL_OFFSET_NED, (1, 1, -1)),
+                 (POSITION_MASK, M.MAV_FRAME_BODY_OFFSET_NED, (1, 1, -1)), (POSITION_MASK, 8, (1, 1, -1)),
+                 (0xFFF, 1, (0.0, 0.0, -2.0)), (0b111000111111, 1, (0.0, 0.0, -2.0))):
+        with pytest.raises(SetpointError) as err:
             setpoint_from_local_ned(args[0], args[1], args[2], (0, 0, 0), (0, 0, 0), 0.0, 0.0)
+        texts[args[:2]] = err.value.px4_text
+    assert texts[(POSITION_MASK, 1)] is None  # NaN / inf: this simulator's own check, no PX4 text
+    assert texts[(POSITION_MASK, 12)] == "SET_POSITION_TARGET_LOCAL_NED coordinate frame 12 unsupported\t"
+    assert texts[(POSITION_MASK, 7)] == "SET_POSITION_TARGET_LOCAL_NED coordinate frame 7 unsupported\t"
+    assert texts[(POSITION_MASK, 9)] == "SET_POSITION_TARGET_LOCAL_NED coordinate frame 9 unsupported\t"
+    assert texts[(POSITION_MASK, 8)] == "SET_POSITION_TARGET_LOCAL_NED invalid\t"  # a BODY_NED position only
+    assert texts[(0xFFF, 1)] == "SET_POSITION_TARGET_LOCAL_NED invalid\t"
+    assert texts[(0b111000111111, 1)] == "SET_POSITION_TARGET_LOCAL_NED force not supported\t"  # FORCE + accel
+    forced = setpoint_from_local_ned(POSITION_MASK | 512, 1, (0.0, 0.0, -2.0), (0, 0, 0), (0, 0, 0), 0.0, 0.0)
+    assert forced.position == pytest.approx((0.0, 0.0, 2.0))  # FORCE without an acceleration: ignored
 
 
 # --- the rig: simulator + endpoint + pymavlink clients ------------------------------------------------------
@@ -370,7 +381,7 @@ def test_2_parameter_protocol_shares_the_fc_store(rig: Rig) -> None:
     for required in ("MIS_TAKEOFF_ALT", "COM_OF_LOSS_T", "COM_OBL_RC_ACT", "RTL_RETURN_ALT", "MPC_XY_VEL_MAX",
                      "MPC_Z_VEL_MAX_UP", "MAV_TYPE", "SYS_AUTOSTART"):
         assert required in names
-    assert decode_param(got[names.index("SYS_AUTOSTART")].param_value, M.MAV_PARAM_TYPE_INT32) == 10016
+    assert decode_param(got[names.index("SYS_AUTOSTART")].param_value, M.MAV_PARAM_TYPE_INT32) == 10015
 
     echo = rig.param_set("MIS_TAKEOFF_ALT", 3.5, M.MAV_PARAM_TYPE_REAL32)
     assert echo.param_value == pytest.approx(3.5) and rig.fc.get_param("MIS_TAKEOFF_ALT") == 3.5
@@ -378,7 +389,7 @@ def test_2_parameter_protocol_shares_the_fc_store(rig: Rig) -> None:
     back = rig.wait_msg(rig.api, "PARAM_VALUE", lambda m: m.param_id == "MIS_TAKEOFF_ALT")
     assert back.param_value == pytest.approx(3.5) and back.param_index == names.index("MIS_TAKEOFF_ALT")
     rig.api.conn.mav.param_request_read_send(1, 1, b"", names.index("RTL_RETURN_ALT"))
-    assert rig.wait_msg(rig.api, "PARAM_VALUE", lambda m: m.param_id == "RTL_RETURN_ALT").param_value == 5.0
+    assert rig.wait_msg(rig.api, "PARAM_VALUE", lambda m: m.param_id == "RTL_RETURN_ALT").param_value == 30.0
     echo = rig.param_set("COM_OBL_RC_ACT", 4, M.MAV_PARAM_TYPE_INT32)  # bytewise int
     assert rig.fc.get_param("COM_OBL_RC_ACT") == 4 and decode_param(echo.param_value, echo.param_type) == 4
     assert rig.param_set("COM_OBL_RC_ACT", 5, M.MAV_PARAM_TYPE_INT32) and rig.fc.get_param("COM_OBL_RC_ACT") == 5
@@ -392,8 +403,8 @@ def test_2_parameter_protocol_shares_the_fc_store(rig: Rig) -> None:
 
 
 def _assert_refused_commands(rig: Rig) -> None:
-    """COMMAND_ACK DENIED / UNSUPPORTED, never silence; the flight goes on."""
-    assert rig.command(400, 0.0) == M.MAV_RESULT_DENIED  # disarm in the air without force
+    """COMMAND_ACK DENIED / TEMPORARILY_REJECTED / UNSUPPORTED, never silence; the flight goes on."""
+    assert rig.command(400, 0.0) == M.MAV_RESULT_TEMPORARILY_REJECTED  # disarm in the air without force
     assert rig.command(176, 1, 99, 0) == M.MAV_RESULT_DENIED  # unknown mode
     assert rig.command(176, 1, px4_modes.MAIN_MANUAL, 0) == M.MAV_RESULT_DENIED  # a PX4 mode the sim does not fly
     assert rig.command(176, 1, NAN, NAN) == M.MAV_RESULT_DENIED
@@ -474,6 +485,9 @@ def test_3_takeoff_offboard_bad_input_and_land(rig: Rig) -> None:
     assert abs(gpi.lat / 1e7 - lat) < 2e-6 and abs(gpi.lon / 1e7 - lon) < 2e-6
 
     _assert_refused_commands(rig)
+    # the bad input carries one MANUAL_CONTROL: on PX4 a joystick seen once and then lost is a manual-control loss
+    # (NAV_RCL_ACT) in OFFBOARD too, unless COM_RCL_EXCEPT excepts OFFBOARD
+    assert rig.param_set("COM_RCL_EXCEPT", 4, M.MAV_PARAM_TYPE_INT32)
     before = _send_bad_input(rig)
     rig.run(3.0)
     st = rig.ep.stats
@@ -494,6 +508,7 @@ def test_3_takeoff_offboard_bad_input_and_land(rig: Rig) -> None:
     rig.run(10.0, lambda: not rig.api.latest["HEARTBEAT"].base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED,
             "disarmed heartbeat")
     assert not rig.fc.armed
+    assert rig.param_set("COM_RCL_EXCEPT", 0, M.MAV_PARAM_TYPE_INT32)
     rig.api.listeners.remove(check_local_position)
 
 
@@ -629,6 +644,7 @@ def test_5b_gcs_commands_joystick_and_attitude_target(rig: Rig) -> None:
     flags = 1  # MAV_DO_REPOSITION_FLAGS_CHANGE_MODE
     assert command_int(192, rel, -1, flags, 0, NAN, lat, lon, 4.0) == M.MAV_RESULT_DENIED  # on the ground
     assert rig.command(22, 0, 0, 0, NAN, NAN, NAN, rig.sim.origin_geodetic[2] + 3.0) == M.MAV_RESULT_ACCEPTED
+    assert rig.command(400, 1.0) == M.MAV_RESULT_ACCEPTED  # NAV_TAKEOFF changes the mode; arming is separate
     rig.run(30.0, lambda: rig.fc.mode == "AUTO.LOITER" and not rig.fc.landed, "takeoff done", wall=30.0)
     assert rig.command(178, 1, 2.0, -1) == M.MAV_RESULT_ACCEPTED  # DO_CHANGE_SPEED 2 m/s
     assert command_int(192, rel, -1, flags, 0, 90.0, lat, lon, 4.0) == M.MAV_RESULT_ACCEPTED
@@ -649,13 +665,18 @@ def test_5b_gcs_commands_joystick_and_attitude_target(rig: Rig) -> None:
     amsl = M.MAV_FRAME_GLOBAL_INT
     assert command_int(179, amsl, 0.0, 0, 0, 0, h_lat, h_lon, rig.sim.origin_geodetic[2]) == M.MAV_RESULT_ACCEPTED
     assert math.hypot(*rig.fc.home[:2]) < 0.05, rig.fc.home
-    # a GCS virtual joystick in POSCTL: forward stick flies along the heading (east), released it holds
+    # a GCS virtual joystick in POSCTL: forward stick flies along the heading (east), released it holds. In the
+    # air POSCTL needs manual control first (TEMPORARILY_REJECTED without it, as PX4's mode check answers)
+    assert rig.set_mode_msg("POSCTL") == M.MAV_RESULT_TEMPORARILY_REJECTED
+    c.conn.mav.manual_control_send(1, 0, 0, 500, 0, 0)
+    rig.run(0.05)
     assert rig.set_mode_msg("POSCTL") == M.MAV_RESULT_ACCEPTED
     x0 = rig.sim.estimated_state().position[0]
     for _ in range(40):  # 2 s at 20 Hz
         c.conn.mav.manual_control_send(1, 500, 0, 500, 0, 0)
         rig.run(0.05)
     assert rig.sim.estimated_state().position[0] - x0 > 3.0 and rig.fc.mode == "POSCTL", rig.describe()
+    rig.fc.set_param("COM_RCL_EXCEPT", 4)  # the joystick stops now: no manual-control-loss failsafe in OFFBOARD
     # SET_ATTITUDE_TARGET (NED quaternion, body-rate bits ignored): hover thrust holds, a NaN one is dropped
     hover = rig.fc.get_param("MPC_THR_HOVER")
     q_level = [1.0, 0.0, 0.0, 0.0]
@@ -671,6 +692,7 @@ def test_5b_gcs_commands_joystick_and_attitude_target(rig: Rig) -> None:
         rig.run(0.05)
     assert rig.fc.mode == "OFFBOARD" and not rig.fc.landed, rig.describe()
     assert rig.ep.stats["dropped_setpoints"] == dropped + 2
+    rig.fc.set_param("COM_RCL_EXCEPT", 0)
     rig.ensure_landed_disarmed()
 
 

@@ -134,6 +134,12 @@ def yaw_ned_to_enu(yaw_ned: float) -> float:
     return wrap_pi(math.pi / 2.0 - yaw_ned)
 
 
+def yaw_mavros_body_to_enu(yaw: float) -> float:
+    """The heading PX4 flies for a mavros setpoint_raw/local yaw in FRAME_BODY_NED (8): mavros turns the yaw
+    FLU -> FRD (negates it) and PX4 takes it as an absolute NED heading, so ENU yaw y becomes pi/2 + y."""
+    return yaw_ned_to_enu(-yaw)
+
+
 # Rotation between the ENU/FLU (ROS) and NED/FRD (PX4) conventions of an attitude:
 # q_ned_frd = Q_NED_ENU * q_enu_flu * Q_FLU_FRD.
 _Q_NED_ENU: Quat = (math.sqrt(0.5), math.sqrt(0.5), 0.0, 0.0)  # 180 deg about the (1, 1, 0)/sqrt2 axis

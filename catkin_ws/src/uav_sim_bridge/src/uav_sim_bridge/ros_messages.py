@@ -146,13 +146,20 @@ def _finite(values: Sequence[float], what: str) -> None:
 
 
 def setpoint_from_raw(msg) -> Setpoint:
-    """Setpoint from mavros_msgs/PositionTarget; SetpointError on bad input."""
+    """Setpoint from mavros_msgs/PositionTarget as mavros and PX4 together take it; SetpointError on bad input.
+    mavros passes type_mask and coordinate_frame on unchanged; a FRAME_BODY_NED yaw reaches PX4 negated, as an
+    absolute NED heading (frames.yaw_mavros_body_to_enu)."""
+    from uav_common import frames
+
+    yaw = msg.yaw
+    if msg.coordinate_frame == SetpointFrame.BODY and math.isfinite(yaw):
+        yaw = frames.yaw_mavros_body_to_enu(yaw)
     return setpoint_from_position_target(
         msg.type_mask, msg.coordinate_frame,
         (msg.position.x, msg.position.y, msg.position.z),
         (msg.velocity.x, msg.velocity.y, msg.velocity.z),
         (msg.acceleration_or_force.x, msg.acceleration_or_force.y, msg.acceleration_or_force.z),
-        msg.yaw, msg.yaw_rate)
+        yaw, msg.yaw_rate)
 
 
 def setpoint_from_pose(msg) -> Setpoint:

@@ -14,7 +14,9 @@ and speaks MAVLink as PX4 SITL instance ``~instance`` + i.
 ROS parameters (private):
     ~seed (int, 0)               terrain, trees and target scenario seed
     ~scenario (str, vineyard_row) vineyard_row | scattered
-    ~rtf (float, 1.0)            real-time factor target; 0 (or >= 1000) = as fast as the CPU allows
+    ~rtf (float, 1.0)            real-time factor target; 0 (or >= 1000) = as fast as the CPU allows. PX4's link-loss
+                                 timeouts follow it (uav_sim_bridge.pacing): scaled as PX4_SIM_SPEED_FACTOR scales
+                                 them at a fixed factor, on the wall clock at 0, in sim time under ~lockstep
     ~lockstep (bool, false)      while a setpoint stream is active, hold at each frame of the ~lockstep_cameras
                                  until the controller answers it: a setpoint stamped at or after the frame and
                                  received after it was published (bounded by ~lockstep_timeout); setpoints
@@ -94,6 +96,7 @@ Services: cmd/arming, cmd/command, cmd/takeoff, cmd/land, set_mode, param/get, p
 from __future__ import annotations
 
 import math
+import os
 import threading
 import time
 from typing import Callable, Dict, List, Optional, Tuple
@@ -126,7 +129,9 @@ from uav_sim_bridge.cameras import CameraSpec, organised_point_cloud
 from uav_sim_bridge.fcu import commands, mission, modes
 from uav_sim_bridge.fcu.mission import MissionItemError
 from uav_sim_bridge.fcu.setpoints import AttitudeSetpoint, SetpointError
+from uav_sim_bridge.fcu.params import sim_speed_params
 from uav_sim_bridge.lockstep import GateCalls, LockstepGate, Outcome
+from uav_sim_bridge import pacing
 from uav_sim_bridge.mavlink import MavlinkConfig, MavlinkEndpoint
 from uav_sim_bridge.mavros_param import MavrosParamPlugin
 from uav_sim_bridge.render_worker import RenderWorkerFailed
@@ -134,13 +139,9 @@ from uav_sim_bridge.ros_clock import OwnClock
 from uav_sim_bridge.sim_core import ModelPose, SimConfig, Simulator
 
 
-MAV_RESULT_ACCEPTED = 0
-MAV_RESULT_DENIED = 2
 MAV_RESULT_UNSUPPORTED = 3
 MAV_RESULT_FAILED = 4
 FORCE_DISARM_MAGIC = 21196.0
-MAV_STATE_STANDBY = 3
-MAV_STATE_ACTIVE = 4
 ATTITUDE_PAIR_WINDOW = 0.1  # s between the stamps of an attitude (or rates) message and the thrust it goes with
 GATE_CALL_MARGIN_S = 5.0  # s (wall) a pipelined service request may wait beyond ~lockstep_timeout for a gate
 RENDER_WAIT_S = 5.0  # s (wall) the render worker may take for a frame before it counts as hung (restarted)
@@ -209,7 +210,8 @@ class SimNode:
         )
         self._check_pipeline(config)
         self.sim = Simulator(config, share_world_with=primary.sim if primary is not None else None)
-        self.lock = primary.lock if primary is not None else threading.RLock()
+        self.lock = primary.lock if primary is not None else pacing.YieldingLock()
+        self._loss_timing = self._apply_loss_timing(config)
         self.nodes: List[SimNode] = primary.nodes if primary is not None else []  # every vehicle's, primary first
         self.nodes.append(self)
         # every vehicle's static transforms: the one /tf_static broadcaster latches them all at once
@@ -230,6 +232,7 @@ class SimNode:
         self._last_landed: Optional[int] = None
         self._last_mission_seq: Optional[Tuple[int, int]] = None
         self._reached_cursor = 0
+        self._text_cursor = 0  # PX4 STATUSTEXTs published so far (fc.texts_since)
         self._pacing_reset = True
         self._frame_due = {spec.name: 0.0 for spec in config.cameras}
         self._next_clock = 0.0
@@ -286,6 +289,23 @@ class SimNode:
     def _private(self, name: str) -> str:
         """A private name of this vehicle (``~name``, ``~uav<i>/name`` with several vehicles)."""
         return f"~{self.prefix}{name}"
+
+    def _apply_loss_timing(self, config: SimConfig) -> pacing.LossTiming:
+        """PX4 at any speed (uav_sim_bridge.pacing): the loss timeouts on the wall clock at rtf 0, scaled as PX4's
+        rcS scales them by PX4_SIM_SPEED_FACTOR at a fixed factor (over ~fcu_params too, as rcS's `param set`
+        runs after PX4_PARAM_* overrides in v1.16), in simulated time under lockstep."""
+        timing = pacing.loss_timing(self.rtf, self.lockstep, os.environ.get("PX4_SIM_SPEED_FACTOR"))
+        fc = self.sim.fc
+        if timing.wall:
+            fc.set_link_clock(time.monotonic)
+        if timing.speed_factor is not None:
+            for name, value in sim_speed_params(timing.speed_factor).items():
+                ok, reason = fc.params.set(name, value, check_range=False)
+                if not ok:
+                    raise ValueError(reason)
+        rospy.loginfo(f"uav_sim_bridge: {timing.describe()}: " + ", ".join(
+            f"{n}={fc.get_param(n):g}" for n in ("COM_OF_LOSS_T", "COM_RC_LOSS_T", "COM_DL_LOSS_T", "COM_OBC_LOSS_T")))
+        return timing
 
     def _check_pipeline(self, config: SimConfig) -> None:
         """~lockstep_pipeline needs lockstep, cameras, a gated camera and one vehicle: a clear error otherwise."""
@@ -452,6 +472,10 @@ class SimNode:
 
     def _drop_setpoint(self, exc: Exception) -> None:
         self._bad_setpoints += 1
+        text = getattr(exc, "px4_text", None)
+        if text:  # what PX4 says of it (STATUSTEXT), for every refused message as PX4 does
+            with self.lock:
+                self.sim.fc.setpoint_refused(self.sim.time, text)
         rospy.logwarn_throttle(2.0, f"uav_sim_bridge: setpoint dropped ({self._bad_setpoints} so far), "
                                     f"keeping the last valid one: {exc}")
 
@@ -557,18 +581,25 @@ class SimNode:
     def _srv_arming(self, req) -> CommandBoolResponse:
         with self.lock:
             ok, reason = (self.sim.fc.arm(self.sim.time) if req.value else self.sim.fc.disarm(self.sim.time))
+            self._publish_state(self.sim.time)
         self._log_result("arm" if req.value else "disarm", ok, reason)
-        return CommandBoolResponse(success=ok, result=MAV_RESULT_ACCEPTED if ok else MAV_RESULT_DENIED)
+        return CommandBoolResponse(success=ok, result=commands.result_of(ok, reason))
 
     def _srv_set_mode(self, req) -> SetModeResponse:
-        mode = req.custom_mode.strip()
+        """mavros's set_mode: mode_sent is True once the request is sent (any mode mavros can name for PX4),
+        whatever the FCU then does; a client confirms the mode on mavros/state, as against real mavros."""
+        mode = modes.mavros_mode_string(req.custom_mode) if req.custom_mode.strip() else ""
+        if mode is None:
+            rospy.logwarn(f"uav_sim_bridge: set_mode {req.custom_mode!r}: not a PX4 mode mavros knows; nothing sent")
+            return SetModeResponse(mode_sent=False)
         with self.lock:
-            if not mode and req.base_mode:
+            if not req.custom_mode.strip():
                 ok, reason = False, f"base_mode {req.base_mode} without custom_mode is not supported"
             else:
-                ok, reason = self.sim.fc.set_mode(mode, self.sim.time)
+                ok, reason = self.sim.fc.set_mode(mode or req.custom_mode, self.sim.time)
+            self._publish_state(self.sim.time)  # PX4 announces a mode change with a HEARTBEAT at once
         self._log_result(f"set_mode {mode!r}", ok, reason)
-        return SetModeResponse(mode_sent=ok)
+        return SetModeResponse(mode_sent=True)
 
     def _takeoff_altitude(self, amsl: float) -> Optional[float]:
         """CommandTOL altitude is AMSL (as mavros/PX4); 0 or NaN means MIS_TAKEOFF_ALT."""
@@ -577,14 +608,16 @@ class SimNode:
     def _srv_takeoff(self, req) -> CommandTOLResponse:
         with self.lock:
             ok, reason = self.sim.fc.takeoff(self.sim.time, self._takeoff_altitude(req.altitude))
+            self._publish_state(self.sim.time)
         self._log_result("takeoff", ok, reason)
-        return CommandTOLResponse(success=ok, result=MAV_RESULT_ACCEPTED if ok else MAV_RESULT_DENIED)
+        return CommandTOLResponse(success=ok, result=commands.result_of(ok, reason))
 
     def _srv_land(self, req) -> CommandTOLResponse:
         with self.lock:
             ok, reason = self.sim.fc.land(self.sim.time)
+            self._publish_state(self.sim.time)
         self._log_result("land", ok, reason)
-        return CommandTOLResponse(success=ok, result=MAV_RESULT_ACCEPTED if ok else MAV_RESULT_DENIED)
+        return CommandTOLResponse(success=ok, result=commands.result_of(ok, reason))
 
     def execute_command_long(self, command: int, params: Tuple[float, ...]) -> Tuple[int, str]:
         """MAV_CMD handling shared with the MAVLink endpoint (see uav_sim_bridge.fcu.commands): (MAV_RESULT, reason)."""
@@ -594,8 +627,8 @@ class SimNode:
         params = (req.param1, req.param2, req.param3, req.param4, req.param5, req.param6, req.param7)
         with self.lock:
             result, reason = self.execute_command_long(int(req.command), params)
-        self._log_result(f"command {req.command}", result == MAV_RESULT_ACCEPTED, reason)
-        return CommandLongResponse(success=result == MAV_RESULT_ACCEPTED, result=result)
+        self._log_result(f"command {req.command}", result == commands.MAV_RESULT_ACCEPTED, reason)
+        return CommandLongResponse(success=result == commands.MAV_RESULT_ACCEPTED, result=result)
 
     def _waypoint_list(self) -> WaypointList:
         """The mission in force as mavros shows it: each item as it was uploaded (frame, params, coordinates)."""
@@ -656,23 +689,23 @@ class SimNode:
             params = commands.command_int_params(self.sim, int(req.frame), (req.param1, req.param2, req.param3,
                                                                           req.param4), req.x, req.y, req.z)
             result, reason = self.execute_command_long(int(req.command), params)
-        self._log_result(f"command_int {req.command}", result == MAV_RESULT_ACCEPTED, reason)
-        return CommandIntResponse(success=result == MAV_RESULT_ACCEPTED)
+        self._log_result(f"command_int {req.command}", result == commands.MAV_RESULT_ACCEPTED, reason)
+        return CommandIntResponse(success=result == commands.MAV_RESULT_ACCEPTED)
 
     def _srv_set_home(self, req) -> CommandHomeResponse:
         params = (1.0 if req.current_gps else 0.0, 0.0, 0.0, req.yaw, req.latitude, req.longitude, req.altitude)
         with self.lock:
             result, reason = self.execute_command_long(commands.MAV_CMD_DO_SET_HOME, params)
-        self._log_result("set home", result == MAV_RESULT_ACCEPTED, reason)
-        return CommandHomeResponse(success=result == MAV_RESULT_ACCEPTED, result=result)
+        self._log_result("set home", result == commands.MAV_RESULT_ACCEPTED, reason)
+        return CommandHomeResponse(success=result == commands.MAV_RESULT_ACCEPTED, result=result)
 
     def _srv_trigger_control(self, req) -> CommandTriggerControlResponse:
         params = (1.0 if req.trigger_enable else 0.0, 1.0 if req.sequence_reset else 0.0,
                   1.0 if req.trigger_pause else 0.0)
         with self.lock:
             result, reason = self.execute_command_long(commands.DO_TRIGGER_CONTROL, params)
-        self._log_result("trigger control", result == MAV_RESULT_ACCEPTED, reason)
-        return CommandTriggerControlResponse(success=result == MAV_RESULT_ACCEPTED, result=result)
+        self._log_result("trigger control", result == commands.MAV_RESULT_ACCEPTED, reason)
+        return CommandTriggerControlResponse(success=result == commands.MAV_RESULT_ACCEPTED, result=result)
 
     def _srv_message_interval(self, req) -> MessageIntervalResponse:
         # The ROS topics' rates are the node's (~telemetry_rate); MAVLink links honour SET_MESSAGE_INTERVAL.
@@ -747,16 +780,15 @@ class SimNode:
 
     def _publish_state(self, t: float, force: bool = False) -> None:
         fc = self.sim.fc
-        key = (fc.armed, fc.mode)
+        base, _, status = fc.heartbeat(t)  # mavros derives guided / manual_input / system_status from it
+        key = (fc.armed, fc.mode, base, status)
         if not force and key == self._last_state_key:
             return
         self._last_state_key = key
-        base = modes.base_mode(fc.mode, fc.armed)  # mavros derives guided / manual_input from it
         self.pub_state.publish(State(header=sm.header(t, ""), connected=True, armed=fc.armed,
                                      guided=bool(base & modes.MAV_MODE_FLAG_GUIDED_ENABLED),
                                      manual_input=bool(base & modes.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED),
-                                     mode=fc.mode,
-                                     system_status=MAV_STATE_ACTIVE if fc.armed else MAV_STATE_STANDBY))
+                                     mode=fc.mode, system_status=status))
 
     def _publish_telemetry(self, t: float) -> None:
         if self.pub_truth.get_num_connections():
@@ -952,12 +984,16 @@ class SimNode:
         """FCU events -> the log and statustext/recv (refusals and failsafes as warnings); triggered images ->
         camera/image_captured."""
         events = self.sim.fc.events
+        header = sm.header(self.sim.time, "")
         while events:
             text = events.popleft()
             rospy.loginfo(f"uav_sim_bridge: FCU: {text}")
             warn = any(word in text for word in ("refused", "failsafe", "rejected", "lost"))
-            self.pub_statustext.publish(StatusText(header=sm.header(self.sim.time, ""), text=text[:200],
+            self.pub_statustext.publish(StatusText(header=header, text=text[:200],
                                                    severity=StatusText.WARNING if warn else StatusText.INFO))
+        self._text_cursor, texts = self.sim.fc.texts_since(self._text_cursor)
+        for severity, text in texts:  # PX4's own STATUSTEXTs, as mavros passes them on
+            self.pub_statustext.publish(StatusText(header=header, text=text, severity=severity))
         images = self.sim.fc.camera_images
         while images:
             image = images.popleft()
@@ -1084,7 +1120,7 @@ class SimNode:
 
     def spin(self) -> None:
         """Step the simulation (every vehicle of the world) until shutdown, pacing to ~rtf; on the primary."""
-        unlimited = self.rtf == 0.0 or self.rtf >= 1000.0
+        unlimited = pacing.unlimited(self.rtf)
         wall0 = sim0 = 0.0
         rtf_wall, rtf_sim = time.monotonic(), self.sim.time
         for node in self.nodes:
@@ -1109,6 +1145,7 @@ class SimNode:
             for node in self.nodes:
                 node._after_step(t)
             now = time.monotonic()
+            slept = False
             if self._pacing_reset:
                 wall0, sim0 = now, t
                 self._pacing_reset = False
@@ -1116,6 +1153,9 @@ class SimNode:
                 ahead = (t - sim0) / self.rtf - (now - wall0)
                 if ahead > 0.002:
                     time.sleep(ahead)
+                    slept = True
+            if not slept:  # a loop that never sleeps would keep its lock from the setpoint and service threads
+                self.lock.yield_to_waiters()
             if now - rtf_wall >= 1.0:
                 self._achieved_rtf = (t - rtf_sim) / (now - rtf_wall)
                 self.pub_rtf.publish(Float64(data=self._achieved_rtf))

@@ -146,13 +146,18 @@ class MavrosVehicle:
     # --- commands -----------------------------------------------------------------------------------------
 
     def set_mode(self, mode: str, expect: bool = True, timeout: float = 20.0) -> None:
+        """mavros's set_mode answers mode_sent once the request is out; the FCU's answer is mavros/state: expect
+        True waits for the mode there, False checks that it does not come (within 1 s of wall clock)."""
         res = self.set_mode_srv(base_mode=0, custom_mode=mode)
         if expect:
-            self.case.assertTrue(res.mode_sent, f"set_mode {mode} refused; {self.describe()}")
+            self.case.assertTrue(res.mode_sent, f"set_mode {mode}: mavros sent nothing; {self.describe()}")
             self.wait_for(lambda: self.state.mode == mode, timeout, f"mode {mode}")
-        else:
-            self.case.assertFalse(res.mode_sent,
-                                  f"set_mode {mode} was accepted but should be refused; {self.describe()}")
+        elif res.mode_sent:
+            deadline = time.monotonic() + 1.0
+            while time.monotonic() < deadline:
+                self.case.assertNotEqual(self.state.mode, mode, f"set_mode {mode} was accepted but should be "
+                                                                f"refused; {self.describe()}")
+                time.sleep(0.02)
 
     def arm(self, value: bool = True, expect: bool = True, timeout: float = 20.0) -> None:
         res = self.arming_srv(value=value)

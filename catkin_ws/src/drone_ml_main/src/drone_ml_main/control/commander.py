@@ -367,8 +367,19 @@ class Commander:
         return True
 
     def _set_mode(self, mode: str) -> bool:
-        return self._call(f"set mode {mode}", self.topic("set_mode"), SetMode,
-                          SetModeRequest(base_mode=0, custom_mode=mode), "mode_sent")
+        """Ask for a mode and confirm it on mavros/state: mavros answers mode_sent as soon as the request is out,
+        whatever the FCU makes of it, so a refusal only shows as a mode that does not change (service_timeout)."""
+        if not self._call(f"set mode {mode}", self.topic("set_mode"), SetMode,
+                          SetModeRequest(base_mode=0, custom_mode=mode), "mode_sent"):
+            return False
+        deadline = time.monotonic() + self._timeout
+        while self.state.mode != mode:
+            if rospy.is_shutdown() or time.monotonic() >= deadline:
+                rospy.logerr("set mode %s: sent, but mavros/state still says %r after %.1f s (refused by the FCU)",
+                             mode, self.state.mode, self._timeout)
+                return False
+            time.sleep(0.002)
+        return True
 
     # --- arming (figure 2.18) -------------------------------------------------------------------------
 

@@ -38,10 +38,19 @@ MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES = 520
 
 
 def takeoff_altitude(sim, amsl: float) -> Optional[float]:
-    """NAV_TAKEOFF / CommandTOL altitude is AMSL (as mavros/PX4); 0 or NaN means MIS_TAKEOFF_ALT (None)."""
-    if amsl is None or not math.isfinite(amsl) or amsl == 0.0:
+    """NAV_TAKEOFF / CommandTOL altitude (AMSL, as mavros and PX4 take it) as a map z; NaN (or None) means
+    MIS_TAKEOFF_ALT above the vehicle (None). 0 is 0 m AMSL, as on PX4: below the vehicle, so no climb."""
+    if amsl is None or not math.isfinite(amsl):
         return None
     return amsl - sim.origin_geodetic[2]
+
+
+def result_of(ok: bool, reason: str) -> int:
+    """The MAV_RESULT of a flight-controller answer: refusals caused by the vehicle's state are
+    TEMPORARILY_REJECTED (as PX4's commander answers them), bad requests DENIED."""
+    if ok:
+        return MAV_RESULT_ACCEPTED
+    return MAV_RESULT_TEMPORARILY_REJECTED if getattr(reason, "temporary", False) else MAV_RESULT_DENIED
 
 
 def execute_command_long(sim, command: int, params: Sequence[float]) -> Tuple[int, str]:
@@ -83,7 +92,7 @@ def execute_command_long(sim, command: int, params: Sequence[float]) -> Tuple[in
         return MAV_RESULT_ACCEPTED, "accepted"
     else:
         return MAV_RESULT_UNSUPPORTED, f"MAV_CMD {command} is not supported by this simulator"
-    return (MAV_RESULT_ACCEPTED if ok else MAV_RESULT_DENIED), reason
+    return result_of(ok, reason), reason
 
 
 def _local(sim, lat: float, lon: float, alt_amsl: float) -> Tuple[Optional[float], Optional[float], Optional[float]]:
@@ -104,7 +113,7 @@ def _reposition(sim, p: Sequence[float]) -> Tuple[int, str]:
     ok, reason = fc.reposition(_local(sim, p[4], p[5], p[6]), yaw, t)
     if ok and math.isfinite(p[0]) and p[0] > 0.0:
         fc.set_cruise_speed(p[0], t)
-    return (MAV_RESULT_ACCEPTED if ok else MAV_RESULT_DENIED), reason
+    return result_of(ok, reason), reason
 
 
 def _set_home(sim, p: Sequence[float]) -> Tuple[bool, str]:

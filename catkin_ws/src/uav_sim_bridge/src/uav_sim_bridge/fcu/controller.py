@@ -26,23 +26,24 @@ from typing import Deque, List, Mapping, Optional, Tuple
 from uav_common.frames import Quat, Vec3, yaw_of
 from ..vehicle import IRIS, IrisParams, Rotor4, VehicleState
 from .camera_trigger import CameraImage
-from .modes import ARMABLE_MODES, MANUAL_MODES, UNSUPPORTED_PX4_MODES, FlightMode, LandedState
-from .mission import infeasible_reason
+from .modes import FlightMode, LandedState
 from .attitude_control import RateController
-from . import failsafe
+from .commander import PX4Commander
 from .flight_modes import FlightModes
 from .mission_commands import MissionCommands
 from .land_detector import LandDetector
 from .offboard import OffboardInput
 from .params import ParamSpec, ParamStore, ParamValue
-from .position_control import TAKEOFF_TRIGGER_VEL, PositionController, Targets
+from .position_control import PositionController, Targets
 from .setpoints import AttitudeSetpoint, Setpoint
 
 
-_TAKEOFF_TRIGGER_HEIGHT = 0.2  # m: a landed vehicle spools up when its target is this far above it
+OFFBOARD_TAKEOFF_FRESH = 1.0  # s: an offboard setpoint triggers a takeoff while younger than this (PX4)
+TASK_TAKEOFF_HEIGHT = 0.2  # m: outside OFFBOARD a target this far above the vehicle lifts it off (FlightTask)
+TASK_TAKEOFF_VEL = 0.3  # m/s: ... or a climb rate above this
 
 
-class FlightController(FlightModes, MissionCommands):
+class FlightController(PX4Commander, FlightModes, MissionCommands):
     """PX4-like multicopter flight controller for one Iris.
 
     Args:
@@ -68,6 +69,7 @@ class FlightController(FlightModes, MissionCommands):
         self._reached_log: Deque[Tuple[int, int]] = deque(maxlen=max_events)  # (serial, item) per item reached
         self._reached_serial = 0
         self.mission_version = 0  # counts uploads and clears: who shows the mission knows when to refresh it
+        self._init_commander()
         self._init_runtime_state()
         self._apply_params()
 
@@ -75,6 +77,7 @@ class FlightController(FlightModes, MissionCommands):
         """Boot state: disarmed, AUTO.LOITER, no stream, nothing known about the ground yet."""
         self._mode = FlightMode.AUTO_LOITER  # PX4 boots in Hold when it has a position
         self._mode_init = True
+        self._init_commander_runtime()
         self._armed = False
         self._arm_t = 0.0
         self._has_flown = False
@@ -204,67 +207,12 @@ class FlightController(FlightModes, MissionCommands):
         """Collective thrust command, N (0 while disarmed or idle)."""
         return self._thrust_sp if self._armed and self.ld.phase != "idle" else 0.0
 
-    def offboard_stream_ok(self, t: float) -> bool:
-        """PX4's offboard check: a setpoint arrived within the last COM_OF_LOSS_T (one setpoint is enough)."""
-        return self._off.fresh(t, float(self._params["COM_OF_LOSS_T"]))
-
     # ------------------------------------------------------------------ commands
 
     def _log(self, t: float, msg: str) -> None:
         self.events.append(f"[t={t:.2f}s] {msg}")
 
-    def _refuse(self, t: float, what: str, reason: str) -> Tuple[bool, str]:
-        self._log(t, f"{what} refused: {reason}")
-        return False, reason
-
-    def _enter_mode(self, mode: FlightMode, t: float, why: str = "") -> None:
-        if mode is not self._mode:
-            self._log(t, f"mode {self._mode.value} -> {mode.value}" + (f" ({why})" if why else ""))
-        self._mode = mode
-        self._mode_init = True
-        self._next_outer = -math.inf  # run the mode logic on the next update
-
-    def set_mode(self, mode_str: str, t: float) -> Tuple[bool, str]:
-        """Switch flight mode (mavros SetMode custom_mode string, case-insensitive)."""
-        if not isinstance(mode_str, str):
-            return self._refuse(t, "mode change", f"mode must be a string, got {type(mode_str).__name__}")
-        name = mode_str.strip().upper()
-        valid = ", ".join(m.value for m in FlightMode)
-        if name in UNSUPPORTED_PX4_MODES:
-            return self._refuse(t, f"mode {name}", f"mode {name} is not supported by this simulator "
-                                                   f"(supported: {valid})")
-        try:
-            mode = FlightMode(name)
-        except ValueError:
-            return self._refuse(t, "mode change", f"unknown mode {mode_str!r}; valid modes: {valid}")
-        if mode is FlightMode.OFFBOARD and not self.offboard_stream_ok(t):
-            return self._refuse(t, "mode OFFBOARD", "no offboard setpoint within COM_OF_LOSS_T "
-                                                    f"({float(self._params['COM_OF_LOSS_T']):g} s)")
-        if mode is FlightMode.AUTO_MISSION and not self._mis.items:
-            return self._refuse(t, "mode AUTO.MISSION", "no mission uploaded")
-        infeasible = infeasible_reason(self._mis.items) if mode is FlightMode.AUTO_MISSION else None
-        if infeasible:
-            return self._refuse(t, "mode AUTO.MISSION", infeasible)
-        if mode is FlightMode.AUTO_RTL and self._home is None:
-            return self._refuse(t, "mode AUTO.RTL", "no home position")
-        if mode is FlightMode.AUTO_MISSION and self._mode is not FlightMode.AUTO_MISSION:
-            self._mis.restart_if_finished()
-        self._enter_mode(mode, t, "commanded")
-        return True, f"mode {mode.value}"
-
-    def arm(self, t: float, force: bool = False) -> Tuple[bool, str]:
-        """Arm; PX4 rules unless force (the caller maps MAVLink's 21196 magic to force)."""
-        if self._armed:
-            return True, "already armed"
-        if not force:
-            if self.ld.landed is None:
-                return self._refuse(t, "arming", "no vehicle state yet")
-            if not self.ld.landed:
-                return self._refuse(t, "arming", "not landed")
-            if self._mode not in ARMABLE_MODES:
-                return self._refuse(t, "arming", f"mode {self._mode.value} is not armable")
-            if self._mode is FlightMode.OFFBOARD and not self.offboard_stream_ok(t):
-                return self._refuse(t, "arming", "no offboard setpoint stream")
+    def _do_arm(self, t: float, force: bool) -> None:
         self._armed = True
         self._arm_t = t
         self._has_flown = not self.ld.landed  # a forced in-air arming counts as flying (COM_DISARM_LAND applies)
@@ -279,16 +227,6 @@ class FlightController(FlightModes, MissionCommands):
         self._mode_init = True
         self._next_outer = -math.inf
         self._log(t, "armed" + (" (forced)" if force else ""))
-        return True, "armed"
-
-    def disarm(self, t: float, force: bool = False) -> Tuple[bool, str]:
-        """Disarm; only when landed unless force."""
-        if not self._armed:
-            return True, "already disarmed"
-        if not force and not self.ld.landed:
-            return self._refuse(t, "disarming", "not landed (use force to disarm in the air)")
-        self._do_disarm(t, "forced" if force else "commanded")
-        return True, "disarmed"
 
     def _do_disarm(self, t: float, why: str) -> None:
         self._armed = False
@@ -297,6 +235,7 @@ class FlightController(FlightModes, MissionCommands):
         self._home_user = False
         self._reset_integrators()
         self._log(t, f"disarmed ({why})")
+        self._disarmed_intent()
 
     def set_setpoint(self, setpoint: Setpoint, t: float) -> Tuple[bool, str]:
         """Accept an offboard setpoint received at time t (also feeds the stream-rate check)."""
@@ -306,6 +245,7 @@ class FlightController(FlightModes, MissionCommands):
                 self._log(t, f"setpoint rejected: {reason}")
                 self._off.last_error = reason
             return False, reason
+        self._off_link.heard(self.link_clock.now(t))
         if self._off.accept(sp, t):  # from attitude to position control: start the position loop afresh
             self._rate_sp = None
             self._reset_integrators()
@@ -320,6 +260,7 @@ class FlightController(FlightModes, MissionCommands):
         if not isinstance(setpoint, AttitudeSetpoint):
             return False, f"expected an AttitudeSetpoint, got {type(setpoint).__name__}"
         self._off.accept_attitude(setpoint, t)
+        self._off_link.heard(self.link_clock.now(t))
         self._rate_sp = setpoint.body_rates if setpoint.orientation is None else None
         return True, "ok"
 
@@ -380,7 +321,7 @@ class FlightController(FlightModes, MissionCommands):
         if not self._armed:
             self.ld.disarmed_step(t, dt, hag, still, self)
         else:
-            self.ld.armed_step(t, dt, st, hag, self._climb_requested(pz), still, self.pos.vsp_z, self._thrust_sp,
+            self.ld.armed_step(t, dt, st, hag, self._climb_requested(t, pz), still, self.pos.vsp_z, self._thrust_sp,
                                yaw, self)
             self._auto_disarm(t)
         self._control_outputs(t, dt, st, yaw)
@@ -405,43 +346,24 @@ class FlightController(FlightModes, MissionCommands):
             self.pos.yaw_sp = yaw
             self.rate.hold(st)
 
-    def _failsafes(self, t: float) -> None:
-        """PX4 commander's offboard-loss and manual-control-loss failsafes (armed vehicles)."""
-        if not self._armed:
-            return
-        p = self._params
-        if self._mode is FlightMode.OFFBOARD:
-            age = self._off.age(t)
-            if age > float(p["COM_OF_LOSS_T"]):
-                act = int(p["COM_OBL_RC_ACT"])
-                mode = failsafe.offboard_loss_mode(act, self._manual_live(t), self._home is not None)
-                self._failsafe_to(mode, t, f"failsafe: offboard setpoints lost for {age:.2f} s, COM_OBL_RC_ACT={act}")
-        elif self._mode in MANUAL_MODES and self._man_t is not None and not self._manual_live(t):
-            act = int(p["NAV_RCL_ACT"])
-            self._man_t = None  # the loss is handled once; new sticks make the link live again
-            acts, mode = failsafe.manual_loss_action(act, self._mode, self._home is not None)
-            if acts:
-                self._failsafe_to(mode, t, f"failsafe: manual control lost, NAV_RCL_ACT={act}")
-            else:
-                self._log(t, f"manual control lost, NAV_RCL_ACT={act}: sticks centred")
+    def _climb_requested(self, t: float, pz: float) -> bool:
+        """The mode asks a landed vehicle to lift off (PX4's takeoff trigger); attitude offboard: thrust.
 
-    def _failsafe_to(self, mode: Optional[FlightMode], t: float, why: str) -> None:
-        if mode is None:
-            self._do_disarm(t, why + " (terminate / disarm)")
-        else:
-            self._enter_mode(mode, t, why)
-
-    def _climb_requested(self, pz: float) -> bool:
-        """The mode asks a landed vehicle to lift off (PX4's takeoff trigger); attitude offboard: thrust."""
-        tpz = self._tg.tp[2]
-        tvz = self._tg.tv[2]
-        climb = ((tpz is not None and tpz > pz + _TAKEOFF_TRIGGER_HEIGHT)
-                 or (tpz is None and tvz is not None and tvz > TAKEOFF_TRIGGER_VEL)
-                 or (tpz is None and tvz is None and (self._tg.ta[2] or 0.0) > 0.5))
+        OFFBOARD (mc_pos_control MulticopterPositionControl.cpp): a height setpoint above the vehicle, any climb
+        rate or any upward acceleration, from a setpoint younger than 1 s. The other modes (the flight tasks'
+        _checkTakeoff): a target 0.2 m above the vehicle, or a climb rate above 0.3 m/s.
+        """
         if self._attitude_offboard():  # attitude/rate offboard: more thrust than the weight lifts off
-            climb = self._att_thrust_n() > self._vp.hover_thrust
             self.pos.vsp_z = -1.0 if self._att_thrust_n() < 0.9 * self._vp.hover_thrust else 0.0
-        return climb
+            return self._att_thrust_n() > self._vp.hover_thrust
+        tpz, tvz, taz = self._tg.tp[2], self._tg.tv[2], self._tg.ta[2]
+        if self._mode is FlightMode.OFFBOARD:
+            last = self._off.last_time
+            return (last is not None and t < last + OFFBOARD_TAKEOFF_FRESH
+                    and ((tpz is not None and tpz > pz) or (tvz is not None and tvz > 0.0)
+                         or (taz is not None and taz > 0.0)))
+        return ((tpz is not None and tpz > pz + TASK_TAKEOFF_HEIGHT)
+                or (tvz is not None and tvz > TASK_TAKEOFF_VEL))
 
     def spool_up(self, t: float, yaw: float) -> None:
         """LandDetectorHost: a landed, armed vehicle was asked to climb."""

@@ -15,9 +15,12 @@ from uav_common.frames import Vec3, wrap_pi
 from ..vehicle import GRAVITY, VehicleState
 from .camera_trigger import CameraTrigger
 from .mission import LAND_ACCEPT_RADIUS, MissionRunner
+from .profiles import land_descent_speed, rtl_return_altitude
+from .commander import SEVERITY_CRITICAL, SEVERITY_INFO
 from .modes import MANUAL_MODES, FlightMode
 
 TAKEOFF_DONE_TOL = 0.2  # m: AUTO.TAKEOFF hands over to AUTO.LOITER within this of the altitude
+MAX_TAKEOFF_Z = 10000.0  # m: a NAV_TAKEOFF altitude further from the origin is a unit bug, not a target
 
 
 class FlightModes:
@@ -28,37 +31,35 @@ class FlightModes:
         self._hold_pos: Vec3 = (0.0, 0.0, 0.0)
         self._hold_yaw = 0.0
         self._loiter_override: Optional[Vec3] = None
-        self._tko_alt: Optional[float] = None
+        self._tko_z: Optional[float] = None  # NAV_TAKEOFF's target (map z, m); None = MIS_TAKEOFF_ALT above here
         self._tko_target: Vec3 = (0.0, 0.0, 0.0)
+        self._tko_said: Tuple[str, float] = ("", math.nan)  # the last takeoff STATUSTEXT and its target
         self._rtl_phase = "done"
         self._rtl_alt = 0.0
+        self._rtl_hold_until = math.inf
         self._mis = MissionRunner()
         self.camera = CameraTrigger()
         self._cruise_override: Optional[float] = None  # m/s, DO_CHANGE_SPEED as a command
         self._loiter_yaw: Optional[float] = None  # DO_REPOSITION heading
-        # Manual control (MANUAL_CONTROL, a GCS virtual joystick): sticks and when they last arrived.
+        # Manual control (MANUAL_CONTROL, a GCS virtual joystick): the last sticks (when they arrived: _man_link).
         self._man: Tuple[float, float, float, float] = (0.0, 0.0, 0.5, 0.0)
-        self._man_t: Optional[float] = None
 
 
-    def takeoff(self, t: float, altitude: Optional[float] = None) -> Tuple[bool, str]:
-        """NAV_TAKEOFF: AUTO.TAKEOFF to `altitude` m above the ground (default MIS_TAKEOFF_ALT); arms if landed."""
-        alt = float(self._params["MIS_TAKEOFF_ALT"]) if altitude is None else altitude
-        valid = (not isinstance(alt, bool) and isinstance(alt, numbers.Real) and math.isfinite(alt)
-                 and 0.5 <= alt <= 1000.0)
-        if not valid:
-            return self._refuse(t, "takeoff", f"takeoff altitude must be within [0.5, 1000] m, got {altitude!r}")
+    def takeoff(self, t: float, target_z: Optional[float] = None) -> Tuple[bool, str]:
+        """NAV_TAKEOFF: a change to AUTO.TAKEOFF only (arming is separate, as in PX4's commander). The target is
+        ``target_z`` (map z, m: NAV_TAKEOFF's AMSL altitude in the local frame), None = MIS_TAKEOFF_ALT above the
+        vehicle; a target below the vehicle is raised to where it is (navigator takeoff.cpp)."""
+        if target_z is not None and not (isinstance(target_z, numbers.Real) and not isinstance(target_z, bool)
+                                         and math.isfinite(target_z) and abs(target_z) <= MAX_TAKEOFF_Z):
+            return self._refuse(t, "takeoff", f"takeoff altitude must be a finite number within "
+                                              f"{MAX_TAKEOFF_Z:g} m of the origin, got {target_z!r}")
         if self.ld.landed is None:
-            return self._refuse(t, "takeoff", "no vehicle state yet")
-        if not self._armed and not self.ld.landed:
-            return self._refuse(t, "takeoff", "not landed")
-        self._tko_alt = float(alt)
-        self._enter_mode(FlightMode.AUTO_TAKEOFF, t, f"takeoff to {alt:.1f} m")
-        if not self._armed:
-            ok, reason = self.arm(t)
-            if not ok:
-                return False, reason
-        return True, f"taking off to {alt:.1f} m"
+            return self._refuse(t, "takeoff", "no vehicle state yet", temporary=True)
+        ok, reason = self.set_mode(FlightMode.AUTO_TAKEOFF.value, t)
+        if not ok:
+            return False, reason
+        self._tko_z = None if target_z is None else float(target_z)
+        return True, "taking off"
 
     def land(self, t: float) -> Tuple[bool, str]:
         """NAV_LAND: AUTO.LAND at the current position."""
@@ -88,7 +89,7 @@ class FlightModes:
             return False, f"manual control must be finite numbers, got {vals}"
         clip = lambda v, lo, hi: lo if v < lo else (hi if v > hi else float(v))  # noqa: E731
         self._man = (clip(x, -1.0, 1.0), clip(y, -1.0, 1.0), clip(z, 0.0, 1.0), clip(r, -1.0, 1.0))
-        self._man_t = t
+        self._man_link.heard(self.link_clock.now(t))
         return True, "ok"
 
     def set_cruise_speed(self, speed: Optional[float], t: float) -> Tuple[bool, str]:
@@ -122,16 +123,11 @@ class FlightModes:
         self._enter_mode(FlightMode.AUTO_LOITER, t, "reposition to ({:.1f}, {:.1f}, {:.1f})".format(*goal))
         return True, "repositioning"
 
-    def _manual_live(self, t: float) -> bool:
-        """A MANUAL_CONTROL stream is there (the last message within COM_RC_LOSS_T)."""
-        return self._man_t is not None and t - self._man_t <= float(self._params["COM_RC_LOSS_T"])
-
     def _init_mode(self, t: float, st: VehicleState, yaw: float) -> None:
         """Capture the references a mode holds from the moment it is entered (or the vehicle armed)."""
         m = self._mode
         px, py, pz = st.position
         p = self._params
-        rest = self._vp.rest_height
         self._hold_pos = (px, py, pz)
         self._hold_yaw = yaw
         self.pos.yaw_sp = yaw
@@ -142,20 +138,35 @@ class FlightModes:
                 self._hold_yaw = self._loiter_yaw
             self._loiter_override = self._loiter_yaw = None
         elif m is FlightMode.AUTO_TAKEOFF:
-            alt = float(p["MIS_TAKEOFF_ALT"]) if self._tko_alt is None else self._tko_alt
-            if self.ld.landed or self._home is None:
-                tz = pz - rest + alt  # the vehicle stands on the ground it takes off from
-            else:
-                tz = max(self._home[2] - rest + alt, pz)
-            self._tko_target = (px, py, tz)
-            if self._armed:
-                self._tko_alt = None  # a takeoff() altitude applies to this takeoff only
+            self._tko_target = (px, py, self._takeoff_z(t, pz))
         elif m is FlightMode.AUTO_RTL:
             home = self._home if self._home is not None else (px, py, pz)
-            self._rtl_alt = max(pz, home[2] + float(p["RTL_RETURN_ALT"]))
+            self._rtl_alt = rtl_return_altitude(math.hypot(home[0] - px, home[1] - py), home[2], pz, p)
             self._rtl_phase = "done" if self.ld.landed else "climb"
+            self._rtl_hold_until = math.inf
+            if not self.ld.landed:
+                self._px4_text(t, SEVERITY_INFO, f"RTL: start return at {int(round(self._rtl_alt))} m "
+                                                 f"({int(round(self._rtl_alt - home[2]))} m above destination)\t")
         elif m is FlightMode.AUTO_MISSION:
             self._mis.engage(t, st.position, self)
+
+    def _takeoff_z(self, t: float, pz: float) -> float:
+        """AUTO.TAKEOFF's target height (map z) from where the vehicle is, as PX4's navigator sets it: the
+        commanded altitude, MIS_TAKEOFF_ALT above the vehicle without one, never below the vehicle."""
+        if self._tko_z is None:
+            alt = float(self._params["MIS_TAKEOFF_ALT"])
+            z, severity, text = pz + alt, SEVERITY_INFO, f"Using default takeoff altitude: {alt:.1f} m\t"
+        elif self._tko_z < pz:
+            z, severity, text = pz, SEVERITY_CRITICAL, "Already higher than takeoff altitude\t"
+        else:
+            z, severity, text = self._tko_z, None, ""
+        if self._armed:
+            self._tko_z = None  # a NAV_TAKEOFF altitude applies to this takeoff only
+        key = (text, round(z, 1))
+        if text and key != self._tko_said:
+            self._px4_text(t, severity, text)
+        self._tko_said = key
+        return z
 
     def _mode_targets(self, t: float, dt: float, st: VehicleState, yaw: float) -> None:
         """Targets and limits of the position controller for the current mode."""
@@ -192,7 +203,7 @@ class FlightModes:
             self._manual_targets(st, yaw)
         elif m is FlightMode.AUTO_LAND:
             self._tg.tp = (hold[0], hold[1], None)
-            self._tg.tv = (0.0, 0.0, -float(p["MPC_LAND_SPEED"]))
+            self._tg.tv = (0.0, 0.0, -self.land_speed(pz))
         elif m is FlightMode.AUTO_TAKEOFF:
             tgt = self._tko_target
             self._tg.tp = tgt
@@ -215,7 +226,7 @@ class FlightModes:
         """
         p = self._params
         px, py, pz = st.position
-        x, y, z, r = self._man if self._man_t is not None else (0.0, 0.0, 0.5, 0.0)
+        x, y, z, r = self._man if self.manual_control_ok(self._t_prev or 0.0) else (0.0, 0.0, 0.5, 0.0)
         dz = float(p["MPC_HOLD_DZ"])
         fwd, right, climb, yaw_in = (v if abs(v) > dz else 0.0 for v in (x, y, (z - 0.5) * 2.0, r))
         hx, hy, hz = self._hold_pos
@@ -245,6 +256,8 @@ class FlightModes:
         self._tg.lim_yawrate = math.radians(float(p["MPC_MAN_Y_MAX"]))
 
     def _rtl_targets(self, t: float, st: VehicleState) -> None:
+        """RTL (navigator rtl_direct.cpp): climb to the return altitude, fly home, then land; with RTL_LAND_DELAY
+        set, first descend to RTL_DESCEND_ALT above home and wait that long (< 0: for ever)."""
         p = self._params
         px, py, pz = st.position
         home = self._home if self._home is not None else self._hold_pos
@@ -257,13 +270,34 @@ class FlightModes:
         if phase == "return":
             self._tg.tp = (home[0], home[1], self._rtl_alt)
             if math.hypot(home[0] - px, home[1] - py) < LAND_ACCEPT_RADIUS:
+                delay = float(p["RTL_LAND_DELAY"])
+                phase = self._rtl_phase = "descend" if delay != 0.0 else "land"
+                if phase == "land":
+                    self._px4_text(t, SEVERITY_INFO, "RTL: land at destination\t")
+        if phase == "descend":
+            loiter_z = min(home[2] + float(p["RTL_DESCEND_ALT"]), self._rtl_alt)
+            self._tg.tp = (home[0], home[1], loiter_z)
+            if abs(pz - loiter_z) < float(p["NAV_MC_ALT_RAD"]):
+                delay = float(p["RTL_LAND_DELAY"])
+                phase = self._rtl_phase = "hold"
+                self._rtl_hold_until = t + delay if delay > 0.0 else math.inf
+                if delay < 0.0:
+                    self._px4_text(t, SEVERITY_INFO, "RTL: completed, loitering\t")
+        if phase == "hold":
+            self._tg.tp = (home[0], home[1], min(home[2] + float(p["RTL_DESCEND_ALT"]), self._rtl_alt))
+            if t >= self._rtl_hold_until:
                 phase = self._rtl_phase = "land"
-                self._log(t, "RTL: landing at home")
+                self._px4_text(t, SEVERITY_INFO, "RTL: land at destination\t")
         if phase == "land":
             self._tg.tp = (home[0], home[1], None)
-            self._tg.tv = (0.0, 0.0, -float(p["MPC_LAND_SPEED"]))
+            self._tg.tv = (0.0, 0.0, -self.land_speed(pz))
         elif phase == "done":
             self._tg.tp = (px, py, pz) if self.ld.landed else self._hold_pos
+
+    def land_speed(self, z: float) -> float:
+        """MissionHost: PX4's descent rate (m/s) of a landing at map height z (:mod:`.profiles`)."""
+        home_z = self._home[2] if self._home is not None else 0.0
+        return land_descent_speed(z - home_z, self._params)
 
     # Attitude / rate offboard: the setpoint goes to the attitude and rate loops as it is.
 

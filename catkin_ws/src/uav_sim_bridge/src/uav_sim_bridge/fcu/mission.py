@@ -275,6 +275,7 @@ class MissionHost(Protocol):
     def mission_rtl(self, t: float, why: str) -> None: ...
     def mission_set_home(self, position: Vec3, t: float) -> None: ...
     def camera_command(self, command: int, params: Sequence[float], t: float) -> str: ...
+    def land_speed(self, z: float) -> float: ...
 
 
 @dataclass
@@ -449,7 +450,7 @@ class MissionRunner:
                 m.advance(t, st.position, host)
         elif phase == "land":
             tg.tp = (tgt[0], tgt[1], None)
-            tg.tv = (0.0, 0.0, -float(p["MPC_LAND_SPEED"]))
+            tg.tv = (0.0, 0.0, -host.land_speed(pz))
         else:  # done (or not started): hold the last target
             tg.tp = tgt if not landed else (px, py, pz)
 

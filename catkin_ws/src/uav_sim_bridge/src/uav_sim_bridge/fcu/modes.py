@@ -14,6 +14,7 @@ MAV_MODE_FLAG_STABILIZE_ENABLED = 16
 MAV_MODE_FLAG_AUTO_ENABLED = 4
 MAV_MODE_FLAG_MANUAL_INPUT_ENABLED = 64
 MAV_MODE_FLAG_SAFETY_ARMED = 128
+MAV_STATE_UNINIT, MAV_STATE_STANDBY, MAV_STATE_ACTIVE, MAV_STATE_CRITICAL = 0, 3, 4, 5
 _MANUAL_INPUT_MODES = frozenset({"MANUAL", "ALTCTL", "POSCTL", "ACRO", "STABILIZED", "RATTITUDE"})
 
 # PX4 main modes
@@ -50,20 +51,30 @@ _MODE_TO_PAIR: Dict[str, Tuple[int, int]] = {
 _PAIR_TO_MODE: Dict[Tuple[int, int], str] = {v: k for k, v in _MODE_TO_PAIR.items()}
 
 
-def base_mode(mode: str, armed: bool) -> int:
-    """HEARTBEAT.base_mode as PX4's heartbeat stream builds it from the control mode: custom mode always, armed,
-    manual input for the manual modes, stabilize for everything but ACRO/MANUAL, auto + guided (+ stabilize) for
-    the AUTO modes only; OFFBOARD is neither auto nor guided. mavros's State.guided / manual_input read it."""
+def base_mode(mode: str, armed: bool, attitude_controlled: bool = True) -> int:
+    """HEARTBEAT.base_mode as PX4 v1.16 builds it from the control mode (streams/HEARTBEAT.hpp with
+    ModeUtil/control_mode.cpp): custom mode always, armed, manual input for the stick modes, stabilize where the
+    attitude is controlled, auto + guided + stabilize for the AUTO modes only. OFFBOARD is neither auto nor guided;
+    it is stabilized unless it only has body-rate setpoints or none yet (``attitude_controlled`` False).
+    mavros's State.guided / manual_input read these bits."""
     flags = MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
     if armed:
         flags |= MAV_MODE_FLAG_SAFETY_ARMED
     if mode in _MANUAL_INPUT_MODES:
         flags |= MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
-    if mode not in ("MANUAL", "ACRO"):
+    if mode not in ("ACRO", "OFFBOARD") or (mode == "OFFBOARD" and attitude_controlled):
         flags |= MAV_MODE_FLAG_STABILIZE_ENABLED
     if mode.startswith("AUTO"):
         flags |= MAV_MODE_FLAG_AUTO_ENABLED | MAV_MODE_FLAG_GUIDED_ENABLED
     return flags
+
+
+def system_status(armed: bool, failsafe: bool, preflight_ok: bool) -> int:
+    """HEARTBEAT.system_status as PX4 v1.16 sends it (streams/HEARTBEAT.hpp): armed, CRITICAL in a failsafe and
+    ACTIVE otherwise; disarmed, STANDBY when arming would pass its checks and UNINIT when not."""
+    if armed:
+        return MAV_STATE_CRITICAL if failsafe else MAV_STATE_ACTIVE
+    return MAV_STATE_STANDBY if preflight_ok else MAV_STATE_UNINIT
 
 
 def mode_to_custom(mode: str) -> int:
@@ -100,15 +111,35 @@ class FlightMode(str, Enum):
     ALTCTL = "ALTCTL"
 
 
+MAVROS_ONLY_MODES = ("RATTITUDE", "AUTO.RTGS", "AUTO.FOLLOW_TARGET", "AUTO.PRECLAND")  # mavros's names, no pair here
 # PX4 modes mavros knows but this simulator does not fly (no RC attitude modes).
 UNSUPPORTED_PX4_MODES: Tuple[str, ...] = (
     "MANUAL", "ACRO", "STABILIZED", "RATTITUDE", "AUTO.RTGS", "AUTO.READY",
     "AUTO.FOLLOW_TARGET", "AUTO.PRECLAND",
 )
 
-ARMABLE_MODES = frozenset({FlightMode.OFFBOARD, FlightMode.POSCTL, FlightMode.ALTCTL, FlightMode.AUTO_LOITER,
-                           FlightMode.AUTO_TAKEOFF, FlightMode.AUTO_MISSION})
-MANUAL_MODES = frozenset({FlightMode.POSCTL, FlightMode.ALTCTL})
+def mavros_mode_string(custom_mode: str) -> Optional[str]:
+    """What mavros's set_mode sends for a custom_mode string (its cmode_from_str for PX4): a PX4 mode name
+    (case-insensitive) as that name, a number as the mode it encodes ("" if it encodes none we know); None when
+    mavros can parse neither and sends nothing (mode_sent false)."""
+    name = custom_mode.strip().upper()
+    if name in _MODE_TO_PAIR or name in MAVROS_ONLY_MODES:
+        return name
+    try:
+        value = int(name, 0)
+    except ValueError:
+        return None
+    return custom_to_mode(value) or ""
+
+
+# Modes that never allow arming (mode_requirements.cpp prevent_arming); after disarming PX4 goes back to the last
+# mode that allows it.
+PREVENTS_ARMING = frozenset({FlightMode.AUTO_RTL, FlightMode.AUTO_LAND})
+MANUAL_MODES = frozenset({FlightMode.POSCTL, FlightMode.ALTCTL})  # need manual control to arm or to switch to
+# PX4's mode names in its messages ("Switching to Offboard is currently not available"; mode_util nav_state_names)
+PX4_MODE_NAMES = {FlightMode.OFFBOARD: "Offboard", FlightMode.AUTO_LOITER: "Hold", FlightMode.AUTO_RTL: "Return",
+                  FlightMode.AUTO_LAND: "Land", FlightMode.AUTO_TAKEOFF: "Takeoff", FlightMode.AUTO_MISSION: "Mission",
+                  FlightMode.POSCTL: "Position", FlightMode.ALTCTL: "Altitude"}
 
 
 class LandedState(IntEnum):

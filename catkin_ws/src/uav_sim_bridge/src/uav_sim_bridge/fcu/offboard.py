@@ -1,8 +1,8 @@
 """The offboard input as PX4 keeps it: the newest setpoint of either kind, when it came, and its resolved targets.
 
 PX4's offboard check asks only for a setpoint within COM_OF_LOSS_T; a position/velocity/acceleration setpoint is
-resolved into map-frame targets once, when it arrives (offset and body frames use the pose at that moment), an
-attitude setpoint goes to the attitude and rate loops as it is. Frames: map ENU, base_link FLU.
+resolved into map-frame targets once, when it arrives (a BODY_NED one with the pose at that moment), an attitude
+setpoint goes to the attitude and rate loops as it is. Frames: map ENU, base_link FLU.
 """
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import math
 from collections import deque
 from typing import Deque, Optional, Tuple
 
-from uav_common.frames import yaw_of
+from uav_common.frames import rotate, yaw_of
 from ..vehicle import VehicleState
 from .setpoints import AttitudeSetpoint, OptVec3, Setpoint, SetpointError, SetpointFrame, validate_setpoint
 
@@ -70,34 +70,21 @@ class OffboardInput:
         self.pending = False
         px, py, pz = st.position
         yaw = yaw_of(st.orientation)
-        frame = sp.frame
-        body = frame is SetpointFrame.BODY or frame is SetpointFrame.BODY_OFFSET
-        offset = frame is not SetpointFrame.LOCAL
+        body = sp.frame is SetpointFrame.BODY
         c = math.cos(yaw)
         s = math.sin(yaw)
 
-        def horizontal(x: Optional[float], y: Optional[float]) -> Tuple[Optional[float], Optional[float]]:
-            if x is None or y is None:
-                return None, None
-            return (c * x - s * y, s * x + c * y) if body else (x, y)
+        def level(v: OptVec3) -> OptVec3:
+            """A body velocity turned by the heading only (PX4 rotates BODY_NED velocities by the yaw)."""
+            if not body or v[0] is None or v[1] is None:
+                return v
+            return (c * v[0] - s * v[1], s * v[0] + c * v[1], v[2])
 
-        tpx = tpy = tpz = None
-        if sp.position is not None:
-            x, y, z = sp.position
-            tpx, tpy = horizontal(x, y)
-            if tpx is not None and offset:
-                tpx += px
-                tpy += py
-            if z is not None:
-                tpz = z + pz if offset else z
-        tvx = tvy = tvz = None
-        if sp.velocity is not None:
-            tvx, tvy = horizontal(sp.velocity[0], sp.velocity[1])
-            tvz = sp.velocity[2]
+        tpx, tpy, tpz = sp.position if sp.position is not None else (None, None, None)
+        tvx, tvy, tvz = level(sp.velocity) if sp.velocity is not None else (None, None, None)
         tax = tay = taz = None
-        if sp.acceleration is not None:
-            tax, tay = horizontal(sp.acceleration[0], sp.acceleration[1])
-            taz = sp.acceleration[2]
+        if sp.acceleration is not None:  # PX4 turns a BODY_NED acceleration by the full attitude
+            tax, tay, taz = rotate(st.orientation, sp.acceleration) if body else sp.acceleration
 
         # Axes the setpoint leaves free hold their position (the previous target, else the current one).
         prev = self.tp if self.valid else (None, None, None)

@@ -5,9 +5,10 @@ reference: name, type, default, min, max, unit). Every name in it can be read an
 PX4's type (INT32 / FLOAT) and range; an unknown name is refused, as PX4 refuses it.
 
 HONOURED lists the parameters the simulated FCU reads, with what it does with them; everything else is stored and
-reported but changes nothing (a ground station still sees the value it set). SIM_DEFAULTS are the few defaults
-this airframe sets differently from PX4's generic ones, the way a PX4 airframe file does (e.g. 10016 gazebo iris
-sets MAV_TYPE and SYS_AUTOSTART).
+reported but changes nothing (a ground station still sees the value it set). The defaults are what a fresh PX4
+SITL gazebo-classic Iris boots with: ``config/px4_sitl_defaults.json`` (tools/gen_px4_sitl_defaults.py, from
+rcS, rc.mc_defaults, airframe 10015 and px4-rc.simulator / mavlinksim, with the line of each) over the catalogue's.
+:func:`sim_speed_params` is rcS's PX4_SIM_SPEED_FACTOR block.
 
 No ROS in here; the store is used under the simulator's lock.
 """
@@ -27,16 +28,34 @@ ParamValue = Union[int, float]
 ParamListener = Callable[[str, ParamValue], None]
 
 CATALOGUE_FILE = "px4_parameters.json"
+SITL_DEFAULTS_FILE = "px4_sitl_defaults.json"
 
 # What the simulator does with a parameter it honours (units as PX4's).
 HONOURED: Dict[str, str] = {
     "MIS_TAKEOFF_ALT": "AUTO.TAKEOFF / NAV_TAKEOFF altitude above the ground",
-    "COM_OF_LOSS_T": "OFFBOARD needs a setpoint within this time; older -> offboard-loss failsafe",
-    "COM_OBL_RC_ACT": "offboard-loss action: 0/1/2 fall back to Hold without manual input (as PX4 without RC), "
-                      "3 RTL, 4 Land, 5 Hold, 6 Terminate and 7 Disarm cut the motors",
-    "COM_RC_LOSS_T": "MANUAL_CONTROL older than this in POSCTL/ALTCTL is a manual-control loss",
-    "NAV_RCL_ACT": "manual-control-loss action: 1 Hold, 2 RTL, 3 Land, 5/6 disarm (0 keeps the sticks centred)",
-    "RTL_RETURN_ALT": "AUTO.RTL return altitude above home",
+    "COM_OF_LOSS_T": "OFFBOARD needs a setpoint within this time; older -> offboard-loss failsafe "
+                     "(simulated time; wall clock at rtf 0 without lockstep)",
+    "COM_OBL_RC_ACT": "offboard-loss action: 0 Position, 1 Altitude, 2 Stabilized (flown as Hold), 3 RTL, 4 Land, "
+                      "5 Hold, 6 Terminate and 7 Disarm cut the motors; OFFBOARD returns when setpoints resume",
+    "COM_RC_LOSS_T": "MANUAL_CONTROL older than this is a manual-control loss",
+    "COM_RC_IN_MODE": "manual control source: 0 RC only (a MAVLink joystick does not count), 1 joystick, 2 either, "
+                      "3 the first seen, 4 none (the manual-control-loss check is off)",
+    "NAV_RCL_ACT": "manual-control-loss action in every mode but COM_RCL_EXCEPT's: 1 Hold, 2 RTL, 3 Land, "
+                   "5 Terminate, 6 Disarm; RTL / Land after COM_FAIL_ACT_T in Hold",
+    "COM_RCL_EXCEPT": "modes in which manual-control loss is ignored: bit 0 Mission, 1 Hold (and Takeoff), 2 Offboard",
+    "NAV_DLL_ACT": "GCS-loss action (1 Hold, 2 RTL, 3 Land, 5 Terminate, 6 Disarm); set, arming needs a GCS",
+    "COM_DL_LOSS_T": "a GCS (MAVLink HEARTBEAT of MAV_TYPE_GCS) silent 2.5 s + this long is lost",
+    "COM_DLL_EXCEPT": "modes in which GCS loss is ignored: bit 0 Mission, 1 Hold (and Takeoff), 2 Offboard",
+    "COM_FAIL_ACT_T": "link-loss RTL / Land hold this long first (a mode change takes over)",
+    "RTL_RETURN_ALT": "AUTO.RTL return altitude above home (lower near home, see RTL_CONE_ANG)",
+    "RTL_CONE_ANG": "half angle of the cone above home inside which RTL returns lower (within RTL_MIN_DIST)",
+    "RTL_MIN_DIST": "horizontal distance from home within which the RTL cone applies",
+    "RTL_LAND_DELAY": "RTL: 0 lands at once over home; otherwise descend to RTL_DESCEND_ALT and wait this long "
+                      "(< 0: for ever) before landing",
+    "RTL_DESCEND_ALT": "RTL: the height above home it waits at when RTL_LAND_DELAY is set",
+    "MPC_LAND_ALT1": "landing: MPC_Z_VEL_MAX_DN above this height above home",
+    "MPC_LAND_ALT2": "landing: MPC_LAND_SPEED below this height above home (linear between ALT2 and ALT1)",
+    "MPC_Z_V_AUTO_DN": "descent-rate limit of the AUTO modes (caps the landing profile)",
     "COM_DISARM_LAND": "auto-disarm delay after landing",
     "COM_DISARM_PRFLT": "auto-disarm if armed without taking off",
     "MPC_XY_VEL_MAX": "horizontal speed limit (OFFBOARD, POSCTL)",
@@ -48,7 +67,7 @@ HONOURED: Dict[str, str] = {
     "MPC_MAN_TILT_MAX": "ALTCTL full-stick tilt",
     "MPC_MAN_Y_MAX": "POSCTL/ALTCTL full-stick yaw rate",
     "MPC_HOLD_DZ": "stick deadzone of POSCTL/ALTCTL",
-    "MPC_LAND_SPEED": "landing descent rate",
+    "MPC_LAND_SPEED": "landing descent rate below MPC_LAND_ALT2",
     "MPC_TKO_SPEED": "takeoff climb rate",
     "MPC_TKO_RAMP_T": "smooth-takeoff ramp time",
     "MPC_THR_HOVER": "attitude/thrust offboard: this normalised thrust balances the weight",
@@ -71,17 +90,24 @@ HONOURED: Dict[str, str] = {
     "MC_YAWRATE_MAX": "yaw rate limit in OFFBOARD",
     "MPC_YAWRAUTO_MAX": "yaw rate limit in AUTO modes",
     "MAV_TYPE": "read-only: MAVLink vehicle type in HEARTBEAT (2 = quadrotor)",
-    "SYS_AUTOSTART": "read-only: airframe (10016 = Gazebo Iris)",
-}
-
-# Defaults this airframe sets differently from PX4's generic ones (like an airframe file).
-SIM_DEFAULTS: Dict[str, ParamValue] = {
-    "MAV_TYPE": 2,  # quadrotor (PX4's generic default is 0; the airframe sets it)
-    "SYS_AUTOSTART": 10016,  # Gazebo Iris
-    "NAV_ACC_RAD": 2.0,  # PX4's 10 m suits fixed wing; 2 m suits the small thesis fields
-    "RTL_RETURN_ALT": 5.0,  # PX4's 60 m is for open country; the thesis fields have 10 m trees at most
+    "SYS_AUTOSTART": "read-only: airframe (10015 = gazebo-classic Iris)",
 }
 READ_ONLY = frozenset({"MAV_TYPE", "SYS_AUTOSTART"})
+# rcS: with PX4_SIM_SPEED_FACTOR set, these are `param set` to the factor times a constant (not the current value)
+SPEED_SCALED: Dict[str, float] = {"COM_DL_LOSS_T": 10.0, "COM_RC_LOSS_T": 1.0, "COM_OF_LOSS_T": 1.0,
+                                  "COM_OBC_LOSS_T": 5.0}
+
+
+def sim_speed_params(factor: float) -> Dict[str, ParamValue]:
+    """The loss timeouts PX4's SITL rcS sets when PX4_SIM_SPEED_FACTOR is ``factor`` (ROMFS/px4fmu_common/
+    init.d-posix/rcS, the PX4_SIM_SPEED_FACTOR block): factor x 10 s, x 1 s, x 1 s and x 5 s, so that a client
+    paced on the wall clock keeps its link at that speed-up. COM_DL_LOSS_T is an INT32: `param set` cuts the
+    fraction. A value beyond a parameter's range is set all the same, as `param set` does."""
+    if not (math.isfinite(factor) and factor > 0.0):
+        raise ValueError(f"speed factor must be a positive number, got {factor!r}")
+    out: Dict[str, ParamValue] = {name: factor * k for name, k in SPEED_SCALED.items()}
+    out["COM_DL_LOSS_T"] = int(out["COM_DL_LOSS_T"])
+    return out
 
 
 @dataclass(frozen=True)
@@ -118,11 +144,12 @@ def catalogue() -> Tuple[ParamSpec, ...]:
         rows = json.loads(path.read_text())["params"]
     except (OSError, ValueError, KeyError) as exc:
         raise RuntimeError(f"PX4 parameter catalogue {path} unreadable: {exc}") from exc
+    sitl = sitl_defaults()
     specs = []
     for row in rows:
         name = row["name"]
         is_int = row["type"] == "INT32"
-        default = SIM_DEFAULTS.get(name, row["default"])
+        default = sitl[name][0] if name in sitl else row["default"]
         lo = -math.inf if row["min"] is None else float(row["min"])
         hi = math.inf if row["max"] is None else float(row["max"])
         specs.append(ParamSpec(name, is_int, int(default) if is_int else float(default), lo, hi, row["description"],
@@ -131,6 +158,17 @@ def catalogue() -> Tuple[ParamSpec, ...]:
     if missing:
         raise RuntimeError(f"{path} lacks parameters the simulator honours: {', '.join(missing)}")
     return tuple(sorted(specs, key=lambda s: s.name))
+
+
+@lru_cache(maxsize=1)
+def sitl_defaults() -> Mapping[str, Tuple[ParamValue, str]]:
+    """name -> (the value a fresh PX4 SITL gazebo-classic Iris boots with, the startup-file line that sets it)."""
+    path = _catalogue_path().with_name(SITL_DEFAULTS_FILE)
+    try:
+        rows = json.loads(path.read_text())["params"]
+    except (OSError, ValueError, KeyError) as exc:
+        raise RuntimeError(f"PX4 SITL defaults {path} unreadable: {exc}") from exc
+    return MappingProxyType({r["name"]: (r["value"], r["source"]) for r in rows})
 
 
 def check_value(spec: ParamSpec, value) -> Tuple[Optional[ParamValue], str]:
@@ -201,11 +239,14 @@ class ParamStore:
             raise KeyError(f"unknown parameter {name!r}")
         return self._values[name]
 
-    def set(self, name: str, value) -> Tuple[bool, str]:
-        """Set after PX4's type and range checks; returns (ok, reason). Never raises on bad input."""
+    def set(self, name: str, value, check_range: bool = True) -> Tuple[bool, str]:
+        """Set after PX4's type and range checks; returns (ok, reason). Never raises on bad input.
+        ``check_range`` False: as a startup script's `param set`, which stores a value beyond the range."""
         spec = self._specs.get(name) if isinstance(name, str) else None
         if spec is None:
             return False, f"unknown parameter {name!r}"
+        if not check_range:
+            spec = ParamSpec(spec.name, spec.is_int, spec.default, -math.inf, math.inf, spec.description)
         checked, reason = check_value(spec, value)
         if checked is None:
             return False, reason

@@ -23,22 +23,29 @@ OptVec3 = Tuple[Optional[float], Optional[float], Optional[float]]
 
 
 class SetpointFrame(IntEnum):
-    """mavros_msgs/PositionTarget coordinate frames (mavros presents them in ENU / FLU).
+    """The coordinate frames PX4 v1.16 takes in SET_POSITION_TARGET_LOCAL_NED (mavros presents them in ENU / FLU).
 
-    LOCAL: absolute map ENU. LOCAL_OFFSET: position is an offset from the current position, map axes.
-    BODY / BODY_OFFSET: the thesis's yaw-rotated frame (level, FLU axes turning with the heading); a
-    position is an offset from the current position in that frame, velocities and accelerations are
-    rotated by the heading. Like PX4, the frame is resolved once, when the setpoint is received.
+    LOCAL (MAV_FRAME_LOCAL_NED): absolute map ENU. BODY (MAV_FRAME_BODY_NED): the thesis's yaw-rotated frame; PX4
+    rotates a velocity by the heading (level, FLU axes turning with it) and an acceleration by the full attitude,
+    and drops a position. As in PX4 the frame is resolved once, when the setpoint is received. The offset frames
+    (LOCAL_OFFSET_NED 7, BODY_OFFSET_NED 9) and the others are refused, as PX4 refuses them.
     """
 
     LOCAL = 1
-    LOCAL_OFFSET = 7
     BODY = 8
-    BODY_OFFSET = 9
+
+
+PX4_TARGET_MSG = "SET_POSITION_TARGET_LOCAL_NED"  # the name PX4's refusals carry (mavros sends this message)
+PX4_GLOBAL_MSG = "SET_POSITION_TARGET_GLOBAL_INT"
 
 
 class SetpointError(ValueError):
-    """A setpoint that PX4 would reject (non-finite, out of range, unsupported frame or mask)."""
+    """A setpoint that is refused: by PX4's rules (``px4_text`` is then the STATUSTEXT PX4 sends, trailing tab
+    included) or by this simulator's own checks of values (non-finite, out of range; ``px4_text`` None)."""
+
+    def __init__(self, message: str, px4_text: Optional[str] = None) -> None:
+        super().__init__(message)
+        self.px4_text = px4_text
 
 
 @dataclass(frozen=True)
@@ -102,14 +109,19 @@ def _check_vec(name: str, vec: Optional[Sequence[Optional[float]]], limit: float
     return (comps[0], comps[1], comps[2])
 
 
-def validate_setpoint(sp: Setpoint) -> Setpoint:
-    """Checked and normalised copy of a setpoint (floats, known frame); raises SetpointError."""
+def _unsupported_frame(frame, msg: str = PX4_TARGET_MSG) -> SetpointError:
+    return SetpointError(f"coordinate frame {frame} unsupported (PX4 takes MAV_FRAME_LOCAL_NED 1 and "
+                         "MAV_FRAME_BODY_NED 8)", f"{msg} coordinate frame {frame} unsupported\t")
+
+
+def validate_setpoint(sp: Setpoint, msg: str = PX4_TARGET_MSG) -> Setpoint:
+    """Checked and normalised copy of a setpoint (floats, known frame); raises SetpointError. As PX4: a BODY
+    position is dropped, and a setpoint with no position, velocity or acceleration left is invalid."""
     try:
         frame = SetpointFrame(int(sp.frame))
     except (TypeError, ValueError):
-        raise SetpointError(f"unknown setpoint frame {sp.frame!r}; supported: "
-                            + ", ".join(f"{f.value} ({f.name})" for f in SetpointFrame)) from None
-    pos = _check_vec("position", sp.position, MAX_POSITION_NORM)
+        raise _unsupported_frame(sp.frame, msg) from None
+    pos = None if frame is SetpointFrame.BODY else _check_vec("position", sp.position, MAX_POSITION_NORM)
     vel = _check_vec("velocity", sp.velocity, MAX_VELOCITY_NORM)
     acc = _check_vec("acceleration", sp.acceleration, MAX_ACCELERATION_NORM)
     yaw: Optional[float] = None
@@ -125,41 +137,52 @@ def validate_setpoint(sp: Setpoint) -> Setpoint:
             raise SetpointError(f"yaw_rate is {yaw_rate} (NaN/inf rejected)")
         if abs(yaw_rate) > MAX_YAW_RATE:
             raise SetpointError(f"|yaw_rate| = {abs(yaw_rate):.1f} rad/s exceeds the limit {MAX_YAW_RATE:g}")
-    if pos is None and vel is None and acc is None and yaw is None and yaw_rate is None:
-        raise SetpointError("setpoint ignores everything (no position, velocity, acceleration, yaw or yaw rate)")
+    if pos is None and vel is None and acc is None:
+        raise SetpointError("no position, velocity or acceleration left (a yaw alone, a BODY_NED position or an "
+                            "all-ignoring mask is no setpoint for PX4)", f"{msg} invalid\t")
     return Setpoint(pos, vel, acc, yaw, yaw_rate, frame)
 
 
 def setpoint_from_position_target(type_mask: int, coordinate_frame: int, position: Sequence[float],
                                   velocity: Sequence[float], acceleration: Sequence[float],
-                                  yaw: float, yaw_rate: float) -> Setpoint:
-    """Setpoint from mavros_msgs/PositionTarget fields (already ENU/FLU, as mavros publishes them).
+                                  yaw: float, yaw_rate: float, msg: str = PX4_TARGET_MSG) -> Setpoint:
+    """Setpoint from PositionTarget fields (already ENU/FLU; yaw an ENU heading) by PX4 v1.16's rules
+    (mavlink_receiver.cpp handle_message_set_position_target_local_ned):
 
-    Raises SetpointError for the FORCE bit, an unknown frame, a mask that ignores everything, or values
-    that are non-finite or out of range. Ignored fields are not inspected (they may hold anything).
+    * frames LOCAL_NED (1) and BODY_NED (8) only ("coordinate frame N unsupported");
+    * BODY_NED: the position is dropped, a velocity or an acceleration is taken whole or not at all (one ignored
+      axis ignores the vector);
+    * FORCE (512) is refused only with an acceleration in use ("force not supported"), otherwise ignored;
+    * nothing left of position, velocity and acceleration: "invalid".
+
+    Raises SetpointError (with PX4's STATUSTEXT in ``px4_text`` for those), also for non-finite or out-of-range
+    values. Ignored fields are not inspected (they may hold anything).
     """
     mask = int(type_mask)
-    if mask & FORCE:
-        raise SetpointError("type_mask FORCE (512): force setpoints are not supported")
-    try:
-        frame = SetpointFrame(int(coordinate_frame))
-    except ValueError:
-        raise SetpointError(f"unknown coordinate_frame {coordinate_frame}; supported: "
-                            + ", ".join(f"{f.value} (FRAME_{f.name}_NED)" for f in SetpointFrame)) from None
+    frame = int(coordinate_frame)
+    if frame not in (SetpointFrame.LOCAL, SetpointFrame.BODY):
+        raise _unsupported_frame(frame, msg)
+    body = frame == SetpointFrame.BODY
 
     def pick(vec: Sequence[float], bits: Tuple[int, int, int]) -> Optional[OptVec3]:
+        if body and mask & (bits[0] | bits[1] | bits[2]):
+            return None  # PX4 takes a body-frame vector whole
         out = tuple(None if mask & b else vec[i] for i, b in enumerate(bits))
         return None if all(c is None for c in out) else out  # type: ignore[return-value]
 
+    acc = pick(acceleration, (IGNORE_AFX, IGNORE_AFY, IGNORE_AFZ))
+    if acc is not None and mask & FORCE:
+        raise SetpointError("type_mask FORCE (512) with an acceleration: force setpoints are not supported",
+                            f"{msg} force not supported\t")
     sp = Setpoint(
-        position=pick(position, (IGNORE_PX, IGNORE_PY, IGNORE_PZ)),
+        position=None if body else pick(position, (IGNORE_PX, IGNORE_PY, IGNORE_PZ)),
         velocity=pick(velocity, (IGNORE_VX, IGNORE_VY, IGNORE_VZ)),
-        acceleration=pick(acceleration, (IGNORE_AFX, IGNORE_AFY, IGNORE_AFZ)),
+        acceleration=acc,
         yaw=None if mask & IGNORE_YAW else yaw,
         yaw_rate=None if mask & IGNORE_YAW_RATE else yaw_rate,
-        frame=frame,
+        frame=SetpointFrame(frame),
     )
-    return validate_setpoint(sp)
+    return validate_setpoint(sp, msg)
 
 
 # mavros_msgs/AttitudeTarget and MAVLink SET_ATTITUDE_TARGET type_mask bits.
@@ -233,9 +256,15 @@ def setpoint_from_global_target(type_mask: int, coordinate_frame: int, latitude:
             raise SetpointError(f"global position contains NaN or inf: {values}")
         try:
             position = to_local(int(coordinate_frame), *values)
-        except ValueError as exc:
-            raise SetpointError(str(exc)) from None
+        except ValueError as exc:  # PX4 checks the frame only when a position is given, as here
+            raise SetpointError(str(exc), f"{PX4_GLOBAL_MSG} invalid coordinate frame {int(coordinate_frame)}\t") \
+                from None
     elif (mask & (IGNORE_PX | IGNORE_PY | IGNORE_PZ)) != (IGNORE_PX | IGNORE_PY | IGNORE_PZ):
         raise SetpointError("a global position setpoint must give latitude, longitude and altitude together")
-    return setpoint_from_position_target(mask, SetpointFrame.LOCAL.value, position, velocity, acceleration, yaw,
-                                         yaw_rate)
+    try:
+        return setpoint_from_position_target(mask, SetpointFrame.LOCAL.value, position, velocity, acceleration, yaw,
+                                             yaw_rate, PX4_GLOBAL_MSG)
+    except SetpointError as exc:
+        if exc.px4_text and exc.px4_text.endswith("invalid\t"):
+            exc.px4_text = None  # PX4 drops an empty global setpoint without a word
+        raise

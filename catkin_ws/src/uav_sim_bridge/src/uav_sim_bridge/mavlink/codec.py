@@ -13,8 +13,8 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from uav_common import frames
 from ..fcu import mission
-from ..fcu.setpoints import (FORCE, IGNORE_AFX, IGNORE_AFY, IGNORE_PX, IGNORE_PY, IGNORE_VX, IGNORE_VY, Setpoint,
-                             SetpointError, setpoint_from_position_target)
+from ..fcu.setpoints import (IGNORE_AFX, IGNORE_AFY, IGNORE_PX, IGNORE_PY, IGNORE_VX, IGNORE_VY, Setpoint,
+                             setpoint_from_position_target)
 
 
 M = mavlink2
@@ -118,25 +118,18 @@ def setpoint_from_local_ned(type_mask: int, coordinate_frame: int, position: Seq
                             yaw_rate: float) -> Setpoint:
     """Setpoint from SET_POSITION_TARGET_LOCAL_NED fields (NED / FRD) for the flight controller (ENU / FLU).
 
-    LOCAL_NED (1) / LOCAL_OFFSET_NED (7): vectors NED -> ENU, the x/y ignore bits swap with the axes.
-    BODY_NED (8) / BODY_OFFSET_NED (9): PX4's heading-rotated level frame, x forward, y right, z down -> the
-    controller's BODY frames (FLU axes turning with the heading; a position is an offset from the vehicle).
-    yaw is absolute in every frame (NED heading -> ENU heading), yaw_rate changes sign (about down -> up).
-    Raises SetpointError as setpoint_from_position_target does (NaN/inf, FORCE, unknown frame, ...).
+    LOCAL_NED (1): vectors NED -> ENU, the x/y ignore bits swap with the axes. BODY_NED (8): PX4's heading-rotated
+    level frame, x forward, y right, z down -> the controller's BODY frame (FLU axes turning with the heading).
+    yaw is an absolute NED heading in every frame (-> ENU heading), yaw_rate changes sign (about down -> up).
+    Other frames, FORCE with an acceleration, an empty setpoint: SetpointError with PX4's text, as
+    :func:`setpoint_from_position_target` raises it; also NaN/inf and out-of-range values.
     """
     frame = int(coordinate_frame)
     mask = int(type_mask)
-    if frame in (M.MAV_FRAME_LOCAL_NED, M.MAV_FRAME_LOCAL_OFFSET_NED):
-        conv = frames.ned_to_enu
+    conv = frames.frd_to_flu if frame == M.MAV_FRAME_BODY_NED else frames.ned_to_enu
+    if frame == M.MAV_FRAME_LOCAL_NED:
         for a, b in ((IGNORE_PX, IGNORE_PY), (IGNORE_VX, IGNORE_VY), (IGNORE_AFX, IGNORE_AFY)):
             mask = swap_bits(mask, a, b)
-    elif frame in (M.MAV_FRAME_BODY_NED, M.MAV_FRAME_BODY_OFFSET_NED):
-        conv = frames.frd_to_flu
-    else:
-        raise SetpointError(f"coordinate_frame {frame} not supported (use MAV_FRAME_LOCAL_NED 1, "
-                            "LOCAL_OFFSET_NED 7, BODY_NED 8 or BODY_OFFSET_NED 9)")
-    if mask & FORCE:
-        raise SetpointError("type_mask FORCE (512): force setpoints are not supported")
     yaw_enu = frames.yaw_ned_to_enu(yaw) if math.isfinite(yaw) else yaw
     return setpoint_from_position_target(mask, frame, conv(position), conv(velocity), conv(acceleration),
                                          yaw_enu, -yaw_rate)

@@ -9,10 +9,10 @@ COMMAND_LONG / COMMAND_INT -> COMMAND_ACK: everything :func:`uav_sim_bridge.fcu.
     MAV_RESULT_UNSUPPORTED. Never silence (except for commands addressed to another system/component).
 SET_MODE: base_mode with MAV_MODE_FLAG_CUSTOM_MODE_ENABLED and a PX4 custom_mode -> COMMAND_ACK for
     MAV_CMD_DO_SET_MODE (as PX4 answers it).
-SET_POSITION_TARGET_LOCAL_NED: MAV_FRAME_LOCAL_NED (1), LOCAL_OFFSET_NED (7), BODY_NED (8),
-    BODY_OFFSET_NED (9), the same type_mask semantics as mavros' setpoint_raw/local (see
-    :func:`.codec.setpoint_from_local_ned`). Non-finite or out-of-range values, FORCE or unknown frames: dropped
-    and counted (``stats['dropped_setpoints']``), the last valid setpoint stays, as on the ROS side.
+SET_POSITION_TARGET_LOCAL_NED: MAV_FRAME_LOCAL_NED (1) and BODY_NED (8), PX4 v1.16's type_mask rules (see
+    :func:`.codec.setpoint_from_local_ned`). What PX4 refuses (other frames, FORCE with an acceleration, an empty
+    setpoint) gets PX4's STATUSTEXT; that and non-finite or out-of-range values are dropped and counted
+    (``stats['dropped_setpoints']``), the last valid setpoint stays, as on the ROS side.
 """
 from __future__ import annotations
 
@@ -161,6 +161,9 @@ class CommandHandlers:
             sp = convert()
         except (SetpointError, ValueError) as exc:
             self._count("dropped_setpoints")
+            if getattr(exc, "px4_text", None):
+                with self.owner.lock:
+                    self.owner.sim.fc.setpoint_refused(self.owner.sim.time, exc.px4_text)
             self._warn_throttled("setpoint", f"uav_sim_bridge: MAVLink setpoint dropped "
                                              f"({self.stats['dropped_setpoints']} so far), keeping the last valid "
                                              f"one: {exc}", 2.0)

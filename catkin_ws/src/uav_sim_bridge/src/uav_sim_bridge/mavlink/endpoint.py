@@ -106,6 +106,7 @@ class MavlinkEndpoint(CommandHandlers, ParamProtocol, MissionProtocol, StreamBui
         self._last_landed: Optional[int] = None
         self._last_mission_seq: Optional[int] = None
         self._reached_cursor = owner.sim.fc.reached_since(0)[0]
+        self._text_cursor = owner.sim.fc.texts_since(0)[0]
         self._upload: Optional[MissionUpload] = None
         self._param_lock = threading.Lock()
         self._param_lists: Dict[Tuple[str, Addr], Tuple[Link, int]] = {}  # PARAM_REQUEST_LIST in progress
@@ -349,6 +350,15 @@ class MavlinkEndpoint(CommandHandlers, ParamProtocol, MissionProtocol, StreamBui
 
     # --- misc messages ------------------------------------------------------------------------------------
 
+    def _on_heartbeat(self, link: Link, addr: Addr, m) -> None:
+        """A ground station's HEARTBEAT (MAV_TYPE_GCS) keeps PX4's GCS link (NAV_DLL_ACT, COM_DL_LOSS_T) and this
+        link's STATUSTEXT alive; other senders' (mavros, MAVSDK as a companion) do not."""
+        if m.type != M.MAV_TYPE_GCS:
+            return
+        link.gcs_heard = time.monotonic()
+        with self.owner.lock:
+            self.owner.sim.fc.gcs_heartbeat(self.owner.sim.time)
+
     def _on_timesync(self, link: Link, addr: Addr, m) -> None:
         if m.tc1 != 0:
             return  # an answer to somebody's request, not a request
@@ -359,6 +369,13 @@ class MavlinkEndpoint(CommandHandlers, ParamProtocol, MissionProtocol, StreamBui
 
     def _statustext(self, link: Link, addrs: Optional[Sequence[Addr]], severity: int, text: str) -> None:
         self._send(link, M.MAVLink_statustext_message(severity, text_bytes(text, 50), 0, 0), addrs)
+
+    def _send_texts(self, texts: Sequence[Tuple[int, str]], wall: float) -> None:
+        """PX4's own STATUSTEXTs, on the links where a GCS is connected (as PX4's STATUSTEXT stream sends them)."""
+        for link in self.links:
+            if link.gcs_connected(wall):
+                for severity, text in texts:
+                    self._statustext(link, None, severity, text)
 
     # --- streams ------------------------------------------------------------------------------------------
 
@@ -380,7 +397,7 @@ class MavlinkEndpoint(CommandHandlers, ParamProtocol, MissionProtocol, StreamBui
                     st.next_wall = wall + st.interval * 0.9
         fc = self.owner.sim.fc
         with self.owner.lock:
-            hb_key = (fc.mode, fc.armed)
+            hb_key = (fc.mode, fc.armed, fc.failsafe_active)
             landed = int(fc.landed_state)
             mission_seq = fc.mission_seq
             self._reached_cursor, reached = fc.reached_since(self._reached_cursor)
@@ -400,10 +417,13 @@ class MavlinkEndpoint(CommandHandlers, ParamProtocol, MissionProtocol, StreamBui
                 self._last_mission_seq = mission_seq
                 extra.append(M.MAVLINK_MSG_ID_MISSION_CURRENT)
             reached_msgs = [M.MAVLink_mission_item_reached_message(seq) for seq in reached]
-            if not due and not extra and heartbeat is None and not reached_msgs:
+            self._text_cursor, texts = fc.texts_since(self._text_cursor)
+            if not due and not extra and heartbeat is None and not reached_msgs and not texts:
                 return
             wanted = {msgid for _, msgid in due} | set(extra)
             built = {msgid: self._build(msgid) for msgid in wanted}
+        if texts:
+            self._send_texts(texts, wall)
         for link in self.links:
             if heartbeat is not None:
                 self._send(link, heartbeat)
@@ -462,4 +482,5 @@ _HANDLERS: Dict[int, Callable] = {
     M.MAVLINK_MSG_ID_MISSION_CLEAR_ALL: MavlinkEndpoint._on_mission_clear_all,
     M.MAVLINK_MSG_ID_MISSION_SET_CURRENT: MavlinkEndpoint._on_mission_set_current,
     M.MAVLINK_MSG_ID_TIMESYNC: MavlinkEndpoint._on_timesync,
+    M.MAVLINK_MSG_ID_HEARTBEAT: MavlinkEndpoint._on_heartbeat,
 }

@@ -6,7 +6,6 @@ import math
 from typing import Callable, Dict, Tuple
 
 from uav_common import frames
-from ..fcu import modes
 from .codec import CAPABILITIES, FLIGHT_SW_VERSION, INT16_MAX, SENSORS_PX4, UINT16_MAX, M, clamp_int, time_boot_ms
 
 
@@ -34,12 +33,8 @@ class StreamBuilders:
         return float(getattr(self.owner, "_battery", 1.0))
 
     def _heartbeat(self):
-        fc = self.owner.sim.fc
-        mode = fc.mode
-        base = modes.base_mode(mode, fc.armed)
-        return M.MAVLink_heartbeat_message(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_PX4, base,
-                                           modes.mode_to_custom(mode),
-                                           M.MAV_STATE_ACTIVE if fc.armed else M.MAV_STATE_STANDBY, 3)
+        base, custom, status = self.owner.sim.fc.heartbeat(self.owner.sim.time)
+        return M.MAVLink_heartbeat_message(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_PX4, base, custom, status, 3)
 
     def _autopilot_version(self):
         return M.MAVLink_autopilot_version_message(CAPABILITIES, FLIGHT_SW_VERSION, 0, 0, 0, [0] * 8, [0] * 8,

@@ -2,11 +2,13 @@
 """
 from __future__ import annotations
 
+import math
 import socket
 import threading
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Dict, Optional, Protocol, Sequence, Tuple
 
+from ..fcu.links import GCS_HEARTBEAT_TIMEOUT
 from .codec import COMPONENT_ID, SYSTEM_ID, Addr, M
 
 
@@ -92,6 +94,11 @@ class Link:
     default_remote: Optional[Addr]
     peers: Dict[Addr, float] = field(default_factory=dict)  # address -> wall time last heard
     lock: threading.Lock = field(default_factory=threading.Lock)
+    gcs_heard: float = -math.inf  # wall time of the last HEARTBEAT of a ground station (MAV_TYPE_GCS) here
+
+    def gcs_connected(self, wall: float) -> bool:
+        """PX4's is_gcs_connected(): a GCS HEARTBEAT within 2.5 s on this link (STATUSTEXT goes only there)."""
+        return wall - self.gcs_heard < GCS_HEARTBEAT_TIMEOUT
 
     @property
     def local_address(self) -> Addr:
