@@ -476,3 +476,61 @@ def test_failsafe_state_machine_hold_first_delay_shrinks_for_a_toggling_failsafe
     assert mode_fallback(FlightMode.AUTO_RTL, lost, 0) is Action.NONE
     assert mode_fallback(FlightMode.OFFBOARD, Conditions(), 7) is Action.DISARM
     assert mode_fallback(FlightMode.AUTO_MISSION, Conditions(), 0) is Action.RTL
+
+
+# --- details a PX4 user sees ---------------------------------------------------------------------------------------
+
+def test_asking_for_the_mode_already_flown_changes_nothing() -> None:
+    """navigator_main.cpp: a mode is activated only when the navigation state changes, so AUTO.LOITER during a
+    reposition keeps flying to the point, and AUTO.RTL again does not restart the return."""
+    sim = Sim()
+    sim.offboard_takeoff(z=3.0)
+    assert sim.fc.reposition((15.0, 0.0, None), None, sim.t)[0]
+    sim.run(1.0)
+    assert sim.fc.set_mode("AUTO.LOITER", sim.t)[0]
+    sim.run(12.0)
+    assert sim.pos[0] == pytest.approx(15.0, abs=0.2)
+    assert sim.fc.set_param("RTL_RETURN_ALT", 6.0)[0] and sim.fc.return_to_launch(sim.t)[0]
+    sim.run(3.0)
+    starts = sum(t.startswith("RTL: start return") for t in texts(sim))
+    assert sim.fc.set_mode("AUTO.RTL", sim.t)[0]
+    sim.run(0.5)
+    assert sum(t.startswith("RTL: start return") for t in texts(sim)) == starts == 1
+    assert "Returning to launch\t" in texts(sim)
+
+
+def test_disarm_and_terminate_failsafes_as_px4() -> None:
+    """failsafe.cpp fromNavDllOrRclActParam: NAV_RCL_ACT 6 disarms ("Disarmed by failsafe") and 5 terminates:
+    MAV_STATE_FLIGHT_TERMINATION, no arming until a reboot (the simulator's reset)."""
+    for act in (6, 5):
+        sim = Sim()
+        assert sim.fc.set_param("NAV_RCL_ACT", act)[0]
+        takeoff_with_sticks(sim)
+        assert streamed(sim, 2.0, until=lambda s: not s.fc.armed)
+        assert "Disarmed by failsafe\t" in texts(sim)
+        assert not any(t.startswith("RTL") for t in texts(sim))
+        assert sim.run(5.0, until=lambda s: s.fc.landed_state == LandedState.ON_GROUND)
+        if act == 5:
+            assert sim.fc.heartbeat(sim.t)[2] == modes.MAV_STATE_FLIGHT_TERMINATION
+            ok, reason = sim.fc.arm(sim.t)
+            assert not ok and "terminated" in reason
+            sim.fc.reset(sim.t)
+            sim.run(1.0)
+            assert sim.fc.heartbeat(sim.t)[2] == modes.MAV_STATE_STANDBY
+
+
+def test_auto_takeoff_climbs_at_mpc_z_v_auto_up_above_mpc_land_alt1() -> None:
+    """FlightTaskAuto.cpp: MPC_TKO_SPEED (1.5 m/s) below MPC_LAND_ALT1 above home, MPC_Z_V_AUTO_UP (3 m/s) above;
+    landing and a preflight auto-disarm say "Disarmed by landing" / "auto preflight disarming"."""
+    sim = Sim()
+    sim.run(0.1)
+    assert sim.fc.takeoff(sim.t, 20.0)[0] and sim.fc.arm(sim.t)[0]
+    rates: List[tuple] = []
+    assert sim.run(20.0, until=lambda s: s.fc.mode == "AUTO.LOITER",
+                   each_step=lambda s: s.step_count % 24 == 0 and rates.append((s.pos[2], s.quad.velocity[2])))
+    low = [v for z, v in rates if 4.0 < z < 8.0]
+    high = [v for z, v in rates if 13.0 < z < 16.0]
+    assert sum(low) / len(low) == pytest.approx(1.5, abs=0.1) and sum(high) / len(high) == pytest.approx(3.0, abs=0.2)
+    assert sim.fc.land(sim.t)[0] and "Landing at current position\t" in texts(sim)
+    assert sim.run(40.0, until=lambda s: not s.fc.armed)
+    assert texts(sim)[-1] == "Disarmed by landing\t"

@@ -112,6 +112,7 @@ class Simulator:
         self.origin = (sx, sy, self.world.terrain_height(sx, sy) - self.world.terrain_height(0.0, 0.0))
         lat0, lon0, alt0 = config.home_geodetic
         self.origin_geodetic = frames.geodetic_from_enu(self.origin, lat0, lon0, alt0)
+        self.fc.amsl_origin = self.origin_geodetic[2]  # the FCU's texts give altitudes AMSL, as PX4's
         self.place_at_spawn()
         self.fc.set_home(self.estimated_state().position)
 

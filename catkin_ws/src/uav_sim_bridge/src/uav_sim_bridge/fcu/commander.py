@@ -62,6 +62,7 @@ class PX4Commander:
         self._off_link = LinkTimer()
         self._man_link = LinkTimer()
         self._reject_t = -math.inf
+        self._terminated = False  # a Terminate failsafe ran: no arming until the reboot (reset), as PX4
 
     # --- links --------------------------------------------------------------------------------------------
 
@@ -150,15 +151,19 @@ class PX4Commander:
         if mode not in PREVENTS_ARMING:
             self._after_disarm = mode
 
-    def _enter_mode(self, mode: FlightMode, t: float, why: str = "") -> None:
-        """Make ``mode`` the intended mode and, unless a failsafe flies another one, the mode flown now."""
+    def _enter_mode(self, mode: FlightMode, t: float, why: str = "", restart: bool = True) -> None:
+        """Make ``mode`` the intended mode and, unless a failsafe flies another one, the mode flown now.
+        ``restart`` False: a request for the mode already flown changes nothing (PX4's navigator activates a mode
+        only when it changes); internal transitions and new targets (reposition, takeoff) restart it."""
         self._set_intent(mode)
-        if not self._fs_decision.active:
+        if not self._fs_decision.active and (restart or mode is not self._mode):
             self._fly_mode(mode, t, why)
 
     def _fly_mode(self, mode: FlightMode, t: float, why: str) -> None:
         if mode is not self._mode:
             self._log(t, f"mode {self._mode.value} -> {mode.value}" + (f" ({why})" if why else ""))
+            if mode is FlightMode.AUTO_TAKEOFF:
+                self._tko_said = ("", math.nan)  # a new takeoff says its altitude again
         self._mode = mode
         self._mode_init = True
         self._next_outer = -math.inf  # run the mode logic on the next update
@@ -180,6 +185,7 @@ class PX4Commander:
             mode = FlightMode(name)
         except ValueError:
             return self._refuse(t, "mode change", f"unknown mode {mode_str!r}; valid modes: {valid}")
+        self._ever_mode_change = True  # a request counts, accepted or not (UserModeIntention _ever_had_mode_change)
         why = self._cannot_run(mode, t) if self._armed else None
         if why is not None:
             if t - self._reject_t >= REJECT_TEXT_PERIOD:
@@ -189,7 +195,7 @@ class PX4Commander:
             return self._refuse(t, f"mode {mode.value}", why, temporary=True)
         if mode is FlightMode.AUTO_MISSION and self._mode is not FlightMode.AUTO_MISSION:
             self._mis.restart_if_finished()
-        self._enter_mode(mode, t, "commanded")
+        self._enter_mode(mode, t, "commanded", restart=False)
         return True, f"mode {mode.value}"
 
     # --- arming -------------------------------------------------------------------------------------------
@@ -197,6 +203,8 @@ class PX4Commander:
     def _arming_failure(self, t: float) -> Optional[str]:
         """PX4's canArm for the intended mode: why arming would be refused (None when it passes)."""
         now = self.link_clock.now(t)
+        if self._terminated:
+            return "flight terminated (a Terminate failsafe): reboot (reset) to arm again"
         if int(self._params["NAV_DLL_ACT"]) > 0 and self._gcs_lost(now):
             self._px4_text(t, SEVERITY_WARNING, "Preflight Fail: No connection to the ground control station\t")
             return "no connection to the ground control station (NAV_DLL_ACT > 0)"
@@ -228,8 +236,7 @@ class PX4Commander:
         if not force and not self.ld.landed:
             self._px4_text(t, SEVERITY_CRITICAL, "Disarming denied: not landed\t")
             return self._refuse(t, "disarming", "not landed (use force to disarm in the air)", temporary=True)
-        self._do_disarm(t, "forced" if force else "commanded")
-        self._px4_text(t, SEVERITY_INFO, "Disarmed by external command\t")
+        self._do_disarm(t, "forced" if force else "commanded", "external command")
         return True, "disarmed"
 
     def _disarmed_intent(self) -> None:
@@ -251,8 +258,12 @@ class PX4Commander:
         self._intent_changed = False
         if d.notice:
             self._px4_text(t, SEVERITY_CRITICAL, d.notice)
+        if d.action is Action.TERMINATE:
+            self._terminated = True
         if d.action in (Action.DISARM, Action.TERMINATE) and self._armed:
-            self._do_disarm(t, f"failsafe: {d.action.name.lower()} ({self._failsafe_why(c)})")
+            self._do_disarm(t, f"failsafe: {d.action.name.lower()} ({self._failsafe_why(c)})", "failsafe")
+            self._fs_decision = d
+            return  # disarmed: the mode is the one PX4 goes back to after disarming
         if d.mode is not self._mode:
             why = (f"failsafe: {self._failsafe_why(c)}" if d.mode is ACTION_MODES.get(d.action)
                    else "failsafe cleared" if self._fs_decision.active else "intended mode")
@@ -298,12 +309,14 @@ class PX4Commander:
         """(base_mode, custom_mode, system_status) of PX4's HEARTBEAT for the mode flown (mavros State too)."""
         off = self._off
         stabilized = off.attitude.orientation is not None if off.attitude is not None else off.last is not None
+        status = (modes.MAV_STATE_FLIGHT_TERMINATION if self._terminated else
+                  modes.system_status(self._armed, self.failsafe_active, self._armed or self.preflight_ok(t)))
         return (modes.base_mode(self._mode.value, self._armed, stabilized), modes.mode_to_custom(self._mode.value),
-                modes.system_status(self._armed, self.failsafe_active, self._armed or self.preflight_ok(t)))
+                status)
 
     def preflight_ok(self, t: float) -> bool:
         """Arming in the intended mode would pass its checks (HEARTBEAT MAV_STATE_STANDBY when disarmed)."""
         now = self.link_clock.now(t)
-        if int(self._params["NAV_DLL_ACT"]) > 0 and self._gcs_lost(now):
+        if self._terminated or (int(self._params["NAV_DLL_ACT"]) > 0 and self._gcs_lost(now)):
             return False
         return self._intent not in PREVENTS_ARMING and self._cannot_run(self._intent, t) is None

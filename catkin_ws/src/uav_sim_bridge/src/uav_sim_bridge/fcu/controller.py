@@ -28,7 +28,7 @@ from ..vehicle import IRIS, IrisParams, Rotor4, VehicleState
 from .camera_trigger import CameraImage
 from .modes import FlightMode, LandedState
 from .attitude_control import RateController
-from .commander import PX4Commander
+from .commander import SEVERITY_INFO, PX4Commander
 from .flight_modes import FlightModes
 from .mission_commands import MissionCommands
 from .land_detector import LandDetector
@@ -69,6 +69,7 @@ class FlightController(PX4Commander, FlightModes, MissionCommands):
         self._reached_log: Deque[Tuple[int, int]] = deque(maxlen=max_events)  # (serial, item) per item reached
         self._reached_serial = 0
         self.mission_version = 0  # counts uploads and clears: who shows the mission knows when to refresh it
+        self.amsl_origin = 0.0  # m AMSL of the map origin (the simulator sets it): PX4's texts give AMSL altitudes
         self._init_commander()
         self._init_runtime_state()
         self._apply_params()
@@ -228,13 +229,16 @@ class FlightController(PX4Commander, FlightModes, MissionCommands):
         self._next_outer = -math.inf
         self._log(t, "armed" + (" (forced)" if force else ""))
 
-    def _do_disarm(self, t: float, why: str) -> None:
+    def _do_disarm(self, t: float, why: str, px4_reason: str = "") -> None:
+        """Disarm; ``px4_reason`` is PX4's word for it in "Disarmed by <reason>" (arm_disarm_reason_str)."""
         self._armed = False
         self._cruise_override = None
         self.ld.phase = "idle"
         self._home_user = False
         self._reset_integrators()
         self._log(t, f"disarmed ({why})")
+        if px4_reason:
+            self._px4_text(t, SEVERITY_INFO, f"Disarmed by {px4_reason}\t")
         self._disarmed_intent()
 
     def set_setpoint(self, setpoint: Setpoint, t: float) -> Tuple[bool, str]:
@@ -379,11 +383,12 @@ class FlightController(PX4Commander, FlightModes, MissionCommands):
         if self._has_flown:
             lim = float(p["COM_DISARM_LAND"])
             if lim > 0.0 and t - self.ld.landed_since >= lim:
-                self._do_disarm(t, f"auto: landed for {lim:g} s (COM_DISARM_LAND)")
+                self._do_disarm(t, f"auto: landed for {lim:g} s (COM_DISARM_LAND)", "landing")
         else:
             lim = float(p["COM_DISARM_PRFLT"])
             if lim > 0.0 and t - self._arm_t >= lim:
-                self._do_disarm(t, f"auto: no takeoff within {lim:g} s of arming (COM_DISARM_PRFLT)")
+                self._do_disarm(t, f"auto: no takeoff within {lim:g} s of arming (COM_DISARM_PRFLT)",
+                                "auto preflight disarming")
 
     def set_landed(self, landed: bool, t: float) -> None:
         """LandDetectorHost: the land detector changed its mind; PX4's consequences (home, mission, has flown)."""

@@ -261,8 +261,10 @@ class Failsafe:
             allow = max(allow, e.takeover)
             action = max(action, e.action)
         delayed = Action.NONE
+        # A delay left over from an action that went (e.g. one registered while disarmed) holds nothing here;
+        # PX4 would hold for its remainder (docs/px4_compatibility.md, deliberate differences).
         if (self._delay > 0.0 and not self._takeover and allow <= Takeover.MODE_SWITCH_ONLY
-                and action not in (Action.DISARM, Action.TERMINATE, Action.HOLD, Action.NONE, Action.WARN)):
+                and action not in (Action.DISARM, Action.TERMINATE, Action.HOLD, Action.NONE)):
             delayed, action, allow = action, Action.HOLD, Takeover.MODE_SWITCH_ONLY
         switch = intent_changed and self._selected == action
         takeover = False
@@ -313,5 +315,5 @@ def mode_fallback(intent: FlightMode, c: Conditions, offboard_loss_act: int) -> 
         action = _OFFBOARD_LOSS.get(offboard_loss_act, Action.FALLBACK_POSCTL)
         if action is Action.DISARM:
             return action
-        return action if _action_can_run(action, c) or action in _CHAIN else Action.RTL
+        return action  # in the fallback chain (or Disarm): getSelectedAction falls from there
     return Action.NONE if mode_can_run(intent, c) else Action.RTL

@@ -19,7 +19,6 @@ from .profiles import land_descent_speed, rtl_return_altitude
 from .commander import SEVERITY_CRITICAL, SEVERITY_INFO
 from .modes import MANUAL_MODES, FlightMode
 
-TAKEOFF_DONE_TOL = 0.2  # m: AUTO.TAKEOFF hands over to AUTO.LOITER within this of the altitude
 MAX_TAKEOFF_Z = 10000.0  # m: a NAV_TAKEOFF altitude further from the origin is a unit bug, not a target
 
 
@@ -59,15 +58,23 @@ class FlightModes:
         if not ok:
             return False, reason
         self._tko_z = None if target_z is None else float(target_z)
+        self._tko_said = ("", math.nan)
+        self._mode_init = True  # a new takeoff command while in AUTO.TAKEOFF sets the new target (takeoff.cpp)
         return True, "taking off"
 
     def land(self, t: float) -> Tuple[bool, str]:
-        """NAV_LAND: AUTO.LAND at the current position."""
-        return self.set_mode(FlightMode.AUTO_LAND.value, t)
+        """NAV_LAND: AUTO.LAND at the current position ("Landing at current position")."""
+        ok, reason = self.set_mode(FlightMode.AUTO_LAND.value, t)
+        if ok:
+            self._px4_text(t, SEVERITY_INFO, "Landing at current position\t")
+        return ok, reason
 
     def return_to_launch(self, t: float) -> Tuple[bool, str]:
-        """NAV_RETURN_TO_LAUNCH: AUTO.RTL."""
-        return self.set_mode(FlightMode.AUTO_RTL.value, t)
+        """NAV_RETURN_TO_LAUNCH: AUTO.RTL ("Returning to launch")."""
+        ok, reason = self.set_mode(FlightMode.AUTO_RTL.value, t)
+        if ok:
+            self._px4_text(t, SEVERITY_INFO, "Returning to launch\t")
+        return ok, reason
 
     def set_home(self, position: Sequence[float]) -> Tuple[bool, str]:
         """Set home (map ENU, m); kept over the next arming (PX4 otherwise sets home at arming)."""
@@ -121,6 +128,7 @@ class FlightModes:
         self._loiter_override = goal  # type: ignore[assignment]
         self._loiter_yaw = None if yaw is None else wrap_pi(yaw)
         self._enter_mode(FlightMode.AUTO_LOITER, t, "reposition to ({:.1f}, {:.1f}, {:.1f})".format(*goal))
+        self._mode_init = True  # a new target restarts Hold, also when already in it
         return True, "repositioning"
 
     def _init_mode(self, t: float, st: VehicleState, yaw: float) -> None:
@@ -144,9 +152,10 @@ class FlightModes:
             self._rtl_alt = rtl_return_altitude(math.hypot(home[0] - px, home[1] - py), home[2], pz, p)
             self._rtl_phase = "done" if self.ld.landed else "climb"
             self._rtl_hold_until = math.inf
-            if not self.ld.landed:
-                self._px4_text(t, SEVERITY_INFO, f"RTL: start return at {int(round(self._rtl_alt))} m "
-                                                 f"({int(round(self._rtl_alt - home[2]))} m above destination)\t")
+            if not self.ld.landed:  # rtl_direct.cpp: the altitude AMSL and above the destination, rounded up
+                self._px4_text(t, SEVERITY_INFO,
+                               f"RTL: start return at {math.ceil(self._rtl_alt + self.amsl_origin)} m "
+                               f"({math.ceil(self._rtl_alt - home[2])} m above destination)\t")
         elif m is FlightMode.AUTO_MISSION:
             self._mis.engage(t, st.position, self)
 
@@ -207,8 +216,11 @@ class FlightModes:
         elif m is FlightMode.AUTO_TAKEOFF:
             tgt = self._tko_target
             self._tg.tp = tgt
-            self._tg.lim_up = float(p["MPC_TKO_SPEED"])
-            if self._armed and not self.ld.landed and abs(pz - tgt[2]) < TAKEOFF_DONE_TOL:
+            home_z = self._home[2] if self._home is not None else tgt[2]
+            # FlightTaskAuto: MPC_TKO_SPEED below MPC_LAND_ALT1 above home, MPC_Z_V_AUTO_UP above it
+            self._tg.lim_up = float(p["MPC_TKO_SPEED"] if pz - home_z < float(p["MPC_LAND_ALT1"])
+                                    else p["MPC_Z_V_AUTO_UP"])
+            if self._armed and not self.ld.landed and abs(pz - tgt[2]) < float(p["NAV_MC_ALT_RAD"]):
                 self._loiter_override = tgt
                 self._enter_mode(FlightMode.AUTO_LOITER, t, f"takeoff complete at {tgt[2]:.2f} m")
         elif m is FlightMode.AUTO_RTL:

@@ -56,6 +56,7 @@ HONOURED: Dict[str, str] = {
     "MPC_LAND_ALT1": "landing: MPC_Z_VEL_MAX_DN above this height above home",
     "MPC_LAND_ALT2": "landing: MPC_LAND_SPEED below this height above home (linear between ALT2 and ALT1)",
     "MPC_Z_V_AUTO_DN": "descent-rate limit of the AUTO modes (caps the landing profile)",
+    "MPC_Z_V_AUTO_UP": "AUTO.TAKEOFF climb rate above MPC_LAND_ALT1 (MPC_TKO_SPEED below it)",
     "COM_DISARM_LAND": "auto-disarm delay after landing",
     "COM_DISARM_PRFLT": "auto-disarm if armed without taking off",
     "MPC_XY_VEL_MAX": "horizontal speed limit (OFFBOARD, POSCTL)",
