@@ -58,9 +58,14 @@ class Px4AnySpeedTest(MavrosTestBase):
             cls.mavsdk.destroy()
 
     def setUp(self):
+        self._wall0 = time.monotonic()
         super().setUp()
         self.pose_pub = rospy.Publisher("/mavros/setpoint_position/local", PoseStamped, queue_size=10)
         self.reset_world()
+
+    def tearDown(self):
+        rospy.loginfo("px4_any_speed: %s: %.1f s wall", self.id().rsplit(".", 1)[-1], time.monotonic() - self._wall0)
+        super().tearDown()
 
     # --- helpers --------------------------------------------------------------------------------------------
 
