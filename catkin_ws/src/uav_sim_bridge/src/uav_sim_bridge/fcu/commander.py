@@ -87,10 +87,6 @@ class PX4Commander:
     def _gcs_lost(self, now: float) -> bool:
         return self._gcs.lost(now, GCS_HEARTBEAT_TIMEOUT + float(self._params["COM_DL_LOSS_T"]))
 
-    def offboard_stream_ok(self, t: float) -> bool:
-        """PX4's offboard check: a setpoint of any kind within COM_OF_LOSS_T (one setpoint is enough)."""
-        return not self._offboard_lost(self.link_clock.now(t))
-
     def manual_control_ok(self, t: float) -> bool:
         """Manual control (MAVLink MANUAL_CONTROL, a joystick) within COM_RC_LOSS_T, as COM_RC_IN_MODE allows."""
         return not self._manual_lost(self.link_clock.now(t))

@@ -35,13 +35,6 @@ class OffboardInput:
     def last_time(self) -> Optional[float]:
         return self.times[-1] if self.times else None
 
-    def fresh(self, t: float, loss_t: float) -> bool:
-        """PX4's offboard check: a setpoint arrived within the last loss_t (COM_OF_LOSS_T) seconds."""
-        return bool(self.times) and t < self.times[-1] + loss_t
-
-    def age(self, t: float) -> float:
-        return t - self.times[-1] if self.times else math.inf
-
     def check(self, setpoint) -> Tuple[Optional[Setpoint], str]:
         """(validated setpoint, "") or (None, reason) for a position-kind setpoint."""
         try:
