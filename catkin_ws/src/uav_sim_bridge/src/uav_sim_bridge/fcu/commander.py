@@ -25,6 +25,7 @@ SEVERITY_CRITICAL, SEVERITY_WARNING, SEVERITY_INFO = 2, 4, 6  # MAV_SEVERITY (ma
 TEXT_QUEUE = 8  # PX4's mavlink_log uORB queue: a consumer that falls further behind loses the oldest
 RC_IN_MODE_RC_ONLY = 0  # COM_RC_IN_MODE 0: RC only, a MAVLink joystick is not manual control
 REJECT_TEXT_PERIOD = 1.0  # s: printRejectMode says it at most once a second
+NO_GCS = "no connection to the ground control station (NAV_DLL_ACT > 0)"
 
 
 class Refusal(str):
@@ -62,6 +63,7 @@ class PX4Commander:
         self._off_link = LinkTimer()
         self._man_link = LinkTimer()
         self._reject_t = -math.inf
+        self._mission_checked: Tuple[int, Optional[str]] = (-1, None)  # (mission_version, why it cannot fly)
         self._terminated = False  # a Terminate failsafe ran: no arming until the reboot (reset), as PX4
 
     # --- links --------------------------------------------------------------------------------------------
@@ -91,11 +93,19 @@ class PX4Commander:
         """Manual control (MAVLink MANUAL_CONTROL, a joystick) within COM_RC_LOSS_T, as COM_RC_IN_MODE allows."""
         return not self._manual_lost(self.link_clock.now(t))
 
+    def _mission_problem(self) -> Optional[str]:
+        """Why the uploaded mission cannot be flown (None when it can); checked once per upload, not per step."""
+        version, why = self._mission_checked
+        if version != self.mission_version:
+            items = self._mis.items
+            why = "no mission uploaded" if not items else infeasible_reason(items)
+            self._mission_checked = (self.mission_version, why)
+        return why
+
     def _conditions(self, t: float) -> Conditions:
         now = self.link_clock.now(t)
-        items = self._mis.items
         return Conditions(offboard_lost=self._offboard_lost(now), manual_lost=self._manual_lost(now),
-                          gcs_lost=self._gcs_lost(now), mission_missing=not items or bool(infeasible_reason(items)),
+                          gcs_lost=self._gcs_lost(now), mission_missing=self._mission_problem() is not None,
                           home_missing=self._home is None)
 
     # --- STATUSTEXT ---------------------------------------------------------------------------------------
@@ -130,9 +140,7 @@ class PX4Commander:
         if mode is FlightMode.OFFBOARD and self._offboard_lost(now):
             return f"no offboard setpoint within COM_OF_LOSS_T ({float(p['COM_OF_LOSS_T']):g} s)"
         if mode is FlightMode.AUTO_MISSION:
-            if not self._mis.items:
-                return "no mission uploaded"
-            return infeasible_reason(self._mis.items)
+            return self._mission_problem()
         if mode is FlightMode.AUTO_RTL and self._home is None:
             return "no home position"
         if mode in MANUAL_MODES and self._manual_lost(now):
@@ -202,8 +210,7 @@ class PX4Commander:
         if self._terminated:
             return "flight terminated (a Terminate failsafe): reboot (reset) to arm again"
         if int(self._params["NAV_DLL_ACT"]) > 0 and self._gcs_lost(now):
-            self._px4_text(t, SEVERITY_WARNING, "Preflight Fail: No connection to the ground control station\t")
-            return "no connection to the ground control station (NAV_DLL_ACT > 0)"
+            return NO_GCS
         if self._intent in PREVENTS_ARMING:
             return f"mode {self._intent.value} is not suitable for arming"
         return self._cannot_run(self._intent, t)
@@ -219,6 +226,8 @@ class PX4Commander:
             return self._refuse(t, "arming", "not landed", temporary=True)
         why = self._arming_failure(t)
         if why is not None:
+            if why == NO_GCS:  # PX4's legacy preflight text for this check
+                self._px4_text(t, SEVERITY_WARNING, "Preflight Fail: No connection to the ground control station\t")
             self._px4_text(t, SEVERITY_CRITICAL, "Arming denied: Resolve system health failures first\t")
             return self._refuse(t, "arming", why, temporary=True)
         self._do_arm(t, force)
@@ -312,7 +321,4 @@ class PX4Commander:
 
     def preflight_ok(self, t: float) -> bool:
         """Arming in the intended mode would pass its checks (HEARTBEAT MAV_STATE_STANDBY when disarmed)."""
-        now = self.link_clock.now(t)
-        if self._terminated or (int(self._params["NAV_DLL_ACT"]) > 0 and self._gcs_lost(now)):
-            return False
-        return self._intent not in PREVENTS_ARMING and self._cannot_run(self._intent, t) is None
+        return self._arming_failure(t) is None
