@@ -9,7 +9,8 @@ seconds of /clock per wall second) over the same window. Prints a table; the las
 Over the same window it reads the CPU time of every process of the launch and of its own (which deserialises every
 image and cloud, as any subscriber does) from /proc (``drone_ml_main.process_cpu``): ``cpu_ms_per_sim_s`` by
 process, their total, and ``rtf_cpu_bound``, the real-time factor this machine's cores would allow for that much CPU
-even if they were perfectly shared (cores x 1000 / total).
+even if they were perfectly shared (cores x 1000 / total). It also lists the launch's sockets that listen beyond
+loopback (``sockets_beyond_loopback``: none by default, docs/network.md).
 
 Usage (with catkin_ws/devel/setup.bash sourced): .venv/bin/python benchmark/sim_rtf.py [--seconds 20] [--lockstep]
 """
@@ -91,6 +92,7 @@ def measure(seconds: float, lockstep: bool, seed: int, launch_prefix: str = "",
         time.sleep(seconds)
         w1, s1 = time.monotonic(), clock["t"]
         cpu1, own1 = process_cpu.tree_cpu(root), process_cpu.own_cpu_s()
+        beyond = launch.sockets_beyond_loopback()  # with every node up: docs/network.md
         stop.set()
         for s in subs:
             s.unregister()
@@ -109,6 +111,7 @@ def measure(seconds: float, lockstep: bool, seed: int, launch_prefix: str = "",
             "cpu_ms_per_sim_s": cpu_ms,
             "cpu_ms_per_sim_s_total": round(sum(cpu_ms.values()), 1),
             "rtf_cpu_bound": process_cpu.cpu_bound_rtf(cpu_ms.values(), os.cpu_count() or 1),
+            "sockets_beyond_loopback": beyond,
         }
 
 
@@ -125,8 +128,12 @@ def main() -> int:
     result.update({"lockstep": args.lockstep, "cpus": os.cpu_count()})
     print(f"bridge headless, rtf:=0, both cameras subscribed{' , lockstep' if args.lockstep else ''}:")
     for k, v in result.items():
-        if k != "cpu_ms_per_sim_s":
+        if k not in ("cpu_ms_per_sim_s", "sockets_beyond_loopback"):
             print(f"  {k:28s} {v}")
+    beyond = result["sockets_beyond_loopback"]
+    print(f"sockets of the launch beyond loopback: {len(beyond)}{' (all on loopback)' if not beyond else ''}")
+    for line in beyond:
+        print(f"  {line}")
     print("CPU ms per simulated second, by process:")
     for name, ms in result["cpu_ms_per_sim_s"].items():
         print(f"  {name:28s} {ms}")

@@ -56,6 +56,14 @@ fi
 
 # 3. catkin build. PYTHON_EXECUTABLE is the venv's python (a /usr/bin/python3 venv): catkin writes it into
 #    every node relay, so rosrun/roslaunch/rostest find the venv's packages with no activation step.
+# The build runs no ROS program, so it goes without the loopback shim a sourced shell preloads (uav_common's env
+# hook, docs/network.md): the build may be rewriting that library, or `make clean` may have removed it, and the
+# loader would complain at every compiler and cmake it starts.
+if [ -n "${LD_PRELOAD:-}" ]; then
+  LD_PRELOAD="$(printf '%s' "$LD_PRELOAD" | tr ': ' '\n\n' | grep -v '/libuav_loopback_bind\.so$' \
+    | paste -sd' ' || true)"
+  export LD_PRELOAD
+fi
 # Our interface packages step aside when the real mavros_msgs / gazebo_msgs / geographic_msgs are installed or in
 # the workspace (tools/interface_packages.py; AGRI_UAV_INTERFACES=auto|ours|system); a change drops stale builds.
 ignores_before="$(ls catkin_ws/src/*/CATKIN_IGNORE 2>/dev/null || true)"

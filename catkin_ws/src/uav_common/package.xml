@@ -3,9 +3,11 @@
   <name>uav_common</name>
   <version>0.1.0</version>
   <description>
-    The few pure-Python pieces both the thesis package (drone_ml_main) and the simulator (uav_sim_bridge) need,
+    The few pieces both the thesis package (drone_ml_main) and the simulator (uav_sim_bridge) need,
     so the thesis package runs without the simulator: frame conventions and conversions (REP-103/105),
-    sensor_msgs image and point-cloud conversions, and the thesis's target layouts (scenarios).
+    sensor_msgs image and point-cloud conversions, and the thesis's target layouts (scenarios); plus the bind()
+    shim its env hook preloads so roscpp programs listen on loopback unless ROS_IP/ROS_HOSTNAME opts in to the
+    network (docs/network.md), and uav_common.listening, which lists a process tree's sockets beyond loopback.
   </description>
   <maintainer email="dev@agri-uav.invalid">agri-uav workspace</maintainer>
   <license>BSD-3-Clause</license>

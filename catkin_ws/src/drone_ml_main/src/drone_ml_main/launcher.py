@@ -15,6 +15,8 @@ import time
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Set
 
+from uav_common import listening
+
 
 # Masters listen below the kernel's ephemeral range (32768 and up on Linux), where every node's XML-RPC and TCPROS
 # server takes its port: a port handed out here cannot be taken by a node of a run started meanwhile.
@@ -76,6 +78,17 @@ class RosLaunch:
 
     def __exit__(self, *exc) -> None:
         self.stop()
+
+    def sockets_beyond_loopback(self) -> List[str]:
+        """The sockets of this launch's processes (roslaunch, its master, every node and their children) that
+        listen (TCP) or are bound (UDP) on an address other than loopback, as ``"rosout[1234] tcp 0.0.0.0:34567"``
+        (uav_common.listening); ``[]`` when everything stays on this machine (docs/network.md).
+
+        :raises RuntimeError: when the launch is not running (nothing to look at).
+        """
+        if not self.alive():
+            raise RuntimeError("the launch is not running: its sockets cannot be read")
+        return listening.sockets_beyond_loopback(self.process.pid)
 
     def stop(self, timeout: float = 20.0) -> None:
         """Stop roslaunch and everything it started (its own process group)."""
