@@ -51,11 +51,12 @@ demo: setup ## the vineyard-row mission, seed 10000, headless: runs/demo/ gets s
 flight-demo: setup ## the basic flight only (takeoff, hover, land through Commander) and what it did
 	@$(ROS_ENV) && $(VENV_PY) tools/demo.py --out runs/flight-demo
 
-mission: setup ## one mission: SCENARIO=vineyard_row|scattered POLICY=nearest|optimal|rl|dqn_thesis|dqn_thesis_ros|waypoint SEED SIGMA GPS_NOISE APPEARANCE UNET=small|thesis64 THESIS_MODE=1 SWITCHES=a=b,.. RECORD_IMAGES=1 PIPELINE=1 OUT
+mission: setup ## one mission: SCENARIO=vineyard_row|scattered POLICY=nearest|optimal|rl|dqn_thesis|dqn_thesis_ros|waypoint SEED SIGMA GPS_NOISE APPEARANCE UNET=small|thesis64 THESIS_MODE=1 SWITCHES=a=b,.. RECORD_IMAGES=1 PIPELINE=1 MIN_FREE_MB OUT
 	@$(ROS_ENV) && $(VENV_PY) tools/mission.py --scenario $(SCENARIO) --policy $(POLICY) --seed $(SEED) \
 		--sigma $(SIGMA) --gps-noise $(GPS_NOISE) --appearance $(APPEARANCE) --unet $(UNET) --out $(OUT) \
 		$(if $(filter 1 true,$(THESIS_MODE)),--thesis-mode) $(if $(SWITCHES),--switches $(SWITCHES)) \
-		$(if $(filter 1 true,$(RECORD_IMAGES)),--record-images) $(if $(filter 1 true,$(PIPELINE)),--lockstep-pipeline)
+		$(if $(filter 1 true,$(RECORD_IMAGES)),--record-images) $(if $(filter 1 true,$(PIPELINE)),--lockstep-pipeline) \
+		$(if $(MIN_FREE_MB),--min-free-mb $(MIN_FREE_MB))
 
 benchmark-missions: setup ## N evaluation seeds per case (SIGMAS= POLICIES= GPS_NOISES= SCENARIOS= APPEARANCES= UNET= BENCH_OUT= WORKERS= RAY_ADDRESS= PIPELINE=1)
 	@$(ROS_ENV) && $(VENV_PY) tools/benchmark_missions.py --n $(N) --unet $(UNET) $(if $(SIGMAS),--sigmas $(SIGMAS)) \

@@ -29,6 +29,9 @@ ROOT = Path(__file__).resolve().parents[1]
 GOLDEN_DIR = ROOT / "tests" / "goldens"
 # the only non-deterministic fields
 WALL_CLOCK_KEYS = ("wall_time_s", "wall_time_total_s", "real_time_factor", "lockstep_wall", "cpu_ms_per_sim_s")
+# tools/mission.py's checks of the machine and of this run's files (free space, the bag file, the sockets the
+# launch bound), not of the flight: they differ from machine to machine and folder to folder
+RUN_CHECK_KEYS = ("storage", "bag_check", "sockets_beyond_loopback")
 
 # name -> mission.py arguments (evaluation worlds, uav_common.seeds)
 CASES: Dict[str, List[str]] = {
@@ -85,7 +88,7 @@ def record(name: str, summary: dict, out: Path, ns: str = "") -> dict:
     """The golden record of case ``name`` flown into ``out``: its summary without wall-clock fields and its
     debug stream."""
     return {"case": name, "args": CASES[name],
-            "summary": {k: v for k, v in summary.items() if k not in WALL_CLOCK_KEYS},
+            "summary": {k: v for k, v in summary.items() if k not in WALL_CLOCK_KEYS + RUN_CHECK_KEYS},
             "debug_stream": debug_stream(out / "mission.bag", ns)}
 
 

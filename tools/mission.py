@@ -8,7 +8,20 @@ A mission always ends with OUT/summary.json: when a node dies, the simulator sta
 passes before the policy node wrote it, the summary is made from its last progress (OUT/progress.json: the targets
 reached so far) with success false, done_reason ``node_died:<node>`` or ``timeout``, and ``fault``: what the log
 says (the node's exit code or signal and its last fatal message). The exit code is 0 only for a successful mission
-(3 otherwise, 2 for bad arguments).
+whose record is whole (3 otherwise, 2 for bad arguments).
+
+OUT is checked first (:func:`storage_check`): a folder that cannot be created or written (``storage:unwritable``), or
+a filesystem with less free than ``--min-free-mb`` (``storage:low_space``, the numbers in ``fault`` and
+``storage``), refuses the mission before anything starts. The default margin holds a long mission's bag (measured
+on the golden missions; much more with --record-images) plus what rosbag record keeps free: mission.launch's
+``bag_min_space``, which this tool sets to at most the margin, so the recorder never stops recording on a disk the
+check let through. After the flight the bag is checked (:func:`check_bag`: it opens with its index, every topic
+the recorder was given has messages, its last message is not before the mission's end): ``bag_check`` says how,
+and one that fails makes the exit code 3 whatever ``success`` says. A file of OUT that cannot be written
+(summary, plots: ENOSPC, a read-only mount) is named in ``storage.write_errors`` and exits 3, never with a
+traceback; the summary is printed even where it cannot be saved. These run checks (RUN_CHECK_KEYS, with
+``sockets_beyond_loopback``: what the launch bound beyond loopback once its nodes were up) describe the machine and
+the run's files, not the flight, so the golden missions leave them out (tools/goldens.py).
 
 Before anything starts, the files the mission's nodes load are loaded here once (:func:`preflight`): the parameter
 catalogue (config/Iris_param.yaml: every key, every value of the right kind), the U-Net weights (UNET) and, for the
@@ -25,17 +38,21 @@ summary as a short table.
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import re
+import shlex
+import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
-from typing import List, Optional, Sequence, Tuple
+from typing import Callable, List, Optional, Sequence, Set, Tuple
 
 from drone_ml_main import protocol
-from drone_ml_main.atomic_io import atomic_write_json
+from drone_ml_main.atomic_io import atomic_write_bytes, atomic_write_json
 from drone_ml_main.launcher import RosLaunch, wait_for_master_topic
 from drone_ml_main.names import resolve_in
 from uav_common import seeds
@@ -47,6 +64,25 @@ AGENT_POLICIES = ("rl", "dqn_thesis", "dqn_thesis_ros")  # drone_ml_main.rl.poli
 POLICIES = ("nearest", "optimal") + AGENT_POLICIES + ("waypoint",)
 NODE_DIED = "node_died"  # done_reason node_died:<node>: roslaunch saw a required node die
 BAD_INPUT = "bad_input"  # done_reason bad_input:<file>: a file the nodes would load is unusable (nothing started)
+STORAGE = "storage"  # done_reason storage:<what>: OUT cannot take the mission's files
+EXIT_FAILED = 3  # not a successful mission, or not a whole record of one (exit 2: bad arguments, argparse's)
+# The summary's run checks: the machine and this run's files, not the flight (tools/goldens.py RUN_CHECK_KEYS).
+RUN_CHECK_KEYS = ("storage", "bag_check", "sockets_beyond_loopback")
+MB = 1024 * 1024  # rosbag record's M of --min-space
+# rosbag record stops recording under this much free (mission.launch bag_min_space): what is left for the summary,
+# the plots (about 1 MB), launch.log and an isolated run's ROS logs
+BAG_MIN_SPACE_MB = 32
+BAG_MB_PER_SIM_S = 0.025  # the golden missions' bags: 1.2 to 1.6 MB for their 80 s of sim time
+IMAGE_BAG_MB_PER_SIM_S = 1.3  # with --record-images (README, make mission)
+# s sim a bag is budgeted for: the episode's time_limit (100 s on the episode clock), the scan before it and its
+# rescans, about 150 s in all, with room
+MISSION_SIM_S = 400.0
+# s sim the bag may end before the mission's last status: its stamps are rounded to the frame (0.05 s)
+BAG_END_TOLERANCE_S = 1.0
+NODES_UP_WAIT_S = 300.0  # s wall for every node of the launch to register with its master
+# the errors of a write that the disk or the folder refused, as opposed to a bug
+STORAGE_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM, errno.ENOTDIR, errno.EFBIG,
+                  errno.EISDIR, errno.EEXIST, errno.EIO}
 
 
 def parse(argv: Optional[List[str]] = None) -> argparse.Namespace:
@@ -78,7 +114,13 @@ def parse(argv: Optional[List[str]] = None) -> argparse.Namespace:
                         help="one more argument for the mission's launch file (repeatable), e.g. sim_prefix:=...")
     parser.add_argument("--isolated", action="store_true",
                         help="for missions run side by side: ROS_HOME under OUT, no MAVLink links (no shared ports)")
+    parser.add_argument("--min-free-mb", type=float, default=None,
+                        help=f"MB free OUT's filesystem must have, else the mission is refused (default "
+                             f"{default_min_free_mb(False):.0f}, {default_min_free_mb(True):.0f} with --record-images: "
+                             f"a {MISSION_SIM_S:.0f} s mission's bag and the {BAG_MIN_SPACE_MB} MB rosbag keeps free)")
     args = parser.parse_args(argv)
+    if args.min_free_mb is None:
+        args.min_free_mb = default_min_free_mb(args.record_images)
     args.unet = unet_arg(args.unet)
     errors = []
     if args.scenario not in SCENARIOS:
@@ -94,6 +136,8 @@ def parse(argv: Optional[List[str]] = None) -> argparse.Namespace:
         errors.append(f"SIGMA must be >= 0 m, got {args.sigma}")
     if args.gps_noise < 0:
         errors.append(f"GPS_NOISE must be >= 0 m, got {args.gps_noise}")
+    if args.min_free_mb < 0:
+        errors.append(f"--min-free-mb must be >= 0, got {args.min_free_mb}")
     if args.seed < 0:
         errors.append(f"SEED must be >= 0, got {args.seed}")
     elif args.seed in seeds.SEGMENTATION:
@@ -131,30 +175,99 @@ def parse_switches(text: str) -> dict:
     return values
 
 
-def run_mission(args: argparse.Namespace) -> Optional[dict]:
+def run_mission(args: argparse.Namespace) -> dict:
+    """Check OUT and the files the nodes load, fly the mission, check its bag: its summary (OUT/summary.json where
+    it could be written), with ``wall_time_total_s`` and the run checks (RUN_CHECK_KEYS)."""
     out = Path(args.out).resolve()
-    out.mkdir(parents=True, exist_ok=True)
-    for stale in ("summary.json", "mission.bag", "progress.json"):
-        (out / stale).unlink(missing_ok=True)
     started = time.monotonic()
-    refused = preflight(args)
+    refusal, storage = storage_check(out, args)
+    refused = ([refusal] if refusal else []) + preflight(args)
     if refused:
         for _, message in refused:
             print(f"mission: refused before the start: {message}", file=sys.stderr)
-        write_fault_summary(out, args, refused[0][0], "; ".join(message for _, message in refused))
+        summary = write_fault_summary(out, args, refused[0][0], "; ".join(message for _, message in refused),
+                                      storage)
     else:
         started = time.monotonic()  # the mission's wall time, without the checks
-        timed_out = fly(args, out)
-        if not (out / "summary.json").exists():
-            fault = fault_reason(out / "launch.log", timed_out)
-            detail = fault_detail(out / "launch.log", fault)
-            print(f"mission: the mission ended without its summary ({fault}{': ' + detail if detail else ''}); "
-                  f"see {out / 'launch.log'}", file=sys.stderr)
-            write_fault_summary(out, args, fault, detail)
-    wall = time.monotonic() - started
-    summary = json.loads((out / "summary.json").read_text())
-    summary["wall_time_total_s"] = round(wall, 1)
+        try:
+            timed_out, sockets = fly(args, out)
+        except OSError as exc:  # launch.log (RosLaunch opens it): OUT refused a write the probe got through
+            if not storage_error(exc) or not str(exc.filename or "").startswith(str(out)):
+                raise
+            print(f"mission: cannot write to OUT ({exc}); the mission was stopped", file=sys.stderr)
+            summary = write_fault_summary(out, args, f"{STORAGE}:write_failed", str(exc), storage)
+        else:
+            summary = conclude(args, out, timed_out, storage, sockets)
+    summary["wall_time_total_s"] = round(time.monotonic() - started, 1)
     return summary
+
+
+def default_min_free_mb(record_images: bool) -> float:
+    """--min-free-mb's default: a long mission's bag (:data:`MISSION_SIM_S`) and what rosbag keeps free.
+
+    :param record_images: the bag holds the camera images too (--record-images)."""
+    return BAG_MIN_SPACE_MB + bag_budget_mb(record_images)
+
+
+def bag_budget_mb(record_images: bool) -> float:
+    """MB of bag a mission of MISSION_SIM_S sim seconds records (with the camera images when record_images)."""
+    return MISSION_SIM_S * (IMAGE_BAG_MB_PER_SIM_S if record_images else BAG_MB_PER_SIM_S)
+
+
+def bag_min_space_mb(args: argparse.Namespace) -> int:
+    """MB free under which the mission's rosbag record stops recording: what this tool hands the launch file
+    (bag_min_space; whole MB, all rosbag reads), never more than --min-free-mb, so the recorder keeps recording on
+    any disk the check lets through."""
+    return min(BAG_MIN_SPACE_MB, int(args.min_free_mb))
+
+
+def required_free_mb(args: argparse.Namespace) -> float:
+    """MB free OUT must have: --min-free-mb (the recorder stops only under bag_min_space_mb, which is no more)."""
+    return float(args.min_free_mb)
+
+
+def storage_check(out: Path, args: argparse.Namespace) -> Tuple[Optional[Tuple[str, str]], dict]:
+    """Whether OUT can take the mission's files, before anything starts: it is created, the last run's summary,
+    bag and progress are removed, a probe file is written and removed, and its filesystem has required_free_mb.
+
+    :returns: (done_reason, one-line message) of the refusal or None, and the summary's ``storage`` record (MB
+        free and needed, ``write_errors``: the writes of OUT that failed, filled in later)."""
+    need = required_free_mb(args)
+    storage = {"free_mb": None, "min_free_mb": round(need, 1), "bag_min_space_mb": bag_min_space_mb(args),
+               "write_errors": []}
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        for stale in ("summary.json", "mission.bag", "mission.bag.active", "progress.json"):
+            (out / stale).unlink(missing_ok=True)
+        atomic_write_bytes(out / ".write_probe", b"mission\n").unlink()
+        free = shutil.disk_usage(out).free / MB
+    except OSError as exc:
+        return (f"{STORAGE}:unwritable", f"OUT {out} cannot be written: {exc}"), storage
+    storage["free_mb"] = round(free, 1)
+    if free < need:
+        return (f"{STORAGE}:low_space",
+                f"OUT {out} has {free:.1f} MB free on its filesystem, under the {need:.1f} MB a mission needs "
+                f"(--min-free-mb: a bag of up to {bag_budget_mb(args.record_images):.0f} MB, and rosbag record "
+                f"stops recording under {storage['bag_min_space_mb']:.0f} MB free)"), storage
+    return None, storage
+
+
+def storage_error(exc: BaseException) -> bool:
+    """Whether ``exc`` is a write the disk or the folder refused (full, read-only, no permission, not a folder)."""
+    return isinstance(exc, OSError) and exc.errno in STORAGE_ERRNOS
+
+
+def save_summary(out: Path, summary: dict) -> bool:
+    """Write OUT/summary.json atomically; a write OUT refuses is said once on stderr and added to the summary's
+    ``storage.write_errors`` (the caller still holds the summary, and prints it). True when written."""
+    try:
+        atomic_write_json(out / "summary.json", summary, indent=1)
+        return True
+    except OSError as exc:  # whichever: OUT did not take the file
+        message = f"cannot write {out / 'summary.json'}: {exc}"
+        print(f"mission: {message}", file=sys.stderr)
+        summary.setdefault("storage", {}).setdefault("write_errors", []).append(message)
+        return False
 
 
 def preflight(args: argparse.Namespace) -> List[Tuple[str, str]]:
@@ -192,14 +305,11 @@ def preflight(args: argparse.Namespace) -> List[Tuple[str, str]]:
 
 def launch_ns(launch_args: Sequence[str]) -> str:
     """The namespace mission.launch puts the mission in: its ``ns`` argument (the last one given), "" the root."""
-    values = [a.split(":=", 1)[1] for a in launch_args if a.startswith("ns:=")]
-    return values[-1].strip("/") if values else ""
+    return (launch_value(launch_args, "ns") or "").strip("/")
 
 
-def fly(args: argparse.Namespace, out: Path) -> bool:
-    """Run the mission's roslaunch until it ends (the policy node wrote the summary, or a required node died);
-    True when it was stopped at the wall-clock timeout."""
-    timed_out = False
+def launch_arguments(args: argparse.Namespace, out: Path) -> List[str]:
+    """roslaunch's arguments for the mission: package, launch file and its arguments."""
     launch_file = "waypoint_mission.launch" if args.policy == "waypoint" else "mission.launch"
     launch_args = ["drone_ml_main", launch_file, f"scenario:={args.scenario}", f"seed:={args.seed}",
                    f"sigma:={args.sigma}", f"gps_noise:={args.gps_noise}", f"out:={out}",
@@ -208,15 +318,31 @@ def fly(args: argparse.Namespace, out: Path) -> bool:
         launch_args += [f"policy:={args.policy}", f"thesis_mode:={str(args.thesis_mode).lower()}",
                         f"switches:={json.dumps(args.switch_values)}",
                         f"record_images:={str(args.record_images).lower()}", f"unet:={args.unet}"]
+    launch_args.append(f"bag_min_space:={bag_min_space_mb(args)}M")
     if args.lockstep_pipeline:
         launch_args.append("lockstep_pipeline:=true")
     launch_args += args.launch_arg
     if args.isolated:
         launch_args.append("mavlink:=false")
+    return launch_args
+
+
+def fly(args: argparse.Namespace, out: Path) -> Tuple[bool, Optional[List[str]]]:
+    """Run the mission's roslaunch until it ends (the policy node wrote the summary, or a required node died).
+
+    :returns: True when it was stopped at the wall-clock timeout; the sockets the launch had bound beyond
+        loopback once its nodes were up (None when that could not be told)."""
+    timed_out = False
+    launch_args = launch_arguments(args, out)
     # isolated: each run its own ROS_HOME (logs, roslaunch's run id files); the master port is its own anyway
     launch = RosLaunch(launch_args, log_path=out / "launch.log", ros_home=out / "ros_home" if args.isolated else None)
     with launch:
-        (out / "ros_master_uri").write_text(launch.env["ROS_MASTER_URI"] + "\n")  # for `make rviz MASTER=...`
+        try:  # for `make rviz MASTER=...`, which is all it is for: the mission flies without it
+            (out / "ros_master_uri").write_text(launch.env["ROS_MASTER_URI"] + "\n")
+        except OSError as exc:
+            print(f"mission: cannot write {out / 'ros_master_uri'} ({exc})", file=sys.stderr)
+        watch = SocketWatch(launch)
+        watch.start()
         capture = None
         try:
             ns = launch_ns(args.launch_arg)
@@ -240,7 +366,63 @@ def fly(args: argparse.Namespace, out: Path) -> bool:
                 best = capture.best_shot()
                 if best is not None:
                     print(f"mission: rviz screenshot with the camera and the mask: {best}")
-    return timed_out
+            watch.stopped.set()
+        watch.join(timeout=10.0)  # it asks the master at most once more and the launcher once
+    return timed_out, watch.sockets
+
+
+class SocketWatch(threading.Thread):
+    """Once every node of the launch has registered with its master, the sockets the launch bound beyond loopback
+    (RosLaunch.sockets_beyond_loopback) into ``sockets``; None while not told (the nodes never all came up, or a
+    launcher without that method)."""
+
+    def __init__(self, launch: RosLaunch) -> None:
+        super().__init__(name="mission-sockets", daemon=True)
+        self.launch = launch
+        self.sockets: Optional[List[str]] = None
+        self.stopped = threading.Event()
+
+    def run(self) -> None:
+        if not hasattr(self.launch, "sockets_beyond_loopback"):
+            return
+        try:
+            nodes = launch_nodes(self.launch.args)  # as started: a subclass may add launch files
+        except RuntimeError as exc:
+            print(f"mission: sockets beyond loopback not listed ({exc})", file=sys.stderr)
+            return
+        alive = lambda: self.launch.alive() and not self.stopped.is_set()  # noqa: E731
+        if wait_for_nodes(self.launch.env["ROS_MASTER_URI"], nodes, alive, NODES_UP_WAIT_S):
+            try:
+                self.sockets = sorted(self.launch.sockets_beyond_loopback())
+            except Exception as exc:  # the launch may be ending meanwhile: the mission does not depend on this
+                print(f"mission: sockets beyond loopback not listed ({type(exc).__name__}: {exc})", file=sys.stderr)
+
+
+def launch_nodes(launch_args: Sequence[str]) -> Set[str]:
+    """The full names of the nodes the launch starts (roslaunch --nodes); RuntimeError when roslaunch cannot tell."""
+    done = subprocess.run(["roslaunch", "--nodes", *launch_args], capture_output=True, text=True, timeout=120)
+    nodes = set(done.stdout.split())
+    if done.returncode != 0 or not nodes:
+        raise RuntimeError(f"roslaunch --nodes: {(done.stderr.strip().splitlines() or ['no nodes'])[-1]}")
+    return nodes
+
+
+def wait_for_nodes(master_uri: str, nodes: Set[str], alive: Callable[[], bool], timeout: float) -> bool:
+    """Poll the master until every node of ``nodes`` is registered (True), ``alive()`` turns False or the
+    timeout passes (False). A node registers with its first publisher (rosout), once its servers are bound."""
+    import rosgraph
+
+    master = rosgraph.Master("/mission_tool", master_uri=master_uri)
+    deadline = time.monotonic() + timeout
+    while alive() and time.monotonic() < deadline:
+        try:
+            up = {name for kind in master.getSystemState() for _, names in kind for name in names}
+        except (OSError, rosgraph.MasterException):  # the master is not up yet
+            up = set()
+        if nodes <= up:
+            return True
+        time.sleep(1.0)
+    return False
 
 
 _DIED = re.compile(r"REQUIRED process \[([A-Za-z0-9_]+)-\d+\] has died")
@@ -297,30 +479,150 @@ def _death(lines: List[str], node: str) -> Optional[str]:
     return f"{node} {how}: {said}" if said else f"{node} {how}"
 
 
-def write_fault_summary(out: Path, args: argparse.Namespace, reason: str, fault: Optional[str] = None) -> None:
-    """OUT/summary.json after a fault: the policy node's last progress (targets reached so far) or the bare run,
-    success false, ``done_reason`` the fault, ``fault`` what is known about it (when anything is); written
-    atomically."""
-    progress = out / "progress.json"
-    summary = json.loads(progress.read_text()) if progress.exists() else {
-        "scenario": args.scenario, "policy": args.policy, "seed": args.seed, "appearance": args.appearance,
-        "noise_sigma": args.sigma, "gps_noise_sigma": args.gps_noise, "unet": args.unet, "targets_reached": 0,
-        "per_target": [],
-        "mission_time_s": None, "localization_error_m": {"mean": None, "max": None}, "real_time_factor": None,
-        "lockstep_wall": None, "cpu_ms_per_sim_s": None, "revisits": 0, "fallbacks": {}}
+def fault_summary(out: Path, args: argparse.Namespace, reason: str, fault: Optional[str] = None) -> dict:
+    """The summary after a fault: the policy node's last progress (targets reached so far) or the bare run,
+    success false, ``done_reason`` the fault, ``fault`` what is known about it (when anything is)."""
+    try:
+        summary = json.loads((out / "progress.json").read_text())
+    except (OSError, ValueError):  # none (no target reached, nothing started), or OUT unreadable
+        summary = {
+            "scenario": args.scenario, "policy": args.policy, "seed": args.seed, "appearance": args.appearance,
+            "noise_sigma": args.sigma, "gps_noise_sigma": args.gps_noise, "unet": args.unet, "targets_reached": 0,
+            "per_target": [],
+            "mission_time_s": None, "localization_error_m": {"mean": None, "max": None}, "real_time_factor": None,
+            "lockstep_wall": None, "cpu_ms_per_sim_s": None, "revisits": 0, "fallbacks": {}}
     summary.update(success=False, done_reason=reason)
     if fault:
         summary["fault"] = fault
-    atomic_write_json(out / "summary.json", summary, indent=1)
+    return summary
 
 
-def run_isolated(argv: List[str]) -> Optional[dict]:
+def write_fault_summary(out: Path, args: argparse.Namespace, reason: str, fault: Optional[str] = None,
+                        storage: Optional[dict] = None) -> dict:
+    """:func:`fault_summary` with the ``storage`` record, written atomically to OUT/summary.json where OUT takes
+    it (:func:`save_summary`); returned either way."""
+    summary = fault_summary(out, args, reason, fault)
+    if storage is not None:
+        summary["storage"] = storage
+    save_summary(out, summary)
+    return summary
+
+
+def conclude(args: argparse.Namespace, out: Path, timed_out: bool, storage: dict,
+             sockets: Optional[List[str]]) -> dict:
+    """The summary of a flown mission: the policy node's, else one made from the log (why it ended without), with
+    the run checks: ``storage``, ``bag_check`` (:func:`check_mission_bag`) and ``sockets_beyond_loopback``; saved
+    to OUT/summary.json where OUT takes it."""
+    try:
+        summary = json.loads((out / "summary.json").read_text())
+    except (OSError, ValueError):  # the node wrote none (a fault), or OUT refused it (the node died of that)
+        fault = fault_reason(out / "launch.log", timed_out)
+        detail = fault_detail(out / "launch.log", fault)
+        print(f"mission: the mission ended without its summary ({fault}{': ' + detail if detail else ''}); "
+              f"see {out / 'launch.log'}", file=sys.stderr)
+        summary = fault_summary(out, args, fault, detail)
+    bag = check_mission_bag(args, out, summary)
+    if not bag["ok"]:
+        print(f"mission: the bag failed its check: {bag['reason']}", file=sys.stderr)
+    summary.update(storage=storage, bag_check=bag, sockets_beyond_loopback=sockets)
+    save_summary(out, summary)
+    return summary
+
+
+def check_mission_bag(args: argparse.Namespace, out: Path, summary: dict) -> dict:
+    """:func:`check_bag` of OUT/mission.bag against what the launch file gave its recorder and the summary's end."""
+    ns = launch_ns(args.launch_arg)
+    if (launch_value(args.launch_arg, "record") or "true").lower() in ("false", "0"):
+        return {"ok": True, "reason": "not recorded (record:=false)"}
+    try:
+        topics = recorder_topics(launch_arguments(args, out), resolve_in("mission_bag", ns))
+    except RuntimeError as exc:
+        return {"ok": False, "reason": f"the recorder's topics are unknown: {exc}"}
+    status = resolve_in(protocol.STATUS_TOPIC, ns)
+    return check_bag(out / "mission.bag", topics, status if status in topics else None, summary.get("episode_time_s"))
+
+
+def launch_value(launch_args: Sequence[str], name: str) -> Optional[str]:
+    """The value of launch argument ``name`` among NAME:=VALUE arguments (the last one, as roslaunch), else None."""
+    values = [a.split(":=", 1)[1] for a in launch_args if a.startswith(name + ":=")]
+    return values[-1] if values else None
+
+
+def recorder_topics(launch_args: Sequence[str], node: str) -> List[str]:
+    """The topics the launch's recorder ``node`` (rosbag record) is given, as roslaunch resolves its args
+    (namespace, image topics); RuntimeError when roslaunch cannot tell."""
+    done = subprocess.run(["roslaunch", "--args", node, *launch_args], capture_output=True, text=True, timeout=120)
+    words = shlex.split(done.stdout) if done.returncode == 0 else []
+    at = next((i for i, word in enumerate(words) if word.endswith("/record")), None)
+    if at is None:
+        raise RuntimeError(f"roslaunch --args {node}: "
+                           f"{(done.stderr.strip().splitlines() or ['no rosbag record command'])[-1]}")
+    topics, skip = [], False
+    for word in words[at + 1:]:
+        if skip or word in ("-O", "-o", "--output-name", "--output-prefix"):  # an option and its value
+            skip = not skip
+        elif not word.startswith("-") and ":=" not in word:  # not --min-space=..., nor __name:=...
+            topics.append(word)
+    return topics
+
+
+def check_bag(path: Path, topics: Sequence[str], status_topic: Optional[str] = None,
+              episode_time_s: Optional[float] = None, tolerance_s: float = BAG_END_TOLERANCE_S) -> dict:
+    """Whether a mission's bag holds its record: it opens with its index (rosbag.Bag: a bag the recorder never
+    closed, or one cut short, does not), each of ``topics`` has messages, and with ``status_topic`` its last
+    message is no earlier than the mission's end less tolerance_s (a recorder that stopped recording, e.g. under
+    its --min-space, leaves a bag that ends early).
+
+    :param episode_time_s: the summary's end of the episode on the episode clock, placed in sim time by the
+        bag's statuses (:func:`mission_end_t`); None: no end to check against.
+    :returns: {"ok", "reason" (None when ok), "messages", "end_t", "mission_end_t", "missing_topics"}."""
+    import rosbag
+
+    if not path.exists():
+        active = path.with_name(path.name + ".active")
+        unclosed = f" ({active.name} is there: the recorder never closed it, so it has no index)" \
+            if active.exists() else ""
+        return {"ok": False, "reason": f"no bag at {path}{unclosed}"}
+    try:
+        with rosbag.Bag(str(path)) as bag:
+            counts = {t: i.message_count for t, i in bag.get_type_and_topic_info().topics.items()}
+            end_t = bag.get_end_time() if sum(counts.values()) else None
+            statuses = [(m.t, m.t_episode) for _, m, _ in bag.read_messages(topics=[status_topic])] \
+                if status_topic else []
+    except Exception as exc:  # rosbag's own errors, struct, genpy or OS errors: each says the file is damaged
+        return {"ok": False, "reason": f"{path} is not a readable, indexed bag ({type(exc).__name__}: {exc})"}
+    missing = [t for t in topics if not counts.get(t)]
+    end = mission_end_t(statuses, episode_time_s)
+    result = {"ok": True, "reason": None, "messages": sum(counts.values()),
+              "end_t": None if end_t is None else round(end_t, 3),
+              "mission_end_t": None if end is None else round(end, 3), "missing_topics": missing}
+    if missing:
+        result.update(ok=False, reason=f"no messages on {', '.join(missing)}")
+    elif end is not None and end_t < end - tolerance_s:
+        result.update(ok=False, reason=f"the bag ends at {end_t:.2f} s sim, {end - end_t:.2f} s before the mission's "
+                                       f"end at {end:.2f} s: its recorder stopped recording (cut short)")
+    return result
+
+
+def mission_end_t(statuses: Sequence[Tuple[float, float]], episode_time_s: Optional[float]) -> Optional[float]:
+    """Sim time of the mission's end: the start of the episode clock (the t less t_episode of a status after the
+    clock started; else the last status, the clock starting no earlier) plus ``episode_time_s``.
+
+    :param statuses: (t, t_episode) of the bag's statuses, in order. None when either is missing."""
+    if episode_time_s is None or not statuses:
+        return None
+    running = [t - t_episode for t, t_episode in statuses if t_episode > 0]
+    return (running[0] if running else statuses[-1][0]) + float(episode_time_s)
+
+
+def run_isolated(argv: List[str]) -> dict:
     """One mission for a run pool (tools/run_pool.py): its own ROS_HOME, no MAVLink ports; its summary."""
     args = parse(list(argv) + ["--isolated"])
     summary = run_mission(args)
     local = Path(args.out) / "summary.json"
-    if summary is not None and not local.exists():  # ran on another machine: keep a copy here
-        atomic_write_json(local, summary, indent=1)
+    # ran on another machine: keep a copy here (where this one takes it; not again where OUT refused it)
+    if not local.exists() and not (summary.get("storage") or {}).get("write_errors"):
+        save_summary(Path(args.out), summary)
     return summary
 
 
@@ -344,21 +646,38 @@ def print_summary(s: dict, out: str) -> None:
     print(f"  files in {out}")
 
 
+def make_plots(args: argparse.Namespace, summary: dict) -> None:
+    """OUT/plots from the bag (drone_ml_main.results.plots). A figure a fault's bag lacks the data for is said and
+    skipped; a write OUT refuses is also added to the summary's ``storage.write_errors`` (saved again where OUT
+    takes it), since the run then lacks files it should have."""
+    out = Path(args.out).resolve()
+    if args.no_plots or not (out / "mission.bag").exists():
+        return
+    try:
+        from drone_ml_main.results import plots
+
+        plots.main([str(out / "mission.bag"), "--out", str(out / "plots")])
+    except Exception as exc:  # a fault's bag may lack what a figure needs: the summary still stands
+        print(f"mission: no plots ({type(exc).__name__}: {exc})", file=sys.stderr)
+        if storage_error(exc):
+            summary.setdefault("storage", {}).setdefault("write_errors", []).append(
+                f"cannot write {out / 'plots'}: {exc}")
+            save_summary(out, summary)
+
+
+def exit_code(summary: dict) -> int:
+    """0 for a successful mission whose record is whole (its bag passed the check, OUT took every file), else
+    EXIT_FAILED."""
+    whole = (summary.get("bag_check") or {}).get("ok") and not (summary.get("storage") or {}).get("write_errors")
+    return 0 if summary.get("success") and whole else EXIT_FAILED
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     args = parse(argv)
     summary = run_mission(args)
-    if summary is None:
-        return 1
-    bag = Path(args.out) / "mission.bag"
-    if not args.no_plots and bag.exists():
-        try:
-            from drone_ml_main.results import plots
-
-            plots.main([str(bag), "--out", str(Path(args.out) / "plots")])
-        except Exception as exc:  # a fault's bag may lack what a figure needs: the summary still stands
-            print(f"mission: no plots ({type(exc).__name__}: {exc})", file=sys.stderr)
+    make_plots(args, summary)
     print_summary(summary, str(Path(args.out).resolve()))
-    return 0 if summary["success"] else 3
+    return exit_code(summary)
 
 
 if __name__ == "__main__":

@@ -19,6 +19,9 @@
   <arg name="episodes" default="1"/>
   <arg name="out" default="/tmp/mission"/>
   <arg name="record" default="true" doc="record OUT/mission.bag"/>
+  <!-- rosbag record stops recording (and keeps running) when less than this is free, 1G unless told: make mission
+       refuses to start on less than its margin (tools/mission.py, min-free-mb) and passes at most that here -->
+  <arg name="bag_min_space" default="32M" doc="rosbag record --min-space: free space (G, M, K) under which it stops"/>
   <arg name="record_images" default="false"
        doc="the bag also holds the frontal rgb image, the U-Net mask (prediction_img) and contour_img"/>
   <arg name="rtf" default="0"/>
@@ -105,7 +108,7 @@
                                    else '')"/>
   <!-- required: a mission without its bag would lose its record (OUT must exist: make mission creates it) -->
   <node if="$(arg record)" pkg="rosbag" type="record" name="mission_bag" output="log" required="true"
-        args="-O $(arg out)/mission.bag $(arg topic_ns)mavros/local_position/pose
+        args="--min-space=$(arg bag_min_space) -O $(arg out)/mission.bag $(arg topic_ns)mavros/local_position/pose
               $(arg topic_ns)mavros/setpoint_raw/local $(arg topic_ns)mavros/state
               $(arg topic_ns)uav_sim_bridge/ground_truth/odom /gazebo/model_states
               $(arg topic_ns)actuate_RL_choice/debug $(arg topic_ns)RL_episode_status $(arg topic_ns)RL_choice

@@ -12,6 +12,9 @@
   <arg name="sigma" default="0.0"/>
   <arg name="gps_noise" default="0.0" doc="m, GPS noise the FCU believes"/>
   <arg name="out" default="/tmp/waypoint_mission"/>
+  <!-- rosbag record stops recording (and keeps running) when less than this is free, 1G unless told: make mission
+       refuses to start on less than its margin (tools/mission.py, min-free-mb) and passes at most that here -->
+  <arg name="bag_min_space" default="32M" doc="rosbag record --min-space: free space (G, M, K) under which it stops"/>
   <arg name="record" default="true"/>
   <rosparam command="load" file="$(find drone_ml_main)/config/Iris_param.yaml"/>
   <include file="$(find uav_sim_bridge)/launch/mavros_posix_sitl_CUSTOM.launch">
@@ -32,6 +35,6 @@
   </node>
   <!-- required: a mission without its bag would lose its record (OUT must exist: make mission creates it) -->
   <node if="$(arg record)" pkg="rosbag" type="record" name="mission_bag" output="log" required="true"
-        args="-O $(arg out)/mission.bag /mavros/local_position/pose /mavros/setpoint_raw/local /mavros/state
+        args="--min-space=$(arg bag_min_space) -O $(arg out)/mission.bag /mavros/local_position/pose /mavros/setpoint_raw/local /mavros/state
               /uav_sim_bridge/ground_truth/odom /gazebo/model_states /mavros/mission/reached"/>
 </launch>

@@ -8,7 +8,8 @@ UAV scans again instead (at most ~max_rescans times). After the last episode it 
 that cannot go on ends with a summary too: done_reason ``timeout`` (no answer within ~status_timeout) or
 ``lockstep_stall`` (the simulator's lockstep gate gave up on the control node and no frame's debug message came
 for STALL_GRACE_S). OUT/progress.json holds the summary so far after every reach, for tools/mission.py when a node
-dies.
+dies. A progress file OUT refuses (full, read-only) is warned about and the episode flies on; a summary it refuses
+ends the node with that line (logfatal) and exit code 1, which tools/mission.py reports as the fault.
 
 ROS params (private): ~policy (nearest), ~episodes (1), ~max_steps (nst_eval, 10: thesis table 5.5 evaluation),
 ~max_rescans (3; 0 in thesis mode: drone_ml_main.thesis_mode), ~out (folder, "" = no file), ~scenario, ~seed,
@@ -208,8 +209,11 @@ class FollowTargets:
             return
         partial = dataclasses.replace(record, done_reason="in_progress", fallbacks=self.fallbacks(record.last))
         truth = [tuple(xy) for xy in record.reset.get("true_targets", [])]
-        atomic_write_json(Path(self.out) / PROGRESS_FILE,
-                          episode_summary(self.meta, partial, truth, self.latest_targ_LOC()))
+        try:
+            atomic_write_json(Path(self.out) / PROGRESS_FILE,
+                              episode_summary(self.meta, partial, truth, self.latest_targ_LOC()))
+        except OSError as exc:  # only a fallback for a fault: the episode and its summary do not depend on it
+            rospy.logwarn(f"iris_follow_targets: cannot write {PROGRESS_FILE}: {exc}")
 
     def fallbacks(self, last: Dict[str, Any]) -> Dict[str, int]:
         """Every fallback so far: the control node's (in its last status: bounded waits, failed frames, parameter
@@ -279,5 +283,9 @@ def main() -> None:
         results = node.run()
     except rospy.ROSInterruptException:
         return  # shut down mid-mission (a required node died): tools/mission.py writes the summary with the reason
-    write_summary(node.out, results)
+    try:
+        write_summary(node.out, results)
+    except OSError as exc:  # OUT full or read-only: tools/mission.py reports this line as the fault
+        rospy.logfatal(f"iris_follow_targets: cannot write the summary: {exc}")
+        raise SystemExit(1)
     rospy.signal_shutdown("episodes finished")
