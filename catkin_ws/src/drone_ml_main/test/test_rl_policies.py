@@ -279,3 +279,72 @@ def test_a_user_given_agent_loads_with_a_note_that_it_is_trusted_code(tmp_path, 
     assert any("trust" in r.getMessage() and str(mine) in r.getMessage() for r in caplog.records), caplog.text
     obs = rw.build_observation([[5, 5], [1, 1], [9, 0], [2, -1], [20, 3]], [False] * 5, (0, 0))
     assert 0 <= policy.act(obs) < 5
+
+
+# --- agent metadata is unsigned: the classes it names come from an allow-list, never from an import ---------------
+
+def _with_policy_kwargs(root, policy_kwargs):
+    """The shipped rl agent copied under root (its zip still matching its recorded hash) with its metadata's
+    policy_kwargs replaced."""
+    import json
+
+    zip_path = _copy_agent(root)
+    meta_path = root / "rl.json"
+    meta = json.loads(meta_path.read_text(encoding="utf-8"))
+    meta["hyperparameters"]["policy_kwargs"] = policy_kwargs
+    meta_path.write_text(json.dumps(meta), encoding="utf-8")
+    return zip_path, meta_path
+
+
+@pytest.mark.parametrize("named", ["os.system", "subprocess.Popen", "torch.nn.Module",
+                                   "drone_ml_main.rl.policies.NearestPolicy"])
+def test_metadata_naming_a_class_the_project_does_not_save_is_refused(tmp_path, named):
+    from drone_ml_main.rl.policies import AgentMetadataError, load_agent
+
+    _, meta_path = _with_policy_kwargs(tmp_path, {"features_extractor_class": named, "net_arch": [8]})
+    with pytest.raises(AgentMetadataError) as err:
+        load_agent("rl", agents_dir=tmp_path)
+    text = str(err.value)
+    assert repr(named) in text and "features_extractor_class" in text and str(meta_path) in text
+    assert "allowed: drone_ml_main.rl.policies.TargetFeatures" in text
+    assert isinstance(err.value, ValueError)  # a node stops on it with one line, as on a bad hash
+
+
+def test_metadata_is_checked_before_anything_it_names_is_imported(tmp_path, monkeypatch):
+    import sys
+
+    from drone_ml_main.rl.policies import AgentMetadataError, load_agent
+
+    modules = tmp_path / "elsewhere"
+    modules.mkdir()
+    marker = tmp_path / "imported"
+    (modules / "planted_extractor.py").write_text(f"open({str(marker)!r}, 'w').close()\nclass Features: pass\n")
+    monkeypatch.syspath_prepend(str(modules))
+    agents = tmp_path / "agents"
+    agents.mkdir()
+    _with_policy_kwargs(agents, {"features_extractor_class": "planted_extractor.Features"})
+    with pytest.raises(AgentMetadataError, match="planted_extractor.Features"):
+        load_agent("rl", agents_dir=agents)
+    assert not marker.exists() and "planted_extractor" not in sys.modules
+
+
+@pytest.mark.parametrize("policy_kwargs", [{"features_extractor_class": 3}, {"activation_class": ["os", "system"]},
+                                           ["drone_ml_main.rl.policies.TargetFeatures"]])
+def test_malformed_class_fields_in_metadata_are_refused(tmp_path, policy_kwargs):
+    from drone_ml_main.rl.policies import AgentMetadataError, load_agent
+
+    _with_policy_kwargs(tmp_path, policy_kwargs)
+    with pytest.raises(AgentMetadataError, match="rl.json"):
+        load_agent("rl", agents_dir=tmp_path)
+
+
+def test_every_class_the_project_saves_is_allowed():
+    from drone_ml_main.rl import train
+    from drone_ml_main.rl.policies import AGENT_METADATA_CLASSES
+
+    for hyper in (train.rl_hyperparameters(), train.dqn_thesis_hyperparameters()):
+        saved = train._jsonable(hyper)["policy_kwargs"]  # as rl.train writes the metadata
+        for key, name in saved.items():
+            if key.endswith("_class"):
+                assert AGENT_METADATA_CLASSES.get(name) is hyper["policy_kwargs"][key], name
+    assert AGENT_METADATA_CLASSES == {"drone_ml_main.rl.policies.TargetFeatures": TargetFeatures}

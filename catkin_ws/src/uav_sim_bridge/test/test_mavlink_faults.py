@@ -1,8 +1,9 @@
 """MAVLink endpoint under faulty or hostile clients: oversized and competing mission uploads, stalled and trickling
 uploads, repeated parameter lists, 16-character and malformed parameter names. No ROS master.
 
-A real Simulator (no cameras, not stepped: none of this needs physics) behind the endpoint; pymavlink clients on
-loopback. Every wait is a bounded wall-clock loop, and the timeouts under test are set short in the config.
+A real Simulator (no cameras, stepped only where a test needs sim time to pass: the mission timeout runs in sim
+time, as PX4 SITL's) behind the endpoint; pymavlink clients on loopback. Every wait is a bounded wall-clock loop,
+and the timeouts under test are set short in the config.
 """
 from __future__ import annotations
 
@@ -17,7 +18,9 @@ import pytest  # noqa: E402
 from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as M  # noqa: E402
 
+from uav_sim_bridge.fcu.mission import MAX_MISSION_ITEMS  # noqa: E402
 from uav_sim_bridge.mavlink import LinkConfig, MavlinkConfig, MavlinkEndpoint, decode_param, encode_param  # noqa: E402
+from uav_sim_bridge.mavlink.mission_protocol import MissionUpload, upload_stalled  # noqa: E402
 from uav_sim_bridge.mavlink.param_protocol import param_name  # noqa: E402
 from uav_sim_bridge.mavlink.transport import PX4_MAX_MISSION_ITEMS  # noqa: E402
 from uav_sim_bridge.sim_core import SimConfig, Simulator  # noqa: E402
@@ -27,7 +30,7 @@ from test_mavlink_endpoint import Owner, free_udp_port  # noqa: E402  (the endpo
 
 NAN = float("nan")
 WALL = 10.0  # s: the longest any single wait here may take
-MISSION_TIMEOUT = 1.0  # s without progress before an upload is abandoned (PX4: 5 s)
+MISSION_TIMEOUT = 1.0  # s (sim and wall) without progress before an upload is abandoned (PX4: 5 s)
 ITEM_BUDGET = 0.1  # s per announced item for the whole upload
 PARAM_LIST_INTERVAL = 60.0  # s between two full parameter lists to one peer (aged by hand below)
 
@@ -164,22 +167,48 @@ def upload(peer: Peer, rig: Rig, count: int, wall: float = WALL) -> int:
         time.sleep(0.005)
 
 
-def statustext(peer: Peer, part: str) -> str:
-    """The text of the first STATUSTEXT holding ``part``: a bounded wait, since it follows its MISSION_ACK in a
-    datagram of its own."""
-    return peer.wait("STATUSTEXT", lambda m: part in m.text, what=f"a STATUSTEXT with {part!r}").text
+def statustext(peer: Peer, part: str, severity: Optional[int] = None) -> str:
+    """The text of the first STATUSTEXT holding ``part`` (of ``severity`` if given): a bounded wait, since it
+    follows its MISSION_ACK in a datagram of its own."""
+    return peer.wait("STATUSTEXT", lambda m: part in m.text and severity in (None, m.severity),
+                     what=f"a STATUSTEXT with {part!r}").text
+
+
+def advance_sim(rig: Rig, seconds: float) -> None:
+    """Step the simulator (disarmed on the ground) by ``seconds`` of sim time, as its loop would, under its lock."""
+    with rig.ep.owner.lock:
+        t_end = rig.sim.time + seconds
+        while rig.sim.time < t_end:
+            rig.sim.step()
+
+
+def wait_no_upload(rig: Rig) -> None:
+    deadline = time.monotonic() + WALL
+    while rig.ep._upload is not None:
+        assert time.monotonic() < deadline, "the upload slot was not freed"
+        time.sleep(0.01)
 
 
 # --- mission uploads ---------------------------------------------------------------------------------------
 
 def test_px4_mission_item_limit() -> None:
-    assert PX4_MAX_MISSION_ITEMS == 10000 and MavlinkConfig().mission_max_items == PX4_MAX_MISSION_ITEMS
+    assert MAX_MISSION_ITEMS == 10000 and PX4_MAX_MISSION_ITEMS == MAX_MISSION_ITEMS  # one figure, fcu.mission's
+    assert MavlinkConfig().mission_max_items == MAX_MISSION_ITEMS
+
+
+def test_an_upload_stalls_only_once_both_clocks_passed_the_timeout() -> None:
+    """PX4 SITL times the 5 s on its lockstep (sim) clock; a client is paced on the wall clock."""
+    up = MissionUpload(None, ("127.0.0.1", 1), 245, 190, 3, last_progress=10.0, last_progress_sim=100.0)
+    assert upload_stalled(up, wall=15.1, sim=105.1, timeout=5.0)
+    assert not upload_stalled(up, wall=60.0, sim=104.9, timeout=5.0)  # paused or slow physics: PX4 waits too
+    assert not upload_stalled(up, wall=14.9, sim=160.0, timeout=5.0)  # rtf >> 1: the client still has its 5 s
+    assert not upload_stalled(up, wall=15.0, sim=105.0, timeout=5.0)  # "more than" the timeout, as PX4's check
 
 
 def test_mission_count_above_limit_is_no_space_and_buffers_nothing(clean: Rig) -> None:
     rig = clean
     before = rig.fc.mission_items
-    rig.api.mav.mission_count_send(1, 1, PX4_MAX_MISSION_ITEMS + 1, 0)
+    rig.api.mav.mission_count_send(1, 1, MAX_MISSION_ITEMS + 1, 0)
     ack = rig.api.wait("MISSION_ACK")
     assert ack.type == M.MAV_MISSION_NO_SPACE and ack.target_system == 245
     assert statustext(rig.api, "max 10000 items")
@@ -188,9 +217,9 @@ def test_mission_count_above_limit_is_no_space_and_buffers_nothing(clean: Rig) -
     assert rig.fc.mission_items == before
     assert any("10001 items announced, at most 10000" in w for w in rig.warnings), rig.warnings
     # the largest count PX4 takes is accepted: the first item is asked for; the client then cancels
-    rig.api.mav.mission_count_send(1, 1, PX4_MAX_MISSION_ITEMS, 0)
+    rig.api.mav.mission_count_send(1, 1, MAX_MISSION_ITEMS, 0)
     assert rig.api.wait("MISSION_REQUEST_INT").seq == 0
-    assert rig.ep._upload is not None and rig.ep._upload.count == PX4_MAX_MISSION_ITEMS
+    assert rig.ep._upload is not None and rig.ep._upload.count == MAX_MISSION_ITEMS
     rig.api.mav.mission_ack_send(1, 1, M.MAV_MISSION_OPERATION_CANCELLED, 0)
     deadline = time.monotonic() + WALL
     while rig.ep._upload is not None:
@@ -220,19 +249,47 @@ def test_second_peer_denied_while_an_upload_runs(clean: Rig) -> None:
     assert len(rig.fc.mission_items) == 3
 
 
-def test_vanished_uploader_times_out_and_frees_the_slot(clean: Rig) -> None:
+def test_vanished_uploader_times_out_in_sim_time_and_frees_the_slot(clean: Rig) -> None:
     rig = clean
     before, timeouts = rig.fc.mission_items, rig.ep.stats["mission_timeouts"]
     rig.api.mav.mission_count_send(1, 1, 4, 0)  # ... and never answers
     assert rig.api.wait("MISSION_REQUEST_INT").seq == 0
     rig.other.mav.mission_count_send(1, 1, 1, 0)
     assert rig.other.wait("MISSION_ACK").type == M.MAV_MISSION_DENIED
-    ack = rig.api.wait("MISSION_ACK", wall=MISSION_TIMEOUT + WALL, what="the stalled upload's cancel")
+    # the timeout's wall time passes with physics not stepping: PX4 SITL, frozen in lockstep, would not time out
+    time.sleep(MISSION_TIMEOUT + 0.3)
+    assert rig.ep._upload is not None and rig.api.of("MISSION_ACK") == []
+    assert len([m for m in rig.api.of("MISSION_REQUEST_INT") if m.seq == 0]) >= 2  # asked again meanwhile
+    advance_sim(rig, MISSION_TIMEOUT + 0.1)
+    ack = rig.api.wait("MISSION_ACK", what="the stalled upload's cancel")
     assert ack.type == M.MAV_MISSION_OPERATION_CANCELLED
-    assert len([m for m in rig.api.of("MISSION_REQUEST_INT") if m.seq == 0]) >= 2  # asked again before giving up
-    assert statustext(rig.api, "timed out")
+    assert statustext(rig.api, "Operation timeout", M.MAV_SEVERITY_CRITICAL)  # PX4's text and severity
     assert rig.ep.stats["mission_timeouts"] == timeouts + 1 and rig.fc.mission_items == before
+    assert any("timed out at item 0/4" in w for w in rig.warnings), rig.warnings
     assert upload(rig.other, rig, 1) == M.MAV_MISSION_ACCEPTED
+
+
+def test_trickled_upload_times_out_after_its_last_item_and_a_new_upload_is_accepted(clean: Rig) -> None:
+    """Each item inside the timeout keeps the upload alive however long it takes in all (PX4's per-message
+    timeout); once items stop coming, it is abandoned that timeout after the last one, and the slot is free."""
+    rig = clean
+    before, timeouts = rig.fc.mission_items, rig.ep.stats["mission_timeouts"]
+    count = 30  # deadline for the whole upload 1.0 + 30 * 0.1 = 4 s of wall time: not what ends this one
+    rig.api.mav.mission_count_send(1, 1, count, 0)
+    for seq in range(2):
+        rig.api.wait("MISSION_REQUEST_INT", lambda m, seq=seq: m.seq == seq)
+        time.sleep(0.6 * MISSION_TIMEOUT)
+        advance_sim(rig, 0.6 * MISSION_TIMEOUT)
+        send_item(rig.api, rig, seq)
+    rig.api.wait("MISSION_REQUEST_INT", lambda m: m.seq == 2)  # 1.2 timeouts in all on both clocks: going on
+    assert rig.ep._upload is not None and rig.api.of("MISSION_ACK") == []
+    advance_sim(rig, MISSION_TIMEOUT + 0.1)  # ... and the client stops
+    ack = rig.api.wait("MISSION_ACK", what="the trickled upload's cancel")
+    assert ack.type == M.MAV_MISSION_OPERATION_CANCELLED
+    assert any("timed out at item 2/30" in w for w in rig.warnings), rig.warnings
+    assert rig.ep.stats["mission_timeouts"] == timeouts + 1 and rig.fc.mission_items == before
+    wait_no_upload(rig)
+    assert upload(rig.gcs, rig, 2) == M.MAV_MISSION_ACCEPTED and len(rig.fc.mission_items) == 2
 
 
 def test_trickling_uploader_is_cut_off_at_the_upload_deadline(clean: Rig) -> None:
@@ -259,6 +316,7 @@ def test_trickling_uploader_is_cut_off_at_the_upload_deadline(clean: Rig) -> Non
     assert statustext(rig.api, "too slow")
     assert rig.ep.stats["mission_timeouts"] == timeouts + 1 and rig.fc.mission_items == before
     assert any("too slow at item" in w for w in rig.warnings), rig.warnings
+    assert upload(rig.other, rig, 1) == M.MAV_MISSION_ACCEPTED  # the slot is free again
 
 
 # --- parameters ----------------------------------------------------------------------------------------------

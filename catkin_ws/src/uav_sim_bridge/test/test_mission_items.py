@@ -70,6 +70,26 @@ def test_vtol_items_make_the_mission_infeasible_not_the_upload() -> None:
     assert mission.infeasible_reason(mission.checked_items([mission.MissionItem(0, 0, 3)])) is None
 
 
+def test_mission_capacity_is_px4_sitls_on_every_upload_path() -> None:
+    """PX4 SITL stores 10000 items (boards/px4/sitl/default.px4board, CONFIG_NUM_MISSION_ITMES_SUPPORTED) and
+    answers more with MAV_MISSION_NO_SPACE; the flight controller's own upload (mavros mission/push) holds the same."""
+    from uav_sim_bridge.fcu.controller import FlightController
+
+    assert mission.MAX_MISSION_ITEMS == 10000 and mission.MAV_MISSION_NO_SPACE == M.MAV_MISSION_NO_SPACE
+    full = [mission.MissionItem(float(i % 50), 0.0, 3.0) for i in range(mission.MAX_MISSION_ITEMS)]
+    assert len(mission.checked_items(full)) == mission.MAX_MISSION_ITEMS
+    with pytest.raises(MissionItemError, match="10001 items.*at most 10000") as err:
+        mission.checked_items(full + [mission.MissionItem(0.0, 0.0, 3.0)])
+    assert err.value.result == M.MAV_MISSION_NO_SPACE
+    fc = FlightController()
+    ok, reason = fc.upload_mission(full[:3])
+    assert ok, reason
+    ok, reason = fc.upload_mission(full + full[:1])
+    assert not ok and "at most 10000" in reason and len(fc.mission_items) == 3  # the mission in force stays
+    ok, reason = fc.upload_mission(full)
+    assert ok and len(fc.mission_items) == mission.MAX_MISSION_ITEMS, reason
+
+
 def test_camera_interval_distance_and_single_shots() -> None:
     cam = CameraTrigger()
     pose = ((0.0, 0.0, 5.0), (0.0, 0.0, 0.0, 1.0))

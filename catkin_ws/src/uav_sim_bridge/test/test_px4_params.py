@@ -65,6 +65,8 @@ def test_set_follows_px4_types_and_ranges_and_tells_listeners() -> None:
         ("COM_RCL_EXCEPT", 2.5): "integer parameter",
         ("MPC_XY_VEL_MAX", float("nan")): "must be finite",
         ("MPC_XY_VEL_MAX", "fast"): "needs a number",
+        ("COM_RCL_EXCEPT", 2 ** 40): "beyond INT32",  # the type's range before the catalogue's
+        ("MPC_XY_VEL_MAX", 1e39): "beyond float32",
         ("MAV_TYPE", 1): "read-only",
     }
     for (name, value), why in refusals.items():

@@ -11,6 +11,7 @@ simulated time by construction, so the timeouts stay in simulated time and missi
 """
 from __future__ import annotations
 
+import math
 import threading
 import time
 from dataclasses import dataclass
@@ -37,6 +38,29 @@ class LossTiming:
         if self.speed_factor is not None:
             return f"loss timeouts scaled by PX4_SIM_SPEED_FACTOR {self.speed_factor:g} (simulated time)"
         return "loss timeouts in simulated time"
+
+
+def positive_finite(name: str, value: object) -> float:
+    """``value`` as a finite number > 0 (seconds, Hz); ValueError naming the parameter otherwise (NaN, inf,
+    0 and negative values would make a wait endless or a period divide by zero)."""
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not (math.isfinite(number) and number > 0.0):
+        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+    return number
+
+
+def check_rtf(value: object) -> float:
+    """``~rtf`` as a number >= 0 (0 or >= UNLIMITED_RTF: as fast as it goes); ValueError for NaN or < 0."""
+    try:
+        rtf = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ValueError(f"~rtf must be a number, got {value!r}") from None
+    if math.isnan(rtf) or rtf < 0.0:
+        raise ValueError(f"~rtf must be >= 0 (0 = as fast as possible), got {value!r}")
+    return rtf
 
 
 def unlimited(rtf: float) -> bool:
@@ -114,3 +138,37 @@ class YieldingLock:
 
     def _acquire_restore(self, state) -> None:
         self._lock._acquire_restore(state)  # type: ignore[attr-defined]
+
+
+class LoopFaults:
+    """What the stepping loop does with an exception: a fault in publishing (a publisher, a camera frame, a MAVLink
+    stream) is counted and survived, since the next step may well go through; ``limit`` steps in a row with one
+    mean the loop cannot go on, and :meth:`failed` then gives the reason for a fatal end instead of a loop that
+    spins on a broken node.
+
+    :param limit: steps in a row with a fault that end the loop
+    """
+
+    def __init__(self, limit: int = 100) -> None:
+        self.limit = int(limit)
+        self.total = 0
+        self.in_a_row = 0
+        self.last = ""
+        self._this_step = False
+
+    def failed(self, where: str, exc: BaseException) -> Optional[str]:
+        """Count a fault at ``where``; the fatal reason once ``limit`` came in a row, else None."""
+        self.total += 1
+        if not self._this_step:  # several faults in one step count as one step that failed
+            self.in_a_row += 1
+        self._this_step = True
+        self.last = f"{where}: {type(exc).__name__}: {exc}"
+        if self.in_a_row >= self.limit:
+            return f"{self.in_a_row} steps in a row with a fault, the last {self.last}"
+        return None
+
+    def end_step(self) -> None:
+        """The step's work is done: a step without a fault ends the run of faults."""
+        if not self._this_step:
+            self.in_a_row = 0
+        self._this_step = False

@@ -19,6 +19,7 @@ import pybullet as p
 from uav_common import frames
 from uav_common.scenarios import scenario_positions
 from uav_sim_bridge.cameras import DOWNWARD, FRONTAL, CameraFrame, CameraSpec
+from uav_sim_bridge.fcu import bounds
 from uav_sim_bridge.fcu.controller import FlightController
 from uav_sim_bridge.render_worker import RenderWorker
 from uav_sim_bridge.vehicle import IrisParams, MotorModel, VehicleState, linear_drag_body, rotor_wrench
@@ -275,16 +276,20 @@ class Simulator:
         body = self._body(name)
         if name in self.world.models():
             # cubes rest on the terrain with their painted shadow; only x, y and yaw are honoured
-            if not all(math.isfinite(v) for v in list(pose.position) + list(pose.orientation)):
-                raise ValueError("pose contains NaN or inf")
+            if not all(math.isfinite(v) for v in pose.orientation):
+                raise ValueError("orientation contains NaN or inf")
+            problem = bounds.position_problem("position", (pose.position[0], pose.position[1], 0.0))
+            if problem is not None:
+                raise ValueError(problem)
             yaw = frames.yaw_of(frames.quat_normalize(pose.orientation))
             self.world.move_model(name, pose.position[0], pose.position[1], yaw)
-            for worker in self._render_workers():
+            for worker in self._render_workers():  # never waits on its child, though the node holds its lock here
                 worker.move_model(name, pose.position[0], pose.position[1], yaw)
             return
-        values = list(pose.position) + list(pose.orientation) + list(pose.linear) + list(pose.angular)
-        if not all(math.isfinite(v) for v in values):
-            raise ValueError("pose/twist contains NaN or inf")
+        problem = (bounds.teleport_problem(pose.position, pose.linear, pose.angular)
+                   or bounds.vector_problem("orientation", pose.orientation, math.inf, ""))
+        if problem is not None:  # a 1e307 m/s twist would turn the physics state into NaN
+            raise ValueError(problem)
         orientation = frames.quat_normalize(pose.orientation)
         p.resetBasePositionAndOrientation(body, pose.position, orientation, physicsClientId=self.client)
         p.resetBaseVelocity(body, pose.linear, pose.angular, physicsClientId=self.client)

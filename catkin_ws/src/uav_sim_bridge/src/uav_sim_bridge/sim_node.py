@@ -49,6 +49,18 @@ ROS parameters (private):
     ~start_paused (bool, false)  start with physics paused (/gazebo/unpause_physics starts it)
     ~setpoints_dropped (int, set by the node) setpoints refused (NaN / inf, beyond the position limit, a frame
                                  or type mask PX4 would not take), updated once a second of sim time when it changed
+    ~faults (dict, set by the node) what the node survived, updated once a second of sim time when it changed:
+                                 loop (exceptions after a step: logged, counted, the loop goes on),
+                                 log_lines_suppressed (request log lines held back: at most 20 per kind per 10 s),
+                                 mavlink_handler_errors (MAVLink handlers, batches and streams that raised:
+                                 logged, counted, heartbeats go on),
+                                 render_worker (with ~render_process: RenderWorker.counters(), restarts, deaths,
+                                 answer_timeouts, write_timeouts, dropped_frames, coalesced_moves; in_process 1
+                                 once it gave up)
+    ~fatal (str, set by the node) why the node ended, when a physics step failed or 100 steps in a row faulted
+                                 (also logged as fatal; the node then exits with status 1)
+    ~lockstep_timeout, ~telemetry_rate, ~clock_rate must be finite and > 0, ~rtf >= 0: a bad value is a fatal
+                                 "bad configuration" (exit status 2)
     ~gps_noise_sigma (float, 0)  m, horizontal GPS/estimator noise the FCU itself believes
     ~telemetry_rate (float, 50)  Hz (sim time) for pose, velocity, odom, imu, tf
     ~clock_rate (float, 100)     Hz (sim time) for /clock
@@ -131,7 +143,8 @@ from uav_sim_bridge.fcu.mission import MissionItemError
 from uav_sim_bridge.fcu.setpoints import AttitudeSetpoint, SetpointError
 from uav_sim_bridge.fcu.params import sim_speed_params
 from uav_sim_bridge.lockstep import GateCalls, LockstepGate, Outcome
-from uav_sim_bridge import pacing
+from uav_sim_bridge.log_limit import KindLimiter
+from uav_sim_bridge import pacing, tcpros_limit
 from uav_sim_bridge.mavlink import MavlinkConfig, MavlinkEndpoint
 from uav_sim_bridge.mavros_param import MavrosParamPlugin
 from uav_sim_bridge.render_worker import RenderWorkerFailed
@@ -144,6 +157,7 @@ MAV_RESULT_FAILED = 4
 FORCE_DISARM_MAGIC = 21196.0
 ATTITUDE_PAIR_WINDOW = 0.1  # s between the stamps of an attitude (or rates) message and the thrust it goes with
 GATE_CALL_MARGIN_S = 5.0  # s (wall) a pipelined service request may wait beyond ~lockstep_timeout for a gate
+LOG_BURST, LOG_WINDOW_S = 20, 10.0  # log lines of one kind let through per window of s (wall), the rest counted
 RENDER_WAIT_S = 5.0  # s (wall) the render worker may take for a frame before it counts as hung (restarted)
 
 
@@ -158,6 +172,9 @@ class SimNode:
     def __init__(self, index: int = 0, primary: Optional["SimNode"] = None) -> None:
         gp = rospy.get_param
         self.index = index
+        # Clients can send requests as fast as the network carries them: their log lines are rate-limited per kind
+        self._info = KindLimiter(rospy.loginfo, burst=LOG_BURST, window_s=LOG_WINDOW_S)
+        self._warn = KindLimiter(rospy.logwarn, burst=LOG_BURST, window_s=LOG_WINDOW_S)
         self.primary = primary or self
         self.vehicles = int(gp("~vehicles", 1))
         if self.vehicles < 1:
@@ -178,20 +195,18 @@ class SimNode:
         spawn = [float(gp(f"~{k}", 0.0)) for k in ("x", "y", "z", "R", "P", "Y")]
         spawn[1] += float(gp("~spacing", 3.0)) * index
         self.mavros_ns = gp("~mavros_ns", "mavros").strip("/")
-        self.rtf = float(gp("~rtf", 1.0))
+        self.rtf = pacing.check_rtf(gp("~rtf", 1.0))
         self.lockstep = bool(gp("~lockstep", False))
-        self.lockstep_timeout = float(gp("~lockstep_timeout", 0.5))
+        self.lockstep_timeout = pacing.positive_finite("~lockstep_timeout", gp("~lockstep_timeout", 0.5))
         rospy.set_param(self._private("lockstep_timeouts"), 0)
         rospy.set_param(self._private("gate_call_timeouts"), 0)
         self._wall_start = time.monotonic()
         self.lockstep_cameras = {c.strip() for c in str(gp("~lockstep_cameras", "depth_camera_frontal")).split(",")
                                  if c.strip()}
         self.pipeline = bool(gp("~lockstep_pipeline", False))
-        self.telemetry_period = 1.0 / float(gp("~telemetry_rate", 50.0))
-        self.clock_period = 1.0 / float(gp("~clock_rate", 100.0))
+        self.telemetry_period = 1.0 / pacing.positive_finite("~telemetry_rate", gp("~telemetry_rate", 50.0))
+        self.clock_period = 1.0 / pacing.positive_finite("~clock_rate", gp("~clock_rate", 100.0))
         self.cameras_on = bool(gp("~cameras", True))
-        if self.rtf < 0.0:
-            raise ValueError(f"~rtf must be >= 0 (0 = as fast as possible), got {self.rtf}")
         config = SimConfig(
             seed=int(gp("~seed", 0)),
             scenario=str(gp("~scenario", "vineyard_row")),
@@ -234,6 +249,10 @@ class SimNode:
         self._reached_cursor = 0
         self._text_cursor = 0  # PX4 STATUSTEXTs published so far (fc.texts_since)
         self._pacing_reset = True
+        self._faults = pacing.LoopFaults()
+        self.fatal_reason: Optional[str] = None  # why the loop ended the node (see _fatal)
+        self._faults_reported: Dict[str, object] = {}
+        self._render_counts: Optional[Dict[str, int]] = None  # the render worker's, once it gave up (in_process 1)
         self._frame_due = {spec.name: 0.0 for spec in config.cameras}
         self._next_clock = 0.0
         self._next_telemetry = 0.0
@@ -573,10 +592,12 @@ class SimNode:
     # --- services: mavros ---------------------------------------------------------------------------------
 
     def _log_result(self, what: str, ok: bool, reason: str) -> None:
+        """A command's outcome, rate-limited per kind of request (its first word) and outcome."""
+        kind = what.split(" ", 1)[0]
         if ok:
-            rospy.loginfo(f"uav_sim_bridge: {what}: {reason or 'ok'}")
+            self._info.log(f"{kind} ok", f"uav_sim_bridge: {what}: {reason or 'ok'}")
         else:
-            rospy.logwarn(f"uav_sim_bridge: {what} refused: {reason}")
+            self._warn.log(f"{kind} refused", f"uav_sim_bridge: {what} refused: {reason}")
 
     def _srv_arming(self, req) -> CommandBoolResponse:
         with self.lock:
@@ -590,7 +611,8 @@ class SimNode:
         whatever the FCU then does; a client confirms the mode on mavros/state, as against real mavros."""
         mode = modes.mavros_mode_string(req.custom_mode) if req.custom_mode.strip() else ""
         if mode is None:
-            rospy.logwarn(f"uav_sim_bridge: set_mode {req.custom_mode!r}: not a PX4 mode mavros knows; nothing sent")
+            self._warn.log("set_mode unknown", f"uav_sim_bridge: set_mode {req.custom_mode!r}: not a PX4 mode mavros "
+                           "knows; nothing sent")
             return SetModeResponse(mode_sent=False)
         with self.lock:
             if not req.custom_mode.strip():
@@ -642,25 +664,39 @@ class SimNode:
         return WaypointList(current_seq=max(fc.mission_seq, 0), waypoints=wps)
 
     def _srv_mission_push(self, req) -> WaypointPushResponse:
+        """mavros mission/push: the items converted off the lock (a long list must not stop the loop), then
+        uploaded at once; more than PX4's mission storage holds is refused before any work (MAV_MISSION_NO_SPACE)."""
+        total = int(req.start_index) + len(req.waypoints)
+        if total > mission.MAX_MISSION_ITEMS:
+            self._log_result(f"mission/push of {len(req.waypoints)} items", False,
+                             f"{total} items, PX4's mission storage holds at most {mission.MAX_MISSION_ITEMS} "
+                             f"(MAV_MISSION_RESULT {mission.MAV_MISSION_NO_SPACE})")
+            return WaypointPushResponse(success=False, wp_transfered=0)
         with self.lock:
             fc = self.sim.fc
-            items: List = list(fc.mission_items[: req.start_index]) if req.start_index else []
+            kept: List = list(fc.mission_items[: req.start_index]) if req.start_index else []
             home = fc.home if fc.home is not None else (0.0, 0.0, 0.0)
-            try:
-                for i, wp in enumerate(req.waypoints):
-                    wire = (int(wp.frame), wp.param1, wp.param2, wp.param3, wp.param4, wp.x_lat, wp.y_long, wp.z_alt)
-                    try:
-                        items.append(mission.item_from_wire(wire, int(wp.command), self.sim.origin_geodetic,
-                                                            home))
-                    except MissionItemError as exc:
-                        raise MissionItemError(exc.result, f"item {i + req.start_index}: {exc}") from None
-                ok, reason = fc.upload_mission(items)
-            except MissionItemError as exc:
-                ok, reason = False, f"{exc} (MAV_MISSION_RESULT {exc.result})"
-            self._log_result(f"mission/push of {len(req.waypoints)} items", ok, reason)
-            if ok:
-                self.pub_waypoints.publish(self._waypoint_list())
-            return WaypointPushResponse(success=ok, wp_transfered=len(req.waypoints) if ok else 0)
+            origin = self.sim.origin_geodetic
+        try:
+            items = kept + [self._push_item(i + req.start_index, wp, origin, home)
+                            for i, wp in enumerate(req.waypoints)]
+            with self.lock:
+                ok, reason = self.sim.fc.upload_mission(items)
+                if ok:
+                    self.pub_waypoints.publish(self._waypoint_list())
+        except MissionItemError as exc:
+            ok, reason = False, f"{exc} (MAV_MISSION_RESULT {exc.result})"
+        self._log_result(f"mission/push of {len(req.waypoints)} items", ok, reason)
+        return WaypointPushResponse(success=ok, wp_transfered=len(req.waypoints) if ok else 0)
+
+    @staticmethod
+    def _push_item(index: int, wp, origin, home):
+        """One mavros Waypoint as a mission item; MissionItemError naming its index."""
+        wire = (int(wp.frame), wp.param1, wp.param2, wp.param3, wp.param4, wp.x_lat, wp.y_long, wp.z_alt)
+        try:
+            return mission.item_from_wire(wire, int(wp.command), origin, home)
+        except MissionItemError as exc:
+            raise MissionItemError(exc.result, f"item {index}: {exc}") from None
 
     def _srv_mission_pull(self, req) -> WaypointPullResponse:
         with self.lock:
@@ -709,13 +745,14 @@ class SimNode:
 
     def _srv_message_interval(self, req) -> MessageIntervalResponse:
         # The ROS topics' rates are the node's (~telemetry_rate); MAVLink links honour SET_MESSAGE_INTERVAL.
-        rospy.loginfo(f"uav_sim_bridge: set_message_interval id={req.message_id} rate={req.message_rate} "
-                      "accepted; ROS topic rates are fixed by ~telemetry_rate")
+        self._info.log("set_message_interval", f"uav_sim_bridge: set_message_interval id={req.message_id} "
+                       f"rate={req.message_rate} accepted; ROS topic rates are fixed by ~telemetry_rate")
         return MessageIntervalResponse(success=True)
 
     def _srv_stream_rate(self, req) -> StreamRateResponse:
         # Telemetry rates are fixed by ~telemetry_rate; accept the request as PX4 does for unknown streams.
-        rospy.loginfo(f"uav_sim_bridge: set_stream_rate id={req.stream_id} rate={req.message_rate} on={req.on_off}")
+        self._info.log("set_stream_rate", f"uav_sim_bridge: set_stream_rate id={req.stream_id} "
+                       f"rate={req.message_rate} on={req.on_off}")
         return StreamRateResponse()
 
     # --- services: gazebo ---------------------------------------------------------------------------------
@@ -736,7 +773,7 @@ class SimNode:
                 self.sim.set_model(s.model_name, pose)
             except (KeyError, ValueError) as exc:
                 msg = str(exc).strip("'\"")
-                rospy.logwarn(f"uav_sim_bridge: set_model_state refused: {msg}")
+                self._warn.log("set_model_state refused", f"uav_sim_bridge: set_model_state refused: {msg}")
                 return SetModelStateResponse(success=False, status_message=msg)
         return SetModelStateResponse(success=True, status_message=f"moved {s.model_name}")
 
@@ -754,21 +791,21 @@ class SimNode:
     def _srv_pause(self, req) -> EmptyResponse:
         with self.lock:
             self.paused = True
-        rospy.loginfo("uav_sim_bridge: physics paused at t=%.3f", self.sim.time)
+        self._info.log("pause", f"uav_sim_bridge: physics paused at t={self.sim.time:.3f}")
         return EmptyResponse()
 
     def _srv_unpause(self, req) -> EmptyResponse:
         with self.lock:
             self.paused = False
             self._pacing_reset = True
-        rospy.loginfo("uav_sim_bridge: physics unpaused at t=%.3f", self.sim.time)
+        self._info.log("unpause", f"uav_sim_bridge: physics unpaused at t={self.sim.time:.3f}")
         return EmptyResponse()
 
     def _srv_reset_world(self, req) -> EmptyResponse:
         with self.lock:
             positions = self.sim.reset_world()
-        rospy.loginfo("uav_sim_bridge: world reset; targets at %s",
-                      ", ".join(f"({x:.1f}, {y:.1f})" for x, y in positions))
+        self._info.log("reset_world", "uav_sim_bridge: world reset; targets at " +
+                       ", ".join(f"({x:.1f}, {y:.1f})" for x, y in positions))
         return EmptyResponse()
 
     # --- publishing ---------------------------------------------------------------------------------------
@@ -951,6 +988,7 @@ class SimNode:
         """The render worker failed past its restarts: render the frames it lost, and every later one, here."""
         rospy.logwarn(f"uav_sim_bridge: render worker: {exc}; rendering in this process from now on "
                       f"({len(exc.unrendered)} lost frames rendered here)")
+        self._render_counts = dict(self.worker.counters(), in_process=1)
         self.worker = None
         with self.lock:
             self.sim.stop_render_worker()
@@ -987,7 +1025,7 @@ class SimNode:
         header = sm.header(self.sim.time, "")
         while events:
             text = events.popleft()
-            rospy.loginfo(f"uav_sim_bridge: FCU: {text}")
+            self._info.log("fcu", f"uav_sim_bridge: FCU: {text}")
             warn = any(word in text for word in ("refused", "failsafe", "rejected", "lost"))
             self.pub_statustext.publish(StatusText(header=header, text=text[:200],
                                                    severity=StatusText.WARNING if warn else StatusText.INFO))
@@ -1093,6 +1131,10 @@ class SimNode:
             if self._bad_setpoints != self._bad_setpoints_reported:  # a master call only when it changed
                 self._bad_setpoints_reported = self._bad_setpoints
                 rospy.set_param(self._private("setpoints_dropped"), self._bad_setpoints_reported)
+            faults = self._fault_counts()
+            if faults != self._faults_reported:
+                self._faults_reported = faults
+                rospy.set_param(self._private("faults"), faults)
             self._next_slow += 1.0
         if self.cameras_on:
             for spec in self.sim.config.cameras:
@@ -1119,7 +1161,10 @@ class SimNode:
     # --- main loop ----------------------------------------------------------------------------------------
 
     def spin(self) -> None:
-        """Step the simulation (every vehicle of the world) until shutdown, pacing to ~rtf; on the primary."""
+        """Step the simulation (every vehicle of the world) until shutdown, pacing to ~rtf; on the primary.
+
+        A fault after the step (publishing, cameras, MAVLink streams) is logged, counted in ~faults and survived;
+        one in the physics step, or LoopFaults.limit in a row, ends the node with a fatal error (see _fatal)."""
         unlimited = pacing.unlimited(self.rtf)
         wall0 = sim0 = 0.0
         rtf_wall, rtf_sim = time.monotonic(), self.sim.time
@@ -1137,13 +1182,20 @@ class SimNode:
                         node._calls.run()
                 continue
             with self.lock:
-                self.sim.step()
+                try:
+                    self.sim.step()
+                except Exception as exc:  # the physics state cannot be trusted after this: end, saying why
+                    self._fatal(f"the physics step at t={self.sim.time:.3f} s failed: {type(exc).__name__}: {exc}")
+                    return
+                t = self.sim.time
                 for node in self.nodes:
                     if not node.pipeline:  # pipelined, _after_step drains them at the gated frames
-                        node._drain_events()
-                t = self.sim.time
+                        if not self._guarded(node, t, node._drain_events):
+                            return
             for node in self.nodes:
-                node._after_step(t)
+                if not self._guarded(node, t, lambda: node._after_step(t)):
+                    return
+            self._faults.end_step()
             now = time.monotonic()
             slept = False
             if self._pacing_reset:
@@ -1160,6 +1212,40 @@ class SimNode:
                 self._achieved_rtf = (t - rtf_sim) / (now - rtf_wall)
                 self.pub_rtf.publish(Float64(data=self._achieved_rtf))
                 rtf_wall, rtf_sim = now, t
+
+    def _fault_counts(self) -> Dict[str, object]:
+        """~faults: what was survived so far (module docstring)."""
+        faults: Dict[str, object] = {"loop": self.primary._faults.total,
+                                     "log_lines_suppressed": self._info.suppressed_total + self._warn.suppressed_total}
+        if self.mavlink is not None:
+            faults["mavlink_handler_errors"] = self.mavlink.handler_errors
+        render = self.worker.counters() if self.worker is not None else self._render_counts
+        if render is not None:
+            faults["render_worker"] = render
+        return faults
+
+    def _guarded(self, node: "SimNode", t: float, work: Callable[[], None]) -> bool:
+        """Run a vehicle's work after a step; a fault is logged and counted; False once the faults mean the end."""
+        try:
+            work()
+        except Exception as exc:
+            fatal = self._faults.failed(f"t={t:.3f} s, {node.prefix or 'vehicle 0'}", exc)
+            self._warn.log("loop fault", f"uav_sim_bridge: fault after a step (survived, {self._faults.total} "
+                           f"so far): {self._faults.last}")
+            if fatal is not None:
+                self._fatal(fatal)
+                return False
+        return True
+
+    def _fatal(self, reason: str) -> None:
+        """End the node with ``reason``: logged as fatal, kept in ~fatal for whoever reads the run, exit status 1."""
+        self.fatal_reason = reason
+        rospy.logfatal(f"uav_sim_bridge: fatal: {reason}; the simulator stops")
+        try:
+            rospy.set_param(self._private("fatal"), reason)
+        except Exception as exc:  # the master may be gone: the log line above still says why
+            rospy.logerr(f"uav_sim_bridge: could not write ~fatal: {exc}")
+        rospy.signal_shutdown(reason)
 
     def shutdown(self) -> None:
         with self._gate:
@@ -1178,6 +1264,7 @@ def instance_port(port: int, instance: int) -> int:
 
 def main() -> None:
     """Entry point of scripts/sim_node.py."""
+    tcpros_limit.install()  # before any connection: no frame beyond tcpros_limit.MAX_FRAME_BYTES is buffered
     rospy.init_node("uav_sim_bridge")
     nodes: List[SimNode] = []
     try:
@@ -1193,3 +1280,5 @@ def main() -> None:
     finally:
         for node in reversed(nodes):  # the world's owner last: it disconnects the physics client
             node.shutdown()
+    if nodes[0].fatal_reason is not None:
+        raise SystemExit(1)

@@ -20,7 +20,10 @@ reached rows [100, 100], then the UAV x, y in m) to the targ_LOC row to reach ne
 
 An agent zip is code: loading it unpickles what is inside. A shipped agent is checked against the SHA-256 recorded
 next to it (``<agent>.zip.sha256``, ``sha256sum`` format) and refused when it differs or none is recorded; any
-other agent loads with a logged note that it runs as trusted code.
+other agent loads with a logged note that it runs as trusted code. The hash covers the zip, not the metadata JSON
+beside it, and proves the bytes are the recorded ones, not who recorded them. The metadata's ``*_class`` values
+name classes in text; they are looked up in :data:`AGENT_METADATA_CLASSES`, the classes the project saves, and
+anything else is refused (:class:`AgentMetadataError`) without importing anything.
 
 :class:`TargetFeatures` is the feature extractor of the ``rl`` agent's networks (positions relative to the UAV,
 distances, reached flags, target-to-target distances, scaled to ~1).
@@ -28,7 +31,6 @@ distances, reached flags, target-to-target distances, scaled to ~1).
 from __future__ import annotations
 
 import hashlib
-import importlib
 import itertools
 import json
 import logging
@@ -83,6 +85,11 @@ def agent_metadata_path(name: str, agents_dir: Optional[Union[str, Path]] = None
 class AgentIntegrityError(ValueError):
     """A shipped agent zip differs from its recorded SHA-256 (or has none): it is not unpickled. A ValueError, as
     every unusable input file of the package is (CheckpointError, ParamFileError): a node stops on it with one line."""
+
+
+class AgentMetadataError(ValueError):
+    """Agent metadata naming a class outside :data:`AGENT_METADATA_CLASSES` (or malformed where classes are
+    named): nothing it names is imported and the agent is not loaded. A ValueError, as AgentIntegrityError."""
 
 
 def agent_hash_path(zip_path: Union[str, Path]) -> Path:
@@ -276,6 +283,15 @@ class TargetFeatures(BaseFeaturesExtractor):
         return th.cat([rel.flatten(1), dist, reached, pair_dist, uav / FEATURE_SCALE_M], dim=1)
 
 
+AGENT_METADATA_CLASSES: Dict[str, type] = {
+    "drone_ml_main.rl.policies.TargetFeatures": TargetFeatures,
+}
+"""The classes an agent's metadata may name, by the dotted name rl.train writes (``policy_kwargs``'
+``features_extractor_class``): the ones the project saves. The metadata JSON is unsigned and outside the agent's
+SHA-256, so a name is looked up here, never imported; a class that moves keeps its old name here as well, so the
+agents saved before keep loading."""
+
+
 def _algorithm_class(algorithm: str) -> Any:
     from sb3_contrib import MaskablePPO
     from stable_baselines3 import DQN, PPO
@@ -302,7 +318,8 @@ def load_agent(name: str, agents_dir: Optional[Union[str, Path]] = None, path: O
 
     The algorithm comes from the agent's metadata JSON (written by rl.train), else from :data:`DEFAULT_ALGORITHMS`.
     FileNotFoundError (with the make command that creates it) when the zip is missing; AgentIntegrityError when a
-    shipped agent differs from its recorded SHA-256 (:func:`verify_agent`).
+    shipped agent differs from its recorded SHA-256 (:func:`verify_agent`); AgentMetadataError when its metadata
+    names a class outside :data:`AGENT_METADATA_CLASSES`.
     """
     zip_path = Path(path) if path is not None else agent_path(name, agents_dir)
     if not zip_path.exists():
@@ -317,17 +334,30 @@ def load_agent(name: str, agents_dir: Optional[Union[str, Path]] = None, path: O
     # The zip pickles policy_kwargs with the features extractor's module path; the metadata names it in text, so
     # an agent keeps loading when that class moves to another module.
     policy_kwargs = meta.get("hyperparameters", {}).get("policy_kwargs")
-    custom = {"policy_kwargs": _resolve_classes(policy_kwargs)} if policy_kwargs is not None else None
+    custom = {"policy_kwargs": _resolve_classes(policy_kwargs, meta_path)} if policy_kwargs is not None else None
     return _algorithm_class(algorithm).load(str(zip_path), device=device, custom_objects=custom)
 
 
-def _resolve_classes(kwargs: Dict[str, Any]) -> Dict[str, Any]:
-    """policy_kwargs from agent metadata with every ``*_class`` value ("package.module.Class") imported."""
+def _resolve_classes(kwargs: Any, meta_path: Union[str, Path]) -> Dict[str, Any]:
+    """policy_kwargs from agent metadata with every ``*_class`` value ("package.module.Class") resolved through
+    :data:`AGENT_METADATA_CLASSES`.
+
+    :param kwargs: the metadata's ``hyperparameters.policy_kwargs``
+    :param meta_path: the metadata file, for the error
+    :raises AgentMetadataError: naming the file, the key, the class and the allowed ones, before anything is imported
+    """
+    if not isinstance(kwargs, dict):
+        raise AgentMetadataError(f"agent metadata {meta_path}: hyperparameters.policy_kwargs must be an object, "
+                                 f"got {type(kwargs).__name__}")
     resolved = dict(kwargs)
     for key, value in kwargs.items():
-        if key.endswith("_class") and isinstance(value, str):
-            module, _, cls = value.rpartition(".")
-            resolved[key] = getattr(importlib.import_module(module), cls)
+        if not key.endswith("_class"):
+            continue
+        if not isinstance(value, str) or value not in AGENT_METADATA_CLASSES:
+            raise AgentMetadataError(
+                f"agent metadata {meta_path}: policy_kwargs.{key} names {value!r}, not a class the project saves, "
+                f"so the agent is not loaded (nothing was imported); allowed: {', '.join(AGENT_METADATA_CLASSES)}")
+        resolved[key] = AGENT_METADATA_CLASSES[value]
     return resolved
 
 

@@ -151,7 +151,8 @@ class FlightController(PX4Commander, FlightModes, MissionCommands):
         return self.params.get(name)
 
     def set_param(self, name: str, value: ParamValue) -> Tuple[bool, str]:
-        """Set a parameter after PX4's type and range checks; returns (ok, reason)."""
+        """Set a parameter after PX4's type checks (INT32 / float32 range, finite) and the catalogue's range;
+        returns (ok, reason), never raises on bad input. Atomic: a refused value leaves the old one in force."""
         return self.params.set(name, value)
 
     def _apply_params(self) -> None:

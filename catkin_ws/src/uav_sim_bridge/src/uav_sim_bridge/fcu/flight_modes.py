@@ -13,13 +13,14 @@ from typing import List, Optional, Sequence, Tuple
 
 from uav_common.frames import Vec3, wrap_pi
 from ..vehicle import GRAVITY, VehicleState
+from .bounds import MAX_POSITION_NORM, position_problem
 from .camera_trigger import CameraTrigger
 from .mission import LAND_ACCEPT_RADIUS, MissionRunner
 from .profiles import land_descent_speed, rtl_return_altitude
 from .commander import SEVERITY_CRITICAL, SEVERITY_INFO
 from .modes import MANUAL_MODES, FlightMode
 
-MAX_TAKEOFF_Z = 10000.0  # m: a NAV_TAKEOFF altitude further from the origin is a unit bug, not a target
+MAX_TAKEOFF_Z = MAX_POSITION_NORM  # m: a NAV_TAKEOFF altitude further from the origin is a unit bug, not a target
 
 
 class FlightModes:
@@ -82,8 +83,9 @@ class FlightModes:
             x, y, z = (float(c) for c in position)
         except (TypeError, ValueError):
             return False, f"home must be 3 numbers, got {position!r}"
-        if not all(math.isfinite(c) for c in (x, y, z)):
-            return False, "home must be finite"
+        problem = position_problem("home", (x, y, z))
+        if problem is not None:
+            return False, problem
         self._home = (x, y, z)
         self._home_user = True
         return True, "home set to ({:.2f}, {:.2f}, {:.2f})".format(x, y, z)
@@ -121,8 +123,9 @@ class FlightModes:
             goal = tuple(float(pos[i]) if target[i] is None else float(target[i]) for i in range(3))
         except (TypeError, ValueError, IndexError):
             return self._refuse(t, "reposition", f"target must be 3 numbers or None, got {target!r}")
-        if not all(math.isfinite(c) for c in goal) or math.dist(goal, (0.0, 0.0, 0.0)) > 10000.0:
-            return self._refuse(t, "reposition", f"target {goal} is not a finite point within 10 km")
+        problem = position_problem("reposition target", goal)
+        if problem is not None:
+            return self._refuse(t, "reposition", problem)
         if yaw is not None and not math.isfinite(yaw):
             yaw = None
         self._loiter_override = goal  # type: ignore[assignment]

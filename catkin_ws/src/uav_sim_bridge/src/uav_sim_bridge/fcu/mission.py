@@ -5,6 +5,7 @@ global frame, items without one MAV_FRAME_MISSION; any other command is MAV_MISS
 MAV_MISSION_UNSUPPORTED_FRAME, a DO_SET_ROI with a bad mode MAV_MISSION_INVALID_PARAM1. Beyond PX4, the local
 frames LOCAL_NED (1) and LOCAL_ENU (4) are accepted for position items and RTL (the thesis's scripts use them).
 PX4 v1.14+ dropped NAV_LOITER_TURNS (2016) and DO_SET_SERVO (2023): both stay MAV_MISSION_UNSUPPORTED, as there.
+A mission holds at most :data:`MAX_MISSION_ITEMS` items (PX4 SITL's mission storage); more is MAV_MISSION_NO_SPACE.
 
 Execution follows PX4's navigator for a multicopter: waypoints with hold time and acceptance radius, takeoff,
 land, RTL, loiter (unlimited, time, to altitude), NAV_DELAY, DO_JUMP with repeat counts, DO_CHANGE_SPEED (the
@@ -25,6 +26,7 @@ from typing import Dict, Mapping, Optional, Protocol, Sequence, Tuple
 from uav_common import frames
 from uav_common.frames import Vec3, wrap_pi
 from ..vehicle import VehicleState
+from .bounds import MAX_POSITION_NORM
 from .position_control import Targets
 
 Wire = Tuple[int, float, float, float, float, float, float, float]  # frame, param1..4, x, y, z
@@ -93,7 +95,7 @@ FRAME_GLOBAL_INT, FRAME_GLOBAL_REL_ALT_INT = 5, 6
 GLOBAL_FRAMES = frozenset({FRAME_GLOBAL, FRAME_GLOBAL_REL_ALT, FRAME_GLOBAL_INT, FRAME_GLOBAL_REL_ALT_INT})
 LOCAL_FRAMES = frozenset({FRAME_LOCAL_NED, FRAME_LOCAL_ENU})
 MAV_MISSION_ACCEPTED, MAV_MISSION_ERROR, MAV_MISSION_UNSUPPORTED_FRAME, MAV_MISSION_UNSUPPORTED = 0, 1, 2, 3
-MAV_MISSION_INVALID, MAV_MISSION_INVALID_PARAM1 = 5, 6
+MAV_MISSION_NO_SPACE, MAV_MISSION_INVALID, MAV_MISSION_INVALID_PARAM1 = 4, 5, 6
 MAV_ROI_NONE, MAV_ROI_WPNEXT, MAV_ROI_WPINDEX, MAV_ROI_LOCATION = 0, 1, 2, 3
 
 # PX4's parse_mavlink_mission_item: commands accepted with a global position ...
@@ -116,7 +118,13 @@ FLOWN_POSITION_COMMANDS = frozenset({C.NAV_WAYPOINT, C.NAV_LOITER_UNLIM, C.NAV_L
 CAMERA_COMMANDS = frozenset({C.IMAGE_START_CAPTURE, C.IMAGE_STOP_CAPTURE, C.DO_DIGICAM_CONTROL,
                              C.DO_SET_CAM_TRIGG_DIST, C.DO_SET_CAM_TRIGG_INTERVAL, C.DO_TRIGGER_CONTROL})
 VTOL_COMMANDS = frozenset({C.NAV_VTOL_TAKEOFF, C.NAV_VTOL_LAND, C.DO_VTOL_TRANSITION})
-MAX_POSITION_NORM = 10000.0  # m, as for setpoints
+# The most items a mission holds, on every path (MAVLink upload, mavros mission/push, code): PX4 SITL's mission
+# storage. boards/px4/sitl/default.px4board:44 CONFIG_NUM_MISSION_ITMES_SUPPORTED=10000 sizes dataman's
+# DM_KEY_WAYPOINTS_OFFBOARD_0/1 (dataman.h:75-76), which MavlinkMissionManager::MAX_COUNT (mavlink_mission.h:154)
+# hands to current_max_item_count(); handle_mission_count (mavlink_mission.cpp:915-918) answers a larger
+# MISSION_COUNT with MISSION_ACK MAV_MISSION_NO_SPACE and starts nothing. (Boards that do not set it get the
+# navigator Kconfig default of 500; the Pixhawk 6 boards set 1000.)
+MAX_MISSION_ITEMS = 10000
 MAX_JUMPS_PER_STEP = 10  # PX4's MAX_JUMP_ITERATION: a chain of jumps that long is a loop, not a mission
 LAND_ACCEPT_RADIUS = 0.5  # m: RTL / mission LAND start descending this close to the landing point
 
@@ -223,10 +231,14 @@ def item_to_wire(item: MissionItem) -> Wire:
 
 
 def checked_items(items: Sequence[MissionItem]) -> Tuple[MissionItem, ...]:
-    """Validated, normalised copies (finite numbers, known commands); MissionItemError on the first bad item."""
+    """Validated, normalised copies (finite numbers, known commands); MissionItemError on the first bad item, or
+    MAV_MISSION_NO_SPACE for more than :data:`MAX_MISSION_ITEMS` items."""
     if isinstance(items, (str, bytes)) or not isinstance(items, Sequence):
         raise MissionItemError(MAV_MISSION_ERROR, f"mission must be a sequence of MissionItem, got "
                                                   f"{type(items).__name__}")
+    if len(items) > MAX_MISSION_ITEMS:
+        raise MissionItemError(MAV_MISSION_NO_SPACE, f"mission too long: {len(items)} items, PX4's mission storage "
+                                                     f"holds at most {MAX_MISSION_ITEMS}")
     out = []
     for i, it in enumerate(items):
         if not isinstance(it, MissionItem):
@@ -258,7 +270,8 @@ def infeasible_reason(items: Sequence[MissionItem]) -> Optional[str]:
     """Why PX4's feasibility checker would refuse to fly this mission on a multicopter (None: it flies)."""
     for i, it in enumerate(items):
         if it.command in VTOL_COMMANDS:
-            return f"mission rejected: item {i} (MAV_CMD {int(it.command)}) is a VTOL item but the vehicle is not a VTOL"
+            return (f"mission rejected: item {i} (MAV_CMD {int(it.command)}) is a VTOL item but the vehicle is not "
+                    "a VTOL")
     return None
 
 

@@ -19,6 +19,8 @@ from typing import List, Optional, Sequence, Tuple
 
 from uav_common.frames import Quat, wrap_pi
 
+from .bounds import MAX_POSITION_NORM
+
 OptVec3 = Tuple[Optional[float], Optional[float], Optional[float]]
 
 
@@ -75,7 +77,6 @@ IGNORE_AFX, IGNORE_AFY, IGNORE_AFZ = 64, 128, 256
 FORCE = 512
 IGNORE_YAW, IGNORE_YAW_RATE = 1024, 2048
 
-MAX_POSITION_NORM = 10000.0  # m: a setpoint further than 10 km is a unit or frame bug, not a target
 MAX_VELOCITY_NORM = 50.0  # m/s
 MAX_ACCELERATION_NORM = 50.0  # m/s^2
 MAX_YAW_RATE = 20.0  # rad/s

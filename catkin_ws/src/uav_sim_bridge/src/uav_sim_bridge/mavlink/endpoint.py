@@ -39,6 +39,13 @@ the setpoints (:mod:`.command_handlers`), the parameter protocol (:mod:`.param_p
 (:mod:`.mission_protocol`); TIMESYNC (answered with sim time), HEARTBEAT / SYSTEM_TIME / COMMAND_ACK / RADIO_STATUS
 (accepted silently).
 
+Faults: HEARTBEAT and the link timers never wait on a handler. The receive thread sends heartbeats first, then the
+parameter-list batches, then sweeps silent peers and checks the mission upload, each on its own: an exception in any
+of them, in a message handler or in a stream is counted in ``handler_errors`` (``stats['handler_errors']``) and
+logged at most once per ``ERROR_LOG_WINDOW_S`` per kind (with the count held back), and the loop goes on. Per-event
+log lines (a new or dropped peer, a parameter set or refusal) are rate-limited per kind too, so a flood of packets
+from new ports or of PARAM_SETs cannot grow the log without bound (:class:`~uav_sim_bridge.log_limit.KindLimiter`).
+
 Bad input: every datagram is parsed on its own; garbage, bad CRC, truncated packets count in
 ``stats['packets_bad']``, valid messages the endpoint does not handle in ``stats['unknown_msgs']``; both are
 otherwise ignored. Messages for another target_system / target_component are ignored (``not_for_us``). What one
@@ -56,17 +63,20 @@ import logging
 import math
 import select
 import socket
-import struct
 import threading
 import time
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
+from ..log_limit import KindLimiter
 from .codec import MAX_SCAN_PERIOD, MISSION_MSGS, PROFILES, SILENT_MSGS, Addr, M, text_bytes
 from .command_handlers import CommandHandlers
 from .messages import BUILDERS, STREAM_RATES, StreamBuilders
 from .mission_protocol import MissionProtocol, MissionUpload
 from .param_protocol import ParamProtocol
 from .transport import EndpointOwner, Link, LinkConfig, MavlinkConfig, Stream
+
+ERROR_LOG_WINDOW_S = 5.0  # s of wall time: one line per kind of failure in this window, the rest counted
+EVENT_LOG_BURST, EVENT_LOG_WINDOW_S = 5, 10.0  # lines per kind of event (new peer, parameter set) per window (s)
 
 
 class MavlinkEndpoint(CommandHandlers, ParamProtocol, MissionProtocol, StreamBuilders):
@@ -85,7 +95,10 @@ class MavlinkEndpoint(CommandHandlers, ParamProtocol, MissionProtocol, StreamBui
         logger = logging.getLogger("uav_sim_bridge.mavlink")
         self._log_info = log_info or logger.info
         self._log_warn = log_warn or logger.warning
-        self._throttle: Dict[str, float] = {}
+        self._throttled: Dict[float, KindLimiter] = {}  # _warn_throttled's limiters, one per period
+        self._error_log = KindLimiter(self._log_warn, 1, ERROR_LOG_WINDOW_S)
+        self._event_log = KindLimiter(self._log_info, EVENT_LOG_BURST, EVENT_LOG_WINDOW_S)
+        self._refusal_log = KindLimiter(self._log_warn, EVENT_LOG_BURST, EVENT_LOG_WINDOW_S)
         self.stats: Dict[str, int] = {k: 0 for k in (
             "packets_ok", "packets_bad", "unknown_msgs", "dropped_setpoints", "setpoints", "commands",
             "not_for_us", "handler_errors", "mission_timeouts", "send_errors", "messages_sent",
@@ -139,6 +152,13 @@ class MavlinkEndpoint(CommandHandlers, ParamProtocol, MissionProtocol, StreamBui
                 return link.local_address[1]
         raise KeyError(f"no MAVLink link named {name!r} (have {', '.join(l.config.name for l in self.links)})")
 
+    @property
+    def handler_errors(self) -> int:
+        """Exceptions caught in message handlers, parameter batches, heartbeats, streams and the timers so far (each
+        logged once per window of its kind; the loop went on)."""
+        with self._stats_lock:
+            return self.stats["handler_errors"]
+
     def tick(self, sim_time: Optional[float] = None) -> None:
         """Send the streams that are due; call after every physics step (cheap when nothing is due)."""
         if self._closed or not self.links:
@@ -155,8 +175,7 @@ class MavlinkEndpoint(CommandHandlers, ParamProtocol, MissionProtocol, StreamBui
         try:
             self._scan(sim_time, wall)
         except Exception as exc:  # never take the sim loop down
-            self._count("handler_errors")
-            self._warn_throttled("tick", f"uav_sim_bridge: MAVLink stream error: {exc!r}")
+            self._failed("streams", exc)
 
     def close(self) -> None:
         """Stop the receive thread and close the sockets (idempotent)."""
@@ -230,10 +249,24 @@ class MavlinkEndpoint(CommandHandlers, ParamProtocol, MissionProtocol, StreamBui
             self.stats[key] += n
 
     def _warn_throttled(self, key: str, text: str, period: float = 5.0) -> None:
-        now = time.monotonic()
-        if now - self._throttle.get(key, -math.inf) >= period:
-            self._throttle[key] = now
-            self._log_warn(text)
+        """One warning of ``key`` per ``period`` s of wall time; the next one let through counts those held back."""
+        limiter = self._throttled.get(period)
+        if limiter is None:
+            limiter = self._throttled.setdefault(period, KindLimiter(self._log_warn, 1, period))
+        limiter.log(key, text)
+
+    def _failed(self, kind: str, exc: BaseException) -> None:
+        """An exception caught in ``kind`` (a handler, a batch, a stream): counted, logged once per window."""
+        self._count("handler_errors")
+        self._error_log.log(kind, f"uav_sim_bridge: MAVLink {kind} failed: {exc!r} "
+                                  f"({self.stats['handler_errors']} handler errors so far)")
+
+    def _guarded(self, kind: str, fn: Callable, *args) -> None:
+        """fn(*args); an exception is :meth:`_failed`, so the caller's loop goes on."""
+        try:
+            fn(*args)
+        except Exception as exc:
+            self._failed(kind, exc)
 
     # --- receive thread -----------------------------------------------------------------------------------
 
@@ -256,12 +289,8 @@ class MavlinkEndpoint(CommandHandlers, ParamProtocol, MissionProtocol, StreamBui
                         break
                     except OSError:
                         break  # e.g. an ICMP error reported on the socket; nothing to read
-                    self._handle_datagram(link, data, addr[:2])
-            try:
-                self._periodic(time.monotonic())
-            except Exception as exc:
-                self._count("handler_errors")
-                self._warn_throttled("periodic", f"uav_sim_bridge: MAVLink periodic error: {exc!r}")
+                    self._guarded("datagram", self._handle_datagram, link, data, addr[:2])
+            self._guarded("periodic", self._periodic, time.monotonic())
 
     def _handle_datagram(self, link: Link, data: bytes, addr: Addr) -> None:
         parser = M.MAVLink(None)
@@ -283,12 +312,7 @@ class MavlinkEndpoint(CommandHandlers, ParamProtocol, MissionProtocol, StreamBui
                 continue
             self._count("packets_ok")
             self._learn(link, addr)
-            try:
-                self._dispatch(link, addr, m)
-            except Exception as exc:
-                self._count("handler_errors")
-                self._warn_throttled("handler", f"uav_sim_bridge: MAVLink {m.get_type()} from {addr} failed: "
-                                                f"{exc!r}")
+            self._guarded(f"{m.get_type()} handler", self._dispatch, link, addr, m)
         if bad:
             self._count("packets_bad")
             self._warn_throttled("bad", f"uav_sim_bridge: MAVLink: malformed packet(s) from {addr[0]}:{addr[1]} "
@@ -303,14 +327,23 @@ class MavlinkEndpoint(CommandHandlers, ParamProtocol, MissionProtocol, StreamBui
             new = addr not in link.peers
             link.peers[addr] = now
         if new:
-            self._log_info(f"uav_sim_bridge: MAVLink {link.config.name}: peer {addr[0]}:{addr[1]}")
+            self._event_log.log(f"new peer {link.config.name}",
+                                f"uav_sim_bridge: MAVLink {link.config.name}: peer {addr[0]}:{addr[1]}")
 
     def _periodic(self, wall: float) -> None:
-        if self._param_lists:
-            self._send_param_batch()
+        """The receive thread's timers, heartbeats first; each part guarded, so none can stop another."""
         if wall >= self._next_heartbeat:
             self._next_heartbeat = wall + self.config.heartbeat_period
             self._send_heartbeats()
+        if self._param_lists:
+            self._guarded("parameter list batch", self._send_param_batch)
+        self._guarded("peer sweep", self._expire_peers, wall)
+        up = self._upload
+        if up is not None:
+            self._guarded("mission upload timer", self._check_upload, up, wall)
+
+    def _expire_peers(self, wall: float) -> None:
+        """Forget the peers silent for ``peer_timeout`` s."""
         with_lock_expired = []
         for link in self.links:
             with link.lock:
@@ -319,10 +352,8 @@ class MavlinkEndpoint(CommandHandlers, ParamProtocol, MissionProtocol, StreamBui
                         del link.peers[addr]
                         with_lock_expired.append((link, addr))
         for link, addr in with_lock_expired:
-            self._log_info(f"uav_sim_bridge: MAVLink {link.config.name}: peer {addr[0]}:{addr[1]} silent, dropped")
-        up = self._upload
-        if up is not None:
-            self._check_upload(up, wall)
+            self._event_log.log(f"peer dropped {link.config.name}", f"uav_sim_bridge: MAVLink {link.config.name}: "
+                                                                   f"peer {addr[0]}:{addr[1]} silent, dropped")
 
     # --- dispatch -----------------------------------------------------------------------------------------
 
@@ -380,10 +411,15 @@ class MavlinkEndpoint(CommandHandlers, ParamProtocol, MissionProtocol, StreamBui
     # --- streams ------------------------------------------------------------------------------------------
 
     def _send_heartbeats(self) -> None:
-        with self.owner.lock:
-            msg = self._heartbeat()
+        """HEARTBEAT on every link; a failure (building it, or on one link) is counted and the rest still go."""
+        try:
+            with self.owner.lock:
+                msg = self._heartbeat()
+        except Exception as exc:
+            self._failed("heartbeat", exc)
+            return
         for link in self.links:
-            self._send(link, msg)
+            self._guarded(f"heartbeat on {link.config.name}", self._send, link, msg)
 
     def _scan(self, sim_time: float, wall: float) -> None:
         due: List[Tuple[Link, int]] = []
@@ -455,9 +491,8 @@ class MavlinkEndpoint(CommandHandlers, ParamProtocol, MissionProtocol, StreamBui
         builder = BUILDERS[msgid]
         try:
             return builder(self)
-        except (ValueError, OverflowError, struct.error) as exc:  # e.g. a NaN state after a crash
-            self._count("handler_errors")
-            self._warn_throttled(f"build{msgid}", f"uav_sim_bridge: MAVLink message {msgid} not built: {exc!r}")
+        except Exception as exc:  # e.g. a NaN state after a crash: that message is skipped, the others go
+            self._failed(f"message {msgid} builder", exc)
             return None
 
 

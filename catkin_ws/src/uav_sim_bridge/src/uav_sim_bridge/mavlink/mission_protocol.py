@@ -1,15 +1,21 @@
 """The MAVLink mission protocol of the endpoint: upload (with retries and a timeout), download, clear, current.
 
 Mission protocol (mission_type MISSION; FENCE/RALLY lists are empty and can only be cleared): upload
-    MISSION_COUNT -> MISSION_REQUEST_INT ... MISSION_ITEM_INT (or MISSION_ITEM) -> MISSION_ACK, with the
-    request repeated every ``mission_retry`` s and the upload abandoned (MISSION_ACK OPERATION_CANCELLED,
-    ``stats['mission_timeouts']``) after ``mission_timeout`` s without progress, or once it has taken longer
-    than ``mission_timeout + count * mission_item_budget`` s in all (PX4 restarts its 5 s timeout on every
-    message, so a client that trickles items would hold PX4's one upload slot for as long as it likes). One
-    upload at a time, over all links: while one is in progress, a MISSION_COUNT from any other peer is answered
-    MAV_MISSION_DENIED and a STATUSTEXT (PX4 refuses a second transfer while busy, with MAV_MISSION_ERROR). A
-    MISSION_COUNT above ``mission_max_items`` (PX4's mission storage) is answered MAV_MISSION_NO_SPACE and
-    nothing is buffered. Download
+    MISSION_COUNT -> MISSION_REQUEST_INT ... MISSION_ITEM_INT (or MISSION_ITEM) -> MISSION_ACK. A MISSION_COUNT
+    above PX4 SITL's mission storage (``fcu.mission.MAX_MISSION_ITEMS``, 10000; ``mission_max_items`` may only
+    lower it) is answered MAV_MISSION_NO_SPACE and nothing is buffered, as mavlink_mission.cpp's
+    handle_mission_count does. The expected item is requested again every ``mission_retry`` s of wall time (PX4:
+    250 ms); the upload is abandoned, and the slot freed, once ``mission_timeout`` s (PX4's 5 s
+    MAVLINK_MISSION_PROTOCOL_TIMEOUT_DEFAULT) pass without the next item, counted as PX4 SITL counts it, in
+    simulated time (its hrt clock is the lockstep clock), and also in wall time, so that a client paced on the wall
+    clock keeps PX4's 5 s at rtf > 1 (:func:`upload_stalled`; while physics is paused, as PX4 frozen in lockstep,
+    nothing times out). PX4 then sends STATUSTEXT "Operation timeout" (critical); this endpoint also sends MISSION_ACK
+    OPERATION_CANCELLED so the client stops at once, and counts ``stats['mission_timeouts']``. Beyond PX4, which
+    restarts its timeout on every message and so lets a client trickling items hold its one upload slot for as
+    long as it likes, an upload taking longer than ``mission_timeout + count * mission_item_budget`` s of wall time
+    in all is abandoned too ("too slow"). One upload at a time, over all links: while one is in progress, a
+    MISSION_COUNT from any other peer is answered MAV_MISSION_DENIED and a STATUSTEXT (PX4 refuses a second
+    transfer while busy, with MAV_MISSION_ERROR). Download
     MISSION_REQUEST_LIST -> MISSION_COUNT, MISSION_REQUEST_INT / MISSION_REQUEST -> MISSION_ITEM_INT /
     MISSION_ITEM (frame GLOBAL_RELATIVE_ALT(_INT)); MISSION_CLEAR_ALL; MISSION_SET_CURRENT (0 restarts the
     mission; jumping to another item is not supported and is answered with a STATUSTEXT). Frames accepted:
@@ -41,9 +47,23 @@ class MissionUpload:
     compid: int
     count: int
     items: List = field(default_factory=list)
-    last_progress: float = 0.0
+    last_progress: float = 0.0  # wall time of the MISSION_COUNT or the last new item
+    last_progress_sim: float = 0.0  # sim time of the same
     last_request: float = 0.0
     deadline: float = math.inf  # wall time by which the whole upload must be in
+
+
+def upload_stalled(up: MissionUpload, wall: float, sim: float, timeout: float) -> bool:
+    """Whether an upload has waited ``timeout`` s for its next item: in sim time, PX4 SITL's clock (under lockstep
+    its hrt_absolute_time is the simulator's), and in wall time, the client's, so a fast simulation does not cut
+    off a client that answers within PX4's timeout of its own clock.
+
+    :param up: the upload in progress
+    :param wall: time.monotonic() now, s
+    :param sim: the simulator's time now, s
+    :param timeout: s without progress (``mission_timeout``)
+    """
+    return wall - up.last_progress > timeout and sim - up.last_progress_sim > timeout
 
 
 class MissionProtocol:
@@ -66,9 +86,9 @@ class MissionProtocol:
             self._mission_ack(link, addr, m, M.MAV_MISSION_ACCEPTED if m.count == 0 else M.MAV_MISSION_UNSUPPORTED,
                               mtype)
             return
-        if m.count > self.config.mission_max_items:
+        limit = min(self.config.mission_max_items, mission.MAX_MISSION_ITEMS)
+        if m.count > limit:
             self._upload = None  # a new MISSION_COUNT ends this peer's own earlier upload in any case
-            limit = self.config.mission_max_items
             self._refuse_upload(link, addr, m, M.MAV_MISSION_NO_SPACE, f"Mission too long: max {limit} items",
                                 f"{m.count} items announced, at most {limit} fit")
             return
@@ -82,7 +102,7 @@ class MissionProtocol:
         count = int(m.count)
         deadline = now + self.config.mission_timeout + count * self.config.mission_item_budget
         self._upload = MissionUpload(link, addr, m.get_srcSystem(), m.get_srcComponent(), count,
-                                     last_progress=now, deadline=deadline)
+                                     last_progress=now, last_progress_sim=self._sim_now(), deadline=deadline)
         self._request_item(self._upload, now)
 
     def _refuse_upload(self, link: Link, addr: Addr, m, result: int, text: str, reason: str,
@@ -94,23 +114,30 @@ class MissionProtocol:
         self._warn_throttled(f"mission_count{result}", f"uav_sim_bridge: MAVLink mission upload from "
                                                        f"{addr[0]}:{addr[1]} refused: {reason}")
 
+    def _sim_now(self) -> float:
+        """The simulator's time, s: one float read, so the receive thread does not wait for the stepping lock."""
+        return float(self.owner.sim.time)
+
     def _check_upload(self, up: MissionUpload, wall: float) -> None:
         """Repeat the item request of a quiet upload; abandon one that stalled or is overdue (receive thread)."""
-        if wall - up.last_progress > self.config.mission_timeout:
-            self._abandon_upload(up, "timed out", "Mission upload timed out")
+        sim = self._sim_now()
+        if sim < up.last_progress_sim:
+            up.last_progress_sim = sim  # the simulation was reset: its clock restarts, and so does the wait
+        if upload_stalled(up, wall, sim, self.config.mission_timeout):
+            self._abandon_upload(up, "timed out", "Operation timeout", M.MAV_SEVERITY_CRITICAL)  # PX4's text
         elif wall > up.deadline:
             self._abandon_upload(up, "too slow", "Mission upload too slow")
         elif wall - up.last_request > self.config.mission_retry:
             self._request_item(up, wall)
 
-    def _abandon_upload(self, up: MissionUpload, why: str, text: str) -> None:
+    def _abandon_upload(self, up: MissionUpload, why: str, text: str, severity: int = M.MAV_SEVERITY_WARNING) -> None:
         self._upload = None
         self._count("mission_timeouts")
         self._log_warn(f"uav_sim_bridge: MAVLink mission upload from {up.addr[0]}:{up.addr[1]} {why} at item "
                        f"{len(up.items)}/{up.count}")
         self._send(up.link, M.MAVLink_mission_ack_message(up.sysid, up.compid, M.MAV_MISSION_OPERATION_CANCELLED, 0),
                    [up.addr])
-        self._statustext(up.link, [up.addr], M.MAV_SEVERITY_WARNING, text)
+        self._statustext(up.link, [up.addr], severity, text)
 
     def _request_item(self, up: MissionUpload, wall: float) -> None:
         up.last_request = wall
@@ -132,7 +159,7 @@ class MissionProtocol:
                 self._request_item(up, now)  # out of order: ask again for the one we need
             return  # a duplicate of an item we already have
         up.items.append((is_int, m))
-        up.last_progress = now
+        up.last_progress, up.last_progress_sim = now, self._sim_now()
         if len(up.items) < up.count:
             self._request_item(up, now)
             return

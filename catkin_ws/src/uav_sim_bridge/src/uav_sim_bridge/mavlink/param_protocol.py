@@ -9,6 +9,16 @@ Parameter protocol: PARAM_REQUEST_LIST (every PARAM_VALUE with param_count / par
     MAV_PARAM_TYPE_REAL32. A PARAM_SET for an integer parameter is decoded bytewise when its param_type is
     an integer type and as a plain number when it is REAL32/REAL64.
 
+Refusals: a value the parameter's type cannot hold (an INT32 beyond -2^31..2^31-1, e.g. a REAL32 3e9 or a UINT32
+    above 2^31-1; a FLOAT not finite or beyond float32), or outside the catalogue's min / max, or for a read-only
+    parameter, changes nothing (the store checks the whole value before storing it) and is answered with the
+    PARAM_VALUE of the value in force plus a STATUSTEXT WARNING with the reason. PX4 v1.16
+    (mavlink_parameters.cpp) answers nothing at all to a set it does not take (a param_type that is not the
+    parameter's: "param types mismatch", an unknown name: "unknown param", both only on its console; it has no
+    PARAM_ERROR) and range-checks nothing; the echo tells a client at once that its value was not taken. Log lines
+    of sets and refusals are rate-limited per kind; a PARAM_VALUE that cannot be built is skipped (counted in
+    ``handler_errors``), so one bad value can never stop a list.
+
 Names: param_id is char[16] and, as MAVLink allows, carries no NUL terminator when the name is 16 characters
 long (BAT1_SMBUS_MODEL); bytes after a NUL are padding and are dropped; a name with bytes outside printable
 ASCII is unknown (a STATUSTEXT says so, as for any unknown name).
@@ -52,10 +62,16 @@ class ParamProtocol:
     # parameters ---------------------------------------------------------------------------------------
 
     def _param_value_msg(self, name: str):
-        """PARAM_VALUE of one parameter (call under the lock), index and count as in the sorted list."""
+        """PARAM_VALUE of one parameter (call under the lock), index and count as in the sorted list; None (counted
+        and logged) if its value cannot be encoded, which the store's type check should make impossible."""
         store = self.owner.sim.fc.params
-        value, ptype = encode_param(store.get(name), store.spec(name).is_int)
-        return M.MAVLink_param_value_message(text_bytes(name, 16), value, ptype, store.count(), store.index(name))
+        try:
+            value, ptype = encode_param(store.get(name), store.spec(name).is_int)
+            return M.MAVLink_param_value_message(text_bytes(name, 16), value, ptype, store.count(),
+                                                 store.index(name))
+        except (ValueError, OverflowError, TypeError, struct.error) as exc:
+            self._failed(f"PARAM_VALUE of {_printable(name)}", exc)
+            return None
 
     def _on_param_request_list(self, link: Link, addr: Addr, m) -> None:
         """Queue the whole list for this peer unless the rate limit says no; _send_param_batch paces it (PX4
@@ -96,7 +112,8 @@ class ParamProtocol:
                 stop = min(start + PARAM_BATCH, len(names))
                 msgs = [self._param_value_msg(names[i]) for i in range(start, stop)]
             for msg in msgs:
-                self._send(link, msg, [key[1]])
+                if msg is not None:
+                    self._send(link, msg, [key[1]])
             with self._param_lock:
                 if self._param_lists.get(key, (None, -1))[1] == start:  # not restarted meanwhile
                     if stop >= len(names):
@@ -113,6 +130,8 @@ class ParamProtocol:
             else:
                 name = wanted if self.owner.sim.fc.has_param(wanted) else None
             msg = self._param_value_msg(name) if name else None
+        if msg is None and name:
+            return  # known, but its value could not be encoded: counted and logged by _param_value_msg
         if msg is None:
             what = f"index {m.param_index}" if m.param_index >= 0 else f"'{_printable(wanted)}'"
             self._statustext(link, [addr], M.MAV_SEVERITY_WARNING, f"unknown parameter {what}")
@@ -136,9 +155,9 @@ class ParamProtocol:
         if echo is not None:
             self._send(link, echo)
         if ok:
-            self._log_info(f"uav_sim_bridge: MAVLink param {reason}")
+            self._event_log.log("param set", f"uav_sim_bridge: MAVLink param {reason}")
         else:
-            self._log_warn(f"uav_sim_bridge: MAVLink PARAM_SET refused: {reason}")
+            self._refusal_log.log("param set refused", f"uav_sim_bridge: MAVLink PARAM_SET refused: {reason}")
             self._statustext(link, [addr], M.MAV_SEVERITY_WARNING, reason)
 
     def _on_param_changed(self, name: str, value) -> None:
@@ -147,5 +166,7 @@ class ParamProtocol:
             return
         with self.owner.lock:
             msg = self._param_value_msg(name)
+        if msg is None:
+            return
         for link in self.links:
-            self._send(link, msg)
+            self._guarded(f"PARAM_VALUE broadcast on {link.config.name}", self._send, link, msg)

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Dict, Optional, Protocol, Sequence, Tuple
 
 from ..fcu.links import GCS_HEARTBEAT_TIMEOUT
+from ..fcu.mission import MAX_MISSION_ITEMS
 from .codec import COMPONENT_ID, SYSTEM_ID, Addr, M
 
 
@@ -22,11 +23,9 @@ PX4_GCS_REMOTE_PORT = 14550
 PX4_OFFBOARD_LOCAL_PORT = 14580
 PX4_OFFBOARD_REMOTE_PORT = 14540
 
-# The most items a MISSION_COUNT may announce: PX4's SITL build (boards/px4/sitl/default.px4board,
-# CONFIG_NUM_MISSION_ITMES_SUPPORTED=10000, the size of dataman's DM_KEY_WAYPOINTS_OFFBOARD_* storage); PX4 answers
-# a larger count with MISSION_ACK MAV_MISSION_NO_SPACE (mavlink_mission.cpp, handle_mission_count). v1.14's SITL
-# allowed UINT16_MAX - 1; the later, smaller figure bounds what one client can make the endpoint buffer.
-PX4_MAX_MISSION_ITEMS = 10000
+# The most items a MISSION_COUNT may announce: PX4 SITL's mission storage (its one home, with the source lines,
+# is uav_sim_bridge.fcu.mission.MAX_MISSION_ITEMS); a larger count is answered MAV_MISSION_NO_SPACE.
+PX4_MAX_MISSION_ITEMS = MAX_MISSION_ITEMS
 
 
 # --- configuration ----------------------------------------------------------------------------------------
@@ -55,9 +54,12 @@ class MavlinkConfig:
     system_id: int = SYSTEM_ID
     component_id: int = COMPONENT_ID
     heartbeat_period: float = 1.0  # s, wall clock
-    mission_retry: float = 0.5  # s (wall) before the expected mission item is requested again
-    mission_timeout: float = 5.0  # s (wall) without progress before an upload is abandoned (PX4: 5 s)
-    mission_item_budget: float = 0.5  # s (wall) per announced item: an upload slower on average is abandoned too
+    mission_retry: float = 0.25  # s (wall) before the expected mission item is requested again (PX4: 250 ms)
+    mission_timeout: float = 5.0  # s without a new item, of sim time and of wall time both, before an upload is
+    # abandoned (PX4: 5 s of its lockstepped clock after the partner's last message)
+    # s (wall) per announced item: an upload slower on average is abandoned too, so a client trickling items
+    # cannot hold the one upload slot for long (10,000 items: 505 s at most; a client on loopback takes ms each)
+    mission_item_budget: float = 0.05
     mission_max_items: int = PX4_MAX_MISSION_ITEMS  # a larger MISSION_COUNT is answered MAV_MISSION_NO_SPACE
     param_list_interval: float = 5.0  # s (wall): at most one full PARAM_REQUEST_LIST answer per peer in this time
     peer_timeout: float = 30.0  # s (wall) of silence before a learned peer is no longer streamed to
