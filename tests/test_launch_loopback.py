@@ -83,11 +83,6 @@ def test_a_launch_that_is_not_running_has_no_sockets_to_read() -> None:
         RosLaunch([str(RECORDER_LAUNCH)]).sockets_beyond_loopback()
 
 
-def _network_address() -> Optional[str]:
-    """This machine's first IPv4 address that is not loopback (as rosgraph lists them), or None."""
-    return next((a for a in rosgraph.network.get_local_addresses() if not a.startswith("127.")), None)
-
-
 @pytest.fixture(scope="module")
 def loopback_master(tmp_path_factory) -> Iterator[Tuple[str, Path]]:
     """(URI, ROS_HOME) of a private master on loopback (ROS_HOSTNAME=127.0.0.1: rosgraph binds 127.0.0.1)."""
@@ -107,8 +102,9 @@ def loopback_master(tmp_path_factory) -> Iterator[Tuple[str, Path]]:
         stop_process(proc)
 
 
+OPT_IN_ADDRESS = "192.0.2.10"  # TEST-NET-1: never a loopback address
 # (case, environment beyond the master's, extra arguments, whether rosout opts in to the network); NETWORK stands
-# for this machine's non-loopback address
+# for OPT_IN_ADDRESS
 OPT_IN_CASES = [
     ("network_ros_ip", {"ROS_IP": "NETWORK"}, [], True),
     ("ip_remapping", {}, ["__ip:=NETWORK"], True),
@@ -120,9 +116,9 @@ OPT_IN_CASES = [
 @pytest.mark.slow
 @pytest.mark.parametrize("case,extra_env,args,opted_in", OPT_IN_CASES, ids=[c[0] for c in OPT_IN_CASES])
 def test_a_network_address_opts_a_roscpp_program_in(loopback_master, case, extra_env, args, opted_in) -> None:
-    address = _network_address()
-    if address is None:
-        pytest.skip("this machine has no non-loopback IPv4 address to opt in with (ip -4 addr shows loopback only)")
+    # The opt-in is the advertised address, not an interface: a documentation address (RFC 5737) opts in on any
+    # machine, one without a network too. roscpp only advertises it; its wildcard binds are then left alone.
+    address = OPT_IN_ADDRESS
     uri, home = loopback_master
     env = {k: v for k, v in os.environ.items() if k not in ("ROS_IP", "ROS_HOSTNAME")}
     env.update({k: v.replace("NETWORK", address) for k, v in extra_env.items()}, ROS_MASTER_URI=uri,
