@@ -37,6 +37,7 @@
   <exec_depend>roslaunch</exec_depend>
   <exec_depend>rostopic</exec_depend>
   <exec_depend>rosgraph</exec_depend>
+  <exec_depend>python3-psutil</exec_depend>
   <exec_depend>rviz</exec_depend>
   <exec_depend>xvfb</exec_depend>
   <exec_depend>xdotool</exec_depend>

@@ -20,5 +20,6 @@
   <depend>std_msgs</depend>
   <depend>sensor_msgs</depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-psutil</exec_depend>
   <test_depend>python3-pytest</test_depend>
 </package>

@@ -1,7 +1,7 @@
 """process_cpu: the per-process CPU table of `benchmark/sim_rtf.py` and of a mission summary (which process a run's
 time goes to).
 
-Parsing is checked on recorded /proc lines; the process-tree reading on this test's own tree, with a
+Naming is checked on recorded command lines; the process-tree reading on this test's own tree, with a
 multiprocessing child that burns CPU as the simulator's render child does.
 """
 from __future__ import annotations
@@ -13,20 +13,6 @@ import time
 import pytest
 
 from drone_ml_main import process_cpu
-
-
-def test_parse_stat_counts_fields_after_a_name_with_spaces_and_parentheses() -> None:
-    # pid (comm) state ppid pgrp session tty tpgid flags minflt cminflt majflt cmajflt utime stime ...
-    line = "4242 (sim (node) x) S 17 4242 4242 0 -1 4194560 100 0 0 0 250 50 0 0 20 0 3 0 1000"
-    stat = process_cpu.parse_stat(line, ticks_per_s=100)
-    assert (stat.pid, stat.ppid, stat.pgrp) == (4242, 17, 4242), stat
-    assert stat.cpu_s == pytest.approx(3.0), stat  # (250 + 50) ticks at 100 per second
-
-
-@pytest.mark.parametrize("line", ["", "4242 sim S 1 2", "4242 (sim) S 17 4242"])
-def test_parse_stat_refuses_a_malformed_line(line: str) -> None:
-    with pytest.raises(ValueError, match="proc"):
-        process_cpu.parse_stat(line)
 
 
 @pytest.mark.parametrize("argv, name", [

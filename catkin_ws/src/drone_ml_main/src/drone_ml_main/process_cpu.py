@@ -1,4 +1,4 @@
-"""CPU time of the processes of one launch, read from Linux's /proc, to say which process a run's wall time goes to.
+"""CPU time of the processes of one launch, read with psutil, to say which process a run's wall time goes to.
 
 Used by ``benchmark/sim_rtf.py`` (the bridge alone) and by the mission's policy node (the summary's
 ``cpu_ms_per_sim_s``, over the same interval as its real-time factor).
@@ -9,43 +9,18 @@ with ``total`` ms of CPU (all processes together) per simulated second, even per
 (roslaunch: rosmaster, every node, and the nodes' own child processes) and names each after its ROS node
 (``__name:=``), or after its parent's when it is a child process of a node (the simulator's render child).
 
-Linux only; pure functions apart from the reads of /proc, testable on the test's own process tree. No ROS.
+psutil (Debian's python3-psutil, rosdep key python3-psutil) does the reading; a process that ends while we read is
+left out. No ROS.
 """
 from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Dict, Iterable, List, Mapping, NamedTuple, Optional
+from typing import Dict, Iterable, List, Mapping, Optional
 
+import psutil
 
-PROC = Path("/proc")
-CLOCK_TICKS_PER_S = os.sysconf("SC_CLK_TCK")
-
-
-class ProcStat(NamedTuple):
-    """The fields of /proc/<pid>/stat this module needs: CPU times in seconds (user + system, this process's own
-    threads only, not its waited-for children's)."""
-
-    pid: int
-    ppid: int
-    pgrp: int
-    cpu_s: float
-
-
-def parse_stat(text: str, ticks_per_s: float = CLOCK_TICKS_PER_S) -> ProcStat:
-    """One /proc/<pid>/stat line -> :class:`ProcStat`. The command name (field 2) is in parentheses and may itself
-    hold spaces and parentheses, so the fields are counted from the last ')'; ValueError for a malformed line."""
-    head, sep, tail = text.rpartition(")")
-    if not sep or "(" not in head:
-        raise ValueError(f"not a /proc/<pid>/stat line: {text[:80]!r}")
-    fields = tail.split()
-    # after the name: state(3) ppid(4) pgrp(5) session(6) tty_nr(7) tpgid(8) flags(9) minflt(10) cminflt(11)
-    # majflt(12) cmajflt(13) utime(14) stime(15): fields[0] is field 3
-    if len(fields) < 13:
-        raise ValueError(f"a /proc/<pid>/stat line with {len(fields)} fields after the name: {text[:80]!r}")
-    pid = int(head.split("(", 1)[0])
-    return ProcStat(pid=pid, ppid=int(fields[1]), pgrp=int(fields[2]),
-                    cpu_s=(int(fields[11]) + int(fields[12])) / float(ticks_per_s))
+_GONE = (psutil.NoSuchProcess, psutil.AccessDenied, psutil.ZombieProcess, ValueError)  # ValueError: pid < 0
 
 
 def process_name(argv: List[str]) -> str:
@@ -63,55 +38,47 @@ def process_name(argv: List[str]) -> str:
     return program
 
 
-def _read(pid: int) -> Optional[tuple]:
-    """(ProcStat, argv) of a live process, None when it is gone or unreadable (it may end while we read)."""
+def _tree(root: int) -> List[psutil.Process]:
+    """Process ``root`` and its live descendants, [] when it is gone."""
     try:
-        stat = parse_stat((PROC / str(pid) / "stat").read_text())
-        raw = (PROC / str(pid) / "cmdline").read_bytes()
-    except (OSError, ValueError):
-        return None
-    return stat, [a.decode(errors="replace") for a in raw.split(b"\0") if a]
+        top = psutil.Process(root)
+        return [top] + top.children(recursive=True)
+    except _GONE:
+        return []
 
 
 def tree_cpu(root: int) -> Dict[str, float]:
-    """CPU seconds so far of process ``root`` and every live descendant of it, by name (:func:`process_name`). A
-    child process (a multiprocessing worker) of a named process is ``"<parent> child"``; processes of one name add
-    up."""
-    live = {}
-    for entry in PROC.iterdir():
-        if entry.name.isdigit():
-            read = _read(int(entry.name))
-            if read is not None:
-                live[read[0].pid] = read
-    children: Dict[int, List[int]] = {}
-    for pid, (stat, _) in live.items():
-        children.setdefault(stat.ppid, []).append(pid)
-    tree, todo = [], [root] if root in live else []
-    while todo:
-        pid = todo.pop()
-        tree.append(pid)
-        todo.extend(children.get(pid, ()))
-    names = {pid: process_name(live[pid][1]) for pid in tree}
+    """CPU seconds so far (user + system of each process's own threads) of process ``root`` and every live
+    descendant of it, by name (:func:`process_name`). A child process (a multiprocessing worker) of a named process
+    is ``"<parent> child"``; processes of one name add up."""
+    read = {}
+    for proc in _tree(root):
+        try:
+            with proc.oneshot():
+                times = proc.cpu_times()
+                read[proc.pid] = (proc.ppid(), proc.cmdline(), times.user + times.system)
+        except _GONE:
+            continue
+    names = {pid: process_name(argv) for pid, (_, argv, _) in read.items()}
     cpu: Dict[str, float] = {}
-    for pid in tree:
-        stat, argv = live[pid]
+    for pid, (ppid, argv, cpu_s) in read.items():
         name = names[pid]
-        if "multiprocessing" in " ".join(argv) and stat.ppid in names:
-            name = f"{names[stat.ppid]} child"
-        cpu[name] = cpu.get(name, 0.0) + stat.cpu_s
+        if "multiprocessing" in " ".join(argv) and ppid in names:
+            name = f"{names[ppid]} child"
+        cpu[name] = cpu.get(name, 0.0) + cpu_s
     return cpu
 
 
 def launch_root(pid: Optional[int] = None) -> Optional[int]:
     """The roslaunch process that started process ``pid`` (default: this one), i.e. its parent when that is
     roslaunch; None for a process started otherwise (rosrun, a shell), whose siblings are not its launch."""
-    if pid is None:
-        parent: Optional[int] = os.getppid()
-    else:
-        own = _read(pid)
-        parent = own[0].ppid if own is not None else None
-    read = _read(parent) if parent else None
-    return parent if read is not None and process_name(read[1]) == "roslaunch" else None
+    try:
+        parent = psutil.Process(pid if pid is not None else os.getpid()).parent()
+        if parent is not None and process_name(parent.cmdline()) == "roslaunch":
+            return parent.pid
+    except _GONE:
+        pass
+    return None
 
 
 def own_cpu_s() -> float:
