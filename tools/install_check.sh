@@ -83,7 +83,7 @@ import drone_ml_main.params, uav_common, uav_sim_bridge
 for module in (drone_ml_main.params, uav_common, uav_sim_bridge):
     assert module.__file__.startswith(prefix), f"{module.__name__} comes from {module.__file__}, not {prefix}"
 assert str(drone_ml_main.params.PACKAGE_DIR).startswith(prefix), drone_ml_main.params.PACKAGE_DIR
-names = ["uav_sim_bridge.sim_node", "uav_sim_bridge.lockstep_pilot"]
+names = ["uav_sim_bridge.sim_node", "uav_sim_bridge.nodes.lockstep_pilot"]
 names += [m.name for m in pkgutil.iter_modules(importlib.import_module("drone_ml_main.nodes").__path__,
                                                "drone_ml_main.nodes.")]
 for name in names:

@@ -1,9 +1,15 @@
 #!/usr/bin/env python3
-"""rostest: offboard flight, failsafes, arming rules, RTL, mission and Gazebo services through mavros names."""
+"""rostest: offboard flight, failsafes, arming rules, RTL, mission and Gazebo services through mavros names; the
+simulator node's documented interface against the one the master knows it has."""
+import ast
+import importlib.util
 import itertools
 import math
+import re
 import time
+from typing import Dict, Set
 
+import rosgraph
 import rospy
 import rostest
 from gazebo_msgs.msg import ModelState
@@ -18,6 +24,49 @@ from uav_sim_bridge.testing import MavrosTestBase
 
 
 ON_GROUND = ExtendedState.LANDED_STATE_ON_GROUND
+NODE = "/uav_sim_bridge"
+CAMERAS = ("depth_camera_frontal", "depth_camera_downward")  # advertised with ~cameras false too
+# What rospy itself gives every node (not the simulator's interface): its log topic and logger services, and
+# the /clock subscription of a node under /use_sim_time.
+ROSPY_OWN = {"publications": {"/rosout"}, "subscriptions": {"/clock"},
+             "services": {f"{NODE}/get_loggers", f"{NODE}/set_logger_level"}}
+
+
+def documented_interface() -> Dict[str, Set[str]]:
+    """The names sim_node's module docstring lists under Published / Subscribed / Services, resolved as the node
+    in the root namespace with the default ~mavros_ns resolves them (one vehicle, the primary)."""
+    path = importlib.util.find_spec("uav_sim_bridge.sim_node").origin
+    with open(path) as source:
+        doc = ast.get_docstring(ast.parse(source.read()))
+    sections = {"Published": "publications", "Subscribed": "subscriptions", "Services": "services"}
+    lists: Dict[str, list] = {kind: [] for kind in sections.values()}
+    kind = None
+    for line in doc.splitlines():
+        if line and not line[0].isspace():  # a heading: the list below it is of this kind, or of none
+            kind = next((k for word, k in sections.items() if line.startswith(word)), None)
+            lists.setdefault(kind, []).append(",")  # one list ends where the next heading begins
+        elif kind is not None:
+            lists[kind].append(line.strip())
+    resolved: Dict[str, Set[str]] = {kind: set() for kind in sections.values()}
+    for kind in resolved:
+        for name in _names(" ".join(lists[kind]), kind):
+            if name.startswith("<camera>/"):
+                resolved[kind] |= {f"/{camera}/{name[len('<camera>/'):]}" for camera in CAMERAS}
+            elif name.startswith("~"):
+                resolved[kind].add(f"{NODE}/{name[1:]}")
+            else:
+                resolved[kind].add(name if name.startswith("/") else f"/mavros/{name}")
+    return resolved
+
+
+def _names(text: str, kind: str) -> Set[str]:
+    """The names of a docstring list: comma-separated, each maybe followed by a (remark), which may span lines."""
+    while re.search(r"\([^()]*\)", text):  # remarks, nested ones too
+        text = re.sub(r"\s*\([^()]*\)", "", text)
+    names = {item.strip().rstrip(".") for item in text.split(",") if item.strip()}
+    bad = [n for n in names if not re.fullmatch(r"[~/]?[A-Za-z0-9_<>/]+", n)]
+    assert not bad, f"not a name in sim_node's {kind} list: {bad}"
+    return names
 
 
 class BridgeFlightTest(MavrosTestBase):
@@ -37,6 +86,20 @@ class BridgeFlightTest(MavrosTestBase):
         self.set_mode("AUTO.LAND")
         self.wait_for(lambda: self.extended_state.landed_state == ON_GROUND, 120.0, "landed_state ON_GROUND")
         self.wait_for(lambda: not self.state.armed, 60.0, "auto-disarm after landing")
+
+    def test_0_interface_is_the_documented_one(self):
+        """Every topic the node publishes and subscribes and every service it offers, as the master knows them,
+        is listed in sim_node's docstring, and everything listed there is live."""
+        publications, subscriptions, services = rosgraph.Master("/bridge_flight_test").getSystemState()
+        live = {kind: {name for name, nodes in entries if NODE in nodes} - ROSPY_OWN[kind]
+                for kind, entries in (("publications", publications), ("subscriptions", subscriptions),
+                                      ("services", services))}
+        documented = documented_interface()
+        self.assertGreaterEqual(len(documented["subscriptions"]), 11, documented)
+        self.assertGreaterEqual(len(documented["services"]), 25, documented)
+        for kind in live:
+            self.assertEqual(sorted(live[kind] - documented[kind]), [], f"{kind} live but not in the docstring")
+            self.assertEqual(sorted(documented[kind] - live[kind]), [], f"{kind} in the docstring but not live")
 
     def test_1_offboard_point_follow_and_land(self):
         """Thesis 2.5.2 / fig. 2.21: (0, 0, 2) then (-5, -2, 4), held in a 0.07 m box, slower than 0.04 m/s."""
