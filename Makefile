@@ -19,9 +19,19 @@ SEG_DATA := catkin_ws/src/drone_ml_main/segmentation_model/dataset
 GEN_DATASET := catkin_ws/src/drone_ml_main/segmentation_model/gen_sim_dataset.py
 APPEARANCE ?= default
 UNET ?= small
+# make smoke: the unit tests of the pure modules (concepts, frames, the FCU's rules; no ROS master) and one rostest
+# that flies the bridge (takeoff, hover, land over mavros and MAVLink: ~15 s)
+SMOKE_TESTS := tests/test_code_size.py \
+	$(addprefix catkin_ws/src/uav_common/test/test_,frames.py scenarios.py sensor_messages.py) \
+	$(addprefix catkin_ws/src/drone_ml_main/test/test_,allocation.py altitude_control.py drone_state.py episode.py \
+		guidance.py mask_analysis.py matching.py names.py params.py perception.py protocol_messages.py summary.py \
+		target_memory.py thesis_mode.py travel_model.py) \
+	$(addprefix catkin_ws/src/uav_sim_bridge/test/test_,flight_controller.py input_bounds.py lockstep_gate.py \
+		mission_items.py px4_params.py px4_rules.py vehicle.py)
+SMOKE_ROSTEST := bridge_mavlink
 
 .DEFAULT_GOAL := help
-.PHONY: help setup setup-ray build test unit-test rostest demo flight-demo clean mission benchmark-missions benchmark dataset \
+.PHONY: help setup setup-ray build test unit-test smoke lint rostest demo flight-demo clean mission benchmark-missions benchmark dataset \
 	train-segmentation train-segmentation-thesis eval-segmentation train-rl eval-rl bench-rl fit-travel-model plots rviz goldens ablation install-check docker-test
 
 help: ## list the targets
@@ -36,11 +46,18 @@ setup-ray: setup ## the optional Ray engine of the benchmark runners (pinned in 
 build: setup ## (re)build the catkin workspace
 	@true
 
-test: setup ## run every test: pytest unit tests + rostest integration tests (what CI runs)
+test: setup ## run every test: pytest (unit and e2e) + rostest integration tests + the install space (what CI runs)
 	@bash tools/run_tests.sh
 
-unit-test: setup ## pytest unit tests only (no ROS master)
-	@$(ROS_ENV) && $(VENV_PY) -m pytest -q
+unit-test: setup ## every pytest test not marked e2e: no roslaunch, ROS master or simulator (they fail if called)
+	@PYTEST_ONLY=1 PYTEST_MARK="not e2e" NO_ROSLAUNCH=1 bash tools/run_tests.sh
+
+smoke: lint ## before a commit, ~1 min: ruff, the size rules, the pure modules' unit tests, one short bridge flight
+	@PYTEST_MARK="not e2e" NO_ROSLAUNCH=1 PYTEST_ARGS="$(SMOKE_TESTS)" ROSTEST_FILTER="$(SMOKE_ROSTEST)" \
+		bash tools/run_tests.sh
+
+lint: setup ## ruff over the project's Python (rules: ruff.toml; pinned in requirements.txt)
+	@cd $(ROOT) && .venv/bin/ruff check .
 
 rostest: setup ## rostest integration tests only (ROSTEST_FILTER="name1 name2" to pick some)
 	@ROSTEST_ONLY=1 bash tools/run_tests.sh

@@ -2,6 +2,13 @@
 # Runs every test: pytest unit tests, then each rostest launch file, under one virtual display.
 # Prints one closing line "N passed, N failed" over both, and fails when nothing ran. A skipped test counts as
 # failed unless tests/skip_allowlist.txt names it (that file says why each entry may skip).
+# The tiers of the Makefile pick a part (each still fails when its part collects nothing):
+#   PYTEST_MARK="expr"    only the pytest tests matching the marker expression (pytest -m; markers in pytest.ini)
+#   PYTEST_ARGS="..."     more pytest arguments, e.g. test files (split on spaces)
+#   PYTEST_ONLY=1         no rostests and no install space;  ROSTEST_ONLY=1: no pytest
+#   ROSTEST_FILTER="a b"  only the rostests whose launch file names contain a word; a word matching none fails
+#   NO_ROSLAUNCH=1        pytest runs with roslaunch, rosmaster, roscore and rostest replaced by stubs that fail
+#                         and name the test: a unit tier's test that needs them lacks its e2e mark
 set -o pipefail  # no -u: ROS setup scripts read unset variables
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -32,9 +39,22 @@ fi
 passed=0; failed=0
 allowlist="$root/tests/skip_allowlist.txt"
 
-# 1. Unit tests (skipped with ROSTEST_ONLY=1). A skipped or xfail test not on the allow-list is a failure, named.
+# 1. The pytest tests (skipped with ROSTEST_ONLY=1). A skipped or xfail test not on the allow-list is a failure,
+#    named.
 if [ -z "${ROSTEST_ONLY:-}" ]; then
-  "$root/.venv/bin/python3" -m pytest -q -p no:cacheprovider --junitxml="$results/pytest.xml" ${PYTEST_ARGS:-}
+  mark=(); [ -n "${PYTEST_MARK:-}" ] && mark=(-m "$PYTEST_MARK")
+  pytest_path="$PATH"
+  if [ -n "${NO_ROSLAUNCH:-}" ]; then
+    stubs="$results/no-roslaunch"; mkdir -p "$stubs"
+    for b in roslaunch rosmaster roscore rostest; do
+      printf '#!/bin/sh\necho "%s: not in this tier: mark ${PYTEST_CURRENT_TEST:-the test} e2e" >&2\nexit 97\n' "$b" \
+        >"$stubs/$b"
+      chmod +x "$stubs/$b"
+    done
+    pytest_path="$stubs:$PATH"
+  fi
+  PATH="$pytest_path" "$root/.venv/bin/python3" -m pytest -q -p no:cacheprovider --junitxml="$results/pytest.xml" \
+    "${mark[@]}" ${PYTEST_ARGS:-}
   pytest_rc=$?
   read -r p f < <("$root/.venv/bin/python3" - "$results/pytest.xml" "$allowlist" <<'PY'
 import sys, xml.etree.ElementTree as ET
@@ -94,7 +114,13 @@ for nt in catkin_ws/src/*/test/*_node_test.py; do
 done
 
 # 2. Integration tests: every catkin_ws/src/<pkg>/test/*.test, one rostest (own master) each.
-for t in catkin_ws/src/*/test/*.test; do
+rostests=(); [ -z "${PYTEST_ONLY:-}" ] && rostests=(catkin_ws/src/*/test/*.test)
+for f in ${ROSTEST_FILTER:-}; do   # a misspelt name must not leave its rostest out quietly
+  [ -z "${PYTEST_ONLY:-}" ] || break
+  hit=0; for t in "${rostests[@]}"; do [[ "$(basename "$t")" == *"$f"* ]] && hit=1; done
+  [ "$hit" -eq 1 ] || { echo "[tests] FAILED: ROSTEST_FILTER word '$f' matches no rostest"; failed=$((failed + 1)); }
+done
+for t in "${rostests[@]}"; do
   [ -e "$t" ] || continue
   pkg=$(basename "$(dirname "$(dirname "$t")")")
   name=$(basename "$t")
@@ -123,7 +149,8 @@ done
 
 # 3. The install space (make install-check): built in a temporary workspace, only its setup.bash sourced, one rostest
 #    run from it. Counted as one test; INSTALL_CHECK=0 leaves it out (it is left out with ROSTEST_FILTER too).
-if [ "${INSTALL_CHECK:-1}" != 0 ] && [ -z "${ROSTEST_FILTER:-}" ] && [ -z "${PYTEST_ARGS:-}" ]; then
+if [ "${INSTALL_CHECK:-1}" != 0 ] && [ -z "${ROSTEST_FILTER:-}" ] && [ -z "${PYTEST_ARGS:-}" ] \
+   && [ -z "${PYTEST_MARK:-}" ] && [ -z "${PYTEST_ONLY:-}" ]; then
   echo "[tests] install space (tools/install_check.sh)"
   if bash tools/install_check.sh >"$results/install-check.log" 2>&1; then
     passed=$((passed + 1)); echo "[tests] ok: install space"
