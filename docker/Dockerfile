@@ -19,7 +19,7 @@ RUN apt-get update && apt-get install -y --no-install-recommends make sudo ca-ce
 WORKDIR /workspace
 # Only what `tools/setup.sh --deps` reads: the Debian package list and the pinned Python requirements.
 COPY requirements.txt /workspace/
-COPY tools/setup.sh tools/debian-packages.txt /workspace/tools/
+COPY tools/setup.sh tools/check_os.sh tools/debian-packages.txt /workspace/tools/
 # The Debian ROS packages and the venv (torch==2.13.0 CPU first, then requirements.txt).
 RUN bash tools/setup.sh --deps && rm -rf /var/lib/apt/lists/*
 # The source (.dockerignore keeps the host's venv, build spaces, runs/ and .git out), then the catkin build:

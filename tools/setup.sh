@@ -19,6 +19,9 @@ sys_python=/usr/bin/python3
 
 log() { printf '[setup] %s\n' "$*"; }
 
+# 0. The system: Debian 12 with its own ROS packages; elsewhere the Docker image (AGRI_UAV_ALLOW_OS=1 goes on).
+bash "$root/tools/check_os.sh" /etc/os-release
+
 # 1. Debian packages (apt-get update only when something is missing).
 mapfile -t pkgs < <(grep -vE '^\s*(#|$)' tools/debian-packages.txt)
 missing=()

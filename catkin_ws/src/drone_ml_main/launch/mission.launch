@@ -3,7 +3,7 @@
      rosbag of the run. Ends when the policy node has written OUT/summary.json. -->
 <launch>
   <!-- The nodes listen on loopback only unless the shell sets ROS_IP (or ROS_HOSTNAME, which wins over it):
-       README, "Running on a network". -->
+       docs/ros-interface.md, "Running on a network". -->
   <env name="ROS_IP" value="$(optenv ROS_IP 127.0.0.1)"/>
   <arg name="scenario" default="vineyard_row" doc="vineyard_row | scattered"/>
   <arg name="seed" default="10000" doc="world seed: 10000 and up are the evaluation worlds (uav_common.seeds)"/>
@@ -16,27 +16,33 @@
        doc="the control node's U-Net: small (default, at most 32 feature maps) | thesis64 (the thesis's 64) | a file"/>
   <arg name="sigma" default="0.0" doc="m, position noise on the DroneState x, y (thesis 6.2.1)"/>
   <arg name="gps_noise" default="0.0" doc="m, GPS noise the FCU itself believes"/>
-  <arg name="episodes" default="1"/>
-  <arg name="out" default="/tmp/mission"/>
+  <arg name="episodes" default="1" doc="episodes the policy node flies (its ~episodes)"/>
+  <arg name="out" default="/tmp/mission"
+       doc="folder (must exist) of summary.json, legs.jsonl and mission.bag"/>
   <arg name="record" default="true" doc="record OUT/mission.bag"/>
   <!-- rosbag record stops recording (and keeps running) when less than this is free, 1G unless told: make mission
        refuses to start on less than its margin (tools/mission.py, min-free-mb) and passes at most that here -->
   <arg name="bag_min_space" default="32M" doc="rosbag record --min-space: free space (G, M, K) under which it stops"/>
   <arg name="record_images" default="false"
        doc="the bag also holds the frontal rgb image, the U-Net mask (prediction_img) and contour_img"/>
-  <arg name="rtf" default="0"/>
-  <arg name="lockstep" default="true"/>
+  <arg name="rtf" default="0" doc="the simulator's real-time factor target; 0 = as fast as possible"/>
+  <arg name="lockstep" default="true"
+       doc="the simulator holds at each camera frame until the control node answers (reproducible missions)"/>
   <!-- pipelined lockstep: each frame's answer applies at the next gated frame, so the simulator's step and render
-       overlap the control node's work (README, "Where a mission's time goes"); the summary says which ran -->
-  <arg name="lockstep_pipeline" default="false"/>
+       overlap the control node's work (docs/evaluation.md, "Where a mission's time goes"); the summary says
+       which ran -->
+  <arg name="lockstep_pipeline" default="false"
+       doc="pipelined lockstep: each frame's answer applies at the next gated frame (faster)"/>
   <!-- Hz (sim) of /clock: the mission's nodes stamp with frame times and time nothing finer than 0.1 s, and each
-       /clock costs the simulator one write per subscriber (README, "Where the time goes") -->
-  <arg name="clock_rate" default="20"/>
+       /clock costs the simulator one write per subscriber
+       (docs/CHANGELOG.md, "A mission's frame, measured and trimmed") -->
+  <arg name="clock_rate" default="20" doc="Hz (sim time) of /clock"/>
   <!-- Hz (sim) of pose, velocity, imu, odometry, which also go out at every camera frame: the mission's nodes read
        the pose of each frame only, and every telemetry round costs the simulator one write per topic and subscriber
-       (README, "Where a mission's time goes"); 10 sends them at the frames alone -->
-  <arg name="telemetry_rate" default="10"/>
-  <!-- e.g. a sampling profiler: README, "Where a mission's time goes" -->
+       (docs/CHANGELOG.md, "A mission's frame, measured and trimmed"); 10 sends them at the frames alone -->
+  <arg name="telemetry_rate" default="10"
+       doc="Hz (sim time) of pose, velocity, imu, odometry, also sent at every camera frame"/>
+  <!-- e.g. a sampling profiler: docs/CHANGELOG.md, "A mission's frame, measured and trimmed" -->
   <arg name="sim_prefix" default="" doc="a command in front of the simulator node"/>
   <arg name="control_prefix" default="" doc="a command in front of the control node, e.g. a profiler"/>
   <arg name="ns" default=""
@@ -45,7 +51,8 @@
 
   <!-- the namespace as a full name: the group's, and the prefix of the recorder's topics (rosbag would subscribe to
        a relative name in its namespace but store it relative in the bag) -->
-  <arg name="topic_ns" value="$(eval '/' + arg('ns').strip('/') + '/' if arg('ns').strip('/') else '/')"/>
+  <arg name="topic_ns" doc="internal: ns as a full name, /NS/ (or /)"
+       value="$(eval '/' + arg('ns').strip('/') + '/' if arg('ns').strip('/') else '/')"/>
   <group ns="$(arg topic_ns)">
   <rosparam command="load" file="$(find drone_ml_main)/config/Iris_param.yaml"/>
   <param name="thesis_mode" value="$(arg thesis_mode)"/>
@@ -103,15 +110,20 @@
     <param name="unet" value="$(arg unet)"/>
   </node>
   <!-- the control node publishes prediction_img and contour_img only while someone listens: this recorder -->
-  <arg name="image_topics" value="$(eval (arg('topic_ns') + 'depth_camera_frontal/rgb/image_raw ' + arg('topic_ns')
+  <arg name="image_topics"
+       doc="internal: the image topics the bag records, none unless record_images"
+       value="$(eval (arg('topic_ns') + 'depth_camera_frontal/rgb/image_raw ' + arg('topic_ns')
                                    + 'prediction_img ' + arg('topic_ns') + 'contour_img') if arg('record_images')
                                    else '')"/>
-  <!-- required: a mission without its bag would lose its record (OUT must exist: make mission creates it) -->
+  <!-- required: a mission without its bag would lose its record (OUT must exist: make mission creates it). /tf,
+       /tf_static and the frontal camera_info (the control node renders that camera anyway) let `rosbag play` + rviz
+       show the flight's frames -->
   <node if="$(arg record)" pkg="rosbag" type="record" name="mission_bag" output="log" required="true"
         args="--min-space=$(arg bag_min_space) -O $(arg out)/mission.bag $(arg topic_ns)mavros/local_position/pose
               $(arg topic_ns)mavros/setpoint_raw/local $(arg topic_ns)mavros/state
               $(arg topic_ns)uav_sim_bridge/ground_truth/odom /gazebo/model_states
               $(arg topic_ns)actuate_RL_choice/debug $(arg topic_ns)RL_episode_status $(arg topic_ns)RL_choice
-              $(arg topic_ns)BGRcam_state_env_topic $(arg image_topics)"/>
+              $(arg topic_ns)BGRcam_state_env_topic /tf /tf_static $(arg topic_ns)depth_camera_frontal/rgb/camera_info
+              $(arg image_topics)"/>
   </group>
 </launch>

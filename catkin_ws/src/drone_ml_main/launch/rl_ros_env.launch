@@ -3,9 +3,9 @@
      pre-initialised after each reset (thesis 6.3.1). start_RL_learning.py / `make eval-rl ENV=ros` talk to it. -->
 <launch>
   <!-- The nodes listen on loopback only unless the shell sets ROS_IP (or ROS_HOSTNAME, which wins over it):
-       README, "Running on a network". -->
+       docs/ros-interface.md, "Running on a network". -->
   <env name="ROS_IP" value="$(optenv ROS_IP 127.0.0.1)"/>
-  <arg name="scenario" default="scattered"/>
+  <arg name="scenario" default="scattered" doc="vineyard_row | scattered"/>
   <arg name="seed" default="10000" doc="world seed: 10000 and up are the evaluation worlds (uav_common.seeds)"/>
   <arg name="appearance" default="default" doc="default | low_sun | overcast | dry_season | camera"/>
   <arg name="thesis_mode" default="false" doc="the thesis's algorithms exactly: every switch of drone_ml_main.thesis_mode off"/>
@@ -27,7 +27,8 @@
     <arg name="lockstep_timeout" value="40.0"/>  <!-- > actuate_RL_choice ~action_wait (30 s) -->
     <arg name="lockstep_pipeline" value="$(arg lockstep_pipeline)"/>
     <!-- as mission.launch: the control node reads each frame's pose, sent with the frame, and times nothing finer
-         than a frame; fewer writes per simulated second (README, "Where a mission's time goes") -->
+         than a frame; fewer writes per simulated second
+         (docs/CHANGELOG.md, "A mission's frame, measured and trimmed") -->
     <arg name="clock_rate" value="20"/>
     <arg name="telemetry_rate" value="10"/>
     <arg name="start_paused" value="true"/>  <!-- actuate_RL_choice unpauses: a reproducible start -->

@@ -3,19 +3,20 @@
      Same arguments as mission.launch (sigma and policy are accepted and unused). -->
 <launch>
   <!-- The nodes listen on loopback only unless the shell sets ROS_IP (or ROS_HOSTNAME, which wins over it):
-       README, "Running on a network". -->
+       docs/ros-interface.md, "Running on a network". -->
   <env name="ROS_IP" value="$(optenv ROS_IP 127.0.0.1)"/>
-  <arg name="scenario" default="vineyard_row"/>
+  <arg name="scenario" default="vineyard_row" doc="vineyard_row | scattered"/>
   <arg name="seed" default="10000" doc="world seed: 10000 and up are the evaluation worlds (uav_common.seeds)"/>
   <arg name="appearance" default="default" doc="default | low_sun | overcast | dry_season | camera"/>
   <arg name="mavlink" default="true" doc="the simulator's MAVLink links (false: none, e.g. missions run side by side)"/>
-  <arg name="sigma" default="0.0"/>
+  <arg name="sigma" default="0.0" doc="accepted as mission.launch takes it, unused (no camera)"/>
   <arg name="gps_noise" default="0.0" doc="m, GPS noise the FCU believes"/>
-  <arg name="out" default="/tmp/waypoint_mission"/>
+  <arg name="out" default="/tmp/waypoint_mission"
+       doc="folder (must exist) of summary.json and mission.bag"/>
   <!-- rosbag record stops recording (and keeps running) when less than this is free, 1G unless told: make mission
        refuses to start on less than its margin (tools/mission.py, min-free-mb) and passes at most that here -->
   <arg name="bag_min_space" default="32M" doc="rosbag record --min-space: free space (G, M, K) under which it stops"/>
-  <arg name="record" default="true"/>
+  <arg name="record" default="true" doc="record OUT/mission.bag"/>
   <rosparam command="load" file="$(find drone_ml_main)/config/Iris_param.yaml"/>
   <include file="$(find uav_sim_bridge)/launch/mavros_posix_sitl_CUSTOM.launch">
     <arg name="rtf" value="0"/>
@@ -36,5 +37,5 @@
   <!-- required: a mission without its bag would lose its record (OUT must exist: make mission creates it) -->
   <node if="$(arg record)" pkg="rosbag" type="record" name="mission_bag" output="log" required="true"
         args="--min-space=$(arg bag_min_space) -O $(arg out)/mission.bag /mavros/local_position/pose /mavros/setpoint_raw/local /mavros/state
-              /uav_sim_bridge/ground_truth/odom /gazebo/model_states /mavros/mission/reached"/>
+              /uav_sim_bridge/ground_truth/odom /gazebo/model_states /mavros/mission/reached /tf /tf_static"/>
 </launch>

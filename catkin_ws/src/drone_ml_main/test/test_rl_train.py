@@ -16,6 +16,37 @@ def test_dqn_thesis_uses_table_5_5():
     assert h["policy_kwargs"] == {"net_arch": [64, 64]}
 
 
+def test_the_trainable_agents_are_those_rl_policies_loads_each_with_its_budget(tmp_path):
+    """The agent registry takes its names and algorithms from rl.policies; a config gets its agent's defaults."""
+    from drone_ml_main.rl.policies import AGENT_POLICIES, DEFAULT_ALGORITHMS
+    from drone_ml_main.rl.train import AGENT_TRAINING, AGENTS, Budget, _plan, TrainConfig
+
+    assert AGENTS == ("dqn_thesis", "rl") and set(AGENT_TRAINING) == set(DEFAULT_ALGORITHMS)
+    assert all(AGENT_TRAINING[a].algorithm == DEFAULT_ALGORITHMS[a] and a in AGENT_POLICIES for a in AGENTS)
+    out = tmp_path / "agent.zip"
+    dqn = _plan(TrainConfig("dqn_thesis", out=out))
+    assert dqn.budget == Budget(600, 600 * 30, 1) and dqn.algorithm.__name__ == "DQN" and dqn.hyper["batch_size"] == 64
+    assert _plan(TrainConfig("rl", out=out)).budget == Budget(None, 400_000, 8)
+    ros = _plan(TrainConfig("rl", env="ros", out=out, ros_masters=["http://a:1", "http://b:2"]))
+    assert ros.budget == Budget(None, 400_000, 2) and ros.every == 25 and ros.algorithm.__name__ == "MaskablePPO"
+    with pytest.raises(ValueError, match="unknown agent 'ppo'; valid agents: dqn_thesis, rl"):
+        train("ppo", out=out)
+    with pytest.raises(TypeError, match="episode"):  # a misspelt option is refused, not ignored
+        train("rl", episode=3, out=out)
+    assert not out.exists()
+
+
+def test_the_command_line_gives_the_config_it_names():
+    from drone_ml_main.rl.train import TrainConfig, build_parser, config_from_args
+
+    args = build_parser("rl.train", "fast", None).parse_args(
+        ["--agent", "rl", "--seed", "4", "--ros-masters", "http://a:1,http://b:2", "--no-progress", "--resume",
+         "--tensorboard", "tb", "--log-dir", "logs", "--checkpoint-every", "3"])
+    assert config_from_args(args) == TrainConfig("rl", seed=4, ros_masters=["http://a:1", "http://b:2"],
+                                                 progress=False, resume=True, tensorboard_dir="tb", log_dir="logs",
+                                                 checkpoint_every=3)
+
+
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
     """Tiny dqn_thesis and rl agents in a temporary agents folder (a few hundred timesteps each)."""

@@ -3,11 +3,11 @@
      frontal frame; ends when the pilot has written its trajectory. -->
 <launch>
   <!-- The nodes listen on loopback only unless the shell sets ROS_IP (or ROS_HOSTNAME, which wins over it):
-       README, "Running on a network". -->
+       docs/ros-interface.md, "Running on a network". -->
   <env name="ROS_IP" value="$(optenv ROS_IP 127.0.0.1)"/>
-  <arg name="out"/>
-  <arg name="seed" default="0"/>
-  <arg name="duration" default="12.0"/>
+  <arg name="out" doc="JSON file of the pilot's trajectory (required)"/>
+  <arg name="seed" default="0" doc="terrain / trees / targets seed"/>
+  <arg name="duration" default="12.0" doc="s (sim time) the pilot flies before writing its trajectory"/>
   <arg name="lockstep_pipeline" default="false" doc="each answer applied at the next frontal frame"/>
   <include file="$(find uav_sim_bridge)/launch/mavros_posix_sitl_CUSTOM.launch">
     <arg name="rtf" value="0"/>

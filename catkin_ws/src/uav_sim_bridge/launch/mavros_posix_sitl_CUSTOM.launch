@@ -3,7 +3,7 @@
      all in one PyBullet node. roslaunch starts the master. -->
 <launch>
   <!-- The nodes listen on loopback only unless the shell sets ROS_IP (or ROS_HOSTNAME, which wins over it):
-       README, "Running on a network". -->
+       docs/ros-interface.md, "Running on a network". -->
   <env name="ROS_IP" value="$(optenv ROS_IP 127.0.0.1)"/>
   <!-- PX4's mavros_posix_sitl.launch arguments: a parent launch file written for PX4 passes them unchanged.
        x y z R P Y (spawn pose), paused and gui are honoured; the others are accepted and have no effect here. -->
@@ -50,7 +50,7 @@
   <arg name="mavlink_offboard_port" default="14580" doc="offboard/API link local UDP port (-1 = no such link)"/>
   <arg name="mavlink_offboard_remote_port" default="14540" doc="port the API link streams to (MAVSDK udp://:14540)"/>
   <arg name="mavlink_remote_host" default="127.0.0.1" doc="host both links stream to (they also answer senders)"/>
-  <!-- Names, as PX4 SITL's multi-vehicle launch files set them (README, "Two vehicles") -->
+  <!-- Names, as PX4 SITL's multi-vehicle launch files set them (docs/ros-interface.md, "Two vehicles") -->
   <arg name="ns" default="" doc="namespace of the vehicle's topics (e.g. uav1: /uav1/mavros/state); /clock and /gazebo stay global"/>
   <arg name="mavros_ns" default="mavros" doc="mavros's namespace inside ns"/>
   <arg name="tf_prefix" default="" doc="frame names prefix: tf_prefix/map, tf_prefix/base_link, ... (empty = map, base_link)"/>
@@ -60,7 +60,7 @@
   <arg name="spacing" default="3.0" doc="m along y between the vehicles' spawn points (several vehicles)"/>
   <arg name="rviz" default="false" doc="rviz with the Iris, the terrain, trees and cubes (launch/rviz.launch)"/>
   <arg name="rviz_config" default="$(find uav_sim_bridge)/config/scene.rviz" doc="rviz config (rviz:=true)"/>
-  <arg name="output" default="screen"/>
+  <arg name="output" default="screen" doc="the simulator node's output: screen | log"/>
   <arg name="launch_prefix" default="" doc="e.g. a profiler command in front of the node"/>
 
   <param name="/use_sim_time" value="true"/>

@@ -2,10 +2,10 @@
 <!-- Several Iris in one world, as PX4's multi_uav_mavros_sitl.launch: vehicle i has the namespace uav<i>
      (/uav1/mavros/state, /uav1/depth_camera_frontal/...), the Gazebo model iris_<i>, the frames uav<i>/map and
      uav<i>/base_link under world, and MAVLink instance i (ports offset by i as PX4 SITL's -i, system id i+1).
-     README, "Two vehicles". -->
+     docs/ros-interface.md, "Two vehicles". -->
 <launch>
   <!-- The nodes listen on loopback only unless the shell sets ROS_IP (or ROS_HOSTNAME, which wins over it):
-       README, "Running on a network". -->
+       docs/ros-interface.md, "Running on a network". -->
   <env name="ROS_IP" value="$(optenv ROS_IP 127.0.0.1)"/>
   <arg name="n" default="2" doc="number of vehicles"/>
   <arg name="x" default="0" doc="uav0's spawn x, m (uav i spawns spacing * i further along y)"/>
@@ -20,7 +20,7 @@
   <arg name="paused" default="false" doc="start with physics paused"/>
   <arg name="fcu_params" default="{}" doc="PX4 parameter overrides for every vehicle, as a YAML dict"/>
   <arg name="rviz" default="false" doc="rviz with the scene in the world frame (launch/rviz.launch)"/>
-  <arg name="output" default="screen"/>
+  <arg name="output" default="screen" doc="the simulator node's output: screen | log"/>
   <include file="$(find uav_sim_bridge)/launch/mavros_posix_sitl_CUSTOM.launch">
     <arg name="vehicles" value="$(arg n)"/>
     <arg name="x" value="$(arg x)"/>

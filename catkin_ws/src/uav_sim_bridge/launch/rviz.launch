@@ -2,11 +2,11 @@
 <!-- rviz's view of the simulated scene: the Iris model (robot_description, urdf/iris.urdf, moved by the bridge's tf
      map -> base_link), the terrain, trees and target cubes (scene_markers: /scene_markers/scene), and rviz itself
      unless rviz:=false. Start it beside mavros_posix_sitl_CUSTOM.launch with the same seed, appearance, shadows,
-     x and y, or include it from a parent launch file (drone_ml_main's mission.launch does, rviz:=false). README,
-     "rviz: the drone and the scene"; the markers are in map, the FCU's local frame. -->
+     x and y, or include it from a parent launch file (drone_ml_main's mission.launch does, rviz:=false).
+     docs/ros-interface.md, "rviz: the drone and the scene"; the markers are in map, the FCU's local frame. -->
 <launch>
   <!-- The nodes listen on loopback only unless the shell sets ROS_IP (or ROS_HOSTNAME, which wins over it):
-       README, "Running on a network". -->
+       docs/ros-interface.md, "Running on a network". -->
   <env name="ROS_IP" value="$(optenv ROS_IP 127.0.0.1)"/>
   <arg name="seed" default="0" doc="the simulator's world seed (terrain and trees)"/>
   <arg name="appearance" default="default" doc="the simulator's appearance preset (the terrain's colours)"/>

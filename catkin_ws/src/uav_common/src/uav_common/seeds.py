@@ -1,11 +1,11 @@
-"""Which world seeds are for what: the worlds a model has seen never carry a reported figure (README "Evaluation").
+"""Which world seeds are for what: the worlds a model has seen never carry a reported figure (docs/evaluation.md).
 
 A world seed fixes the terrain, trees, textures and target layout of a simulated field (episode n of a mission
 flies layout seed + n - 1). The ranges below never overlap, and a test checks them against the manifest shipped
 with the U-Net weights:
 
 - ``EVALUATION``: missions, mission benchmarks, RL evaluation in the simulator, the mission tests and goldens.
-  Every figure in the README comes from these worlds.
+  Every figure in docs/evaluation.md comes from these worlds.
 - ``SEGMENTATION``: the scenes of the segmentation data sets (train, val and test each in their own hundred
   million, see drone_ml_main.segmentation.dataset).
 - ``DEVELOPMENT``: anything below the evaluation range: unit tests, examples, quick manual runs. Allowed
@@ -14,7 +14,7 @@ with the U-Net weights:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Dict, Iterable, Tuple
+from typing import Dict, Tuple
 
 
 @dataclass(frozen=True)
@@ -58,8 +58,3 @@ def range_of(seed: int) -> str:
         if seed in r:
             return r.name
     return "other"
-
-
-def seen_in(seeds: Iterable[int], seen: Iterable[int]) -> Tuple[int, ...]:
-    """The ``seeds`` that also lie in ``seen`` (e.g. a manifest's training scenes), sorted."""
-    return tuple(sorted(set(int(s) for s in seeds) & set(int(s) for s in seen)))

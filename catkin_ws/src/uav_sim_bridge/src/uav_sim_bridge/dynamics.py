@@ -19,7 +19,7 @@ from typing import Callable, Optional, Sequence, Union
 
 from .vehicle import VehicleState
 from uav_common.frames import Quat, Vec3, quat_from_euler, rotate, rotate_inverse
-from .vehicle import GRAVITY, IRIS, IrisParams, MotorModel, Rotor4, rotor_wrench
+from .vehicle import GRAVITY, IRIS, IrisParams, MotorModel, rotor_wrench
 
 GroundModel = Union[float, Callable[[float, float], float]]
 
@@ -50,11 +50,6 @@ class RigidBodyQuad:
         self.angular_velocity: Vec3 = (0.0, 0.0, 0.0)
         self.in_contact = False
         self.time = 0.0
-
-    @property
-    def rotor_speeds(self) -> Rotor4:
-        """Current rotor speeds, rad/s."""
-        return self.motors.speeds
 
     def ground_height(self, x: float, y: float) -> float:
         """Ground height (map z, m) at (x, y)."""

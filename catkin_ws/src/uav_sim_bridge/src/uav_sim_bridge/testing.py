@@ -106,15 +106,6 @@ class MavrosVehicle:
         sp.position.x, sp.position.y, sp.position.z, sp.yaw = x, y, z, yaw
         self.setpoint = sp
 
-    def set_velocity_target(self, vx: float, vy: float, vz: float, yaw_rate: float = 0.0,
-                            frame: int = PositionTarget.FRAME_BODY_NED) -> None:
-        sp = PositionTarget(coordinate_frame=frame,
-                            type_mask=(PositionTarget.IGNORE_PX | PositionTarget.IGNORE_PY | PositionTarget.IGNORE_PZ
-                                       | PositionTarget.IGNORE_AFX | PositionTarget.IGNORE_AFY
-                                       | PositionTarget.IGNORE_AFZ | PositionTarget.IGNORE_YAW))
-        sp.velocity.x, sp.velocity.y, sp.velocity.z, sp.yaw_rate = vx, vy, vz, yaw_rate
-        self.setpoint = sp
-
     def start_stream(self, rate_hz: float = 20.0, send: Optional[Callable[[], None]] = None) -> None:
         """Publish self.setpoint at rate_hz (sim time) in a background thread, as an offboard client must; or call
         send() at that rate instead (a client streaming other setpoint topics)."""

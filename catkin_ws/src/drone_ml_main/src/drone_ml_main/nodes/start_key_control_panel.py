@@ -50,17 +50,11 @@ class KeyPanel:
         self._error.pack(fill=tk.X, padx=8)
         self._entry_visible = False
 
-        self._sequences = tuple(f"<KeyPress-{key}>" for key in PANEL_KEYS)
-        for key, sequence in zip(PANEL_KEYS, self._sequences):
-            root.bind(sequence, lambda event, k=key: self._on_key_event(event, k))
+        for key in PANEL_KEYS:
+            root.bind(f"<KeyPress-{key}>", lambda event, k=key: self._on_key_event(event, k))
         root.focus_set()
 
     # --- introspection for tests and the integrator ------------------------------------------------------
-
-    @property
-    def bound_sequences(self) -> Tuple[str, ...]:
-        """The Tk event sequences bound on the root window."""
-        return self._sequences
 
     @property
     def entry(self) -> tk.Entry:

@@ -39,7 +39,6 @@ PathLike = Union[str, os.PathLike]
 
 REQUEST_TOPIC = "/take_snapshot"
 _IMAGE_NAME = re.compile(r"^image(\d+)\.png$")
-_SUPPORTED_ENCODINGS = ("bgr8", "rgb8")
 
 
 def default_images_dir() -> Path:

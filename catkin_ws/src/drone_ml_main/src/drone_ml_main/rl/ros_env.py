@@ -142,12 +142,6 @@ class ControlNodeLink:
 
     # --- environment side -----------------------------------------------------------------------------------
 
-    @property
-    def latest_state(self) -> Optional[np.ndarray]:
-        """The last state_cam received as an observation (12,) float32, or None."""
-        with self._cond:
-            return None if self._state is None else self._state.copy()
-
     def request(self, action: int, expected: Collection[str], timeout_s: float,
                 episode_end: bool = False) -> EpisodeStatus:
         """Publish ``action`` on RL_choice and return the first status answering it with a new seq.

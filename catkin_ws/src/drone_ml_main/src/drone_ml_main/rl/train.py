@@ -47,12 +47,11 @@ from tqdm import tqdm
 from drone_ml_main import params as _params
 from drone_ml_main.atomic_io import atomic_save, atomic_write_json
 from drone_ml_main.rl.checkpoint import CheckpointError, TrainingCheckpoint, check_settings, episodes_done
-from drone_ml_main.rl.policies import DEFAULT_AGENTS_DIR, TargetFeatures, record_agent_hash
+from drone_ml_main.rl.policies import DEFAULT_AGENTS_DIR, DEFAULT_ALGORITHMS, TargetFeatures, record_agent_hash
 
 
 PathLike = Union[str, os.PathLike]
 
-AGENTS = ("dqn_thesis", "rl")
 ENVS = ("fast", "ros")
 RUNS_DIR = Path("runs")
 DEFAULT_TENSORBOARD_DIR = RUNS_DIR / "tensorboard"
@@ -116,6 +115,118 @@ def _jsonable(value: Any) -> Any:
     if isinstance(value, type):
         return f"{value.__module__}.{value.__qualname__}"
     return value
+
+
+# --- the trainable agents -----------------------------------------------------------------------------------------
+
+@dataclass
+class TrainConfig:
+    """One training run's settings (the command line's options; see the module docstring).
+
+    :param agent: the agent to train, a key of :data:`AGENT_TRAINING` (``dqn_thesis`` | ``rl``); trained with
+        ``env="ros"`` it is saved as ``<agent>_ros`` (e.g. the shipped ``dqn_thesis_ros``).
+    :param env: ``fast`` (rl.fast_env) or ``ros`` (the ROS simulation through rl.ros_env.RosTargetEnv).
+    :param seed: seeds the policy initialisation, the exploration and the environments' scenario draws.
+    :param episodes: stop after this many finished episodes (dqn_thesis default: nepisodes = 600; None for rl:
+        its timestep budget alone).
+    :param timesteps: timestep budget (rl default: :data:`RL_TIMESTEPS`; dqn_thesis: episodes * nsteps, an upper
+        bound).
+    :param n_envs: environments trained on side by side (rl: :data:`RL_N_ENVS` fast ones; ros: one per master).
+    :param nsteps: steps per training episode (default: table 5.5's nsteps, 30).
+    :param scenario: the target layout drawn by the fast environment, ``scattered`` or ``vineyard_row``.
+    :param out: the agent's zip (default: config/agents/<agent>[_ros].zip, :func:`default_model_path`).
+    :param tensorboard_dir: TensorBoard log folder (None: no TensorBoard logs).
+    :param log_dir: folder of the per-episode JSONL log (None: no log).
+    :param progress: show the tqdm progress bar.
+    :param params: thesis parameters overriding Iris_param.yaml's (drone_ml_main.params), e.g. in tests.
+    :param env_factory: builds the ROS environment (tests inject a fake node); None: a RosTargetEnv.
+    :param torch_threads: torch intra-op threads (1: the small networks run fastest single-threaded; None: leave
+        torch's setting).
+    :param ros_masters: ROS master URIs of simulators running side by side (tools/rl_ros.py --workers): one ROS
+        environment on each, in SubprocVecEnv worker processes (n_envs defaults to their number).
+    :param checkpoint_every: write a checkpoint (rl.checkpoint) every this many finished episodes, and whenever the
+        run is stopped (Ctrl-C, a simulator gone); 0 for none (default: :data:`CHECKPOINT_EVERY` of the env).
+    :param resume: continue the run of the newest checkpoint to its budget (the settings must be the same).
+    """
+
+    agent: str
+    env: str = "fast"
+    seed: int = 0
+    episodes: Optional[int] = None
+    timesteps: Optional[int] = None
+    n_envs: Optional[int] = None
+    nsteps: Optional[int] = None
+    scenario: str = "scattered"
+    out: Optional[PathLike] = None
+    tensorboard_dir: Optional[PathLike] = DEFAULT_TENSORBOARD_DIR
+    log_dir: Optional[PathLike] = DEFAULT_LOG_DIR
+    progress: bool = True
+    params: Optional[Dict[str, Any]] = None
+    env_factory: Optional[Callable[[], Any]] = None
+    torch_threads: Optional[int] = 1
+    ros_masters: Sequence[str] = ()
+    checkpoint_every: Optional[int] = None
+    resume: bool = False
+
+
+@dataclass(frozen=True)
+class Budget:
+    """What a run trains for.
+
+    :param episodes: finished episodes that end the run (None: the timestep budget alone).
+    :param timesteps: timestep budget (an upper bound where ``episodes`` ends the run).
+    :param n_envs: environments trained on side by side.
+    """
+
+    episodes: Optional[int]
+    timesteps: int
+    n_envs: int
+
+
+def _dqn_thesis_budget(config: TrainConfig, nsteps: int) -> Budget:
+    """Table 5.5: nepisodes episodes of at most ``nsteps`` steps; one environment per simulator."""
+    episodes = int(config.episodes) if config.episodes is not None else _params.get_int("nepisodes", config.params)
+    timesteps = int(config.timesteps) if config.timesteps is not None else episodes * nsteps
+    n_envs = (len(config.ros_masters) or 1) if config.n_envs is None else int(config.n_envs)
+    return Budget(episodes, timesteps, n_envs)
+
+
+def _rl_budget(config: TrainConfig, nsteps: int) -> Budget:
+    """:data:`RL_TIMESTEPS` on :data:`RL_N_ENVS` fast environments (one per simulator in ROS)."""
+    timesteps = int(config.timesteps) if config.timesteps is not None else RL_TIMESTEPS
+    default_envs = RL_N_ENVS if config.env == "fast" else len(config.ros_masters) or 1
+    return Budget(config.episodes, timesteps, default_envs if config.n_envs is None else int(config.n_envs))
+
+
+@dataclass(frozen=True)
+class AgentTraining:
+    """How an agent is built and trained.
+
+    :param algorithm: the stable-baselines3 algorithm's name (rl.policies loads the agent with it).
+    :param hyperparameters: the algorithm's keyword arguments, from the thesis parameters (``params``).
+    :param budget: the run's episodes, timesteps and environments, from its config and steps per episode.
+    """
+
+    algorithm: str
+    hyperparameters: Callable[[Optional[Dict[str, Any]]], Dict[str, Any]]
+    budget: Callable[[TrainConfig, int], Budget]
+
+
+def _rl_hyperparameters(params: Optional[Dict[str, Any]]) -> Dict[str, Any]:
+    """:func:`rl_hyperparameters` (the better agent takes nothing from the thesis parameters)."""
+    return rl_hyperparameters()
+
+
+_TRAINING_BY_ALGORITHM: Dict[str, AgentTraining] = {
+    "DQN": AgentTraining("DQN", dqn_thesis_hyperparameters, _dqn_thesis_budget),
+    "MaskablePPO": AgentTraining("MaskablePPO", _rl_hyperparameters, _rl_budget),
+}
+# The agents' names and algorithms have one home, rl.policies.DEFAULT_ALGORITHMS (loading an agent reads it too);
+# here, how each of those algorithms is trained.
+AGENT_TRAINING: Dict[str, AgentTraining] = {name: _TRAINING_BY_ALGORITHM[algorithm]
+                                            for name, algorithm in sorted(DEFAULT_ALGORITHMS.items())}
+"""The trainable agents (``dqn_thesis``, ``rl``) and how each is trained; ``<agent>_ros`` is one trained in ROS."""
+AGENTS: Tuple[str, ...] = tuple(AGENT_TRAINING)
 
 
 # --- episode log / progress / stop callback -----------------------------------------------------------------------
@@ -307,113 +418,175 @@ def _versions() -> Dict[str, str]:
             "gymnasium": gymnasium.__version__, "torch": torch.__version__, "numpy": np.__version__}
 
 
-def train(agent: str, env: str = "fast", seed: int = 0, episodes: Optional[int] = None,
-          timesteps: Optional[int] = None, n_envs: Optional[int] = None, nsteps: Optional[int] = None,
-          scenario: str = "scattered", out: Optional[PathLike] = None,
-          tensorboard_dir: Optional[PathLike] = DEFAULT_TENSORBOARD_DIR, log_dir: Optional[PathLike] = DEFAULT_LOG_DIR,
-          progress: bool = True, params: Optional[Dict[str, Any]] = None,
-          env_factory: Optional[Callable[[], Any]] = None, torch_threads: Optional[int] = 1,
-          ros_masters: Sequence[str] = (), checkpoint_every: Optional[int] = None,
-          resume: bool = False) -> TrainResult:
-    """Train ``agent`` (``dqn_thesis`` | ``rl``) in ``env`` (``fast`` | ``ros``) and save it (see module docstring).
+@dataclass
+class _Plan:
+    """A config resolved against its agent's defaults.
 
-    ``episodes``: stop after this many episodes (dqn_thesis default: nepisodes = 600). ``timesteps``: timestep
-    budget (rl default: :data:`RL_TIMESTEPS`; dqn_thesis: episodes * nsteps, an upper bound). ``nsteps``: steps
-    per training episode (table 5.5: 30). ``env_factory``: builds the ROS env (tests inject a fake node).
-    ``ros_masters``: ROS master URIs of simulators running side by side (tools/rl_ros.py --workers): one ROS
-    environment on each, in SubprocVecEnv worker processes (n_envs defaults to their number).
-    ``torch_threads``: torch intra-op threads (1: the small networks run fastest single-threaded).
-    ``checkpoint_every``: write a checkpoint (rl.checkpoint) every this many finished episodes, and whenever the
-    run is stopped (Ctrl-C, a simulator gone); 0 for none (default: :data:`CHECKPOINT_EVERY` of the env).
-    ``resume``: continue the run of the newest checkpoint to its budget (the settings must be the same).
-    Raises TrainingStopped, naming the checkpoint, when the run is stopped before its end.
+    :param config: the run's config, as given.
+    :param algorithm: the stable-baselines3 class trained.
+    :param hyper: its keyword arguments.
+    :param budget: episodes, timesteps and environments of the run.
+    :param nsteps: steps per training episode.
+    :param every: checkpoint period in finished episodes (0: only when stopped).
+    :param model_path: where the agent goes.
+    :param checkpoints: the run's checkpoints, beside the agent.
+    :param settings: what a checkpoint records of the run (a resume must have the same).
     """
-    import torch
-    from sb3_contrib import MaskablePPO
-    from stable_baselines3 import DQN
 
-    if agent not in AGENTS:
-        raise ValueError(f"unknown agent {agent!r}; valid agents: {', '.join(AGENTS)}")
-    if torch_threads is not None:
-        torch.set_num_threads(int(torch_threads))
-    nsteps = int(nsteps) if nsteps is not None else _params.get_int("nsteps", params)
-    if agent == "dqn_thesis":
-        episodes = int(episodes) if episodes is not None else _params.get_int("nepisodes", params)
-        timesteps = int(timesteps) if timesteps is not None else episodes * nsteps
-        n_envs = (len(ros_masters) or 1) if n_envs is None else int(n_envs)
-        hyper = dqn_thesis_hyperparameters(params)
-        algorithm_cls: Any = DQN
-    else:
-        timesteps = int(timesteps) if timesteps is not None else RL_TIMESTEPS
-        n_envs = (RL_N_ENVS if env == "fast" else len(ros_masters) or 1) if n_envs is None else int(n_envs)
-        hyper = rl_hyperparameters()
-        algorithm_cls = MaskablePPO
-    every = CHECKPOINT_EVERY.get(env, 0) if checkpoint_every is None else int(checkpoint_every)
+    config: TrainConfig
+    algorithm: Any
+    hyper: Dict[str, Any]
+    budget: Budget
+    nsteps: int
+    every: int
+    model_path: Path
+    checkpoints: TrainingCheckpoint
+    settings: Dict[str, Any]
+
+
+def _plan(config: TrainConfig) -> _Plan:
+    """``config`` with its agent's defaults filled in; ValueError for an unknown agent or a negative period."""
+    import torch
+
+    from drone_ml_main.rl.policies import _algorithm_class
+
+    if config.agent not in AGENT_TRAINING:
+        raise ValueError(f"unknown agent {config.agent!r}; valid agents: {', '.join(AGENTS)}")
+    if config.torch_threads is not None:
+        torch.set_num_threads(int(config.torch_threads))
+    training = AGENT_TRAINING[config.agent]
+    nsteps = int(config.nsteps) if config.nsteps is not None else _params.get_int("nsteps", config.params)
+    budget = training.budget(config, nsteps)
+    hyper = training.hyperparameters(config.params)
+    every = CHECKPOINT_EVERY.get(config.env, 0) if config.checkpoint_every is None else int(config.checkpoint_every)
     if every < 0:
         raise ValueError(f"checkpoint_every must be >= 0 episodes, got {every}")
-    model_path = Path(out) if out is not None else default_model_path(agent, env)
-    checkpoints = TrainingCheckpoint(model_path)
-    settings = {"agent": agent, "env": env, "seed": seed, "episodes": episodes, "timesteps": timesteps,
-                "n_envs": n_envs, "nsteps": nsteps, "scenario": scenario}
-    if not resume and checkpoints.exists():
-        raise CheckpointError(f"a stopped run's checkpoint is in {checkpoints.folder}: continue it with --resume "
-                              f"(make train-rl ... RESUME=1), or remove that folder to start anew")
-    state = _resume_state(checkpoints, settings) if resume else None
-    done = episodes_done(state)
-    # a resumed run's environments draw new layouts: seeded past the episodes already played (rl.checkpoint)
-    vec_env = _make_env(env, n_envs, seed + done, nsteps, scenario, env_factory, ros_masters)
-    tb = str(tensorboard_dir) if tensorboard_dir is not None else None
-    if state is not None:
-        model: Any = checkpoints.load_model(algorithm_cls, vec_env, tensorboard_log=tb)
-        model.set_random_seed(seed + done)  # load() seeded the envs with the stored seed again
-    else:
-        model = algorithm_cls("MlpPolicy", vec_env, seed=seed, tensorboard_log=tb, verbose=0, device="cpu", **hyper)
-    log_path = Path(log_dir) / f"{agent}{'' if env == 'fast' else '_ros'}_episodes.jsonl" if log_dir is not None \
-        else None
-    if episodes:
-        bar_total, unit = episodes, "episodes"
+    model_path = Path(config.out) if config.out is not None else default_model_path(config.agent, config.env)
+    settings = {"agent": config.agent, "env": config.env, "seed": config.seed, "episodes": budget.episodes,
+                "timesteps": budget.timesteps, "n_envs": budget.n_envs, "nsteps": nsteps, "scenario": config.scenario}
+    return _Plan(config, _algorithm_class(training.algorithm), hyper, budget, nsteps, every, model_path,
+                 TrainingCheckpoint(model_path), settings)
+
+
+class _Run:
+    """A run under way: its environments and model, fresh or from the checkpoint resumed, and its wall clock.
+
+    :param plan: the resolved settings.
+    """
+
+    def __init__(self, plan: _Plan) -> None:
+        config, checkpoints = plan.config, plan.checkpoints
+        if not config.resume and checkpoints.exists():
+            raise CheckpointError(f"a stopped run's checkpoint is in {checkpoints.folder}: continue it with --resume "
+                                  f"(make train-rl ... RESUME=1), or remove that folder to start anew")
+        self.plan = plan
+        self.state = _resume_state(checkpoints, plan.settings) if config.resume else None
+        self.done = episodes_done(self.state)
+        # a resumed run's environments draw new layouts: seeded past the episodes already played (rl.checkpoint)
+        self.vec_env = _make_env(config.env, plan.budget.n_envs, config.seed + self.done, plan.nsteps,
+                                 config.scenario, config.env_factory, config.ros_masters)
+        tb = str(config.tensorboard_dir) if config.tensorboard_dir is not None else None
+        if self.state is not None:
+            self.model: Any = checkpoints.load_model(plan.algorithm, self.vec_env, tensorboard_log=tb)
+            self.model.set_random_seed(config.seed + self.done)  # load() seeded the envs with the stored seed again
+        else:
+            self.model = plan.algorithm("MlpPolicy", self.vec_env, seed=config.seed, tensorboard_log=tb, verbose=0,
+                                        device="cpu", **plan.hyper)
+        self.wall_before = float(self.state["train_wall_s"]) if self.state is not None else 0.0
+        self.start = time.perf_counter()
+        self.resumed_at = list(self.state.get("resumed_at", [])) + [self.done] if self.state is not None else []
+
+    def wall(self) -> float:
+        """Training wall time of the whole run so far, s (the runs before a resume included)."""
+        return self.wall_before + time.perf_counter() - self.start
+
+    def save_checkpoint(self, records: List[EpisodeRecord]) -> Path:
+        """Checkpoint the model with ``records``, the episodes finished; its folder."""
+        return self.plan.checkpoints.save(self.model, dict(self.plan.settings, episodes_done=len(records),
+                                                           resumed_at=self.resumed_at, train_wall_s=self.wall(),
+                                                           records=[r.to_json() for r in records]))
+
+
+def _episode_log_path(config: TrainConfig) -> Optional[Path]:
+    """runs/rl_training/<agent>[_ros]_episodes.jsonl (under ``log_dir``), None without a log folder."""
+    if config.log_dir is None:
+        return None
+    return Path(config.log_dir) / f"{config.agent}{'' if config.env == 'fast' else '_ros'}_episodes.jsonl"
+
+
+def _callback(run: _Run) -> EpisodeLogCallback:
+    """The episode log, progress bar and checkpoints of ``run`` (counting in episodes when it has a number)."""
+    plan = run.plan
+    budget = plan.budget
+    if budget.episodes:
+        bar_total, unit = budget.episodes, "episodes"
     else:  # PPO collects whole rollouts: the run ends at the next multiple of n_steps * n_envs
-        rollout = hyper["n_steps"] * n_envs
-        bar_total, unit = -(-timesteps // rollout) * rollout, "timesteps"
-    wall_before = float(state["train_wall_s"]) if state is not None else 0.0
-    start = time.perf_counter()
+        rollout = plan.hyper["n_steps"] * budget.n_envs
+        bar_total, unit = -(-budget.timesteps // rollout) * rollout, "timesteps"
+    records0 = [EpisodeRecord(**r) for r in run.state["records"]] if run.state is not None else []
+    return EpisodeLogCallback(_episode_log_path(plan.config), max_episodes=budget.episodes, total=bar_total,
+                              unit=unit, progress=plan.config.progress, records=records0,
+                              checkpoint=run.save_checkpoint, checkpoint_every=plan.every)
 
-    resumed_at = list(state.get("resumed_at", [])) + [done] if state is not None else []
 
-    def save_checkpoint(records: List[EpisodeRecord]) -> Path:
-        return checkpoints.save(model, dict(settings, episodes_done=len(records), resumed_at=resumed_at,
-                                            train_wall_s=wall_before + time.perf_counter() - start,
-                                            records=[r.to_json() for r in records]))
-
-    records0 = [EpisodeRecord(**r) for r in state["records"]] if state is not None else []
-    callback = EpisodeLogCallback(log_path, max_episodes=episodes, total=bar_total, unit=unit, progress=progress,
-                                  records=records0, checkpoint=save_checkpoint, checkpoint_every=every)
-    remaining = max(timesteps - model.num_timesteps, 0)
-    if episodes and state is not None:  # the steps of the episodes cut short by the stop do not count
-        remaining = max(remaining, (episodes - done) * nsteps)
+def _learn(run: _Run, callback: EpisodeLogCallback) -> None:
+    """Train ``run``'s model to its budget; TrainingStopped or TrainingCrashed (after a checkpoint) when it fails."""
+    plan, model = run.plan, run.model
+    remaining = max(plan.budget.timesteps - model.num_timesteps, 0)
+    if plan.budget.episodes and run.state is not None:  # the steps of the episodes cut short by the stop do not count
+        remaining = max(remaining, (plan.budget.episodes - run.done) * plan.nsteps)
     try:
-        model.learn(total_timesteps=remaining, callback=callback, tb_log_name=agent, progress_bar=False,
-                    reset_num_timesteps=state is None)
+        model.learn(total_timesteps=remaining, callback=callback, tb_log_name=plan.config.agent, progress_bar=False,
+                    reset_num_timesteps=run.state is None)
     except _STOPS as exc:
-        raise _stopped(exc, callback, save_checkpoint, vec_env) from None
+        raise _stopped(exc, callback, run.save_checkpoint, run.vec_env) from None
     except Exception as exc:  # a bug or a protocol error: the run so far is kept all the same
-        folder = save_checkpoint(callback.records)
+        folder = run.save_checkpoint(callback.records)
         callback._on_training_end()
         raise TrainingCrashed(f"training crashed after {len(callback.records)} episodes ({type(exc).__name__}: "
                               f"{exc}); checkpoint {folder}: --resume continues it once the cause is fixed") from exc
-    wall = wall_before + time.perf_counter() - start
-    atomic_save(model.save, model_path)  # first: a worker that fails to close must not cost the agent
-    record_agent_hash(model_path)  # what this run wrote is the agent: a shipped one is checked against it
-    _close_quietly(vec_env)
-    run = dict(settings, resumed_at=resumed_at, lockstep_pipeline=_lockstep_pipeline(env, ros_masters))
-    meta_path = _write_metadata(model, model_path, callback.records, run, algorithm_cls.__name__, hyper, ros_masters,
-                                wall)
-    checkpoints.remove()  # the finished agent replaces them
+
+
+def _finish(run: _Run, callback: EpisodeLogCallback) -> TrainResult:
+    """Save the trained agent, its hash and metadata, drop the checkpoints; what was written where."""
+    plan, model, config = run.plan, run.model, run.plan.config
+    wall = run.wall()
+    atomic_save(model.save, plan.model_path)  # first: a worker that fails to close must not cost the agent
+    record_agent_hash(plan.model_path)  # what this run wrote is the agent: a shipped one is checked against it
+    _close_quietly(run.vec_env)
+    settings = dict(plan.settings, resumed_at=run.resumed_at,
+                    lockstep_pipeline=_lockstep_pipeline(config.env, config.ros_masters))
+    meta_path = _write_metadata(model, plan.model_path, callback.records, settings, plan.algorithm.__name__,
+                                plan.hyper, config.ros_masters, wall)
+    plan.checkpoints.remove()  # the finished agent replaces them
     records = callback.records
-    return TrainResult(agent=agent, env=env, model_path=model_path, metadata_path=meta_path, log_path=log_path,
-                       episodes=len(records), timesteps=int(model.num_timesteps), train_wall_s=wall,
+    return TrainResult(agent=config.agent, env=config.env, model_path=plan.model_path, metadata_path=meta_path,
+                       log_path=_episode_log_path(config), episodes=len(records),
+                       timesteps=int(model.num_timesteps), train_wall_s=wall,
                        mean_reward_last_100=float(np.mean([r.reward for r in records[-100:]])) if records
                        else float("nan"))
+
+
+def train_config(config: TrainConfig) -> TrainResult:
+    """Train ``config.agent`` in ``config.env`` and save it (see the module docstring and :class:`TrainConfig`).
+
+    :param config: the run's settings.
+    Raises TrainingStopped, naming the checkpoint, when the run is stopped before its end; TrainingCrashed when it
+    fails otherwise; CheckpointError when a checkpoint is in the way of a fresh run or cannot be resumed.
+    """
+    run = _Run(_plan(config))
+    callback = _callback(run)
+    _learn(run, callback)
+    return _finish(run, callback)
+
+
+def train(agent: str, **options: Any) -> TrainResult:
+    """:func:`train_config` of ``TrainConfig(agent, **options)`` (the options are :class:`TrainConfig`'s fields).
+
+    :param agent: ``dqn_thesis`` | ``rl`` (:data:`AGENT_TRAINING`).
+    :param options: the other fields of :class:`TrainConfig`, by name.
+    """
+    return train_config(TrainConfig(agent, **options))
 
 
 class TrainingStopped(RuntimeError):
@@ -526,13 +699,18 @@ def report(result: TrainResult) -> None:
                       "mean_reward_last_100": result.mean_reward_last_100}, indent=2))
 
 
+def config_from_args(args: argparse.Namespace) -> TrainConfig:
+    """The :class:`TrainConfig` of a command line parsed by :func:`build_parser`."""
+    return TrainConfig(args.agent, env=args.env, seed=args.seed, episodes=args.episodes, timesteps=args.timesteps,
+                       n_envs=args.n_envs, nsteps=args.nsteps, scenario=args.scenario, out=args.out,
+                       tensorboard_dir=args.tensorboard, log_dir=args.log_dir, progress=not args.no_progress,
+                       ros_masters=[m for m in args.ros_masters.split(",") if m],
+                       checkpoint_every=args.checkpoint_every, resume=args.resume)
+
+
 def run(args: argparse.Namespace) -> TrainResult:
-    """:func:`train` with the parsed command line."""
-    return train(args.agent, env=args.env, seed=args.seed, episodes=args.episodes, timesteps=args.timesteps,
-                 n_envs=args.n_envs, nsteps=args.nsteps, scenario=args.scenario, out=args.out,
-                 tensorboard_dir=args.tensorboard, log_dir=args.log_dir, progress=not args.no_progress,
-                 ros_masters=[m for m in args.ros_masters.split(",") if m], checkpoint_every=args.checkpoint_every,
-                 resume=args.resume)
+    """:func:`train_config` with the parsed command line."""
+    return train_config(config_from_args(args))
 
 
 def stop_on_signals() -> None:
