@@ -31,6 +31,29 @@ from drone_ml_main.launcher import RosLaunch, wait_for_master_topic
 SUBSCRIBER = "sim_rtf (subscriber)"  # this process: its subscriptions deserialise every image and cloud
 
 
+def _subscribe(counts: Dict[str, int], reported: List[float], clock: Dict[str, float], last_frame: dict) -> list:
+    """The benchmark's subscriptions: frames counted per camera and kind, the reported real-time factor, /clock,
+    and the newest frontal frame's stamp (which a lockstep answer carries)."""
+    import rospy
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Image, PointCloud2
+    from std_msgs.msg import Float64
+
+    def count(_msg, key: str) -> None:
+        counts[key] = counts.get(key, 0) + 1
+
+    def frame_stamp(msg) -> None:
+        last_frame["stamp"] = msg.header.stamp
+
+    subs = [rospy.Subscriber(f"/{cam}/{kind}", cls, count, f"{cam}/{kind}", queue_size=5)
+            for cam in ("depth_camera_frontal", "depth_camera_downward")
+            for kind, cls in (("rgb/image_raw", Image), ("depth/points", PointCloud2))]
+    subs.append(rospy.Subscriber("/uav_sim_bridge/real_time_factor", Float64, lambda m: reported.append(m.data)))
+    subs.append(rospy.Subscriber("/clock", Clock, lambda m: clock.update(t=m.clock.to_sec())))
+    subs.append(rospy.Subscriber("/depth_camera_frontal/rgb/image_raw", Image, frame_stamp, queue_size=5))
+    return subs
+
+
 def measure(seconds: float, lockstep: bool, seed: int, launch_prefix: str = "",
             extra_args: Sequence[str] = ()) -> Dict[str, float]:
     launch_args = ["uav_sim_bridge", "mavros_posix_sitl_CUSTOM.launch", "rtf:=0", f"seed:={seed}",
@@ -44,33 +67,17 @@ def measure(seconds: float, lockstep: bool, seed: int, launch_prefix: str = "",
         import rospy
         from mavros_msgs.msg import PositionTarget
         from mavros_msgs.srv import CommandBool, SetMode
-        from rosgraph_msgs.msg import Clock
-        from sensor_msgs.msg import Image, PointCloud2
-        from std_msgs.msg import Float64
 
         rospy.init_node("sim_rtf_benchmark", disable_signals=True)
         counts: Dict[str, int] = {}
         reported: List[float] = []
         clock = {"t": 0.0}
-
-        def count(_msg, key: str) -> None:
-            counts[key] = counts.get(key, 0) + 1
-
-        subs = [rospy.Subscriber(f"/{cam}/{kind}", cls, count, f"{cam}/{kind}", queue_size=5)
-                for cam in ("depth_camera_frontal", "depth_camera_downward")
-                for kind, cls in (("rgb/image_raw", Image), ("depth/points", PointCloud2))]
-        subs.append(rospy.Subscriber("/uav_sim_bridge/real_time_factor", Float64, lambda m: reported.append(m.data)))
-        subs.append(rospy.Subscriber("/clock", Clock, lambda m: clock.update(t=m.clock.to_sec())))
+        last_frame = {"stamp": None}
+        subs = _subscribe(counts, reported, clock, last_frame)
         pub = rospy.Publisher("/mavros/setpoint_raw/local", PositionTarget, queue_size=10)
         sp = PositionTarget(coordinate_frame=PositionTarget.FRAME_LOCAL_NED, type_mask=0b101111111000)
         sp.position.z = 3.0
         stop = threading.Event()
-        last_frame = {"stamp": None}
-
-        def frame_stamp(msg) -> None:
-            last_frame["stamp"] = msg.header.stamp
-
-        subs.append(rospy.Subscriber("/depth_camera_frontal/rgb/image_raw", Image, frame_stamp, queue_size=5))
 
         def stream() -> None:
             # 20 Hz of wall clock is plenty at any rtf; in lockstep each answer carries the newest frame's stamp

@@ -10,6 +10,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.e2e  # tools/benchmark.py --smoke flies missions and starts the bridge
+
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -10,6 +10,8 @@ import pytest
 
 from drone_ml_main.launcher import RosLaunch
 
+pytestmark = pytest.mark.e2e  # each case starts the bridge through roslaunch
+
 END_S = 90.0  # wall s: roslaunch, the master and the node's start on a loaded 2-core machine
 
 

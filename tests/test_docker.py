@@ -117,7 +117,7 @@ def test_vnc_has_a_password_and_is_published_on_loopback_only() -> None:
     commands = "\n".join(re.findall(r"```bash\n(.*?)```", (ROOT / "docker" / "README.md").read_text(), re.DOTALL))
     published = re.findall(r"-p\s+(\S+)", commands)  # every port its docker run commands publish
     assert published and all(p.startswith("127.0.0.1:") for p in published), published
-    assert "-p 127.0.0.1:5900:5900" in (ROOT / "README.md").read_text()
+    assert "-p 127.0.0.1:5900:5900" in (ROOT / "docs" / "ros-interface.md").read_text()  # its "In Docker"
 
 
 def _fake_docker(tmp_path: Path, info_rc: int, run_rc: int = 0) -> Path:

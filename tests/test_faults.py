@@ -1,4 +1,4 @@
-"""The fault matrix of the README ("Faults"): a mission whose node dies or hangs ends within a minute, with a
+"""The fault matrix of docs/mission.md ("Faults"): a mission whose node dies or hangs ends within a minute, with a
 summary that says why and keeps the targets reached before the fault.
 
 Each case flies a real mission (tools/mission.py) until the first target is reached (OUT/progress.json appears),
@@ -97,6 +97,7 @@ def _assert_bag_readable(bag_path: Path) -> None:
     assert poses > 10, f"{bag_path}: {poses} pose messages"
 
 
+@pytest.mark.e2e
 @pytest.mark.parametrize("node", ["actuate_RL_choice", "iris_follow_targets", "uav_sim_bridge"])
 def test_a_killed_node_ends_the_mission_with_its_record(tmp_path: Path, node: str) -> None:
     """The policy node's case flies in thesis mode: its record also shows the switches the mission ran with."""
@@ -112,6 +113,7 @@ def test_a_killed_node_ends_the_mission_with_its_record(tmp_path: Path, node: st
     assert s["thesis_mode"] is thesis and s["switches"] == thesis_mode.effective(thesis), s["switches"]
 
 
+@pytest.mark.e2e
 def test_a_frozen_control_node_ends_the_mission_as_a_lockstep_stall(tmp_path: Path) -> None:
     got = _fly_and_hurt(tmp_path, "/actuate_RL_choice", signal.SIGSTOP)
     s = got["summary"]
@@ -146,6 +148,7 @@ def _flood(ports: Tuple[int, ...], seconds: float, stop: threading.Event, acks: 
     return sent
 
 
+@pytest.mark.e2e
 def test_a_mavlink_flood_changes_nothing_in_the_mission(tmp_path: Path) -> None:
     """MISSION_COUNT 65535 and random bytes on both MAVLink links (PX4 SITL's GCS and API ports) during the
     offboard flight: every upload is refused with MAV_MISSION_NO_SPACE (PX4's answer), the junk is dropped, and
@@ -284,6 +287,7 @@ def _run_with(tmp_path: Path, monkeypatch, launch_args: List[str]) -> Dict:
     return s
 
 
+@pytest.mark.e2e
 def test_weights_a_node_refuses_end_the_mission_with_its_words(tmp_path: Path, monkeypatch) -> None:
     """The checks passed (the package's weights are fine) but the control node is handed a damaged file, as its
     ~model parameter: it stops at start-up, and the summary carries its exit code and its one line."""
@@ -297,6 +301,7 @@ def test_weights_a_node_refuses_end_the_mission_with_its_words(tmp_path: Path, m
     assert s["targets_reached"] == 0
 
 
+@pytest.mark.e2e
 def test_a_recorder_that_never_subscribes_stops_the_start(tmp_path: Path, monkeypatch) -> None:
     """The physics starts only once the recorder is connected (so a bag holds the run from its first frame); one
     that never comes ends the mission at start-up with its name, rather than a bag that silently misses frames."""
@@ -308,6 +313,7 @@ def test_a_recorder_that_never_subscribes_stops_the_start(tmp_path: Path, monkey
     assert s["fault"].startswith("actuate_RL_choice exited with code 2: /no_such_recorder not subscribed to "), s
 
 
+@pytest.mark.e2e
 def test_a_launch_roslaunch_cannot_read_ends_with_its_error(tmp_path: Path, monkeypatch) -> None:
     s = _run_with(tmp_path, monkeypatch, ["no_such_file.launch"])
     assert s["success"] is False and s["done_reason"] == "ended_without_summary", s

@@ -14,6 +14,8 @@ import pytest
 
 from drone_ml_main.launcher import RosLaunch, wait_for_master_topic
 
+pytestmark = pytest.mark.e2e  # a ROS master (roslaunch --core) for the panel's topic
+
 
 WINDOW = "drone_ml_main key control panel"
 PANEL_NODE = "/start_key_control_panel"

@@ -63,6 +63,7 @@ def _listener(root: int, name: str, port: int) -> Optional[listening.Socket]:
     return None
 
 
+@pytest.mark.e2e
 @pytest.mark.slow
 def test_a_launch_with_rosout_and_a_recorder_listens_on_loopback_only(tmp_path: Path) -> None:
     with RosLaunch([str(RECORDER_LAUNCH), f"out:={tmp_path}"], log_path=tmp_path / "launch.log",
@@ -113,6 +114,7 @@ OPT_IN_CASES = [
 ]
 
 
+@pytest.mark.e2e
 @pytest.mark.slow
 @pytest.mark.parametrize("case,extra_env,args,opted_in", OPT_IN_CASES, ids=[c[0] for c in OPT_IN_CASES])
 def test_a_network_address_opts_a_roscpp_program_in(loopback_master, case, extra_env, args, opted_in) -> None:

@@ -17,6 +17,8 @@ import pytest
 
 from drone_ml_main.launcher import RosLaunch
 
+pytestmark = pytest.mark.e2e  # flies lockstep_pilot.launch
+
 
 FRAME = 0.1  # s sim: the frontal camera's period
 

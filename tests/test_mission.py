@@ -18,6 +18,7 @@ mission_tool = load_tool("mission")
 goldens = load_tool("goldens")
 
 
+@pytest.mark.e2e
 @pytest.mark.parametrize("name", list(goldens.CASES))
 def test_golden_mission_flies_as_recorded(tmp_path: Path, name: str) -> None:
     """Each golden case (thesis 6.1 and 6.2: the vineyard row, scattered targets, position noise 0.7 m, GPS noise,
@@ -45,6 +46,7 @@ def test_golden_mission_flies_as_recorded(tmp_path: Path, name: str) -> None:
     assert not diff, f"{name} no longer flies as recorded (make goldens if that is meant):\n" + "\n".join(diff)
 
 
+@pytest.mark.e2e
 def test_a_mission_in_a_namespace_flies_as_its_golden(tmp_path: Path) -> None:
     """mission.launch ns:=m1 (nodes, topics and the parameter catalogue under /m1): the same mission, to the last
     digit, as the golden one flown in the root namespace. Nothing of it depends on living at the root."""
@@ -72,7 +74,7 @@ def test_bad_arguments_stop_before_anything_starts(capsys: pytest.CaptureFixture
 def test_the_mission_takes_every_shipped_agent_as_a_policy() -> None:
     from drone_ml_main.rl import policies
 
-    assert mission_tool.AGENT_POLICIES == policies.AGENT_POLICIES  # a copy: the tool checks before torch loads
+    assert mission_tool.AGENT_POLICIES is policies.AGENT_POLICIES  # one home: rl.names, which needs no torch
     assert set(policies.KNOWN_POLICIES) | {"waypoint"} == set(mission_tool.POLICIES)
     assert mission_tool.parse(["--policy", "dqn_thesis_ros"]).policy == "dqn_thesis_ros"
 
@@ -91,11 +93,12 @@ class _Launched(Exception):
     """Raised by the stand-in RosLaunch with the arguments tools/mission.py gave it."""
 
 
+@pytest.mark.e2e
 def test_record_images_reaches_the_bag_topic_list(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                                   capsys: pytest.CaptureFixture) -> None:
     """`--record-images` (make mission RECORD_IMAGES=1) sets mission.launch's record_images, which adds the frontal
     image, the U-Net mask and the contour image to the recorder's topics; off, the recorder is as it was."""
-    def launch(args, log_path, ros_home=None):
+    def launch(args, log_path, ros_home=None, events_path=None):
         raise _Launched(args)
 
     monkeypatch.setattr(mission_tool, "RosLaunch", launch)
@@ -114,12 +117,13 @@ def test_record_images_reaches_the_bag_topic_list(tmp_path: Path, monkeypatch: p
     assert exc.value.code == 2 and "--record-images needs the control node" in capsys.readouterr().err
 
 
+@pytest.mark.e2e
 def test_lockstep_pipeline_reaches_the_simulator(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                                 capsys: pytest.CaptureFixture) -> None:
     """`--lockstep-pipeline` (make mission PIPELINE=1) sets mission.launch's lockstep_pipeline, which becomes the
     simulator's ~lockstep_pipeline; without it the simulator runs plain lockstep. The waypoint mission, which has no
     control node answering frames, refuses it before anything starts."""
-    def launch(args, log_path, ros_home=None):
+    def launch(args, log_path, ros_home=None, events_path=None):
         raise _Launched(args)
 
     monkeypatch.setattr(mission_tool, "RosLaunch", launch)
@@ -136,6 +140,7 @@ def test_lockstep_pipeline_reaches_the_simulator(tmp_path: Path, monkeypatch: py
     assert exc.value.code == 2 and "--lockstep-pipeline needs the lockstep camera frames" in capsys.readouterr().err
 
 
+@pytest.mark.e2e
 def test_ns_puts_the_whole_mission_in_a_namespace() -> None:
     """mission.launch ns:=m1: every node and every parameter (the catalogue, thesis_mode, switches, the noise)
     under /m1, except the global /use_sim_time; the recorder gets the full names under /m1 (a bag stores names as
@@ -159,11 +164,12 @@ def test_ns_puts_the_whole_mission_in_a_namespace() -> None:
     assert " /RL_episode_status " in roslaunch("--args", "/mission_bag", str(launch_file))
 
 
+@pytest.mark.e2e
 def test_unet_names_the_control_nodes_model_and_the_summarys(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """`make mission UNET=thesis64`: the tool passes unet:=thesis64, which mission.launch hands to the control node
     as ~model (a shipped name or a file, segmentation.unet.checkpoint_path) and to the policy node for the
     summary; the default is the small shipped U-Net."""
-    def launch(args, log_path, ros_home=None):
+    def launch(args, log_path, ros_home=None, events_path=None):
         raise _Launched(args)
 
     monkeypatch.setattr(mission_tool, "RosLaunch", launch)
@@ -181,11 +187,12 @@ def test_unet_names_the_control_nodes_model_and_the_summarys(tmp_path: Path, mon
         assert f"/actuate_RL_choice/model: {name}" in params and f"/iris_follow_targets/unet: {name}" in params, params
 
 
+@pytest.mark.e2e
 def test_launch_args_reach_the_launch_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                            capsys: pytest.CaptureFixture) -> None:
     """`--launch-arg NAME:=VALUE` (repeatable) goes to mission.launch as is, e.g. a profiler in front of the
     simulator (sim_prefix) or of the control node (control_prefix); text without := is refused."""
-    def launch(args, log_path, ros_home=None):
+    def launch(args, log_path, ros_home=None, events_path=None):
         raise _Launched(args)
 
     monkeypatch.setattr(mission_tool, "RosLaunch", launch)

@@ -152,6 +152,7 @@ def test_a_disk_full_to_the_last_byte_refuses_even_without_a_margin(tmp_path: Pa
     assert "success False (storage:unwritable)" in printed, printed
 
 
+@pytest.mark.e2e
 def test_the_recorder_never_stops_before_the_check_would_refuse(tmp_path: Path) -> None:
     """mission.launch's rosbag record gets --min-space from the tool, never more than the margin: any disk the
     check lets through holds what the recorder needs to keep recording; the waypoint mission's too."""
@@ -168,6 +169,7 @@ def test_the_recorder_never_stops_before_the_check_would_refuse(tmp_path: Path) 
 
 # --- after the flight: the bag ---------------------------------------------------------------------------------
 
+@pytest.mark.e2e
 def test_a_whole_bag_passes_its_check(tmp_path: Path) -> None:
     topics = recorder_topics(tmp_path)
     assert STATUS in topics and "/actuate_RL_choice/debug" in topics, topics
@@ -177,6 +179,7 @@ def test_a_whole_bag_passes_its_check(tmp_path: Path) -> None:
     assert got["mission_end_t"] == 60.0 and got["end_t"] == 60.5, got
 
 
+@pytest.mark.e2e
 def test_a_truncated_bag_is_reported(tmp_path: Path) -> None:
     topics = recorder_topics(tmp_path)
     bag = tmp_path / "mission.bag"
@@ -187,6 +190,7 @@ def test_a_truncated_bag_is_reported(tmp_path: Path) -> None:
     assert not got["ok"] and "is not a readable, indexed bag" in got["reason"], got
 
 
+@pytest.mark.e2e
 def test_a_bag_whose_recorder_stopped_early_is_reported(tmp_path: Path) -> None:
     """What rosbag leaves when it stops recording under its --min-space: a whole, indexed bag that ends before
     the mission did (the summary's episode_time_s, placed in sim time by the bag's own statuses)."""
@@ -197,6 +201,7 @@ def test_a_bag_whose_recorder_stopped_early_is_reported(tmp_path: Path) -> None:
     assert got["end_t"] == 35.0 and got["mission_end_t"] == 60.0, got
 
 
+@pytest.mark.e2e
 def test_a_bag_missing_a_topic_or_never_closed_is_reported(tmp_path: Path) -> None:
     topics = recorder_topics(tmp_path)
     write_bag(tmp_path / "mission.bag", [t for t in topics if t != "/RL_choice"], 60.5, STATUSES)
@@ -207,6 +212,7 @@ def test_a_bag_missing_a_topic_or_never_closed_is_reported(tmp_path: Path) -> No
     assert not got["ok"] and "the recorder never closed it" in got["reason"], got
 
 
+@pytest.mark.e2e
 def test_enospc_after_the_flight_is_reported_not_raised(tmp_path: Path, capsys) -> None:
     """The policy node wrote its summary and the bag is whole, then the disk filled: adding the run checks to
     OUT/summary.json fails with ENOSPC; the summary comes back with the failed write named, exit 3."""
@@ -216,7 +222,7 @@ def test_enospc_after_the_flight_is_reported_not_raised(tmp_path: Path, capsys) 
         (out / "summary.json").write_text(json.dumps({"success": True, "episode_time_s": 40.0}))
         fill(out)
         storage = {"free_mb": 2.0, "min_free_mb": 1.0, "bag_min_space_mb": 1, "write_errors": []}
-        s = mission_tool.conclude(args, out, False, storage, None)
+        s = mission_tool.conclude(args, out, False, storage, None, tmp_path / "no_events.jsonl")
         assert json.loads((out / "summary.json").read_text()) == {"success": True, "episode_time_s": 40.0}
     err = capsys.readouterr().err
     assert s["bag_check"]["ok"] and s["success"] and "Traceback" not in err, (s, err)
@@ -228,9 +234,11 @@ def test_enospc_after_the_flight_is_reported_not_raised(tmp_path: Path, capsys) 
     assert mission_tool.exit_code(s) == 3  # a successful flight without its bag
 
 
+@pytest.mark.e2e
 def test_a_policy_node_that_could_not_write_its_summary_is_the_fault(tmp_path: Path, capsys) -> None:
     """The disk filled before the policy node wrote its summary: it stops with its line (logfatal, exit 1), as
-    roslaunch logs it; the fault summary cannot be saved either, yet comes back with the node's words, exit 3."""
+    roslaunch records and logs it; the fault summary cannot be saved either, yet comes back with the node's words,
+    exit 3."""
     with tmpfs(tmp_path / "disk", "size=2m") as out:
         args = mission_tool.parse(["--out", str(out), "--no-plots"])
         write_bag(out / "mission.bag", recorder_topics(out), 60.5, STATUSES)
@@ -239,8 +247,11 @@ def test_a_policy_node_that_could_not_write_its_summary_is_the_fault(tmp_path: P
             f"[FATAL] [1798199424.169125, 60.400000]: iris_follow_targets: {words}\n"
             "\x1b[31m=====REQUIRED process [iris_follow_targets-5] has died!\n"
             "process has died [pid 17503, exit code 1, cmd iris_follow_targets.py __name:=iris_follow_targets].\n")
+        events = tmp_path / "launch_events.jsonl"  # roslaunch's ProcessListener record (launch_events)
+        events.write_text(json.dumps({"process": "iris_follow_targets-5", "node": "iris_follow_targets",
+                                      "exit_code": 1, "required": True}) + "\n")
         fill(out)
-        s = mission_tool.conclude(args, out, False, {"write_errors": []}, None)
+        s = mission_tool.conclude(args, out, False, {"write_errors": []}, None, events)
         assert not (out / "summary.json").exists()
     err = capsys.readouterr().err
     assert s["done_reason"] == "node_died:iris_follow_targets" and s["success"] is False, s
@@ -261,6 +272,7 @@ def flown(tmp_path_factory: pytest.TempPathFactory) -> Dict:
     return {"rc": rc, "out": out, "summary": json.loads(summary_file.read_text())}
 
 
+@pytest.mark.e2e
 def test_a_mission_records_its_run_checks_and_still_flies_its_golden(flown: Dict) -> None:
     s = flown["summary"]
     assert flown["rc"] == 0 and s["success"], (flown["rc"], {k: s.get(k) for k in mission_tool.RUN_CHECK_KEYS})
@@ -278,6 +290,7 @@ def test_a_mission_records_its_run_checks_and_still_flies_its_golden(flown: Dict
     assert goldens.differences(goldens.load(CASE), got) == []  # the run checks stay out of the golden
 
 
+@pytest.mark.e2e
 def test_the_flown_bag_cut_in_half_is_reported(flown: Dict, tmp_path: Path) -> None:
     bag = tmp_path / "mission.bag"
     shutil.copy(flown["out"] / "mission.bag", bag)
@@ -289,6 +302,7 @@ def test_the_flown_bag_cut_in_half_is_reported(flown: Dict, tmp_path: Path) -> N
     assert not got["ok"] and "is not a readable, indexed bag" in got["reason"], got
 
 
+@pytest.mark.e2e
 def test_plots_on_a_full_disk_are_a_failed_write_not_a_traceback(flown: Dict, tmp_path: Path, capsys) -> None:
     """The figures of a whole bag into an OUT with no space left: the failed write is named in the summary's
     storage record and the exit code is 3, though the flight succeeded."""

@@ -108,6 +108,7 @@ def test_the_module_runs_from_a_run_pools_worker_thread_too() -> None:
     assert code == 3  # before: ValueError, signal only works in the main thread, and every shard failed
 
 
+@pytest.mark.e2e
 def test_unet_reaches_every_simulators_launch(monkeypatch, tmp_path: Path) -> None:
     """--unet (make eval-rl / train-rl ENV=ros UNET=) goes to rl_ros_env.launch as unet:=, a file as an absolute
     path (the control node starts in its ROS_HOME); --lockstep-pipeline (PIPELINE=1) as lockstep_pipeline:=true."""

@@ -141,6 +141,7 @@ def test_ray_local_instance_gives_the_same_results_and_an_unreachable_cluster_is
         pool.close()
 
 
+@pytest.mark.e2e
 def test_two_workers_fly_a_golden_mission_as_one_worker_did_while_a_failed_run_is_reported(tmp_path: Path) -> None:
     """The golden scattered mission was recorded by one worker alone; flown beside a run that times out, it gives
     the recorded summary to the last digit, and the other run is a failure with its reason (a summary all the

@@ -21,6 +21,8 @@ from drone_ml_main.launcher import RosLaunch, stop_process, wait_for_master_topi
 from drone_ml_main.names import resolve_in
 from drone_ml_main.results import rviz_capture as rc
 
+pytestmark = pytest.mark.e2e  # roslaunches the rviz scene
+
 
 OUT_OF_SIGHT = (10.0, 1.0, -40.0)  # m, map: under the terrain
 POSE_NODE = """

@@ -1,4 +1,4 @@
-"""Evaluation worlds are never training worlds (README "Evaluation"): the seed ranges, the shipped U-Net's
+"""Evaluation worlds are never training worlds (docs/evaluation.md, "Evaluation"): the seed ranges, the shipped U-Net's
 manifest and every tool that flies missions for a figure."""
 from __future__ import annotations
 

@@ -46,23 +46,25 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
 from typing import Callable, List, Optional, Sequence, Set, Tuple
 
-from drone_ml_main import protocol
+from drone_ml_main import launch_events, protocol
 from drone_ml_main.atomic_io import atomic_write_bytes, atomic_write_json
 from drone_ml_main.launcher import RosLaunch, wait_for_master_topic
 from drone_ml_main.names import resolve_in
+from drone_ml_main.rl.names import AGENT_POLICIES
 from uav_common import seeds
+from uav_common.scenarios import SCENARIOS
 from uav_sim_bridge.world.appearance import APPEARANCES
 
 
-SCENARIOS = ("vineyard_row", "scattered")
-AGENT_POLICIES = ("rl", "dqn_thesis", "dqn_thesis_ros")  # drone_ml_main.rl.policies.AGENT_POLICIES (test_mission)
 POLICIES = ("nearest", "optimal") + AGENT_POLICIES + ("waypoint",)
 NODE_DIED = "node_died"  # done_reason node_died:<node>: roslaunch saw a required node die
+LAUNCH_EVENTS = "launch_events.jsonl"  # each process that died, by roslaunch's ProcessListener (launch_events)
 BAD_INPUT = "bad_input"  # done_reason bad_input:<file>: a file the nodes would load is unusable (nothing started)
 STORAGE = "storage"  # done_reason storage:<what>: OUT cannot take the mission's files
 EXIT_FAILED = 3  # not a successful mission, or not a whole record of one (exit 2: bad arguments, argparse's)
@@ -72,8 +74,8 @@ MB = 1024 * 1024  # rosbag record's M of --min-space
 # rosbag record stops recording under this much free (mission.launch bag_min_space): what is left for the summary,
 # the plots (about 1 MB), launch.log and an isolated run's ROS logs
 BAG_MIN_SPACE_MB = 32
-BAG_MB_PER_SIM_S = 0.025  # the golden missions' bags: 1.2 to 1.6 MB for their 80 s of sim time
-IMAGE_BAG_MB_PER_SIM_S = 1.3  # with --record-images (README, make mission)
+BAG_MB_PER_SIM_S = 0.03  # the golden missions' bags with /tf and camera_info: 1.67 MB for 62.7 s of sim time
+IMAGE_BAG_MB_PER_SIM_S = 1.3  # with --record-images (docs/make-targets.md, make mission)
 # s sim a bag is budgeted for: the episode's time_limit (100 s on the episode clock), the scan before it and its
 # rescans, about 150 s in all, with room
 MISSION_SIM_S = 400.0
@@ -189,15 +191,18 @@ def run_mission(args: argparse.Namespace) -> dict:
                                       storage)
     else:
         started = time.monotonic()  # the mission's wall time, without the checks
+        events = Path(tempfile.mkdtemp(prefix="mission_events_")) / LAUNCH_EVENTS  # not in OUT: it may be full
         try:
-            timed_out, sockets = fly(args, out)
+            timed_out, sockets = fly(args, out, events)
         except OSError as exc:  # launch.log (RosLaunch opens it): OUT refused a write the probe got through
             if not storage_error(exc) or not str(exc.filename or "").startswith(str(out)):
                 raise
             print(f"mission: cannot write to OUT ({exc}); the mission was stopped", file=sys.stderr)
             summary = write_fault_summary(out, args, f"{STORAGE}:write_failed", str(exc), storage)
         else:
-            summary = conclude(args, out, timed_out, storage, sockets)
+            summary = conclude(args, out, timed_out, storage, sockets, events)
+        finally:
+            shutil.rmtree(events.parent, ignore_errors=True)
     summary["wall_time_total_s"] = round(time.monotonic() - started, 1)
     return summary
 
@@ -327,7 +332,7 @@ def launch_arguments(args: argparse.Namespace, out: Path) -> List[str]:
     return launch_args
 
 
-def fly(args: argparse.Namespace, out: Path) -> Tuple[bool, Optional[List[str]]]:
+def fly(args: argparse.Namespace, out: Path, events: Optional[Path] = None) -> Tuple[bool, Optional[List[str]]]:
     """Run the mission's roslaunch until it ends (the policy node wrote the summary, or a required node died).
 
     :returns: True when it was stopped at the wall-clock timeout; the sockets the launch had bound beyond
@@ -335,7 +340,8 @@ def fly(args: argparse.Namespace, out: Path) -> Tuple[bool, Optional[List[str]]]
     timed_out = False
     launch_args = launch_arguments(args, out)
     # isolated: each run its own ROS_HOME (logs, roslaunch's run id files); the master port is its own anyway
-    launch = RosLaunch(launch_args, log_path=out / "launch.log", ros_home=out / "ros_home" if args.isolated else None)
+    launch = RosLaunch(launch_args, log_path=out / "launch.log", ros_home=out / "ros_home" if args.isolated else None,
+                       events_path=events)
     with launch:
         try:  # for `make rviz MASTER=...`, which is all it is for: the mission flies without it
             (out / "ros_master_uri").write_text(launch.env["ROS_MASTER_URI"] + "\n")
@@ -426,7 +432,6 @@ def wait_for_nodes(master_uri: str, nodes: Set[str], alive: Callable[[], bool], 
 
 
 _DIED = re.compile(r"REQUIRED process \[([A-Za-z0-9_]+)-\d+\] has died")
-_EXIT_CODE = re.compile(r"process has died \[pid \d+, exit code (-?\d+)")
 _ESCAPES = re.compile(r"\x1b\[[0-9;]*[A-Za-z]|\x1b\][^\x07]*\x07")  # the colours and window title roslaunch writes
 _FATAL = re.compile(r"^\[FATAL\] \[[^\]]*\]: (.+)$")  # rospy.logfatal as it reaches the screen
 _RAISED = re.compile(r"^[A-Za-z_][\w.]*(?:Error|Exception): .+$")  # the last line of a traceback
@@ -434,23 +439,23 @@ _TRACEBACK_LINES = 60  # a dying node's traceback is printed just before roslaun
 _LAUNCH_ERROR = re.compile(r"(?:RLException|^roslaunch: error): (.+)$")  # a launch roslaunch could not start
 
 
-def fault_reason(launch_log: Path, timed_out: bool) -> str:
-    """Why a mission ended without its summary: the required node roslaunch saw die, else timeout / unknown."""
-    text = launch_log.read_text(errors="replace") if launch_log.exists() else ""
-    died = _DIED.search(_ESCAPES.sub("", text))
-    if died:
-        return f"{NODE_DIED}:{died.group(1)}"
+def fault_reason(events: Path, timed_out: bool) -> str:
+    """Why a mission ended without its summary: the required node roslaunch saw die (its ProcessListener's record,
+    OUT/launch_events.jsonl), else timeout / unknown."""
+    died = launch_events.first_required_death(events)
+    if died is not None:
+        return f"{NODE_DIED}:{died['node']}"
     return "timeout" if timed_out else "ended_without_summary"
 
 
-def fault_detail(launch_log: Path, reason: str) -> Optional[str]:
-    """What launch.log says about a fault, in one line: for ``node_died:<node>`` the node's exit code (or signal)
-    and its last fatal message (else the last exception printed before it died); roslaunch's own error when it
-    could not start the mission; None when the log says nothing more."""
+def fault_detail(launch_log: Path, events: Path, reason: str) -> Optional[str]:
+    """A fault in one line: for ``node_died:<node>`` the node's exit code (or signal, from launch_events) and its
+    last fatal message in launch.log (else the last exception printed before it died); roslaunch's own error when
+    it could not start the mission; None when nothing more is known."""
     text = launch_log.read_text(errors="replace") if launch_log.exists() else ""
     lines = [_ESCAPES.sub("", line).strip() for line in text.splitlines()]
     if reason.startswith(NODE_DIED + ":"):
-        return _death(lines, reason.partition(":")[2])
+        return _death(lines, launch_events.first_required_death(events))
     for i, line in enumerate(lines):
         refused = _LAUNCH_ERROR.search(line)
         if refused:
@@ -460,12 +465,13 @@ def fault_detail(launch_log: Path, reason: str) -> Optional[str]:
     return None
 
 
-def _death(lines: List[str], node: str) -> Optional[str]:
-    """'<node> exited with code N: <its last words>' from the lines of launch.log."""
-    at = next((i for i, line in enumerate(lines) if (m := _DIED.search(line)) and m.group(1) == node), None)
-    if at is None:
+def _death(lines: List[str], died: Optional[dict]) -> Optional[str]:
+    """'<node> exited with code N: <its last words>': the code from roslaunch's record of the death, the words
+    from the lines of launch.log before roslaunch reported it."""
+    if died is None:
         return None
-    code = next((int(m.group(1)) for line in lines[at:at + 3] if (m := _EXIT_CODE.search(line))), None)
+    node, code = died["node"], died.get("exit_code")
+    at = next((i for i, line in enumerate(lines) if (m := _DIED.search(line)) and m.group(1) == node), len(lines))
     if code is None:
         how = "died"
     elif code < 0 and -code in signal.valid_signals():
@@ -509,15 +515,15 @@ def write_fault_summary(out: Path, args: argparse.Namespace, reason: str, fault:
 
 
 def conclude(args: argparse.Namespace, out: Path, timed_out: bool, storage: dict,
-             sockets: Optional[List[str]]) -> dict:
+             sockets: Optional[List[str]], events: Path) -> dict:
     """The summary of a flown mission: the policy node's, else one made from the log (why it ended without), with
     the run checks: ``storage``, ``bag_check`` (:func:`check_mission_bag`) and ``sockets_beyond_loopback``; saved
     to OUT/summary.json where OUT takes it."""
     try:
         summary = json.loads((out / "summary.json").read_text())
     except (OSError, ValueError):  # the node wrote none (a fault), or OUT refused it (the node died of that)
-        fault = fault_reason(out / "launch.log", timed_out)
-        detail = fault_detail(out / "launch.log", fault)
+        fault = fault_reason(events, timed_out)
+        detail = fault_detail(out / "launch.log", events, fault)
         print(f"mission: the mission ended without its summary ({fault}{': ' + detail if detail else ''}); "
               f"see {out / 'launch.log'}", file=sys.stderr)
         summary = fault_summary(out, args, fault, detail)

@@ -1,5 +1,6 @@
-"""Relative names: in the root namespace every name drone_ml_main resolves is the one it always had (README
-"Interfaces"); in a vehicle's namespace (PX4's uav1) every one moves into it but Gazebo's, which stay global."""
+"""Relative names: in the root namespace every name drone_ml_main resolves is the one it always had
+(docs/ros-interface.md "Interfaces"); in a vehicle's namespace (PX4's uav1) every one moves into it but Gazebo's,
+which stay global."""
 import pytest
 
 from drone_ml_main import protocol

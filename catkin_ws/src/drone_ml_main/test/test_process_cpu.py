@@ -22,6 +22,8 @@ from drone_ml_main import process_cpu
     (["/usr/bin/python3", "/usr/bin/rosmaster", "--core", "-p", "11311"], "rosmaster"),
     (["/usr/bin/python3", "-B", "-c", "spawn_main()"], "spawn_main()"),
     (["roslaunch"], "roslaunch"),
+    (["/venv/bin/python3", "-m", "drone_ml_main.launch_events", "-p", "20001", "pkg", "x.launch"],
+     "roslaunch (launch_events)"),
     ([], "?"),
 ])
 def test_process_name_prefers_the_ros_node_name(argv, name: str) -> None:

@@ -89,7 +89,7 @@ def test_shipped_weights_reach_the_iou_bar(fresh: Tuple[List[np.ndarray], List[n
     model, _meta = load_inference_model(name)
     predictions = [binary_mask(predict_mask(model, image)) for image in images]
     figures = quality(predictions, masks)
-    assert figures["iou"] >= 0.95, figures  # pooled target IoU, the README's bar
+    assert figures["iou"] >= 0.95, figures  # pooled target IoU, docs/evaluation.md's bar
     assert figures["iou_per_frame_mean"] >= 0.90, figures
     assert figures["objects_total"] >= 15, figures
     assert figures["target_recall"] >= 0.98, figures

@@ -35,6 +35,7 @@ MODULE_KEYS: Dict[str, str] = {
     "rospkg": "python3-rospkg",
     "setuptools": "python3-setuptools",
     "numpy": "python3-numpy",
+    "psutil": "python3-psutil",
     "cv2": "python3-opencv",
     "yaml": "python3-yaml",
     "matplotlib": "python3-matplotlib",

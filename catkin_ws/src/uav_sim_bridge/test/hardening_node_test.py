@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""rostest: no single packet or call wedges or kills the bridge (README "Faults and abuse").
+"""rostest: no single packet or call wedges or kills the bridge (docs/mission.md, "Bad and abusive input").
 
 Each test feeds one bad or abusive input to the running bridge, checks the refusal, then :meth:`assert_alive`:
 a fresh pose, mavros connected, a MAVLink heartbeat on the GCS link, and a good setpoint that still moves the

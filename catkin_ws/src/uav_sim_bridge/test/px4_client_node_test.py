@@ -62,7 +62,8 @@ class Px4ClientTest(MavrosTestBase):
         """Latitude, longitude of a local ENU point (the home position's tangent plane)."""
         h = self.home()
         lat = h.geo.latitude + math.degrees((north - h.position.y) / 6378137.0)
-        lon = h.geo.longitude + math.degrees((east - h.position.x) / (6378137.0 * math.cos(math.radians(h.geo.latitude))))
+        lon = h.geo.longitude + math.degrees((east - h.position.x)
+                                             / (6378137.0 * math.cos(math.radians(h.geo.latitude))))
         return lat, lon
 
     def pose_setpoint(self, x, y, z, yaw=0.0):
@@ -286,8 +287,8 @@ class Px4ClientExtendedTest(Px4ClientTest):
         self.arm(True)
         self.wait_for(lambda: self.position_error((5.0, 5.0, home.position.z + 4.0)) < 0.3, 60.0, "global pose")
         G = GlobalPositionTarget
-        raw = G(coordinate_frame=G.FRAME_GLOBAL_REL_ALT, type_mask=G.IGNORE_VX | G.IGNORE_VY | G.IGNORE_VZ | G.IGNORE_AFX
-                | G.IGNORE_AFY | G.IGNORE_AFZ | G.IGNORE_YAW_RATE)
+        raw = G(coordinate_frame=G.FRAME_GLOBAL_REL_ALT, type_mask=G.IGNORE_VX | G.IGNORE_VY | G.IGNORE_VZ
+                | G.IGNORE_AFX | G.IGNORE_AFY | G.IGNORE_AFZ | G.IGNORE_YAW_RATE)
         raw.latitude, raw.longitude = self.latlon(10.0, 0.0)
         raw.altitude = 3.0
         send[0] = lambda: self._stamped(raw_pub, raw)  # the same stream goes on with the other setpoint kind

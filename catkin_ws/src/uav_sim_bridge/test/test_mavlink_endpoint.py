@@ -66,7 +66,8 @@ def test_heartbeat_base_mode_is_px4s() -> None:
                                                      | F.MAV_MODE_FLAG_STABILIZE_ENABLED)
     assert px4_modes.base_mode("AUTO.MISSION", False) == (F.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
                                                           | F.MAV_MODE_FLAG_STABILIZE_ENABLED
-                                                          | F.MAV_MODE_FLAG_AUTO_ENABLED | F.MAV_MODE_FLAG_GUIDED_ENABLED)
+                                                          | F.MAV_MODE_FLAG_AUTO_ENABLED
+                                                          | F.MAV_MODE_FLAG_GUIDED_ENABLED)
     assert px4_modes.base_mode("POSCTL", False) & F.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
     assert not px4_modes.base_mode("AUTO.LOITER", False) & F.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
 

@@ -1,4 +1,4 @@
-"""PX4 v1.16.0's commander, failsafe, receiver and navigator rules, one test per rule (README "PX4 at any speed").
+"""PX4 v1.16.0's commander, failsafe, receiver and navigator rules, one test per rule (docs/px4_compatibility.md).
 
 Closed loop against the reference plant (test_flight_controller.Sim), no ROS. Each docstring names the PX4 source
 file whose behaviour the test shows.

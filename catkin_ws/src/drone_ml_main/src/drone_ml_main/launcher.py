@@ -10,11 +10,13 @@ import random
 import signal
 import socket
 import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Set
 
+from drone_ml_main import launch_events
 from uav_common import listening
 
 
@@ -47,12 +49,15 @@ class RosLaunch:
     """``with RosLaunch(["uav_sim_bridge", "x.launch", "rtf:=0"], log_path=...) as launch:`` then use launch.env.
 
     ``ros_home``: a ROS_HOME (logs under ros_home/log, roslaunch's run id files) of this launch's own, for launches
-    side by side; made absolute, since roslaunch starts every node in it.
+    side by side; made absolute, since roslaunch starts every node in it. ``events_path``: a file where each
+    process that dies on its own is recorded as a JSON line, by roslaunch's ProcessListener
+    (:mod:`drone_ml_main.launch_events`, which then runs roslaunch in this interpreter).
     """
 
     def __init__(self, args: Sequence[str], log_path: Optional[Path] = None, port: Optional[int] = None,
-                 ros_home: Optional[Path] = None) -> None:
+                 ros_home: Optional[Path] = None, events_path: Optional[Path] = None) -> None:
         self.args = list(args)
+        self.events_path = Path(events_path) if events_path is not None else None
         self.port = port or free_port()
         self.log_path = log_path
         self.env: Dict[str, str] = dict(os.environ)
@@ -66,6 +71,10 @@ class RosLaunch:
 
     def __enter__(self) -> "RosLaunch":
         cmd: List[str] = ["roslaunch", "-p", str(self.port)] + self.args
+        if self.events_path is not None:  # roslaunch itself, recording which process died (launch_events)
+            self.events_path.unlink(missing_ok=True)
+            self.env[launch_events.EVENTS_ENV] = str(self.events_path)
+            cmd = [sys.executable, "-m", "drone_ml_main.launch_events"] + cmd[1:]
         if self.log_path is not None:
             self.log_path.parent.mkdir(parents=True, exist_ok=True)
             self._log_file = open(self.log_path, "w")

@@ -1,11 +1,11 @@
 """The names a drone_ml_main node uses, resolved in its own namespace, so that ``<group ns="uav1">`` isolates a mission.
 
 Topics are relative (:mod:`drone_ml_main.protocol`): the cameras, the control node's topics, the simulator's ground
-truth and mavros's, which live under ``~mavros_ns`` (default "mavros"). In the root namespace they resolve to the
-names of README "Interfaces" (/mavros/state, /depth_camera_frontal/rgb/image_raw, ...), in uav1 to /uav1/mavros/state,
-... Gazebo's services stay global (/gazebo/set_model_state, ...), as in PX4's multi-vehicle Gazebo; the vehicle is
-found there by ``~model_name`` (default "iris"). Frames are ``~map_frame`` and ``~base_frame`` (default "map" and
-"base_link"; uav1/map and uav1/base_link under a tf_prefix). The defaults are protocol's.
+truth and mavros's, which live under ``~mavros_ns`` (default "mavros"). In the root namespace they resolve to the names
+of docs/ros-interface.md "Interfaces" (/mavros/state, /depth_camera_frontal/rgb/image_raw, ...), in uav1 to
+/uav1/mavros/state, ... Gazebo's services stay global (/gazebo/set_model_state, ...), as in PX4's multi-vehicle Gazebo;
+the vehicle is found there by ``~model_name`` (default "iris"). Frames are ``~map_frame`` and ``~base_frame`` (default
+"map" and "base_link"; uav1/map and uav1/base_link under a tf_prefix). The defaults are protocol's.
 
 Pure: :class:`VehicleNames` is built from any ``get_param`` (rospy.get_param in a node, a dict's get in a test),
 and :func:`resolve` is ROS's own name resolution (rosgraph), without a master.

@@ -20,6 +20,8 @@ from typing import Dict, Iterable, List, Mapping, Optional
 
 import psutil
 
+# roslaunch as its script, or as make mission runs it (python -m drone_ml_main.launch_events: roslaunch itself)
+ROSLAUNCH_NAMES = ("roslaunch", "roslaunch (launch_events)")
 _GONE = (psutil.NoSuchProcess, psutil.AccessDenied, psutil.ZombieProcess, ValueError)  # ValueError: pid < 0
 
 
@@ -29,6 +31,8 @@ def process_name(argv: List[str]) -> str:
     for arg in argv:
         if arg.startswith("__name:="):
             return arg.split(":=", 1)[1]
+    if "drone_ml_main.launch_events" in argv:
+        return ROSLAUNCH_NAMES[1]
     words = [a for a in argv if not a.startswith("-")]
     if not words:
         return "?"
@@ -74,7 +78,7 @@ def launch_root(pid: Optional[int] = None) -> Optional[int]:
     roslaunch; None for a process started otherwise (rosrun, a shell), whose siblings are not its launch."""
     try:
         parent = psutil.Process(pid if pid is not None else os.getpid()).parent()
-        if parent is not None and process_name(parent.cmdline()) == "roslaunch":
+        if parent is not None and process_name(parent.cmdline()) in ROSLAUNCH_NAMES:
             return parent.pid
     except _GONE:
         pass

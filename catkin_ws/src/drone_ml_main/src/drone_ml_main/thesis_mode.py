@@ -6,7 +6,7 @@ argument ``thesis_mode:=true``), which turns every switch to ``thesis``; the glo
 argument ``switches:="{row_max_gaps: 0}"``) overrides single switches on top, which is how ``make ablation`` takes
 one improvement away at a time. The nodes report the values they ran with in the summary (``switches``).
 
-README "Thesis mode" lists the table below with the thesis section each switch departs from and why.
+docs/mission.md "Thesis mode" lists the table below with the thesis section each switch departs from and why.
 """
 from __future__ import annotations
 

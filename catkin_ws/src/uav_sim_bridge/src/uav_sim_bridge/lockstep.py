@@ -12,14 +12,14 @@ setpoint stamped further ahead of sim time than ``max_lead_s`` (a node stamping 
 publishes /clock) would answer every frame at once: it is refused. The class holds no lock of its own: the node
 calls it with the condition's lock held.
 
-Pipelined (the node's ~lockstep_pipeline): the answer to a gated frame is applied at the next gated frame, before
-that frame goes out, so the simulator steps and renders the next frame while the controller works on this one: one
-frame of setpoint latency, as a camera pipeline with processing time has on a real vehicle, and the two
-processes' work overlaps on two cores (README, "Where a mission's time goes"). It stays deterministic because
-nothing the controller reads changes while it works: the node publishes nothing between gated frames, and service
-requests wait for the gate (:class:`GateCalls`) and run there, in the order they came, at the gate's sim time.
-Frames due at the same instant (frontal and downward, once a second) are answered in turn: the second goes out
-once the first is answered, at that instant, with no latency for the first.
+Pipelined (the node's ~lockstep_pipeline): the answer to a gated frame is applied at the next gated frame, before that
+frame goes out, so the simulator steps and renders the next frame while the controller works on this one: one frame of
+setpoint latency, as a camera pipeline with processing time has on a real vehicle, and the two processes' work overlaps
+on two cores (docs/evaluation.md, "Where a mission's time goes"). It stays deterministic because nothing the controller
+reads changes while it works: the node publishes nothing between gated frames, and service requests wait for the gate
+(:class:`GateCalls`) and run there, in the order they came, at the gate's sim time. Frames due at the same instant
+(frontal and downward, once a second) are answered in turn: the second goes out once the first is answered, at that
+instant, with no latency for the first.
 """
 from __future__ import annotations
 

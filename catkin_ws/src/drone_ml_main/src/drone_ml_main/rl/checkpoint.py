@@ -1,5 +1,5 @@
 """Checkpoints of a training run, so that a long one survives a stop (600 dqn_thesis episodes in the simulator
-take hours here: README, "Reinforcement learning").
+take hours here: docs/evaluation.md, "Reinforcement learning").
 
 A checkpoint is the agent, its replay buffer (off-policy agents: DQN) and the run's state: the settings it was
 started with, the finished episodes' records and the training wall time so far. ``rl.train --resume`` continues

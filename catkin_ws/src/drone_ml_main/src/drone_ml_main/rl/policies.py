@@ -56,12 +56,8 @@ from drone_ml_main.rl.travel_model import MIN_LEG_DISTANCE_M, TravelModel
 from drone_ml_main.rl.travel_model import load as load_travel_model
 
 
-POLICY_NAMES: Tuple[str, ...] = ("nearest", "optimal", "rl", "dqn_thesis")
-"""The policies an evaluation runs unless told otherwise."""
-AGENT_POLICIES: Tuple[str, ...] = ("rl", "dqn_thesis", "dqn_thesis_ros")
-"""The shipped agents (config/agents/<name>.zip with its SHA-256 beside it)."""
-KNOWN_POLICIES: Tuple[str, ...] = POLICY_NAMES + tuple(a for a in AGENT_POLICIES if a not in POLICY_NAMES)
-"""Every name :func:`make_policy` takes."""
+# the names' one home is rl.names (no torch); re-exported here, where they are built
+from drone_ml_main.rl.names import AGENT_POLICIES, KNOWN_POLICIES, POLICY_NAMES  # noqa: E402,F401
 DEFAULT_AGENTS_DIR: Path = PACKAGE_DIR / "config" / "agents"
 FEATURE_SCALE_M = 20.0
 """m, length scale of :class:`TargetFeatures` (about the size of the target area)."""

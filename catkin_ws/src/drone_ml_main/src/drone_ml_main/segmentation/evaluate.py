@@ -64,7 +64,7 @@ DEFAULT_TEST_FRAMES: int = 60
 MIN_LATENCY_FRAMES: int = 200
 OBJECT_MIN_PIXELS: int = 20
 
-#: (report key, bar, higher is better): the quality bars of the README's segmentation section.
+#: (report key, bar, higher is better): the quality bars of docs/evaluation.md's segmentation section.
 BARS: Tuple[Tuple[str, float, bool], ...] = (
     ("iou", 0.95, True),
     ("iou_per_frame_mean", 0.90, True),

@@ -48,9 +48,9 @@ class ShippedUNet(NamedTuple):
     train_threads: int
 
 
-#: The shipped U-Nets by the names ``~model`` and the launch files' ``unet`` argument take (README, "Segmentation"):
-#: ``small``, base 4 channels (at most 32 feature maps), is the default; ``thesis64``, base 8 (at most 64, the
-#: thesis's network, 3.1.2), is trained on the same data set the same way.
+#: The shipped U-Nets by the names ``~model`` and the launch files' ``unet`` argument take (docs/evaluation.md,
+#: "Segmentation"): ``small``, base 4 channels (at most 32 feature maps), is the default; ``thesis64``, base 8 (at most
+#: 64, the thesis's network, 3.1.2), is trained on the same data set the same way.
 SHIPPED_MODELS: Dict[str, ShippedUNet] = {"small": ShippedUNet(DEFAULT_MODEL_PATH, 4, 1),
                                           "thesis64": ShippedUNet(MODEL_DIR / "unet64_weights.pt", 8, 2)}
 DEFAULT_MODEL_NAME: str = "small"

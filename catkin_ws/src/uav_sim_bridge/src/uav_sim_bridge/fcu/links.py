@@ -1,4 +1,4 @@
-"""The FCU's links and the clock their loss timeouts run on (README "PX4 at any speed").
+"""The FCU's links and the clock their loss timeouts run on (docs/px4_compatibility.md, "Speed").
 
 PX4 times COM_OF_LOSS_T, COM_RC_LOSS_T and COM_DL_LOSS_T on its own clock, which in SITL is simulated time; its
 SITL startup script multiplies them by PX4_SIM_SPEED_FACTOR (:func:`uav_sim_bridge.fcu.params.sim_speed_params`)
