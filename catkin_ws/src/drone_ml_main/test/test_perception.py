@@ -150,7 +150,7 @@ def test_camera_mount_from_tf_is_the_table_2_1_mount_the_simulator_publishes():
 
 
 def test_control_node_mount_sources():
-    from drone_ml_main.nodes.actuate_RL_choice import camera_mount
+    from drone_ml_main.control.camera_mount import camera_mount
     from drone_ml_main.perception.projection import TABLE_2_1_MOUNT
 
     assert camera_mount("table_2_1", "any", 0.1) is TABLE_2_1_MOUNT

@@ -7,6 +7,9 @@ phases, actions, guidance, done reasons) and one setpoint stamped with the frame
 updates h_avg and the z PID and answers with a setpoint too. Answering every frame with its own stamp is what the
 simulator's lockstep waits for, so a mission is reproducible on an idle or a loaded machine. The vehicle is read and
 commanded through the thesis's Commander (its DroneState pose, with the thesis 6.2.1 noise of PositionNoise).
+This module is the ROS wiring; the logic is in drone_ml_main.control: action_gate (each frame held until the
+policy answered the last status), frame_responder (each frame's setpoint, or a hold when its handling fails),
+episode_world (the cubes, the truth and the legs log over ROS), camera_mount (the frontal mount from tf or table 2.1).
 
 Every topic is relative, resolved in the node's namespace (drone_ml_main.names): the names below are the root
 namespace's; in ``<group ns="uav1">`` they are /uav1/RL_choice, /uav1/mavros/state, ...
@@ -53,144 +56,44 @@ once it streams setpoints, so the run starts at the same sim time whatever the s
 """
 from __future__ import annotations
 
-import json
 import math
 import threading
 import time
-from typing import Any, Callable, Dict, List, NamedTuple, Optional, Tuple
+from typing import Any, Dict, NamedTuple, Optional, Tuple
 
 import numpy as np
 import rospy
-import tf2_ros
 import torch
-from mavros_msgs.msg import ExtendedState, PositionTarget
+from mavros_msgs.msg import ExtendedState
 from message_filters import Subscriber as FilterSubscriber
 from message_filters import TimeSynchronizer
 from sensor_msgs.msg import Image, PointCloud2
 from std_msgs.msg import Float32MultiArray, Int32
 
 from drone_ml_main import params, protocol, thesis_mode
+from drone_ml_main.control.action_gate import ActionGate
 from drone_ml_main.control.altitude_control import AltitudePID, h_avg_from_cloud
-from drone_ml_main.control.commander import (GAZEBO_SET_MODEL_STATE, HOLD_XY_VZ_TYPE_MASK, MODE_OFFBOARD,
-                                             POSITION_YAW_TYPE_MASK, VELOCITY_TYPE_MASK, Commander)
+from drone_ml_main.control.camera_mount import FRONTAL_OPTICAL_FRAME, camera_mount
+from drone_ml_main.control.commander import GAZEBO_SET_MODEL_STATE, MODE_OFFBOARD, Commander
 from drone_ml_main.control.episode import Episode, EpisodeConfig, FrameInput, SetpointCommand, SetpointKind
+from drone_ml_main.control.episode_world import RosEpisodeWorld
+from drone_ml_main.control.frame_responder import SETPOINT_WIRE, FrameResponder, VehicleSample, position_target
 from drone_ml_main.control.guidance import GuidanceParams, TargetGuidance
 from drone_ml_main.memory.allocation import TargetAllocator
 from drone_ml_main.memory.target_memory import TargetMemory
 from drone_ml_main.msg import ControlDebug, EpisodeStatus
 from drone_ml_main.names import VehicleNames
 from drone_ml_main.perception.mask_analysis import contour_image, pixel_coord_from_mask
-from drone_ml_main.perception.projection import (TABLE_2_1_MOUNT, CameraMount, cube_centres_xy, pid_state_from_points,
-                                                 store_index, targets_local_from_cloud)
+from drone_ml_main.perception.projection import (cube_centres_xy, pid_state_from_points, store_index,
+                                                 targets_local_from_cloud)
 from drone_ml_main.protocol_messages import control_debug, episode_status
 from drone_ml_main.segmentation.unet import INPUT_HEIGHT, INPUT_WIDTH, load_inference_model, predict_mask
-from uav_common import frames
-from uav_common.scenarios import scenario_positions
 from uav_common.sensor_messages import bgr_image, cloud_to_array, image_to_bgr, mono8_image
 
-
-# mavros setpoint_raw/local (type mask, coordinate frame) of each setpoint the episode asks for
-SETPOINT_WIRE: Dict[SetpointKind, Tuple[int, int]] = {
-    SetpointKind.POSITION_YAW: (POSITION_YAW_TYPE_MASK, PositionTarget.FRAME_LOCAL_NED),
-    SetpointKind.BODY_VELOCITY: (VELOCITY_TYPE_MASK, PositionTarget.FRAME_BODY_NED),
-    SetpointKind.HOLD_XY_VZ: (HOLD_XY_VZ_TYPE_MASK, PositionTarget.FRAME_LOCAL_NED),
-}
-
-
-def position_target(stamp: rospy.Time, command: SetpointCommand) -> PositionTarget:
-    """The setpoint_raw/local message of one episode setpoint, stamped with the frame it answers."""
-    mask, frame = SETPOINT_WIRE[command.kind]
-    sp = PositionTarget(coordinate_frame=frame, type_mask=mask, yaw=command.yaw, yaw_rate=command.yaw_rate)
-    sp.header.stamp = stamp
-    sp.position.x, sp.position.y, sp.position.z = command.position
-    sp.velocity.x, sp.velocity.y, sp.velocity.z = command.velocity
-    return sp
-
-
-FRONTAL_OPTICAL_FRAME = "depth_camera_frontal_optical_frame"  # the simulator's; Gazebo's is its plugin's frameName
-
-
-def camera_mount(source: str, frame: str, timeout_s: float, base_frame: str = protocol.BASE_FRAME) -> CameraMount:
-    """The frontal camera's mount: from tf2 (``base_frame`` <- ``frame`` on /tf_static, waiting up to
-    ``timeout_s`` wall s; a clear error when it is not there) or the thesis's table 2.1 values (``source`` =
-    table_2_1)."""
-    if source == "table_2_1":
-        return TABLE_2_1_MOUNT
-    if source != "tf":
-        raise ValueError(f"~camera_mount must be 'tf' or 'table_2_1', got {source!r}")
-    buffer = tf2_ros.Buffer()
-    listener = tf2_ros.TransformListener(buffer)
-    # a wall-clock wait: under /use_sim_time the clock stands still while the simulator waits, paused, for this
-    # node to come up (a tf2 timeout counts ROS time and would never end); /tf_static is latched meanwhile
-    deadline = time.monotonic() + timeout_s
-    try:
-        while True:
-            try:
-                stamped = buffer.lookup_transform(base_frame, frame, rospy.Time(0))
-                break
-            except (tf2_ros.LookupException, tf2_ros.ConnectivityException, tf2_ros.ExtrapolationException) as exc:
-                if time.monotonic() >= deadline or rospy.is_shutdown():
-                    raise ValueError(f"no transform {base_frame} <- {frame} on /tf_static within {timeout_s:.0f} s "
-                                     f"({exc}); set ~camera_frame to the frontal camera's optical frame, or "
-                                     f"~camera_mount:=table_2_1") from exc
-                time.sleep(0.05)
-    finally:
-        # the mount is static: listening on to /tf (the vehicle's pose at 50 Hz and every frame) would cost the
-        # simulator a publish and this node a deserialisation per message for nothing
-        listener.unregister()
-    mount = CameraMount.from_transform(stamped.transform)
-    rospy.loginfo(f"actuate_RL_choice: frontal camera mount from tf: {frame} at {mount.translation} m")
-    return mount
-
-
-class RosEpisodeWorld:
-    """The episode's world over ROS: the cubes through Gazebo's set_model_state, the truth through
-    get_model_state, the legs into ~legs_log."""
-
-    def __init__(self, commander: Commander, scenario: str, seed: int, legs_log: str) -> None:
-        self.commander = commander
-        self.scenario = scenario
-        self.seed = seed
-        self.legs_log = legs_log
-
-    def place_targets(self, episode: int) -> List[Tuple[float, float]]:
-        # an RL environment names the episode's layout (ros_env sets RL_scenario_seed before action 100), so every
-        # policy of an evaluation flies the same episodes; otherwise seed + episode number
-        layout_seed = rospy.get_param(protocol.SCENARIO_SEED_PARAM, None)
-        if layout_seed is None:
-            layout_seed = self.seed + episode - 1
-        positions = scenario_positions(self.scenario, int(layout_seed))
-        for i, (x, y) in enumerate(positions):
-            if not self.commander.setModelPosition(f"target_{i}", x, y):
-                rospy.logerr(f"actuate_RL_choice: could not move target_{i}")
-        return positions
-
-    def true_uav_xy(self) -> Optional[List[float]]:
-        position = self.commander.modelPosition()
-        return [round(position[0], 4), round(position[1], 4)] if position is not None else None
-
-    def log_leg(self, leg: Dict[str, Any]) -> None:
-        if not self.legs_log:
-            return
-        try:
-            with open(self.legs_log, "a") as f:
-                f.write(json.dumps(leg) + "\n")
-        except OSError as exc:
-            rospy.logwarn_throttle(30.0, f"actuate_RL_choice: cannot log legs to {self.legs_log}: {exc}")
-
-    def log(self, level: str, message: str) -> None:
-        (rospy.logwarn if level == "warn" else rospy.loginfo)(f"actuate_RL_choice: {message}")
-
-
-class VehicleSample(NamedTuple):
-    """The vehicle at a frame's stamp: believed position (m, FCU estimate + thesis 6.2.1 noise), attitude
-    (quaternion and roll, pitch, yaw rad), the noise (dx, dy, m) and the velocity (m/s, map ENU)."""
-
-    position: Tuple[float, float, float]
-    orientation: Tuple[float, float, float, float]
-    rpy: Tuple[float, float, float]
-    noise: Tuple[float, float]
-    velocity: Tuple[float, float, float]
+# the node's logic lives in drone_ml_main.control; its names stay importable from here, where tests and tools
+# have imported them from
+__all__ = ["ActionGate", "ActuateRLChoice", "FRONTAL_OPTICAL_FRAME", "FrameResponder", "FrontalSeen",
+           "RosEpisodeWorld", "SETPOINT_WIRE", "VehicleSample", "camera_mount", "main", "position_target"]
 
 
 class FrontalSeen(NamedTuple):
@@ -204,50 +107,9 @@ class FrontalSeen(NamedTuple):
     mode: Optional[str]
 
 
-class ActionGate:
-    """The policy's next action, and the hold of each camera frame's answer until the policy answered a status."""
-
-    def __init__(self, wait_s: float) -> None:
-        if wait_s < 0.0:
-            raise ValueError(f"~action_wait must be >= 0 s, got {wait_s}")
-        self.wait_s = wait_s
-        self._cond = threading.Condition()
-        self._pending: Optional[int] = None
-        self._awaiting = wait_s > 0.0
-        self.timeouts = 0  # statuses the policy did not answer within wait_s (counted into the summary)
-
-    def put(self, action: int) -> None:
-        with self._cond:
-            self._pending = action
-            self._awaiting = False
-            self._cond.notify_all()
-
-    def status_sent(self) -> None:
-        """A status goes out: the next frames wait for the answer (before it is published: it may come at once)."""
-        with self._cond:
-            self._awaiting = self.wait_s > 0.0
-
-    def wait(self, t: float) -> None:
-        """Hold frame ``t`` (so the lockstep simulator) until the policy answers the last status, once per status."""
-        with self._cond:
-            if not self._awaiting or self._pending is not None:
-                return
-            answered = self._cond.wait_for(
-                lambda: self._pending is not None or not self._awaiting or rospy.is_shutdown(), timeout=self.wait_s)
-            if not answered:
-                self._awaiting = False  # once per status: a node without a policy still runs
-                self.timeouts += 1
-                rospy.logwarn(f"actuate_RL_choice: no action on {protocol.ACTION_TOPIC} within {self.wait_s:.1f} s "
-                              f"wall (frame t={t:.2f}); going on")
-
-    def take(self) -> Optional[int]:
-        with self._cond:
-            action, self._pending = self._pending, None
-            return action
-
-
-class ActuateRLChoice:
-    """The control node (see the module docstring): perception and ROS wiring around an :class:`Episode`."""
+class ActuateRLChoice(FrameResponder):
+    """The control node (see the module docstring): perception and ROS wiring around an :class:`Episode`; each
+    frame is answered by :class:`FrameResponder`."""
 
     def __init__(self) -> None:
         gp = rospy.get_param
@@ -380,32 +242,6 @@ class ActuateRLChoice:
         """Thesis 5.1.2 z control: h_avg from the downward cloud, PID to h_avg_des; answers with a setpoint."""
         self._answer_frame(cloud_msg.header.stamp, lambda t, state: self._downward(state, cloud_msg))
 
-    def _answer_frame(self, stamp: rospy.Time, handle: Callable[[float, VehicleSample], Any],
-                      after: Optional[Callable[[Any], None]] = None) -> Any:
-        """Hold the frame until the policy answered (lockstep), then, under the node's lock, ``handle(t, vehicle
-        state)``, the episode's setpoint answering the frame, and ``after(what handle returned)``; returns that,
-        or None (no answer) before the first pose."""
-        t = stamp.to_sec()
-        self.gate.wait(t)
-        with self.lock:
-            state = self._vehicle_at(t)
-            if state is None:
-                return None
-            try:
-                out = handle(t, state)
-                command = self.episode.setpoint(t, state.rpy[2])
-            except Exception as exc:  # a failed frame is still answered (a hold), or the lockstep sim would wait
-                self.callback_errors += 1
-                rospy.logerr_throttle(2.0, f"actuate_RL_choice: frame t={t:.2f} failed ({type(exc).__name__}: {exc});"
-                                           f" holding position ({self.callback_errors} failed frames)")
-                hold = SetpointCommand(SetpointKind.POSITION_YAW, position=state.position, yaw=state.rpy[2])
-                self.commander.publishSetpoint(position_target(stamp, hold))
-                return None
-            self.commander.publishSetpoint(position_target(stamp, command))
-            if after is not None:
-                after(out)
-            return out
-
     def _frontal(self, t: float, state: VehicleSample, img: Image, cloud_msg: PointCloud2) -> FrontalSeen:
         """Perception and the episode step of one frontal frame (statuses published, OFFBOARD asked for)."""
         bgr = image_to_bgr(img)
@@ -425,17 +261,6 @@ class ActuateRLChoice:
         if h is not None:
             self.h_avg = round(float(h), 4)
             self.episode.vz_cmd = self.z_pid.command(h, state.velocity[2])
-
-    def _vehicle_at(self, t: float) -> Optional[VehicleSample]:
-        """The vehicle of the pose stamped at or just before ``t``, waiting up to ~pose_wait for the frame's own
-        stamp; None before the first pose."""
-        pose, vel = self.commander.state_at(t, self.pose_wait)
-        if pose is None or vel is None:
-            return None
-        p, o, v = pose.pose.position, pose.pose.orientation, vel.twist.linear
-        quat = (o.x, o.y, o.z, o.w)
-        return VehicleSample((p.x, p.y, p.z), quat, frames.euler_from_quat(quat),
-                             self.commander.noise.at(pose.header.stamp.to_sec()), (v.x, v.y, v.z))
 
     def _perceive(self, t: float, state: VehicleSample, pixel_coord: np.ndarray, mask: np.ndarray,
                   cloud: np.ndarray) -> FrameInput:

@@ -70,7 +70,7 @@ def save_frames(bag_path: Any, times: Sequence[float], names: Sequence[str], out
     :param bag_path: the mission bag. :param times: the moments (s). :param names: one file-name stem per moment.
     :param out_dir: the folder (created when there is something to write).
     """
-    import rosbag  # Debian's rosbag; imported here as plots.load_bag does
+    import rosbag  # Debian's rosbag; imported here as mission_data.load_bag does
 
     if len(names) != len(times):
         raise ValueError(f"{len(names)} names for {len(times)} moments")

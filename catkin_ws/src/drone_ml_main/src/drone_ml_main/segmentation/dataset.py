@@ -34,7 +34,6 @@ Units: metres, radians inside, degrees in the manifest's ``rpy_deg``; map frame 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import shutil
@@ -50,6 +49,10 @@ from tqdm import tqdm
 
 from drone_ml_main.atomic_io import atomic_write_json
 from drone_ml_main.params import PACKAGE_DIR
+# The manifest helpers live apart from the renderer (training needs no simulator); re-exported for old imports.
+from drone_ml_main.segmentation.manifest import (DEFAULT_APPEARANCES, LEFT_OUT_APPEARANCE,  # noqa: F401
+                                                 MANIFEST_FORMAT, MANIFEST_NAME, read_manifest,
+                                                 read_weights_manifest, weights_manifest, weights_manifest_path)
 from uav_common import frames, seeds
 from uav_common.scenarios import TARGET_EDGE_M, TargetLimits, scenario_positions
 from uav_sim_bridge.cameras import FRONTAL, camera_pose_in_world, intrinsics, target_mask
@@ -61,8 +64,6 @@ from uav_sim_bridge.world.appearance import APPEARANCES, appearance
 PathLike = Union[str, os.PathLike]
 
 DEFAULT_OUT_DIR: Path = PACKAGE_DIR / "segmentation_model" / "dataset"
-MANIFEST_NAME: str = "manifest.json"
-MANIFEST_FORMAT: str = "drone_ml_main.seg_dataset/1"
 
 SPLITS: Tuple[str, ...] = ("train", "val", "test")
 DEFAULT_COUNTS: Dict[str, int] = {"train": 300, "val": 60, "test": 60}
@@ -70,10 +71,7 @@ DEFAULT_FRAMES_PER_SCENE: int = 6
 #: Scene seed of frame k of a split: SPLIT_SEED_BASE[split] + seed * SCENES_PER_SEED + k (disjoint splits).
 SPLIT_SEED_BASE: Dict[str, int] = dict(seeds.SEGMENTATION_SPLIT_BASE)
 SCENES_PER_SEED: int = 100_000
-#: Thesis settings: one look. The shipped weights train on every preset but LEFT_OUT_APPEARANCE, which
-#: make eval-segmentation then measures as a look the U-Net has never seen.
-DEFAULT_APPEARANCES: Tuple[str, ...] = ("default",)
-LEFT_OUT_APPEARANCE: str = "camera"
+#: The presets of the shipped weights: all but LEFT_OUT_APPEARANCE (segmentation.manifest).
 TRAINING_APPEARANCES: Tuple[str, ...] = tuple(a for a in APPEARANCES if a != LEFT_OUT_APPEARANCE)
 MAX_SEED: int = 999
 
@@ -640,44 +638,6 @@ def generate_dataset(out_dir: PathLike = DEFAULT_OUT_DIR, seed: int = 0, counts:
     if progress:
         tqdm.write(f"wrote {total} frames to {out} in {time.monotonic() - started:.1f} s")
     return manifest
-
-
-def read_manifest(data_dir: PathLike) -> Optional[Dict[str, object]]:
-    """The manifest of a generated data set, None when ``data_dir`` has none (e.g. a VIA-annotated set)."""
-    path = Path(data_dir) / MANIFEST_NAME
-    if not path.is_file():
-        return None
-    with open(path, encoding="utf-8") as f:
-        return json.load(f)
-
-
-def weights_manifest_path(weights: PathLike) -> Path:
-    """The manifest next to a weights file: <stem>_manifest.json."""
-    w = Path(weights)
-    return w.with_name(f"{w.stem}_manifest.json")
-
-
-def weights_manifest(data_manifest: Dict[str, object], weights: PathLike) -> Dict[str, object]:
-    """What a U-Net trained on a data set has seen: its scene seeds per split and its appearance presets.
-
-    :param data_manifest: the data set's manifest (read_manifest). :param weights: the weights file it describes.
-    """
-    splits: Dict[str, Dict[str, object]] = data_manifest.get("splits", {})  # type: ignore[assignment]
-    looks = list(data_manifest.get("appearances", DEFAULT_APPEARANCES))  # type: ignore[arg-type]
-    unseen = [a for a in APPEARANCES if a not in looks]
-    return {"weights": Path(weights).name, "dataset_format": data_manifest.get("format"),
-            "dataset_seed": data_manifest.get("seed"), "appearances": looks, "unseen_appearances": unseen,
-            "left_out_appearance": unseen[0] if len(unseen) == 1 else None,
-            "scene_seeds": {split: list(part.get("scene_seeds", [])) for split, part in splits.items()}}
-
-
-def read_weights_manifest(weights: PathLike) -> Optional[Dict[str, object]]:
-    """The manifest shipped with ``weights`` (weights_manifest), None when there is none."""
-    path = weights_manifest_path(weights)
-    if not path.is_file():
-        return None
-    with open(path, encoding="utf-8") as f:
-        return json.load(f)
 
 
 def main(argv: Optional[Sequence[str]] = None) -> None:

@@ -49,7 +49,8 @@ from torch import nn
 from tqdm import tqdm
 
 from drone_ml_main.atomic_io import atomic_write_json
-from drone_ml_main.segmentation.dataset import generate_dataset, read_manifest, read_weights_manifest
+from drone_ml_main.segmentation.dataset import generate_dataset
+from drone_ml_main.segmentation.manifest import read_manifest, read_weights_manifest
 from drone_ml_main.segmentation.train import DEFAULT_DATA_DIR, MASK_PNG_THRESHOLD, find_pairs
 from drone_ml_main.segmentation.unet import (DEFAULT_MODEL_NAME, SHIPPED_MODELS, TARGET_THRESHOLD, binary_mask,
                                              checkpoint_name, checkpoint_path, count_found_objects, count_parameters,

@@ -42,6 +42,7 @@ from tqdm import tqdm
 
 from drone_ml_main.atomic_io import atomic_write_bytes, atomic_write_json
 from drone_ml_main.params import PACKAGE_DIR
+from drone_ml_main.segmentation.manifest import read_manifest, weights_manifest, weights_manifest_path
 from drone_ml_main.segmentation.unet import (DEFAULT_MODEL_NAME, DEFAULT_MODEL_PATH, SHIPPED_MODELS, TARGET_THRESHOLD,
                                              UNet, binary_mask, count_found_objects, count_parameters, load_checkpoint,
                                              probability_to_mask, save_checkpoint)
@@ -449,8 +450,6 @@ def train(data_dir: PathLike = DEFAULT_DATA_DIR, out_path: PathLike = DEFAULT_MO
 def _write_weights_manifest(data: Path, out_path: PathLike) -> Optional[Path]:
     """<stem>_manifest.json next to the weights: the scene seeds and appearances they were trained on (a data set
     without a manifest, e.g. a VIA-annotated one, gets none)."""
-    from drone_ml_main.segmentation.dataset import read_manifest, weights_manifest, weights_manifest_path
-
     manifest = read_manifest(data)
     if manifest is None:
         return None
