@@ -20,9 +20,10 @@ from typing import Dict, Iterable, List, Mapping, Optional
 
 import psutil
 
+from uav_common.listening import GONE, tree_processes
+
 # roslaunch as its script, or as make mission runs it (python -m drone_ml_main.launch_events: roslaunch itself)
 ROSLAUNCH_NAMES = ("roslaunch", "roslaunch (launch_events)")
-_GONE = (psutil.NoSuchProcess, psutil.AccessDenied, psutil.ZombieProcess, ValueError)  # ValueError: pid < 0
 
 
 def process_name(argv: List[str]) -> str:
@@ -42,26 +43,17 @@ def process_name(argv: List[str]) -> str:
     return program
 
 
-def _tree(root: int) -> List[psutil.Process]:
-    """Process ``root`` and its live descendants, [] when it is gone."""
-    try:
-        top = psutil.Process(root)
-        return [top] + top.children(recursive=True)
-    except _GONE:
-        return []
-
-
 def tree_cpu(root: int) -> Dict[str, float]:
     """CPU seconds so far (user + system of each process's own threads) of process ``root`` and every live
     descendant of it, by name (:func:`process_name`). A child process (a multiprocessing worker) of a named process
     is ``"<parent> child"``; processes of one name add up."""
     read = {}
-    for proc in _tree(root):
+    for proc in tree_processes(root):
         try:
             with proc.oneshot():
                 times = proc.cpu_times()
                 read[proc.pid] = (proc.ppid(), proc.cmdline(), times.user + times.system)
-        except _GONE:
+        except GONE:
             continue
     names = {pid: process_name(argv) for pid, (_, argv, _) in read.items()}
     cpu: Dict[str, float] = {}
@@ -80,7 +72,7 @@ def launch_root(pid: Optional[int] = None) -> Optional[int]:
         parent = psutil.Process(pid if pid is not None else os.getpid()).parent()
         if parent is not None and process_name(parent.cmdline()) in ROSLAUNCH_NAMES:
             return parent.pid
-    except _GONE:
+    except GONE:
         pass
     return None
 

@@ -14,7 +14,8 @@ from typing import Dict, List, Tuple
 
 import psutil
 
-_GONE = (psutil.NoSuchProcess, psutil.AccessDenied, psutil.ZombieProcess, ValueError)  # ValueError: pid < 0
+# a process that ended (or is not ours to read) while we look; ValueError: a pid < 0
+GONE = (psutil.NoSuchProcess, psutil.AccessDenied, psutil.ZombieProcess, ValueError)
 
 
 @dataclass(frozen=True)
@@ -52,21 +53,22 @@ def process_sockets(proc: psutil.Process) -> List[Socket]:
     return sorted(found, key=Socket.endpoint)
 
 
-def _tree(root: int) -> List[psutil.Process]:
+def tree_processes(root: int) -> List[psutil.Process]:
+    """Process ``root`` and its live descendants, [] when it is gone (drone_ml_main.process_cpu reads them too)."""
     try:
         top = psutil.Process(root)
         return [top] + top.children(recursive=True)
-    except _GONE:
+    except GONE:
         return []
 
 
 def process_tree(root: int) -> Dict[int, str]:
     """``{pid: name}`` of root and all its live descendants (name: the kernel's comm); ``{}`` when root is gone."""
     tree = {}
-    for proc in _tree(root):
+    for proc in tree_processes(root):
         try:
             tree[proc.pid] = proc.name()
-        except _GONE:
+        except GONE:
             continue
     return tree
 
@@ -77,10 +79,10 @@ def tree_sockets(root: int) -> Dict[int, Tuple[str, List[Socket]]]:
     :param root: the tree's root PID (e.g. a roslaunch's); a root that is gone gives ``{}``.
     """
     table = {}
-    for proc in _tree(root):
+    for proc in tree_processes(root):
         try:
             table[proc.pid] = (proc.name(), process_sockets(proc))
-        except _GONE:
+        except GONE:
             continue
     return table
 
