@@ -12,6 +12,9 @@ import math
 from typing import Optional, Sequence
 
 MAX_POSITION_NORM = 10000.0  # m from the map origin: setpoints, reposition, takeoff, home, mission items, teleports
+MAX_VELOCITY_NORM = 50.0  # m/s: a setpoint's velocity
+MAX_ACCELERATION_NORM = 50.0  # m/s^2: a setpoint's acceleration
+MAX_YAW_RATE = 20.0  # rad/s: a setpoint's yaw rate
 MAX_MODEL_SPEED = 100.0  # m/s: the linear twist a teleport (gazebo set_model_state) may give a body
 MAX_MODEL_RATE = 50.0  # rad/s: its angular twist
 

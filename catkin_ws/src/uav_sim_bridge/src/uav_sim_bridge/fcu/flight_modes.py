@@ -20,8 +20,6 @@ from .profiles import land_descent_speed, rtl_return_altitude
 from .commander import SEVERITY_CRITICAL, SEVERITY_INFO
 from .modes import MANUAL_MODES, FlightMode
 
-MAX_TAKEOFF_Z = MAX_POSITION_NORM  # m: a NAV_TAKEOFF altitude further from the origin is a unit bug, not a target
-
 
 class FlightModes:
     """Mode entry, mode targets and the mode commands (sticks, cruise speed, reposition) of FlightController."""
@@ -50,9 +48,9 @@ class FlightModes:
         ``target_z`` (map z, m: NAV_TAKEOFF's AMSL altitude in the local frame), None = MIS_TAKEOFF_ALT above the
         vehicle; a target below the vehicle is raised to where it is (navigator takeoff.cpp)."""
         if target_z is not None and not (isinstance(target_z, numbers.Real) and not isinstance(target_z, bool)
-                                         and math.isfinite(target_z) and abs(target_z) <= MAX_TAKEOFF_Z):
+                                         and math.isfinite(target_z) and abs(target_z) <= MAX_POSITION_NORM):
             return self._refuse(t, "takeoff", f"takeoff altitude must be a finite number within "
-                                              f"{MAX_TAKEOFF_Z:g} m of the origin, got {target_z!r}")
+                                              f"{MAX_POSITION_NORM:g} m of the origin, got {target_z!r}")
         if self.ld.landed is None:
             return self._refuse(t, "takeoff", "no vehicle state yet", temporary=True)
         ok, reason = self.set_mode(FlightMode.AUTO_TAKEOFF.value, t)

@@ -19,7 +19,7 @@ from typing import List, Optional, Sequence, Tuple
 
 from uav_common.frames import Quat, wrap_pi
 
-from .bounds import MAX_POSITION_NORM
+from .bounds import MAX_ACCELERATION_NORM, MAX_POSITION_NORM, MAX_VELOCITY_NORM, MAX_YAW_RATE
 
 OptVec3 = Tuple[Optional[float], Optional[float], Optional[float]]
 
@@ -77,9 +77,6 @@ IGNORE_AFX, IGNORE_AFY, IGNORE_AFZ = 64, 128, 256
 FORCE = 512
 IGNORE_YAW, IGNORE_YAW_RATE = 1024, 2048
 
-MAX_VELOCITY_NORM = 50.0  # m/s
-MAX_ACCELERATION_NORM = 50.0  # m/s^2
-MAX_YAW_RATE = 20.0  # rad/s
 
 
 def _check_vec(name: str, vec: Optional[Sequence[Optional[float]]], limit: float) -> Optional[OptVec3]:
