@@ -8,7 +8,6 @@ sees what the other commanded, and LOCAL_POSITION_NED matches /mavros/local_posi
 import bisect
 import math
 import os
-import threading
 import time
 from collections import deque
 
@@ -18,82 +17,14 @@ import rospy  # noqa: E402
 import rostest  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
 from mavros_msgs.msg import ExtendedState  # noqa: E402
-from pymavlink import mavutil  # noqa: E402
 
 from uav_common import frames  # noqa: E402
 from uav_sim_bridge.fcu import modes as px4_modes  # noqa: E402
 from uav_sim_bridge.mavlink import decode_param  # noqa: E402
-from uav_sim_bridge.testing import MavrosTestBase  # noqa: E402
+from uav_sim_bridge.testing import MavlinkGcs, MavrosTestBase  # noqa: E402
 
 ON_GROUND = ExtendedState.LANDED_STATE_ON_GROUND
 MAV_RESULT_ACCEPTED, MAV_RESULT_TEMPORARILY_REJECTED, MAV_RESULT_DENIED = 0, 1, 2
-SAFETY_ARMED = px4_modes.MAV_MODE_FLAG_SAFETY_ARMED
-
-
-class MavClient:
-    """pymavlink GCS on udpin: a thread keeps the latest message per type, COMMAND_ACKs, PARAM_VALUEs and
-    LOCAL_POSITION_NEDs."""
-
-    def __init__(self, port: int) -> None:
-        self.conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=245, source_component=190)
-        self.latest = {}
-        self.acks = []
-        self.params = []
-        self.local_positions = deque(maxlen=2000)
-        self._lock = threading.RLock()  # wait() holds it while predicates call get()
-        self._run = True
-        self._thread = threading.Thread(target=self._loop, daemon=True)
-        self._thread.start()
-
-    def _loop(self) -> None:
-        while self._run:
-            m = self.conn.recv_match(blocking=True, timeout=0.2)
-            if m is None or m.get_type() == "BAD_DATA":
-                continue
-            with self._lock:
-                self.latest[m.get_type()] = m
-                if m.get_type() == "COMMAND_ACK":
-                    self.acks.append(m)
-                elif m.get_type() == "PARAM_VALUE":
-                    self.params.append(m)
-                elif m.get_type() == "LOCAL_POSITION_NED":
-                    self.local_positions.append(m)
-
-    def get(self, type_: str):
-        with self._lock:
-            return self.latest.get(type_)
-
-    def wait(self, predicate, timeout: float, what: str):
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            with self._lock:
-                value = predicate()
-            if value:
-                return value
-            time.sleep(0.02)
-        raise AssertionError(f"MAVLink: timed out after {timeout:.0f} s waiting for {what}")
-
-    def command(self, cmd: int, *params: float, timeout: float = 20.0) -> int:
-        p = list(params) + [0.0] * (7 - len(params))
-        with self._lock:
-            self.acks.clear()
-        self.conn.mav.command_long_send(1, 1, cmd, 0, *p)
-        ack = self.wait(lambda: next((a for a in self.acks if a.command == cmd), None), timeout,
-                        f"COMMAND_ACK for MAV_CMD {cmd}")
-        return ack.result
-
-    def mode(self):
-        hb = self.get("HEARTBEAT")
-        return None if hb is None else px4_modes.custom_to_mode(hb.custom_mode)
-
-    def armed(self) -> bool:
-        hb = self.get("HEARTBEAT")
-        return hb is not None and bool(hb.base_mode & SAFETY_ARMED)
-
-    def close(self) -> None:
-        self._run = False
-        self._thread.join(timeout=2.0)
-        self.conn.close()
 
 
 class BridgeMavlinkTest(MavrosTestBase):
@@ -102,7 +33,7 @@ class BridgeMavlinkTest(MavrosTestBase):
         self.reset_world()
         self.poses = deque(maxlen=4000)  # (stamp s, ENU position) from /mavros/local_position/pose
         self._pose_sub = rospy.Subscriber("/mavros/local_position/pose", PoseStamped, self._on_pose)
-        self.mav = MavClient(int(rospy.get_param("~mavlink_port", 24540)))
+        self.mav = MavlinkGcs(int(rospy.get_param("~mavlink_port", 24540)))
         # the vehicle's heartbeat (1 Hz wall) tells pymavlink where it is; from then on we can talk to it
         self.mav.wait(lambda: self.mav.latest.get("HEARTBEAT"), 20.0, "the vehicle's HEARTBEAT")
 
@@ -120,7 +51,7 @@ class BridgeMavlinkTest(MavrosTestBase):
         poses = sorted(self.poses)
         stamps = [s for s, _ in poses]
         errors = []
-        with self.mav._lock:
+        with self.mav.lock:
             samples = list(self.mav.local_positions)
         for m in samples:
             t = m.time_boot_ms / 1000.0  # sim time, truncated to ms
@@ -148,7 +79,7 @@ class BridgeMavlinkTest(MavrosTestBase):
         self.arm(True)
         self.mav.wait(lambda: self.mav.mode() == "OFFBOARD" and self.mav.armed(), 10.0, "OFFBOARD + armed heartbeat")
         self.wait_hold(target, 0.1, 0.1, 90.0)
-        with self.mav._lock:
+        with self.mav.lock:
             self.mav.local_positions.clear()
         self.sim_sleep(2.0)
 
@@ -165,7 +96,7 @@ class BridgeMavlinkTest(MavrosTestBase):
                         f"LOCAL_POSITION_NED {lpn} not at the mavros setpoint {target} (NED {ned})")
 
         # MAVLink: a parameter set there is what mavros' param/get returns
-        with self.mav._lock:
+        with self.mav.lock:
             self.mav.params.clear()
         self.mav.conn.mav.param_set_send(1, 1, b"MPC_LAND_SPEED", 0.9, 9)
         echo = self.mav.wait(lambda: next((p for p in self.mav.params if p.param_id == "MPC_LAND_SPEED"), None),

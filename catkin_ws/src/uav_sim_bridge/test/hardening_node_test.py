@@ -29,52 +29,11 @@ from pymavlink import mavutil  # noqa: E402
 from sensor_msgs.msg import Image  # noqa: E402
 
 from uav_common import listening  # noqa: E402
-from uav_sim_bridge.testing import MavrosTestBase  # noqa: E402
+from uav_sim_bridge.testing import MavlinkGcs, MavrosTestBase  # noqa: E402
 
 UNSUPPORTED_COMMAND = 31000  # MAV_CMD_USER_1: PX4 answers UNSUPPORTED
 MOVES = 6000  # cube moves with the render child stopped: several socket buffers' worth (~100 bytes each)
 MISSION_CAPACITY = 10000  # PX4 SITL's mission storage (uav_sim_bridge.fcu.mission.MAX_MISSION_ITEMS)
-
-
-class MavlinkProbe:
-    """A GCS on the bridge's GCS link (udpin on the port it streams to; our heartbeats go back to it)."""
-
-    def __init__(self, port: int) -> None:
-        self.conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=245, source_component=190)
-        self.last_heartbeat = 0.0
-        self.messages = []
-        self._lock = threading.Lock()
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
-
-    def _run(self) -> None:
-        next_hb = 0.0
-        while not self._stop.is_set():
-            if time.monotonic() >= next_hb:  # a GCS heartbeat, so the link streams to us
-                self.conn.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_GCS, mavutil.mavlink.MAV_AUTOPILOT_INVALID,
-                                             0, 0, 0)
-                next_hb = time.monotonic() + 0.5
-            msg = self.conn.recv_match(blocking=True, timeout=0.1)
-            if msg is None:
-                continue
-            with self._lock:
-                if msg.get_type() == "HEARTBEAT":
-                    self.last_heartbeat = time.monotonic()
-                else:
-                    self.messages.append(msg)
-
-    def take(self, kind: str):
-        """The messages of ``kind`` received since the last take of it."""
-        with self._lock:
-            got = [m for m in self.messages if m.get_type() == kind]
-            self.messages = [m for m in self.messages if m.get_type() != kind]
-        return got
-
-    def close(self) -> None:
-        self._stop.set()
-        self._thread.join(5.0)
-        self.conn.close()
 
 
 def tcpros_header(fields: dict) -> bytes:
@@ -123,7 +82,7 @@ class HardeningTest(MavrosTestBase):
 
     @classmethod
     def setUpClass(cls):
-        cls.probe = MavlinkProbe(int(rospy.get_param("~mavlink_port", 24551)))
+        cls.probe = MavlinkGcs(int(rospy.get_param("~mavlink_port", 24551)), heartbeat_period=0.5)  # as a GCS
         for name in ("/gazebo/set_model_state", "/mavros/cmd/set_home"):
             rospy.wait_for_service(name, timeout=60.0)
         cls.set_model_state = rospy.ServiceProxy("/gazebo/set_model_state", SetModelState)
@@ -148,7 +107,8 @@ class HardeningTest(MavrosTestBase):
         self.wait_for(lambda: self.pose.header.stamp > stamp, 20.0, f"a fresh pose after {after}")
         self.wait_for(lambda: self.state.connected, 20.0, f"mavros connected after {after}")
         heard = time.monotonic()
-        self.wait_for(lambda: self.probe.last_heartbeat > heard, 20.0, f"a MAVLink heartbeat after {after}")
+        self.wait_for(lambda: self.probe.heard_at.get("HEARTBEAT", 0.0) > heard, 20.0,
+                      f"a MAVLink heartbeat after {after}")
         if self.state.mode != "OFFBOARD" or not self.state.armed:
             self.set_mode("OFFBOARD")
             self.arm()
@@ -192,8 +152,8 @@ class HardeningTest(MavrosTestBase):
         self.probe.take("COMMAND_ACK")
         self.probe.conn.mav.command_long_send(1, 1, mavutil.mavlink.MAV_CMD_DO_SET_HOME, 0, 0, 0, 0, 0,
                                               -47.0, -171.0, 488.0)
-        self.wait_for(lambda: any(a.command == mavutil.mavlink.MAV_CMD_DO_SET_HOME for a in
-                                  self.probe.messages if a.get_type() == "COMMAND_ACK"), 20.0, "DO_SET_HOME's ack")
+        self.wait_for(lambda: any(a.command == mavutil.mavlink.MAV_CMD_DO_SET_HOME for a in self.probe.acks), 20.0,
+                      "DO_SET_HOME's ack")
         acks = [a for a in self.probe.take("COMMAND_ACK") if a.command == mavutil.mavlink.MAV_CMD_DO_SET_HOME]
         self.assertEqual(acks[0].result, mavutil.mavlink.MAV_RESULT_DENIED, acks)
         self.assert_alive("homes 10,000 km and 3e38 m away")
@@ -318,7 +278,7 @@ class HardeningTest(MavrosTestBase):
         self.assertFalse(res.success, f"mission/push of {MISSION_CAPACITY + 1} items accepted")
         self.probe.take("MISSION_ACK")
         self.probe.conn.mav.mission_count_send(1, 1, MISSION_CAPACITY + 1, 0)
-        self.wait_for(lambda: any(m.get_type() == "MISSION_ACK" for m in self.probe.messages), 20.0,
+        self.wait_for(lambda: self.probe.mission_acks, 20.0,
                       "the MISSION_ACK of an oversized MISSION_COUNT")
         acks = self.probe.take("MISSION_ACK")
         self.assertEqual(acks[0].type, mavutil.mavlink.MAV_MISSION_NO_SPACE, acks)

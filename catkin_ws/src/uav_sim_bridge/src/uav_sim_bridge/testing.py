@@ -9,7 +9,8 @@ from __future__ import annotations
 import threading
 import time
 import unittest
-from typing import Callable, Dict, Optional, Sequence, Union
+from collections import deque
+from typing import Callable, Dict, List, Optional, Sequence, Union
 
 import rospy
 from geometry_msgs.msg import PoseStamped, TwistStamped
@@ -18,6 +19,100 @@ from mavros_msgs.srv import CommandBool, CommandLong, CommandTOL, ParamGet, Para
 
 
 WALL_TIMEOUT = 60.0  # s: default bound of every wait
+
+
+class MavlinkGcs:
+    """A pymavlink GCS on ``udpin`` (the port a bridge link streams to): a thread keeps the latest message per
+    type, when each type was last heard, and every COMMAND_ACK, PARAM_VALUE, MISSION_ACK and LOCAL_POSITION_NED.
+
+    :param port: the local UDP port the bridge's link streams to
+    :param heartbeat_period: s (wall) between the GCS's own HEARTBEATs back to the link (None: send none)
+    """
+
+    def __init__(self, port: int, heartbeat_period: Optional[float] = None) -> None:
+        from pymavlink import mavutil  # the caller sets MAVLINK20 first (it picks the dialect)
+
+        self.mavutil = mavutil
+        self.conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=245, source_component=190)
+        self.heartbeat_period = heartbeat_period
+        self.latest: Dict[str, object] = {}
+        self.heard_at: Dict[str, float] = {}  # time.monotonic() a type was last received
+        self.acks: List[object] = []
+        self.params: List[object] = []
+        self.mission_acks: List[object] = []
+        self.local_positions: deque = deque(maxlen=2000)
+        self._kept = {"COMMAND_ACK": self.acks, "PARAM_VALUE": self.params, "MISSION_ACK": self.mission_acks,
+                      "LOCAL_POSITION_NED": self.local_positions}
+        self.lock = threading.RLock()  # wait() holds it while predicates call get()
+        self._run = True
+        self._thread = threading.Thread(target=self._loop, daemon=True)
+        self._thread.start()
+
+    def _loop(self) -> None:
+        next_heartbeat = 0.0
+        while self._run:
+            if self.heartbeat_period is not None and time.monotonic() >= next_heartbeat:
+                mav = self.mavutil.mavlink
+                self.conn.mav.heartbeat_send(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+                next_heartbeat = time.monotonic() + self.heartbeat_period
+            m = self.conn.recv_match(blocking=True, timeout=0.1 if self.heartbeat_period else 0.2)
+            if m is None or m.get_type() == "BAD_DATA":
+                continue
+            with self.lock:
+                self.latest[m.get_type()] = m
+                self.heard_at[m.get_type()] = time.monotonic()
+                kept = self._kept.get(m.get_type())
+                if kept is not None:
+                    kept.append(m)
+
+    def get(self, type_: str):
+        with self.lock:
+            return self.latest.get(type_)
+
+    def take(self, type_: str) -> List[object]:
+        """The kept messages of ``type_`` received since the last take of it."""
+        with self.lock:
+            kept = self._kept[type_]
+            got = list(kept)
+            kept.clear()
+        return got
+
+    def wait(self, predicate, timeout: float, what: str):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            with self.lock:
+                value = predicate()
+            if value:
+                return value
+            time.sleep(0.02)
+        raise AssertionError(f"MAVLink: timed out after {timeout:.0f} s waiting for {what}")
+
+    def command(self, cmd: int, *params: float, timeout: float = 20.0) -> int:
+        """COMMAND_LONG ``cmd``; its COMMAND_ACK's result."""
+        p = list(params) + [0.0] * (7 - len(params))
+        with self.lock:
+            self.acks.clear()
+        self.conn.mav.command_long_send(1, 1, cmd, 0, *p)
+        ack = self.wait(lambda: next((a for a in self.acks if a.command == cmd), None), timeout,
+                        f"COMMAND_ACK for MAV_CMD {cmd}")
+        return ack.result
+
+    def mode(self):
+        from uav_sim_bridge.fcu import modes as px4_modes
+
+        hb = self.get("HEARTBEAT")
+        return None if hb is None else px4_modes.custom_to_mode(hb.custom_mode)
+
+    def armed(self) -> bool:
+        from uav_sim_bridge.fcu import modes as px4_modes
+
+        hb = self.get("HEARTBEAT")
+        return hb is not None and bool(hb.base_mode & px4_modes.MAV_MODE_FLAG_SAFETY_ARMED)
+
+    def close(self) -> None:
+        self._run = False
+        self._thread.join(timeout=2.0)
+        self.conn.close()
 
 
 class MavrosVehicle:
