@@ -3,6 +3,11 @@ SHELL := /bin/bash
 ROOT := $(CURDIR)
 VENV_PY := $(ROOT)/.venv/bin/python3
 ROS_ENV := source $(ROOT)/catkin_ws/devel/setup.bash
+# the workspace's command (agri_uav/, installed by make setup): most targets are aliases of one of its commands
+AGRI := $(ROS_ENV) && $(ROOT)/.venv/bin/agri-uav
+# $(call opt,--flag,VAR): "--flag $(VAR)" when VAR is set; $(call flag,--flag,VAR): "--flag" when VAR is 1 or true
+opt = $(if $($(2)),$(1) $($(2)))
+flag = $(if $(filter 1 true,$($(2))),$(1))
 OUT ?= runs/mission
 SCENARIO ?= vineyard_row
 POLICY ?= nearest
@@ -16,7 +21,6 @@ EPISODES ?=
 POLICIES ?=
 BAG ?= $(OUT)/mission.bag
 SEG_DATA := catkin_ws/src/drone_ml_main/segmentation_model/dataset
-GEN_DATASET := catkin_ws/src/drone_ml_main/segmentation_model/gen_sim_dataset.py
 APPEARANCE ?= default
 UNET ?= small
 # make smoke: the unit tests of the pure modules (concepts, frames, the FCU's rules; no ROS master) and one rostest
@@ -63,72 +67,69 @@ rostest: setup ## rostest integration tests only (ROSTEST_FILTER="name1 name2" t
 	@ROSTEST_ONLY=1 bash tools/run_tests.sh
 
 demo: setup ## the vineyard-row mission, seed 10000, headless: runs/demo/ gets summary.json, the bag, plots
-	@$(ROS_ENV) && $(VENV_PY) tools/mission.py --scenario vineyard_row --policy nearest --seed 10000 --out runs/demo --rviz
+	@$(AGRI) mission --scenario vineyard_row --policy nearest --seed 10000 --out runs/demo --rviz
 
 flight-demo: setup ## the basic flight only (takeoff, hover, land through Commander) and what it did
-	@$(ROS_ENV) && $(VENV_PY) tools/demo.py --out runs/flight-demo
+	@$(AGRI) flight-demo --out runs/flight-demo
 
 mission: setup ## one mission: SCENARIO=vineyard_row|scattered POLICY=nearest|optimal|rl|dqn_thesis|dqn_thesis_ros|waypoint SEED SIGMA GPS_NOISE APPEARANCE UNET=small|thesis64 THESIS_MODE=1 SWITCHES=a=b,.. RECORD_IMAGES=1 PIPELINE=1 MIN_FREE_MB OUT
-	@$(ROS_ENV) && $(VENV_PY) tools/mission.py --scenario $(SCENARIO) --policy $(POLICY) --seed $(SEED) \
-		--sigma $(SIGMA) --gps-noise $(GPS_NOISE) --appearance $(APPEARANCE) --unet $(UNET) --out $(OUT) \
-		$(if $(filter 1 true,$(THESIS_MODE)),--thesis-mode) $(if $(SWITCHES),--switches $(SWITCHES)) \
-		$(if $(filter 1 true,$(RECORD_IMAGES)),--record-images) $(if $(filter 1 true,$(PIPELINE)),--lockstep-pipeline) \
-		$(if $(MIN_FREE_MB),--min-free-mb $(MIN_FREE_MB))
+	@$(AGRI) mission --scenario $(SCENARIO) --policy $(POLICY) --seed $(SEED) --sigma $(SIGMA) --gps-noise $(GPS_NOISE) \
+		--appearance $(APPEARANCE) --unet $(UNET) --out $(OUT) $(call flag,--thesis-mode,THESIS_MODE) \
+		$(call opt,--switches,SWITCHES) $(call flag,--record-images,RECORD_IMAGES) \
+		$(call flag,--lockstep-pipeline,PIPELINE) $(call opt,--min-free-mb,MIN_FREE_MB)
 
 benchmark-missions: setup ## N evaluation seeds per case (SIGMAS= POLICIES= GPS_NOISES= SCENARIOS= APPEARANCES= UNET= BENCH_OUT= WORKERS= RAY_ADDRESS= PIPELINE=1)
-	@$(ROS_ENV) && $(VENV_PY) tools/benchmark_missions.py --n $(N) --unet $(UNET) $(if $(SIGMAS),--sigmas $(SIGMAS)) \
-		$(if $(POLICIES),--policies $(POLICIES)) $(if $(GPS_NOISES),--gps-noises $(GPS_NOISES)) \
-		$(if $(SCENARIOS),--scenarios $(SCENARIOS)) $(if $(APPEARANCES),--appearances $(APPEARANCES)) \
-		$(if $(BENCH_OUT),--out $(BENCH_OUT)) $(if $(WORKERS),--workers $(WORKERS)) \
-		$(if $(RAY_ADDRESS),--ray-address $(RAY_ADDRESS)) $(if $(filter 1 true,$(PIPELINE)),--lockstep-pipeline)
+	@$(AGRI) bench missions --n $(N) --unet $(UNET) $(call opt,--sigmas,SIGMAS) $(call opt,--policies,POLICIES) \
+		$(call opt,--gps-noises,GPS_NOISES) $(call opt,--scenarios,SCENARIOS) $(call opt,--appearances,APPEARANCES) \
+		$(call opt,--out,BENCH_OUT) $(call opt,--workers,WORKERS) $(call opt,--ray-address,RAY_ADDRESS) \
+		$(call flag,--lockstep-pipeline,PIPELINE)
 
 dataset: setup ## generate the sim-labelled segmentation data set (disjoint scene seeds; every look but the left-out one)
-	@$(ROS_ENV) && $(VENV_PY) $(GEN_DATASET) --out $(SEG_DATA) --seed 0 --appearances training --force
+	@$(AGRI) seg dataset --out $(SEG_DATA) --seed 0 --appearances training --force
 
 train-segmentation: setup ## train a shipped U-Net, UNET=small|thesis64 (table 3.1 + appearance randomisation); weights + manifest
-	@$(ROS_ENV) && [ -d $(SEG_DATA)/train ] || $(VENV_PY) $(GEN_DATASET) --out $(SEG_DATA) --seed 0 --appearances training
-	@$(ROS_ENV) && $(VENV_PY) catkin_ws/src/drone_ml_main/segmentation_model/model/train_model.py --data $(SEG_DATA) --unet $(UNET)
+	@[ -d $(SEG_DATA)/train ] || { $(AGRI) seg dataset --out $(SEG_DATA) --seed 0 --appearances training; }
+	@$(AGRI) seg train --data $(SEG_DATA) --unet $(UNET)
 
 train-segmentation-thesis: setup ## the thesis's settings (table 3.1, one look, no randomisation) -> runs/segmentation_thesis/
-	@$(ROS_ENV) && [ -d runs/segmentation_thesis/dataset/train ] || $(VENV_PY) $(GEN_DATASET) --out runs/segmentation_thesis/dataset --seed 0 --appearances default
-	@$(ROS_ENV) && $(VENV_PY) catkin_ws/src/drone_ml_main/segmentation_model/model/train_model.py --data runs/segmentation_thesis/dataset --base-channels 4 --threads 1 --out runs/segmentation_thesis/unet_weights.pt
+	@[ -d runs/segmentation_thesis/dataset/train ] || \
+		{ $(AGRI) seg dataset --out runs/segmentation_thesis/dataset --seed 0 --appearances default; }
+	@$(AGRI) seg train --data runs/segmentation_thesis/dataset --base-channels 4 --threads 1 \
+		--out runs/segmentation_thesis/unet_weights.pt
 
 eval-segmentation: setup ## IoU, dice, pixel accuracy, object recall, ms/frame on held-out scenes (UNET= BESIDE=) -> runs/segmentation_eval*.json
-	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.segmentation.evaluate --model $(UNET) $(if $(BESIDE),--beside $(BESIDE))
+	@$(AGRI) seg eval --model $(UNET) $(if $(BESIDE),--beside $(BESIDE))
 
 train-rl: setup ## train an RL target-order agent (AGENT=dqn_thesis|rl; ENV=ros: in the simulator, WORKERS= of them, UNET=, PIPELINE=1; RESUME=1 continues a stopped run)
-	@$(ROS_ENV) && $(if $(filter ros,$(ENV)),$(VENV_PY) tools/rl_ros.py rl.train --unet $(UNET) $(if $(WORKERS),--workers $(WORKERS)) \
-		$(if $(filter 1 true,$(PIPELINE)),--lockstep-pipeline) \
-		--env ros,$(VENV_PY) -m drone_ml_main.rl.train) --agent $(AGENT) $(if $(EPISODES),--episodes $(EPISODES)) \
-		$(if $(filter 1 true,$(RESUME)),--resume)
+	@$(AGRI) rl train --env $(ENV) --agent $(AGENT) $(call opt,--episodes,EPISODES) $(call flag,--resume,RESUME) \
+		$(if $(filter ros,$(ENV)),--unet $(UNET) $(call opt,--workers,WORKERS) $(call flag,--lockstep-pipeline,PIPELINE))
 
 eval-rl: setup ## nearest/optimal/rl/dqn_thesis, same episodes (ENV=fast|ros EPISODES=N POLICIES=a,b incl. dqn_thesis_ros; ros: WORKERS= RAY_ADDRESS= UNET= PIPELINE=1)
-	@$(ROS_ENV) && $(if $(filter ros,$(ENV)),$(VENV_PY) tools/rl_ros.py rl.evaluate --unet $(UNET) \
-		$(if $(filter 1 true,$(PIPELINE)),--lockstep-pipeline) \
-		$(if $(WORKERS),--workers $(WORKERS)) $(if $(RAY_ADDRESS),--ray-address $(RAY_ADDRESS)), \
-		$(VENV_PY) -m drone_ml_main.rl.evaluate) --env $(ENV) $(if $(EPISODES),--episodes $(EPISODES)) $(if $(POLICIES),--policies $(POLICIES))
+	@$(AGRI) rl eval --env $(ENV) $(call opt,--episodes,EPISODES) $(call opt,--policies,POLICIES) \
+		$(if $(filter ros,$(ENV)),--unet $(UNET) $(call opt,--workers,WORKERS) $(call opt,--ray-address,RAY_ADDRESS) \
+		$(call flag,--lockstep-pipeline,PIPELINE))
 
 bench-rl: setup ## fast-env episodes/s and dqn_thesis training time (JSON)
-	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.rl.bench
+	@$(AGRI) bench rl
 
 fit-travel-model: setup ## fit config/travel_model.json to the legs of a benchmark run (BENCH=runs/benchmark_missions) or LEGS=a.jsonl
 	@legs="$(LEGS)"; if [ -n "$(BENCH)" ]; then legs="$$(ls $(BENCH)/*/legs.jsonl 2>/dev/null)"; fi; \
 	if [ -z "$$legs" ]; then echo "fit-travel-model: no legs: BENCH=<a benchmark-missions folder> or LEGS=<file.jsonl>" >&2; exit 2; fi; \
-	$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.rl.travel_model fit --legs $$legs
+	$(AGRI) rl travel-model fit --legs $$legs
 
 plots: setup ## thesis chapter-6 figures from a recorded mission (BAG=OUT/mission.bag) into its plots/ folder; WINDOW=T0,T1 adds 6.28
-	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.results.plots $(BAG) $(if $(WINDOW),--window $(WINDOW))
+	@$(AGRI) plots $(BAG) $(if $(WINDOW),--window $(WINDOW))
 
 rviz: setup ## open rviz with the mission view on your display (MASTER=uri of a running mission, see OUT/ros_master_uri; NS= its namespace)
-	@$(ROS_ENV) && $(VENV_PY) -m drone_ml_main.results.rviz_capture open $(if $(MASTER),--master $(MASTER)) $(if $(NS),--ns $(NS))
+	@$(AGRI) rviz open $(if $(MASTER),--master $(MASTER)) $(if $(NS),--ns $(NS))
 
 ablation: setup ## thesis mode, the default, and the default minus one switch each, same seeds (N= SIGMAS= SCENARIOS= WORKERS=)
-	@$(ROS_ENV) && $(VENV_PY) tools/ablation.py $(if $(filter command line,$(origin N)),--n $(N)) $(if $(SIGMAS),--sigmas $(SIGMAS)) \
-		$(if $(SCENARIOS),--scenarios $(SCENARIOS)) $(if $(WORKERS),--workers $(WORKERS)) \
-		$(if $(RAY_ADDRESS),--ray-address $(RAY_ADDRESS)) $(if $(BENCH_OUT),--out $(BENCH_OUT))
+	@$(AGRI) ablation $(if $(filter command line,$(origin N)),--n $(N)) $(call opt,--sigmas,SIGMAS) \
+		$(call opt,--scenarios,SCENARIOS) $(call opt,--workers,WORKERS) $(call opt,--ray-address,RAY_ADDRESS) \
+		$(call opt,--out,BENCH_OUT)
 
 benchmark: setup ## every speed/quality figure measured in one run -> runs/benchmark.json and a table
-	@$(ROS_ENV) && $(VENV_PY) tools/benchmark.py
+	@$(AGRI) bench all
 
 install-check: setup ## build an install space in a temp folder, source only it, run one rostest and a mission from it (PKG= TEST=)
 	@bash tools/install_check.sh $(if $(TEST),$(or $(PKG),uav_sim_bridge) $(TEST))
@@ -137,7 +138,7 @@ docker-test: ## build the Docker image (docker/Dockerfile) and run make test in 
 	@bash docker/test.sh
 
 goldens: setup ## fly the golden missions and record them anew (only when behaviour is meant to change; CASES= some)
-	@$(ROS_ENV) && $(VENV_PY) tools/goldens.py record $(CASES)
+	@$(AGRI) goldens record $(CASES)
 
 clean: ## remove build outputs and run folders (keeps the venv)
 	rm -rf catkin_ws/build catkin_ws/devel catkin_ws/logs catkin_ws/.catkin_tools runs

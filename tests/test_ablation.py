@@ -2,18 +2,13 @@
 tests/test_mission.py's and tests/test_faults.py's business)."""
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import pytest
 
 from drone_ml_main import thesis_mode
 
+from agri_uav import ablation
 
-ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("ablation", ROOT / "tools" / "ablation.py")
-ablation = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(ablation)
+
 
 
 def test_configurations_are_thesis_default_and_the_default_minus_each_switch() -> None:

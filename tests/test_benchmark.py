@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.e2e  # tools/benchmark.py --smoke flies missions and starts the bridge
+pytestmark = pytest.mark.e2e  # agri-uav bench all --smoke flies missions and starts the bridge
 
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_benchmark_smoke_writes_every_figure(tmp_path: Path) -> None:
     out = tmp_path / "benchmark.json"
-    proc = subprocess.run([sys.executable, str(ROOT / "tools" / "benchmark.py"), "--smoke", "--out", str(out)],
+    proc = subprocess.run([str(Path(sys.executable).parent / "agri-uav"), "bench", "all", "--smoke", "--out", str(out)],
                           cwd=tmp_path, capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
     doc = json.loads(out.read_text())

@@ -12,7 +12,6 @@ ends the mission at start-up with that node's own words.
 """
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import random
@@ -32,12 +31,11 @@ from drone_ml_main.launcher import RosLaunch
 from drone_ml_main.rl import policies
 from drone_ml_main.segmentation import unet
 
+from agri_uav import goldens
+from agri_uav import mission as mission_tool
+
 
 ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("mission_tool", ROOT / "tools" / "mission.py")
-mission_tool = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(mission_tool)
-_golden_spec = importlib.util.spec_from_file_location("goldens_tool", ROOT / "tools" / "goldens.py")
 
 FIRST_REACH_WAIT_S = 240.0  # wall s: start-up, take-off, scan and the first target on a loaded 2-core machine
 CLEAN_END_S = 60.0  # wall s from the fault to the summary
@@ -153,8 +151,6 @@ def test_a_mavlink_flood_changes_nothing_in_the_mission(tmp_path: Path) -> None:
     """MISSION_COUNT 65535 and random bytes on both MAVLink links (PX4 SITL's GCS and API ports) during the
     offboard flight: every upload is refused with MAV_MISSION_NO_SPACE (PX4's answer), the junk is dropped, and
     the mission flies, to the last digit, as its golden record."""
-    goldens = importlib.util.module_from_spec(_golden_spec)
-    _golden_spec.loader.exec_module(goldens)
     out, flight, result = _fly_to_first_target(tmp_path)
     stop, acks = threading.Event(), []
     try:

@@ -16,7 +16,7 @@ import pytest
 from catkin_pkg.packages import find_packages
 
 ROOT = Path(__file__).resolve().parents[1]
-TOOL = ROOT / "tools" / "interface_packages.py"
+TOOL = [sys.executable, "-m", "agri_uav.interface_packages"]  # what make setup runs (with Debian's Python)
 OURS = ("mavros_msgs", "gazebo_msgs", "geographic_msgs")
 
 
@@ -33,7 +33,7 @@ def run_tool(ws: Path, **env_over: str) -> str:
     env = {k: v for k, v in os.environ.items() if k not in ("ROS_PACKAGE_PATH", "CMAKE_PREFIX_PATH",
                                                            "AGRI_UAV_INTERFACES")}
     env.update(env_over)
-    out = subprocess.run([sys.executable, str(TOOL), "--workspace", str(ws)], capture_output=True, text=True,
+    out = subprocess.run([*TOOL, "--workspace", str(ws)], capture_output=True, text=True,
                          env=env, timeout=60)
     assert out.returncode == 0, out.stderr
     return out.stdout
@@ -82,6 +82,6 @@ def test_overrides_and_a_users_own_catkin_ignore(workspace: Path) -> None:
     run_tool(workspace)
     assert user_file.read_text() == "mine\n", "a CATKIN_IGNORE the tool did not write must be left alone"
     env = dict(os.environ, AGRI_UAV_INTERFACES="bogus")
-    bad = subprocess.run([sys.executable, str(TOOL), "--workspace", str(workspace)], capture_output=True, text=True,
+    bad = subprocess.run([*TOOL, "--workspace", str(workspace)], capture_output=True, text=True,
                          env=env, timeout=60)
     assert bad.returncode == 2 and "AGRI_UAV_INTERFACES must be one of" in bad.stderr

@@ -10,12 +10,13 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from tool_loader import launch_params, load_tool
+from launch_dump import launch_params
+
+from agri_uav import goldens
+from agri_uav import mission as mission_tool
 
 
 ROOT = Path(__file__).resolve().parents[1]
-mission_tool = load_tool("mission")
-goldens = load_tool("goldens")
 
 
 @pytest.mark.e2e

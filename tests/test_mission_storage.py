@@ -19,11 +19,11 @@ from pathlib import Path
 from typing import Dict, Iterator, List, Sequence, Tuple
 
 import pytest
-from tool_loader import load_tool
+
+from agri_uav import goldens
+from agri_uav import mission as mission_tool
 
 
-mission_tool = load_tool("mission")
-goldens = load_tool("goldens")
 CASE = "vineyard_row-10000"  # the shortest golden mission
 STATUS = "/RL_episode_status"
 

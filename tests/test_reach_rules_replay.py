@@ -11,10 +11,10 @@ import rospy
 from drone_ml_main import protocol
 from drone_ml_main.msg import ControlDebug, EpisodeStatus
 from drone_ml_main.names import resolve
-from tool_loader import load_tool
+
+from agri_uav import reach_rules_replay as replay_tool
 
 
-replay_tool = load_tool("reach_rules_replay")
 LOC = [(5.0, -4.0), (8.0, 0.0), (11.0, 4.0)]
 SEEN, UNSEEN = [1.6, 0.0, 2.8], [math.nan] * 3
 

@@ -13,11 +13,9 @@ from pathlib import Path
 from typing import Iterator
 
 import pytest
-from tool_loader import ROOT, launch_params
-from tool_loader import load_tool as _tool
+from launch_dump import launch_params
 
-
-rl_ros = _tool("rl_ros")
+from agri_uav import rl_ros
 
 
 @pytest.mark.parametrize("argv, what", [
@@ -67,9 +65,8 @@ def test_a_stop_lets_the_module_finish_before_the_tool_returns(tmp_path: Path, s
     tool = textwrap.dedent(f"""
         import signal, sys
         signal.signal(signal.SIGINT, signal.default_int_handler)  # a terminal's, even when make test runs in a
-        sys.path.insert(0, {str(ROOT / 'tests')!r})                # shell's background job, which ignores SIGINT
-        from tool_loader import load_tool
-        sys.exit(load_tool("rl_ros").run_child([sys.executable, "-c", {module!r}], None))
+        from agri_uav import rl_ros                                # shell's background job, which ignores SIGINT
+        sys.exit(rl_ros.run_child([sys.executable, "-c", {module!r}], None))
     """)
     with _tool_running(tool, ready) as proc:
         if stop == "ctrl_c":
@@ -88,9 +85,7 @@ def test_a_module_deaf_to_sigint_is_killed_after_the_stop_bound(tmp_path: Path) 
              "time.sleep(60)"
     tool = textwrap.dedent(f"""
         import sys
-        sys.path.insert(0, {str(ROOT / 'tests')!r})
-        from tool_loader import load_tool
-        rl_ros = load_tool("rl_ros")
+        from agri_uav import rl_ros
         rl_ros.CHILD_STOP_S = 1.0
         sys.exit(rl_ros.run_child([sys.executable, "-c", {module!r}], None))
     """)

@@ -5,10 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from tool_loader import load_tool as _tool
 
-
-run_pool = _tool("run_pool")
+from agri_uav import benchmark_missions, goldens, run_pool
+from agri_uav import mission as mission_tool
 
 
 def _square(x: int) -> dict:
@@ -43,14 +42,14 @@ def test_bad_settings_are_refused_before_anything_starts(capsys: pytest.CaptureF
     for workers in (0, -2):
         with pytest.raises(run_pool.PoolError, match="WORKERS must be a positive integer"):
             run_pool.RunPool(workers)
-    bench = _tool("benchmark_missions")
+    bench = benchmark_missions
     with pytest.raises(SystemExit):
         bench.parse(["--n", "2", "--workers", "0"])
     assert "WORKERS must be a positive integer" in capsys.readouterr().err
 
 
 def test_every_mission_of_a_benchmark_flies_the_chosen_unet() -> None:
-    bench = _tool("benchmark_missions")
+    bench = benchmark_missions
     for argv, name in (([], "small"), (["--unet", "thesis64"], "thesis64")):
         args = bench.parse(["--n", "2", "--scenarios", "scattered", *argv])
         runs = bench.mission_runs(args, ("scattered", 0.0, "nearest", 0.0, "default"))
@@ -125,7 +124,7 @@ def test_a_packed_folder_whose_names_leave_it_is_refused_before_anything_is_writ
     truncated = run_pool._arrived(run_pool.Run("r", _square, (1,), str(tmp_path / "out")),
                                   {"success": True, run_pool.FILES_KEY: buffer.getvalue()[:20]})
     assert truncated["success"] and "not unpacked" in truncated["files_not_back"]
-    bench = _tool("benchmark_missions")
+    bench = benchmark_missions
     row = bench.aggregate([dict(result, seed=7)])
     assert row["files_not_back"] == [{"seed": 7, "reason": result["files_not_back"]}]
 
@@ -146,7 +145,7 @@ def test_two_workers_fly_a_golden_mission_as_one_worker_did_while_a_failed_run_i
     """The golden scattered mission was recorded by one worker alone; flown beside a run that times out, it gives
     the recorded summary to the last digit, and the other run is a failure with its reason (a summary all the
     same: tools/mission.py writes one for every fault)."""
-    goldens, mission = _tool("goldens"), _tool("mission")
+    mission = mission_tool
     name = "scattered-10001"
     good = goldens.CASES[name] + ["--out", str(tmp_path / "good"), "--no-plots"]
     doomed = ["--scenario", "vineyard_row", "--out", str(tmp_path / "doomed"), "--no-plots", "--timeout", "3"]

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 
 import pytest
-from tool_loader import load_tool as _tool
 
 from drone_ml_main.rl import evaluate as rl_evaluate
 from drone_ml_main.segmentation import dataset
 from drone_ml_main.segmentation.unet import SHIPPED_MODELS
 from uav_common import seeds
+
+from agri_uav import benchmark_missions, goldens, mission
 
 
 def test_the_ranges_do_not_overlap_and_the_splits_lie_in_the_segmentation_range() -> None:
@@ -36,19 +37,18 @@ def test_the_shipped_weights_were_trained_on_no_evaluation_world(name: str) -> N
 
 
 def test_missions_benchmarks_goldens_and_rl_evaluation_fly_evaluation_worlds() -> None:
-    mission = _tool("mission")
     assert mission.parse([]).seed in seeds.EVALUATION
-    bench = _tool("benchmark_missions").parse(["--n", "20"])
+    bench = benchmark_missions.parse(["--n", "20"])
     assert all(s in seeds.EVALUATION for s in bench.seeds), bench.seeds
-    for name, argv in _tool("goldens").CASES.items():
+    for name, argv in goldens.CASES.items():
         assert int(argv[argv.index("--seed") + 1]) in seeds.EVALUATION, name
     assert rl_evaluate.DEFAULT_SEED in seeds.EVALUATION
 
 
 def test_a_training_scene_seed_is_refused_before_anything_starts(capsys: pytest.CaptureFixture) -> None:
     with pytest.raises(SystemExit) as exc:
-        _tool("mission").parse(["--seed", str(dataset.scene_seed("train", 0, 3))])
+        mission.parse(["--seed", str(dataset.scene_seed("train", 0, 3))])
     assert exc.value.code == 2
     assert "segmentation data-set scene" in capsys.readouterr().err
     with pytest.raises(SystemExit):
-        _tool("benchmark_missions").parse(["--n", "3", "--first-seed", "5"])
+        benchmark_missions.parse(["--n", "3", "--first-seed", "5"])

@@ -113,7 +113,7 @@ clean_shell "$run_path" "$env_setup && export ROS_MASTER_URI=http://127.0.0.1:$p
   && timeout -s INT -k 30 600 roslaunch -p $port drone_ml_main mission.launch scenario:=vineyard_row seed:=10000 \
   out:='$mission' mavlink:=false" >"$tmp/mission.log" 2>&1 || true
 [ -f "$mission/summary.json" ] || { tail -n 30 "$tmp/mission.log"; fail "the mission wrote no summary"; }
-"$venv/bin/python3" "$root/tools/install_check_summary.py" "$mission/summary.json" \
+"$venv/bin/python3" -m agri_uav.install_check_summary "$mission/summary.json" \
   || { tail -n 30 "$tmp/mission.log"; fail "the installed mission did not succeed"; }
 [ -f "$mission/mission.bag" ] || fail "the mission's bag is missing"
 log "PASS: $pkg $test_name and a mission from an install space ($((SECONDS - start)) s)"

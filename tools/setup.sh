@@ -68,9 +68,9 @@ if [ -n "${LD_PRELOAD:-}" ]; then
   export LD_PRELOAD
 fi
 # Our interface packages step aside when the real mavros_msgs / gazebo_msgs / geographic_msgs are installed or in
-# the workspace (tools/interface_packages.py; AGRI_UAV_INTERFACES=auto|ours|system); a change drops stale builds.
+# the workspace (agri_uav/interface_packages.py; AGRI_UAV_INTERFACES=auto|ours|system); a change drops stale builds.
 ignores_before="$(ls catkin_ws/src/*/CATKIN_IGNORE 2>/dev/null || true)"
-"$sys_python" tools/interface_packages.py --workspace catkin_ws
+PYTHONPATH="$root" "$sys_python" -m agri_uav.interface_packages --workspace catkin_ws
 ignores_after="$(ls catkin_ws/src/*/CATKIN_IGNORE 2>/dev/null || true)"
 cd catkin_ws
 if [ "$ignores_before" != "$ignores_after" ] && [ -d .catkin_tools ]; then
@@ -83,4 +83,12 @@ if [ ! -d .catkin_tools ] || ! catkin config 2>/dev/null | grep -qF -- "-DPYTHON
 fi
 log "catkin build"
 catkin build --no-status --no-notify --summarize 2>&1 | grep -vE '^\s*$' | tail -n 12
-log "done: source $root/catkin_ws/devel/setup.bash"
+cd "$root"
+
+# 4. The agri-uav command (agri_uav/, pyproject.toml) into the venv, editable: it runs this checkout's files.
+if ! "$venv/bin/python3" -c "import sys, agri_uav; sys.exit(str(agri_uav.ROOT) != sys.argv[1])" "$root" 2>/dev/null \
+    || [ ! -x "$venv/bin/agri-uav" ]; then
+  log "installing the agri-uav command into the venv"
+  "$venv/bin/pip" install --disable-pip-version-check -q --no-deps --no-build-isolation -e "$root"
+fi
+log "done: source $root/catkin_ws/devel/setup.bash; then agri-uav --help"

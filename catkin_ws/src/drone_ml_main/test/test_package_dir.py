@@ -27,8 +27,8 @@ def _installed_params(tmp_path: Path) -> Path:
 
 def _package_dir_of(module: Path, ros_package_path: str) -> subprocess.CompletedProcess:
     env = dict(os.environ, ROS_PACKAGE_PATH=ros_package_path)
-    code = ("import importlib.util, sys; s = importlib.util.spec_from_file_location('p', sys.argv[1]); "
-            "m = importlib.util.module_from_spec(s); s.loader.exec_module(m); print(m.PACKAGE_DIR)")
+    # the copy run by its path (its __file__ is where an install space puts it), not the source tree's module
+    code = "import runpy, sys; print(runpy.run_path(sys.argv[1])['PACKAGE_DIR'])"
     return subprocess.run([sys.executable, "-c", code, str(module)], env=env, capture_output=True, text=True,
                           timeout=60)
 

@@ -19,7 +19,7 @@ from catkin_pkg.package import Package, parse_package
 
 
 SRC = Path(__file__).resolve().parents[2]  # catkin_ws/src
-TOOLS = SRC.parents[1] / "tools"  # the repository's tools/: a test puts it on sys.path for its generator
+CHECKOUT = SRC.parents[1]  # the repository: agri_uav (the workspace tool) holds generators a test checks
 
 # Import name -> rosdep key: the package's name for ROS packages; for Python packages the key of ros/rosdistro's
 # rosdep/python.yaml (*-pip keys install from PyPI). mavsdk has no key there: python3-mavsdk-pip follows the
@@ -93,13 +93,14 @@ def imported_modules(path: Path) -> Set[str]:
 
 
 def is_local(module: str, path: Path, kind: str) -> bool:
-    """A module the file finds beside itself (a test's helper module), or a test's generator in tools/.
+    """A module the file finds beside itself (a test's helper module), or, for a test, the workspace tool agri_uav
+    (a generator of a package's data, checked by the package's test).
 
     :param module: top-level import name.
     :param path: the importing file.
     :param kind: RUN, BUILD or TEST.
     """
-    folders = [path.parent] + ([TOOLS] if kind == TEST else [])
+    folders = [path.parent] + ([CHECKOUT] if kind == TEST else [])
     return any((f / f"{module}.py").is_file() or (f / module / "__init__.py").is_file() for f in folders)
 
 

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 from pathlib import Path
 
 import pytest
@@ -11,10 +10,9 @@ import pytest
 from uav_sim_bridge.fcu import params as px4_params
 from uav_sim_bridge.fcu.params import HONOURED, ParamStore, catalogue, sim_speed_params, sitl_defaults
 
+from agri_uav import gen_px4_params, gen_px4_sitl_defaults  # the generators of the two catalogues
+
 ROOT = Path(__file__).resolve().parents[4]
-sys.path.insert(0, str(ROOT / "tools"))
-import gen_px4_params  # noqa: E402
-import gen_px4_sitl_defaults  # noqa: E402
 
 
 def test_catalogue_is_a_multicopter_sitl_parameter_set() -> None:
@@ -34,7 +32,8 @@ def test_catalogue_is_a_multicopter_sitl_parameter_set() -> None:
 def test_data_file_names_its_generator_and_source() -> None:
     data = json.loads(px4_params._catalogue_path().read_text())
     about = data["about"]
-    assert about["generator"] == "tools/gen_px4_params.py" and "parameter_reference.md" in about["source"]
+    assert about["generator"] == "agri-uav px4-params (agri_uav/gen_px4_params.py)"
+    assert "parameter_reference.md" in about["source"]
     assert about["count"] == len(data["params"]) == len(catalogue())
 
 

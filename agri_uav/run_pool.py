@@ -29,9 +29,8 @@ from pathlib import Path
 from typing import Any, Callable, Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 from tqdm import tqdm
+from agri_uav import ROOT
 
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 class Run(NamedTuple):

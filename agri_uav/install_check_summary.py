@@ -3,9 +3,12 @@
 when it succeeded with all five targets reached (1 otherwise)."""
 import json
 import sys
+from typing import List, Optional
 
 
-def main(path: str) -> int:
+def main(argv: Optional[List[str]] = None) -> int:
+    """:param argv: [the summary.json path] (default sys.argv[1:])."""
+    path = (sys.argv[1:] if argv is None else argv)[0]
     s = json.load(open(path, encoding="utf-8"))
     print(f"[install-check] mission: success {s.get('success')} ({s.get('done_reason')}), "
           f"{s.get('targets_reached')}/5 targets, mission time {s.get('mission_time_s')} s, U-Net {s.get('unet')}")
@@ -13,4 +16,4 @@ def main(path: str) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1]))
+    sys.exit(main())
