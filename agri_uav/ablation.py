@@ -3,7 +3,7 @@
 
 Configurations (drone_ml_main.thesis_mode): ``thesis`` (thesis mode: every switch the thesis's), ``default`` (every
 switch ours) and ``default-<switch>`` (the default with that one switch set to the thesis's). Each flies the same
-evaluation seeds at each sigma and scenario (tools/benchmark_missions.py's runs, side by side on WORKERS threads or
+evaluation seeds at each sigma and scenario (agri_uav/benchmark_missions.py's runs, side by side on WORKERS threads or
 as Ray tasks). Writes OUT.json (default runs/ablation.json)::
 
     {"schema_version", "n", "seeds", "workers", "engine", "rows": [{config, scenario, sigma, missions, success_rate,

@@ -14,7 +14,7 @@ suite checks: the command works on a clean clone), its figures are not results. 
   flight_controller_us_per_update  FlightController.update() in OFFBOARD position hold (microseconds, 240 Hz loop)
   fast_env_episodes_per_s   fast RL environment, one env
   dqn_thesis_train_s        time to train dqn_thesis (600 episodes, table 5.5)
-  missions                  tools/benchmark_missions.py over --missions-n evaluation seeds per scenario (its cases)
+  missions                  agri_uav/benchmark_missions.py over --missions-n evaluation seeds per scenario (its cases)
 """
 from __future__ import annotations
 
@@ -98,7 +98,7 @@ def flight_controller_us_per_update(updates: int = 4800) -> float:
 
 def mission_rtf(bm: ModuleType, folder: Path, args: argparse.Namespace,
                 pipelined: bool = False) -> Tuple[List[dict], Optional[float]]:
-    """tools/benchmark_missions.py (``bm``, loaded) into ``folder`` (one worker: the real-time factor of one mission
+    """agri_uav/benchmark_missions.py (``bm``, loaded) into ``folder`` (one worker: the real-time factor of one mission
     alone on the machine), pipelined lockstep or not: its cases and their mean real-time factor."""
     bm.main(["--n", "1" if args.smoke else str(args.missions_n), "--out", str(folder), "--workers", "1"]
             + (["--scenarios", "scattered"] if args.smoke else []) + (["--lockstep-pipeline"] if pipelined else []))

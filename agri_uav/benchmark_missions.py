@@ -2,12 +2,12 @@
 """`make benchmark-missions N=20`: missions over N evaluation seeds per case, as a table and JSON.
 
 For every (scenario, sigma, policy, gps_noise, appearance) case it runs the evaluation seeds 10000 .. 10000+N-1
-(uav_common.seeds.EVALUATION: worlds no data set has used) with tools/mission.py (lockstep, so each figure is
+(uav_common.seeds.EVALUATION: worlds no data set has used) with agri_uav/mission.py (lockstep, so each figure is
 reproducible) and reports, over all runs: success rate, targets reached, episode time, localization and reach
 error, real-time factor and the fallbacks (bounded waits that ran out: a reproducible run has none); the mission
 time of the successful runs only is labelled as such. A run that writes no summary counts as a failure, with its
 reason. Runs go side by side on WORKERS threads (default: the CPUs) or, with RAY_ADDRESS, as tasks of a Ray cluster
-(tools/run_pool.py); lockstep makes every figure the same whatever the engine and the number of workers.
+(agri_uav/run_pool.py); lockstep makes every figure the same whatever the engine and the number of workers.
 Writes OUT.json (default runs/benchmark_missions.json) and each mission's folder under OUT/ (its legs.jsonl feeds
 `make fit-travel-model BENCH=OUT`).
 
@@ -98,12 +98,12 @@ def parse(argv: Optional[List[str]] = None) -> argparse.Namespace:
     parser.add_argument("--gps-noises", default="0.0", help="comma-separated GPS noise levels (m)")
     parser.add_argument("--appearances", default="default", help=f"comma-separated: {', '.join(APPEARANCES)}")
     parser.add_argument("--unet", default="small", help="the control node's U-Net for every mission: small (default), "
-                        "thesis64 or a checkpoint file (tools/mission.py --unet)")
+                        "thesis64 or a checkpoint file (agri_uav/mission.py --unet)")
     parser.add_argument("--out", default="runs/benchmark_missions",
                         help="folder of the missions; the table goes to OUT.json")
     parser.add_argument("--workers", type=int, default=None, help="missions side by side (default: the CPUs)")
     parser.add_argument("--lockstep-pipeline", action="store_true",
-                        help="every mission with pipelined lockstep (tools/mission.py --lockstep-pipeline)")
+                        help="every mission with pipelined lockstep (agri_uav/mission.py --lockstep-pipeline)")
     parser.add_argument("--ray-address", default=None,
                         help="run the missions as Ray tasks: 'local', 'auto' or a cluster address (default: no Ray)")
     args = parser.parse_args(argv)

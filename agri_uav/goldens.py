@@ -27,7 +27,7 @@ from agri_uav import ROOT
 GOLDEN_DIR = ROOT / "tests" / "goldens"
 # the only non-deterministic fields
 WALL_CLOCK_KEYS = ("wall_time_s", "wall_time_total_s", "real_time_factor", "lockstep_wall", "cpu_ms_per_sim_s")
-# tools/mission.py's checks of the machine and of this run's files (free space, the bag file, the sockets the
+# agri_uav/mission.py's checks of the machine and of this run's files (free space, the bag file, the sockets the
 # launch bound), not of the flight: they differ from machine to machine and folder to folder
 RUN_CHECK_KEYS = ("storage", "bag_check", "sockets_beyond_loopback")
 

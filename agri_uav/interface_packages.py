@@ -24,7 +24,8 @@ from typing import Dict, List, Optional
 from xml.etree import ElementTree
 
 PACKAGES = ("mavros_msgs", "gazebo_msgs", "geographic_msgs")
-MARKER = "# written by tools/interface_packages.py"
+MARKER = "# written by agri_uav/interface_packages.py"
+OLD_MARKERS = ("# written by tools/interface_packages.py",)  # where it lived before: its files are its own too
 MODES = ("auto", "ours", "system")
 
 
@@ -106,7 +107,7 @@ def apply(workspace: Path, env: Dict[str, str], dry_run: bool = False) -> Dict[s
         ignore = ours / "CATKIN_IGNORE"
         reason = decide(name, workspace, env)
         decisions[name] = reason
-        mine = ignore.is_file() and ignore.read_text().startswith(MARKER)
+        mine = ignore.is_file() and ignore.read_text().startswith((MARKER, *OLD_MARKERS))
         if dry_run or not ours.is_dir():
             continue
         if reason is not None and not ignore.exists():

@@ -21,7 +21,7 @@ and one that fails makes the exit code 3 whatever ``success`` says. A file of OU
 (summary, plots: ENOSPC, a read-only mount) is named in ``storage.write_errors`` and exits 3, never with a
 traceback; the summary is printed even where it cannot be saved. These run checks (RUN_CHECK_KEYS, with
 ``sockets_beyond_loopback``: what the launch bound beyond loopback once its nodes were up) describe the machine and
-the run's files, not the flight, so the golden missions leave them out (tools/goldens.py).
+the run's files, not the flight, so the golden missions leave them out (agri_uav/goldens.py).
 
 Before anything starts, the files the mission's nodes load are loaded here once (:func:`preflight`): the parameter
 catalogue (config/Iris_param.yaml: every key, every value of the right kind), the U-Net weights (UNET) and, for the
@@ -68,7 +68,7 @@ LAUNCH_EVENTS = "launch_events.jsonl"  # each process that died, by roslaunch's 
 BAD_INPUT = "bad_input"  # done_reason bad_input:<file>: a file the nodes would load is unusable (nothing started)
 STORAGE = "storage"  # done_reason storage:<what>: OUT cannot take the mission's files
 EXIT_FAILED = 3  # not a successful mission, or not a whole record of one (exit 2: bad arguments, argparse's)
-# The summary's run checks: the machine and this run's files, not the flight (tools/goldens.py RUN_CHECK_KEYS).
+# The summary's run checks: the machine and this run's files, not the flight (agri_uav/goldens.py RUN_CHECK_KEYS).
 RUN_CHECK_KEYS = ("storage", "bag_check", "sockets_beyond_loopback")
 MB = 1024 * 1024  # rosbag record's M of --min-space
 # rosbag record stops recording under this much free (mission.launch bag_min_space): what is left for the summary,
@@ -622,7 +622,7 @@ def mission_end_t(statuses: Sequence[Tuple[float, float]], episode_time_s: Optio
 
 
 def run_isolated(argv: List[str]) -> dict:
-    """One mission for a run pool (tools/run_pool.py): its own ROS_HOME, no MAVLink ports; its summary."""
+    """One mission for a run pool (agri_uav/run_pool.py): its own ROS_HOME, no MAVLink ports; its summary."""
     args = parse(list(argv) + ["--isolated"])
     summary = run_mission(args)
     local = Path(args.out) / "summary.json"

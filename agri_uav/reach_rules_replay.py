@@ -17,7 +17,7 @@ lockstep; the goldens show it). Only runs flown with this port's default switche
 current code and writes each case's figures (benchmark_missions.aggregate) with those runs replaced, to
 ``DIR.json``::
 
-    tools/reach_rules_replay.py runs/eval_n20 runs/eval_n20_s07 --refly runs/eval_rules
+    agri-uav replay-rules runs/eval_n20 runs/eval_n20_s07 --refly runs/eval_rules
 """
 from __future__ import annotations
 

@@ -2,11 +2,11 @@
 """Run a drone_ml_main RL module against the ROS environment: starts rl_ros_env.launch with its own master,
 then `python -m drone_ml_main.<module> ARGS` in that master's environment, and stops everything after.
 
-    tools/rl_ros.py rl.evaluate --env ros --episodes 20
-    tools/rl_ros.py rl.evaluate --env ros --episodes 100 --workers 2     (`make eval-rl ENV=ros WORKERS=2`)
-    tools/rl_ros.py rl.train --env ros --agent dqn_thesis --workers 2     (`make train-rl AGENT=... ENV=ros WORKERS=2`)
+    agri-uav rl eval --env ros --episodes 20
+    agri-uav rl eval --env ros --episodes 100 --workers 2     (`make eval-rl ENV=ros WORKERS=2`)
+    agri-uav rl train --env ros --agent dqn_thesis --workers 2     (`make train-rl AGENT=... ENV=ros WORKERS=2`)
 
-With rl.evaluate, ``--workers N`` plays the episodes on N simulators side by side (tools/run_pool.py: local
+With rl.evaluate, ``--workers N`` plays the episodes on N simulators side by side (agri_uav/run_pool.py: local
 threads, or Ray tasks with ``--ray-address``; N defaults to the number of CPUs): each simulator gets a contiguous
 share of the seeds
 (rl.evaluate.shard_episodes), its own master, ROS_HOME and no MAVLink ports, and writes its part under
@@ -172,7 +172,7 @@ def evaluate_sharded(args: Sequence[str], workers: int, ray_address: Optional[st
 
 
 def main(argv: Optional[List[str]] = None) -> int:
-    """tools/rl_ros.py MODULE ARGS [--workers N] [--ray-address A] (module docstring); the exit code."""
+    """agri-uav rl train|eval --env ros ARGS [--workers N] [--ray-address A] (module docstring); the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv:
         print(__doc__, file=sys.stderr)

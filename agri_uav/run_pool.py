@@ -1,7 +1,7 @@
 """Independent runs (missions, RL episodes in the simulator) side by side: local worker threads or a Ray cluster.
 
 Each run is a subprocess tree of its own (roslaunch with a private master, ROS_HOME and no MAVLink ports, see
-tools/mission.py --isolated), so a worker thread only waits for it and the runs share nothing but the CPUs. Under
+agri_uav/mission.py --isolated), so a worker thread only waits for it and the runs share nothing but the CPUs. Under
 lockstep a mission's result does not depend on the load, so N workers give the very results one worker gives.
 
 Engines: ``local`` (default): ``workers`` threads on this machine. ``ray``: every run is a Ray task on an existing

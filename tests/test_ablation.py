@@ -1,4 +1,4 @@
-"""`make ablation` (tools/ablation.py): its configurations and figures, without flying (the missions are
+"""`make ablation` (agri_uav/ablation.py): its configurations and figures, without flying (the missions are
 tests/test_mission.py's and tests/test_faults.py's business)."""
 from __future__ import annotations
 

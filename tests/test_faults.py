@@ -1,7 +1,7 @@
 """The fault matrix of docs/mission.md ("Faults"): a mission whose node dies or hangs ends within a minute, with a
 summary that says why and keeps the targets reached before the fault.
 
-Each case flies a real mission (tools/mission.py) until the first target is reached (OUT/progress.json appears),
+Each case flies a real mission (agri_uav/mission.py) until the first target is reached (OUT/progress.json appears),
 then hurts one node by PID: SIGKILL (roslaunch sees a required node die) or SIGSTOP (a hung control node: the
 simulator's lockstep gate gives up, the policy node notices that no frame is answered any more), or floods the
 simulator's MAVLink ports (which must change nothing).

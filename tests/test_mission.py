@@ -1,7 +1,7 @@
 """End-to-end missions (thesis 6.1, 6.2): simulator + U-Net + allocation + guidance + policy, against goldens.
 
-Each case is one headless `tools/mission.py` run with its own ROS master (lockstep, as fast as the CPU allows);
-the cases and their recorded results are tools/goldens.py's and tests/goldens/.
+Each case is one headless `agri_uav/mission.py` run with its own ROS master (lockstep, as fast as the CPU allows);
+the cases and their recorded results are agri_uav/goldens.py's and tests/goldens/.
 """
 from __future__ import annotations
 
@@ -91,7 +91,7 @@ IMAGE_TOPICS = ("/depth_camera_frontal/rgb/image_raw", "/prediction_img", "/cont
 
 
 class _Launched(Exception):
-    """Raised by the stand-in RosLaunch with the arguments tools/mission.py gave it."""
+    """Raised by the stand-in RosLaunch with the arguments agri_uav/mission.py gave it."""
 
 
 @pytest.mark.e2e

@@ -1,4 +1,4 @@
-"""`make mission` never loses its record silently (tools/mission.py): a disk too full for the mission, an OUT that
+"""`make mission` never loses its record silently (agri_uav/mission.py): a disk too full for the mission, an OUT that
 cannot be written, a write OUT refuses on the way and a bag cut short each end in the documented exit code (3) and
 a summary that says so (where one can be written), never in a traceback or a success with a truncated record.
 

@@ -1,4 +1,4 @@
-"""tools/reach_rules_replay.py: the frames of a recorded mission where the reach rules act, from a bag written
+"""agri_uav/reach_rules_replay.py: the frames of a recorded mission where the reach rules act, from a bag written
 here (no simulator)."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""tools/rl_ros.py (`make eval-rl ENV=ros`, `make train-rl ENV=ros`): settings refused before any simulator starts,
+"""agri_uav/rl_ros.py (`make eval-rl ENV=ros`, `make train-rl ENV=ros`): settings refused before any simulator starts,
 and a Ctrl-C that gives the module the time to end on its own (rl.train's checkpoint) before the simulators stop."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Runs side by side (tools/run_pool.py): same results whatever the workers or engine, a failed run never stops the
+"""Runs side by side (agri_uav/run_pool.py): same results whatever the workers or engine, a failed run never stops the
 others, bad settings are refused before anything starts."""
 from __future__ import annotations
 
@@ -144,7 +144,7 @@ def test_ray_local_instance_gives_the_same_results_and_an_unreachable_cluster_is
 def test_two_workers_fly_a_golden_mission_as_one_worker_did_while_a_failed_run_is_reported(tmp_path: Path) -> None:
     """The golden scattered mission was recorded by one worker alone; flown beside a run that times out, it gives
     the recorded summary to the last digit, and the other run is a failure with its reason (a summary all the
-    same: tools/mission.py writes one for every fault)."""
+    same: agri_uav/mission.py writes one for every fault)."""
     mission = mission_tool
     name = "scattered-10001"
     good = goldens.CASES[name] + ["--out", str(tmp_path / "good"), "--no-plots"]

@@ -34,7 +34,7 @@ clean_shell() {
 mkdir -p "$tmp/home" "$tmp/ros_home" "$ws"
 
 # 1. The sources, without the generated segmentation data set (not installed) or byte code; CATKIN_IGNORE markers
-#    (tools/interface_packages.py's choice of interface packages) come along.
+#    (agri_uav/interface_packages.py's choice of interface packages) come along.
 tar -C "$root/catkin_ws" --exclude=src/drone_ml_main/segmentation_model/dataset --exclude=__pycache__ -cf - src \
   | tar -C "$ws" -xf -
 

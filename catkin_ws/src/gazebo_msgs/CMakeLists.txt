@@ -2,7 +2,7 @@ cmake_minimum_required(VERSION 3.0.2)
 project(gazebo_msgs)
 
 # Every interface of the upstream package: wire-compatible stand-ins (same MD5 sums, see tests/test_interface_md5.py).
-# tools/interface_packages.py writes CATKIN_IGNORE here when another gazebo_msgs is on the system or in the workspace.
+# agri_uav/interface_packages.py writes CATKIN_IGNORE here when another gazebo_msgs is on the system or in the workspace.
 find_package(catkin REQUIRED COMPONENTS message_generation std_msgs geometry_msgs sensor_msgs trajectory_msgs)
 
 add_message_files(DIRECTORY msg)

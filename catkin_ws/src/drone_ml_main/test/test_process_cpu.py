@@ -1,4 +1,4 @@
-"""process_cpu: the per-process CPU table of `benchmark/sim_rtf.py` and of a mission summary (which process a run's
+"""process_cpu: the per-process CPU table of `agri_uav/sim_rtf.py` and of a mission summary (which process a run's
 time goes to).
 
 Naming is checked on recorded command lines; the process-tree reading on this test's own tree, with a

@@ -23,7 +23,7 @@ from uav_common import listening
 # Masters listen below the kernel's ephemeral range (32768 and up on Linux), where every node's XML-RPC and TCPROS
 # server takes its port: a port handed out here cannot be taken by a node of a run started meanwhile.
 MASTER_PORTS = range(20000, 32000)
-_handed_out: Set[int] = set()  # ports given to runs of this process (runs side by side, tools/run_pool.py)
+_handed_out: Set[int] = set()  # ports given to runs of this process (runs side by side, agri_uav/run_pool.py)
 _ports_lock = threading.Lock()
 
 

@@ -1,6 +1,6 @@
 """CPU time of the processes of one launch, read with psutil, to say which process a run's wall time goes to.
 
-Used by ``benchmark/sim_rtf.py`` (the bridge alone) and by the mission's policy node (the summary's
+Used by ``agri_uav/sim_rtf.py`` (the bridge alone) and by the mission's policy node (the summary's
 ``cpu_ms_per_sim_s``, over the same interval as its real-time factor).
 
 A real-time factor on a machine with ``cores`` cores is bounded by the CPU the run needs per simulated second:

@@ -7,9 +7,9 @@ UAV scans again instead (at most ~max_rescans times). After the last episode it 
 (:mod:`drone_ml_main.results.summary`) and exits, which ends a ``roslaunch`` whose node is ``required``. An episode
 that cannot go on ends with a summary too: done_reason ``timeout`` (no answer within ~status_timeout) or
 ``lockstep_stall`` (the simulator's lockstep gate gave up on the control node and no frame's debug message came
-for STALL_GRACE_S). OUT/progress.json holds the summary so far after every reach, for tools/mission.py when a node
+for STALL_GRACE_S). OUT/progress.json holds the summary so far after every reach, for agri_uav/mission.py when a node
 dies. A progress file OUT refuses (full, read-only) is warned about and the episode flies on; a summary it refuses
-ends the node with that line (logfatal) and exit code 1, which tools/mission.py reports as the fault.
+ends the node with that line (logfatal) and exit code 1, which agri_uav/mission.py reports as the fault.
 
 ROS params (private): ~policy (nearest), ~episodes (1), ~max_steps (nst_eval, 10: thesis table 5.5 evaluation),
 ~max_rescans (3; 0 in thesis mode: drone_ml_main.thesis_mode), ~out (folder, "" = no file), ~scenario, ~seed,
@@ -282,10 +282,10 @@ def main() -> None:
     try:
         results = node.run()
     except rospy.ROSInterruptException:
-        return  # shut down mid-mission (a required node died): tools/mission.py writes the summary with the reason
+        return  # shut down mid-mission (a required node died): agri_uav/mission.py writes the summary with the reason
     try:
         write_summary(node.out, results)
-    except OSError as exc:  # OUT full or read-only: tools/mission.py reports this line as the fault
+    except OSError as exc:  # OUT full or read-only: agri_uav/mission.py reports this line as the fault
         rospy.logfatal(f"iris_follow_targets: cannot write the summary: {exc}")
         raise SystemExit(1)
     rospy.signal_shutdown("episodes finished")

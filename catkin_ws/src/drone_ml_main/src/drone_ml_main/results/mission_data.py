@@ -19,7 +19,7 @@ from drone_ml_main.protocol_messages import debug_record, status_record
 
 def mission_topics(ns: str = "") -> Dict[str, str]:
     """kind (debug, models, status, pose, odom) -> the topic a bag of a mission flown in namespace ``ns`` holds it
-    under (tools/mission.py, mission.launch ns; "" the root); Gazebo's model states stay global."""
+    under (agri_uav/mission.py, mission.launch ns; "" the root); Gazebo's model states stay global."""
     return {"debug": resolve_in(DEBUG_TOPIC, ns), "models": "/gazebo/model_states",
             "status": resolve_in(STATUS_TOPIC, ns), "odom": resolve_in(GROUND_TRUTH_TOPIC, ns),
             "pose": resolve_in(VehicleNames().mavros("local_position/pose"), ns)}

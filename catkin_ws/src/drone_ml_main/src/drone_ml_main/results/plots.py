@@ -76,7 +76,7 @@ from drone_ml_main.results.figures import (DPI, FIGSIZE, FIGURE_FILES, FIGURES, 
                                            plot_x_command, plot_y_yaw_command, plot_z_command)
 from drone_ml_main.results.mission_data import MissionData, load_bag, mission_topics, true_targets_at
 
-# The names other code (tools/mission.py, the tests) takes from this module, which held them all before it was
+# The names other code (agri_uav/mission.py, the tests) takes from this module, which held them all before it was
 # split into mission_data, analysis and figures.
 __all__ = [
     "DPI", "FIGSIZE", "FIGURE_FILES", "FIGURES", "FRAMES_DIR", "IMAGE_SIZE", "NOISE_FIGURES", "TARGET_COLOURS",
@@ -162,7 +162,7 @@ def _window_arg(text: str) -> Tuple[float, float]:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    """`make plots BAG=OUT/mission.bag [WINDOW=T0,T1]`; also tools/mission.py: ``main([bag, "--out", dir])``.
+    """`make plots BAG=OUT/mission.bag [WINDOW=T0,T1]`; also agri_uav/mission.py: ``main([bag, "--out", dir])``.
     0 ok, 1 bad bag or a window outside the run, 2 bad arguments (no bag, a window that is not T0,T1 with T1 > T0)."""
     parser = argparse.ArgumentParser(prog="python -m drone_ml_main.results.plots",
                                      description="thesis chapter-6 figures (6.1-6.6, 6.10, 6.12, 6.14-6.16, 6.28) "

@@ -179,7 +179,7 @@ def check_policy_names(names: Sequence[str]) -> None:
 
 def shard_episodes(seed: int, episodes: int, shards: int) -> List[Tuple[int, int]]:
     """Episodes ``seed .. seed + episodes - 1`` cut into at most ``shards`` contiguous (first seed, count) parts
-    of sizes differing by at most one (for simulators run side by side: tools/rl_ros.py --workers)."""
+    of sizes differing by at most one (for simulators run side by side: agri_uav/rl_ros.py --workers)."""
     if episodes < 1 or shards < 1:
         raise ValueError(f"need episodes >= 1 and shards >= 1, got {episodes}, {shards}")
     n = min(shards, episodes)
@@ -431,7 +431,7 @@ def evaluate_trained_agent(model_path: PathLike, name: str, env: str = "ros", ep
 
 
 def parser() -> argparse.ArgumentParser:
-    """The command line of :func:`main` (tools/rl_ros.py reads it too, to cut a run into shards)."""
+    """The command line of :func:`main` (agri_uav/rl_ros.py reads it too, to cut a run into shards)."""
     p = argparse.ArgumentParser(prog="python -m drone_ml_main.rl.evaluate", description=__doc__.split("\n")[0])
     p.add_argument("--env", choices=("fast", "ros"), default="fast")
     p.add_argument("--episodes", type=int, default=None, help="episodes per policy (fast: 100, ros: 20)")

@@ -142,7 +142,7 @@ class TrainConfig:
     :param env_factory: builds the ROS environment (tests inject a fake node); None: a RosTargetEnv.
     :param torch_threads: torch intra-op threads (1: the small networks run fastest single-threaded; None: leave
         torch's setting).
-    :param ros_masters: ROS master URIs of simulators running side by side (tools/rl_ros.py --workers): one ROS
+    :param ros_masters: ROS master URIs of simulators running side by side (agri_uav/rl_ros.py --workers): one ROS
         environment on each, in SubprocVecEnv worker processes (n_envs defaults to their number).
     :param checkpoint_every: write a checkpoint (rl.checkpoint) every this many finished episodes, and whenever the
         run is stopped (Ctrl-C, a simulator gone); 0 for none (default: :data:`CHECKPOINT_EVERY` of the env).
@@ -379,7 +379,7 @@ def _make_env(env: str, n_envs: int, seed: int, nsteps: int, scenario: str,
         if env_factory is None:
             if n_envs != 1:
                 raise ValueError("one ROS master runs one simulation: n_envs > 1 needs that many masters "
-                                 "(tools/rl_ros.py --workers N starts them)")
+                                 "(agri_uav/rl_ros.py --workers N starts them)")
             from drone_ml_main.rl.ros_env import RosTargetEnv
 
             def env_factory() -> Any:
@@ -681,7 +681,7 @@ def build_parser(prog: str, default_env: str, default_agent: Optional[str]) -> a
     p.add_argument("--log-dir", default=str(DEFAULT_LOG_DIR))
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--ros-masters", default="", help="comma-separated ROS master URIs, one simulator each (set by "
-                   "tools/rl_ros.py --workers N)")
+                   "agri_uav/rl_ros.py --workers N)")
     p.add_argument("--checkpoint-every", type=int, default=None, metavar="EPISODES",
                    help=f"checkpoint every N finished episodes and when stopped, 0: never (default: "
                         f"{', '.join(f'{k} {v}' for k, v in CHECKPOINT_EVERY.items())})")

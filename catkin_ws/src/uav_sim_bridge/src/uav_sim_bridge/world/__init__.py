@@ -10,7 +10,7 @@ Pure Python, no ROS imports. Frame: ``map`` (ENU, z up, m), origin at the UAV sp
 is exactly 0.
 
 Design, driven by the TinyRenderer's cost (every pixel the frontal camera draws costs ~0.3 us, every triangle in the
-scene ~0.35 us whether seen or not; see benchmark/render_bench.py):
+scene ~0.35 us whether seen or not; see agri_uav/render_bench.py):
 - the terrain is one heightfield for collision and one visual mesh over the *same* vertices and the same triangle
   split, so depth images, rayTest and :meth:`World.terrain_height` agree to float precision; 2 m cells keep the
   rolling 1-2 m hills of the thesis heightmap at ~1.8k triangles;

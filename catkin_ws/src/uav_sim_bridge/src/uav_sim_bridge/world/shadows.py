@@ -1,7 +1,7 @@
 """The targets' shadows: a visual-only polygon under each cube, lit by the ambient term only.
 
 The TinyRenderer's own shadow pass would add ~3 ms per frame for a 20 % darkening with self-shadowing stripes on the
-terrain (see benchmark/render_bench.py); these polygons cost a handful of triangles. Shapes are made once per yaw
+terrain (see agri_uav/render_bench.py); these polygons cost a handful of triangles. Shapes are made once per yaw
 step (15 deg: a cube repeats every 90 deg) and then only moved and re-tinted: pybullet never frees a visual shape,
 so re-creating them per episode would leak memory.
 """
