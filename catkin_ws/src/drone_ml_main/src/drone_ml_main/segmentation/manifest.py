@@ -12,16 +12,14 @@ import os
 from pathlib import Path
 from typing import Dict, Optional, Tuple, Union
 
+from uav_common.appearances import APPEARANCE_NAMES
+
 
 PathLike = Union[str, os.PathLike]
 
 MANIFEST_NAME: str = "manifest.json"
 MANIFEST_FORMAT: str = "drone_ml_main.seg_dataset/1"
 
-#: The simulator's appearance presets by name, in its order (uav_sim_bridge.world.appearance.APPEARANCES); kept
-#: here as names only because the weights manifest lists the unseen ones without the simulator installed.
-#: test_without_simulator checks that the two stay equal.
-APPEARANCE_NAMES: Tuple[str, ...] = ("default", "low_sun", "overcast", "dry_season", "camera")
 #: Thesis settings: one look. The shipped weights train on every preset but LEFT_OUT_APPEARANCE, which
 #: make eval-segmentation then measures as a look the U-Net has never seen.
 DEFAULT_APPEARANCES: Tuple[str, ...] = ("default",)

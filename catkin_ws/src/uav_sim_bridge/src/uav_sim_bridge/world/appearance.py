@@ -22,6 +22,7 @@ from typing import Dict, Optional, Tuple
 import cv2
 import numpy as np
 
+from uav_common.appearances import APPEARANCE_NAMES
 from uav_common.frames import Vec3
 
 
@@ -97,6 +98,9 @@ APPEARANCES: Dict[str, Appearance] = {a.name: a for a in (
     Appearance("dry_season", grass_rgb=((112, 92, 52), (168, 146, 84), (196, 176, 112)), bare_soil=0.12),
     Appearance("camera", exposure=1.3, blur_sigma_px=0.7, noise_sigma=6.0),
 )}
+if tuple(APPEARANCES) != APPEARANCE_NAMES:  # the names' one home is uav_common: a preset added here goes there too
+    raise ImportError(f"uav_sim_bridge.world.appearance defines {tuple(APPEARANCES)}, but "
+                      f"uav_common.appearances.APPEARANCE_NAMES lists {APPEARANCE_NAMES}: add the name there")
 
 
 def appearance(name: str) -> Appearance:
