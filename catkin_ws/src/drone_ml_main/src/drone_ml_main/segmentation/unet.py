@@ -23,6 +23,7 @@ from torch import nn
 
 from drone_ml_main.atomic_io import atomic_write_bytes
 from drone_ml_main.params import PACKAGE_DIR
+from drone_ml_main.segmentation.runtimes import DEFAULT_RUNTIME, OnnxUNet, check_runtime
 
 
 PathLike = Union[str, os.PathLike]
@@ -178,13 +179,16 @@ def probability_to_mask(probability: np.ndarray) -> np.ndarray:
     return (np.clip(probability, 0.0, 1.0) * 255.0).astype(np.uint8)
 
 
-def predict_mask(model: nn.Module, bgr: np.ndarray) -> np.ndarray:
+def predict_mask(model: Union[nn.Module, OnnxUNet], bgr: np.ndarray) -> np.ndarray:
     """The thesis mask of one frame: H x W uint8, the target probability of each pixel times 255.
 
-    :param model: a UNet (put it in eval mode, as load_model does).
+    :param model: a UNet (put it in eval mode, as load_model does), or one prepared by :func:`load_inference_model`
+        for either runtime.
     :param bgr: H x W x 3 uint8 BGR frame, H and W multiples of 8 (thesis: 168 x 112).
     """
     x = preprocess(bgr)
+    if isinstance(model, OnnxUNet):  # the onnxruntime runtime (segmentation.runtimes)
+        return probability_to_mask(model.probability(x))
     device = next(model.parameters()).device
     with torch.inference_mode():
         probability = model(x.to(device))[0, 0].cpu().numpy()
@@ -457,7 +461,15 @@ def prepare_for_inference(model: UNet) -> InferenceUNet:
     return InferenceUNet(model)
 
 
-def load_inference_model(path: Optional[PathLike] = None) -> Tuple[InferenceUNet, Dict[str, object]]:
-    """load_checkpoint(path) prepared for CPU inference, and the checkpoint meta."""
+def load_inference_model(path: Optional[PathLike] = None, runtime: str = DEFAULT_RUNTIME
+                         ) -> Tuple[Union[InferenceUNet, OnnxUNet], Dict[str, object]]:
+    """load_checkpoint(path) prepared for CPU inference on ``runtime`` (segmentation.runtimes.RUNTIMES: torch, the
+    reference, or onnxruntime), and the checkpoint meta.
+
+    :raises UnetRuntimeError: an unknown runtime, or onnxruntime not installed.
+    """
+    check_runtime(runtime)
     model, meta = load_checkpoint(path)
+    if runtime == "onnxruntime":
+        return OnnxUNet(model), meta
     return prepare_for_inference(model), meta

@@ -1,0 +1,61 @@
+"""The U-Net on ONNX Runtime (segmentation.runtimes) against torch, the reference: the same target pixels on fresh
+frames of unseen scenes for both shipped U-Nets, the uint8 masks at most one level apart, and clear refusals."""
+from typing import Iterator, List
+
+import numpy as np
+import pytest
+import torch
+
+from drone_ml_main.segmentation.dataset import generate_split
+from drone_ml_main.segmentation.evaluate import load_split
+from drone_ml_main.segmentation.runtimes import RUNTIMES, OnnxUNet, UnetRuntimeError
+from drone_ml_main.segmentation.unet import (SHIPPED_MODELS, TARGET_THRESHOLD, binary_mask, load_inference_model,
+                                             predict_mask)
+
+pytest.importorskip("onnxruntime", reason="onnxruntime is in requirements.txt: make setup installs it")
+
+FRESH_SEED = 1  # the test-split scenes of data-set seed 1: unseen by the shipped weights (test_seg_shipped_weights)
+FRESH_FRAMES = 8
+
+
+@pytest.fixture(scope="module", autouse=True)
+def one_thread() -> Iterator[None]:
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+@pytest.fixture(scope="module")
+def frames(tmp_path_factory: pytest.TempPathFactory) -> List[np.ndarray]:
+    split_dir = tmp_path_factory.mktemp("fresh") / "test"
+    generate_split(split_dir, "test", FRESH_FRAMES, seed=FRESH_SEED)
+    return load_split(split_dir)[0]
+
+
+@pytest.mark.parametrize("name", SHIPPED_MODELS)
+def test_onnxruntime_finds_the_target_pixels_torch_finds(frames: List[np.ndarray], name: str) -> None:
+    reference = load_inference_model(name, runtime="torch")[0]
+    onnx = load_inference_model(name, runtime="onnxruntime")[0]
+    assert isinstance(onnx, OnnxUNet) and onnx.base_channels == reference.base_channels
+    targets = 0
+    for k, frame in enumerate(frames):
+        want, got = predict_mask(reference, frame), predict_mask(onnx, frame)
+        assert got.dtype == np.uint8 and got.shape == want.shape
+        level = int(np.abs(want.astype(int) - got.astype(int)).max())
+        assert level <= 1, f"{name} frame {k}: masks {level} levels apart (float32 rounding moves at most one)"
+        differ = int((binary_mask(want, TARGET_THRESHOLD) != binary_mask(got, TARGET_THRESHOLD)).sum())
+        assert differ == 0, f"{name} frame {k}: {differ} target pixels differ between torch and onnxruntime"
+        targets += int(binary_mask(want).sum())
+    assert targets > 0, "no target pixel in the fresh frames: the comparison would show nothing"
+
+
+def test_an_unknown_runtime_or_input_is_refused() -> None:
+    assert RUNTIMES == ("torch", "onnxruntime")
+    with pytest.raises(UnetRuntimeError, match="unknown unet runtime 'tensorrt'.*torch, onnxruntime"):
+        load_inference_model("small", runtime="tensorrt")
+    onnx = load_inference_model("small", runtime="onnxruntime")[0]
+    with pytest.raises(ValueError, match="H x W x 3"):
+        predict_mask(onnx, np.zeros((168, 112), dtype=np.uint8))
+    with pytest.raises(ValueError):
+        predict_mask(onnx, np.zeros((170, 112, 3), dtype=np.uint8))  # not a multiple of 8: UNet.check_input's rule
