@@ -25,7 +25,7 @@ APPEARANCE ?= default
 UNET ?= small
 # make smoke: the unit tests of the pure modules (concepts, frames, the FCU's rules; no ROS master) and one rostest
 # that flies the bridge (takeoff, hover, land over mavros and MAVLink: ~15 s)
-SMOKE_TESTS := tests/test_code_size.py \
+SMOKE_TESTS := tests/test_code_size.py tests/test_cli.py \
 	$(addprefix catkin_ws/src/uav_common/test/test_,frames.py scenarios.py sensor_messages.py) \
 	$(addprefix catkin_ws/src/drone_ml_main/test/test_,allocation.py altitude_control.py drone_state.py episode.py \
 		guidance.py mask_analysis.py matching.py names.py params.py perception.py protocol_messages.py summary.py \
