@@ -36,7 +36,7 @@ SMOKE_ROSTEST := bridge_mavlink
 
 .DEFAULT_GOAL := help
 .PHONY: help setup setup-ray build test unit-test smoke lint rostest demo flight-demo clean mission benchmark-missions benchmark dataset \
-	train-segmentation train-segmentation-thesis eval-segmentation train-rl eval-rl bench-rl fit-travel-model plots rviz goldens ablation install-check docker-test
+	train-segmentation train-segmentation-thesis eval-segmentation train-rl eval-rl bench-rl bench-peer fit-travel-model plots rviz goldens ablation install-check docker-test
 
 help: ## list the targets
 	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-16s %s\n", $$1, $$2}'
@@ -108,6 +108,9 @@ eval-rl: setup ## nearest/optimal/rl/dqn_thesis, same episodes (ENV=fast|ros EPI
 	@$(AGRI) rl eval --env $(ENV) $(call opt,--episodes,EPISODES) $(call opt,--policies,POLICIES) \
 		$(if $(filter ros,$(ENV)),--unet $(UNET) $(call opt,--workers,WORKERS) $(call opt,--ray-address,RAY_ADDRESS) \
 		$(call flag,--lockstep-pipeline,PIPELINE))
+
+bench-peer: setup ## the bridge's real-time factor beside PyFlyt 0.29's (quadx, one camera; its own venv runs/peer-venv) -> runs/bench_peer.json
+	@$(AGRI) bench peer
 
 bench-rl: setup ## fast-env episodes/s and dqn_thesis training time (JSON)
 	@$(AGRI) bench rl

@@ -40,6 +40,7 @@ COMMANDS: Dict[str, Union[Command, Group]] = {
         "sim-rtf": Command("agri_uav.sim_rtf:main", "the bridge's real-time factor and CPU by process"),
         "render": Command("agri_uav.render_bench:main", "camera frame cost along a flight line"),
         "rl": Command("drone_ml_main.rl.bench:main", "fast-env episodes/s and dqn_thesis training time"),
+        "peer": Command("agri_uav.peer_bench:main", "the bridge beside PyFlyt 0.29 (its own venv), one run"),
     },
     "rl": {
         "train": Command("agri_uav.cli:rl_train", "train a target-order agent (--env ros: in the simulator)"),
