@@ -15,6 +15,6 @@
     <arg name="scenario" value="$(arg scenario)"/>
     <arg name="gui" value="$(arg gui)"/>
   </include>
-  <rosparam command="load" file="$(find drone_ml_main)/config/Iris_param.yaml"/>
+  <rosparam command="load" ns="mission" file="$(find drone_ml_main)/config/Iris_param.yaml"/>
   <node pkg="drone_ml_main" type="commander.py" name="commander" output="screen"/>
 </launch>

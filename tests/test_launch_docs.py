@@ -29,10 +29,16 @@ def declared_args(path: Path) -> List[Tuple[str, Dict[str, str]]]:
 
 
 def test_the_launch_files_are_found():
+    """Every launch file of every package (catkin_ws/src/*/launch), the workspace's and the tests' is checked."""
     names = {p.relative_to(ROOT).as_posix() for p in LAUNCH_FILES}
-    assert {"catkin_ws/src/drone_ml_main/launch/mission.launch", "launch/simulation.launch",
-            "catkin_ws/src/uav_sim_bridge/launch/mavros_posix_sitl_CUSTOM.launch",
-            "tests/data/loopback_recorder.launch"} <= names, names
+    packaged = {f"catkin_ws/src/{name}.launch" for name in (
+        "drone_ml_main/launch/mission", "drone_ml_main/launch/rl_ros_env", "drone_ml_main/launch/waypoint_mission",
+        "uav_sim_bridge/launch/mavros_posix_sitl_CUSTOM", "uav_sim_bridge/launch/multi_uav",
+        "uav_sim_bridge/launch/lockstep_pilot", "uav_sim_bridge/launch/rviz")}
+    assert packaged | {"launch/simulation.launch", "tests/data/loopback_recorder.launch"} <= names, names
+    every_package_launch = {p.relative_to(ROOT).as_posix() for p in ROOT.glob("catkin_ws/src/*/launch/*")
+                            if p.is_file()}
+    assert every_package_launch <= names, sorted(every_package_launch - names)  # e.g. a .xml launch file
 
 
 @pytest.mark.parametrize("path", LAUNCH_FILES, ids=lambda p: p.relative_to(ROOT).as_posix())

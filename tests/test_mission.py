@@ -143,9 +143,9 @@ def test_lockstep_pipeline_reaches_the_simulator(tmp_path: Path, monkeypatch: py
 
 @pytest.mark.e2e
 def test_ns_puts_the_whole_mission_in_a_namespace() -> None:
-    """mission.launch ns:=m1: every node and every parameter (the catalogue, thesis_mode, switches, the noise)
-    under /m1, except the global /use_sim_time; the recorder gets the full names under /m1 (a bag stores names as
-    given). Without ns everything is at the root, as before."""
+    """mission.launch ns:=m1: every node and every parameter under /m1 (the catalogue, thesis_mode, switches and
+    the noise under /m1/mission), except the global /use_sim_time; the recorder gets the full names under /m1 (a
+    bag stores names as given). Without ns the nodes are at the root and the catalogue under /mission."""
     launch_file = ROOT / "catkin_ws" / "src" / "drone_ml_main" / "launch" / "mission.launch"
 
     def roslaunch(*args: str) -> str:
@@ -155,13 +155,14 @@ def test_ns_puts_the_whole_mission_in_a_namespace() -> None:
     assert nodes and all(n.startswith("/m1/") for n in nodes), nodes
     keys = [line.split(":")[0] for line in launch_params(launch_file, "ns:=m1").splitlines()
             if line.startswith("/")]
-    assert "/m1/cct" in keys and "/m1/thesis_mode" in keys and "/m1/actuate_RL_choice/unpause" in keys
+    assert "/m1/mission/cct" in keys and "/m1/mission/thesis_mode" in keys and "/m1/actuate_RL_choice/unpause" in keys
     assert [k for k in keys if not k.startswith("/m1/")] == ["/use_sim_time"]
     recorder = roslaunch("--args", "/m1/mission_bag", str(launch_file), "ns:=m1")
     assert 'ROS_NAMESPACE="/m1"' in recorder and " /m1/RL_episode_status " in recorder, recorder  # bags keep names
     root = [line.split(":")[0] for line in launch_params(launch_file).splitlines()
             if line.startswith("/")]
-    assert "/cct" in root and "/actuate_RL_choice/unpause" in root and not any(k.startswith("/m1") for k in root)
+    assert "/mission/cct" in root and "/actuate_RL_choice/unpause" in root
+    assert not any(k.startswith("/m1") for k in root)
     assert " /RL_episode_status " in roslaunch("--args", "/mission_bag", str(launch_file))
 
 

@@ -54,11 +54,16 @@
   <arg name="topic_ns" doc="internal: ns as a full name, /NS/ (or /)"
        value="$(eval '/' + arg('ns').strip('/') + '/' if arg('ns').strip('/') else '/')"/>
   <group ns="$(arg topic_ns)">
-  <rosparam command="load" file="$(find drone_ml_main)/config/Iris_param.yaml"/>
-  <param name="thesis_mode" value="$(arg thesis_mode)"/>
-  <rosparam param="switches" subst_value="true">$(arg switches)</rosparam>
-  <param name="position_noise_sigma" value="$(arg sigma)"/>
-  <param name="noise_seed" value="$(arg seed)"/>
+  <!-- the parameter catalogue and the mission-wide values in the mission's namespace (drone_ml_main.protocol
+       MISSION_NS), relative: /mission/..., with ns:=m1 /m1/mission/...; the nodes read ~name, then mission/name
+       (docs/mission.md, "Where the parameters live") -->
+  <group ns="mission">
+    <rosparam command="load" file="$(find drone_ml_main)/config/Iris_param.yaml"/>
+    <param name="thesis_mode" value="$(arg thesis_mode)"/>
+    <rosparam param="switches" subst_value="true">$(arg switches)</rosparam>
+    <param name="position_noise_sigma" value="$(arg sigma)"/>
+    <param name="noise_seed" value="$(arg seed)"/>
+  </group>
 
   <include file="$(find uav_sim_bridge)/launch/mavros_posix_sitl_CUSTOM.launch">
     <arg name="rtf" value="$(arg rtf)"/>

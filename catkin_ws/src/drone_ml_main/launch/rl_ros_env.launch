@@ -14,9 +14,14 @@
   <arg name="unet" default="small" doc="the control node's U-Net: small | thesis64 | a file (mission.launch)"/>
   <arg name="lockstep_pipeline" default="false"
        doc="pipelined lockstep: each setpoint applied one gated frame late, faster (mission.launch)"/>
-  <rosparam command="load" file="$(find drone_ml_main)/config/Iris_param.yaml"/>
-  <param name="thesis_mode" value="$(arg thesis_mode)"/>
-  <rosparam param="switches" subst_value="true">$(arg switches)</rosparam>
+  <!-- the parameter catalogue and the mission-wide values in the mission's namespace (drone_ml_main.protocol
+       MISSION_NS), relative: /mission/...; the nodes read ~name, then mission/name
+       (docs/mission.md, "Where the parameters live") -->
+  <group ns="mission">
+    <rosparam command="load" file="$(find drone_ml_main)/config/Iris_param.yaml"/>
+    <param name="thesis_mode" value="$(arg thesis_mode)"/>
+    <rosparam param="switches" subst_value="true">$(arg switches)</rosparam>
+  </group>
   <include file="$(find uav_sim_bridge)/launch/mavros_posix_sitl_CUSTOM.launch">
     <arg name="rtf" value="0"/>
     <arg name="seed" value="$(arg seed)"/>

@@ -17,7 +17,10 @@
        refuses to start on less than its margin (tools/mission.py, min-free-mb) and passes at most that here -->
   <arg name="bag_min_space" default="32M" doc="rosbag record --min-space: free space (G, M, K) under which it stops"/>
   <arg name="record" default="true" doc="record OUT/mission.bag"/>
-  <rosparam command="load" file="$(find drone_ml_main)/config/Iris_param.yaml"/>
+  <!-- the parameter catalogue and the mission-wide values in the mission's namespace (drone_ml_main.protocol
+       MISSION_NS), relative: /mission/...; the nodes read ~name, then mission/name
+       (docs/mission.md, "Where the parameters live") -->
+  <rosparam command="load" file="$(find drone_ml_main)/config/Iris_param.yaml" ns="mission"/>
   <include file="$(find uav_sim_bridge)/launch/mavros_posix_sitl_CUSTOM.launch">
     <arg name="rtf" value="0"/>
     <arg name="seed" value="$(arg seed)"/>

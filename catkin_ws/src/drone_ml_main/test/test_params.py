@@ -143,3 +143,60 @@ def test_an_unreachable_parameter_server_gives_the_yaml_value_warns_once_and_cou
     assert params.get_float("cct") == 7.0 and params.get_float("cct") == 7.0 and params.get_float("p_tx") == 2.2
     assert len(warnings) == 1 and "unreachable" in warnings[0][0]
     assert params.unreachable_reads() == {"cct": 2, "p_tx": 1} and params.unreachable_read_count() == 3
+
+
+@pytest.fixture
+def server(monkeypatch):
+    """A parameter server of the node /m1/node (a dict of names as the node writes them: ~x, mission/x, x) behind
+    rospy's calls, and the warnings logged (a list of their texts)."""
+    import rospy
+
+    values, warnings = {}, []
+    monkeypatch.setattr(rospy.core, "is_initialized", lambda: True)
+    monkeypatch.setattr(rospy, "has_param", lambda key: key in values)
+    monkeypatch.setattr(rospy, "get_param", lambda key, *default: values[key])
+    monkeypatch.setattr(rospy, "resolve_name", lambda key: "/m1/" + key)
+    monkeypatch.setattr(rospy, "logwarn", lambda text, *args: warnings.append(text % args))
+    monkeypatch.setattr(params, "_DEPRECATED_READS", set())
+    return values, warnings
+
+
+def test_the_private_name_wins_then_the_missions_then_the_yaml(server) -> None:
+    values, warnings = server
+    assert params.mission_name("cct") == f"{params.MISSION_NS}/cct" == "mission/cct"
+    values.update({"~cct": 9.0, "mission/cct": 8.0, "cct": 6.0})
+    assert params.get_float("cct") == 9.0
+    del values["~cct"]
+    assert params.get_float("cct") == 8.0
+    values.pop("mission/cct"), values.pop("cct")
+    assert params.get_float("cct") == 7.0  # the yaml's
+    assert warnings == []  # the old place was never the answer
+
+
+def test_the_old_root_name_is_read_with_one_deprecation_warning_per_name(server) -> None:
+    values, warnings = server
+    values.update({"cct": 6.0, "p_tx": 1.0})
+    assert params.get_float("cct") == 6.0 and params.get_float("cct") == 6.0 and params.get_float("p_tx") == 1.0
+    assert len(warnings) == 2, warnings
+    assert "/m1/cct is deprecated" in warnings[0] and "set /m1/mission/cct instead" in warnings[0]
+    assert "/m1/mission/p_tx" in warnings[1]
+    values["mission/cct"] = 8.0
+    assert params.get_float("cct") == 8.0 and len(warnings) == 2  # the new name wins over the old
+
+
+def test_mission_wide_values_outside_the_catalogue_are_read_in_the_same_order(server) -> None:
+    values, warnings = server
+    assert params.mission_param("RL_scenario_seed") is None and params.mission_param("switches", {}) == {}
+    values["RL_scenario_seed"] = 11
+    assert params.mission_param("RL_scenario_seed") == 11 and "/m1/mission/RL_scenario_seed" in warnings[0]
+    values["mission/RL_scenario_seed"] = 12
+    assert params.mission_param("RL_scenario_seed") == 12
+    values["~RL_scenario_seed"] = 13
+    assert params.mission_param("RL_scenario_seed") == 13 and len(warnings) == 1
+
+
+def test_mission_param_without_rospy_initialised_is_the_default(monkeypatch) -> None:
+    import rospy
+
+    monkeypatch.setattr(rospy.core, "is_initialized", lambda: False)
+    assert params.mission_param("thesis_mode", False) is False

@@ -38,3 +38,38 @@ def test_far_yaw_on_the_bearing_or_on_the_thesis_metres():
     gain = math.radians(35.0)
     assert yaw[True] == pytest.approx(-gain * math.asin(3.0 / 12.0))
     assert yaw[False] == pytest.approx(max(-gain * 3.0, -math.radians(90.0)))
+
+
+@pytest.fixture
+def server(monkeypatch):
+    """A parameter server (dict of names as the node writes them: ~x, mission/x, x) behind rospy's calls, and the
+    warnings logged."""
+    import rospy
+
+    from drone_ml_main import params
+
+    values, warnings = {}, []
+    monkeypatch.setattr(rospy.core, "is_initialized", lambda: True)
+    monkeypatch.setattr(rospy, "has_param", lambda key: key in values)
+    monkeypatch.setattr(rospy, "get_param", lambda key, *default: values[key])
+    monkeypatch.setattr(rospy, "resolve_name", lambda key: "/" + key)
+    monkeypatch.setattr(rospy, "logwarn", lambda text, *args: warnings.append(text % args))
+    monkeypatch.setattr(params, "_DEPRECATED_READS", set())
+    return values, warnings
+
+
+def test_thesis_mode_and_switches_come_from_the_missions_namespace(server):
+    values, warnings = server
+    assert thesis_mode.from_ros() == (False, thesis_mode.effective(False))
+    values.update({"mission/thesis_mode": True, "mission/switches": {"row_max_gaps": 2}})
+    assert thesis_mode.from_ros() == (True, dict(thesis_mode.effective(True), row_max_gaps=2))
+    assert warnings == []
+
+
+def test_the_old_thesis_mode_and_switches_names_still_work_with_a_deprecation_warning(server):
+    values, warnings = server
+    values.update({"thesis_mode": True, "switches": {"far_yaw": "bearing"}})
+    assert thesis_mode.from_ros() == (True, dict(thesis_mode.effective(True), far_yaw="bearing"))
+    thesis_mode.from_ros()
+    assert [w.split(" is ")[0] for w in warnings] == ["parameter /thesis_mode", "parameter /switches"], warnings
+    assert "set /mission/thesis_mode instead" in warnings[0]

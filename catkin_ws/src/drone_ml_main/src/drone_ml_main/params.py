@@ -2,7 +2,11 @@
 
 The yaml is the catalogue: a name it does not hold is unknown (KeyError), even when a ROS master is up, so a
 typo never silently reads some unrelated parameter. When rospy is initialised a parameter on the server wins:
-first the node's private ``~name``, then the global ``name``; otherwise the yaml value is used.
+first the node's private ``~name``, then the mission's ``mission/name`` (:data:`MISSION_NS`, where the launch files
+load the catalogue; relative, so inside ``<group ns="uav1">`` it is /uav1/mission/name), then, for one release, the
+old place ``name`` beside the node (deprecated: a warning once per name says the new one); otherwise the yaml value.
+The mission-wide values outside the catalogue (thesis_mode, switches, protocol.SCENARIO_SEED_PARAM) are read in the
+same order by :func:`mission_param`.
 
 Values keep the thesis units (deg, deg/s); convert them with :func:`get_rad` / :func:`deg_to_rad` rather than
 inline ``math.radians`` calls so the unit of every angle parameter is decided here once.
@@ -15,9 +19,11 @@ import functools
 import math
 import os
 from pathlib import Path
-from typing import Any, Dict, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, Optional, Sequence, Set, Tuple, Union
 
 import yaml
+
+from drone_ml_main.protocol import MISSION_NS
 
 
 PathLike = Union[str, os.PathLike]
@@ -238,10 +244,41 @@ def canonical_name(name: str) -> str:
 
 
 _UNREACHABLE: Dict[str, int] = {}  # parameter name -> reads answered from the yaml, the server not answering
+_DEPRECATED_READS: Set[str] = set()  # names read from their old place (warned once each)
+
+
+def mission_name(name: str) -> str:
+    """``name`` in the mission's namespace, relative (``mission/name``): it resolves in the reading node's namespace,
+    so a mission launched in ``<group ns="uav1">`` finds /uav1/mission/name.
+
+    :param name: a parameter name without namespace.
+    """
+    return f"{MISSION_NS}/{name}"
+
+
+def _server_value(rospy: Any, name: str) -> Any:
+    """~name, then mission/name, then the deprecated old place name (warned once per name), or _MISSING.
+
+    :param rospy: the rospy module (initialised).
+    :param name: the parameter name without namespace.
+    :raises OSError: the master does not answer (also KeyError, as rospy raises).
+    """
+    for key in ("~" + name, mission_name(name)):
+        if rospy.has_param(key):
+            return rospy.get_param(key)
+    if not rospy.has_param(name):
+        return _MISSING
+    if name not in _DEPRECATED_READS:  # once per name: get_param runs inside callbacks
+        _DEPRECATED_READS.add(name)
+        rospy.logwarn("parameter %s is deprecated, set %s instead (the mission's namespace, drone_ml_main.params; "
+                      "the old name is read for this release only)", rospy.resolve_name(name),
+                      rospy.resolve_name(mission_name(name)))
+    return rospy.get_param(name)
 
 
 def _rospy_value(name: str) -> Any:
-    """Value of ~name or name on the parameter server, or _MISSING (also when rospy is not initialised)."""
+    """Value of ~name, mission/name or (deprecated) name on the parameter server, or _MISSING (also when rospy is
+    not initialised or the server does not answer)."""
     try:
         import rospy
     except ImportError:  # pure-python use (unit tests, tools) without ROS installed
@@ -249,9 +286,7 @@ def _rospy_value(name: str) -> Any:
     if not rospy.core.is_initialized():
         return _MISSING
     try:
-        for key in ("~" + name, name):
-            if rospy.has_param(key):
-                return rospy.get_param(key)
+        return _server_value(rospy, name)
     except (OSError, KeyError) as exc:  # master gone: the yaml value is still a sane answer
         _UNREACHABLE[name] = _UNREACHABLE.get(name, 0) + 1
         if unreachable_read_count() == 1:  # once per process: a tool reads hundreds of values this way
@@ -259,6 +294,18 @@ def _rospy_value(name: str) -> Any:
                           "counted in drone_ml_main.params.unreachable_reads(), not logged", name, exc,
                           DEFAULT_PARAM_PATH)
     return _MISSING
+
+
+def mission_param(name: str, default: Any = None) -> Any:
+    """A mission-wide value outside the catalogue (thesis_mode, switches, protocol.SCENARIO_SEED_PARAM): ~name, then
+    mission/name, then the deprecated old place name, as :func:`get_param` reads; ``default`` when none is set,
+    rospy is not initialised or the server does not answer.
+
+    :param name: the parameter name without namespace.
+    :param default: the value when the server holds none.
+    """
+    value = _rospy_value(name)
+    return default if value is _MISSING else value
 
 
 def unreachable_reads() -> Dict[str, int]:
@@ -272,7 +319,8 @@ def unreachable_read_count() -> int:
 
 
 def get_param(name: str, params: Optional[Dict[str, Any]] = None) -> Any:
-    """Value of a thesis parameter: ROS (~name, then name) when rospy is initialised, else the yaml.
+    """Value of a thesis parameter: ROS (~name, mission/name, deprecated name) when rospy is initialised, else the
+    yaml.
 
     ``params`` replaces the package yaml as catalogue and fallback (e.g. a dict from :func:`load_params`).
     Raises UnknownParamError (a KeyError) naming the parameter and the catalogue's file when the name is unknown.

@@ -52,6 +52,10 @@ PREDICTION_TOPIC = "prediction_img"         # sensor_msgs/Image mono8, the U-Net
 CONTOUR_TOPIC = "contour_img"               # sensor_msgs/Image bgr8, thesis 4.1.3
 KEY_TOPIC = "key_control"                   # std_msgs/String: a key name or "g x y z" (the key-control panel's)
 SCENARIO_SEED_PARAM = "RL_scenario_seed"    # int: the target layout of the next reset (set by an RL environment)
+# The mission's parameter namespace, relative like the topics: the launch files load the catalogue
+# (config/Iris_param.yaml) and the mission-wide values (thesis_mode, switches, position_noise_sigma, noise_seed) under
+# it, so in <group ns="uav1"> they are /uav1/mission/...; drone_ml_main.params reads ~name, then mission/name
+MISSION_NS = "mission"
 FRONTAL_IMAGE_TOPIC = "depth_camera_frontal/rgb/image_raw"
 FRONTAL_CLOUD_TOPIC = "depth_camera_frontal/depth/points"
 DOWNWARD_CLOUD_TOPIC = "depth_camera_downward/depth/points"

@@ -1,10 +1,12 @@
 """Thesis mode: the thesis's algorithms exactly, and every improvement of this port as a named switch.
 
 Each :class:`Switch` has this port's default (``ours``) and the thesis's behaviour (``thesis``). A mission runs
-with ``ours`` unless the global ROS parameter ``thesis_mode`` is true (``make mission THESIS_MODE=1``, launch
-argument ``thesis_mode:=true``), which turns every switch to ``thesis``; the global dict ``switches`` (launch
-argument ``switches:="{row_max_gaps: 0}"``) overrides single switches on top, which is how ``make ablation`` takes
-one improvement away at a time. The nodes report the values they ran with in the summary (``switches``).
+with ``ours`` unless the mission's ROS parameter ``mission/thesis_mode`` is true (``make mission THESIS_MODE=1``,
+launch argument ``thesis_mode:=true``), which turns every switch to ``thesis``; the mission's dict ``mission/switches``
+(launch argument ``switches:="{row_max_gaps: 0}"``) overrides single switches on top, which is how ``make ablation``
+takes one improvement away at a time. Both are read as :func:`drone_ml_main.params.mission_param` reads: the node's
+private name first, the old names beside the node for one release only (deprecated). The nodes report the values
+they ran with in the summary (``switches``).
 
 docs/mission.md "Thesis mode" lists the table below with the thesis section each switch departs from and why.
 """
@@ -91,9 +93,14 @@ def value_text(value: Any) -> str:
     return str(value).lower() if isinstance(value, bool) else str(value)
 
 
-def from_ros() -> Tuple[bool, Dict[str, Any]]:
-    """(thesis_mode, effective switches) from the global ROS parameters ``thesis_mode`` and ``switches``."""
-    import rospy
+THESIS_MODE_PARAM = "thesis_mode"  # bool, in the mission's namespace (drone_ml_main.params.mission_param)
+SWITCHES_PARAM = "switches"        # dict name -> value, in the mission's namespace
 
-    mode = bool(rospy.get_param("thesis_mode", False))
-    return mode, effective(mode, rospy.get_param("switches", {}) or {})
+
+def from_ros() -> Tuple[bool, Dict[str, Any]]:
+    """(thesis_mode, effective switches) from the mission's ROS parameters ``mission/thesis_mode`` and
+    ``mission/switches`` (:func:`drone_ml_main.params.mission_param`: ~name first, the old names deprecated)."""
+    from drone_ml_main.params import mission_param
+
+    mode = bool(mission_param(THESIS_MODE_PARAM, False))
+    return mode, effective(mode, mission_param(SWITCHES_PARAM, {}) or {})

@@ -154,12 +154,13 @@ class ActuateRLChoice(FrameResponder):
                       world.seed, self.commander.noise.sigma)
 
     def _switches(self) -> Tuple[bool, Dict[str, Any]]:
-        """(thesis_mode, effective switches): the global thesis_mode / switches parameters (drone_ml_main.thesis_mode),
-        then this node's private parameters of the same names (the older way to set them) on top."""
+        """(thesis_mode, effective switches): the mission's thesis_mode / switches parameters (mission/thesis_mode,
+        mission/switches: drone_ml_main.thesis_mode, read by params.mission_param), then this node's private
+        parameters of the switches' names (the older way to set them) on top."""
         # ranges are checked where the values are used: TargetAllocator (row_max_gaps), EpisodeConfig (lost_after)
-        mode = bool(rospy.get_param("thesis_mode", False))
+        mode = bool(params.mission_param(thesis_mode.THESIS_MODE_PARAM, False))
         private = {name: rospy.get_param(f"~{name}") for name in thesis_mode.BY_NAME if rospy.has_param(f"~{name}")}
-        sw = thesis_mode.effective(mode, dict(rospy.get_param("switches", {}) or {}, **private))
+        sw = thesis_mode.effective(mode, dict(params.mission_param(thesis_mode.SWITCHES_PARAM, {}) or {}, **private))
         self.switches = sw
         return mode, sw
 
