@@ -36,7 +36,7 @@ SMOKE_ROSTEST := bridge_mavlink
 
 .DEFAULT_GOAL := help
 .PHONY: help setup setup-ray build test unit-test smoke lint rostest demo flight-demo clean mission benchmark-missions benchmark dataset \
-	train-segmentation train-segmentation-thesis eval-segmentation train-rl eval-rl bench-rl bench-peer fit-travel-model plots rviz goldens ablation install-check docker-test
+	train-segmentation train-segmentation-thesis eval-segmentation train-rl eval-rl bench-rl bench-peer fit-travel-model plots rviz rviz-replay goldens ablation install-check docker-test
 
 help: ## list the targets
 	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-16s %s\n", $$1, $$2}'
@@ -125,6 +125,9 @@ plots: setup ## thesis chapter-6 figures from a recorded mission (BAG=OUT/missio
 
 rviz: setup ## open rviz with the mission view on your display (MASTER=uri of a running mission, see OUT/ros_master_uri; NS= its namespace)
 	@$(AGRI) rviz open $(if $(MASTER),--master $(MASTER)) $(if $(NS),--ns $(NS))
+
+rviz-replay: setup ## replay a mission's bag in rviz on your display (BAG=OUT/mission.bag; docs/rviz.md)
+	@$(AGRI) rviz replay --bag $(BAG)
 
 ablation: setup ## thesis mode, the default, and the default minus one switch each, same seeds (N= SIGMAS= SCENARIOS= WORKERS=)
 	@$(AGRI) ablation $(if $(filter command line,$(origin N)),--n $(N)) $(call opt,--sigmas,SIGMAS) \

@@ -52,6 +52,7 @@
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-tk</exec_depend>
   <exec_depend>python3-torch</exec_depend>
+  <exec_depend>python3-onnxruntime-pip</exec_depend>
   <exec_depend>python3-gymnasium-pip</exec_depend>
   <exec_depend>python3-stable-baselines3-pip</exec_depend>
   <exec_depend>python3-sb3-contrib-pip</exec_depend>

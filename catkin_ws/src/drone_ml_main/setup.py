@@ -3,7 +3,7 @@ from catkin_pkg.python_setup import generate_distutils_setup
 from setuptools import setup
 
 
-PACKAGES = ["drone_ml_main"] + [f"drone_ml_main.{sub}" for sub in
-                                ("control", "memory", "nodes", "perception", "results", "rl", "segmentation")]
+SUBPACKAGES = ("control", "memory", "nodes", "perception", "results", "results.rviz", "rl", "segmentation")
+PACKAGES = ["drone_ml_main"] + [f"drone_ml_main.{sub}" for sub in SUBPACKAGES]
 
 setup(**generate_distutils_setup(packages=PACKAGES, package_dir={"": "src"}))

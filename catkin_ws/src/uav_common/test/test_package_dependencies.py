@@ -42,6 +42,7 @@ MODULE_KEYS: Dict[str, str] = {
     "tqdm": "python3-tqdm",
     "pytest": "python3-pytest",
     "torch": "python3-torch",
+    "onnxruntime": "python3-onnxruntime-pip",
     "pybullet": "python3-pybullet-pip",
     "pymavlink": "python3-pymavlink-pip",
     "gymnasium": "python3-gymnasium-pip",
