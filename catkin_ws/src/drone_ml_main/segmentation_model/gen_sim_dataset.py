@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Render the simulator-labelled segmentation data set (logic: drone_ml_main.segmentation.dataset; see --help)."""
+"""Render the simulator-labelled segmentation data set (the run: drone_ml_main.segmentation.dataset; its planner and
+renderer: segmentation.sim_dataset; its writer: segmentation.dataset_files; see --help)."""
 import importlib.util
 import pathlib
 import sys

@@ -1,5 +1,6 @@
-"""Commander and key-control node against a fake rospy: setpoint masks, every failure path (missing service,
-raising or hung call, FCU refusal), the OFFBOARD warm-up, setControlPosMode and the g -> AUTO.LOITER sequence.
+"""Commander (mavros), SimulatorServices (Gazebo's services) and the key-control node against a fake rospy: setpoint
+masks, every failure path (missing service, raising or hung call, FCU refusal), the OFFBOARD warm-up,
+setControlPosMode, the model services and the g -> AUTO.LOITER sequence.
 
 No assertion reads the wall clock: a hung service is one that waits on an event the test holds, and the OFFBOARD
 warm-up runs on a virtual clock, so the tests check what happens in which order, not how fast the machine is."""
@@ -8,13 +9,14 @@ import threading
 
 import pytest
 import rospy
-from gazebo_msgs.srv import SetModelStateResponse
+from gazebo_msgs.srv import GetModelStateResponse, SetModelStateResponse
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from mavros_msgs.msg import PositionTarget, State
 from mavros_msgs.srv import CommandBoolResponse, CommandLongResponse, SetModeResponse
 from std_msgs.msg import Float64, String
 
 from drone_ml_main.control import commander as cm
+from drone_ml_main.control import sim_services as ss
 from drone_ml_main.names import VehicleNames
 from drone_ml_main.nodes.publish_key_controls import KeyControlNode
 
@@ -80,6 +82,10 @@ def env(monkeypatch):
             if self.t.__name__ == "CommandLong": return CommandLongResponse(success=True)
             if self.t.__name__ == "SetModelState":
                 return SetModelStateResponse(success=b != "gz_refuse", status_message="nope")
+            if self.t.__name__ == "GetModelState":  # a known model stands at (4, -5, 0.25)
+                answer = GetModelStateResponse(success=req.model_name in ("iris", "target_1"))
+                answer.pose.position.x, answer.pose.position.y, answer.pose.position.z = 4.0, -5.0, 0.25
+                return answer
             return self.t._response_class()
     monkeypatch.setattr(cm.rospy, "wait_for_service", wait_for_service)
     monkeypatch.setattr(cm.rospy, "ServiceProxy", Proxy)
@@ -114,12 +120,34 @@ def test_modes(env):
     assert c.setForceDisarm()
     r = calls[-1][2]
     assert (calls[-1][1], r.command, r.param1, r.param2) == ("mavros/cmd/command", 400, 0.0, 21196.0)
-    assert c.setModelStateDrone()
+    # the mavros client calls mavros's services only: the simulator's are SimulatorServices'
+    assert all(x[1].startswith("mavros/") for x in calls)
+
+
+def test_sim_services(env):
+    _, calls, behaviour, logs = env
+    sim = ss.SimulatorServices(service_timeout=0.3)
+    assert sim.setModelStateDrone()
     ms = calls[-1][2].model_state
     assert calls[-1][1] == "/gazebo/set_model_state"
     assert (ms.model_name, ms.reference_frame, ms.pose.position.z, ms.pose.orientation.w) == ("iris", "map", 2.5, 1.0)
-    assert c.pausePhysics() and calls[-1][1] == "/gazebo/pause_physics"
-    assert c.unpausePhysics() and calls[-1][1] == "/gazebo/unpause_physics"
+    assert sim.setModelPosition("target_2", 1.5, -3.0)
+    ms = calls[-1][2].model_state
+    assert (ms.model_name, ms.reference_frame, ms.pose.position.x, ms.pose.position.y) == ("target_2", "map", 1.5, -3.0)
+    assert ms.pose.orientation.w == 1.0
+    assert sim.pausePhysics() and calls[-1][1] == "/gazebo/pause_physics"
+    assert sim.unpausePhysics() and calls[-1][1] == "/gazebo/unpause_physics"
+    assert sim.modelPosition() == (4.0, -5.0, 0.25) and calls[-1][1] == "/gazebo/get_model_state"
+    assert (calls[-1][2].model_name, calls[-1][2].relative_entity_name) == ("iris", "map")
+    assert sim.modelPosition("target_1") == (4.0, -5.0, 0.25)
+    assert sim.modelPosition("target_9") is None  # not in the world: no position, no exception
+    behaviour["/gazebo/set_model_state"] = "gz_refuse"
+    assert sim.setModelStateDrone() is False and "(nope)" in logs[-1][1]
+    assert sim.setModelPosition("target_0", 0.0, 0.0) is False and logs[-1][1].startswith("move target_0 refused")
+    behaviour["/gazebo/unpause_physics"] = "missing"
+    assert sim.unpausePhysics() is False and "not available" in logs[-1][1]
+    with pytest.raises(ValueError, match="service_timeout"):
+        ss.SimulatorServices(service_timeout=0.0)
 
 
 def test_failures(env):
@@ -134,8 +162,6 @@ def test_failures(env):
     assert c.setAutoRTLMode() is False and "still says ''" in logs[-1][1] and "refused by the FCU" in logs[-1][1]
     behaviour["mavros/cmd/arming"] = "refuse"
     assert c.setArm() is False and "success false" in logs[-1][1]
-    behaviour["/gazebo/set_model_state"] = "gz_refuse"
-    assert c.setModelStateDrone() is False and "(nope)" in logs[-1][1]
     behaviour["mavros/set_mode"] = "hang"
     calls.clear()
     assert c.setHoldMode() is False
@@ -241,17 +267,20 @@ def test_key_node(env):
 
 
 def test_a_vehicle_of_its_own_names(env):
-    """In a multi-vehicle world (PX4's uav1 namespace, model iris_1, tf_prefix uav1) the Commander's mavros names,
-    setpoint frames and Gazebo model are the node's ~mavros_ns, ~map_frame / ~base_frame and ~model_name;
-    Gazebo's services stay global."""
+    """In a multi-vehicle world (PX4's uav1 namespace, model iris_1, tf_prefix uav1) the Commander's mavros names
+    and setpoint frames and the SimulatorServices' model are the node's ~mavros_ns, ~map_frame / ~base_frame and
+    ~model_name; Gazebo's services stay global."""
     _, calls, _, _ = env
-    c = cm.Commander(VehicleNames(mavros_ns="fcu", model_name="iris_1", map_frame="uav1/map",
-                                  base_frame="uav1/base_link"), service_timeout=0.3)
+    names = VehicleNames(mavros_ns="fcu", model_name="iris_1", map_frame="uav1/map", base_frame="uav1/base_link")
+    c = cm.Commander(names, service_timeout=0.3)
     assert c.topic("state") == "fcu/state"
     c._on_state(State(connected=True, mode="AUTO.LOITER"))  # what fcu/state says (this fake answers the env's)
     assert c.setHoldMode() and calls[-1][1] == "fcu/set_mode"
-    assert c.setModelStateDrone() and calls[-1][1] == "/gazebo/set_model_state"
+    sim = ss.SimulatorServices(names, service_timeout=0.3)
+    assert sim.setModelStateDrone() and calls[-1][1] == "/gazebo/set_model_state"
     assert calls[-1][2].model_state.model_name == "iris_1"
+    sim.modelPosition()
+    assert calls[-1][1] == "/gazebo/get_model_state" and calls[-1][2].model_name == "iris_1"
     c.setVelocityCommand(1.0, 0.0, 0.0, 0.0)
     assert c._setpoint_pub.msgs[-1].header.frame_id == "uav1/base_link"
     c.setPositionTarget(cm.position_setpoint(1.0, 2.0, 3.0, frame_id=c.names.map_frame))

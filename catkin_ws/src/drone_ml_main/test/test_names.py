@@ -4,7 +4,7 @@ which stay global."""
 import pytest
 
 from drone_ml_main import protocol
-from drone_ml_main.control.commander import GAZEBO_GET_MODEL_STATE, GAZEBO_SET_MODEL_STATE, GAZEBO_UNPAUSE_PHYSICS
+from drone_ml_main.control.sim_services import GAZEBO_GET_MODEL_STATE, GAZEBO_SET_MODEL_STATE, GAZEBO_UNPAUSE_PHYSICS
 from drone_ml_main.names import VehicleNames, resolve
 
 

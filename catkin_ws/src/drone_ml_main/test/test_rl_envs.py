@@ -267,7 +267,7 @@ def test_ros_reset_sends_100_then_101_and_returns_the_scanned_state():
     obs, info = env.reset(seed=11)
     node = link.node  # type: ignore[attr-defined]
     assert node.actions == [ACTION_RESET, ACTION_SCAN]
-    assert link.bus.params["RL_scenario_seed"] == 11  # type: ignore[attr-defined]
+    assert link.bus.params["mission/RL_scenario_seed"] == 11  # type: ignore[attr-defined]
     np.testing.assert_allclose(obs[:10].reshape(5, 2), node.sim.targets, atol=1e-5)
     assert not rw.reached_from_observation(obs).any()
     assert info["scan_seq"] == info["reset_seq"] + 1
@@ -280,7 +280,7 @@ def test_ros_resets_without_a_seed_name_a_new_layout_each_as_the_fast_env_draws_
     env = RosTargetEnv(link=link)
     named = [env.reset(seed=5)[1]["scenario_seed"]] + [env.reset()[1]["scenario_seed"] for _ in range(3)]
     assert named[0] == 5 and len(set(named)) == 4, named
-    assert link.bus.params["RL_scenario_seed"] == named[-1]  # type: ignore[attr-defined]
+    assert link.bus.params["mission/RL_scenario_seed"] == named[-1]  # type: ignore[attr-defined]
     again = RosTargetEnv(link=rospy_fake_link())
     assert [again.reset(seed=5)[1]["scenario_seed"]] + [again.reset()[1]["scenario_seed"] for _ in range(3)] == named
 

@@ -1,7 +1,8 @@
 """The thesis package runs without the simulator: every runtime module imports with uav_sim_bridge and pybullet
 hidden, as on the thesis's own stack (Gazebo + PX4 SITL + mavros) or a real drone. Only the simulator-labelled
-data set generator and the segmentation evaluation that renders missing test scenes need the simulator; training
-and the data-set / weights manifests (segmentation.manifest) do not."""
+data set generator (its planner and renderer, segmentation.sim_dataset, and the run that drives them) and the
+segmentation evaluation that renders missing test scenes need the simulator; training, the data set's writer
+(segmentation.dataset_files) and the data-set / weights manifests (segmentation.manifest) do not."""
 from __future__ import annotations
 
 import json
@@ -13,7 +14,8 @@ from pathlib import Path
 import drone_ml_main
 
 
-NEEDS_SIMULATOR = {"drone_ml_main.segmentation.dataset", "drone_ml_main.segmentation.evaluate"}
+NEEDS_SIMULATOR = {"drone_ml_main.segmentation.dataset", "drone_ml_main.segmentation.sim_dataset",
+                   "drone_ml_main.segmentation.evaluate"}
 
 # Prelude of every probe: importing uav_sim_bridge or pybullet (or anything under them) raises, as without them.
 HIDE_SIMULATOR = r"""
@@ -63,25 +65,24 @@ def test_runtime_modules_import_without_uav_sim_bridge_or_pybullet() -> None:
     assert all("hidden" in why for why in failed.values()), failed
 
 
-# Trains one epoch of a small U-Net on a generated data set's layout (manifest.json included) in argv[1]: the weights
-# manifest is written after the weights, so a simulator import there would crash once training is done.
+# Writes a data set with the generator's own writer (segmentation.dataset_files) into argv[1] and trains one epoch of a
+# small U-Net on it (manifest.json included): the weights manifest is written after the weights, so a simulator import
+# there would crash once training is done.
 TRAIN_PROBE = HIDE_SIMULATOR + r"""
 import json
 from pathlib import Path
-import cv2, numpy as np, torch
-from drone_ml_main.segmentation import manifest, train
+import numpy as np, torch
+from drone_ml_main.segmentation import dataset_files, manifest, train
 
 torch.set_num_threads(1)
 root = Path(sys.argv[1])
 rng = np.random.default_rng(0)
 for split, count in (("train", 4), ("val", 2)):
-    for folder in ("images", "masks"):
-        (root / split / folder).mkdir(parents=True)
+    writer = dataset_files.SplitWriter(root / split)
     for n in range(count):
         mask = np.zeros((168, 112), np.uint8)
         mask[40:80, 30:70] = 255
-        cv2.imwrite(str(root / split / "images" / f"image{n}.png"), rng.integers(0, 256, (168, 112, 3), np.uint8))
-        cv2.imwrite(str(root / split / "masks" / f"mask{n}.png"), mask)
+        writer.add_frame(n, rng.integers(0, 256, (168, 112, 3), np.uint8), mask, {"kind": "cluster"})
 looks = [a for a in manifest.APPEARANCE_NAMES if a != manifest.LEFT_OUT_APPEARANCE]
 (root / manifest.MANIFEST_NAME).write_text(json.dumps({
     "format": manifest.MANIFEST_FORMAT, "seed": 7, "appearances": looks,
@@ -93,6 +94,7 @@ print(json.dumps({"weights_saved": weights.is_file(), "looks": looks,
                   "path": manifest.weights_manifest_path(weights).name,
                   "no_manifest": manifest.read_weights_manifest(root / "none.pt"),
                   "data": manifest.read_manifest(root),
+                  "records": writer.frames,
                   "loaded": sorted(m for m in sys.modules if m.split(".")[0] in ("uav_sim_bridge", "pybullet"))}))
 """
 
@@ -104,6 +106,9 @@ def test_training_writes_the_weights_manifest_without_the_simulator(tmp_path: Pa
     assert got["path"] == "w_manifest.json"
     assert got["no_manifest"] is None
     assert got["data"]["seed"] == 7 and got["data"]["appearances"] == got["looks"]
+    # the writer's records name the files the training loader read
+    assert got["records"] == [{"index": n, "image": f"images/image{n}.png", "mask": f"masks/mask{n}.png",
+                               "kind": "cluster"} for n in range(2)]
     written = got["written"]
     assert written is not None, "training wrote no weights manifest"
     assert written["weights"] == "w.pt" and written["dataset_seed"] == 7
@@ -114,12 +119,13 @@ def test_training_writes_the_weights_manifest_without_the_simulator(tmp_path: Pa
 
 def test_manifest_presets_are_the_simulators() -> None:
     # the manifest module names the presets without importing the simulator: the two lists must not drift apart
-    from drone_ml_main.segmentation import dataset, manifest
+    from drone_ml_main.segmentation import dataset, manifest, sim_dataset
     from uav_sim_bridge.world.appearance import APPEARANCES
 
     assert manifest.APPEARANCE_NAMES == tuple(APPEARANCES)
     assert manifest.LEFT_OUT_APPEARANCE in APPEARANCES
-    assert dataset.TRAINING_APPEARANCES == tuple(a for a in APPEARANCES if a != manifest.LEFT_OUT_APPEARANCE)
+    assert sim_dataset.TRAINING_APPEARANCES == tuple(a for a in APPEARANCES if a != manifest.LEFT_OUT_APPEARANCE)
+    assert dataset.TRAINING_APPEARANCES == sim_dataset.TRAINING_APPEARANCES
     # the old import path still works and is the same function
     assert dataset.read_weights_manifest is manifest.read_weights_manifest
     assert dataset.weights_manifest is manifest.weights_manifest and dataset.MANIFEST_NAME == manifest.MANIFEST_NAME

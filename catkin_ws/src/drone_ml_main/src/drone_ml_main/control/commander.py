@@ -1,22 +1,23 @@
-"""Commander: UAV state reading and flight-mode / setpoint methods (thesis 2.4, figures 2.17 and 2.18).
+"""Commander: the thesis's mavros client: UAV state reading and flight-mode / setpoint methods (thesis 2.4, figures
+2.17 and 2.18).
 
 Node ``commander`` (scripts/commander.py, :mod:`drone_ml_main.nodes.commander`) runs
 :meth:`Commander.updateStateAct` and logs the DroneState at 1 Hz. Other nodes build a :class:`Commander` after
-``rospy.init_node``.
+``rospy.init_node``. The simulator's services (move a model, its true position, pause / unpause the physics) are
+the other client's: :class:`drone_ml_main.control.sim_services.SimulatorServices`.
 
 Parameters (drone_ml_main.params: private ~name, then global name, then config/Iris_param.yaml):
     ~service_timeout (float, s, default 5.0): wait for a service / for its answer before giving up.
     ~publishkey_rate (float, Hz, default 20.0): rate of the setpoint stream on setpoint_raw/local.
-    ~start_point (float[3], m, default [0, 0, 2.5]): local ENU position used by setModelStateDrone.
-    ~start_yaw (float, deg, default 0): yaw used by setModelStateDrone.
     ~position_noise_sigma (float, m, default 0.0): sigma of the noise on the local x, y position (thesis 6.2.1).
     ~noise_seed (int, default 0): seed of that noise.
 Names (drone_ml_main.names, private, read when the node built the Commander): ~mavros_ns (default mavros,
-relative: /mavros/... in the root namespace, /uav1/mavros/... in uav1), ~model_name (default iris: the vehicle in
-Gazebo's services), ~map_frame and ~base_frame (default map, base_link: the setpoints' frame_id).
+relative: /mavros/... in the root namespace, /uav1/mavros/... in uav1), ~map_frame and ~base_frame (default map,
+base_link: the setpoints' frame_id).
 
 Subscribed topics (under ``~mavros_ns``), by updateStateAct():
     mavros/state (mavros_msgs/State): FCU connection, armed flag, mode -> ``self.state``.
+    mavros/extended_state (mavros_msgs/ExtendedState): landed state -> ``self.landed_state``.
     mavros/local_position/pose (geometry_msgs/PoseStamped, map ENU, m): position, attitude.
     mavros/local_position/velocity_local (geometry_msgs/TwistStamped, map ENU, m/s): linear velocity.
     mavros/global_position/global (sensor_msgs/NavSatFix, deg, m): GLOBAL_position.
@@ -29,14 +30,12 @@ Published topics:
     FRAME_LOCAL_NED carries local ENU positions (m) and ENU yaw (rad, CCW from east); FRAME_BODY_NED carries
     velocities in the yaw-rotated FLU command frame (m/s) and yaw rate (rad/s, CCW > 0).
 
-Services called (each waits at most service_timeout for the service and for the answer, returns True/False
-and logs why on failure):
+Services called (under ``~mavros_ns``; each waits at most service_timeout for the service and for the answer,
+returns True/False and logs why on failure):
     mavros/cmd/arming (mavros_msgs/CommandBool): setArm, setDisarm.
     mavros/cmd/command (mavros_msgs/CommandLong): setForceDisarm (MAV_CMD_COMPONENT_ARM_DISARM, 21196).
     mavros/set_mode (mavros_msgs/SetMode): setHoldMode (AUTO.LOITER), setOffboardMode (OFFBOARD),
         setAutoLandMode (AUTO.LAND), setAutoRTLMode (AUTO.RTL).
-    /gazebo/set_model_state (gazebo_msgs/SetModelState): setModelStateDrone (model ~model_name, frame "map").
-    /gazebo/pause_physics, /gazebo/unpause_physics (std_srvs/Empty): pausePhysics, unpausePhysics.
 """
 from __future__ import annotations
 
@@ -44,27 +43,22 @@ import copy
 import math
 import threading
 import time
-from typing import Any, Callable, List, Optional, Sequence, Tuple, TypeVar
+from typing import Any, List, Optional, Tuple
 
 import rospy
-from gazebo_msgs.msg import ModelState
-from gazebo_msgs.srv import GetModelState, GetModelStateRequest, SetModelState, SetModelStateRequest
-from geometry_msgs.msg import Pose, PoseStamped, Twist, TwistStamped
+from geometry_msgs.msg import PoseStamped, TwistStamped
 from mavros_msgs.msg import ExtendedState, PositionTarget, State
 from mavros_msgs.srv import CommandBool, CommandBoolRequest, CommandLong, CommandLongRequest, SetMode, SetModeRequest
 from sensor_msgs.msg import Imu, NavSatFix
 from std_msgs.msg import Float64, Header
-from std_srvs.srv import Empty, EmptyRequest
 
 from drone_ml_main import params, protocol
 from drone_ml_main.control.drone_state import PositionNoise, compose_drone_state
+from drone_ml_main.control.service_call import call_service
 from drone_ml_main.control.stamped_buffer import StampedBuffer
 from drone_ml_main.msg import DroneState
 from drone_ml_main.names import VehicleNames
-from uav_common import frames
 
-
-T = TypeVar("T")
 
 MODE_OFFBOARD = "OFFBOARD"
 MODE_LOITER = "AUTO.LOITER"
@@ -73,12 +67,6 @@ MODE_RTL = "AUTO.RTL"
 
 MAV_CMD_COMPONENT_ARM_DISARM = 400
 FORCE_DISARM_MAGIC = 21196.0  # param2 that makes PX4 disarm even in flight
-
-MODEL_REFERENCE_FRAME = "map"  # the reference frame of model poses in Gazebo's services (the world), not ~map_frame
-GAZEBO_SET_MODEL_STATE = "/gazebo/set_model_state"
-GAZEBO_GET_MODEL_STATE = "/gazebo/get_model_state"
-GAZEBO_PAUSE_PHYSICS = "/gazebo/pause_physics"
-GAZEBO_UNPAUSE_PHYSICS = "/gazebo/unpause_physics"
 
 # type_mask values of mavros_msgs/PositionTarget for the three kinds of setpoint used.
 _IGNORE_ACCEL = PositionTarget.IGNORE_AFX | PositionTarget.IGNORE_AFY | PositionTarget.IGNORE_AFZ
@@ -122,21 +110,6 @@ def position_setpoint(x: float, y: float, z: float, yaw: Optional[float] = None,
     return target
 
 
-def start_model_state(start_point: Sequence[float], start_yaw_rad: float,
-                      model_name: str = protocol.MODEL_NAME) -> ModelState:
-    """Gazebo ModelState putting the UAV at rest at start_point (m, map ENU) with heading start_yaw_rad."""
-    state = ModelState()
-    state.model_name = model_name
-    state.reference_frame = MODEL_REFERENCE_FRAME
-    state.pose = Pose()
-    state.pose.position.x, state.pose.position.y, state.pose.position.z = (float(v) for v in start_point)
-    qx, qy, qz, qw = frames.quat_from_euler(0.0, 0.0, start_yaw_rad)
-    state.pose.orientation.x, state.pose.orientation.y = qx, qy
-    state.pose.orientation.z, state.pose.orientation.w = qz, qw
-    state.twist = Twist()
-    return state
-
-
 def format_drone_state(state: DroneState, fcu: State) -> str:
     """One log line: FCU mode/armed, local position (m), attitude (deg), velocity (m/s), rel_alt, GPS."""
     p, e, v, g = state.position, state.attitude_eul, state.linear_vel, state.GLOBAL_position
@@ -147,47 +120,8 @@ def format_drone_state(state: DroneState, fcu: State) -> str:
             f"gps=({g.latitude:.7f}, {g.longitude:.7f}, {g.altitude:.2f})")
 
 
-def call_with_timeout(fn: Callable[[], T], timeout: float) -> T:
-    """fn() on a daemon thread; TimeoutError when it does not return within timeout s (rospy service calls
-    have no timeout of their own and would block forever on a server that never answers)."""
-    outcome: dict = {}
-    done = threading.Event()
-
-    def run() -> None:
-        try:
-            outcome["value"] = fn()
-        except BaseException as exc:  # re-raised in the caller's thread below
-            outcome["error"] = exc
-        finally:
-            done.set()
-
-    threading.Thread(target=run, name="commander-service-call", daemon=True).start()
-    if not done.wait(timeout):
-        raise TimeoutError(f"no answer within {timeout:.1f} s")
-    if "error" in outcome:
-        raise outcome["error"]
-    return outcome["value"]
-
-
-def model_position(name: str, timeout: float) -> Optional[Tuple[float, float, float]]:
-    """The true map position (m) of model ``name`` from Gazebo's / the simulator's get_model_state, or None when
-    the model or the service is not there or does not answer within ``timeout`` s (for figures and summaries
-    only: a real drone has no such service)."""
-    request = GetModelStateRequest(model_name=name, relative_entity_name=MODEL_REFERENCE_FRAME)
-    try:
-        answer = call_with_timeout(lambda: rospy.ServiceProxy(GAZEBO_GET_MODEL_STATE, GetModelState)(request),
-                                   timeout)
-    except (TimeoutError, rospy.ServiceException, rospy.ROSException) as exc:
-        rospy.logwarn_throttle(30.0, f"model position of {name}: {exc}")
-        return None
-    if not answer.success:
-        return None
-    p = answer.pose.position
-    return (p.x, p.y, p.z)
-
-
 class Commander:
-    """mavros / Gazebo client of the thesis: state reading, flight modes, setpoints (see the module doc)."""
+    """mavros client of the thesis: state reading, flight modes, setpoints (see the module doc)."""
 
     def __init__(self, names: Optional[VehicleNames] = None, service_timeout: Optional[float] = None,
                  history: bool = False) -> None:
@@ -200,8 +134,6 @@ class Commander:
         if not self._timeout > 0.0:
             raise ValueError(f"service_timeout must be > 0 s, got {self._timeout}")
         self._rate = params.get_float("publishkey_rate")
-        self._start_point = params.get_vec3("start_point")
-        self._start_yaw = params.get_rad("start_yaw")
         self._noise = PositionNoise(params.get_float("position_noise_sigma"), params.get_int("noise_seed"))
 
         self.state = State()
@@ -342,29 +274,8 @@ class Commander:
 
     def _call(self, what: str, service: str, srv_type: type, request: Any,
               ok_field: Optional[str] = None) -> bool:
-        """Wait for ``service``, call it, check ``ok_field`` of the answer; log the reason of any failure."""
-        try:
-            rospy.wait_for_service(service, timeout=self._timeout)
-        except rospy.ROSInterruptException:
-            rospy.logwarn("%s: shutting down before service %s came up", what, service)
-            return False
-        except rospy.ROSException:
-            rospy.logerr("%s failed: service %s not available after %.1f s", what, service, self._timeout)
-            return False
-        try:
-            response = call_with_timeout(lambda: rospy.ServiceProxy(service, srv_type)(request), self._timeout)
-        except TimeoutError as exc:
-            rospy.logerr("%s failed: service %s gave %s", what, service, exc)
-            return False
-        except (rospy.ServiceException, rospy.ROSException, OSError, ValueError, TypeError) as exc:
-            rospy.logerr("%s failed: call to %s raised %s: %s", what, service, type(exc).__name__, exc)
-            return False
-        if ok_field is not None and not getattr(response, ok_field, False):
-            detail = getattr(response, "status_message", "")
-            rospy.logerr("%s refused by %s: %s false%s", what, service, ok_field, f" ({detail})" if detail else "")
-            return False
-        rospy.loginfo("%s: ok", what)
-        return True
+        """:func:`drone_ml_main.control.service_call.call_service` within this Commander's service_timeout."""
+        return call_service(what, service, srv_type, request, self._timeout, ok_field)
 
     def _set_mode(self, mode: str) -> bool:
         """Ask for a mode and confirm it on mavros/state: mavros answers mode_sent as soon as the request is out,
@@ -502,33 +413,3 @@ class Commander:
             return
         with self._lock:
             self._stream_count += 1
-
-    # --- Gazebo ----------------------------------------------------------------------------------------------
-
-    def setModelStateDrone(self) -> bool:
-        """Put the vehicle's model (~model_name) at rest at start_point with start_yaw (map frame). Sensors need a
-        moment to settle before the next take-off."""
-        request = SetModelStateRequest(model_state=start_model_state(self._start_point, self._start_yaw,
-                                                                     self.names.model_name))
-        return self._call("reset model state", GAZEBO_SET_MODEL_STATE, SetModelState, request, "success")
-
-    def setModelPosition(self, name: str, x: float, y: float) -> bool:
-        """Move model ``name`` (a target cube) to map (x, y) (m), upright; the simulator rests it on the ground."""
-        state = ModelState(model_name=name, reference_frame=MODEL_REFERENCE_FRAME)
-        state.pose.position.x, state.pose.position.y = float(x), float(y)
-        state.pose.orientation.w = 1.0
-        return self._call(f"move {name}", GAZEBO_SET_MODEL_STATE, SetModelState,
-                          SetModelStateRequest(model_state=state), "success")
-
-    def modelPosition(self, name: Optional[str] = None) -> Optional[Tuple[float, float, float]]:
-        """The true map position (m) of model ``name`` (default: the vehicle's, ~model_name; see
-        :func:`model_position`), within service_timeout."""
-        return model_position(self.names.model_name if name is None else name, self._timeout)
-
-    def pausePhysics(self) -> bool:
-        """Stop the simulation clock and the integration of the dynamics."""
-        return self._call("pause physics", GAZEBO_PAUSE_PHYSICS, Empty, EmptyRequest())
-
-    def unpausePhysics(self) -> bool:
-        """Resume the simulation after pausePhysics."""
-        return self._call("unpause physics", GAZEBO_UNPAUSE_PHYSICS, Empty, EmptyRequest())

@@ -2,8 +2,9 @@
 
 The simulator's lockstep waits for that answer before it steps on, so every frame the node holds is answered: the
 episode's setpoint when the frame's handling works, a position hold where the vehicle is (logged, counted as
-fallbacks.callback_error) when it raises. :class:`FrameResponder` is the node's part that does it; the node gives it
-its gate, lock, commander and episode.
+fallbacks.callback_error) when it raises. :class:`FrameResponder` does it: the node builds one with its gate, lock,
+commander and episode and hands it every frame. Uses no topic of its own: it publishes through the Commander's
+mavros/setpoint_raw/local and reads the pose history the Commander keeps.
 """
 from __future__ import annotations
 
@@ -49,17 +50,26 @@ class VehicleSample(NamedTuple):
 
 
 class FrameResponder:
-    """Answers each camera frame of the control node (mixed into the node class, which sets these attributes)."""
+    """Answers each camera frame of the control node with one setpoint stamped with the frame's time."""
 
-    gate: ActionGate  # holds a frame until the policy answered the last status
-    lock: Union[threading.Lock, threading.RLock]  # the node's: one frame at a time
-    commander: Commander  # the pose history of the frames' stamps, and the setpoint publisher
-    episode: Episode  # the setpoint of a frame that worked
-    pose_wait: float  # wall s to wait for the pose of a frame's own stamp
-    callback_errors: int  # frames whose handling raised: answered with a hold setpoint (counted, logged)
+    def __init__(self, gate: ActionGate, lock: Union[threading.Lock, threading.RLock], commander: Commander,
+                 episode: Episode, pose_wait: float) -> None:
+        """:param gate: holds a frame until the policy answered the last status
+        :param lock: the node's: one frame at a time
+        :param commander: the pose history of the frames' stamps (built with ``history=True``), and the setpoint
+            publisher
+        :param episode: gives the setpoint of a frame that worked
+        :param pose_wait: wall s to wait for the pose of a frame's own stamp
+        """
+        self.gate = gate
+        self.lock = lock
+        self.commander = commander
+        self.episode = episode
+        self.pose_wait = float(pose_wait)
+        self.callback_errors = 0  # frames whose handling raised: answered with a hold setpoint (counted, logged)
 
-    def _answer_frame(self, stamp: rospy.Time, handle: Callable[[float, VehicleSample], Any],
-                      after: Optional[Callable[[Any], None]] = None) -> Any:
+    def answer_frame(self, stamp: rospy.Time, handle: Callable[[float, VehicleSample], Any],
+                     after: Optional[Callable[[Any], None]] = None) -> Any:
         """Hold the frame until the policy answered (lockstep), then, under the node's lock, ``handle(t, vehicle
         state)``, the episode's setpoint answering the frame, and ``after(what handle returned)``; returns that,
         or None (no answer) before the first pose.
@@ -71,7 +81,7 @@ class FrameResponder:
         t = stamp.to_sec()
         self.gate.wait(t)
         with self.lock:
-            state = self._vehicle_at(t)
+            state = self.vehicle_at(t)
             if state is None:
                 return None
             try:
@@ -89,7 +99,7 @@ class FrameResponder:
                 after(out)
             return out
 
-    def _vehicle_at(self, t: float) -> Optional[VehicleSample]:
+    def vehicle_at(self, t: float) -> Optional[VehicleSample]:
         """The vehicle of the pose stamped at or just before ``t``, waiting up to ~pose_wait for the frame's own
         stamp; None before the first pose."""
         pose, vel = self.commander.state_at(t, self.pose_wait)

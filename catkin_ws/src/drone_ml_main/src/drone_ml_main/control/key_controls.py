@@ -29,7 +29,8 @@ class KeyCommandError(ValueError):
 
 
 class CommanderAction(enum.Enum):
-    """Commander method a key implies (table 2.2); the value is the method name."""
+    """Client method a key implies (table 2.2); the value is the method name: a Commander's, but RESET_POSE's, which
+    is SimulatorServices' (drone_ml_main.control.sim_services)."""
 
     ARM = "setArm"
     AUTO_RTL = "setAutoRTLMode"

@@ -6,7 +6,8 @@ frame's stamp -> buffer_matrix -> targ_LOC, then one step of the episode (:mod:`
 phases, actions, guidance, done reasons) and one setpoint stamped with the frame's time. Each downward cloud (3 Hz)
 updates h_avg and the z PID and answers with a setpoint too. Answering every frame with its own stamp is what the
 simulator's lockstep waits for, so a mission is reproducible on an idle or a loaded machine. The vehicle is read and
-commanded through the thesis's Commander (its DroneState pose, with the thesis 6.2.1 noise of PositionNoise).
+commanded through the thesis's Commander (its DroneState pose, with the thesis 6.2.1 noise of PositionNoise), the
+simulator's services (cubes, true position, unpause) through SimulatorServices.
 This module is the ROS wiring; the logic is in drone_ml_main.control: action_gate (each frame held until the
 policy answered the last status), frame_responder (each frame's setpoint, or a hold when its handling fails),
 episode_world (the cubes, the truth and the legs log over ROS), camera_mount (the frontal mount from tf or table 2.1).
@@ -32,10 +33,10 @@ Services called: mavros set_mode and cmd/arming (OFFBOARD + arm after a reset), 
     cubes), /gazebo/get_model_state (the true position of model ~model_name for the summary),
     /gazebo/unpause_physics (~unpause): Gazebo's are global.
 
-ROS params: every thesis table value from config/Iris_param.yaml (global names, loaded by the launch file), and
+ROS params: every thesis table value from config/Iris_param.yaml (mission/<name>, loaded by the launch file), and
 private: ~mavros_ns (mavros), ~model_name (iris), ~map_frame (map), ~base_frame (base_link) (drone_ml_main.names),
-~scenario (vineyard_row), ~seed (0: the layout of episode n is seed + n - 1 unless the global
-RL_scenario_seed names it, as an RL environment does), ~preinit_targets (false; true = targ_LOC pre-initialised
+~scenario (vineyard_row), ~seed (0: the layout of episode n is seed + n - 1 unless
+mission/RL_scenario_seed names it, as an RL environment does), ~preinit_targets (false; true = targ_LOC pre-initialised
 with the cube positions after a reset, thesis 6.3.1), ~model (U-Net weights: a file or a shipped name, small (default) |
 thesis64: segmentation.unet.SHIPPED_MODELS), ~threads (1, torch threads), ~camera_mount (tf: the frontal camera's pose
 in ~base_frame from /tf_static, frame ~camera_frame, depth_camera_frontal_optical_frame, waiting up to ~tf_timeout 10 s;
@@ -74,11 +75,12 @@ from drone_ml_main import params, protocol, thesis_mode
 from drone_ml_main.control.action_gate import ActionGate
 from drone_ml_main.control.altitude_control import AltitudePID, h_avg_from_cloud
 from drone_ml_main.control.camera_mount import FRONTAL_OPTICAL_FRAME, camera_mount
-from drone_ml_main.control.commander import GAZEBO_SET_MODEL_STATE, MODE_OFFBOARD, Commander
+from drone_ml_main.control.commander import MODE_OFFBOARD, Commander
 from drone_ml_main.control.episode import Episode, EpisodeConfig, FrameInput, SetpointCommand, SetpointKind
 from drone_ml_main.control.episode_world import RosEpisodeWorld
 from drone_ml_main.control.frame_responder import SETPOINT_WIRE, FrameResponder, VehicleSample, position_target
 from drone_ml_main.control.guidance import GuidanceParams, TargetGuidance
+from drone_ml_main.control.sim_services import GAZEBO_SET_MODEL_STATE, SimulatorServices
 from drone_ml_main.memory.allocation import TargetAllocator
 from drone_ml_main.memory.target_memory import TargetMemory
 from drone_ml_main.msg import ControlDebug, EpisodeStatus
@@ -107,14 +109,13 @@ class FrontalSeen(NamedTuple):
     mode: Optional[str]
 
 
-class ActuateRLChoice(FrameResponder):
+class ActuateRLChoice:
     """The control node (see the module docstring): perception and ROS wiring around an :class:`Episode`; each
-    frame is answered by :class:`FrameResponder`."""
+    frame is answered by its :class:`FrameResponder` (``self.responder``)."""
 
     def __init__(self) -> None:
         gp = rospy.get_param
-        self.pose_wait = float(gp("~pose_wait", 1.0))
-        self.callback_errors = 0  # frames whose handling raised: answered with a hold setpoint (counted, logged)
+        pose_wait = float(gp("~pose_wait", 1.0))
         self.gate = ActionGate(float(gp("~action_wait", 30.0)))
         self.thesis_mode, sw = self._switches()
         # beyond the thesis: locate the cube centre behind the seen face (projection.cube_centres_xy)
@@ -129,9 +130,10 @@ class ActuateRLChoice(FrameResponder):
         predict_mask(self.model, np.zeros((INPUT_HEIGHT, INPUT_WIDTH, 3), dtype=np.uint8))
         self.commander = Commander(self.names, history=True)
         self.commander.updateStateAct()
+        self.sim = SimulatorServices(self.names)
         # beyond the thesis: merged noise-split rows, gap-tolerant rows (memory/allocation.py)
         allocator = TargetAllocator.from_params(merge_duplicates=sw["merge_duplicates"], max_gaps=sw["row_max_gaps"])
-        world = RosEpisodeWorld(self.commander, str(gp("~scenario", "vineyard_row")), int(gp("~seed", 0)),
+        world = RosEpisodeWorld(self.sim, str(gp("~scenario", "vineyard_row")), int(gp("~seed", 0)),
                                 str(gp("~legs_log", "")))
         config = EpisodeConfig.from_params(math.radians(float(gp("~scan_amplitude_deg", 60.0))),
                                            sw["lost_after_frames"], clock_from_reset=sw["episode_clock"] == "reset",
@@ -145,6 +147,7 @@ class ActuateRLChoice(FrameResponder):
         self.z_pid = AltitudePID.from_params()
         self.h_avg: Optional[float] = None
         self.lock = threading.RLock()
+        self.responder = FrameResponder(self.gate, self.lock, self.commander, self.episode, pose_wait)
         self._advertise()
         self._subscribe()
         if bool(gp("~unpause", False)):
@@ -212,7 +215,7 @@ class ActuateRLChoice(FrameResponder):
                                yaw=start.start_yaw)
         self.commander.publishSetpoint(position_target(rospy.Time(0), hold))
         time.sleep(0.3)  # wall clock (sim time is paused): the setpoint is at the simulator before physics runs
-        if self.commander.unpausePhysics():
+        if self.sim.unpausePhysics():
             rospy.loginfo("actuate_RL_choice: physics unpaused")
 
     # --- inputs ---------------------------------------------------------------------------------------------------
@@ -228,8 +231,9 @@ class ActuateRLChoice(FrameResponder):
 
     def bgr_points_frontal_callback(self, img: Image, cloud_msg: PointCloud2) -> None:
         """Figure 4.1: mask -> pixel_coord -> targ_LOC -> episode step -> one setpoint stamped with this frame."""
-        seen = self._answer_frame(img.header.stamp, lambda t, state: self._frontal(t, state, img, cloud_msg),
-                                  after=lambda seen: self._publish_debug(img.header.stamp, seen))
+        seen = self.responder.answer_frame(img.header.stamp,
+                                           lambda t, state: self._frontal(t, state, img, cloud_msg),
+                                           after=lambda seen: self._publish_debug(img.header.stamp, seen))
         if seen is None:
             rospy.logwarn_throttle(5.0, "actuate_RL_choice: frame skipped (no pose yet, or its handling failed)")
             return
@@ -241,7 +245,7 @@ class ActuateRLChoice(FrameResponder):
 
     def depth_points_downward_callback(self, cloud_msg: PointCloud2) -> None:
         """Thesis 5.1.2 z control: h_avg from the downward cloud, PID to h_avg_des; answers with a setpoint."""
-        self._answer_frame(cloud_msg.header.stamp, lambda t, state: self._downward(state, cloud_msg))
+        self.responder.answer_frame(cloud_msg.header.stamp, lambda t, state: self._downward(state, cloud_msg))
 
     def _frontal(self, t: float, state: VehicleSample, img: Image, cloud_msg: PointCloud2) -> FrontalSeen:
         """Perception and the episode step of one frontal frame (statuses published, OFFBOARD asked for)."""
@@ -279,6 +283,11 @@ class ActuateRLChoice(FrameResponder):
                           seen_xy=seen_xy, pid_state=pid_state_from_points(cam_points))
 
     # --- outputs ---------------------------------------------------------------------------------------------------
+
+    @property
+    def callback_errors(self) -> int:
+        """Frames whose handling raised, answered with a hold setpoint (the responder's count)."""
+        return self.responder.callback_errors
 
     def fallbacks(self) -> Dict[str, int]:
         """Every bounded wait of this node that ran out so far: a frame read an older pose (pose_wait) or went on

@@ -35,7 +35,7 @@ from std_msgs.msg import Float32MultiArray, Int32
 
 from drone_ml_main import params, process_cpu, protocol, thesis_mode
 from drone_ml_main.atomic_io import atomic_write_json
-from drone_ml_main.control.commander import GAZEBO_GET_MODEL_STATE, model_position
+from drone_ml_main.control.sim_services import GAZEBO_GET_MODEL_STATE, model_position
 from drone_ml_main.msg import ControlDebug, EpisodeStatus
 from drone_ml_main.protocol_messages import debug_record, status_record
 from drone_ml_main.results.summary import EpisodeRecord, episode_summary, lockstep_share, write_summary

@@ -1,16 +1,17 @@
 """Node ``publish_key_controls`` (scripts/publish_key_controls.py): keyboard piloting of thesis 2.5.
 
 Turns the key commands of table 2.2 (from start_key_control_panel.py or ``rostopic pub``) into Commander
-calls and setpoints. Directional keys switch to OFFBOARD when the FCU is not in it; "g x y z" flies to the
-local point (OFFBOARD, arming when disarmed) and switches to AUTO.LOITER once point_reached. A malformed
-command is logged with its reason and ignored.
+calls and setpoints ('k', the start pose, into a SimulatorServices call). Directional keys switch to OFFBOARD when
+the FCU is not in it; "g x y z" flies to the local point (OFFBOARD, arming when disarmed) and switches to
+AUTO.LOITER once point_reached. A malformed command is logged with its reason and ignored.
 
 Parameters (drone_ml_main.params: ~name, then name, then config/Iris_param.yaml):
     ~linvel_const (float, m/s, 0.7), ~angvel_const (float, deg/s, 30): normal speeds.
     ~linvel_const_s (float, m/s, 3.0), ~angvel_const_s (float, deg/s, 90): fast speeds.
     ~pos_toll (float, m, 0.07), ~vel_toll (float, m/s, 0.04): point-follow completion.
     ~publishkey_rate (float, Hz, 20): setpoint stream rate and point-follow check rate.
-    plus the Commander parameters (service_timeout, start_point, start_yaw, position_noise_sigma, noise_seed).
+    plus the Commander parameters (service_timeout, position_noise_sigma, noise_seed) and the SimulatorServices
+    ones (start_point, start_yaw).
 
 Subscribed topics:
     key_control (std_msgs/String): a key name or "g x y z" (m, local ENU).
@@ -21,7 +22,8 @@ Published topics:
     frame, m/s, rad/s) or the point-follow position (FRAME_LOCAL_NED, ENU m), at publishkey_rate from the first
     command on.
 
-Services called (through Commander): mavros/cmd/arming, mavros/set_mode, /gazebo/set_model_state.
+Services called: mavros/cmd/arming, mavros/set_mode (through Commander), /gazebo/set_model_state (through
+SimulatorServices).
 """
 from __future__ import annotations
 
@@ -35,15 +37,20 @@ from drone_ml_main import params, protocol
 from drone_ml_main.control.commander import MODE_OFFBOARD, Commander
 from drone_ml_main.control.key_controls import (CommanderAction, KeyCommandError, KeyControlState, KeyResult,
                                                 parse_key_command, point_reached)
+from drone_ml_main.control.sim_services import SimulatorServices
 
 
 class KeyControlNode:
-    """Wiring of KeyControlState to a Commander; every handler is safe against bad input."""
+    """Wiring of KeyControlState to a Commander and a SimulatorServices; every handler is safe against bad input."""
 
     def __init__(self, commander: Commander, keys: Optional[KeyControlState] = None,
                  pos_toll: Optional[float] = None, vel_toll: Optional[float] = None,
-                 rate: Optional[float] = None) -> None:
+                 rate: Optional[float] = None, sim: Optional[SimulatorServices] = None) -> None:
+        """:param commander: the mavros client (modes, arming, setpoints, the pose of the point follow).
+        :param sim: the simulator's services for 'k' (default: one for the commander's vehicle and service timeout).
+        The other parameters default to their ROS parameters (see the module doc)."""
         self._commander = commander
+        self._sim = sim if sim is not None else SimulatorServices(commander.names, commander.service_timeout)
         self._keys = keys if keys is not None else KeyControlState.from_params()
         self._pos_toll = pos_toll if pos_toll is not None else params.get_float("pos_toll")
         self._vel_toll = vel_toll if vel_toll is not None else params.get_float("vel_toll")
@@ -56,7 +63,7 @@ class KeyControlNode:
             CommanderAction.ARM: commander.setArm,
             CommanderAction.AUTO_RTL: commander.setAutoRTLMode,
             CommanderAction.HOLD: commander.setHoldMode,
-            CommanderAction.RESET_POSE: commander.setModelStateDrone,
+            CommanderAction.RESET_POSE: self._sim.setModelStateDrone,
         }
 
     @property

@@ -29,7 +29,7 @@ from mavros_msgs.srv import CommandBool, SetMode, WaypointPush
 from nav_msgs.msg import Odometry
 
 from drone_ml_main import protocol
-from drone_ml_main.control.commander import GAZEBO_SET_MODEL_STATE, MODEL_REFERENCE_FRAME, model_position
+from drone_ml_main.control.sim_services import GAZEBO_SET_MODEL_STATE, MODEL_REFERENCE_FRAME, model_position
 from drone_ml_main.names import VehicleNames
 from drone_ml_main.results.summary import write_summary
 from uav_common.scenarios import scenario_positions

@@ -23,7 +23,7 @@ agrees with the status (as many reached rows as ``targets_reached``).
 The node is reached through a :class:`ControlNodeLink` (thread-safe mailbox). :func:`connect_rospy` wires one to
 rospy publishers and subscribers; tests inject fake publisher / subscriber factories or drive the link directly,
 so no ROS master is needed. The layout belongs to the control node; every reset names it through the link's
-scenario-seed setter (:func:`connect_rospy`: the ROS parameter ``RL_scenario_seed``) before action 100: the seed
+scenario-seed setter (:func:`connect_rospy`: the ROS parameter ``mission/RL_scenario_seed``) before action 100: the seed
 given to ``reset(seed=...)`` (how rl.evaluate gives every policy the same episodes), else one drawn from the
 environment's ``np_random`` (training: a new layout every episode, as the fast environment draws one). The reset's
 info carries it as ``scenario_seed``.
@@ -219,7 +219,7 @@ def connect_rospy(action_topic: str = protocol.ACTION_TOPIC, state_topic: str = 
                   node_name: str = "start_RL_learning", connect_timeout_s: float = 30.0,
                   publisher_factory: Optional[Callable[..., Any]] = None,
                   subscriber_factory: Optional[Callable[..., Any]] = None,
-                  scenario_seed_param: Optional[str] = protocol.SCENARIO_SEED_PARAM,
+                  scenario_seed_param: Optional[str] = _params.mission_name(protocol.SCENARIO_SEED_PARAM),
                   param_setter: Optional[Callable[[str, Any], None]] = None) -> ControlNodeLink:
     """A :class:`ControlNodeLink` on rospy topics (std_msgs Int32 / Float32MultiArray, drone_ml_main/EpisodeStatus).
 
