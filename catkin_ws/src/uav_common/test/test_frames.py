@@ -111,3 +111,35 @@ def test_transform_points_is_transform_point_bit_for_bit() -> None:
         pts = (rng.normal(size=(int(rng.integers(0, 40)), 3)) * 5.0).astype(np.float32 if trial % 2 else np.float64)
         expected = np.array([frames.transform_point(t, q, (float(p[0]), float(p[1]), float(p[2]))) for p in pts])
         assert np.array_equal(frames.transform_points(t, q, pts), expected.reshape(-1, 3))
+
+
+def test_local_origin_is_on_the_ground_below_the_spawn_point_relative_to_the_world_origins() -> None:
+    assert frames.local_origin(3.0, -2.0, 0.25, 0.75) == (3.0, -2.0, -0.5)
+    assert frames.local_origin(0, 0, 0.4, 0.4) == (0.0, 0.0, 0.0)  # the default spawn: map is the world
+
+
+def test_world_and_local_frame_conversions_are_inverse_translations() -> None:
+    origin = (3.0, -2.0, -0.0565)
+    local = (1.5, 2.5, 4.0)
+    world = frames.world_from_local(local, origin)
+    assert close(world, (4.5, 0.5, 3.9435))
+    assert close(frames.local_from_world(world, origin), local)
+    assert frames.world_from_local(local, (0.0, 0.0, 0.0)) == local
+
+
+def test_relative_pose_inverts_transform_point() -> None:
+    rng = random.Random(11)
+    for _ in range(100):
+        frame_q = frames.quat_from_euler(rng.uniform(-3, 3), rng.uniform(-1.5, 1.5), rng.uniform(-3, 3))
+        q = frames.quat_from_euler(rng.uniform(-3, 3), rng.uniform(-1.5, 1.5), rng.uniform(-3, 3))
+        frame_p = tuple(rng.uniform(-50, 50) for _ in range(3))
+        p = tuple(rng.uniform(-50, 50) for _ in range(3))
+        rel_p, rel_q = frames.relative_pose(frame_p, frame_q, p, q)
+        assert close(frames.transform_point(frame_p, frame_q, rel_p), p, 1e-9)
+        assert close(frames.quat_multiply(frame_q, rel_q), q, 1e-12)
+
+
+def test_relative_velocity_is_in_the_moving_frames_axes() -> None:
+    yaw_90 = frames.quat_from_euler(0.0, 0.0, math.pi / 2.0)  # the frame's x points north
+    v = frames.relative_velocity(yaw_90, (1.0, 0.0, 0.0), (1.0, 2.0, 0.5))  # 2 m/s north faster than the frame
+    assert close(v, (2.0, 0.0, 0.5))

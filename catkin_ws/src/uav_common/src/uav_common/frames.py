@@ -1,7 +1,11 @@
 """Frame conventions and conversions, in one place for the whole workspace.
 
 Conventions (REP-103 / REP-105):
-- ``map``: local world frame, ENU (x east, y north, z up), origin at the UAV spawn point on the ground.
+- ``world``: Gazebo's (and the simulator's physics) world frame, ENU; ground truth and model states are in it.
+- ``map``: the FCU's local frame, mavros's local_position (``uav<i>/map`` with several vehicles): ENU, axes
+  parallel to ``world``'s, origin (the EKF origin) on the ground below the UAV spawn point, its height that of the
+  ground there relative to the ground at the world origin (:func:`local_origin`); world -> map is a translation by
+  that origin (:func:`world_from_local`). With the default spawn at the world origin the two coincide.
 - ``base_link``: body frame, FLU (x forward, y left, z up), origin at the centre of gravity.
 - camera optical frames: x right, y down, z along the view direction.
 - PX4 / MAVLink side: local NED (x north, y east, z down) and body FRD (x forward, y right, z down).
@@ -263,3 +267,43 @@ def local_from_global(frame: int, lat_deg: float, lon_deg: float, alt_m: float,
     if frame in GLOBAL_TERRAIN_FRAMES and terrain_z is not None:
         return (e, n, terrain_z(e, n) + alt_m)
     raise ValueError(f"frame {frame} is not a global frame this simulator resolves")
+
+
+def local_origin(spawn_x: float, spawn_y: float, ground_at_spawn: float, ground_at_world_origin: float) -> Vec3:
+    """The FCU's local origin (``map``'s origin, the EKF origin) in the world for a spawn at world (x, y) (m): on the
+    ground below the spawn point, its height that of the ground there relative to the ground at the world origin.
+
+    :param spawn_x: world x of the spawn point, m
+    :param spawn_y: world y of the spawn point, m
+    :param ground_at_spawn: terrain height (world z) below the spawn point, m
+    :param ground_at_world_origin: terrain height (world z) at world (0, 0), m
+    """
+    return (float(spawn_x), float(spawn_y), float(ground_at_spawn - ground_at_world_origin))
+
+
+def world_from_local(p: Sequence[float], origin: Sequence[float]) -> Vec3:
+    """A point of the FCU's local frame (``map``) -> the world, ``origin`` being the local origin in the world
+    (:func:`local_origin`; the translation of the world -> map transform: the axes are parallel)."""
+    return (p[0] + origin[0], p[1] + origin[1], p[2] + origin[2])
+
+
+def local_from_world(p: Sequence[float], origin: Sequence[float]) -> Vec3:
+    """A world point -> the FCU's local frame (``map``): the inverse of :func:`world_from_local`."""
+    return (p[0] - origin[0], p[1] - origin[1], p[2] - origin[2])
+
+
+def relative_pose(frame_position: Sequence[float], frame_orientation: Sequence[float], position: Sequence[float],
+                  orientation: Sequence[float]) -> Tuple[Vec3, Quat]:
+    """A pose given in the parent frame -> the same pose in a child frame whose pose in the parent is
+    (frame_position, frame_orientation): the inverse of :func:`transform_point` for the position (Gazebo's
+    ``pose - frame_pose``, what get_model_state answers relative to another model)."""
+    d = (position[0] - frame_position[0], position[1] - frame_position[1], position[2] - frame_position[2])
+    return rotate_inverse(frame_orientation, d), quat_multiply(quat_conjugate(frame_orientation), orientation)
+
+
+def relative_velocity(frame_orientation: Sequence[float], frame_velocity: Sequence[float],
+                      velocity: Sequence[float]) -> Vec3:
+    """A velocity (linear or angular) given in the parent frame, less that of a moving frame, in the axes of that
+    frame (Gazebo's ``frame_rot.RotateVectorReverse(v - frame_v)``)."""
+    return rotate_inverse(frame_orientation, (velocity[0] - frame_velocity[0], velocity[1] - frame_velocity[1],
+                                              velocity[2] - frame_velocity[2]))

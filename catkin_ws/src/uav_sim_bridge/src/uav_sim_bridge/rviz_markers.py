@@ -19,6 +19,7 @@ from geometry_msgs.msg import Point, Pose, Quaternion
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
+from uav_common import frames
 from uav_common.frames import Quat, Vec3
 from uav_common.scenarios import TARGET_EDGE_M
 from uav_sim_bridge.world.scene_mesh import Mesh
@@ -37,7 +38,7 @@ def local_origin(grid: TerrainGrid, x: float, y: float) -> Vec3:
     """The FCU's local origin in the world for a spawn at world (x, y) (m), as sim_core's Simulator.origin: on the
     ground below the spawn point, its height relative to the ground at the world origin."""
     heights = grid.heights_at([x, 0.0], [y, 0.0])
-    return (float(x), float(y), float(heights[0] - heights[1]))
+    return frames.local_origin(x, y, float(heights[0]), float(heights[1]))
 
 
 def _base(ns: str, mid: int, mtype: int, frame_id: str) -> Marker:

@@ -110,7 +110,8 @@ class Simulator:
             raise ValueError(f"spawn must be 6 finite numbers (x, y, z, R, P, Y), got {config.spawn!r}")
         sx, sy = config.spawn[0], config.spawn[1]
         # The FCU's local origin: on the ground below the spawn point (PX4's EKF origin is where it boots).
-        self.origin = (sx, sy, self.world.terrain_height(sx, sy) - self.world.terrain_height(0.0, 0.0))
+        ground = self.world.terrain_height
+        self.origin = frames.local_origin(sx, sy, ground(sx, sy), ground(0.0, 0.0))
         lat0, lon0, alt0 = config.home_geodetic
         self.origin_geodetic = frames.geodetic_from_enu(self.origin, lat0, lon0, alt0)
         self.fc.amsl_origin = self.origin_geodetic[2]  # the FCU's texts give altitudes AMSL, as PX4's
@@ -156,7 +157,7 @@ class Simulator:
             return s
         ox, oy = self._gps_offset
         return VehicleState(
-            position=(s.position[0] + ox - o[0], s.position[1] + oy - o[1], s.position[2] - o[2]),
+            position=frames.local_from_world((s.position[0] + ox, s.position[1] + oy, s.position[2]), o),
             velocity=s.velocity,
             orientation=s.orientation,
             angular_velocity=s.angular_velocity,
@@ -168,8 +169,8 @@ class Simulator:
 
     def terrain_height_local(self, x: float, y: float) -> float:
         """Terrain height (m, local z) under a point of the FCU's local frame."""
-        o = self.origin
-        return self.world.terrain_height(x + o[0], y + o[1]) - o[2]
+        wx, wy, _ = frames.world_from_local((x, y, 0.0), self.origin)
+        return self.world.terrain_height(wx, wy) - self.origin[2]
 
     def global_to_local(self, frame: int, lat: float, lon: float, alt: float) -> Tuple[float, float, float]:
         """A point in a MAVLink global frame (AMSL, above home, above terrain) -> the FCU's local ENU frame."""

@@ -10,7 +10,7 @@ published, so clients run with ``/use_sim_time: true``.
 Several vehicles in one world (PX4's multi-vehicle SITL, ``~vehicles`` > 1): vehicle i lives under ``uav<i>/``
 (``/uav1/mavros/state``, ``/uav1/depth_camera_frontal/...``, ``~uav1/ground_truth/odom``), is the Gazebo model
 ``<model_name>_<i>`` (``iris_1``) spawned ``~spacing`` m further along y than vehicle i-1, names its frames
-``uav<i>/map``, ``uav<i>/base_link``, ... (a static ``world`` -> ``uav<i>/map`` transform places its local frame),
+``uav<i>/map``, ``uav<i>/base_link``, ... (the static ``world`` -> ``uav<i>/map`` transform places its local frame),
 and speaks MAVLink as PX4 SITL instance ``~instance`` + i. The primary vehicle's node alone serves the world's
 names (/clock, /gazebo/*, ~real_time_factor).
 
@@ -27,14 +27,15 @@ Published (one vehicle's; rates in sim time; a message nobody subscribes to is n
     altitude, imu/data, vfr_hud (10 Hz), battery (1 Hz), estimator_status (1 Hz), time_reference (1 Hz),
     rc/in (1 Hz, empty: no RC, as PX4 SITL), statustext/recv (FCU events and PX4's STATUSTEXTs),
     camera/image_captured (triggered images), mission/waypoints (latched), mission/reached,
-    param/param_value (uav_sim_bridge.mavros_param), ~ground_truth/odom (Odometry: the true pose, whatever GPS noise
-    the FCU believes; zero covariances), /tf (map -> base_link, at ~telemetry_rate),
-    /tf_static (base_link -> <camera>_link -> <camera>_optical_frame; world -> uav<i>/map with several vehicles),
+    param/param_value (uav_sim_bridge.mavros_param), ~ground_truth/odom (Odometry in ``world``, child base_link: the
+    true pose, whatever GPS noise the FCU believes; zero covariances), /tf (map -> base_link, at ~telemetry_rate),
+    /tf_static (world -> map, the FCU's local origin in the world, uav<i>/map with several vehicles;
+    base_link -> <camera>_link -> <camera>_optical_frame),
     <camera>/rgb/image_raw (bgr8; frontal 112x168 at 10 Hz, downward 10x10 at 3 Hz), <camera>/rgb/camera_info,
     <camera>/depth/points (organised PointCloud2, optical frame), <camera>/depth/image_raw (32FC1, m),
     <camera>/depth/camera_info (the rgb intrinsics: depth is registered to the image).
 Published by the primary vehicle's node (the world's):
-    /clock (at ~clock_rate), /gazebo/model_states, ~real_time_factor (Float64, achieved, 1 Hz wall).
+    /clock (at ~clock_rate), /gazebo/model_states (in ``world``), ~real_time_factor (Float64, achieved, 1 Hz wall).
 Subscribed (one vehicle's setpoints, uav_sim_bridge.ros.setpoints):
     setpoint_raw/local (PositionTarget), setpoint_position/local (PoseStamped),
     setpoint_velocity/cmd_vel_unstamped (Twist), setpoint_velocity/cmd_vel (TwistStamped),
@@ -47,14 +48,14 @@ Services (one vehicle's, uav_sim_bridge.ros.mavros_services and uav_sim_bridge.m
     cmd/trigger_control, set_mode, set_message_interval, set_stream_rate, mission/push, mission/pull,
     mission/clear, mission/set_current, param/get, param/set, param/pull, param/push.
 Services of the primary vehicle's node (the world's, uav_sim_bridge.ros.gazebo_services):
-    /gazebo/set_model_state, /gazebo/get_model_state, /gazebo/pause_physics, /gazebo/unpause_physics,
-    /gazebo/reset_world, /gazebo/reset_simulation.
+    /gazebo/set_model_state, /gazebo/get_model_state (poses in ``world``; "map" means the world there, as in
+    gazebo_ros), /gazebo/pause_physics, /gazebo/unpause_physics, /gazebo/reset_world, /gazebo/reset_simulation.
 """
 from __future__ import annotations
 
 import os
 import time
-from typing import Callable, List, Optional
+from typing import Callable, List, Optional, Tuple
 
 import rospy
 from std_msgs.msg import Float64
@@ -95,7 +96,8 @@ class SimNode(SetpointsMixin, MavrosServicesMixin, GazeboServicesMixin, Telemetr
         self.vehicles, self.instance, self.mavros_ns = cfg.vehicles, cfg.instance, cfg.mavros_ns
         self.prefix, self.frame_prefix = cfg.prefix, cfg.frame_prefix
         self.map_frame, self.base_frame = f"{self.frame_prefix}map", f"{self.frame_prefix}base_link"
-        self.world_frame = "map" if self.vehicles == 1 else "world"  # the frame of the Gazebo model poses
+        # Gazebo's world frame: ground truth and model states are in it; world -> map is on /tf_static (REP-105)
+        self.world_frame = "world"
         self.rtf, self.lockstep, self.lockstep_timeout = cfg.rtf, cfg.lockstep, cfg.lockstep_timeout
         self.lockstep_cameras = set(cfg.lockstep_cameras)
         self.pipeline, self.cameras_on = cfg.pipeline, cfg.cameras_on
@@ -197,7 +199,7 @@ class SimNode(SetpointsMixin, MavrosServicesMixin, GazeboServicesMixin, Telemetr
         A fault after the step (publishing, cameras, MAVLink streams) is logged, counted in ~faults and survived;
         one in the physics step, or LoopFaults.limit in a row, ends the node with a fatal error (see _fatal)."""
         unlimited = pacing.unlimited(self.rtf)
-        wall0 = sim0 = 0.0
+        reference = (0.0, 0.0)  # (wall, sim) the pacing counts from, set anew after a pause
         rtf_wall, rtf_sim = time.monotonic(), self.sim.time
         for node in self.nodes:
             node._publish_state(0.0, force=True)
@@ -206,43 +208,61 @@ class SimNode(SetpointsMixin, MavrosServicesMixin, GazeboServicesMixin, Telemetr
             node._after_step(0.0)
         while not rospy.is_shutdown():
             if self.paused:
-                time.sleep(0.005)
-                self._pacing_reset = True
-                with self._gate:  # pipelined: a paused loop reaches no gate, so unpause and the rest run here
-                    for node in self.nodes:
-                        node._calls.run()
+                self._wait_paused()
                 continue
-            with self.lock:
-                try:
-                    self.sim.step()
-                except Exception as exc:  # the physics state cannot be trusted after this: end, saying why
-                    self._fatal(f"the physics step at t={self.sim.time:.3f} s failed: {type(exc).__name__}: {exc}")
-                    return
-                t = self.sim.time
-                for node in self.nodes:
-                    if not node.pipeline:  # pipelined, _after_step drains them at the gated frames
-                        if not self._guarded(node, t, node._drain_events):
-                            return
-            for node in self.nodes:
-                if not self._guarded(node, t, lambda: node._after_step(t)):
-                    return
-            self._faults.end_step()
+            t = self._step_world()
+            if t is None:
+                return
             now = time.monotonic()
-            slept = False
-            if self._pacing_reset:
-                wall0, sim0 = now, t
-                self._pacing_reset = False
-            elif not unlimited:
-                ahead = (t - sim0) / self.rtf - (now - wall0)
-                if ahead > 0.002:
-                    time.sleep(ahead)
-                    slept = True
-            if not slept:  # a loop that never sleeps would keep its lock from the setpoint and service threads
-                self.lock.yield_to_waiters()
+            reference = self._pace(t, now, reference, unlimited)
             if now - rtf_wall >= 1.0:
                 self._achieved_rtf = (t - rtf_sim) / (now - rtf_wall)
                 self.pub_rtf.publish(Float64(data=self._achieved_rtf))
                 rtf_wall, rtf_sim = now, t
+
+    def _wait_paused(self) -> None:
+        """A turn of the loop while paused: no step; the requests waiting for a gate run here."""
+        time.sleep(0.005)
+        self._pacing_reset = True
+        with self._gate:  # pipelined: a paused loop reaches no gate, so unpause and the rest run here
+            for node in self.nodes:
+                node._calls.run()
+
+    def _step_world(self) -> Optional[float]:
+        """One physics step of the world, then every vehicle's work after it; the new sim time, or None once the
+        node must end (a failed physics step, or too many faults in a row)."""
+        with self.lock:
+            try:
+                self.sim.step()
+            except Exception as exc:  # the physics state cannot be trusted after this: end, saying why
+                self._fatal(f"the physics step at t={self.sim.time:.3f} s failed: {type(exc).__name__}: {exc}")
+                return None
+            t = self.sim.time
+            for node in self.nodes:
+                if not node.pipeline:  # pipelined, _after_step drains them at the gated frames
+                    if not self._guarded(node, t, node._drain_events):
+                        return None
+        for node in self.nodes:
+            if not self._guarded(node, t, lambda: node._after_step(t)):
+                return None
+        self._faults.end_step()
+        return t
+
+    def _pace(self, t: float, now: float, reference: Tuple[float, float], unlimited: bool) -> Tuple[float, float]:
+        """Sleep until the wall clock catches up with sim time ``t`` at ~rtf, counted from ``reference`` (wall,
+        sim), which a pause resets to now; returns the reference to count from next."""
+        slept = False
+        if self._pacing_reset:
+            reference = (now, t)
+            self._pacing_reset = False
+        elif not unlimited:
+            ahead = (t - reference[1]) / self.rtf - (now - reference[0])
+            if ahead > 0.002:
+                time.sleep(ahead)
+                slept = True
+        if not slept:  # a loop that never sleeps would keep its lock from the setpoint and service threads
+            self.lock.yield_to_waiters()
+        return reference
 
     def _guarded(self, node: "SimNode", t: float, work: Callable[[], None]) -> bool:
         """Run a vehicle's work after a step; a fault is logged and counted; False once the faults mean the end."""

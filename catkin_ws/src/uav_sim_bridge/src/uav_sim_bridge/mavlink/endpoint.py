@@ -422,36 +422,14 @@ class MavlinkEndpoint(CommandHandlers, ParamProtocol, MissionProtocol, StreamBui
             self._guarded(f"heartbeat on {link.config.name}", self._send, link, msg)
 
     def _scan(self, sim_time: float, wall: float) -> None:
-        due: List[Tuple[Link, int]] = []
-        for link in self.links:
-            for msgid, st in link.streams.items():
-                if st.interval > 0.0 and sim_time >= st.next_sim and wall >= st.next_wall:
-                    due.append((link, msgid))
-                    st.next_sim += st.interval
-                    if st.next_sim <= sim_time:
-                        st.next_sim = sim_time + st.interval
-                    st.next_wall = wall + st.interval * 0.9
+        """One pass over the streams: those due now, and what goes out on a change (a heartbeat on a mode or
+        arming change, EXTENDED_SYS_STATE, MISSION_CURRENT, MISSION_ITEM_REACHED, PX4's STATUSTEXTs)."""
+        due = self._due_streams(sim_time, wall)
         fc = self.owner.sim.fc
         with self.owner.lock:
-            hb_key = (fc.mode, fc.armed, fc.failsafe_active)
-            landed = int(fc.landed_state)
-            mission_seq = fc.mission_seq
             self._reached_cursor, reached = fc.reached_since(self._reached_cursor)
-            extra: List[int] = []
-            heartbeat = None
-            if hb_key != self._last_hb_key:
-                if self._last_hb_key is not None and wall - self._last_hb_change_wall >= 0.02:
-                    heartbeat = self._heartbeat()  # a mode or arming change is announced at once
-                    self._last_hb_change_wall = wall
-                    self._last_hb_key = hb_key
-                elif self._last_hb_key is None:
-                    self._last_hb_key = hb_key
-            if landed != self._last_landed:
-                self._last_landed = landed
-                extra.append(M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE)
-            if mission_seq != self._last_mission_seq:
-                self._last_mission_seq = mission_seq
-                extra.append(M.MAVLINK_MSG_ID_MISSION_CURRENT)
+            heartbeat = self._heartbeat_on_change(wall)
+            extra = self._changed_state_messages()
             reached_msgs = [M.MAVLink_mission_item_reached_message(seq) for seq in reached]
             self._text_cursor, texts = fc.texts_since(self._text_cursor)
             if not due and not extra and heartbeat is None and not reached_msgs and not texts:
@@ -471,6 +449,53 @@ class MavlinkEndpoint(CommandHandlers, ParamProtocol, MissionProtocol, StreamBui
         for link, msgid in due:
             if msgid not in extra and built[msgid] is not None:
                 self._send(link, built[msgid])
+
+    @staticmethod
+    def _due_streams_of(link: Link, sim_time: float, wall: float) -> List[Tuple[Link, int]]:
+        """The streams of one link due now (by sim time and, at 0.9 of the interval, by wall time), rescheduled."""
+        due: List[Tuple[Link, int]] = []
+        for msgid, st in link.streams.items():
+            if st.interval > 0.0 and sim_time >= st.next_sim and wall >= st.next_wall:
+                due.append((link, msgid))
+                st.next_sim += st.interval
+                if st.next_sim <= sim_time:  # fallen behind (a paused or slow loop): no burst to catch up
+                    st.next_sim = sim_time + st.interval
+                st.next_wall = wall + st.interval * 0.9
+        return due
+
+    def _due_streams(self, sim_time: float, wall: float) -> List[Tuple[Link, int]]:
+        """Every link's streams due now, link by link."""
+        return [entry for link in self.links for entry in self._due_streams_of(link, sim_time, wall)]
+
+    def _heartbeat_on_change(self, wall: float):
+        """A HEARTBEAT to send at once for a mode, arming or failsafe change (at most one per 20 ms wall), else None;
+        call under the lock."""
+        fc = self.owner.sim.fc
+        hb_key = (fc.mode, fc.armed, fc.failsafe_active)
+        if hb_key == self._last_hb_key:
+            return None
+        if self._last_hb_key is None:  # the first scan: the regular heartbeats announce the state
+            self._last_hb_key = hb_key
+            return None
+        if wall - self._last_hb_change_wall < 0.02:
+            return None
+        self._last_hb_change_wall = wall
+        self._last_hb_key = hb_key
+        return self._heartbeat()
+
+    def _changed_state_messages(self) -> List[int]:
+        """The ids of the messages PX4 sends on a change of landed state or of the current mission item; call under
+        the lock."""
+        fc = self.owner.sim.fc
+        extra: List[int] = []
+        landed = int(fc.landed_state)
+        if landed != self._last_landed:
+            self._last_landed = landed
+            extra.append(M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE)
+        if fc.mission_seq != self._last_mission_seq:
+            self._last_mission_seq = fc.mission_seq
+            extra.append(M.MAVLINK_MSG_ID_MISSION_CURRENT)
+        return extra
 
     def _build_requested(self, msgid_f: float):
         """One message for REQUEST_MESSAGE (None if it cannot be requested)."""

@@ -3,8 +3,9 @@
 It exercises lockstep: the simulator holds at each frontal frame until a setpoint stamped with that frame's time
 arrives, so everything this pilot does in a frame callback (service calls included) happens at exactly that sim
 time. Run twice with the same seed it must produce the same trajectory, however loaded the machine is. Each
-trajectory row is [frame t, x, y, z, qx, qy, qz, qw, t of the model state]: the last is the sim time the
-simulator answered get_model_state at, the frame's own under lockstep, the next frame's when pipelined.
+trajectory row is [frame t, x, y, z, qx, qy, qz, qw (the pose in ``world``), t of the model state]: the last is
+the sim time the simulator answered get_model_state at, the frame's own under lockstep, the next frame's when
+pipelined.
 
 ROS params (private): ~out (str, required: JSON file for the trajectory), ~duration (s sim, 12.0),
 ~record_from (s sim, 0.5). Uses (relative, resolved in the node's namespace) depth_camera_frontal/rgb/image_raw,
@@ -75,7 +76,7 @@ class LockstepPilot:
             return
         t = img.header.stamp.to_sec()
         if t >= self.record_from:
-            s = self.get_state(model_name="iris", relative_entity_name="map")
+            s = self.get_state(model_name="iris", relative_entity_name="world")
             p, q = s.pose.position, s.pose.orientation
             self.trajectory.append([round(t, 6), p.x, p.y, p.z, q.x, q.y, q.z, q.w, s.header.stamp.to_sec()])
         if t >= 1.0 and not self.engaged:

@@ -14,7 +14,8 @@ ROS parameters (private):
     ~cubes (bool, true)         draw the target cubes at their /gazebo/model_states poses (false where another node
                                 draws them, as drone_ml_main's mission_markers does)
     ~frame_id (str, map)        the frame of the markers. ``map`` is the FCU's local frame, which the bridge's tf
-                                map -> base_link uses; with several vehicles the bridge's world frame is ``world``
+                                map -> base_link uses; ``world`` is Gazebo's, which the bridge's static
+                                world -> map relates to it (with several vehicles, draw in ``world``)
     ~x, ~y (float, 0)           m, the vehicle's spawn point in the world (the launch arguments x, y): the markers
                                 are shifted by the local origin below it, so that they sit right in ``map``. Leave
                                 0 when ~frame_id is a world frame

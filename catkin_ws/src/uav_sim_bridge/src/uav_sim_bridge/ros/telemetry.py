@@ -95,7 +95,10 @@ class TelemetryMixin:
 
     def _send_static_tf(self) -> None:
         """base_link -> each camera's body frame <camera>_link (REP-103, at the mount, pitched down) -> its optical
-        frame; with several vehicles also world -> this vehicle's map."""
+        frame; and world -> this vehicle's map (REP-105), for one vehicle too.
+
+        world -> map is static, as PX4's EKF origin: set where the FCU boots and kept through a reset or a teleport
+        (set_model_state, reset_world), which move the local position instead; DO_SET_HOME moves home, not it."""
         transforms = []
         for spec in self.sim.config.cameras:
             link = f"{self.frame_prefix}{spec.name}_link"
@@ -103,8 +106,8 @@ class TelemetryMixin:
                                            frames.camera_link_quat(spec.mount_pitch_down_deg)))
             transforms.append(rm.transform(link, self._optical_frame(spec), (0.0, 0.0, 0.0),
                                            frames.OPTICAL_IN_CAMERA_LINK))
-        if self.vehicles > 1:  # the FCU's local frame has its origin on the ground below the vehicle's spawn point
-            transforms.append(rm.transform(self.world_frame, self.map_frame, self.sim.origin, frames.IDENTITY_QUAT))
+        # the FCU's local frame: axes the world's, origin on the ground below the spawn point (frames.local_origin)
+        transforms.append(rm.transform(self.world_frame, self.map_frame, self.sim.origin, frames.IDENTITY_QUAT))
         self._static_tfs.extend(transforms)
         self.tf_static.sendTransform(list(self._static_tfs))
 
