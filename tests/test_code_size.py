@@ -13,9 +13,9 @@ from typing import Dict, Iterator, List, Tuple
 ROOT = Path(__file__).resolve().parents[1]
 MAX_FUNCTION_LINES = 80  # one screen
 MAX_CLASS_LINES = 500
-# The project's Python: the catkin packages' modules, node scripts and tests, the tools, benchmarks and these tests.
+# The project's Python: the catkin packages' modules, node scripts and tests, agri_uav, tools/ and these tests.
 SOURCE_GLOBS = ("catkin_ws/src/*/src/**/*.py", "catkin_ws/src/*/scripts/**/*.py", "catkin_ws/src/*/test/**/*.py",
-                "tools/**/*.py", "benchmark/**/*.py", "tests/**/*.py")
+                "agri_uav/**/*.py", "tools/**/*.py", "benchmark/**/*.py", "tests/**/*.py")
 
 # Today's definitions over a bound, each to be split: (path, qualified name) -> who is on it. The test fails when an
 # entry is no longer over (or gone): take it out then, so this list only shrinks. Never add to it; split instead.
@@ -87,3 +87,15 @@ def test_each_known_oversize_definition_is_still_over() -> None:
     over = over_bounds()
     fixed = [f"{path} {name}" for path, name in sorted(KNOWN_OVER) if (path, name) not in over]
     assert not fixed, f"within the bounds now (or gone): take them out of KNOWN_OVER in test_code_size.py: {fixed}"
+
+
+# The simulator node keeps construction, the step hook, the loop and shutdown; each interface is a module of
+# uav_sim_bridge/ros/ (docs/architecture.md). A new interface goes there, not here.
+SIM_NODE = ROOT / "catkin_ws" / "src" / "uav_sim_bridge" / "src" / "uav_sim_bridge" / "sim_node.py"
+MAX_SIM_NODE_LINES = 300
+
+
+def test_the_simulator_node_stays_under_its_bound() -> None:
+    lines = len(SIM_NODE.read_text().splitlines())
+    assert lines < MAX_SIM_NODE_LINES, f"{SIM_NODE.name} has {lines} lines (bound {MAX_SIM_NODE_LINES}): move an " \
+                                       "interface or a helper into uav_sim_bridge/ros/"

@@ -7,7 +7,7 @@ import pytest
 
 from uav_sim_bridge.fcu.setpoints import Setpoint
 from uav_sim_bridge.sim_core import ModelPose, SimConfig, Simulator
-from uav_sim_bridge.sim_node import instance_port
+from uav_sim_bridge.ros.config import instance_port
 
 
 def _config(i: int, y: float = 0.0) -> SimConfig:

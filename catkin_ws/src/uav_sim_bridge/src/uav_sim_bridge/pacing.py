@@ -15,8 +15,11 @@ import math
 import threading
 import time
 from dataclasses import dataclass
-from typing import Optional
+from typing import Any, Optional
 
+from uav_sim_bridge.fcu.params import sim_speed_params
+
+LOSS_TIMEOUT_PARAMS = ("COM_OF_LOSS_T", "COM_RC_LOSS_T", "COM_DL_LOSS_T", "COM_OBC_LOSS_T")  # what rcS scales
 UNLIMITED_RTF = 1000.0  # an rtf at or above this (or 0) means as fast as the CPU allows
 YIELD_MAX_S = 0.002  # s of wall the loop waits at most for the threads queued on its lock, per step
 
@@ -78,6 +81,23 @@ def loss_timing(rtf: float, lockstep: bool, env_speed_factor: Optional[str] = No
     if rtf != 1.0:
         return LossTiming(False, rtf)
     return LossTiming(False, 1.0 if env_speed_factor else None)
+
+
+def apply_loss_timing(fc: Any, timing: LossTiming) -> str:
+    """Put ``timing`` on the flight controller ``fc`` (fcu.FlightController): the wall clock for its link checks at
+    rtf 0, or the loss timeouts scaled as PX4's rcS scales them by PX4_SIM_SPEED_FACTOR (over ~fcu_params too, as
+    rcS's `param set` runs after PX4_PARAM_* overrides in v1.16); the line that says what they run on.
+
+    :raises ValueError: a scaled timeout the parameter catalogue refuses.
+    """
+    if timing.wall:
+        fc.set_link_clock(time.monotonic)
+    if timing.speed_factor is not None:
+        for name, value in sim_speed_params(timing.speed_factor).items():
+            ok, reason = fc.params.set(name, value, check_range=False)
+            if not ok:
+                raise ValueError(reason)
+    return f"{timing.describe()}: " + ", ".join(f"{n}={fc.get_param(n):g}" for n in LOSS_TIMEOUT_PARAMS)
 
 
 class YieldingLock:

@@ -61,30 +61,25 @@ import rospy
 from std_msgs.msg import Float64
 
 from uav_sim_bridge import pacing, tcpros_limit
-from uav_sim_bridge.fcu.params import sim_speed_params
 from uav_sim_bridge.log_limit import KindLimiter
 from uav_sim_bridge.mavlink import MavlinkEndpoint
 from uav_sim_bridge.mavros_param import MavrosParamPlugin
 from uav_sim_bridge.ros.cameras import CamerasMixin
-from uav_sim_bridge.ros.config import NodeConfig, instance_port  # noqa: F401  (instance_port: its old home)
+from uav_sim_bridge.ros.config import NodeConfig
 from uav_sim_bridge.ros.gazebo_services import GazeboServicesMixin
 from uav_sim_bridge.ros.mavros_services import MavrosServicesMixin
 from uav_sim_bridge.ros.setpoints import SetpointsMixin
 from uav_sim_bridge.ros.telemetry import TelemetryMixin
-from uav_sim_bridge.sim_core import SimConfig, Simulator
+from uav_sim_bridge.sim_core import Simulator
 
 
 LOG_BURST, LOG_WINDOW_S = 20, 10.0  # log lines of one kind let through per window of s (wall), the rest counted
 
 
 class SimNode(SetpointsMixin, MavrosServicesMixin, GazeboServicesMixin, TelemetryMixin, CamerasMixin):
-    """Owns the :class:`Simulator` of one vehicle; one thread steps it, ROS callbacks talk to it under one lock.
-
-    With several vehicles there is one SimNode per vehicle in the one process: the first (the primary) owns the
-    world, /clock, the Gazebo services and the loop that steps every vehicle; each further one is made with
-    ``primary`` and serves its own vehicle's interfaces under ``uav<index>/``. Each interface is a mixin of
-    :mod:`uav_sim_bridge.ros`; this class builds the node, steps it and ends it.
-    """
+    """The :class:`Simulator` of one vehicle, stepped by one thread, its ROS callbacks under one lock; each interface
+    a mixin of :mod:`uav_sim_bridge.ros`. With several vehicles, one per vehicle: the first (the primary) owns the
+    world, /clock, the Gazebo services and the loop that steps them all; the others are made with ``primary``."""
 
     def __init__(self, index: int = 0, primary: Optional["SimNode"] = None) -> None:
         cfg = self.config = NodeConfig.from_params(rospy.get_param, index)
@@ -106,7 +101,8 @@ class SimNode(SetpointsMixin, MavrosServicesMixin, GazeboServicesMixin, Telemetr
         self._init_setpoints(cfg.sim)
         self._check_pipeline(cfg.sim)
         self.sim = Simulator(cfg.sim, share_world_with=primary.sim if primary is not None else None)
-        self._loss_timing = self._apply_loss_timing(cfg.sim)
+        self._loss_timing = pacing.loss_timing(self.rtf, self.lockstep, os.environ.get("PX4_SIM_SPEED_FACTOR"))
+        rospy.loginfo(f"uav_sim_bridge: {pacing.apply_loss_timing(self.sim.fc, self._loss_timing)}")
         self.nodes: List[SimNode] = primary.nodes if primary is not None else []  # every vehicle's, primary first
         self.nodes.append(self)
         self.paused = cfg.start_paused
@@ -144,23 +140,6 @@ class SimNode(SetpointsMixin, MavrosServicesMixin, GazeboServicesMixin, Telemetr
     def _private(self, name: str) -> str:
         """A private name of this vehicle (``~name``, ``~uav<i>/name`` with several vehicles)."""
         return f"~{self.prefix}{name}"
-
-    def _apply_loss_timing(self, config: SimConfig) -> pacing.LossTiming:
-        """PX4 at any speed (uav_sim_bridge.pacing): the loss timeouts on the wall clock at rtf 0, scaled as PX4's
-        rcS scales them by PX4_SIM_SPEED_FACTOR at a fixed factor (over ~fcu_params too, as rcS's `param set`
-        runs after PX4_PARAM_* overrides in v1.16), in simulated time under lockstep."""
-        timing = pacing.loss_timing(self.rtf, self.lockstep, os.environ.get("PX4_SIM_SPEED_FACTOR"))
-        fc = self.sim.fc
-        if timing.wall:
-            fc.set_link_clock(time.monotonic)
-        if timing.speed_factor is not None:
-            for name, value in sim_speed_params(timing.speed_factor).items():
-                ok, reason = fc.params.set(name, value, check_range=False)
-                if not ok:
-                    raise ValueError(reason)
-        rospy.loginfo(f"uav_sim_bridge: {timing.describe()}: " + ", ".join(
-            f"{n}={fc.get_param(n):g}" for n in ("COM_OF_LOSS_T", "COM_RC_LOSS_T", "COM_DL_LOSS_T", "COM_OBC_LOSS_T")))
-        return timing
 
     def _make_interfaces(self) -> None:
         """Publishers (mavros, Gazebo, cameras, tf), then the setpoint subscriptions, then the services."""
