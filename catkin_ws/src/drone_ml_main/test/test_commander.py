@@ -124,21 +124,23 @@ def test_modes(env):
     assert all(x[1].startswith("mavros/") for x in calls)
 
 
-def test_sim_services(env):
+def test_sim_services(env, monkeypatch):
     _, calls, behaviour, logs = env
+    monkeypatch.setattr(ss, "map_origin", lambda frame, wait: ((0.0, 0.0, 0.0), f"world -> {frame}"))
     sim = ss.SimulatorServices(service_timeout=0.3)
     assert sim.setModelStateDrone()
     ms = calls[-1][2].model_state
     assert calls[-1][1] == "/gazebo/set_model_state"
-    assert (ms.model_name, ms.reference_frame, ms.pose.position.z, ms.pose.orientation.w) == ("iris", "map", 2.5, 1.0)
+    assert (ms.model_name, ms.reference_frame, ms.pose.position.z, ms.pose.orientation.w) == ("iris", "world", 2.5, 1.0)
     assert sim.setModelPosition("target_2", 1.5, -3.0)
     ms = calls[-1][2].model_state
-    assert (ms.model_name, ms.reference_frame, ms.pose.position.x, ms.pose.position.y) == ("target_2", "map", 1.5, -3.0)
+    assert (ms.model_name, ms.reference_frame) == ("target_2", "world")
+    assert (ms.pose.position.x, ms.pose.position.y) == (1.5, -3.0)
     assert ms.pose.orientation.w == 1.0
     assert sim.pausePhysics() and calls[-1][1] == "/gazebo/pause_physics"
     assert sim.unpausePhysics() and calls[-1][1] == "/gazebo/unpause_physics"
     assert sim.modelPosition() == (4.0, -5.0, 0.25) and calls[-1][1] == "/gazebo/get_model_state"
-    assert (calls[-1][2].model_name, calls[-1][2].relative_entity_name) == ("iris", "map")
+    assert (calls[-1][2].model_name, calls[-1][2].relative_entity_name) == ("iris", "world")
     assert sim.modelPosition("target_1") == (4.0, -5.0, 0.25)
     assert sim.modelPosition("target_9") is None  # not in the world: no position, no exception
     behaviour["/gazebo/set_model_state"] = "gz_refuse"
@@ -148,6 +150,49 @@ def test_sim_services(env):
     assert sim.unpausePhysics() is False and "not available" in logs[-1][1]
     with pytest.raises(ValueError, match="service_timeout"):
         ss.SimulatorServices(service_timeout=0.0)
+
+
+def test_sim_services_speak_the_vehicle_map_frame_and_gazebo_the_world(env, monkeypatch):
+    """uav1's map starts at its spawn point (the simulator's world -> uav1/map): a cube put at map (1.5, -3) goes
+    to world (4.5, -5), the vehicle's start point and a model's position come back in map."""
+    _, calls, _behaviour, logs = env
+    asked = []
+    monkeypatch.setattr(ss, "map_origin", lambda frame, wait: (asked.append(frame) or (3.0, -2.0, 0.5), "tf"))
+    sim = ss.SimulatorServices(VehicleNames(model_name="iris", map_frame="uav1/map"), service_timeout=0.3)
+    assert sim.setModelPosition("target_2", 1.5, -3.0)
+    ms = calls[-1][2].model_state
+    assert (ms.reference_frame, ms.pose.position.x, ms.pose.position.y) == ("world", 4.5, -5.0)
+    assert sim.setModelStateDrone()
+    start = calls[-1][2].model_state.pose.position
+    assert (start.x, start.y, start.z) == (3.0, -2.0, 3.0)  # start_point (0, 0, 2.5) of the vehicle's map
+    assert sim.modelPosition() == (1.0, -3.0, -0.25)  # the model at world (4, -5, 0.25)
+    assert asked == ["uav1/map"], "the origin is looked up once, for the vehicle's own map frame"
+    monkeypatch.setattr(ss, "map_origin", lambda frame, wait: (None, f"no world -> {frame} transform"))
+    lost = ss.SimulatorServices(VehicleNames(model_name="iris", map_frame="map"), service_timeout=0.3)
+    assert lost.modelPosition() == (4.0, -5.0, 0.25)
+    assert logs[-1][0] == "logwarn" and "no world -> map transform" in logs[-1][1], logs[-1]
+
+
+def test_map_origin_is_the_world_to_map_transform_of_tf_static(monkeypatch):
+    from geometry_msgs.msg import TransformStamped
+    from tf2_msgs.msg import TFMessage
+
+    def transform(parent, child, x):
+        t = TransformStamped()
+        t.header.frame_id, t.child_frame_id, t.transform.translation.x = parent, child, x
+        return t
+
+    class LatchedTfStatic:  # what a subscriber of the latched /tf_static gets at once
+        def __init__(self, topic, _type, callback, queue_size=None):
+            assert topic == "/tf_static"
+            callback(TFMessage(transforms=[transform("base_link", "camera", 9.0), transform("world", "uav1/map", 3.0)]))
+        def unregister(self):
+            pass
+
+    monkeypatch.setattr(ss.rospy, "Subscriber", LatchedTfStatic)
+    assert ss.map_origin("uav1/map", 1.0) == ((3.0, 0.0, 0.0), "world -> uav1/map on /tf_static")
+    origin, why = ss.map_origin("uav2/map", 0.2)
+    assert origin is None and "no world -> uav2/map transform on /tf_static within 0.2 s" == why
 
 
 def test_failures(env):

@@ -18,8 +18,8 @@ U-Net, likewise; small), ~status_timeout (s wall per action, 600), ~simulator_no
 whose ~lockstep_timeouts the summary's fallbacks report).
 Topics (relative, resolved in the node's namespace): RL_choice (out, Int32), RL_episode_status (in,
 drone_ml_main/EpisodeStatus) and BGRcam_state_env_topic (in), actuate_RL_choice/debug (in,
-drone_ml_main/ControlDebug: the final targ_LOC). Service: /gazebo/get_model_state (global; true cube positions, for
-the summary).
+drone_ml_main/ControlDebug: the final targ_LOC); /tf_static once (world -> ~map_frame: moves the cubes' world
+positions into map). Service: /gazebo/get_model_state (global; true cube positions, for the summary).
 """
 from __future__ import annotations
 
@@ -35,7 +35,8 @@ from std_msgs.msg import Float32MultiArray, Int32
 
 from drone_ml_main import params, process_cpu, protocol, thesis_mode
 from drone_ml_main.atomic_io import atomic_write_json
-from drone_ml_main.control.sim_services import GAZEBO_GET_MODEL_STATE, model_position
+from drone_ml_main.control.sim_services import GAZEBO_GET_MODEL_STATE, map_origin, model_position
+from drone_ml_main.names import VehicleNames
 from drone_ml_main.msg import ControlDebug, EpisodeStatus
 from drone_ml_main.protocol_messages import debug_record, status_record
 from drone_ml_main.results.summary import EpisodeRecord, episode_summary, lockstep_share, write_summary
@@ -46,6 +47,7 @@ from uav_common import seeds
 
 NO_KNOWN_TARGET = "no_known_target"  # done_reason of the node's own: the rescans found nothing more to fly to
 SERVICE_TIMEOUT_S = 60.0  # wall s for get_model_state to come up and to answer
+TF_WAIT_S = 10.0  # wall s for world -> map on /tf_static (the simulator's is latched; Gazebo + PX4 have none)
 DEBUG_WAIT_S = 10.0  # wall s to wait for the debug message of the last status's frame
 STALL_GRACE_S = 5.0  # wall s without a frame's debug message after the lockstep gate gave up: the controller is stuck
 PROGRESS_FILE = "progress.json"
@@ -85,6 +87,7 @@ class FollowTargets:
         self.state_cam = np.zeros((6, 2))
         self.last_debug: Optional[Dict[str, Any]] = None
         self.debug_timeouts = 0
+        self._origin: Optional[Tuple[float, float, float]] = None  # map's origin in the world (map_origin)
         self.last_debug_wall = time.monotonic()  # when the control node last answered a frame (its debug message)
         # latched: an action published while the control node's subscription is still connecting is not lost
         self.pub = rospy.Publisher(protocol.ACTION_TOPIC, Int32, queue_size=10, latch=True)
@@ -254,9 +257,19 @@ class FollowTargets:
         """The cubes where the simulator has them now (Gazebo get_model_state), else where the reset put them."""
         truth = []
         for i, xy in enumerate(reset.get("true_targets", [])):
-            position = model_position(f"target_{i}", SERVICE_TIMEOUT_S)
+            position = model_position(f"target_{i}", SERVICE_TIMEOUT_S, self.map_origin())
             truth.append(position[:2] if position is not None else tuple(xy))
         return truth
+
+    def map_origin(self) -> Tuple[float, float, float]:
+        """The map frame's origin in the world (Gazebo's model poses are in the world), looked up once."""
+        if self._origin is None:
+            map_frame = VehicleNames.from_params(rospy.get_param).map_frame
+            origin, how = map_origin(map_frame, TF_WAIT_S)
+            if origin is None:
+                rospy.logwarn(f"iris_follow_targets: {how}: the true cube positions are taken as {map_frame}'s")
+            self._origin = origin if origin is not None else (0.0, 0.0, 0.0)
+        return self._origin
 
     def run(self) -> List[Dict[str, Any]]:
         """Every episode's summary, in order."""

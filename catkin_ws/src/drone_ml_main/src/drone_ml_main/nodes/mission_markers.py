@@ -7,14 +7,18 @@ Subscribed:
     actuate_RL_choice/debug             drone_ml_main/ControlDebug, the control node's frames: targ_LOC (5 x 2, map
                                         ENU, [0, 0] = empty row), target (the chosen row, -1 none), uav [x, y, z]
                                         (the position the control node used: FCU pose + the thesis 6.2.1 noise)
-    /gazebo/model_states                gazebo_msgs/ModelStates: true cube poses target_0..4
-    uav_sim_bridge/ground_truth/odom    nav_msgs/Odometry: the true UAV pose (the flown path)
+    /gazebo/model_states                gazebo_msgs/ModelStates: true cube poses target_0..4 (world)
+    uav_sim_bridge/ground_truth/odom    nav_msgs/Odometry: the true UAV pose (world; the flown path)
+    /tf_static                          once at the start: world -> ~map_frame, which moves the true poses into
+                                        ~map_frame (control.sim_services.map_origin; none: taken as they are, a
+                                        warning says so)
 Published:
     mission_markers    visualization_msgs/MarkerArray, frame ~map_frame (namespaces: see results.markers)
     mission_path       nav_msgs/Path, frame ~map_frame: the true trajectory, decimated (a pose every ~min_dist m or
                        max_dt s, at most max_poses poses).
 Private ROS params: ~rate (2.0 Hz, most marker arrays per second of ROS time), ~path_min_dist (0.1 m),
-~path_max_dt (1.0 s), ~path_max_poses (5000), ~map_frame (map).
+~path_max_dt (1.0 s), ~path_max_poses (5000), ~map_frame (map), ~tf_wait (10.0 s wall: the wait for world ->
+~map_frame).
 """
 from __future__ import annotations
 
@@ -27,10 +31,12 @@ from nav_msgs.msg import Odometry, Path
 from visualization_msgs.msg import MarkerArray
 
 from drone_ml_main import protocol
+from drone_ml_main.control.sim_services import map_origin
 from drone_ml_main.msg import ControlDebug
 from drone_ml_main.names import VehicleNames
 from drone_ml_main.protocol_messages import debug_record
 from drone_ml_main.results.markers import PathDecimator, build_markers, build_path, true_targets_from_model_states
+from uav_common import frames
 
 
 class MissionMarkers:
@@ -38,6 +44,11 @@ class MissionMarkers:
 
     def __init__(self) -> None:
         self.frame_id = VehicleNames.from_params(rospy.get_param).map_frame
+        # the true poses come in the world frame; the markers are drawn in ~map_frame beside targ_LOC
+        origin, how = map_origin(self.frame_id, float(rospy.get_param("~tf_wait", 10.0)))
+        if origin is None:
+            rospy.logwarn(f"mission_markers: {how}: the true poses are drawn as {self.frame_id} coordinates")
+        self.origin = origin if origin is not None else (0.0, 0.0, 0.0)
         self.period = 1.0 / max(0.1, float(rospy.get_param("~rate", 2.0)))
         self.decimator = PathDecimator(float(rospy.get_param("~path_min_dist", 0.1)),
                                        float(rospy.get_param("~path_max_dt", 1.0)),
@@ -60,15 +71,17 @@ class MissionMarkers:
         self._maybe_publish()
 
     def _on_models(self, msg) -> None:
-        truth = true_targets_from_model_states(msg.name, msg.pose)
+        truth = {i: frames.local_from_world(p, self.origin)
+                 for i, p in true_targets_from_model_states(msg.name, msg.pose).items()}
         changed = truth != self.truth
         self.truth = truth
         self._maybe_publish(force=changed)
 
     def _on_odom(self, msg) -> None:
-        p = msg.pose.pose.position
+        p = frames.local_from_world((msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z),
+                                    self.origin)
         t = msg.header.stamp.to_sec() or self._now()
-        if self.decimator.add(t, p.x, p.y, p.z):
+        if self.decimator.add(t, *p):
             now = self._now()
             if now - self._last_path >= self.period or now < self._last_path:
                 self._last_path = now

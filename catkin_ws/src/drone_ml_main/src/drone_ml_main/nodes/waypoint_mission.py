@@ -11,8 +11,9 @@ vision missions fly), ~altitude (3.5 m, h_avg_des), ~hold_time (1.0 s over each 
 (0.3 m), ~out, ~gps_noise_sigma (for the summary), ~timeout (s wall, 600), ~mavros_ns (mavros,
 drone_ml_main.names).
 Uses (relative, resolved in the node's namespace): mavros/mission/push, mavros/set_mode, mavros/cmd/arming,
-mavros/mission/reached, mavros/state (under ~mavros_ns), uav_sim_bridge/ground_truth/odom; and Gazebo's global
-/gazebo/set_model_state, /gazebo/get_model_state.
+mavros/mission/reached, mavros/state (under ~mavros_ns), uav_sim_bridge/ground_truth/odom (world), /tf_static once
+(world -> ~map_frame: the world's poses into the mission's map frame); and Gazebo's global /gazebo/set_model_state,
+/gazebo/get_model_state.
 """
 from __future__ import annotations
 
@@ -29,9 +30,11 @@ from mavros_msgs.srv import CommandBool, SetMode, WaypointPush
 from nav_msgs.msg import Odometry
 
 from drone_ml_main import protocol
-from drone_ml_main.control.sim_services import GAZEBO_SET_MODEL_STATE, MODEL_REFERENCE_FRAME, model_position
+from drone_ml_main.control.sim_services import (GAZEBO_SET_MODEL_STATE, MODEL_REFERENCE_FRAME, map_origin,
+                                                model_position)
 from drone_ml_main.names import VehicleNames
 from drone_ml_main.results.summary import write_summary
+from uav_common import frames
 from uav_common.scenarios import scenario_positions
 
 
@@ -59,7 +62,13 @@ class WaypointMission:
         self.out = str(gp("~out", ""))
         self.gps_noise = float(gp("~gps_noise_sigma", 0.0))
         self.timeout = float(gp("~timeout", 600.0))
-        mavros = VehicleNames.from_params(gp).mavros
+        names = VehicleNames.from_params(gp)
+        mavros = names.mavros
+        # Gazebo's model poses and the ground truth are in the world; the mission flies in names.map_frame
+        origin, how = map_origin(names.map_frame, 10.0)
+        if origin is None:
+            rospy.logwarn(f"waypoint_mission: {how}: world poses are taken as {names.map_frame}'s")
+        self.origin = origin if origin is not None else (0.0, 0.0, 0.0)
         for srv in (mavros("mission/push"), mavros("set_mode"), mavros("cmd/arming"), GAZEBO_SET_MODEL_STATE):
             rospy.wait_for_service(srv, timeout=60.0)
         self.push = rospy.ServiceProxy(mavros("mission/push"), WaypointPush)
@@ -76,7 +85,8 @@ class WaypointMission:
 
     def _on_truth(self, msg: Odometry) -> None:
         with self.lock:
-            self.truth.append((msg.header.stamp.to_sec(), msg.pose.pose.position.x, msg.pose.pose.position.y))
+            p = frames.local_from_world((msg.pose.pose.position.x, msg.pose.pose.position.y, 0.0), self.origin)
+            self.truth.append((msg.header.stamp.to_sec(), p[0], p[1]))
 
     def _on_reached(self, msg: WaypointReached) -> None:
         with self.lock:
@@ -86,12 +96,12 @@ class WaypointMission:
         cubes = scenario_positions(self.scenario, self.seed)
         for i, (x, y) in enumerate(cubes):
             ms = ModelState(model_name=f"target_{i}", reference_frame=MODEL_REFERENCE_FRAME)
-            ms.pose.position.x, ms.pose.position.y = x, y
+            ms.pose.position.x, ms.pose.position.y = frames.world_from_local((x, y, 0.0), self.origin)[:2]
             ms.pose.orientation.w = 1.0
             self.set_model(model_state=ms)
         surveyed = []  # where the simulator rested them (the GPS survey of this baseline); else where they were put
         for i, xy in enumerate(cubes):
-            position = model_position(f"target_{i}", 60.0)
+            position = model_position(f"target_{i}", 60.0, self.origin)
             surveyed.append(position[:2] if position is not None else tuple(xy))
         order = nearest_first((0.0, 0.0), surveyed)
         items = [Waypoint(frame=Waypoint.FRAME_LOCAL_ENU, command=CommandCode.NAV_TAKEOFF, z_alt=self.altitude,

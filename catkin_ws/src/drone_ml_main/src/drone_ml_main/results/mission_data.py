@@ -1,7 +1,8 @@
 """A recorded mission bag read into arrays (:func:`load_bag`): the control node's debug frames, the episode
-statuses, the FCU and true UAV poses and the true cube positions; the topics of a mission flown in a namespace
-(:func:`mission_topics`). The figures (results/figures.py) and the analysis (results/analysis.py) start from its
-:class:`MissionData`.
+statuses, the FCU and true UAV poses and the true cube positions, all in the vehicle's ``map`` frame (the
+simulator's ground truth and model states are in ``world``: the bag's /tf_static world -> map moves them, REP-105);
+the topics of a mission flown in a namespace (:func:`mission_topics`). The figures (results/figures.py) and the
+analysis (results/analysis.py) start from its :class:`MissionData`.
 """
 from __future__ import annotations
 
@@ -18,9 +19,9 @@ from drone_ml_main.protocol_messages import debug_record, status_record
 
 
 def mission_topics(ns: str = "") -> Dict[str, str]:
-    """kind (debug, models, status, pose, odom) -> the topic a bag of a mission flown in namespace ``ns`` holds it
-    under (agri_uav/mission.py, mission.launch ns; "" the root); Gazebo's model states stay global."""
-    return {"debug": resolve_in(DEBUG_TOPIC, ns), "models": "/gazebo/model_states",
+    """kind (debug, models, status, pose, odom, tf_static) -> the topic a bag of a mission flown in namespace ``ns``
+    holds it under (agri_uav/mission.py, mission.launch ns; "" the root); Gazebo's model states and tf stay global."""
+    return {"debug": resolve_in(DEBUG_TOPIC, ns), "models": "/gazebo/model_states", "tf_static": "/tf_static",
             "status": resolve_in(STATUS_TOPIC, ns), "odom": resolve_in(GROUND_TRUTH_TOPIC, ns),
             "pose": resolve_in(VehicleNames().mavros("local_position/pose"), ns)}
 
@@ -34,7 +35,7 @@ class MissionData:
     pose_t: np.ndarray                 # (P,)
     pose_xyz: np.ndarray               # (P, 3) FCU estimate, map ENU, m
     truth_t: np.ndarray                # (Q,)
-    truth_xyz: np.ndarray              # (Q, 3) true pose, m
+    truth_xyz: np.ndarray              # (Q, 3) true pose, map ENU, m
     targets_t: np.ndarray              # (M,) times of true cube positions (model_states, reset_done)
     targets_xy: np.ndarray             # (M, 5, 2) true cube positions, nan where unknown
     status: List[Dict[str, Any]]
@@ -92,7 +93,10 @@ class _Streams:
     pose_xyz: List[Tuple[float, float, float]] = field(default_factory=list)
     truth_t: List[float] = field(default_factory=list)
     truth_xyz: List[Tuple[float, float, float]] = field(default_factory=list)
-    targ_events: List[Tuple[float, np.ndarray]] = field(default_factory=list)
+    # (t, x y of each cube, in world: model states; else map: the statuses'), in bag order
+    targ_events: List[Tuple[float, np.ndarray, bool]] = field(default_factory=list)
+    origin: Tuple[float, float, float] = (0.0, 0.0, 0.0)  # map's origin in the world (/tf_static world -> map)
+    map_frame: str = VehicleNames().map_frame
 
     def add(self, topics: Dict[str, str], topic: str, msg: Any, stamp: Any) -> None:
         """File one message of ``topic`` (:func:`mission_topics` names the kinds); ``stamp``: its bag time."""
@@ -106,6 +110,11 @@ class _Streams:
             p = msg.pose.position
             self.pose_t.append(msg.header.stamp.to_sec() or stamp.to_sec())
             self.pose_xyz.append((p.x, p.y, p.z))
+        elif topic == topics["tf_static"]:
+            for t in msg.transforms:
+                if t.header.frame_id.lstrip("/") == "world" and t.child_frame_id.lstrip("/") == self.map_frame:
+                    v = t.transform.translation
+                    self.origin = (v.x, v.y, v.z)
         elif topic == topics["odom"]:
             p = msg.pose.pose.position
             self.truth_t.append(msg.header.stamp.to_sec() or stamp.to_sec())
@@ -118,7 +127,7 @@ class _Streams:
             xy = np.full((N_TARGETS, 2), np.nan)
             for i, p in enumerate(s["true_targets"][:N_TARGETS]):
                 xy[i] = p[:2]
-            self.targ_events.append((float(s["t"]), xy))
+            self.targ_events.append((float(s["t"]), xy, False))
 
     def _add_models(self, msg: Any, stamp: Any) -> None:
         """Gazebo's model states: the target cubes' x, y (an event only when it names one)."""
@@ -128,18 +137,19 @@ class _Streams:
             if 0 <= i < N_TARGETS:
                 xy[i] = (pose.position.x, pose.position.y)
         if np.any(np.isfinite(xy)):
-            self.targ_events.append((stamp.to_sec(), xy))
+            self.targ_events.append((stamp.to_sec(), xy, True))
 
     def mission_data(self, bag_path: Path, summary: Optional[Dict[str, Any]]) -> MissionData:
-        """The streams sorted by time, as arrays."""
+        """The streams sorted by time, as arrays, the world's moved into map."""
         self.debug.sort(key=lambda d: float(d["t"]))
         self.status.sort(key=lambda s: float(s.get("t", 0.0)))
-        self.targ_events.sort(key=lambda e: e[0])
-        events = self.targ_events
+        shift = np.asarray(self.origin, dtype=float)
+        events = sorted(((t, xy - shift[:2] if world else xy) for t, xy, world in self.targ_events), key=lambda e: e[0])
+        truth = _rows(self.truth_xyz, 3) - shift
         return MissionData(
             bag=bag_path, debug=self.debug,
             pose_t=np.asarray(self.pose_t, dtype=float), pose_xyz=_rows(self.pose_xyz, 3),
-            truth_t=np.asarray(self.truth_t, dtype=float), truth_xyz=_rows(self.truth_xyz, 3),
+            truth_t=np.asarray(self.truth_t, dtype=float), truth_xyz=truth,
             targets_t=np.array([e[0] for e in events], dtype=float),
             targets_xy=(np.stack([e[1] for e in events]) if events else np.zeros((0, N_TARGETS, 2))),
             status=self.status, summary=summary)
