@@ -72,11 +72,11 @@ demo: setup ## the vineyard-row mission, seed 10000, headless: runs/demo/ gets s
 flight-demo: setup ## the basic flight only (takeoff, hover, land through Commander) and what it did
 	@$(AGRI) flight-demo --out runs/flight-demo
 
-mission: setup ## one mission: SCENARIO=vineyard_row|scattered POLICY=nearest|optimal|rl|dqn_thesis|dqn_thesis_ros|waypoint SEED SIGMA GPS_NOISE APPEARANCE UNET=small|thesis64 THESIS_MODE=1 SWITCHES=a=b,.. RECORD_IMAGES=1 PIPELINE=1 MIN_FREE_MB OUT
+mission: setup ## one mission: SCENARIO=vineyard_row|scattered POLICY=nearest|optimal|rl|dqn_thesis|dqn_thesis_ros|waypoint SEED SIGMA GPS_NOISE APPEARANCE UNET=small|thesis64 UNET_RUNTIME=torch|onnxruntime THESIS_MODE=1 SWITCHES=a=b,.. RECORD_IMAGES=1 PIPELINE=1 MIN_FREE_MB OUT
 	@$(AGRI) mission --scenario $(SCENARIO) --policy $(POLICY) --seed $(SEED) --sigma $(SIGMA) --gps-noise $(GPS_NOISE) \
 		--appearance $(APPEARANCE) --unet $(UNET) --out $(OUT) $(call flag,--thesis-mode,THESIS_MODE) \
 		$(call opt,--switches,SWITCHES) $(call flag,--record-images,RECORD_IMAGES) \
-		$(call flag,--lockstep-pipeline,PIPELINE) $(call opt,--min-free-mb,MIN_FREE_MB)
+		$(call flag,--lockstep-pipeline,PIPELINE) $(call opt,--min-free-mb,MIN_FREE_MB) $(call opt,--unet-runtime,UNET_RUNTIME)
 
 benchmark-missions: setup ## N evaluation seeds per case (SIGMAS= POLICIES= GPS_NOISES= SCENARIOS= APPEARANCES= UNET= BENCH_OUT= WORKERS= RAY_ADDRESS= PIPELINE=1)
 	@$(AGRI) bench missions --n $(N) --unet $(UNET) $(call opt,--sigmas,SIGMAS) $(call opt,--policies,POLICIES) \

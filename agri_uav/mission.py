@@ -57,6 +57,7 @@ from drone_ml_main.atomic_io import atomic_write_bytes, atomic_write_json
 from drone_ml_main.launcher import RosLaunch, wait_for_master_topic
 from drone_ml_main.names import resolve_in
 from drone_ml_main.rl.names import AGENT_POLICIES
+from drone_ml_main.segmentation.runtimes import DEFAULT_RUNTIME, RUNTIMES
 from uav_common import seeds
 from uav_common.scenarios import SCENARIOS
 from uav_sim_bridge.world.appearance import APPEARANCES
@@ -97,6 +98,8 @@ def parse(argv: Optional[List[str]] = None) -> argparse.Namespace:
     parser.add_argument("--unet", default="small",
                         help="the control node's U-Net: small (default), thesis64 (the thesis's 64 feature maps) or a "
                              "checkpoint file")
+    parser.add_argument("--unet-runtime", default=DEFAULT_RUNTIME, choices=RUNTIMES,
+                        help="where the U-Net runs: torch (default, the reference) or onnxruntime (FP32, one thread)")
     parser.add_argument("--sigma", type=float, default=0.0, help="m, position noise (thesis 6.2.1)")
     parser.add_argument("--gps-noise", type=float, default=0.0, help="m, GPS noise the FCU believes")
     parser.add_argument("--out", default="runs/mission")
@@ -322,7 +325,8 @@ def launch_arguments(args: argparse.Namespace, out: Path) -> List[str]:
     if args.policy != "waypoint":
         launch_args += [f"policy:={args.policy}", f"thesis_mode:={str(args.thesis_mode).lower()}",
                         f"switches:={json.dumps(args.switch_values)}",
-                        f"record_images:={str(args.record_images).lower()}", f"unet:={args.unet}"]
+                        f"record_images:={str(args.record_images).lower()}", f"unet:={args.unet}",
+                        f"unet_runtime:={args.unet_runtime}"]
     launch_args.append(f"bag_min_space:={bag_min_space_mb(args)}M")
     if args.lockstep_pipeline:
         launch_args.append("lockstep_pipeline:=true")
@@ -493,7 +497,8 @@ def fault_summary(out: Path, args: argparse.Namespace, reason: str, fault: Optio
     except (OSError, ValueError):  # none (no target reached, nothing started), or OUT unreadable
         summary = {
             "scenario": args.scenario, "policy": args.policy, "seed": args.seed, "appearance": args.appearance,
-            "noise_sigma": args.sigma, "gps_noise_sigma": args.gps_noise, "unet": args.unet, "targets_reached": 0,
+            "noise_sigma": args.sigma, "gps_noise_sigma": args.gps_noise, "unet": args.unet,
+            "unet_runtime": args.unet_runtime, "targets_reached": 0,
             "per_target": [],
             "mission_time_s": None, "localization_error_m": {"mean": None, "max": None}, "real_time_factor": None,
             "lockstep_wall": None, "cpu_ms_per_sim_s": None, "revisits": 0, "fallbacks": {}}

@@ -14,6 +14,8 @@
   <arg name="policy" default="nearest" doc="nearest | optimal | rl | dqn_thesis | dqn_thesis_ros"/>
   <arg name="unet" default="small"
        doc="the control node's U-Net: small (default, at most 32 feature maps) | thesis64 (the thesis's 64) | a file"/>
+  <arg name="unet_runtime" default="torch"
+       doc="where the U-Net runs: torch (the reference) | onnxruntime (FP32, one thread; segmentation.runtimes)"/>
   <arg name="sigma" default="0.0" doc="m, position noise on the DroneState x, y (thesis 6.2.1)"/>
   <arg name="gps_noise" default="0.0" doc="m, GPS noise the FCU itself believes"/>
   <arg name="episodes" default="1" doc="episodes the policy node flies (its ~episodes)"/>
@@ -99,6 +101,7 @@
     <param name="seed" value="$(arg seed)"/>
     <param name="legs_log" value="$(arg out)/legs.jsonl"/>
     <param name="model" value="$(arg unet)"/>
+    <param name="unet_runtime" value="$(arg unet_runtime)"/>
     <!-- the bag holds the run from its first frame (the physics starts once the recorder is connected) -->
     <param if="$(arg record)" name="wait_for_subscribers" value="mission_bag"/>
   </node>
@@ -113,6 +116,7 @@
     <param name="appearance" value="$(arg appearance)"/>
     <param name="gps_noise_sigma" value="$(arg gps_noise)"/>
     <param name="unet" value="$(arg unet)"/>
+    <param name="unet_runtime" value="$(arg unet_runtime)"/>
   </node>
   <!-- the control node publishes prediction_img and contour_img only while someone listens: this recorder -->
   <arg name="image_topics"

@@ -59,3 +59,14 @@ def test_an_unknown_runtime_or_input_is_refused() -> None:
         predict_mask(onnx, np.zeros((168, 112), dtype=np.uint8))
     with pytest.raises(ValueError):
         predict_mask(onnx, np.zeros((170, 112, 3), dtype=np.uint8))  # not a multiple of 8: UNet.check_input's rule
+
+
+def test_the_evaluation_compares_the_runtimes_on_the_same_frames(frames: List[np.ndarray]) -> None:
+    from drone_ml_main.segmentation.evaluate import compare_runtimes
+
+    report = compare_runtimes("small", frames[:3], rounds=1, calls=5)
+    assert report["frames"] == 3 and set(report["ms_per_frame"]) == set(RUNTIMES)
+    assert report["agreement_with_torch"]["torch"] == {"target_pixels_differing": 0, "frames_differing": 0,
+                                                       "max_mask_level_difference": 0}
+    assert report["agreement_with_torch"]["onnxruntime"]["target_pixels_differing"] == 0
+    assert report["speedup_over_torch"]["torch"] == 1.0 and report["ms_per_frame"]["onnxruntime"] > 0

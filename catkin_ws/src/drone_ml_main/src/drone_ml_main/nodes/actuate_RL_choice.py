@@ -125,7 +125,7 @@ class ActuateRLChoice:
                                   float(gp("~tf_timeout", 10.0)), self.names.base_frame)
         torch.set_num_threads(int(gp("~threads", 1)))
         # channels-last weights and a frozen graph: the same masks, faster (see unet.InferenceUNet)
-        self.model = load_inference_model(gp("~model", "") or None)[0]
+        self.model = load_inference_model(gp("~model", "") or None, runtime=str(gp("~unet_runtime", "torch")))[0]
         # the frame size's graph is traced now, not inside the first frame's answer
         predict_mask(self.model, np.zeros((INPUT_HEIGHT, INPUT_WIDTH, 3), dtype=np.uint8))
         self.commander = Commander(self.names, history=True)

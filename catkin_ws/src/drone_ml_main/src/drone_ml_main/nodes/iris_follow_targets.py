@@ -81,7 +81,8 @@ class FollowTargets:
         self.meta = {"scenario": str(gp("~scenario", "vineyard_row")), "policy": self.policy_name,
                      "seed": seed, "seed_range": seeds.range_of(seed), "appearance": str(gp("~appearance", "default")),
                      "noise_sigma": float(gp("~noise_sigma", 0.0)),
-                     "gps_noise_sigma": float(gp("~gps_noise_sigma", 0.0)), "unet": str(gp("~unet", "small"))}
+                     "gps_noise_sigma": float(gp("~gps_noise_sigma", 0.0)), "unet": str(gp("~unet", "small")),
+                     "unet_runtime": str(gp("~unet_runtime", "torch"))}
         self.cond = threading.Condition()
         self.statuses: List[Dict[str, Any]] = []
         self.state_cam = np.zeros((6, 2))

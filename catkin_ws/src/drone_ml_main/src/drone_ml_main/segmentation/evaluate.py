@@ -40,7 +40,7 @@ import platform
 import tempfile
 import time
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import cv2
 import numpy as np
@@ -51,6 +51,7 @@ from tqdm import tqdm
 from drone_ml_main.atomic_io import atomic_write_json
 from drone_ml_main.segmentation.dataset import generate_dataset
 from drone_ml_main.segmentation.manifest import read_manifest, read_weights_manifest
+from drone_ml_main.segmentation.runtimes import RUNTIMES
 from drone_ml_main.segmentation.train import DEFAULT_DATA_DIR, MASK_PNG_THRESHOLD, find_pairs
 from drone_ml_main.segmentation.unet import (DEFAULT_MODEL_NAME, SHIPPED_MODELS, TARGET_THRESHOLD, binary_mask,
                                              checkpoint_name, checkpoint_path, count_found_objects, count_parameters,
@@ -187,6 +188,31 @@ def latency_beside(models: Sequence[PathLike], frames: Sequence[np.ndarray], rou
     return figures
 
 
+def compare_runtimes(model: Optional[PathLike], frames: Sequence[np.ndarray], rounds: int = 2,
+                     calls: int = MIN_LATENCY_FRAMES, threads: int = 1) -> Dict[str, object]:
+    """The U-Net on each runtime (segmentation.runtimes) on the same frames: how its masks differ from torch's
+    (target pixels, mask levels) and each runtime's predict_mask ms per frame, measured in turns for ``rounds``
+    rounds so that the figures share the machine's load and compare as a ratio."""
+    loaded = {runtime: load_inference_model(model, runtime=runtime)[0] for runtime in RUNTIMES}
+    reference = [predict_mask(loaded["torch"], frame) for frame in frames]
+    agreement: Dict[str, object] = {}
+    for runtime, net in loaded.items():
+        masks = [predict_mask(net, frame) for frame in frames]
+        agreement[runtime] = {
+            "target_pixels_differing": int(sum((binary_mask(a) != binary_mask(b)).sum()
+                                               for a, b in zip(reference, masks))),
+            "frames_differing": int(sum(bool((a != b).any()) for a, b in zip(reference, masks))),
+            "max_mask_level_difference": int(max(np.abs(a.astype(int) - b.astype(int)).max()
+                                                 for a, b in zip(reference, masks)))}
+    ms: Dict[str, List[float]] = {runtime: [] for runtime in loaded}
+    for _round in range(rounds):
+        for runtime, net in loaded.items():
+            ms[runtime].append(measure_latency(net, frames, calls, threads=threads)["ms_per_frame"])
+    means = {runtime: float(np.mean(v)) for runtime, v in ms.items()}
+    return {"frames": len(frames), "agreement_with_torch": agreement, "ms_per_frame": means, "ms_per_round": ms,
+            "speedup_over_torch": {r: means["torch"] / m for r, m in means.items()}}
+
+
 def _cpu_name() -> str:
     try:
         with open("/proc/cpuinfo", encoding="utf-8") as f:
@@ -206,10 +232,12 @@ def _scene_seeds(manifest: Optional[Dict[str, object]], split: str) -> Optional[
 
 def evaluate_model(model_path: Optional[PathLike] = None, data_dir: PathLike = DEFAULT_DATA_DIR, seed: int = 0,
                    test_frames: int = DEFAULT_TEST_FRAMES, latency_calls: int = MIN_LATENCY_FRAMES,
-                   threads: int = 1, progress: bool = True, beside: Sequence[PathLike] = ()) -> Dict[str, object]:
+                   threads: int = 1, progress: bool = True, beside: Sequence[PathLike] = (),
+                   runtimes: bool = False) -> Dict[str, object]:
     """The evaluation report (see the module doc) of the checkpoint at ``model_path``, a file or a shipped model's
     name (default: ``small``, the shipped weights); with ``beside`` (files or names) also ``latency_beside``: the
-    ms per frame of this model and those, measured in turns on the test frames (:func:`latency_beside`)."""
+    ms per frame of this model and those, measured in turns on the test frames (:func:`latency_beside`); with
+    ``runtimes`` also ``runtimes``: torch against onnxruntime on the test frames (:func:`compare_runtimes`)."""
     model_file = checkpoint_path(model_path)
     model, meta = load_inference_model(model_file)
     data = Path(data_dir)
@@ -238,6 +266,9 @@ def evaluate_model(model_path: Optional[PathLike] = None, data_dir: PathLike = D
     plain = measure_latency(load_checkpoint(model_file)[0], images, max(latency_calls, MIN_LATENCY_FRAMES),
                             threads=threads)
     report["ms_per_frame_nchw"] = plain["ms_per_frame"]
+    if runtimes:
+        report["runtimes"] = compare_runtimes(model_file, images, calls=max(latency_calls, MIN_LATENCY_FRAMES),
+                                              threads=threads)
     if beside:
         report["latency_beside"] = latency_beside([model_file, *beside], images,
                                                   calls=max(latency_calls, MIN_LATENCY_FRAMES), threads=threads)
@@ -349,6 +380,12 @@ def format_table(report: Dict[str, object]) -> str:
     if beside:
         turns = "; ".join(f"{name} " + " / ".join(f"{v:.2f}" for v in values) for name, values in beside.items())
         lines.append(f"ms per frame measured in turns ({len(next(iter(beside.values())))} rounds): {turns}")
+    runtimes: Dict[str, Any] = report.get("runtimes") or {}  # type: ignore[assignment]
+    for name, ms in runtimes.get("ms_per_frame", {}).items():
+        agree = runtimes["agreement_with_torch"][name]
+        lines.append(f"runtime {name:<12} {ms:6.2f} ms/frame ({runtimes['speedup_over_torch'][name]:.2f}x torch, in "
+                     f"turns); against torch on {runtimes['frames']} frames: {agree['target_pixels_differing']} target "
+                     f"pixels differ, masks at most {agree['max_mask_level_difference']} level(s) apart")
     if report["scene_seeds_disjoint_from_training"] is False:
         lines.append("WARNING: test scenes overlap the training / validation scenes")
     presets: Dict[str, Dict[str, object]] = report.get("presets") or {}  # type: ignore[assignment]
@@ -390,6 +427,9 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
     parser.add_argument("--beside", default="",
                         help="comma-separated checkpoints or shipped names whose latency is measured in turns with "
                              "--model's (e.g. small)")
+    parser.add_argument("--runtimes", action="store_true",
+                        help="also run the U-Net on every runtime (torch, onnxruntime): mask agreement with torch and "
+                             "each one's ms/frame, measured in turns")
     parser.add_argument("--data", type=Path, default=DEFAULT_DATA_DIR,
                         help="data set whose test/ split is used (default: %(default)s)")
     parser.add_argument("--out", type=Path, default=None,
@@ -410,7 +450,8 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
         parser.error("--threads and --test-frames must be >= 1")
     try:
         report = evaluate_model(args.model, args.data, args.seed, args.test_frames, args.latency_calls,
-                                args.threads, progress=not args.quiet, beside=[b for b in args.beside.split(",") if b])
+                                args.threads, progress=not args.quiet, beside=[b for b in args.beside.split(",") if b],
+                                runtimes=args.runtimes)
         presets = [p for p in args.presets.split(",") if p]
         if presets:
             report.update(evaluate_presets(args.model, args.seed, args.test_frames, presets, args.threads,

@@ -12,10 +12,12 @@ from __future__ import annotations
 
 import io
 import warnings
-from typing import Any, Dict, Tuple
+from typing import TYPE_CHECKING, Any, Dict, Tuple
 
 import numpy as np
-import torch
+
+if TYPE_CHECKING:  # torch only where a network runs: the names below are read by tools that load none
+    import torch
 
 RUNTIMES: Tuple[str, ...] = ("torch", "onnxruntime")
 DEFAULT_RUNTIME: str = "torch"
@@ -33,7 +35,7 @@ class OnnxUNet:
     :param unet: the trained network (eval mode is set here); its weights are copied into each exported graph.
     """
 
-    def __init__(self, unet: torch.nn.Module) -> None:
+    def __init__(self, unet: "torch.nn.Module") -> None:
         try:
             import onnxruntime
         except ImportError as exc:
@@ -51,6 +53,8 @@ class OnnxUNet:
     def _session(self, shape: Tuple[int, ...]) -> Any:
         session = self._sessions.get(shape)
         if session is None:
+            import torch
+
             graph = io.BytesIO()
             with torch.no_grad(), warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # the tracer's warnings on the shape checks, as InferenceUNet's
@@ -64,7 +68,7 @@ class OnnxUNet:
             self._sessions[shape] = session
         return session
 
-    def probability(self, x: torch.Tensor) -> np.ndarray:
+    def probability(self, x: "torch.Tensor") -> np.ndarray:
         """The H x W target probability of a 1 x 3 x H x W float32 input in [0, 1] (unet.preprocess)."""
         self.unet.check_input(x)
         array = x.numpy()
