@@ -20,7 +20,7 @@ ENV ?= fast
 EPISODES ?=
 POLICIES ?=
 BAG ?= $(OUT)/mission.bag
-SEG_DATA := catkin_ws/src/drone_ml_main/segmentation_model/dataset
+SEG_DATA := runs/segmentation_dataset
 APPEARANCE ?= default
 UNET ?= small
 # make smoke: the unit tests of the pure modules (concepts, frames, the FCU's rules; no ROS master) and one rostest

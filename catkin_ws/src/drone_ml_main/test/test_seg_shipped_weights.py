@@ -13,6 +13,7 @@ import pytest
 import torch
 
 from drone_ml_main.segmentation.dataset import SPLIT_SEED_BASE, generate_split, read_weights_manifest
+from drone_ml_main.segmentation.dataset_files import DEFAULT_DATASET_DIR
 from drone_ml_main.segmentation.evaluate import default_report_path, evaluate_presets, load_split, quality
 from drone_ml_main.segmentation.unet import (DEFAULT_MODEL_PATH, DEPTH, SHIPPED_MODELS, binary_mask, checkpoint_name,
                                              checkpoint_path, load_inference_model, predict_mask, train_command)
@@ -74,7 +75,7 @@ def test_names_files_and_the_default() -> None:
 
 def test_fresh_frames_are_from_unseen_scenes(fresh: Tuple[List[np.ndarray], List[np.ndarray], dict]) -> None:
     _images, masks, manifest = fresh
-    shipped = DEFAULT_MODEL_PATH.parent.parent / "dataset" / "manifest.json"
+    shipped = DEFAULT_DATASET_DIR / "manifest.json"  # the data set make dataset writes, where there is one
     seeds = set(manifest["scene_seeds"])
     assert all(s >= SPLIT_SEED_BASE["test"] for s in seeds)  # training scenes are all below SPLIT_SEED_BASE["val"]
     if shipped.is_file():

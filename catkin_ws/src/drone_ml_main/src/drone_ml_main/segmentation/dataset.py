@@ -27,8 +27,8 @@ from typing import Dict, Optional, Sequence
 
 from tqdm import tqdm
 
-from drone_ml_main.params import PACKAGE_DIR
-from drone_ml_main.segmentation.dataset_files import SPLITS, PathLike, check_out_dir, publish, split_summary
+from drone_ml_main.segmentation.dataset_files import (DEFAULT_DATASET_DIR, SPLITS, PathLike, check_out_dir, publish,
+                                                     split_summary)
 # the other modules' names re-exported (noqa F401) for the older imports from here (tests, tools, evaluate)
 from drone_ml_main.segmentation.manifest import (DEFAULT_APPEARANCES, LEFT_OUT_APPEARANCE,  # noqa: F401
                                                  MANIFEST_FORMAT, MANIFEST_NAME, read_manifest,
@@ -40,7 +40,7 @@ from drone_ml_main.segmentation.sim_dataset import (DEFAULT_COUNTS, DEFAULT_FRAM
 from uav_sim_bridge.world.appearance import appearance
 
 
-DEFAULT_OUT_DIR: Path = PACKAGE_DIR / "segmentation_model" / "dataset"
+DEFAULT_OUT_DIR: Path = DEFAULT_DATASET_DIR
 
 
 def generate_dataset(out_dir: PathLike = DEFAULT_OUT_DIR, seed: int = 0, counts: Optional[Dict[str, int]] = None,

@@ -27,6 +27,9 @@ from drone_ml_main.segmentation.manifest import MANIFEST_NAME
 PathLike = Union[str, os.PathLike]
 
 SPLITS: Tuple[str, ...] = ("train", "val", "test")
+# where `make dataset` writes the data set and training reads it: a run output, under runs/ (ignored by git), never
+# in the source tree (relative: to the folder the command runs in, the checkout for the Make targets)
+DEFAULT_DATASET_DIR: Path = Path("runs") / "segmentation_dataset"
 IMAGES_DIR: str = "images"
 MASKS_DIR: str = "masks"
 

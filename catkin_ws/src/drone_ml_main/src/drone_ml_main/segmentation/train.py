@@ -41,7 +41,7 @@ from torch.utils.data import DataLoader, Dataset
 from tqdm import tqdm
 
 from drone_ml_main.atomic_io import atomic_write_bytes, atomic_write_json
-from drone_ml_main.params import PACKAGE_DIR
+from drone_ml_main.segmentation.dataset_files import DEFAULT_DATASET_DIR
 from drone_ml_main.segmentation.manifest import read_manifest, weights_manifest, weights_manifest_path
 from drone_ml_main.segmentation.unet import (DEFAULT_MODEL_NAME, DEFAULT_MODEL_PATH, SHIPPED_MODELS, TARGET_THRESHOLD,
                                              UNet, binary_mask, count_found_objects, count_parameters, load_checkpoint,
@@ -50,7 +50,7 @@ from drone_ml_main.segmentation.unet import (DEFAULT_MODEL_NAME, DEFAULT_MODEL_P
 
 PathLike = Union[str, os.PathLike]
 
-DEFAULT_DATA_DIR: Path = PACKAGE_DIR / "segmentation_model" / "dataset"
+DEFAULT_DATA_DIR: Path = DEFAULT_DATASET_DIR
 SPLITS: Tuple[str, ...] = ("train", "val", "test")
 
 #: Served versions of every training sample, in index order (thesis 3.2.2).
