@@ -7,6 +7,10 @@ Renders frames from poses along a flight line from the spawn point across the ta
 - frontal_no_world_shadows: the same world built with WorldConfig(shadows=False);
 - frontal_renderer_shadow_pass: the default world with the TinyRenderer's own shadow pass on (render(shadows=True));
 - downward: the default world;
+- frontal_fast, downward_fast: the default world through World.render with the compiled renderer
+  (uav_sim_bridge.fast_render: the same pictures as TinyRenderer, bit for bit), and fast_speedup, frontal over
+  frontal_fast (interleaved with the TinyRenderer frames, each evicts the other's caches: a render process that draws
+  only with one of them sees a larger ratio, see docs/fast_renderer.md);
 - frontal_quarter_pixels, frontal_one_pixel: the default world through the frontal camera at half its width and
   height (84 x 56, the same field of view) and at 1 x 1 pixel (the same horizontal one): what the cost owes to
   pixels, not to the scene.
@@ -20,7 +24,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import math
 import sys
 import time
 from typing import Dict, List, Optional, Sequence, Tuple
@@ -30,30 +33,39 @@ import numpy as np
 import pybullet as p
 
 
-from uav_common.frames import Quat, Vec3, quat_from_euler
-from uav_sim_bridge import cameras, world
+from uav_common.frames import Quat, Vec3
+from uav_sim_bridge import cameras, fast_render, world
 
 
 def flight_line(count: int) -> List[Tuple[Vec3, Quat]]:
     """Poses (map, m / quaternion) from the spawn point at 2.5 m to (18, 10), heading along the line, with the few
-    degrees of roll and pitch a flying quadrotor has, and a slow yaw sweep so trees come into view."""
-    start, end = np.array([0.0, 0.0]), np.array([18.0, 10.0])
-    heading = math.atan2(end[1] - start[1], end[0] - start[0])
-    poses = []
-    for k in range(count):
-        s = k / max(1, count - 1)
-        x, y = start + s * (end - start)
-        altitude = 2.5 + 0.5 * math.sin(2.0 * math.pi * s)
-        roll = math.radians(4.0) * math.sin(6.0 * math.pi * s)
-        pitch = math.radians(6.0) * math.cos(4.0 * math.pi * s)
-        yaw = heading + math.radians(60.0) * math.sin(2.0 * math.pi * s)
-        poses.append(((float(x), float(y), altitude), quat_from_euler(roll, pitch, yaw)))
-    return poses
+    degrees of roll and pitch a flying quadrotor has, and a slow yaw sweep so trees come into view (the renderer
+    comparison, uav_sim_bridge.fast_render, flies the same line)."""
+    return fast_render.flight_line(count)
 
 
 def stats(samples_s: Sequence[float]) -> Dict[str, float]:
     ms = np.asarray(samples_s) * 1e3
     return {"mean_ms": round(float(ms.mean()), 3), "p95_ms": round(float(np.percentile(ms, 95)), 3)}
+
+
+def _time_fast(scene: world.World, position: Vec3, orientation: Quat, samples: Dict[str, List[float]]) -> None:
+    """One frontal and one downward frame through World.render with the compiled renderer, timed."""
+    for key, spec in (("frontal_fast", cameras.FRONTAL), ("downward_fast", cameras.DOWNWARD)):
+        t = time.perf_counter()
+        scene.render(spec, position, orientation)
+        samples[key].append(time.perf_counter() - t)
+
+
+def _report_fast(result: Dict[str, object], fast_used: str) -> None:
+    """Both renderers' frontal ms and their ratio (added to result as fast_speedup), or why fast was not timed."""
+    if fast_used != "fast":
+        print(f"fast renderer not measured: {fast_used}")
+        return
+    tiny_ms, fast_ms = (float(result[key]["mean_ms"]) for key in ("frontal", "frontal_fast"))  # type: ignore[index]
+    result["fast_speedup"] = round(tiny_ms / fast_ms, 2)
+    print(f"frontal: TinyRenderer {tiny_ms:.2f} ms, fast_render {fast_ms:.2f} ms (World.render), "
+          f"ratio {result['fast_speedup']}x")
 
 
 def main(argv: Optional[List[str]] = None) -> int:
@@ -80,10 +92,15 @@ def main(argv: Optional[List[str]] = None) -> int:
     samples: Dict[str, List[float]] = {"frontal": [], "frontal_no_world_shadows": [],
                                        "frontal_renderer_shadow_pass": [], "downward": [],
                                        "frontal_quarter_pixels": [], "frontal_one_pixel": []}
+    fast_used = default_world.use_renderer("fast")  # World.render draws with it; cameras.render stays pybullet's
+    if fast_used == "fast":
+        samples.update({"frontal_fast": [], "downward_fast": []})
     quarter = dataclasses.replace(cameras.FRONTAL, width=cameras.FRONTAL.width // 2,
                                   height=cameras.FRONTAL.height // 2)
     one_pixel = dataclasses.replace(cameras.FRONTAL, width=1, height=1)
     poses = flight_line(args.frames)
+    if fast_used == "fast":  # untimed: its first frame tiles the textures and sets up its buffers
+        _time_fast(default_world, *poses[0], {"frontal_fast": [], "downward_fast": []})
     targets_and_trees = set(default_world.target_body_ids) | set(default_world.tree_body_ids)
     best_example = -1
     for k, (position, orientation) in enumerate(poses):
@@ -93,6 +110,8 @@ def main(argv: Optional[List[str]] = None) -> int:
                 ("downward", default_client, cameras.DOWNWARD, False),
                 ("frontal_quarter_pixels", default_client, quarter, False),
                 ("frontal_one_pixel", default_client, one_pixel, False))
+        if fast_used == "fast":
+            _time_fast(default_world, position, orientation, samples)
         for key, client, spec, renderer_shadows in runs:
             t = time.perf_counter()
             frame = cameras.render(client, spec, position, orientation, shadows=renderer_shadows,
@@ -116,10 +135,12 @@ def main(argv: Optional[List[str]] = None) -> int:
     downward_ms = result["downward"]["mean_ms"]  # type: ignore[index]
     per_sim_second_ms = 10.0 * frontal_ms + 3.0 * downward_ms + 240 * 0.010
     result["render_bound_real_time_factor"] = round(1000.0 / per_sim_second_ms, 1)
+    result["fast_renderer"] = fast_used
     for key in samples:
         print(f"{key:30s} mean {result[key]['mean_ms']:6.2f} ms   p95 {result[key]['p95_ms']:6.2f} ms")  # type: ignore
     print(f"world build {build_s:.2f} s (two worlds, textures cached after the first run); "
           f"render-bound real-time factor {result['render_bound_real_time_factor']}x; example: {args.example}")
+    _report_fast(result, fast_used)
     for client, _ in clients.values():
         p.disconnect(client)
     print(json.dumps(result))

@@ -17,6 +17,15 @@ catkin_install_python(PROGRAMS ${NODE_SCRIPTS} DESTINATION ${CATKIN_PACKAGE_BIN_
 
 install(DIRECTORY launch config urdf DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
+# The compiled camera renderer (src/fast_render/fast_render.c, docs/fast_renderer.md), loaded by
+# uav_sim_bridge.fast_render with ctypes: bit-identical to pybullet's TinyRenderer only with IEEE arithmetic in
+# source order, so no -march, no fast-math and no contraction into FMAs; -fno-math-errno only lets sqrtf inline.
+add_library(uav_fast_render SHARED src/fast_render/fast_render.c)
+set_target_properties(uav_fast_render PROPERTIES C_STANDARD 99 LIBRARY_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/lib)
+target_compile_options(uav_fast_render PRIVATE -O3 -ffp-contract=off -fno-fast-math -fno-math-errno -Wall -Wextra)
+target_link_libraries(uav_fast_render m)
+install(TARGETS uav_fast_render LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
+
 if(CATKIN_ENABLE_TESTING)
   uav_common_add_rostests()  # rostests and their test nodes (devel space only)
 endif()

@@ -37,6 +37,7 @@
   <arg name="cameras" default="true" doc="render the frontal and downward depth cameras"/>
   <arg name="shadows" default="true" doc="shadows in the camera images"/>
   <arg name="appearance" default="default" doc="default | low_sun | overcast | dry_season | camera (light, season, camera)"/>
+  <arg name="renderer" default="fast" doc="pybullet | fast (camera renderer: fast is a compiled TinyRenderer, the same pictures bit for bit, ~4x faster; falls back to pybullet, logged, when it cannot load)"/>
   <arg name="start_paused" default="$(arg paused)" doc="start with physics paused (same as paused)"/>
   <arg name="gps_noise_sigma" default="0.0" doc="m, horizontal GPS noise the FCU believes"/>
   <arg name="fcu_params" default="{}" doc="PX4 parameter overrides as a YAML dict"/>
@@ -84,6 +85,7 @@
     <param name="cameras" value="$(arg cameras)"/>
     <param name="shadows" value="$(arg shadows)"/>
     <param name="appearance" value="$(arg appearance)"/>
+    <param name="renderer" value="$(arg renderer)"/>
     <param name="start_paused" value="$(arg start_paused)"/>
     <param name="gps_noise_sigma" value="$(arg gps_noise_sigma)"/>
     <param name="clock_rate" value="$(arg clock_rate)"/>

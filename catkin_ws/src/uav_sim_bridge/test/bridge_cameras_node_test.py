@@ -67,6 +67,11 @@ class BridgeCamerasTest(MavrosTestBase):
         self.assertAlmostEqual(float(np.median(np.diff(fs))), 0.1, delta=0.005, msg=f"frontal stamps {fs}")
         self.assertAlmostEqual(float(np.median(np.diff(ds))), 1.0 / 3.0, delta=0.01, msg=f"downward stamps {ds}")
 
+    def test_1a_the_compiled_renderer_draws_the_frames(self):
+        """~renderer defaults to fast; the node (and its render worker) says what draws the frames."""
+        self.assertEqual(rospy.get_param("/uav_sim_bridge/renderer"), "fast")
+        self.assertEqual(rospy.get_param("/uav_sim_bridge/renderer_used"), "fast")
+
     def test_1b_depth_camera_info_matches_the_depth_image(self):
         self.wait_for(lambda: all(len(v) >= 3 for v in self.frames.values()), 60.0, "frames on every camera topic")
         for cam, size in (("frontal", (112, 168)), ("downward", (10, 10))):

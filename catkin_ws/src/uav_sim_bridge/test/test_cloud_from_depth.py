@@ -20,3 +20,20 @@ def test_depth_and_camera_info_give_the_published_cloud_bit_for_bit(spec) -> Non
     received = np.frombuffer(depth_image(depth, 1.0, spec.name).data, dtype="<f4").reshape(spec.height, spec.width)
     rebuilt = pinhole.organised_points(received, pinhole.intrinsics_from_k(info.K))
     assert rebuilt.tobytes() == published.tobytes()
+
+
+def test_a_depth_image_reads_back_as_it_was_written_and_bad_ones_are_refused() -> None:
+    from uav_common.sensor_messages import image_to_depth
+
+    depth = np.arange(12, dtype=np.float32).reshape(3, 4)
+    depth[1, 1] = np.nan
+    back = image_to_depth(depth_image(depth, 1.0, "cam"))
+    assert back.dtype == np.float32 and back.tobytes() == depth.tobytes()
+    msg = depth_image(depth, 1.0, "cam")
+    msg.encoding = "16UC1"
+    with pytest.raises(ValueError, match="expected 32FC1"):
+        image_to_depth(msg)
+    msg = depth_image(depth, 1.0, "cam")
+    msg.data = msg.data[:20]
+    with pytest.raises(ValueError):
+        image_to_depth(msg)

@@ -22,6 +22,7 @@ def test_the_defaults_are_one_px4_sitl_vehicle_in_the_root_namespace() -> None:
     assert cfg.lockstep_cameras == {"depth_camera_frontal"}
     assert (cfg.telemetry_rate, cfg.clock_rate) == (50.0, 100.0)
     assert (cfg.cameras_on, cfg.render_process, cfg.start_paused, cfg.inert_launch_args) == (True, True, False, "")
+    assert cfg.renderer == "fast"
     assert cfg.sim == SimConfig()  # the world and vehicle as the simulator's own defaults: iris, seed 0, PX4's home
     assert cfg.mavlink == dict(bind="127.0.0.1", gcs_port=18570, gcs_remote_port=14550, offboard_port=14580,
                                offboard_remote_port=14540, remote_host="127.0.0.1")
@@ -33,12 +34,13 @@ def test_params_are_read_as_given() -> None:
     cfg = config(rtf=0, lockstep=True, lockstep_cameras=" depth_camera_frontal, depth_camera_downward ,",
                  lockstep_timeout=2, telemetry_rate=25, ns="/team/", mavros_ns="/fcu/", tf_prefix="/drone/",
                  seed=7, scenario="scattered", fcu_params={"COM_OF_LOSS_T": 1.0}, mavlink=False,
-                 inert_launch_args="  vehicle:=iris  ")
+                 inert_launch_args="  vehicle:=iris  ", renderer=" pybullet")
     assert (cfg.rtf, cfg.lockstep, cfg.lockstep_timeout, cfg.telemetry_rate) == (0.0, True, 2.0, 25.0)
     assert cfg.lockstep_cameras == {"depth_camera_frontal", "depth_camera_downward"}
     assert (cfg.prefix, cfg.mavros_ns, cfg.frame_prefix) == ("team/", "fcu", "drone/")
     assert (cfg.sim.seed, cfg.sim.scenario, cfg.sim.fc_params) == (7, "scattered", {"COM_OF_LOSS_T": 1.0})
     assert cfg.mavlink is None and cfg.inert_launch_args == "vehicle:=iris"
+    assert cfg.renderer == "pybullet"
     with pytest.raises(AssertionError, match="~mavlink is false"):
         cfg.mavlink_config(system_id=1)
 
@@ -52,6 +54,7 @@ def test_params_are_read_as_given() -> None:
     ({"vehicles": 0}, "~vehicles must be >= 1, got 0"),
     ({"instance": -1}, "~instance must be >= 0, got -1"),
     ({"model_name": "  "}, "~model_name must not be empty"),
+    ({"renderer": "opengl"}, "~renderer must be one of pybullet, fast, got 'opengl'"),
 ])
 def test_a_bad_value_is_refused_naming_the_param(params, message) -> None:
     with pytest.raises(ValueError) as err:

@@ -282,3 +282,19 @@ def test_moves_waiting_behind_a_slow_child_keep_their_order_with_the_frames(sim:
     finally:
         _continue(stopped)
         worker.close()
+
+
+@pytest.mark.parametrize("renderer", ["fast", "pybullet"])
+def test_the_child_renders_with_the_worlds_renderer_and_says_which(sim: Simulator, renderer: str) -> None:
+    """The child builds its world from the config, renderer included, and reports what it draws with; its frames
+    equal the in-process ones (the fast renderer's pictures are pybullet's)."""
+    if renderer == "fast" and sim.world.fast_renderer is None:
+        pytest.skip(f"fast renderer unavailable: {sim.world.renderer_used}")
+    assert sim.world.use_renderer(renderer) == renderer
+    xy = [(x, y) for x, y, _ in sim.world.target_positions()]
+    worker = RenderWorker(sim.world.config, xy, (FRONTAL,))
+    try:
+        assert worker.renderer_used == renderer
+        assert np.array_equal(_frame(worker, 1.0), sim.render_camera(FRONTAL, *LOOK_EAST).bgr)
+    finally:
+        worker.close()

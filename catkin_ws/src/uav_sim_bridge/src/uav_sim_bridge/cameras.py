@@ -1,4 +1,5 @@
-"""Simulated depth cameras (thesis 2.2, table 2.1) rendered with pybullet's TinyRenderer.
+"""Simulated depth cameras (thesis 2.2, table 2.1) rendered with pybullet's TinyRenderer (or its compiled copy,
+:mod:`uav_sim_bridge.fast_render`, which draws the same pictures: ``render(renderer=...)``, ``World.render``).
 
 Pure Python, no ROS imports: the ROS node turns a :class:`CameraFrame` into Image / PointCloud2 / tf messages.
 
@@ -22,7 +23,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
-from typing import Dict, List, Sequence, Tuple
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import cv2
 import numpy as np
@@ -47,6 +48,11 @@ LIGHT_AMBIENT = 0.45
 LIGHT_DIFFUSE = 0.65
 LIGHT_SPECULAR = 0.0
 WHITE_LIGHT = (1.0, 1.0, 1.0)  # the renderer's default light colour
+
+# A stand-in for getCameraImage(renderer=ER_TINY_RENDERER, shadow=0): (width, height, view, projection,
+# light_direction, light_color, ambient, diffuse, specular) -> (rgba (H, W, 4) uint8, depth buffer (H, W), body ids)
+Renderer = Callable[[int, int, Sequence[float], Sequence[float], Sequence[float], Sequence[float], float, float,
+                     float], Tuple[np.ndarray, np.ndarray, np.ndarray]]
 
 # Distance of the renderer's shadow-map "light camera" from the map origin when shadows=True: far enough for its
 # frustum (the camera's own projection) to cover the thesis workspace around the origin, not more (texel size grows).
@@ -152,7 +158,7 @@ def view_matrix(client: int, spec: CameraSpec, body_position: Sequence[float],
 def render(client: int, spec: CameraSpec, body_position: Sequence[float], body_orientation: Sequence[float],
            shadows: bool = False, light_direction: Sequence[float] = DEFAULT_LIGHT_DIRECTION,
            ambient: float = LIGHT_AMBIENT, diffuse: float = LIGHT_DIFFUSE,
-           light_color: Sequence[float] = WHITE_LIGHT) -> CameraFrame:
+           light_color: Sequence[float] = WHITE_LIGHT, renderer: Optional[Renderer] = None) -> CameraFrame:
     """Render one frame of ``spec`` for the UAV base_link pose (map, m / quaternion x y z w).
 
     shadows: also run the TinyRenderer's own shadow-map pass (about +3 ms for the frontal camera; faint, striped on
@@ -160,8 +166,16 @@ def render(client: int, spec: CameraSpec, body_position: Sequence[float], body_o
     light_direction: unit vector from the scene towards the light in map; pass ``World.light_direction`` so the
     shading agrees with the world's shadows. ambient, diffuse, light_color: the light (``World.render`` passes its
     appearance's).
+    renderer: draws the frame instead of pybullet's TinyRenderer (``World.render`` passes its fast_render one, which
+    gives the same pictures); it has no shadow pass, so ``shadows`` needs None.
     """
     view = view_matrix(client, spec, body_position, body_orientation)
+    if renderer is not None:
+        if shadows:
+            raise ValueError("the renderer's shadow pass (shadows=True) is pybullet's only: pass renderer=None")
+        rgba, depth_buffer, seg = renderer(spec.width, spec.height, view, projection_matrix(spec), light_direction,
+                                           light_color, ambient, diffuse, LIGHT_SPECULAR)
+        return _frame(spec, np.asarray(rgba), np.asarray(depth_buffer), np.asarray(seg))
     extra: Dict[str, object] = {"lightDistance": RENDERER_SHADOW_LIGHT_DISTANCE_M} if shadows else {}
     if tuple(light_color) != WHITE_LIGHT:
         extra["lightColor"] = list(light_color)
@@ -170,6 +184,11 @@ def render(client: int, spec: CameraSpec, body_position: Sequence[float], body_o
         shadow=int(bool(shadows)), lightDirection=list(light_direction),
         lightAmbientCoeff=ambient, lightDiffuseCoeff=diffuse, lightSpecularCoeff=LIGHT_SPECULAR,
         renderer=p.ER_TINY_RENDERER, physicsClientId=client, **extra)
+    return _frame(spec, rgba, depth_buffer, seg)
+
+
+def _frame(spec: CameraSpec, rgba: object, depth_buffer: object, seg: object) -> CameraFrame:
+    """The frame of getCameraImage's buffers: RGBA, OpenGL depth buffer in [0, 1], body ids (-1 background)."""
     shape = (spec.height, spec.width)
     rgba = np.asarray(rgba, dtype=np.uint8).reshape(shape + (4,))
     bgr = cv2.cvtColor(rgba, cv2.COLOR_RGBA2BGR)  # 10x faster than a strided numpy copy

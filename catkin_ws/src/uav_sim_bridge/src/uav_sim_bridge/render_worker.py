@@ -51,7 +51,7 @@ def _serve(conn, config: WorldConfig, target_xy: List[Tuple[float, float]],
     client = p.connect(p.DIRECT)
     world = World(client, config, target_xy=target_xy)
     by_name = {s.name: s for s in specs}
-    conn.send(("ready",))
+    conn.send(("ready", world.renderer_used))
     while True:
         try:
             msg = conn.recv()
@@ -156,6 +156,7 @@ class RenderWorker:
         self.write_timeouts = 0  # hangs: the pipe took nothing for write_timeout s (a stopped child reads nothing)
         self.dropped_frames = 0  # frames of a hung child never delivered
         self.coalesced_moves = 0  # moves replaced by a newer pose of their target before they were written
+        self.renderer_used = ""  # what the child draws with (World.renderer_used), from its ready message
         self._moves: Dict[str, Pose] = {}  # newest pose per moved target, for a restart
         self._in_flight: Deque[Request] = deque()  # the simulation thread's: asked for, not yet collected
         self._outbox: Deque[Outgoing] = deque()  # not yet written to the child, oldest first
@@ -178,7 +179,7 @@ class RenderWorker:
         try:
             ready = conn.poll(self._start_timeout)
             if ready:
-                conn.recv()
+                self.renderer_used = str(conn.recv()[1])  # the child's World.renderer_used
         except (EOFError, OSError):
             ready = False
         if not ready:

@@ -37,9 +37,23 @@ class CamerasMixin:
         # Without lockstep, render in a child process on the other core; lockstep renders in line, since the
         # controller's answer to a frame has to arrive at that frame's sim time. Several vehicles render in line
         # too: a worker per vehicle would need the cores the vehicles' controllers run on.
+        # ~renderer: the world's (and so a render worker's, which copies the world's config) camera renderer
+        used = self.sim.world.use_renderer(self.config.renderer, log_warn=self._renderer_fell_back)
         self.worker = (self.sim.start_render_worker(log_warn=lambda m: rospy.logwarn(f"uav_sim_bridge: {m}"))
                        if self.cameras_on and render_process and not self.lockstep
                        and self.vehicles == 1 else None)
+        self._note_renderer(self.worker.renderer_used if self.worker is not None else used)
+
+    def _note_renderer(self, used: str) -> None:
+        """Publish what draws the frames as ~renderer_used; a fallback from ~renderer is said once."""
+        rospy.set_param(self._private("renderer_used"), used)
+        if used != self.config.renderer:
+            rospy.logwarn(f"uav_sim_bridge: camera renderer: {used}")
+
+    def _renderer_fell_back(self, message: str) -> None:
+        """The world's fast renderer gave up mid-run (World.use_renderer): log it, update ~renderer_used."""
+        rospy.logwarn(f"uav_sim_bridge: {message}")
+        rospy.set_param(self._private("renderer_used"), self.sim.world.renderer_used)
 
     def _advertise_cameras(self) -> None:
         """Each camera's five topics (rgb image and info, depth points, image and info)."""
@@ -94,6 +108,7 @@ class CamerasMixin:
         self.worker = None
         with self.lock:
             self.sim.stop_render_worker()
+        rospy.set_param(self._private("renderer_used"), self.sim.world.renderer_used)
         for name, stamp, position, orientation in exc.unrendered:
             with self.lock:
                 frame = self.sim.render_camera(self._specs[name], position, orientation)

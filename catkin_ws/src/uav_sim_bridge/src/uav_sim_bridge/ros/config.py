@@ -39,6 +39,11 @@ ROS parameters (private):
     ~render_process (bool, true) without lockstep, render the cameras in a child process (a frame is then
                                  published a few ms of wall clock after its stamp); a child that dies or hangs is
                                  started again once, then the node renders in its own process (logged)
+    ~renderer (str, fast)        what draws the camera frames: fast (uav_sim_bridge.fast_render, compiled, the same
+                                 pictures as pybullet's TinyRenderer bit for bit, ~4x faster) | pybullet; fast
+                                 falls back to pybullet (logged once) when its library does not load or the scene
+                                 holds what it cannot draw
+    ~renderer_used (str, set by the node) what draws them: "fast", "pybullet" or "pybullet (fast unavailable: ...)"
     ~start_paused (bool, false)  start with physics paused (/gazebo/unpause_physics starts it)
     ~setpoints_dropped (int, set by the node) setpoints refused (NaN / inf, beyond the position limit, a frame
                                  or type mask PX4 would not take), updated once a second of sim time when it changed
@@ -52,8 +57,8 @@ ROS parameters (private):
                                  once it gave up)
     ~fatal (str, set by the node) why the node ended, when a physics step failed or 100 steps in a row faulted
                                  (also logged as fatal; the node then exits with status 1)
-    ~lockstep_timeout, ~telemetry_rate, ~clock_rate must be finite and > 0, ~rtf >= 0: a bad value is a fatal
-                                 "bad configuration" (exit status 2)
+    ~lockstep_timeout, ~telemetry_rate, ~clock_rate must be finite and > 0, ~rtf >= 0, ~renderer one of the two:
+                                 a bad value is a fatal "bad configuration" (exit status 2)
     ~gps_noise_sigma (float, 0)  m, horizontal GPS/estimator noise the FCU itself believes
     ~telemetry_rate (float, 50)  Hz (sim time) for pose, velocity, odom, imu, tf
     ~clock_rate (float, 100)     Hz (sim time) for /clock
@@ -90,6 +95,7 @@ from typing import Callable, Dict, FrozenSet, Mapping, Optional, Tuple
 from uav_sim_bridge import pacing
 from uav_sim_bridge.mavlink import MavlinkConfig
 from uav_sim_bridge.sim_core import SimConfig
+from uav_sim_bridge.world.config import RENDERERS
 
 GetParam = Callable[[str, object], object]  # rospy.get_param's shape: (name, default) -> value
 
@@ -123,6 +129,7 @@ class NodeConfig:
     clock_rate: float = 100.0  # Hz sim
     cameras_on: bool = True
     render_process: bool = True
+    renderer: str = "fast"  # World.use_renderer's name: fast | pybullet
     start_paused: bool = False
     inert_launch_args: str = ""
     sim: SimConfig = field(default_factory=SimConfig)  # the world and vehicle (spawn, model name, FCU params)
@@ -162,6 +169,7 @@ class NodeConfig:
             telemetry_rate=pacing.positive_finite("~telemetry_rate", gp("~telemetry_rate", 50.0)),
             clock_rate=pacing.positive_finite("~clock_rate", gp("~clock_rate", 100.0)),
             cameras_on=bool(gp("~cameras", True)), render_process=bool(gp("~render_process", True)),
+            renderer=_renderer(gp),
             start_paused=bool(gp("~start_paused", False)),
             inert_launch_args=str(gp("~inert_launch_args", "")).strip(),
             sim=_sim_config(gp, instance, tuple(spawn), model_name if vehicles == 1 else f"{model_name}_{index}"),
@@ -190,6 +198,14 @@ def _sim_config(gp: GetParam, instance: int, spawn: Tuple[float, ...], model_nam
         model_name=model_name,
         instance=instance,
     )
+
+
+def _renderer(gp: GetParam) -> str:
+    """~renderer, checked: one of the world's RENDERERS."""
+    name = str(gp("~renderer", "fast")).strip()
+    if name not in RENDERERS:
+        raise ValueError(f"~renderer must be one of {', '.join(RENDERERS)}, got {name!r}")
+    return name
 
 
 def _mavlink_args(gp: GetParam, instance: int) -> Dict[str, object]:

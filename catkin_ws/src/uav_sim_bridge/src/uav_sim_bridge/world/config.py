@@ -21,6 +21,10 @@ STREAM_TEXTURE = 3
 STREAM_MATERIALS = 4
 STREAM_CAMERA = 5
 
+# What draws the camera frames (World.render): pybullet's TinyRenderer, or uav_sim_bridge.fast_render's compiled copy
+# of it (bit-identical pictures, ~4x faster; docs/fast_renderer.md), which falls back to pybullet when it cannot load.
+RENDERERS = ("pybullet", "fast")
+
 
 @dataclass
 class WorldConfig:
@@ -41,6 +45,7 @@ class WorldConfig:
     parameters. scenario: initial target layout (see scenario_positions), with limits from table 5.4.
     spawn_pad_radius_m: the ground is level within this radius of the spawn point (blending back to the hills at
     twice the radius). tree_clearance_m: gap between a crown and the hull of spawn point + target area.
+    renderer: what draws the camera frames, one of RENDERERS (see World.use_renderer); the same pictures either way.
     """
 
     seed: int = 0
@@ -59,6 +64,7 @@ class WorldConfig:
     limits: TargetLimits = field(default_factory=TargetLimits)
     spawn_pad_radius_m: float = 2.5
     tree_clearance_m: float = 1.5
+    renderer: str = "fast"
 
     def __post_init__(self) -> None:
         check_seed(self.seed)
@@ -70,6 +76,8 @@ class WorldConfig:
             raise ValueError(f"max_slope_height_m must be >= 0, got {self.max_slope_height_m}")
         if self.num_trees < 0:
             raise ValueError(f"num_trees must be >= 0, got {self.num_trees}")
+        if self.renderer not in RENDERERS:
+            raise ValueError(f"renderer must be one of {', '.join(RENDERERS)}, got {self.renderer!r}")
         look = self.look  # ValueError for an unknown preset
         if self.light_direction is None:
             self.light_direction = look.light_direction

@@ -10,6 +10,7 @@ import pybullet as p
 
 from uav_common.frames import IDENTITY_QUAT, Quat
 
+from ..fast_render import pybullet_for
 from ..vehicle import IRIS
 from .meshes import box_triangles, cone, flat_mesh
 
@@ -49,11 +50,12 @@ def create_iris(client: int, position: Sequence[float] = (0.0, 0.0, 0.5 * IRIS_C
     (aerodynamic drag is modelled by the flight dynamics code). Default pose: resting on the ground at the spawn.
     """
     half = [0.5 * s for s in IRIS_COLLISION_SIZE_M]
+    pb = pybullet_for(client)  # the visual goes into the scene of the client's world, for its camera renderer
     collision = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=client)
     vertices, indices, normals = flat_mesh(_iris_visual_triangles())
-    visual = p.createVisualShape(p.GEOM_MESH, vertices=vertices, indices=indices, normals=normals,
+    visual = pb.createVisualShape(p.GEOM_MESH, vertices=vertices, indices=indices, normals=normals,
                                  rgbaColor=[0.12, 0.12, 0.13, 1.0], physicsClientId=client)
-    body = p.createMultiBody(IRIS_MASS_KG, collision, visual, basePosition=list(position),
+    body = pb.createMultiBody(IRIS_MASS_KG, collision, visual, basePosition=list(position),
                              baseOrientation=list(orientation), physicsClientId=client)
     p.changeDynamics(body, -1, mass=IRIS_MASS_KG, localInertiaDiagonal=list(IRIS_INERTIA_DIAG),
                      linearDamping=0.0, angularDamping=0.0, physicsClientId=client)

@@ -8,7 +8,7 @@ so re-creating them per episode would leak memory.
 from __future__ import annotations
 
 import math
-from typing import Dict, List, Optional
+from typing import Any, Dict, List, Optional
 
 import cv2
 import numpy as np
@@ -30,10 +30,13 @@ class TargetShadows:
     """One shadow body per target, following it (:meth:`place`); ``body_ids[i]`` is -1 until target i is placed."""
 
     def __init__(self, client: int, grid: TerrainGrid, mapper: TextureMapper, light: np.ndarray, ground_path: str,
-                 cache_dir: Optional[str], count: int) -> None:
+                 cache_dir: Optional[str], count: int, pb: Any = p) -> None:
         """:param light: unit vector towards the sun (map). :param ground_path: PNG of the terrain texture without
-        the tree shadows, whose colour tints the target shadows. :param count: number of targets."""
+        the tree shadows, whose colour tints the target shadows. :param count: number of targets.
+        :param pb: what the visuals are made with: pybullet, or the world's recording stand-in for it
+        (fast_render.SceneRecorder.pybullet), so that its camera renderer sees them."""
         self.client = client
+        self._pb = pb
         self.grid = grid
         self._mapper = mapper
         self._light = light
@@ -42,7 +45,7 @@ class TargetShadows:
         self._shapes: Dict[int, int] = {}  # yaw bin -> visual shape id
         self._hulls: Dict[int, np.ndarray] = {}  # yaw bin -> (k, 2) polygon in the shape frame (m)
         self._ground_rgb = cv2.cvtColor(cv2.imread(ground_path), cv2.COLOR_BGR2RGB)
-        self._grain_texture = p.loadTexture(grain_texture_path(cache_dir), physicsClientId=client)
+        self._grain_texture = self._pb.loadTexture(grain_texture_path(cache_dir), physicsClientId=client)
 
     def _shape(self, yaw_bin: int) -> int:
         """Visual shape of a resting target's shadow on level ground, for cube yaw ``yaw_bin`` * 15 deg (cached).
@@ -63,10 +66,10 @@ class TargetShadows:
         indices = [index for k in range(1, len(hull) - 1) for index in (0, k, k + 1)]  # fan of the convex hull
         # Normals away from the light: the renderer then applies only the ambient term, i.e. shadow shading.
         normals = np.tile(-light, (len(hull), 1))
-        shape = p.createVisualShape(p.GEOM_MESH, vertices=vertices.tolist(), indices=indices,
-                                    uvs=np.clip(hull / GRAIN_TILE_M + 0.5, 0.0, 1.0 - 1e-6).tolist(),
-                                    normals=normals.tolist(),
-                                    physicsClientId=self.client)
+        shape = self._pb.createVisualShape(p.GEOM_MESH, vertices=vertices.tolist(), indices=indices,
+                                           uvs=np.clip(hull / GRAIN_TILE_M + 0.5, 0.0, 1.0 - 1e-6).tolist(),
+                                           normals=normals.tolist(),
+                                           physicsClientId=self.client)
         self._shapes[yaw_bin] = shape
         self._hulls[yaw_bin] = hull
         return shape
@@ -79,9 +82,9 @@ class TargetShadows:
         yaw_bin = int(round((yaw % (0.5 * math.pi)) / step)) % _DECAL_YAW_BINS
         if yaw_bin != self._yaw_bins[i]:  # rare: targets are mostly moved without yaw
             if self.body_ids[i] >= 0:
-                p.removeBody(self.body_ids[i], physicsClientId=c)
-            body = p.createMultiBody(0.0, -1, self._shape(yaw_bin), physicsClientId=c)
-            p.changeVisualShape(body, -1, textureUniqueId=self._grain_texture, physicsClientId=c)
+                self._pb.removeBody(self.body_ids[i], physicsClientId=c)
+            body = self._pb.createMultiBody(0.0, -1, self._shape(yaw_bin), physicsClientId=c)
+            self._pb.changeVisualShape(body, -1, textureUniqueId=self._grain_texture, physicsClientId=c)
             self.body_ids[i] = body
             self._yaw_bins[i] = yaw_bin
         hull = self._hulls[yaw_bin]
@@ -91,10 +94,11 @@ class TargetShadows:
         design = np.concatenate((np.ones((len(samples), 1)), samples), axis=1)
         coeffs = np.linalg.lstsq(design, heights, rcond=None)[0]
         lift = max(0.0, float((heights - design @ coeffs).max())) + _DECAL_CLEARANCE_M
-        p.resetBasePositionAndOrientation(self.body_ids[i], [x, y, float(coeffs[0]) + lift],
-                                          tilt_to_slope(float(coeffs[1]), float(coeffs[2])), physicsClientId=c)
-        p.changeVisualShape(self.body_ids[i], -1, rgbaColor=self._tint(x + hull[:, 0], y + hull[:, 1]),
-                            physicsClientId=c)
+        pb = self._pb
+        pb.resetBasePositionAndOrientation(self.body_ids[i], [x, y, float(coeffs[0]) + lift],
+                                           tilt_to_slope(float(coeffs[1]), float(coeffs[2])), physicsClientId=c)
+        pb.changeVisualShape(self.body_ids[i], -1, rgbaColor=self._tint(x + hull[:, 0], y + hull[:, 1]),
+                             physicsClientId=c)
 
     def _tint(self, xs: np.ndarray, ys: np.ndarray) -> List[float]:
         """RGBA multiplier for a shadow polygon: the mean unshadowed ground colour over its bounding box, divided by

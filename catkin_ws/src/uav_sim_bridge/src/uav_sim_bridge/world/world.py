@@ -2,17 +2,20 @@
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 import pybullet as p
 
 from uav_common.frames import IDENTITY_QUAT, Vec3, quat_from_euler
 from uav_common.scenarios import TARGET_EDGE_M, XY, scenario_positions
+from uav_sim_bridge import fast_render
+from uav_sim_bridge import cameras as cameras_module
 from uav_sim_bridge.cameras import CameraFrame, CameraSpec, render
 
-from .config import STREAM_CAMERA, WorldConfig
+from .config import RENDERERS, STREAM_CAMERA, WorldConfig
 from .meshes import flat_mesh
 from .shadows import TargetShadows
 from .terrain import make_terrain_grid
@@ -32,6 +35,8 @@ class World:
     is ``target_i``), ``shadow_body_ids`` (visual-only shadow polygons of the targets, -1 without shadows; a
     target's shadow body is re-created, with a new id, only when its yaw crosses a 15 deg step). Move targets only
     through :meth:`move_target` and friends, which keep them resting on the terrain and their shadows under them.
+    Camera frames (:meth:`render`) are drawn by ``config.renderer`` (:meth:`use_renderer`): the compiled copy of
+    TinyRenderer by default, fed by :attr:`scene`, through which every visual of the world is made.
     """
 
     def __init__(self, client: int, config: Optional[WorldConfig] = None,
@@ -40,6 +45,10 @@ class World:
         self.client = client
         self.config = config if config is not None else WorldConfig()
         cfg = self.config
+        # Every visual is made through the scene recorder, so that the compiled renderer draws what pybullet would.
+        self.scene = fast_render.SceneRecorder(client)
+        fast_render.register_scene(self.scene)  # the Iris (create_iris) joins it
+        self._pb = self.scene.pybullet
         self.light_direction: Vec3 = tuple(cfg.light_direction)  # type: ignore[assignment]
         self._light = np.asarray(self.light_direction, dtype=np.float64)
         self.grid = make_terrain_grid(cfg)
@@ -58,14 +67,19 @@ class World:
         self.target_names: List[str] = [f"{TARGET_MODEL_PREFIX}{i}" for i in range(len(positions))]
         self.target_body_ids: List[int] = [self._create_target() for _ in positions]
         self.terrain_body_id = self._create_terrain()
-        self._terrain_texture = p.loadTexture(lit_path, physicsClientId=client)
-        p.changeVisualShape(self.terrain_body_id, -1, textureUniqueId=self._terrain_texture,
-                            physicsClientId=client)
+        self._terrain_texture = self._pb.loadTexture(lit_path, physicsClientId=client)
+        self._pb.changeVisualShape(self.terrain_body_id, -1, textureUniqueId=self._terrain_texture,
+                                   physicsClientId=client)
         self._shadows = (TargetShadows(client, self.grid, self._mapper, self._light, base_path, cfg.cache_dir,
-                                       len(positions)) if cfg.shadows else None)
+                                       len(positions), self._pb) if cfg.shadows else None)
         self._target_poses: List[Tuple[float, float, float, float]] = [(0.0, 0.0, 0.0, 0.0)] * len(positions)
         self._frames_rendered = 0
+        self._pybullet_frames = 0  # frames drawn by pybullet: its normals drift from frame to frame (see use_renderer)
+        self._fast: Optional[fast_render.FastRenderer] = None
+        self._log_warn: Callable[[str], None] = logging.getLogger(__name__).warning
+        self.renderer_used = "pybullet"
         self.move_targets(positions)
+        self.use_renderer(cfg.renderer)
 
     # --- cameras -------------------------------------------------------------------------------------------
 
@@ -84,7 +98,8 @@ class World:
         """
         look = self.config.look
         frame = render(self.client, spec, position, orientation, light_direction=self.light_direction,
-                       ambient=look.ambient, diffuse=look.diffuse, light_color=look.light_rgb)
+                       ambient=look.ambient, diffuse=look.diffuse, light_color=look.light_rgb,
+                       renderer=self._renderer_now())
         if not look.has_camera_effects:
             return frame
         if number is None:
@@ -92,6 +107,68 @@ class World:
             number = self._frames_rendered
         rng = np.random.default_rng([self.config.seed, STREAM_CAMERA, number])
         return dataclasses.replace(frame, bgr=look.apply_camera(frame.bgr, rng))
+
+    def use_renderer(self, name: str, log_warn: Optional[Callable[[str], None]] = None) -> str:
+        """Draw the camera frames with ``name`` (one of RENDERERS) from now on; returns what is used, also in
+        :attr:`renderer_used`: "fast", "pybullet", or "pybullet (fast unavailable: <why>)".
+
+        "fast" (uav_sim_bridge.fast_render) draws the pictures pybullet's TinyRenderer would, bit for bit, for
+        everything the world holds; it is not used when its library does not load, when the scene holds something
+        it cannot draw, or once pybullet drew frames of this world (TinyRenderer normalises the mesh normals in
+        place at every frame: the two would no longer start from the same normals). If a body appears later that
+        was not made through the world's scene recorder, frames go back to pybullet, said once through log_warn.
+        A render worker started later from this world's config renders the same way (the name is kept in it).
+
+        :param log_warn: where a later fallback is reported (default: this module's logger)
+        """
+        if name not in RENDERERS:
+            raise ValueError(f"renderer must be one of {', '.join(RENDERERS)}, got {name!r}")
+        if log_warn is not None:
+            self._log_warn = log_warn
+        if name == "fast" and self._fast is not None:
+            return self.renderer_used  # in use: a new one would start its per-vertex caches again
+        self.config.renderer = name
+        self._fast = None
+        self.renderer_used = "pybullet"
+        if name == "fast":
+            why = self._fast_problem()
+            if why is None:
+                try:
+                    self._fast = fast_render.FastRenderer(self.scene)
+                    self.renderer_used = "fast"
+                except OSError as exc:
+                    why = str(exc)
+            if why is not None:
+                self.renderer_used = f"pybullet (fast unavailable: {why})"
+        return self.renderer_used
+
+    def _fast_problem(self) -> Optional[str]:
+        """Why the fast renderer may not draw this world now, or None."""
+        if self._pybullet_frames:
+            return f"pybullet drew {self._pybullet_frames} frames of this world already"
+        return self.scene.complete()
+
+    def _renderer_now(self) -> Optional[cameras_module.Renderer]:
+        """The fast renderer's drawing function, or None for pybullet's (falling back once, logged)."""
+        if self._fast is not None:
+            why = self.scene.complete()
+            if why is None:
+                return self._draw_fast
+            self._fast = None
+            self.renderer_used = f"pybullet (fast unavailable: {why})"
+            self._log_warn(f"camera renderer: {self.renderer_used}; frames drawn by pybullet from now on")
+        self._pybullet_frames += 1
+        return None
+
+    def _draw_fast(self, *args: object) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        assert self._fast is not None
+        frame = self._fast.render(*args)  # type: ignore[arg-type]
+        return frame.rgba, frame.depth, frame.seg
+
+    @property
+    def fast_renderer(self) -> Optional[fast_render.FastRenderer]:
+        """The compiled renderer drawing this world's frames, None while pybullet draws them."""
+        return self._fast
 
     # --- terrain -------------------------------------------------------------------------------------------
 
@@ -127,10 +204,11 @@ class World:
         idx = np.arange(n * n).reshape(n, n)  # vertex index of (ix, iy)
         v00, v10, v01, v11 = idx[:-1, :-1], idx[1:, :-1], idx[:-1, 1:], idx[1:, 1:]
         indices = np.stack((v00, v10, v01, v10, v11, v01), axis=-1).reshape(-1)
-        visual = p.createVisualShape(p.GEOM_MESH, vertices=vertices.tolist(), indices=indices.tolist(),
-                                     uvs=uvs.tolist(), normals=g.vertex_normals().reshape(-1, 3).tolist(),
-                                     rgbaColor=[1.0, 1.0, 1.0, 1.0], physicsClientId=self.client)
-        return p.createMultiBody(0.0, collision, visual, basePosition=centre.tolist(), physicsClientId=self.client)
+        pb = self._pb
+        visual = pb.createVisualShape(p.GEOM_MESH, vertices=vertices.tolist(), indices=indices.tolist(),
+                                      uvs=uvs.tolist(), normals=g.vertex_normals().reshape(-1, 3).tolist(),
+                                      rgbaColor=[1.0, 1.0, 1.0, 1.0], physicsClientId=self.client)
+        return pb.createMultiBody(0.0, collision, visual, basePosition=centre.tolist(), physicsClientId=self.client)
 
     # --- trees ---------------------------------------------------------------------------------------------
 
@@ -140,10 +218,11 @@ class World:
         shape = tree.shape
         tv, ti, tn = flat_mesh(shape.trunk)
         cv_, ci, cn = flat_mesh(shape.crown)
-        trunk_visual = p.createVisualShape(p.GEOM_MESH, vertices=tv, indices=ti, normals=tn,
-                                           rgbaColor=list(shape.trunk_rgba), physicsClientId=c)
-        crown_visual = p.createVisualShape(p.GEOM_MESH, vertices=cv_, indices=ci, normals=cn,
-                                           rgbaColor=list(shape.crown_rgba), physicsClientId=c)
+        pb = self._pb
+        trunk_visual = pb.createVisualShape(p.GEOM_MESH, vertices=tv, indices=ti, normals=tn,
+                                            rgbaColor=list(shape.trunk_rgba), physicsClientId=c)
+        crown_visual = pb.createVisualShape(p.GEOM_MESH, vertices=cv_, indices=ci, normals=cn,
+                                            rgbaColor=list(shape.crown_rgba), physicsClientId=c)
         trunk_collision = p.createCollisionShape(p.GEOM_CYLINDER, radius=shape.trunk_radius_m,
                                                  height=shape.trunk_top_m + 0.3,
                                                  collisionFramePosition=[0.0, 0.0, 0.5 * (shape.trunk_top_m - 0.3)],
@@ -151,7 +230,7 @@ class World:
         # a mesh collision shape from bare vertices is their convex hull: good enough for a crown
         crown_collision = p.createCollisionShape(p.GEOM_MESH, vertices=shape.crown.reshape(-1, 3).tolist(),
                                                  physicsClientId=c)
-        return p.createMultiBody(
+        return pb.createMultiBody(
             baseMass=0.0, baseCollisionShapeIndex=trunk_collision, baseVisualShapeIndex=trunk_visual,
             basePosition=[tree.x, tree.y, tree.z],
             linkMasses=[0.0], linkCollisionShapeIndices=[crown_collision], linkVisualShapeIndices=[crown_visual],
@@ -165,10 +244,10 @@ class World:
     def _create_target(self) -> int:
         half = [0.5 * TARGET_EDGE_M] * 3
         collision = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=self.client)
-        visual = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=list(TARGET_COLOR_RGBA),
-                                     physicsClientId=self.client)
-        return p.createMultiBody(0.0, collision, visual, basePosition=[0.0, 0.0, -100.0],
-                                 physicsClientId=self.client)
+        visual = self._pb.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=list(TARGET_COLOR_RGBA),
+                                            physicsClientId=self.client)
+        return self._pb.createMultiBody(0.0, collision, visual, basePosition=[0.0, 0.0, -100.0],
+                                        physicsClientId=self.client)
 
     def _footprint(self, x: float, y: float, yaw: float) -> np.ndarray:
         """(N, 2) sample points of a target's footprint: corners, edge points and the terrain vertices inside."""
@@ -199,8 +278,8 @@ class World:
         if not (x0 <= x <= x1 and y0 <= y <= y1):
             raise ValueError(f"target position ({x}, {y}) is off the terrain {self.grid.bounds}")
         z = self.resting_height(x, y, yaw)
-        p.resetBasePositionAndOrientation(self.target_body_ids[i], [x, y, z], quat_from_euler(0.0, 0.0, yaw),
-                                          physicsClientId=self.client)
+        self._pb.resetBasePositionAndOrientation(self.target_body_ids[i], [x, y, z],
+                                                 quat_from_euler(0.0, 0.0, yaw), physicsClientId=self.client)
         self._target_poses[i] = (x, y, z, yaw)
         if self._shadows is not None:
             self._shadows.place(i, x, y, yaw)
