@@ -36,7 +36,7 @@ SMOKE_ROSTEST := bridge_mavlink
 
 .DEFAULT_GOAL := help
 .PHONY: help setup setup-ray build test unit-test smoke lint rostest demo flight-demo clean mission benchmark-missions benchmark dataset \
-	train-segmentation train-segmentation-thesis eval-segmentation train-rl eval-rl bench-rl bench-peer fit-travel-model plots rviz rviz-replay goldens ablation install-check docker-test
+	train-segmentation train-segmentation-thesis eval-segmentation train-rl eval-rl bench-rl bench-peer render-compare fit-travel-model plots rviz rviz-replay goldens ablation install-check docker-test
 
 help: ## list the targets
 	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-16s %s\n", $$1, $$2}'
@@ -108,6 +108,10 @@ eval-rl: setup ## nearest/optimal/rl/dqn_thesis, same episodes (ENV=fast|ros EPI
 	@$(AGRI) rl eval --env $(ENV) $(call opt,--episodes,EPISODES) $(call opt,--policies,POLICIES) \
 		$(if $(filter ros,$(ENV)),--unet $(UNET) $(call opt,--workers,WORKERS) $(call opt,--ray-address,RAY_ADDRESS) \
 		$(call flag,--lockstep-pipeline,PIPELINE))
+
+render-compare: setup ## the compiled renderer against TinyRenderer: 3,200 frames (4 seeds x 2 scenarios x 5 looks x 2 cameras x 40 poses), max/mean differences; exit 1 if one differs
+	@$(AGRI) bench render-compare --compare --poses 30 --random 10 --seeds 0,1,2,3 --scenarios scattered,vineyard_row \
+		--appearances default,low_sun,overcast,dry_season,camera --cameras frontal,downward --move-targets
 
 bench-peer: setup ## the bridge's real-time factor beside PyFlyt 0.29's (quadx, one camera; its own venv runs/peer-venv) -> runs/bench_peer.json
 	@$(AGRI) bench peer

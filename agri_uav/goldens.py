@@ -29,7 +29,7 @@ GOLDEN_DIR = ROOT / "tests" / "goldens"
 WALL_CLOCK_KEYS = ("wall_time_s", "wall_time_total_s", "real_time_factor", "lockstep_wall", "cpu_ms_per_sim_s")
 # agri_uav/mission.py's checks of the machine and of this run's files (free space, the bag file, the sockets the
 # launch bound), not of the flight: they differ from machine to machine and folder to folder
-RUN_CHECK_KEYS = ("storage", "bag_check", "sockets_beyond_loopback")
+RUN_CHECK_KEYS = ("storage", "bag_check", "sockets_beyond_loopback", "renderer")
 
 # name -> mission.py arguments (evaluation worlds, uav_common.seeds)
 CASES: Dict[str, List[str]] = {

@@ -57,7 +57,7 @@ from drone_ml_main.atomic_io import atomic_write_bytes, atomic_write_json
 from drone_ml_main.launcher import RosLaunch, wait_for_master_topic
 from drone_ml_main.names import resolve_in
 from drone_ml_main.rl.names import AGENT_POLICIES
-from drone_ml_main.segmentation.runtimes import DEFAULT_RUNTIME, RUNTIMES
+from drone_ml_main.segmentation.runtimes import MISSION_RUNTIME, RUNTIMES
 from uav_common import seeds
 from uav_common.scenarios import SCENARIOS
 from uav_sim_bridge.world.appearance import APPEARANCES
@@ -70,7 +70,10 @@ BAD_INPUT = "bad_input"  # done_reason bad_input:<file>: a file the nodes would 
 STORAGE = "storage"  # done_reason storage:<what>: OUT cannot take the mission's files
 EXIT_FAILED = 3  # not a successful mission, or not a whole record of one (exit 2: bad arguments, argparse's)
 # The summary's run checks: the machine and this run's files, not the flight (agri_uav/goldens.py RUN_CHECK_KEYS).
-RUN_CHECK_KEYS = ("storage", "bag_check", "sockets_beyond_loopback")
+RUN_CHECK_KEYS = ("storage", "bag_check", "sockets_beyond_loopback", "renderer")
+# what the simulator says it renders its cameras with (its ~renderer_used): "fast", "pybullet", or "pybullet (fast
+# unavailable: why)" on a machine that cannot load the compiled renderer (the same pictures, bit for bit)
+RENDERER_PARAM = "uav_sim_bridge/renderer_used"
 MB = 1024 * 1024  # rosbag record's M of --min-space
 # rosbag record stops recording under this much free (mission.launch bag_min_space): what is left for the summary,
 # the plots (about 1 MB), launch.log and an isolated run's ROS logs
@@ -98,8 +101,9 @@ def parse(argv: Optional[List[str]] = None) -> argparse.Namespace:
     parser.add_argument("--unet", default="small",
                         help="the control node's U-Net: small (default), thesis64 (the thesis's 64 feature maps) or a "
                              "checkpoint file")
-    parser.add_argument("--unet-runtime", default=DEFAULT_RUNTIME, choices=RUNTIMES,
-                        help="where the U-Net runs: torch (default, the reference) or onnxruntime (FP32, one thread)")
+    parser.add_argument("--unet-runtime", default=MISSION_RUNTIME, choices=RUNTIMES,
+                        help="where the U-Net runs: onnxruntime (default: FP32, one thread, faster) or torch (the "
+                             "reference); the same target pixels")
     parser.add_argument("--sigma", type=float, default=0.0, help="m, position noise (thesis 6.2.1)")
     parser.add_argument("--gps-noise", type=float, default=0.0, help="m, GPS noise the FCU believes")
     parser.add_argument("--out", default="runs/mission")
@@ -196,14 +200,14 @@ def run_mission(args: argparse.Namespace) -> dict:
         started = time.monotonic()  # the mission's wall time, without the checks
         events = Path(tempfile.mkdtemp(prefix="mission_events_")) / LAUNCH_EVENTS  # not in OUT: it may be full
         try:
-            timed_out, sockets = fly(args, out, events)
+            timed_out, sockets, renderer = fly(args, out, events)
         except OSError as exc:  # launch.log (RosLaunch opens it): OUT refused a write the probe got through
             if not storage_error(exc) or not str(exc.filename or "").startswith(str(out)):
                 raise
             print(f"mission: cannot write to OUT ({exc}); the mission was stopped", file=sys.stderr)
             summary = write_fault_summary(out, args, f"{STORAGE}:write_failed", str(exc), storage)
         else:
-            summary = conclude(args, out, timed_out, storage, sockets, events)
+            summary = conclude(args, out, timed_out, storage, sockets, events, renderer)
         finally:
             shutil.rmtree(events.parent, ignore_errors=True)
     summary["wall_time_total_s"] = round(time.monotonic() - started, 1)
@@ -340,7 +344,8 @@ def fly(args: argparse.Namespace, out: Path, events: Optional[Path] = None) -> T
     """Run the mission's roslaunch until it ends (the policy node wrote the summary, or a required node died).
 
     :returns: True when it was stopped at the wall-clock timeout; the sockets the launch had bound beyond
-        loopback once its nodes were up (None when that could not be told)."""
+        loopback once its nodes were up (None when that could not be told); the simulator's renderer then (None when
+        it could not be told)."""
     timed_out = False
     launch_args = launch_arguments(args, out)
     # isolated: each run its own ROS_HOME (logs, roslaunch's run id files); the master port is its own anyway
@@ -378,18 +383,19 @@ def fly(args: argparse.Namespace, out: Path, events: Optional[Path] = None) -> T
                     print(f"mission: rviz screenshot with the camera and the mask: {best}")
             watch.stopped.set()
         watch.join(timeout=10.0)  # it asks the master at most once more and the launcher once
-    return timed_out, watch.sockets
+    return timed_out, watch.sockets, watch.renderer
 
 
 class SocketWatch(threading.Thread):
     """Once every node of the launch has registered with its master, the sockets the launch bound beyond loopback
     (RosLaunch.sockets_beyond_loopback) into ``sockets``; None while not told (the nodes never all came up, or a
-    launcher without that method)."""
+    launcher without that method); and the simulator's ``renderer`` (its ~renderer_used) then."""
 
     def __init__(self, launch: RosLaunch) -> None:
         super().__init__(name="mission-sockets", daemon=True)
         self.launch = launch
         self.sockets: Optional[List[str]] = None
+        self.renderer: Optional[str] = None
         self.stopped = threading.Event()
 
     def run(self) -> None:
@@ -404,8 +410,16 @@ class SocketWatch(threading.Thread):
         if wait_for_nodes(self.launch.env["ROS_MASTER_URI"], nodes, alive, NODES_UP_WAIT_S):
             try:
                 self.sockets = sorted(self.launch.sockets_beyond_loopback())
+                self.renderer = simulator_renderer(self.launch.env["ROS_MASTER_URI"], launch_ns(self.launch.args))
             except Exception as exc:  # the launch may be ending meanwhile: the mission does not depend on this
-                print(f"mission: sockets beyond loopback not listed ({type(exc).__name__}: {exc})", file=sys.stderr)
+                print(f"mission: run checks incomplete ({type(exc).__name__}: {exc})", file=sys.stderr)
+
+
+def simulator_renderer(master_uri: str, ns: str) -> str:
+    """The simulator's ~renderer_used on the launch's master (mission.launch namespace ``ns``)."""
+    import rosgraph
+
+    return str(rosgraph.Master("/mission_tool", master_uri=master_uri).getParam(resolve_in(RENDERER_PARAM, ns)))
 
 
 def launch_nodes(launch_args: Sequence[str]) -> Set[str]:
@@ -520,7 +534,7 @@ def write_fault_summary(out: Path, args: argparse.Namespace, reason: str, fault:
 
 
 def conclude(args: argparse.Namespace, out: Path, timed_out: bool, storage: dict,
-             sockets: Optional[List[str]], events: Path) -> dict:
+             sockets: Optional[List[str]], events: Path, renderer: Optional[str] = None) -> dict:
     """The summary of a flown mission: the policy node's, else one made from the log (why it ended without), with
     the run checks: ``storage``, ``bag_check`` (:func:`check_mission_bag`) and ``sockets_beyond_loopback``; saved
     to OUT/summary.json where OUT takes it."""
@@ -535,7 +549,7 @@ def conclude(args: argparse.Namespace, out: Path, timed_out: bool, storage: dict
     bag = check_mission_bag(args, out, summary)
     if not bag["ok"]:
         print(f"mission: the bag failed its check: {bag['reason']}", file=sys.stderr)
-    summary.update(storage=storage, bag_check=bag, sockets_beyond_loopback=sockets)
+    summary.update(storage=storage, bag_check=bag, sockets_beyond_loopback=sockets, renderer=renderer)
     save_summary(out, summary)
     return summary
 

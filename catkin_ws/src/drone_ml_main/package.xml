@@ -31,6 +31,7 @@
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>message_filters</exec_depend>
   <exec_depend>tf2_ros</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>rosbag</exec_depend>
   <!-- launcher.py runs roslaunch and rostopic; rviz shows config/mission.rviz (results/rviz_capture.py, which
        also uses Xvfb, xdotool and ImageMagick's import for headless screenshots). -->

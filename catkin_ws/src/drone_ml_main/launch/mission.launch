@@ -8,14 +8,16 @@
   <arg name="scenario" default="vineyard_row" doc="vineyard_row | scattered"/>
   <arg name="seed" default="10000" doc="world seed: 10000 and up are the evaluation worlds (uav_common.seeds)"/>
   <arg name="appearance" default="default" doc="default | low_sun | overcast | dry_season | camera"/>
+  <arg name="renderer" default="fast"
+       doc="the cameras' renderer: fast (compiled, bit-identical to TinyRenderer, ~4x faster) | pybullet (TinyRenderer)"/>
   <arg name="thesis_mode" default="false" doc="the thesis's algorithms exactly: every switch of drone_ml_main.thesis_mode off"/>
   <arg name="switches" default="{}" doc="single switches on top, e.g. {row_max_gaps: 0} (drone_ml_main.thesis_mode)"/>
   <arg name="mavlink" default="true" doc="the simulator's MAVLink links (false: none, e.g. missions run side by side)"/>
   <arg name="policy" default="nearest" doc="nearest | optimal | rl | dqn_thesis | dqn_thesis_ros"/>
   <arg name="unet" default="small"
        doc="the control node's U-Net: small (default, at most 32 feature maps) | thesis64 (the thesis's 64) | a file"/>
-  <arg name="unet_runtime" default="torch"
-       doc="where the U-Net runs: torch (the reference) | onnxruntime (FP32, one thread; segmentation.runtimes)"/>
+  <arg name="unet_runtime" default="onnxruntime"
+       doc="where the U-Net runs: onnxruntime (FP32, one thread, faster) | torch (the reference); segmentation.runtimes"/>
   <arg name="sigma" default="0.0" doc="m, position noise on the DroneState x, y (thesis 6.2.1)"/>
   <arg name="gps_noise" default="0.0" doc="m, GPS noise the FCU itself believes"/>
   <arg name="episodes" default="1" doc="episodes the policy node flies (its ~episodes)"/>
@@ -72,6 +74,7 @@
     <arg name="seed" value="$(arg seed)"/>
     <arg name="scenario" value="$(arg scenario)"/>
     <arg name="appearance" value="$(arg appearance)"/>
+    <arg name="renderer" value="$(arg renderer)"/>
     <arg name="mavlink" value="$(arg mavlink)"/>
     <arg name="lockstep" value="$(arg lockstep)"/>
     <arg name="lockstep_cameras" value="depth_camera_frontal,depth_camera_downward"/>

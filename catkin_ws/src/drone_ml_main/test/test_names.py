@@ -12,8 +12,9 @@ MAVROS = VehicleNames().mavros
 # (the name a node uses, the node, what it resolved to in the root namespace before the names were relative)
 ROOT_NAMES = [
     (protocol.FRONTAL_IMAGE_TOPIC, "/actuate_RL_choice", "/depth_camera_frontal/rgb/image_raw"),
-    (protocol.FRONTAL_CLOUD_TOPIC, "/actuate_RL_choice", "/depth_camera_frontal/depth/points"),
-    (protocol.DOWNWARD_CLOUD_TOPIC, "/actuate_RL_choice", "/depth_camera_downward/depth/points"),
+    (protocol.FRONTAL_DEPTH_TOPIC, "/actuate_RL_choice", "/depth_camera_frontal/depth/image_raw"),
+    (protocol.FRONTAL_DEPTH_INFO_TOPIC, "/actuate_RL_choice", "/depth_camera_frontal/depth/camera_info"),
+    (protocol.DOWNWARD_DEPTH_TOPIC, "/actuate_RL_choice", "/depth_camera_downward/depth/image_raw"),
     (protocol.FRONTAL_IMAGE_TOPIC, "/take_snapshots", "/depth_camera_frontal/rgb/image_raw"),
     ("~debug", "/actuate_RL_choice", "/actuate_RL_choice/debug"),
     (protocol.DEBUG_TOPIC, "/iris_follow_targets", "/actuate_RL_choice/debug"),

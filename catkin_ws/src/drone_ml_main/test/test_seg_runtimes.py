@@ -70,3 +70,15 @@ def test_the_evaluation_compares_the_runtimes_on_the_same_frames(frames: List[np
                                                        "max_mask_level_difference": 0}
     assert report["agreement_with_torch"]["onnxruntime"]["target_pixels_differing"] == 0
     assert report["speedup_over_torch"]["torch"] == 1.0 and report["ms_per_frame"]["onnxruntime"] > 0
+
+
+def test_a_mission_runs_the_u_net_on_the_mission_runtime_unless_told() -> None:
+    """mission.launch's unet_runtime default and the nodes' ~unet_runtime default are runtimes.MISSION_RUNTIME."""
+    import xml.etree.ElementTree as ET
+
+    from drone_ml_main.params import PACKAGE_DIR
+    from drone_ml_main.segmentation.runtimes import MISSION_RUNTIME
+
+    launch = ET.parse(PACKAGE_DIR / "launch" / "mission.launch").getroot()
+    default = [a.get("default") for a in launch.iter("arg") if a.get("name") == "unet_runtime"]
+    assert default == [MISSION_RUNTIME] and MISSION_RUNTIME in RUNTIMES

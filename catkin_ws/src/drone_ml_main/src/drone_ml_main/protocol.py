@@ -57,8 +57,11 @@ SCENARIO_SEED_PARAM = "RL_scenario_seed"    # int: the target layout of the next
 # it, so in <group ns="uav1"> they are /uav1/mission/...; drone_ml_main.params reads ~name, then mission/name
 MISSION_NS = "mission"
 FRONTAL_IMAGE_TOPIC = "depth_camera_frontal/rgb/image_raw"
-FRONTAL_CLOUD_TOPIC = "depth_camera_frontal/depth/points"
-DOWNWARD_CLOUD_TOPIC = "depth_camera_downward/depth/points"
+# what the control node reads: the depth images (32FC1, m) and the frontal pinhole; it rebuilds the cloud from them
+# bit for bit (uav_common.pinhole), a third of the bytes of the PointCloud2
+FRONTAL_DEPTH_TOPIC = "depth_camera_frontal/depth/image_raw"
+FRONTAL_DEPTH_INFO_TOPIC = "depth_camera_frontal/depth/camera_info"
+DOWNWARD_DEPTH_TOPIC = "depth_camera_downward/depth/image_raw"
 SIMULATOR_NODE = "uav_sim_bridge"           # the simulator beside the nodes (its parameters: lockstep_timeouts)
 GROUND_TRUTH_TOPIC = SIMULATOR_NODE + "/ground_truth/odom"  # nav_msgs/Odometry, the simulator's true pose
 

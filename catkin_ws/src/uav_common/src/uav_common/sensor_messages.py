@@ -52,6 +52,16 @@ def image_to_mono8(msg: Image) -> np.ndarray:
     return np.ascontiguousarray(_pixels(msg, 1))
 
 
+def image_to_depth(msg: Image) -> np.ndarray:
+    """A 32FC1 depth Image (m, NaN = no return; :func:`depth_image` writes them) as a new H x W float32 array;
+    ValueError for other encodings or inconsistent sizes (the rules of :func:`image_to_bgr`)."""
+    if msg.encoding != "32FC1":
+        raise ValueError(f"unsupported depth encoding {msg.encoding!r} (expected 32FC1)")
+    rows = _pixels(msg, 4)  # 4 bytes a pixel
+    dtype = ">f4" if msg.is_bigendian else "<f4"
+    return np.ascontiguousarray(rows).view(dtype).astype(np.float32).reshape(int(msg.height), int(msg.width))
+
+
 def _pixels(msg: Image, channels: int) -> np.ndarray:
     """(H, W * channels) uint8 bytes of the image's rows, row padding dropped."""
     h, w, step = int(msg.height), int(msg.width), int(msg.step)

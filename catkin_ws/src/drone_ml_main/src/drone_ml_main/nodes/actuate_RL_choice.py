@@ -1,10 +1,12 @@
 """Node ``actuate_RL_choice`` (scripts/actuate_RL_choice.py): the control node of thesis 5.1.3 / figure 4.1.
 
-Each frontal frame (image + organised cloud, same stamp) runs the chain of figure 4.1 at the camera rate (10 Hz =
-actuatecomm_rate): U-Net mask -> contours -> pixel_coord -> cloud points -> local frame with the pose of the
-frame's stamp -> buffer_matrix -> targ_LOC, then one step of the episode (:mod:`drone_ml_main.control.episode`:
-phases, actions, guidance, done reasons) and one setpoint stamped with the frame's time. Each downward cloud (3 Hz)
-updates h_avg and the z PID and answers with a setpoint too. Answering every frame with its own stamp is what the
+Each frontal frame (image + depth image + camera_info, same stamp) runs the chain of figure 4.1 at the camera rate
+(10 Hz = actuatecomm_rate): U-Net mask -> contours -> pixel_coord -> cloud points (the organised cloud rebuilt from
+the depth image and the pinhole, bit for bit the simulator's PointCloud2: uav_common.pinhole) -> local frame with the
+pose of the frame's stamp -> buffer_matrix -> targ_LOC, then one step of the episode
+(:mod:`drone_ml_main.control.episode`: phases, actions, guidance, done reasons) and one setpoint stamped with the
+frame's time. Each downward depth image (3 Hz; its depths are the cloud's z) updates h_avg and the z PID and answers
+with a setpoint too. Answering every frame with its own stamp is what the
 simulator's lockstep waits for, so a mission is reproducible on an idle or a loaded machine. The vehicle is read and
 commanded through the thesis's Commander (its DroneState pose, with the thesis 6.2.1 noise of PositionNoise), the
 simulator's services (cubes, true position, unpause) through SimulatorServices.
@@ -15,9 +17,9 @@ episode_world (the cubes, the truth and the legs log over ROS), camera_mount (th
 Every topic is relative, resolved in the node's namespace (drone_ml_main.names): the names below are the root
 namespace's; in ``<group ns="uav1">`` they are /uav1/RL_choice, /uav1/mavros/state, ...
 Subscribed: ``RL_choice`` (std_msgs/Int32, actions of table 5.1: 0-4 a targ_LOC row, 100 reset, 101 scan);
-    depth_camera_frontal/rgb/image_raw + depth_camera_frontal/depth/points (synchronised),
-    depth_camera_downward/depth/points; mavros (~mavros_ns) state, extended_state, local_position/pose and
-    velocity_local.
+    depth_camera_frontal/rgb/image_raw + depth_camera_frontal/depth/image_raw + depth_camera_frontal/depth/camera_info
+    (synchronised), depth_camera_downward/depth/image_raw; mavros (~mavros_ns) state, extended_state,
+    local_position/pose and velocity_local.
 Published: ``RL_episode_status`` (drone_ml_main/EpisodeStatus, latched, stamped with the frame's sim time): seq,
     action, result (reached | already_reached | unknown_target | episode_done | reset_done | scan_done), t (sim s),
     t_episode (s since the end of the scan), targets_reached, episode, target, uav_xy, uav_true_xy, target_xy (m),
@@ -38,7 +40,8 @@ private: ~mavros_ns (mavros), ~model_name (iris), ~map_frame (map), ~base_frame 
 ~scenario (vineyard_row), ~seed (0: the layout of episode n is seed + n - 1 unless
 mission/RL_scenario_seed names it, as an RL environment does), ~preinit_targets (false; true = targ_LOC pre-initialised
 with the cube positions after a reset, thesis 6.3.1), ~model (U-Net weights: a file or a shipped name, small (default) |
-thesis64: segmentation.unet.SHIPPED_MODELS), ~threads (1, torch threads), ~camera_mount (tf: the frontal camera's pose
+thesis64: segmentation.unet.SHIPPED_MODELS), ~unet_runtime (onnxruntime | torch: segmentation.runtimes; default
+MISSION_RUNTIME, onnxruntime), ~threads (1, torch threads), ~camera_mount (tf: the frontal camera's pose
 in ~base_frame from /tf_static, frame ~camera_frame, depth_camera_frontal_optical_frame, waiting up to ~tf_timeout 10 s;
 table_2_1: the thesis's (0.1, 0, 0) m, 55 deg down), ~scan_amplitude_deg (60, deg each side), ~pose_wait (1.0 s wall to
 wait for the pose of a frame's stamp), ~legs_log ("": a JSONL file to append one travel leg per target reached, for make
@@ -68,7 +71,7 @@ import torch
 from mavros_msgs.msg import ExtendedState
 from message_filters import Subscriber as FilterSubscriber
 from message_filters import TimeSynchronizer
-from sensor_msgs.msg import Image, PointCloud2
+from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Float32MultiArray, Int32
 
 from drone_ml_main import params, protocol, thesis_mode
@@ -89,8 +92,10 @@ from drone_ml_main.perception.mask_analysis import contour_image, pixel_coord_fr
 from drone_ml_main.perception.projection import (cube_centres_xy, pid_state_from_points, store_index,
                                                  targets_local_from_cloud)
 from drone_ml_main.protocol_messages import control_debug, episode_status
+from drone_ml_main.segmentation.runtimes import MISSION_RUNTIME
 from drone_ml_main.segmentation.unet import INPUT_HEIGHT, INPUT_WIDTH, load_inference_model, predict_mask
-from uav_common.sensor_messages import bgr_image, cloud_to_array, image_to_bgr, mono8_image
+from uav_common.pinhole import intrinsics_from_k, organised_points
+from uav_common.sensor_messages import bgr_image, image_to_bgr, image_to_depth, mono8_image
 
 # the node's logic lives in drone_ml_main.control; its names stay importable from here, where tests and tools
 # have imported them from
@@ -124,8 +129,9 @@ class ActuateRLChoice:
         self.mount = camera_mount(str(gp("~camera_mount", "tf")), str(gp("~camera_frame", FRONTAL_OPTICAL_FRAME)),
                                   float(gp("~tf_timeout", 10.0)), self.names.base_frame)
         torch.set_num_threads(int(gp("~threads", 1)))
-        # channels-last weights and a frozen graph: the same masks, faster (see unet.InferenceUNet)
-        self.model = load_inference_model(gp("~model", "") or None, runtime=str(gp("~unet_runtime", "torch")))[0]
+        # ONNX Runtime by default, or torch's channels-last frozen graph: the same target pixels (segmentation.runtimes)
+        runtime = str(gp("~unet_runtime", MISSION_RUNTIME))
+        self.model = load_inference_model(gp("~model", "") or None, runtime=runtime)[0]
         # the frame size's graph is traced now, not inside the first frame's answer
         predict_mask(self.model, np.zeros((INPUT_HEIGHT, INPUT_WIDTH, 3), dtype=np.uint8))
         self.commander = Commander(self.names, history=True)
@@ -179,11 +185,11 @@ class ActuateRLChoice:
     def _subscribe(self) -> None:
         big = 2 ** 24
         image = FilterSubscriber(protocol.FRONTAL_IMAGE_TOPIC, Image, queue_size=10, buff_size=big, tcp_nodelay=True)
-        cloud = FilterSubscriber(protocol.FRONTAL_CLOUD_TOPIC, PointCloud2, queue_size=10, buff_size=big,
-                                 tcp_nodelay=True)
-        self.sync = TimeSynchronizer([image, cloud], 20)
+        depth = FilterSubscriber(protocol.FRONTAL_DEPTH_TOPIC, Image, queue_size=10, buff_size=big, tcp_nodelay=True)
+        info = FilterSubscriber(protocol.FRONTAL_DEPTH_INFO_TOPIC, CameraInfo, queue_size=10, tcp_nodelay=True)
+        self.sync = TimeSynchronizer([image, depth, info], 20)
         self.sync.registerCallback(self.bgr_points_frontal_callback)
-        rospy.Subscriber(protocol.DOWNWARD_CLOUD_TOPIC, PointCloud2, self.depth_points_downward_callback,
+        rospy.Subscriber(protocol.DOWNWARD_DEPTH_TOPIC, Image, self.depth_points_downward_callback,
                          queue_size=10, tcp_nodelay=True)
         rospy.Subscriber(protocol.ACTION_TOPIC, Int32, self.callback_action_choice, queue_size=10)
 
@@ -229,10 +235,10 @@ class ActuateRLChoice:
             return
         self.gate.put(action)
 
-    def bgr_points_frontal_callback(self, img: Image, cloud_msg: PointCloud2) -> None:
+    def bgr_points_frontal_callback(self, img: Image, depth: Image, info: CameraInfo) -> None:
         """Figure 4.1: mask -> pixel_coord -> targ_LOC -> episode step -> one setpoint stamped with this frame."""
         seen = self.responder.answer_frame(img.header.stamp,
-                                           lambda t, state: self._frontal(t, state, img, cloud_msg),
+                                           lambda t, state: self._frontal(t, state, img, depth, info),
                                            after=lambda seen: self._publish_debug(img.header.stamp, seen))
         if seen is None:
             rospy.logwarn_throttle(5.0, "actuate_RL_choice: frame skipped (no pose yet, or its handling failed)")
@@ -243,16 +249,17 @@ class ActuateRLChoice:
         if self.pub_contour.get_num_connections():
             self.pub_contour.publish(bgr_image(contour_image(seen.bgr, seen.mask), t, img.header.frame_id))
 
-    def depth_points_downward_callback(self, cloud_msg: PointCloud2) -> None:
-        """Thesis 5.1.2 z control: h_avg from the downward cloud, PID to h_avg_des; answers with a setpoint."""
-        self.responder.answer_frame(cloud_msg.header.stamp, lambda t, state: self._downward(state, cloud_msg))
+    def depth_points_downward_callback(self, depth: Image) -> None:
+        """Thesis 5.1.2 z control: h_avg from the downward depths, PID to h_avg_des; answers with a setpoint."""
+        self.responder.answer_frame(depth.header.stamp, lambda t, state: self._downward(state, depth))
 
-    def _frontal(self, t: float, state: VehicleSample, img: Image, cloud_msg: PointCloud2) -> FrontalSeen:
+    def _frontal(self, t: float, state: VehicleSample, img: Image, depth: Image, info: CameraInfo) -> FrontalSeen:
         """Perception and the episode step of one frontal frame (statuses published, OFFBOARD asked for)."""
         bgr = image_to_bgr(img)
         mask = predict_mask(self.model, bgr)
         pixel_coord = pixel_coord_from_mask(mask)
-        frame = self._perceive(t, state, pixel_coord, mask, cloud_to_array(cloud_msg))
+        cloud = organised_points(image_to_depth(depth), intrinsics_from_k(info.K))
+        frame = self._perceive(t, state, pixel_coord, mask, cloud)
         result = self.episode.on_frame(frame, self.gate.take())
         for body, state_cam in result.statuses:
             self._publish_status(img.header.stamp, body, state_cam)
@@ -260,9 +267,9 @@ class ActuateRLChoice:
             self._engage()
         return FrontalSeen(bgr, mask, frame, pixel_coord, result.mode)
 
-    def _downward(self, state: VehicleSample, cloud_msg: PointCloud2) -> None:
+    def _downward(self, state: VehicleSample, depth: Image) -> None:
         roll, pitch, _ = state.rpy
-        h = h_avg_from_cloud(cloud_to_array(cloud_msg)[:, :, 2], roll, pitch)
+        h = h_avg_from_cloud(image_to_depth(depth), roll, pitch)  # the cloud's z is the depth
         if h is not None:
             self.h_avg = round(float(h), 4)
             self.episode.vz_cmd = self.z_pid.command(h, state.velocity[2])

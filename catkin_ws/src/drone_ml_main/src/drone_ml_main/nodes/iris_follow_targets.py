@@ -42,6 +42,7 @@ from drone_ml_main.protocol_messages import debug_record, status_record
 from drone_ml_main.results.summary import EpisodeRecord, episode_summary, lockstep_share, write_summary
 from drone_ml_main.rl.policies import make_policy
 from drone_ml_main.rl.rewards import known_open_targets
+from drone_ml_main.segmentation.runtimes import MISSION_RUNTIME
 from uav_common import seeds
 
 
@@ -82,7 +83,7 @@ class FollowTargets:
                      "seed": seed, "seed_range": seeds.range_of(seed), "appearance": str(gp("~appearance", "default")),
                      "noise_sigma": float(gp("~noise_sigma", 0.0)),
                      "gps_noise_sigma": float(gp("~gps_noise_sigma", 0.0)), "unet": str(gp("~unet", "small")),
-                     "unet_runtime": str(gp("~unet_runtime", "torch"))}
+                     "unet_runtime": str(gp("~unet_runtime", MISSION_RUNTIME))}
         self.cond = threading.Condition()
         self.statuses: List[Dict[str, Any]] = []
         self.state_cam = np.zeros((6, 2))

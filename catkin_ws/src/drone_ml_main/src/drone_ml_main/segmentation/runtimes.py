@@ -20,7 +20,11 @@ if TYPE_CHECKING:  # torch only where a network runs: the names below are read b
     import torch
 
 RUNTIMES: Tuple[str, ...] = ("torch", "onnxruntime")
-DEFAULT_RUNTIME: str = "torch"
+DEFAULT_RUNTIME: str = "torch"  # load_inference_model's: the reference, with the training and evaluation tools
+# the control node's in a mission (mission.launch unet_runtime, agri-uav mission --unet-runtime): ONNX Runtime runs
+# the shipped small U-Net 1.43x faster here (5.07 -> 3.55 ms a frame, `agri-uav seg eval --runtimes`), with the same
+# target pixels, and the golden missions fly with it to the last digit
+MISSION_RUNTIME: str = "onnxruntime"
 ONNX_OPSET: int = 17  # an opset every ONNX Runtime 1.x since 1.12 runs with the CPU provider's own kernels
 
 
