@@ -18,7 +18,7 @@ from urllib.parse import urlparse
 import pytest
 import rosgraph
 import rosgraph.network
-from tool_loader import ROOT
+from launch_dump import ROOT
 
 from drone_ml_main.launcher import RosLaunch, free_port, stop_process
 from uav_common import listening
