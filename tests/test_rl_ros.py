@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Iterator
 
 import pytest
-from launch_dump import launch_params
+from launch_dump import ROOT, launch_params
 
 from agri_uav import rl_ros
 
@@ -120,7 +120,7 @@ def test_unet_reaches_every_simulators_launch(monkeypatch, tmp_path: Path) -> No
     assert rl_ros.main(["rl.evaluate", "--env", "ros", "--lockstep-pipeline", "--unet", "small"]) == 0
     assert seen == [["unet:=thesis64"], [f"unet:={tmp_path / 'mine' / 'u.pt'}"], [], ["lockstep_pipeline:=true"],
                     ["unet:=small", "lockstep_pipeline:=true"]], seen
-    launch_file = Path(rl_ros.ROOT) / "catkin_ws" / "src" / "drone_ml_main" / "launch" / "rl_ros_env.launch"
+    launch_file = ROOT / "catkin_ws" / "src" / "drone_ml_main" / "launch" / "rl_ros_env.launch"
     for value in ("false", "true"):
         dump = launch_params(launch_file, f"lockstep_pipeline:={value}")
         assert f"/uav_sim_bridge/lockstep_pipeline: {value}" in dump, dump[-2000:]

@@ -64,7 +64,10 @@ def flight_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
     launch = out / "flight.launch"
     launch.write_text(
         '<launch><include file="$(find uav_sim_bridge)/launch/lockstep_pilot.launch">'
-        f'<arg name="out" value="{out}/trajectory.json"/><arg name="duration" value="12.0"/></include>'
+        f'<arg name="out" value="{out}/trajectory.json"/><arg name="duration" value="12.0"/>'
+        # on a loaded machine the recorder's subscriptions connect over a few seconds of wall time, and the lockstep
+        # flight takes about as long: the pilot lets the recorder connect first
+        '<arg name="start_delay" value="5.0"/></include>'
         f'<node pkg="rosbag" type="record" name="mission_bag" args="-O {out}/mission.bag {" ".join(topics)}"/>'
         "</launch>\n")
     with RosLaunch([str(launch)], log_path=out / "launch.log") as flight:

@@ -9,6 +9,7 @@
   <arg name="seed" default="0" doc="terrain / trees / targets seed"/>
   <arg name="duration" default="12.0" doc="s (sim time) the pilot flies before writing its trajectory"/>
   <arg name="lockstep_pipeline" default="false" doc="each answer applied at the next frontal frame"/>
+  <arg name="start_delay" default="0.0" doc="s wall the pilot waits before unpausing (a recorder beside it connects)"/>
   <include file="$(find uav_sim_bridge)/launch/mavros_posix_sitl_CUSTOM.launch">
     <arg name="rtf" value="0"/>
     <arg name="seed" value="$(arg seed)"/>
@@ -21,5 +22,6 @@
   <node pkg="uav_sim_bridge" type="lockstep_pilot.py" name="lockstep_pilot" output="log" required="true">
     <param name="out" value="$(arg out)"/>
     <param name="duration" value="$(arg duration)"/>
+    <param name="start_delay" value="$(arg start_delay)"/>
   </node>
 </launch>

@@ -8,9 +8,10 @@ the sim time the simulator answered get_model_state at, the frame's own under lo
 pipelined.
 
 ROS params (private): ~out (str, required: JSON file for the trajectory), ~duration (s sim, 12.0),
-~record_from (s sim, 0.5). Uses (relative, resolved in the node's namespace) depth_camera_frontal/rgb/image_raw,
-mavros/setpoint_raw/local, mavros/set_mode, mavros/cmd/arming; and Gazebo's global /gazebo/get_model_state,
-/gazebo/unpause_physics.
+~record_from (s sim, 0.5), ~start_delay (s wall, 0.0: how long to wait before unpausing, so that a recorder
+started beside it has connected to every topic on a loaded machine). Uses (relative, resolved in the node's
+namespace) depth_camera_frontal/rgb/image_raw, mavros/setpoint_raw/local, mavros/set_mode, mavros/cmd/arming; and
+Gazebo's global /gazebo/get_model_state, /gazebo/unpause_physics.
 """
 from __future__ import annotations
 
@@ -49,6 +50,7 @@ class LockstepPilot:
         self.out = str(rospy.get_param("~out"))
         self.duration = float(rospy.get_param("~duration", 12.0))
         self.record_from = float(rospy.get_param("~record_from", 0.5))
+        self.start_delay = float(rospy.get_param("~start_delay", 0.0))
         for srv in ("mavros/set_mode", "mavros/cmd/arming", "/gazebo/get_model_state", "/gazebo/unpause_physics"):
             rospy.wait_for_service(srv, timeout=60.0)
         self.set_mode = rospy.ServiceProxy("mavros/set_mode", SetMode, persistent=True)
@@ -67,6 +69,7 @@ class LockstepPilot:
             if rospy.is_shutdown():
                 return
             time.sleep(0.05)  # wall clock: sim time is paused
+        time.sleep(max(0.0, self.start_delay))  # wall clock: the simulation is paused until the unpause below
         sp = scripted_setpoint(0.0)
         self.pub.publish(sp)
         rospy.ServiceProxy("/gazebo/unpause_physics", Empty)()
