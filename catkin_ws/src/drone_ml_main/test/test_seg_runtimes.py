@@ -1,36 +1,22 @@
 """The U-Net on ONNX Runtime (segmentation.runtimes) against torch, the reference: the same target pixels on fresh
 frames of unseen scenes for both shipped U-Nets, the uint8 masks at most one level apart, and clear refusals."""
-from typing import Iterator, List
+from typing import List, Tuple
 
 import numpy as np
 import pytest
-import torch
 
-from drone_ml_main.segmentation.dataset import generate_split
-from drone_ml_main.segmentation.evaluate import load_split
 from drone_ml_main.segmentation.runtimes import RUNTIMES, OnnxUNet, UnetRuntimeError
 from drone_ml_main.segmentation.unet import (SHIPPED_MODELS, TARGET_THRESHOLD, binary_mask, load_inference_model,
                                              predict_mask)
 
 pytest.importorskip("onnxruntime", reason="onnxruntime is in requirements.txt: make setup installs it")
-
-FRESH_SEED = 1  # the test-split scenes of data-set seed 1: unseen by the shipped weights (test_seg_shipped_weights)
-FRESH_FRAMES = 8
-
-
-@pytest.fixture(scope="module", autouse=True)
-def one_thread() -> Iterator[None]:
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 @pytest.fixture(scope="module")
-def frames(tmp_path_factory: pytest.TempPathFactory) -> List[np.ndarray]:
-    split_dir = tmp_path_factory.mktemp("fresh") / "test"
-    generate_split(split_dir, "test", FRESH_FRAMES, seed=FRESH_SEED)
-    return load_split(split_dir)[0]
+def frames(fresh: Tuple[List[np.ndarray], List[np.ndarray], dict]) -> List[np.ndarray]:
+    """The fresh frames of unseen scenes (conftest.py), images only."""
+    return fresh[0]
 
 
 @pytest.mark.parametrize("name", SHIPPED_MODELS)

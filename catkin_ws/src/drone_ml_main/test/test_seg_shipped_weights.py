@@ -6,37 +6,19 @@ validation scene of the shipped data set (seed 0) is among them, nor the default
 (60 frames, latency) are checked by ``make eval-segmentation``.
 """
 import json
-from typing import Iterator, List, Tuple
+from typing import List, Tuple
 
 import numpy as np
 import pytest
-import torch
 
-from drone_ml_main.segmentation.dataset import SPLIT_SEED_BASE, generate_split, read_weights_manifest
+from drone_ml_main.segmentation.dataset import SPLIT_SEED_BASE, read_weights_manifest
 from drone_ml_main.segmentation.dataset_files import DEFAULT_DATASET_DIR
-from drone_ml_main.segmentation.evaluate import default_report_path, evaluate_presets, load_split, quality
+from drone_ml_main.segmentation.evaluate import default_report_path, evaluate_presets, quality
 from drone_ml_main.segmentation.unet import (DEFAULT_MODEL_PATH, DEPTH, SHIPPED_MODELS, binary_mask, checkpoint_name,
                                              checkpoint_path, load_inference_model, predict_mask, train_command)
+from seg_fresh import FRESH_FRAMES, FRESH_SEED
 
-
-FRESH_SEED = 1
-FRESH_FRAMES = 12
-
-
-@pytest.fixture(scope="module", autouse=True)
-def one_thread() -> Iterator[None]:
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
-
-
-@pytest.fixture(scope="module")
-def fresh(tmp_path_factory: pytest.TempPathFactory) -> Tuple[List[np.ndarray], List[np.ndarray], dict]:
-    split_dir = tmp_path_factory.mktemp("fresh") / "test"
-    manifest = generate_split(split_dir, "test", FRESH_FRAMES, seed=FRESH_SEED)
-    images, masks = load_split(split_dir)
-    return images, masks, manifest
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 @pytest.mark.parametrize("name", SHIPPED_MODELS)
