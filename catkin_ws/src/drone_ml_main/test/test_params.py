@@ -146,19 +146,9 @@ def test_an_unreachable_parameter_server_gives_the_yaml_value_warns_once_and_cou
 
 
 @pytest.fixture
-def server(monkeypatch):
-    """A parameter server of the node /m1/node (a dict of names as the node writes them: ~x, mission/x, x) behind
-    rospy's calls, and the warnings logged (a list of their texts)."""
-    import rospy
-
-    values, warnings = {}, []
-    monkeypatch.setattr(rospy.core, "is_initialized", lambda: True)
-    monkeypatch.setattr(rospy, "has_param", lambda key: key in values)
-    monkeypatch.setattr(rospy, "get_param", lambda key, *default: values[key])
-    monkeypatch.setattr(rospy, "resolve_name", lambda key: "/m1/" + key)
-    monkeypatch.setattr(rospy, "logwarn", lambda text, *args: warnings.append(text % args))
-    monkeypatch.setattr(params, "_DEPRECATED_READS", set())
-    return values, warnings
+def server(param_server):
+    """A parameter server of the node /m1/node behind rospy's calls (conftest.py): (values, warnings)."""
+    return param_server("/m1/")
 
 
 def test_the_private_name_wins_then_the_missions_then_the_yaml(server) -> None:

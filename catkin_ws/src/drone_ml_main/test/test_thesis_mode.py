@@ -41,21 +41,9 @@ def test_far_yaw_on_the_bearing_or_on_the_thesis_metres():
 
 
 @pytest.fixture
-def server(monkeypatch):
-    """A parameter server (dict of names as the node writes them: ~x, mission/x, x) behind rospy's calls, and the
-    warnings logged."""
-    import rospy
-
-    from drone_ml_main import params
-
-    values, warnings = {}, []
-    monkeypatch.setattr(rospy.core, "is_initialized", lambda: True)
-    monkeypatch.setattr(rospy, "has_param", lambda key: key in values)
-    monkeypatch.setattr(rospy, "get_param", lambda key, *default: values[key])
-    monkeypatch.setattr(rospy, "resolve_name", lambda key: "/" + key)
-    monkeypatch.setattr(rospy, "logwarn", lambda text, *args: warnings.append(text % args))
-    monkeypatch.setattr(params, "_DEPRECATED_READS", set())
-    return values, warnings
+def server(param_server):
+    """A parameter server of a node in the root namespace behind rospy's calls (conftest.py): (values, warnings)."""
+    return param_server("/")
 
 
 def test_thesis_mode_and_switches_come_from_the_missions_namespace(server):
