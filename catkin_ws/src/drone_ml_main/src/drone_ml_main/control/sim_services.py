@@ -86,6 +86,16 @@ def map_origin(map_frame: str, wait_s: float) -> Tuple[Optional[frames.Vec3], st
     return None, f"no world -> {map_frame} transform on {TF_STATIC} within {wait_s:g} s"
 
 
+def map_origin_or_world(map_frame: str, wait_s: float, who: str) -> frames.Vec3:
+    """:func:`map_origin`, or the world's own origin where no world -> ``map_frame`` came (Gazebo + PX4 SITL
+    publish none): then world poses are taken as ``map_frame`` coordinates, and a warning of ``who`` says so."""
+    origin, how = map_origin(map_frame, wait_s)
+    if origin is None:
+        rospy.logwarn(f"{who}: {how}: world poses are taken as {map_frame} coordinates")
+        return (0.0, 0.0, 0.0)
+    return origin
+
+
 def model_position(name: str, timeout: float, origin: Sequence[float] = (0.0, 0.0, 0.0)
                    ) -> Optional[Tuple[float, float, float]]:
     """The true position (m) of model ``name`` from Gazebo's / the simulator's get_model_state, in the local frame
@@ -131,10 +141,7 @@ class SimulatorServices:
     def origin(self) -> frames.Vec3:
         """~map_frame's origin in the world (m; :func:`map_origin`, once); the world's own when none is published."""
         if self._origin is None:
-            origin, how = map_origin(self.map_frame, self._timeout)
-            if origin is None:
-                rospy.logwarn(f"simulator services: {how}: model poses are taken as {self.map_frame} coordinates")
-            self._origin = origin if origin is not None else (0.0, 0.0, 0.0)
+            self._origin = map_origin_or_world(self.map_frame, self._timeout, "simulator services")
         return self._origin
 
     def setModelStateDrone(self) -> bool:

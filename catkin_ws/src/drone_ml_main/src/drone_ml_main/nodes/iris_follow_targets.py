@@ -35,7 +35,7 @@ from std_msgs.msg import Float32MultiArray, Int32
 
 from drone_ml_main import params, process_cpu, protocol, thesis_mode
 from drone_ml_main.atomic_io import atomic_write_json
-from drone_ml_main.control.sim_services import GAZEBO_GET_MODEL_STATE, map_origin, model_position
+from drone_ml_main.control.sim_services import GAZEBO_GET_MODEL_STATE, map_origin_or_world, model_position
 from drone_ml_main.names import VehicleNames
 from drone_ml_main.msg import ControlDebug, EpisodeStatus
 from drone_ml_main.protocol_messages import debug_record, status_record
@@ -267,10 +267,7 @@ class FollowTargets:
         """The map frame's origin in the world (Gazebo's model poses are in the world), looked up once."""
         if self._origin is None:
             map_frame = VehicleNames.from_params(rospy.get_param).map_frame
-            origin, how = map_origin(map_frame, TF_WAIT_S)
-            if origin is None:
-                rospy.logwarn(f"iris_follow_targets: {how}: the true cube positions are taken as {map_frame}'s")
-            self._origin = origin if origin is not None else (0.0, 0.0, 0.0)
+            self._origin = map_origin_or_world(map_frame, TF_WAIT_S, "iris_follow_targets")
         return self._origin
 
     def run(self) -> List[Dict[str, Any]]:

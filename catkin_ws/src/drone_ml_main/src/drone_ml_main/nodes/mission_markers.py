@@ -31,7 +31,7 @@ from nav_msgs.msg import Odometry, Path
 from visualization_msgs.msg import MarkerArray
 
 from drone_ml_main import protocol
-from drone_ml_main.control.sim_services import map_origin
+from drone_ml_main.control.sim_services import map_origin_or_world
 from drone_ml_main.msg import ControlDebug
 from drone_ml_main.names import VehicleNames
 from drone_ml_main.protocol_messages import debug_record
@@ -45,10 +45,7 @@ class MissionMarkers:
     def __init__(self) -> None:
         self.frame_id = VehicleNames.from_params(rospy.get_param).map_frame
         # the true poses come in the world frame; the markers are drawn in ~map_frame beside targ_LOC
-        origin, how = map_origin(self.frame_id, float(rospy.get_param("~tf_wait", 10.0)))
-        if origin is None:
-            rospy.logwarn(f"mission_markers: {how}: the true poses are drawn as {self.frame_id} coordinates")
-        self.origin = origin if origin is not None else (0.0, 0.0, 0.0)
+        self.origin = map_origin_or_world(self.frame_id, float(rospy.get_param("~tf_wait", 10.0)), "mission_markers")
         self.period = 1.0 / max(0.1, float(rospy.get_param("~rate", 2.0)))
         self.decimator = PathDecimator(float(rospy.get_param("~path_min_dist", 0.1)),
                                        float(rospy.get_param("~path_max_dt", 1.0)),

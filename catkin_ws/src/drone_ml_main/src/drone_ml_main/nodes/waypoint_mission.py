@@ -30,8 +30,8 @@ from mavros_msgs.srv import CommandBool, SetMode, WaypointPush
 from nav_msgs.msg import Odometry
 
 from drone_ml_main import protocol
-from drone_ml_main.control.sim_services import (GAZEBO_SET_MODEL_STATE, MODEL_REFERENCE_FRAME, map_origin,
-                                                model_position)
+from drone_ml_main.control.sim_services import (GAZEBO_SET_MODEL_STATE, MODEL_REFERENCE_FRAME,
+                                                map_origin_or_world, model_position)
 from drone_ml_main.names import VehicleNames
 from drone_ml_main.results.summary import write_summary
 from uav_common import frames
@@ -65,10 +65,7 @@ class WaypointMission:
         names = VehicleNames.from_params(gp)
         mavros = names.mavros
         # Gazebo's model poses and the ground truth are in the world; the mission flies in names.map_frame
-        origin, how = map_origin(names.map_frame, 10.0)
-        if origin is None:
-            rospy.logwarn(f"waypoint_mission: {how}: world poses are taken as {names.map_frame}'s")
-        self.origin = origin if origin is not None else (0.0, 0.0, 0.0)
+        self.origin = map_origin_or_world(names.map_frame, 10.0, "waypoint_mission")
         for srv in (mavros("mission/push"), mavros("set_mode"), mavros("cmd/arming"), GAZEBO_SET_MODEL_STATE):
             rospy.wait_for_service(srv, timeout=60.0)
         self.push = rospy.ServiceProxy(mavros("mission/push"), WaypointPush)
